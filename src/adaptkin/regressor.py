@@ -1,0 +1,162 @@
+r"""The regressor extractor: ``x = Y(q) phi + c(q)`` and ``J(q) tau = W(q, tau) phi + c_dot``.
+
+For translation parameters (:mod:`adaptkin.parameters`) the world position of the task frame is
+exactly affine in ``phi``. Parameter ``p`` moves placements expressed in the frame of joint
+``P_p`` along the constant unit vector ``u_p``; the frame's world position therefore changes by
+``R_P(q) u_p`` per metre when that placement lies on the frame's chain, and not at all otherwise:
+
+.. math::
+
+    Y(q)_{:, p} = R_{P_p}(q)\, u_p \quad\text{(or 0)}, \qquad
+    c(q) = x(q; \phi_0) - Y(q)\,\phi_0 .
+
+Differentiating along ``qdot = tau`` (eq. (3) of the paper) with ``omega_P`` the world angular
+velocity of joint ``P``:
+
+.. math::
+
+    W(q, \tau)_{:, p} = \dot Y_{:, p} = \omega_{P_p} \times (R_{P_p} u_p),
+    \qquad \omega_P = \sum_{j \in \mathrm{supp}(P)} a_j \tau_j ,
+
+with ``a_j`` the world axis of revolute joint ``j`` (zero for prismatic). ``W`` is linear in
+``tau``: ``W(q, tau) = sum_j tau_j B_j(q)``, and the Jacobian for any parameter vector is
+``J(q; phi) = J(q; phi_0) + sum_p (phi - phi_0)_p B_{:, p, :}``. Rotations do not depend on
+translation parameters, so ``Y``, ``W`` and ``B`` are known exactly from the nominal model; the
+orientation rows of ``Y``, ``W`` and ``B`` are zero and those of ``J`` are exact.
+
+Frames: world (Pinocchio's root frame) for positions, velocities and Jacobians
+(``LOCAL_WORLD_ALIGNED`` rows). Units: ``Y`` dimensionless [m/m], ``W`` [1/s], ``J`` [m/rad].
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from .exceptions import NotIdentifiable
+from .parameters import ParameterSet
+from .robot import Robot
+from .task import Task
+
+
+@dataclass
+class Kinematics:
+    """Everything the controller needs at one configuration.
+
+    Attributes:
+        x_nominal: Task-frame position/orientation rows predicted by the nominal model, (m,).
+            Orientation rows hold zeros (orientation is handled as an error, not a coordinate).
+        Y: Position regressor (m, p); orientation rows are zero.
+        c: Terms of ``x`` not in ``phi``, (m,): ``x = Y phi + c`` on the position rows.
+        J_nominal: Task Jacobian of the nominal model (m, n) over the active joints.
+        B: Velocity-regressor basis (m, p, n): ``W(q, tau) = B @ tau``.
+        pose: World pose of the task frame in the nominal model.
+    """
+
+    x_nominal: np.ndarray
+    Y: np.ndarray
+    c: np.ndarray
+    J_nominal: np.ndarray
+    B: np.ndarray
+    pose: pin.SE3
+
+    def W(self, tau: np.ndarray) -> np.ndarray:
+        """Velocity regressor ``W(q, tau)`` (m, p) [1/s] for joint velocities ``tau`` [rad/s]."""
+        return self.B @ tau
+
+    def jacobian(self, delta_phi: np.ndarray) -> np.ndarray:
+        """Task Jacobian (m, n) of the model with ``phi = phi_0 + delta_phi``."""
+        return self.J_nominal + np.einsum("mpn,p->mn", self.B, delta_phi)
+
+
+class KinematicRegressor:
+    """Numeric regressor extractor for a parameter selection and a task.
+
+    Args:
+        robot: The nominal robot (never modified).
+        parameters: The selected parameters ``phi``.
+        task: Task frame, axes and active joints.
+
+    Raises:
+        NotIdentifiable: A selected parameter does not move the task frame at all.
+    """
+
+    def __init__(self, robot: Robot, parameters: ParameterSet, task: Task) -> None:
+        self.robot = robot
+        self.parameters = parameters
+        self.task = task
+        model = robot.model
+        self._model = model
+        self._data = model.createData()
+        frame_joint = int(model.frames[task.frame_id].parentJoint)
+        support = set(int(j) for j in model.supports[frame_joint])
+        relevant = []
+        for parameter in parameters.parameters:
+            hits = any(
+                (t.kind == "frame" and t.index == task.frame_id)
+                or (t.kind == "joint" and t.index in support)
+                for t in parameter.targets
+            )
+            relevant.append(hits)
+        self.relevant = np.array(relevant, dtype=bool)
+        if not self.relevant.all():
+            off = [n for n, r in zip(parameters.names, relevant, strict=True) if not r]
+            raise NotIdentifiable(
+                f"selected parameters do not move frame {task.frame!r}",
+                off,
+                hint="select joints on the chain from the root to the task frame",
+            )
+        # Parent joint of each parameter, and which active joints rotate it.
+        self._parent = np.array([p.parent_joint for p in parameters.parameters], dtype=int)
+        self._u = np.array([p.direction for p in parameters.parameters]).reshape(-1, 3)
+        self._unique_parents = np.unique(self._parent)
+        self._parent_slot = np.searchsorted(self._unique_parents, self._parent)
+        active_ids = [robot.joint_id(n) for n in task.joints]
+        # moves[p, j]: active joint j is in the support of parameter p's parent joint
+        self._moves = np.array(
+            [[jid in set(model.supports[int(P)]) for jid in active_ids] for P in self._parent],
+            dtype=float,
+        ).reshape(len(parameters), len(active_ids))
+        self._v = np.array(task.v_indices, dtype=int)
+        self._rows = np.array(task.rows, dtype=int)
+        self._pos = np.array([k for k, r in enumerate(task.rows) if r < 3], dtype=int)
+        self._pos_axes = self._rows[self._pos]
+        self._phi0 = parameters.nominal.copy()
+
+    @property
+    def dim(self) -> tuple[int, int, int]:
+        """(m, p, n): task axes, parameters, active joints."""
+        return self.task.dim, len(self.parameters), self.task.n_joints
+
+    def evaluate(self, q: np.ndarray) -> Kinematics:
+        """Regressors and nominal Jacobian at the full configuration ``q`` (nq,)."""
+        model, data, frame = self._model, self._data, self.task.frame_id
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacement(model, data, frame)
+        J6 = pin.getFrameJacobian(model, data, frame, pin.LOCAL_WORLD_ALIGNED)
+        J = J6[np.ix_(self._rows, self._v)]
+        rotations = np.array([data.oMi[int(j)].rotation for j in self._unique_parents])
+        columns = np.einsum("pij,pj->pi", rotations[self._parent_slot], self._u)  # (p, 3)
+        m, p, n = self.dim
+        Y = np.zeros((m, p))
+        Y[self._pos] = columns.T[self._pos_axes]
+        axes = data.J[3:, self._v].T  # (n, 3) world axes (angular part) of the active joints
+        crosses = np.cross(axes[None, :, :], columns[:, None, :])  # (p, n, 3)
+        crosses *= self._moves[:, :, None]
+        B = np.zeros((m, p, n))
+        B[self._pos] = np.transpose(crosses, (2, 0, 1))[self._pos_axes]
+        pose = data.oMf[frame]
+        x = np.zeros(m)
+        x[self._pos] = pose.translation[self._pos_axes]
+        c = x - Y @ self._phi0
+        return Kinematics(x, Y, c, J, B, pin.SE3(pose))
+
+    def position_regressor(self, q: np.ndarray) -> np.ndarray:
+        """``Y(q)`` (m, p)."""
+        return self.evaluate(q).Y
+
+    def velocity_regressor(self, q: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """``W(q, tau)`` (m, p) with ``J(q) tau = W(q, tau) phi + dc/dt``."""
+        return self.evaluate(q).W(np.asarray(tau, dtype=float))

@@ -1,0 +1,163 @@
+"""Closed-loop simulation: a true arm driven by the adaptive controller built on a nominal model.
+
+Build an :class:`Experiment` (a plain object you can inspect), then :meth:`Experiment.run` it.
+Each control period ``dt = 1 / rate``: the controller sees only the joint positions ``q``, the
+measured task-frame position ``x`` of the *true* arm (plus optional Gaussian noise) and the
+desired trajectory; its command ``tau`` is held for ``dt`` (zero-order hold) and the true arm's
+joints integrate it exactly, ``q+ = q (+) tau dt``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from .controller import AdaptiveController, ControllerSettings
+from .exceptions import InvalidArgument
+from .parameters import ParameterSet
+from .robot import Robot
+from .run_result import RunResult
+from .task import Task
+from .trajectories import Trajectory
+
+
+@dataclass
+class Experiment:
+    """Everything a simulated identification run needs.
+
+    Attributes:
+        nominal: The nominal robot (structure and ``phi_0``).
+        true_robot: The simulated real arm (same joint structure as ``nominal``).
+        parameters: Selected parameters, built on ``nominal``.
+        task: The square task.
+        trajectory: Desired trajectory.
+        settings: Controller gains and choices.
+        q0: Initial active-joint positions (n,) [rad]; default: the task's ``q_locked`` entries.
+        phi_initial: Initial estimate (p,) [m]; default: nominal values.
+        duration: Simulated time [s].
+        rate: Control rate [Hz].
+        noise_std: Standard deviation of the position measurement noise [m].
+        seed: Seed of the noise.
+    """
+
+    nominal: Robot
+    true_robot: Robot
+    parameters: ParameterSet
+    task: Task
+    trajectory: Trajectory
+    settings: ControllerSettings = field(default_factory=ControllerSettings)
+    q0: np.ndarray | None = None
+    phi_initial: np.ndarray | None = None
+    duration: float = 20.0
+    rate: float = 1000.0
+    noise_std: float = 0.0
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.true_robot.model.nq != self.nominal.model.nq:
+            raise InvalidArgument(
+                "true_robot",
+                f"has nq={self.true_robot.model.nq}, the nominal robot nq={self.nominal.model.nq}; "
+                "they must share their joint structure",
+            )
+        for name, value in (("duration", self.duration), ("rate", self.rate)):
+            if not np.isfinite(value) or value <= 0:
+                raise InvalidArgument(name, f"must be > 0, got {value}")
+        if not np.isfinite(self.noise_std) or self.noise_std < 0:
+            raise InvalidArgument("noise_std", f"must be >= 0 m, got {self.noise_std}")
+        q0 = self.task.active(self.task.q_locked) if self.q0 is None else self.q0
+        self.q0 = np.asarray(q0, dtype=float)
+        self.task.configuration(self.q0)  # validates the shape
+        self.true_frame_id = self.true_robot.frame_id(self.task.frame)
+
+    @property
+    def phi_true(self) -> np.ndarray:
+        """True values of the selected parameters, read from the true arm [m]."""
+        return self.parameters.read(self.true_robot.model)
+
+    def controller(self) -> AdaptiveController:
+        """A fresh controller for this experiment."""
+        return AdaptiveController(
+            self.nominal, self.parameters, self.task, self.settings, self.phi_initial
+        )
+
+    def run(self, progress: Callable[[float], None] | None = None) -> RunResult:
+        """Simulate and return the record.
+
+        Args:
+            progress: Called with the fraction done (0..1) about a hundred times.
+        """
+        controller = self.controller()
+        task, model = self.task, self.true_robot.model
+        data = model.createData()
+        dt = 1.0 / self.rate
+        steps = int(round(self.duration * self.rate)) + 1
+        m, n, p = task.dim, task.n_joints, len(self.parameters)
+        rows = np.array(task.rows)
+        rng = np.random.default_rng(self.seed)
+        rec = {
+            "t": np.arange(steps) * dt,
+            "x": np.empty((steps, m)),
+            "x_desired": np.empty((steps, m)),
+            "tau": np.empty((steps, n)),
+            "q": np.empty((steps, model.nq)),
+            "phi_hat": np.empty((steps, p)),
+            "lambda_min": np.empty(steps),
+            "sigma_min": np.empty(steps),
+        }
+        q = task.configuration(self.q0)
+        v = np.zeros(model.nv)
+        v_idx = list(task.v_indices)
+        every = max(1, steps // 100)
+        for k in range(steps):
+            t = rec["t"][k]
+            pin.forwardKinematics(model, data, q)
+            x = pin.updateFramePlacement(model, data, self.true_frame_id).translation[rows]
+            if self.noise_std > 0:
+                x = x + rng.normal(0.0, self.noise_std, size=m)
+            xd, xd_dot = self.trajectory.sample(t)
+            tau = controller.step(t, q, x, xd, xd_dot)
+            rec["x"][k] = x
+            rec["x_desired"][k] = xd
+            rec["tau"][k] = tau
+            rec["q"][k] = q
+            rec["phi_hat"][k] = controller.phi_hat
+            rec["lambda_min"][k] = controller.stack.lambda_min
+            rec["sigma_min"][k] = controller.last_sigma_min
+            v[v_idx] = tau
+            q = pin.integrate(model, q, v * dt)
+            if progress is not None and k % every == 0:
+                progress(k / steps)
+        if progress is not None:
+            progress(1.0)
+        return RunResult(
+            e=rec["x_desired"] - rec["x"],
+            phi_true=self.phi_true,
+            phi_initial=controller.phi_initial.copy(),
+            param_names=self.parameters.names,
+            axes=list(task.axes),
+            joints=list(task.joints),
+            frame=task.frame,
+            **rec,
+        )
+
+
+def make_experiment(
+    nominal: Robot,
+    true_robot: Robot,
+    frame: str,
+    axes: str | Sequence[str],
+    joints: str | Sequence[str],
+    params: Sequence[str],
+    trajectory: Trajectory | Callable[[Task, ParameterSet], Trajectory],
+    **kwargs: object,
+) -> Experiment:
+    """Build an experiment from names (what the command line does)."""
+    task = Task.create(nominal, frame, axes, joints, kwargs.pop("q_locked", None))  # type: ignore[arg-type]
+    parameters = ParameterSet(nominal, params)
+    if callable(trajectory) and not hasattr(trajectory, "sample"):
+        trajectory = trajectory(task, parameters)
+    return Experiment(nominal, true_robot, parameters, task, trajectory, **kwargs)  # type: ignore[arg-type]
