@@ -126,7 +126,8 @@ def _parameters_of_joint(robot: Robot, frame_id: int) -> list[GeometricParameter
 
 def _read_one(model: pin.Model, parameter: GeometricParameter) -> float:
     """``O.xyz[a] = u . (t_target - t_link)`` for the parameter's own placement and parent link."""
-    frame = model.frames[model.getFrameId(parameter.joint)]
+    frame_type = pin.FrameType.FIXED_JOINT if parameter.fixed else pin.FrameType.JOINT
+    frame = model.frames[model.getFrameId(parameter.joint, frame_type)]
     link = model.frames[int(frame.parentFrame)]
     if parameter.fixed:
         t = frame.placement.translation

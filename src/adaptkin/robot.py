@@ -22,6 +22,16 @@ from .exceptions import FrameNotFound, InvalidArgument, JointNotFound, URDFError
 ONE_DOF_JOINT_PREFIXES = ("JointModelR", "JointModelP")
 
 
+#: Frame types tried, in order, when a frame is looked up by name.
+FRAME_LOOKUP_ORDER = (
+    pin.FrameType.BODY,
+    pin.FrameType.FIXED_JOINT,
+    pin.FrameType.OP_FRAME,
+    pin.FrameType.JOINT,
+    pin.FrameType.SENSOR,
+)
+
+
 @dataclass
 class Robot:
     """A kinematic tree loaded from URDF.
@@ -112,12 +122,17 @@ class Robot:
     def frame_id(self, name: str) -> int:
         """Index of a frame, with an error listing valid names when it does not exist.
 
+        A URDF may give a link and a joint the same name (so_arm100's ``gripper``); Pinocchio 4.1's
+        ``getFrameId(name)`` then raises. The link (BODY frame) wins, then a fixed joint, then
+        any other frame of that name.
+
         Raises:
             FrameNotFound: No frame has this name.
         """
-        if not self.model.existFrame(name):
-            raise FrameNotFound(name, self.frame_names)
-        return int(self.model.getFrameId(name))
+        for frame_type in FRAME_LOOKUP_ORDER:
+            if self.model.existFrame(name, frame_type):
+                return int(self.model.getFrameId(name, frame_type))
+        raise FrameNotFound(name, self.frame_names)
 
     def joint_id(self, name: str) -> int:
         """Index of a moving joint.
