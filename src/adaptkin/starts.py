@@ -13,9 +13,11 @@ from .task import Task
 def active_limits(robot: Robot, task: Task) -> tuple[np.ndarray, np.ndarray]:
     """Position limits (n,) of the active joints, with unbounded ones clipped to +-pi [rad]."""
     model = robot.model
-    idx = list(task.q_indices)
-    lower = np.maximum(np.asarray(model.lowerPositionLimit)[idx], -np.pi)
-    upper = np.minimum(np.asarray(model.upperPositionLimit)[idx], np.pi)
+    lower, upper = np.full(task.n_joints, -np.pi), np.full(task.n_joints, np.pi)
+    for k, (index, size) in enumerate(zip(task.q_indices, task.q_sizes, strict=True)):
+        if size == 1:  # continuous joints (size 2) keep +-pi
+            lower[k] = max(model.lowerPositionLimit[index], -np.pi)
+            upper[k] = min(model.upperPositionLimit[index], np.pi)
     return lower, upper
 
 

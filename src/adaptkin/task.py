@@ -57,7 +57,9 @@ class Task:
         rows: Row of each axis in a 6 x nv Jacobian (0-2 position, 3-5 orientation).
         joints: Active joint names, the order of ``tau``.
         v_indices: Index of each active joint in Pinocchio's velocity vector.
-        q_indices: Index of each active joint in Pinocchio's configuration vector.
+        q_indices: First index of each active joint in Pinocchio's configuration vector.
+        q_sizes: Configuration size of each active joint: 1, or 2 for a continuous joint stored
+            as ``(cos, sin)``.
         q_locked: Configuration (nq,) that fixes every joint; active entries are initial values.
     """
 
@@ -68,6 +70,7 @@ class Task:
     joints: tuple[str, ...]
     v_indices: tuple[int, ...]
     q_indices: tuple[int, ...]
+    q_sizes: tuple[int, ...]
     q_locked: np.ndarray
 
     @classmethod
@@ -142,6 +145,7 @@ class Task:
             joints=names,
             v_indices=tuple(int(model.joints[j].idx_v) for j in joint_ids),
             q_indices=tuple(int(model.joints[j].idx_q) for j in joint_ids),
+            q_sizes=tuple(int(model.joints[j].nq) for j in joint_ids),
             q_locked=q,
         )
 
@@ -175,9 +179,19 @@ class Task:
                 f"got shape {values.shape}",
             )
         q = self.q_locked.copy()
-        q[list(self.q_indices)] = values
+        for value, index, size in zip(values, self.q_indices, self.q_sizes, strict=True):
+            if size == 1:
+                q[index] = value
+            else:  # continuous joint: (cos, sin)
+                q[index : index + 2] = np.cos(value), np.sin(value)
         return q
 
     def active(self, q: np.ndarray) -> np.ndarray:
-        """Active joints' positions (n,) from a full configuration (nq,)."""
-        return np.asarray(q)[list(self.q_indices)]
+        """Active joints' positions (n,) [rad or m] from a full configuration (nq,)."""
+        q = np.asarray(q)
+        return np.array(
+            [
+                q[i] if size == 1 else np.arctan2(q[i + 1], q[i])
+                for i, size in zip(self.q_indices, self.q_sizes, strict=True)
+            ]
+        )
