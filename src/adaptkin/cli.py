@@ -19,10 +19,10 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-from .controller import DEFAULT_BOUND_HALF_WIDTH, ControllerSettings
+from .controller import ControllerSettings
 from .exceptions import AdaptkinError, InvalidArgument
 from .parameters import ParameterSet
-from .presets import PAPER_SETTINGS, paper_experiment
+from .presets import paper_experiment
 from .robot import Robot
 from .run_result import RunResult
 from .simulation import Experiment
@@ -228,4 +228,4 @@ def simulate(
     run_and_write(experiment, out, plots=not no_plots)
 
 
-__all__ = ["DEFAULT_BOUND_HALF_WIDTH", "PAPER_SETTINGS", "main"]
+__all__ = ["main"]

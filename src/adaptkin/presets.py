@@ -9,7 +9,6 @@ Choices the paper leaves open: window 0.01 s, a window offered to the stack ever
 
 from __future__ import annotations
 
-from dataclasses import replace
 from importlib import resources
 from pathlib import Path
 
@@ -72,4 +71,4 @@ def paper_experiment(
     )
 
 
-__all__ = ["PAPER_SETTINGS", "paper_experiment", "replace", "robot_path"]
+__all__ = ["PAPER_SETTINGS", "paper_experiment", "robot_path"]

@@ -1,0 +1,51 @@
+"""Shared fixtures: the paper's arm from robots/, and arms of example-robot-data."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from adaptkin.catalogue import get_robot
+from adaptkin.presets import robot_path
+from adaptkin.robot import Robot
+
+
+@pytest.fixture(scope="session")
+def planar() -> Robot:
+    return Robot.from_urdf(robot_path("planar_2link"))
+
+
+def catalogue_robot(name: str) -> Robot:
+    entry = get_robot(name)
+    return Robot.from_urdf(entry.urdf_path, entry.package_dirs)
+
+
+@pytest.fixture(scope="session")
+def panda() -> Robot:
+    return catalogue_robot("panda")
+
+
+@pytest.fixture(scope="session")
+def ur5() -> Robot:
+    return catalogue_robot("ur5")
+
+
+def random_configurations(robot: Robot, count: int, seed: int) -> list[np.ndarray]:
+    """Seeded random configurations within the joint limits (+-pi where unbounded)."""
+    model = robot.model
+    lower = np.maximum(model.lowerPositionLimit, -np.pi)
+    upper = np.minimum(model.upperPositionLimit, np.pi)
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(count):
+        q = pin.neutral(model)
+        for joint in model.joints[1:]:
+            i, nq = joint.idx_q, joint.nq
+            if nq == 1:
+                q[i] = rng.uniform(lower[i], upper[i])
+            elif nq == 2:  # continuous: (cos, sin)
+                angle = rng.uniform(-np.pi, np.pi)
+                q[i : i + 2] = np.cos(angle), np.sin(angle)
+        out.append(q)
+    return out
