@@ -228,4 +228,23 @@ def simulate(
     run_and_write(experiment, out, plots=not no_plots)
 
 
+@main.command()
+@click.option("--json", "json_path", type=click.Path(path_type=Path), help="write the figures here")
+@click.option("--quick", is_flag=True, help="short runs (seconds, for smoke tests)")
+@click.option("--cases", help="comma-separated subset of: paper_2link, ur5_pos3, panda_pos3")
+@click.option("--no-memory", is_flag=True, help="skip the peak-memory subprocess")
+@library_errors
+def bench(json_path: Path | None, quick: bool, cases: str | None, no_memory: bool) -> None:
+    """Time the control step, its parts and the Pinocchio floor; simulation speed; memory."""
+    from .bench import bench_table, run_bench
+
+    names = None if cases is None else [c.strip() for c in cases.split(",") if c.strip()]
+    rows = run_bench(names, quick=quick, memory=not no_memory)
+    console.print(bench_table(rows))
+    if json_path is not None:
+        json_path.parent.mkdir(parents=True, exist_ok=True)
+        json_path.write_text(json.dumps(rows, indent=2))
+        console.print(f"wrote {json_path}")
+
+
 __all__ = ["main"]

@@ -1,0 +1,472 @@
+r"""Benchmarks of the control loop: step cost, its parts, simulation throughput, peak memory.
+
+``adaptkin bench`` runs three cases (:data:`CASES`) and reports, per case:
+
+* ``step_us_median`` / ``step_us_p99``: wall time of :meth:`AdaptiveController.step` [us]
+  (history-stack update included), timed with ``time.perf_counter_ns`` around each call inside a
+  normal :meth:`Experiment.run`, after a warm-up;
+* the step's parts [us, medians], timed on a replay of the same measurements with the controller's
+  pieces wrapped: ``pinocchio_us`` (the floor), ``regressor_us`` (``evaluate`` without the floor),
+  ``solve_us`` (damped inverse of law (6)), ``update_us`` (implicit step of law (11)),
+  ``stack_us`` (window bookkeeping and the stack offer, averaged over all steps) and ``other_us``
+  (the rest of ``step``: validation, Jacobian assembly, Python overhead);
+* ``floor_us``: the Pinocchio calls any implementation must make per step,
+  ``computeJointJacobians + updateFramePlacement + getFrameJacobian`` [us, median];
+* ``sim_20s_wall_s``: wall time of a 20 s run at 1 kHz, recording into a :class:`RunResult` [s];
+* ``peak_rss_mb``: peak resident memory of a 60 s run at 1 kHz with full logging, measured in a
+  fresh subprocess, and ``run_rss_mb`` the part of it added by the run itself [MB].
+
+Timing is wall time on whatever machine runs it; nothing here is asserted by the tests.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import platform
+import resource
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from . import controller as controller_module
+from .catalogue import get_robot
+from .controller import AdaptiveController, ControllerSettings
+from .exceptions import InvalidArgument, NotIdentifiable
+from .parameters import ParameterSet
+from .presets import paper_experiment
+from .regressor import KinematicRegressor
+from .robot import Robot
+from .simulation import Experiment
+from .starts import active_limits, choose_start
+from .task import Task
+from .trajectories import JointExcitation
+
+#: Benchmark cases: name -> (robot, frame, axes, active joints). ``paper_2link`` is the preset.
+CASES: dict[str, tuple[str, str, str, tuple[str, ...]]] = {
+    "paper_2link": ("planar_2link", "ee_link", "x,y", ("joint1", "joint2")),
+    "ur5_pos3": (
+        "ur5",
+        "tool0",
+        "x,y,z",
+        ("shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint"),
+    ),
+    "panda_pos3": (
+        "panda",
+        "panda_hand",
+        "x,y,z",
+        ("panda_joint2", "panda_joint4", "panda_joint6"),
+    ),
+}
+
+#: Half-width [m] of the seeded error of the nominal model around the true parameters.
+NOMINAL_ERROR = 0.01
+
+
+@dataclass(frozen=True)
+class BenchCase:
+    """A benchmark case: its name, a one-line description and the experiment it runs."""
+
+    name: str
+    description: str
+    experiment: Experiment
+
+
+def catalogue_robot(name: str) -> Robot:
+    """A robot of the example-robot-data catalogue."""
+    entry = get_robot(name)
+    return Robot.from_urdf(entry.urdf_path, entry.package_dirs)
+
+
+def identifiable_parameters(
+    robot: Robot, task: Task, samples: int = 200, seed: int = 0, tol: float = 1e-8
+) -> ParameterSet:
+    """The translation parameters that position differences of ``task`` can identify.
+
+    Takes every parameter that moves the task frame, stacks ``Y(q_i) - Y(q_j)`` over seeded random
+    active-joint configurations within the limits, and keeps the columns chosen by QR with column
+    pivoting up to the numerical rank (``|R_kk| > tol |R_00|``): a basis of the identifiable
+    directions, each a named parameter.
+    """
+    import scipy.linalg
+
+    everything = ParameterSet(robot, ["*"])
+    try:
+        KinematicRegressor(robot, everything, task)
+        candidates = everything
+    except NotIdentifiable as error:
+        keep = [n for n in everything.names if n not in error.parameters]
+        candidates = ParameterSet(robot, keep)
+    regressor = KinematicRegressor(robot, candidates, task)
+    lower, upper = active_limits(robot, task)
+    rng = np.random.default_rng(seed)
+    Ys = [
+        regressor.evaluate(task.configuration(rng.uniform(lower, upper))).Y
+        for _ in range(samples + 1)
+    ]
+    stacked = np.vstack([b - a for a, b in zip(Ys[:-1], Ys[1:], strict=True)])
+    _, R, pivots = scipy.linalg.qr(stacked, mode="economic", pivoting=True)
+    diagonal = np.abs(np.diag(R))
+    rank = int(np.sum(diagonal > tol * diagonal[0]))
+    chosen = sorted(int(k) for k in pivots[:rank])  # keep model order
+    return ParameterSet(robot, [candidates.names[k] for k in chosen])
+
+
+def build_case(
+    name: str, duration: float = 20.0, rate: float = 1000.0, noise_std: float = 0.0, seed: int = 0
+) -> BenchCase:
+    """Build one of :data:`CASES` as an experiment.
+
+    The catalogue cases: the true arm is the catalogue URDF; the nominal model has the
+    identifiable parameters off by a seeded uniform error of +-:data:`NOMINAL_ERROR` m; the start
+    maximises the nominal Jacobian's smallest singular value; the desired trajectory is a joint
+    multi-sine mapped through the nominal model (:class:`JointExcitation`); default settings.
+    """
+    if name not in CASES:
+        raise InvalidArgument("case", f"unknown case {name!r}; valid: {', '.join(CASES)}")
+    if name == "paper_2link":
+        experiment = paper_experiment(duration=duration, rate=rate, noise_std=noise_std, seed=seed)
+        return BenchCase(name, "paper Sec. V: planar 2-link, x,y, 2 lengths", experiment)
+    robot_name, frame, axes, joints = CASES[name]
+    true_robot = catalogue_robot(robot_name)
+    task = Task.create(true_robot, frame, axes, joints)
+    truth = identifiable_parameters(true_robot, task, seed=seed)
+    rng = np.random.default_rng(seed)
+    offset = rng.uniform(-NOMINAL_ERROR, NOMINAL_ERROR, size=len(truth))
+    nominal = truth.apply(true_robot, truth.nominal + offset)
+    parameters = ParameterSet(nominal, truth.names)
+    start = choose_start(nominal, parameters, task, seed=seed)
+    task = Task.create(nominal, frame, axes, joints, q_locked=task.configuration(start))
+    lower, upper = active_limits(nominal, task)
+    trajectory = JointExcitation(
+        KinematicRegressor(nominal, parameters, task), start, seed=seed, lower=lower, upper=upper
+    )
+    experiment = Experiment(
+        nominal,
+        true_robot,
+        parameters,
+        task,
+        trajectory,
+        ControllerSettings(),
+        q0=start,
+        duration=duration,
+        rate=rate,
+        noise_std=noise_std,
+        seed=seed,
+    )
+    description = (
+        f"{robot_name}: {frame}, {axes}, {len(joints)} joints, "
+        f"{len(parameters)} identifiable params"
+    )
+    return BenchCase(name, description, experiment)
+
+
+# ------------------------------------------------------------------------------------ timing
+def _stats_us(samples_ns: list[int] | np.ndarray) -> tuple[float, float]:
+    """(median, 99th percentile) of nanosecond samples, in [us]."""
+    array = np.asarray(samples_ns, dtype=float) / 1e3
+    if array.size == 0:
+        return float("nan"), float("nan")
+    return float(np.median(array)), float(np.percentile(array, 99))
+
+
+def _with_controller(experiment: Experiment, make: Callable[[], AdaptiveController]) -> Experiment:
+    """A copy of ``experiment`` whose ``run`` uses the controller ``make()`` returns."""
+    twin = dataclasses.replace(experiment)
+    twin.controller = make  # type: ignore[method-assign]
+    return twin
+
+
+def time_steps(
+    experiment: Experiment, warmup: float
+) -> tuple[np.ndarray, list[tuple[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray]]]:
+    """Run ``experiment`` timing each ``controller.step``; return times [ns] after ``warmup`` [s]
+    and the step inputs ``(t, q, x, x_desired, xd_dot)`` of the whole run (for replays)."""
+    times: list[int] = []
+    inputs: list[tuple[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
+    clock = time.perf_counter_ns
+
+    def make() -> AdaptiveController:
+        controller = experiment.controller()
+        step = controller.step
+
+        def timed(t: float, q: Any, x: Any, xd: Any, xd_dot: Any) -> np.ndarray:
+            start = clock()
+            tau = step(t, q, x, xd, xd_dot)
+            times.append(clock() - start)
+            inputs.append((t, np.array(q), np.array(x), np.array(xd), np.array(xd_dot)))
+            return tau
+
+        controller.step = timed  # type: ignore[method-assign]
+        return controller
+
+    _with_controller(experiment, make).run()
+    skip = int(round(warmup * experiment.rate))
+    return np.array(times[skip:]), inputs
+
+
+@contextmanager
+def _patched(module: Any, name: str, wrapper: Callable[[Callable[..., Any]], Callable[..., Any]]):
+    original = getattr(module, name)
+    setattr(module, name, wrapper(original))
+    try:
+        yield
+    finally:
+        setattr(module, name, original)
+
+
+def _timer(sink: list[int]) -> Callable[[Callable[..., Any]], Callable[..., Any]]:
+    clock = time.perf_counter_ns
+
+    def wrap(function: Callable[..., Any]) -> Callable[..., Any]:
+        def timed(*args: Any, **kwargs: Any) -> Any:
+            start = clock()
+            out = function(*args, **kwargs)
+            sink.append(clock() - start)
+            return out
+
+        return timed
+
+    return wrap
+
+
+def floor_ns(experiment: Experiment, configurations: list[np.ndarray]) -> np.ndarray:
+    """Per-configuration time [ns] of the Pinocchio calls any implementation must make:
+    ``computeJointJacobians``, ``updateFramePlacement``, ``getFrameJacobian``."""
+    model = experiment.nominal.model
+    data = model.createData()
+    frame = experiment.task.frame_id
+    world = pin.LOCAL_WORLD_ALIGNED
+    clock = time.perf_counter_ns
+    out = np.empty(len(configurations), dtype=np.int64)
+    for k, q in enumerate(configurations):
+        start = clock()
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacement(model, data, frame)
+        pin.getFrameJacobian(model, data, frame, world)
+        out[k] = clock() - start
+    return out
+
+
+def replay_parts(
+    experiment: Experiment,
+    inputs: list[tuple[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray]],
+    warmup: float,
+) -> dict[str, float]:
+    """Replay recorded step inputs through a fresh controller with its pieces timed.
+
+    Returns medians [us] of: ``evaluate_us`` (regressor extractor, Pinocchio included),
+    ``solve_us``, ``update_us``, and ``stack_us`` (window + stack offer, mean per step) with
+    ``stack_offer_us_median`` / ``_p99`` over the offers, and the wrapped step ``replay_step_us``.
+    """
+    controller = experiment.controller()
+    sinks: dict[str, list[int]] = {k: [] for k in ("evaluate", "solve", "update", "stack", "offer")}
+    controller.regressor.evaluate = _timer(sinks["evaluate"])(controller.regressor.evaluate)  # type: ignore[method-assign]
+    controller._record_window = _timer(sinks["stack"])(controller._record_window)  # type: ignore[method-assign]
+    step_times: list[int] = []
+    clock = time.perf_counter_ns
+    with (
+        _patched(controller_module, "damped_solve", _timer(sinks["solve"])),
+        _patched(controller_module, "update_law_step", _timer(sinks["update"])),
+    ):
+        stack = None
+        for t, q, x, xd, xd_dot in inputs:
+            if controller.stack is not stack:  # reset() makes a new stack
+                stack = controller.stack
+                stack.consider = _timer(sinks["offer"])(stack.consider)  # type: ignore[method-assign]
+            start = clock()
+            controller.step(t, q, x, xd, xd_dot)
+            step_times.append(clock() - start)
+    skip = int(round(warmup * experiment.rate))
+    out = {}
+    for key in ("evaluate", "solve", "update"):
+        out[f"{key}_us"] = _stats_us(sinks[key][skip:])[0]
+    stack_all = np.asarray(sinks["stack"][skip:], dtype=float) / 1e3
+    out["stack_us"] = float(stack_all.mean()) if stack_all.size else float("nan")
+    offers = sinks["offer"][int(len(sinks["offer"]) * skip / max(1, len(inputs))) :]
+    out["stack_offer_us_median"], out["stack_offer_us_p99"] = _stats_us(offers)
+    out["replay_step_us"] = _stats_us(step_times[skip:])[0]
+    return out
+
+
+# ------------------------------------------------------------------------------------ memory
+def memory_probe(name: str, duration: float) -> dict[str, float]:
+    """Build case ``name``, run it for ``duration`` s at 1 kHz; peak RSS before and after [MB].
+
+    Meant to run in a fresh process (``python -m adaptkin.bench --memory-probe NAME DURATION``):
+    ``ru_maxrss`` is the process's peak, so the difference is what the run itself adds.
+    """
+    case = build_case(name, duration=duration)
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    result = case.experiment.run()
+    after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    return {"rss_before_mb": before, "peak_rss_mb": after, "samples": float(result.t.size)}
+
+
+def measure_memory(name: str, duration: float) -> dict[str, float]:
+    """Run :func:`memory_probe` in a subprocess of the same interpreter and code."""
+    source = str(Path(__file__).resolve().parents[1])
+    env = dict(os.environ)
+    env["PYTHONPATH"] = source + os.pathsep + env.get("PYTHONPATH", "")
+    command = [sys.executable, "-m", "adaptkin.bench", "--memory-probe", name, str(duration)]
+    done = subprocess.run(command, capture_output=True, text=True, env=env, check=False)
+    if done.returncode != 0:
+        raise RuntimeError(f"memory probe failed: {done.stderr.strip()[-500:]}")
+    probe = json.loads(done.stdout.strip().splitlines()[-1])
+    return {
+        "peak_rss_mb": probe["peak_rss_mb"],
+        "run_rss_mb": probe["peak_rss_mb"] - probe["rss_before_mb"],
+        "memory_run_s": duration,
+    }
+
+
+# ------------------------------------------------------------------------------------ driver
+def machine() -> dict[str, Any]:
+    """The machine and library versions the figures were measured with."""
+    cpu = platform.processor() or "unknown"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    info: dict[str, Any] = {
+        "cpu": cpu,
+        "nproc": os.cpu_count(),
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "pinocchio": pin.__version__,
+        "OPENBLAS_CORETYPE": os.environ.get("OPENBLAS_CORETYPE"),
+        "OPENBLAS_L2_SIZE": os.environ.get("OPENBLAS_L2_SIZE"),
+    }
+    try:
+        from threadpoolctl import threadpool_info
+
+        info["blas"] = [
+            {k: pool.get(k) for k in ("internal_api", "version", "architecture", "num_threads")}
+            for pool in threadpool_info()
+        ]
+    except ImportError:
+        info["blas"] = "threadpoolctl not installed"
+    return info
+
+
+def bench_case(name: str, quick: bool = False, memory: bool = True) -> dict[str, Any]:
+    """All figures of one case (see the module docstring for the keys)."""
+    step_duration, warmup = (1.5, 0.5) if quick else (10.0, 1.0)
+    case = build_case(name, duration=step_duration)
+    experiment = case.experiment
+    times, inputs = time_steps(experiment, warmup)
+    median, p99 = _stats_us(times)
+    skip = int(round(warmup * experiment.rate))
+    floor = _stats_us(floor_ns(experiment, [q for _, q, *_ in inputs[skip:]]))[0]
+    parts = replay_parts(experiment, inputs, warmup)
+    sim_duration = 2.0 if quick else 20.0
+    sim_case = build_case(name, duration=sim_duration)
+    start = time.perf_counter()
+    sim_case.experiment.run()
+    wall = time.perf_counter() - start
+    row: dict[str, Any] = {
+        "case": name,
+        "description": case.description,
+        "n_params": len(experiment.parameters),
+        "params": experiment.parameters.names,
+        "step_us_median": median,
+        "step_us_p99": p99,
+        "floor_us": floor,
+        "step_over_floor": median / floor,
+        "pinocchio_us": floor,
+        "regressor_us": parts["evaluate_us"] - floor,
+        "solve_us": parts["solve_us"],
+        "update_us": parts["update_us"],
+        "stack_us": parts["stack_us"],
+        "other_us": parts["replay_step_us"]
+        - parts["evaluate_us"]
+        - parts["solve_us"]
+        - parts["update_us"]
+        - parts["stack_us"],
+        "stack_offer_us_median": parts["stack_offer_us_median"],
+        "stack_offer_us_p99": parts["stack_offer_us_p99"],
+        "steps_timed": int(times.size),
+        "sim_20s_wall_s": wall * (20.0 / sim_duration),
+        "sim_wall_extrapolated": quick,
+        "quick": quick,
+    }
+    if memory:
+        row.update(measure_memory(name, 3.0 if quick else 60.0))
+    return row
+
+
+def run_bench(
+    cases: list[str] | None = None, quick: bool = False, memory: bool = True
+) -> list[dict[str, Any]]:
+    """Benchmark ``cases`` (default: all of :data:`CASES`); one dict per case."""
+    names = list(CASES) if cases is None else cases
+    for name in names:
+        if name not in CASES:
+            raise InvalidArgument("case", f"unknown case {name!r}; valid: {', '.join(CASES)}")
+    info = machine()
+    rows = []
+    for name in names:
+        row = bench_case(name, quick=quick, memory=memory)
+        row["machine"] = info
+        rows.append(row)
+    return rows
+
+
+def bench_table(rows: list[dict[str, Any]]) -> Any:
+    """A rich table of :func:`run_bench` rows (times in [us] unless marked)."""
+    from rich.table import Table
+
+    table = Table(title="adaptkin bench (medians; p99 where marked)")
+    columns = [
+        ("case", "case", "{}"),
+        ("step median", "step_us_median", "{:.1f}"),
+        ("step p99", "step_us_p99", "{:.1f}"),
+        ("Pinocchio floor", "floor_us", "{:.2f}"),
+        ("step / floor [x]", "step_over_floor", "{:.1f}"),
+        ("  part: regressor assembly", "regressor_us", "{:.1f}"),
+        ("  part: solve (law 6)", "solve_us", "{:.1f}"),
+        ("  part: update (law 11)", "update_us", "{:.1f}"),
+        ("  part: window + stack", "stack_us", "{:.1f}"),
+        ("  part: other", "other_us", "{:.1f}"),
+        ("stack offer median", "stack_offer_us_median", "{:.1f}"),
+        ("stack offer p99", "stack_offer_us_p99", "{:.1f}"),
+        ("20 s sim at 1 kHz [s]", "sim_20s_wall_s", "{:.2f}"),
+        ("peak RSS [MB]", "peak_rss_mb", "{:.0f}"),
+        ("run RSS [MB]", "run_rss_mb", "{:.1f}"),
+    ]
+    table.add_column("figure [us unless marked]")
+    for row in rows:
+        table.add_column(row["case"], justify="right")
+    for title, key, fmt in columns[1:]:
+        table.add_row(title, *(fmt.format(row[key]) if key in row else "-" for row in rows))
+    if rows:
+        info = rows[0]["machine"]
+        table.caption = (
+            f"{info['cpu']}, {info['nproc']} cores; python {info['python']}, numpy "
+            f"{info['numpy']}, pinocchio {info['pinocchio']}; OPENBLAS_CORETYPE="
+            f"{info['OPENBLAS_CORETYPE']}" + ("; quick runs" if rows[0]["quick"] else "")
+        )
+    return table
+
+
+def _main(argv: list[str]) -> None:
+    if len(argv) == 3 and argv[0] == "--memory-probe":
+        print(json.dumps(memory_probe(argv[1], float(argv[2]))))
+        return
+    raise SystemExit("usage: python -m adaptkin.bench --memory-probe CASE DURATION")
+
+
+if __name__ == "__main__":
+    _main(sys.argv[1:])
