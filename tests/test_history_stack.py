@@ -44,3 +44,30 @@ def test_windows_without_motion_are_not_recorded():
     stack = HistoryStack(capacity=3, n_params=2, dim=2, min_excitation=1e-3)
     assert not stack.consider(np.full((2, 2), 1e-5), np.zeros(2))
     assert len(stack) == 0
+
+
+def exhaustive_choice(stack: HistoryStack, W: np.ndarray) -> int | None:
+    """Slot the unpruned rule swaps ``W`` into (None: no swap), scoring every slot."""
+    scores = [
+        np.linalg.eigvalsh(stack.S - stack.W[j].T @ stack.W[j] + W.T @ W)[0]
+        for j in range(stack.capacity)
+    ]
+    best = int(np.argmax(scores))
+    return best if scores[best] > stack.lambda_min * (1.0 + 1e-12) else None
+
+
+def test_pruned_scoring_makes_the_same_choices_as_scoring_every_slot():
+    rng = np.random.default_rng(3)
+    for p, m in ((2, 2), (6, 3), (9, 6)):
+        stack = HistoryStack(capacity=8, n_params=p, dim=m)
+        swaps = 0
+        for k in range(400):
+            W = rng.normal(0, 1, (m, p)) * rng.uniform(0.01, 1)
+            was_full = stack.full
+            expected = exhaustive_choice(stack, W) if was_full else len(stack)
+            stored = stack.consider(W, rng.normal(0, 1, m), t=k)
+            assert stored == (expected is not None)
+            if stored:
+                np.testing.assert_array_equal(stack.W[expected], W)
+                swaps += was_full
+        assert swaps > 10  # the full-stack rule was exercised

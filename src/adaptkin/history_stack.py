@@ -10,6 +10,14 @@ used by the update law. Recording rule (Chowdhary & Johnson, ACC 2011): while no
 every point whose ``||W_i||_F`` is at least ``min_excitation``; when full, try the new point in
 each slot and keep the swap that most increases ``lambda_min(S)``, only if it increases it. So
 ``lambda_min(S)`` never decreases.
+
+Scoring is pruned without changing the choice: with ``v`` the unit eigenvector of ``S`` for
+``lambda_min``, the Rayleigh quotient bounds every candidate,
+
+.. math::  \lambda_{min}(S - W_j^T W_j + W^T W) \le \lambda_{min}(S) + |W v|^2 - |W_j v|^2 ,
+
+so only the slots with ``|W_j v|^2 < |W v|^2`` can gain and only their eigenvalues are computed
+(``|W_j v|^2`` is kept from the last refresh).
 """
 
 from __future__ import annotations
@@ -47,6 +55,9 @@ class HistoryStack:
         self.S = np.zeros((n_params, n_params))
         self.b = np.zeros(n_params)
         self.lambda_min = 0.0
+        self._v = np.zeros(n_params)  # unit eigenvector of S for lambda_min
+        self._wv2 = np.zeros(capacity)  # |W_j v|^2 of each slot
+        self._min_excitation2 = self.min_excitation**2
 
     def __len__(self) -> int:
         return self.count
@@ -67,7 +78,11 @@ class HistoryStack:
         """Recompute S, b and lambda_min from the stored points (no drift from updates)."""
         self.S = self._gram[: self.count].sum(axis=0)
         self.b = self._moment[: self.count].sum(axis=0)
-        self.lambda_min = float(np.linalg.eigvalsh(self.S)[0])
+        values, vectors = np.linalg.eigh(self.S)
+        self.lambda_min = float(values[0])
+        self._v = vectors[:, 0]
+        Wv = self.W @ self._v  # (N, m)
+        self._wv2 = np.einsum("ij,ij->i", Wv, Wv)
 
     def consider(self, W: np.ndarray, X: np.ndarray, t: float = np.nan) -> bool:
         """Offer a new point; return whether it was stored.
@@ -77,27 +92,32 @@ class HistoryStack:
             X: Window-integrated task displacement (m,), net of terms not in ``phi``.
             t: Time of the window's end [s] (kept for inspection).
         """
-        if np.linalg.norm(W) < self.min_excitation:
+        flat = W.ravel()
+        if flat @ flat < self._min_excitation2:  # ||W||_F < min_excitation
             return False
         if not self.full:
             self._store(self.count, W, X, t)
             self.count += 1
             self._refresh()
             return True
+        Wv = W @ self._v
+        slots = np.flatnonzero(self._wv2 < Wv @ Wv)  # the only swaps that can gain
+        if slots.size == 0:
+            return False
         gram = W.T @ W
-        candidates = self.S[None, :, :] - self._gram + gram[None, :, :]
+        candidates = (self.S + gram) - self._gram[slots]
         scores = np.linalg.eigvalsh(candidates)[:, 0]
         best = int(np.argmax(scores))
         if scores[best] <= self.lambda_min * (1.0 + 1e-12):
             return False
-        self._store(best, W, X, t)
+        self._store(int(slots[best]), W, X, t)
         self._refresh()
         return True
 
     def copy(self) -> HistoryStack:
         """An independent copy (arrays copied)."""
         twin = HistoryStack(self.capacity, self.n_params, self.dim, self.min_excitation)
-        for name in ("W", "X", "times", "_gram", "_moment", "S", "b"):
+        for name in ("W", "X", "times", "_gram", "_moment", "S", "b", "_v", "_wv2"):
             setattr(twin, name, getattr(self, name).copy())
         twin.count = self.count
         twin.lambda_min = self.lambda_min
