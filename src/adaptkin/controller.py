@@ -29,6 +29,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+import pinocchio as pin
 
 from .exceptions import InvalidArgument
 from .history_stack import HistoryStack
@@ -62,6 +63,11 @@ class ControllerSettings:
         max_damping: Damping ``lambda`` [same units as Jhat] reached when ``Jhat`` is singular.
         max_joint_velocity: Optional symmetric limit on ``tau`` [rad/s], scalar or (n,). Windows
             are built from measured positions only, so they stay exact while ``tau`` is clipped.
+        absolute_points: Also offer absolute-position points ``(Y(q_i), x_i - c(q_i))`` to the
+            stack, every ``record_interval``, besides the windows. They satisfy
+            ``X_i = W_i phi`` like the windows but also see the base translation, which window
+            differences cannot (:mod:`adaptkin.identifiability`). Not in the paper; off by default
+            (the paper preset), on for arms (:func:`adaptkin.arms.arm_experiment`).
     """
 
     control_gain: float | Sequence[float] = 1.5
@@ -75,6 +81,7 @@ class ControllerSettings:
     singular_threshold: float = 1e-3
     max_damping: float = 1e-2
     max_joint_velocity: float | Sequence[float] | None = None
+    absolute_points: bool = False
 
     def __post_init__(self) -> None:
         for name in ("learning_gain", "window", "record_interval", "singular_threshold"):
@@ -118,6 +125,19 @@ def damped_solve(
     damping2 = (1.0 - (sigma_min / threshold) ** 2) * max_damping**2
     m = J.shape[0]
     return J.T @ np.linalg.solve(J @ J.T + damping2 * np.eye(m), rhs), sigma_min
+
+
+def orientation_error(rotation: np.ndarray, rotation_desired: np.ndarray) -> np.ndarray:
+    r"""Minimal orientation error in the world frame, (3,) [rad].
+
+    .. math::  e_R = \log_3(R_d R^T)
+
+    the rotation vector that carries the measured orientation ``R`` (frame to world) onto the
+    desired ``R_d``, expressed in world axes. For small errors
+    ``d/dt e_R = omega_d - omega`` with ``omega`` the world angular velocity, i.e. the angular
+    rows of Pinocchio's ``LOCAL_WORLD_ALIGNED`` Jacobian, so law (6) applies row by row.
+    """
+    return pin.log3(np.asarray(rotation_desired) @ np.asarray(rotation).T)
 
 
 def update_law_step(
@@ -189,6 +209,9 @@ class AdaptiveController:
             raise InvalidArgument(
                 "phi_initial", f"{self.phi_initial} is outside the bounds [{lower}, {upper}]"
             )
+        rows = np.array(self.task.rows, dtype=int)
+        self._orientation_rows = np.flatnonzero(rows >= 3)
+        self._orientation_axes = rows[self._orientation_rows] - 3
         self.max_joint_velocity = (
             None
             if s.max_joint_velocity is None
@@ -207,6 +230,7 @@ class AdaptiveController:
         self._last_error = np.zeros(m)
         self._last_W = np.zeros((m, p))
         self.last_sigma_min = np.nan
+        self.last_error = np.zeros(m)
         self.last_clipped = False
         self.kinematics: Kinematics | None = None
 
@@ -254,6 +278,8 @@ class AdaptiveController:
         self._last_record_t = t
         end = self._window[-1]
         self.stack.consider(end.Y - start.Y, end.x_net - start.x_net, t)
+        if self.settings.absolute_points:
+            self.stack.consider(end.Y, end.x_net, t)
 
     # -------------------------------------------------------------------- step
     def step(
@@ -263,6 +289,8 @@ class AdaptiveController:
         x: object,
         x_desired: object,
         xd_dot: object,
+        rotation: object = None,
+        rotation_desired: object = None,
     ) -> np.ndarray:
         """Advance the estimator to time ``t`` and return the joint-velocity command.
 
@@ -271,7 +299,12 @@ class AdaptiveController:
             q: Measured joint positions: active joints (n,) or full configuration (nq,) [rad, m].
             x: Measured task-frame position (m,) [m] on the task axes.
             x_desired: Desired position (m,) [m].
-            xd_dot: Desired velocity (m,) [m/s].
+            xd_dot: Desired velocity (m,) [m/s]; on orientation rows the desired world angular
+                velocity ``omega_d`` [rad/s].
+            rotation: Measured orientation (3, 3) of the task frame in the world; needed when
+                the task has orientation axes (their entries of ``x`` and ``x_desired`` are then
+                ignored).
+            rotation_desired: Desired orientation (3, 3); needed with ``rotation``.
 
         Returns:
             ``tau`` (n,) [rad/s], the command of law (6), to hold until the next call.
@@ -286,6 +319,10 @@ class AdaptiveController:
         x_desired = self._task_vector(x_desired, "x_desired")
         xd_dot = self._task_vector(xd_dot, "xd_dot")
         kin = self.regressor.evaluate(q_full)
+        orientation = self._orientation_rows
+        if orientation.size:
+            x = x.copy()
+            x[orientation] = 0.0  # Y and c are zero there: no information on phi
         self._record_window(t, kin, x)
         if self._last_t is not None:
             h = t - self._last_t
@@ -301,6 +338,19 @@ class AdaptiveController:
             )
             self.phi_hat = np.clip(phi, self.lower, self.upper)
         e = x_desired - x
+        if orientation.size:
+            if rotation is None or rotation_desired is None:
+                raise InvalidArgument(
+                    "rotation",
+                    f"task axes {','.join(self.task.axes)} include orientation: pass the measured "
+                    "and desired rotations (3, 3)",
+                )
+            R, R_d = np.asarray(rotation, dtype=float), np.asarray(rotation_desired, dtype=float)
+            if R.shape != (3, 3) or R_d.shape != (3, 3):
+                raise InvalidArgument(
+                    "rotation", f"expected (3, 3) matrices, got {R.shape} and {R_d.shape}"
+                )
+            e[orientation] = orientation_error(R, R_d)[self._orientation_axes]
         J_hat = kin.jacobian(self.phi_hat - self.parameters.nominal)
         tau, self.last_sigma_min = damped_solve(
             J_hat,
@@ -314,6 +364,7 @@ class AdaptiveController:
             self.last_clipped = bool(np.any(clipped != tau))
             tau = clipped
         self._last_error = e
+        self.last_error = e
         self._last_W = kin.W(tau)
         self._last_t = t
         self.kinematics = kin

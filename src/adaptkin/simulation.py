@@ -5,6 +5,11 @@ Each control period ``dt = 1 / rate``: the controller sees only the joint positi
 measured task-frame position ``x`` of the *true* arm (plus optional Gaussian noise) and the
 desired trajectory; its command ``tau`` is held for ``dt`` (zero-order hold) and the true arm's
 joints integrate it exactly, ``q+ = q (+) tau dt``.
+
+Orientation axes: the controller also gets the true frame's measured rotation and the
+trajectory's ``rotation(t)``; ``run.npz`` stores, on those rows, the world rotation vectors
+``log3(R)`` (``x``) and ``log3(R_d)`` (``x_desired``), and ``e`` is the controller's error
+``log3(R_d R^T)``. Measurement noise is added to positions only.
 """
 
 from __future__ import annotations
@@ -41,6 +46,10 @@ class Experiment:
         rate: Control rate [Hz].
         noise_std: Standard deviation of the position measurement noise [m].
         seed: Seed of the noise.
+        phi_reference: What the estimate should converge to (p,) [m], recorded as ``phi_true``;
+            default: the selected parameters read from the true arm. When only base parameters
+            are estimated, their identifiable combinations
+            (:meth:`adaptkin.identifiability.IdentifiabilityReport.base_values`).
     """
 
     nominal: Robot
@@ -55,6 +64,7 @@ class Experiment:
     rate: float = 1000.0
     noise_std: float = 0.0
     seed: int = 0
+    phi_reference: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         if self.true_robot.model.nq != self.nominal.model.nq:
@@ -72,10 +82,18 @@ class Experiment:
         self.q0 = np.asarray(q0, dtype=float)
         self.task.configuration(self.q0)  # validates the shape
         self.true_frame_id = self.true_robot.frame_id(self.task.frame)
+        if self.task.has_orientation and not hasattr(self.trajectory, "rotation"):
+            raise InvalidArgument(
+                "trajectory",
+                f"task axes {','.join(self.task.axes)} include orientation; the trajectory must "
+                "provide rotation(t) (e.g. JointExcitation)",
+            )
 
     @property
     def phi_true(self) -> np.ndarray:
-        """True values of the selected parameters, read from the true arm [m]."""
+        """True values of the selected parameters [m]: ``phi_reference``, or read from the arm."""
+        if self.phi_reference is not None:
+            return self.parameters.check(self.phi_reference, "phi_reference").copy()
         return self.parameters.read(self.true_robot.model)
 
     def controller(self) -> AdaptiveController:
@@ -97,11 +115,14 @@ class Experiment:
         steps = int(round(self.duration * self.rate)) + 1
         m, n, p = task.dim, task.n_joints, len(self.parameters)
         rows = np.array(task.rows)
+        position = rows < 3
+        orientation = ~position
         rng = np.random.default_rng(self.seed)
         rec = {
             "t": np.arange(steps) * dt,
             "x": np.empty((steps, m)),
             "x_desired": np.empty((steps, m)),
+            "e": np.empty((steps, m)),
             "tau": np.empty((steps, n)),
             "q": np.empty((steps, model.nq)),
             "phi_hat": np.empty((steps, p)),
@@ -115,11 +136,21 @@ class Experiment:
         for k in range(steps):
             t = rec["t"][k]
             pin.forwardKinematics(model, data, q)
-            x = pin.updateFramePlacement(model, data, self.true_frame_id).translation[rows]
+            pose = pin.updateFramePlacement(model, data, self.true_frame_id)
+            x = np.zeros(m)
+            x[position] = pose.translation[rows[position]]
             if self.noise_std > 0:
-                x = x + rng.normal(0.0, self.noise_std, size=m)
+                x[position] += rng.normal(0.0, self.noise_std, size=int(position.sum()))
             xd, xd_dot = self.trajectory.sample(t)
-            tau = controller.step(t, q, x, xd, xd_dot)
+            if orientation.any():
+                R_d = self.trajectory.rotation(t)  # type: ignore[attr-defined]
+                tau = controller.step(t, q, x, xd, xd_dot, pose.rotation, R_d)
+                x[orientation] = pin.log3(pose.rotation)[rows[orientation] - 3]
+                xd = xd.copy()
+                xd[orientation] = pin.log3(R_d)[rows[orientation] - 3]
+            else:
+                tau = controller.step(t, q, x, xd, xd_dot)
+            rec["e"][k] = controller.last_error
             rec["x"][k] = x
             rec["x_desired"][k] = xd
             rec["tau"][k] = tau
@@ -134,7 +165,6 @@ class Experiment:
         if progress is not None:
             progress(1.0)
         return RunResult(
-            e=rec["x_desired"] - rec["x"],
             phi_true=self.phi_true,
             phi_initial=controller.phi_initial.copy(),
             param_names=self.parameters.names,

@@ -11,11 +11,17 @@ from .task import Task
 
 
 def active_limits(robot: Robot, task: Task) -> tuple[np.ndarray, np.ndarray]:
-    """Position limits (n,) of the active joints, with unbounded ones clipped to +-pi [rad]."""
+    """Position limits (n,) of the active joints, with unbounded ones clipped to +-pi [rad].
+
+    A joint whose URDF gives no usable range (``upper <= lower``, e.g. example-robot-data's
+    double pendulum declares ``[0, 0]``) is treated as unbounded.
+    """
     model = robot.model
     idx = list(task.q_indices)
     lower = np.maximum(np.asarray(model.lowerPositionLimit)[idx], -np.pi)
     upper = np.minimum(np.asarray(model.upperPositionLimit)[idx], np.pi)
+    empty = upper <= lower
+    lower[empty], upper[empty] = -np.pi, np.pi
     return lower, upper
 
 

@@ -19,11 +19,15 @@ from typing import Protocol
 import numpy as np
 
 from .exceptions import InvalidArgument
-from .regressor import KinematicRegressor
+from .regressor import KinematicRegressor, Kinematics
 
 
 class Trajectory(Protocol):
-    """A desired task trajectory."""
+    """A desired task trajectory.
+
+    Tasks with orientation axes also need ``rotation(t) -> R_d`` (3, 3), the desired orientation
+    in the world; ``sample`` then gives the desired world angular velocity on those rows.
+    """
 
     def sample(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """Desired position (m,) [m] and velocity (m,) [m/s] at time ``t`` [s]."""
@@ -88,6 +92,7 @@ class JointExcitation:
     lower: np.ndarray | None = None
     upper: np.ndarray | None = None
     _A: np.ndarray = field(init=False, repr=False)
+    _cache: tuple | None = field(default=None, init=False, repr=False)
 
     def __post_init__(self) -> None:
         n = self.regressor.task.n_joints
@@ -117,10 +122,27 @@ class JointExcitation:
         wave_dot = (self._A * 2 * np.pi * self._freq * np.cos(arg)).sum(axis=1)
         return self.q0 + r * wave, r_dot * wave + r * wave_dot
 
+    def _kinematics(self, t: float) -> tuple[Kinematics, np.ndarray]:
+        if self._cache is None or self._cache[0] != t:
+            q_active, qdot = self.joint_sample(t)
+            kin = self.regressor.evaluate(self.regressor.task.configuration(q_active))
+            self._cache = (t, kin, qdot)
+        return self._cache[1], self._cache[2]
+
     def sample(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        q_active, qdot = self.joint_sample(t)
-        kin = self.regressor.evaluate(self.regressor.task.configuration(q_active))
+        """``x_d`` (m,) and ``xd_dot`` (m,): on orientation rows, 0 and ``omega_d`` [rad/s].
+
+        ``xd_dot = J_nominal(q_exc) qdot_exc``; the angular rows of the ``LOCAL_WORLD_ALIGNED``
+        Jacobian give the desired world angular velocity. The desired orientation is
+        :meth:`rotation`.
+        """
+        kin, qdot = self._kinematics(t)
         return kin.x_nominal.copy(), kin.J_nominal @ qdot
+
+    def rotation(self, t: float) -> np.ndarray:
+        """Desired orientation ``R_d(t)`` (3, 3) of the task frame in the world (nominal model)."""
+        kin, _ = self._kinematics(t)
+        return kin.pose.rotation.copy()
 
 
 @dataclass(frozen=True)
