@@ -342,4 +342,22 @@ __all__ = [
     "reachable_excitation",
     "replace",
     "sigma_min_along",
+    "validate_setup",
 ]
+
+
+def validate_setup(setup: ArmSetup, beta_hat: np.ndarray, samples: int = 200, seed: int = 0):  # type: ignore[no-untyped-def]
+    """Validation report (:mod:`adaptkin.validation`) of an estimate from an arm experiment."""
+    from .validation import validate
+
+    return validate(
+        setup.nominal,
+        setup.calibrated_robot(beta_hat),
+        setup.true_robot,
+        setup.task,
+        setup.parameters.names,
+        beta_hat,
+        setup.beta_true,
+        samples=samples,
+        seed=seed,
+    )

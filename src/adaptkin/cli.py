@@ -1,4 +1,4 @@
-"""Command line: ``adaptkin paper``, ``adaptkin simulate``.
+"""Command line: ``adaptkin paper``, ``simulate``, ``robots``, ``identifiability``.
 
 Every command writes into ``--out DIR``: ``run.npz`` (schema in :mod:`adaptkin.run_result`) and
 the paper's figures as PNG, and prints a summary table. Library errors are printed as one line
@@ -26,9 +26,8 @@ from .presets import PAPER_SETTINGS, paper_experiment
 from .robot import Robot
 from .run_result import RunResult
 from .simulation import Experiment
-from .starts import choose_start
 from .task import Task
-from .trajectories import JointExcitation, PaperCircle
+from .trajectories import PaperCircle
 
 console = Console()
 
@@ -143,23 +142,128 @@ def paper(duration: float, rate: float, noise: float, seed: int, out: Path, no_p
     run_and_write(experiment, out, plots=not no_plots)
 
 
+def robot_options(command: Callable[..., Any]) -> Callable[..., Any]:
+    """``--robot NAME`` | ``--urdf PATH`` (+ ``--package-dir``), ``--frame``, ``--axes``,
+    ``--joints``, ``--params``."""
+    options = [
+        click.option("--robot", "robot_name", help="catalogue robot (see `adaptkin robots`)"),
+        click.option(
+            "--urdf", type=click.Path(path_type=Path), help="nominal URDF (instead of --robot)"
+        ),
+        click.option(
+            "--package-dir",
+            "package_dirs",
+            multiple=True,
+            type=click.Path(path_type=Path),
+            help="folder resolving package:// URIs (repeatable)",
+        ),
+        click.option("--frame", help="end-effector frame (default: the robot's first)"),
+        click.option(
+            "--axes", default="x,y,z", show_default=True, help="task axes, e.g. x,y,z,rx,ry,rz"
+        ),
+        click.option(
+            "--joints", help="active joints, as many as axes (default: the chain, if as many)"
+        ),
+        click.option(
+            "--params",
+            help="parameter names or glob patterns (default: every origin on the chain)",
+        ),
+    ]
+    for option in reversed(options):
+        command = option(command)
+    return command
+
+
+def print_identifiability(report: Any) -> None:
+    """Rank, base parameters and what is kept at nominal."""
+    console.print(
+        f"identifiability of {len(report.parameter_names)} parameters for frame "
+        f"{report.frame!r}, joints {','.join(report.joints)} ({report.samples} configurations): "
+        f"rank {report.rank} from absolute positions, {report.rank_differences} from position "
+        "differences (window integrals)"
+    )
+    table = Table(title="Identifiable combinations (estimated)")
+    table.add_column("base parameter = its value + deviations of others absorbed")
+    for line in report.combination_texts():
+        table.add_row(escape(line))
+    console.print(table)
+    if report.unidentifiable:
+        console.print(
+            "not identifiable, kept at nominal (absorbed above): "
+            + ", ".join(report.unidentifiable)
+        )
+    if report.invisible:
+        console.print("never move the frame: " + ", ".join(report.invisible))
+
+
 @main.command()
-@click.option(
-    "--urdf",
-    type=click.Path(path_type=Path),
-    required=True,
-    help="nominal URDF (the initial estimate)",
-)
+@library_errors
+def robots() -> None:
+    """List the catalogue's arms with their joints and end-effector frames."""
+    from .catalogue import available_robots
+
+    table = Table(title="Robots (example-robot-data)")
+    for column in ("name", "joints", "end-effector frames", "description"):
+        table.add_column(column)
+    for entry in available_robots():
+        table.add_row(
+            entry.name,
+            ", ".join(entry.joints),
+            ", ".join(entry.end_effector_frames),
+            escape(entry.description),
+        )
+    console.print(table)
+
+
+@main.command()
+@robot_options
+@click.option("--samples", type=int, default=200, show_default=True, help="random configurations")
+@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--json", "as_json", is_flag=True, help="print the report as JSON")
+@library_errors
+def identifiability(
+    robot_name: str | None,
+    urdf: Path | None,
+    package_dirs: tuple[Path, ...],
+    frame: str | None,
+    axes: str,
+    joints: str | None,
+    params: str | None,
+    samples: int,
+    seed: int,
+    as_json: bool,
+) -> None:
+    """Which selected parameters the task's position measurements can identify."""
+    from .arms import default_frame, default_joints, load_robot
+    from .identifiability import analyse, chain_parameter_names
+    from .task import parse_axes
+
+    robot = load_robot(robot_name, urdf, package_dirs)
+    frame = default_frame(robot) if frame is None else frame
+    names = chain_parameter_names(robot, frame) if params is None else params.split(",")
+    joint_names = default_joints(robot, frame, parse_axes(axes)) if joints is None else joints
+    task = Task.create(robot, frame, axes, joint_names, square=False)
+    report = analyse(robot, ParameterSet(robot, names), task, samples=samples, seed=seed)
+    if as_json:
+        click.echo(json.dumps(report.to_dict(), indent=2))
+    else:
+        print_identifiability(report)
+
+
+@main.command()
+@robot_options
 @click.option(
     "--true-urdf",
     type=click.Path(path_type=Path),
-    required=True,
-    help="URDF of the simulated true arm",
+    help="URDF of the simulated true arm (default: --perturb the nominal one)",
 )
-@click.option("--frame", required=True, help="end-effector frame")
-@click.option("--axes", required=True, help="task axes, e.g. x,y")
-@click.option("--joints", required=True, help="active joints, as many as axes")
-@click.option("--params", required=True, help="parameter names or glob patterns, comma-separated")
+@click.option(
+    "--perturb",
+    type=float,
+    default=0.005,
+    show_default=True,
+    help="std [m] of the perturbation of every selected parameter (true arm, seeded)",
+)
 @click.option(
     "--trajectory",
     type=click.Choice(["excitation", "paper"]),
@@ -168,19 +272,28 @@ def paper(duration: float, rate: float, noise: float, seed: int, out: Path, no_p
     help="desired trajectory",
 )
 @click.option("--q0", help="initial active-joint positions [rad], comma-separated")
-@click.option("--bounds", help="LO:HI [m] for every parameter (default: nominal +- 0.2 m)")
+@click.option("--bounds", help="LO:HI [m] for every parameter (default: initial +- 0.2 m)")
+@click.option(
+    "--paper-stack",
+    is_flag=True,
+    help="window integrals only in the stack (the paper); default adds absolute positions",
+)
 @with_common
 @library_errors
 def simulate(
-    urdf: Path,
-    true_urdf: Path,
-    frame: str,
+    robot_name: str | None,
+    urdf: Path | None,
+    package_dirs: tuple[Path, ...],
+    frame: str | None,
     axes: str,
-    joints: str,
-    params: str,
+    joints: str | None,
+    params: str | None,
+    true_urdf: Path | None,
+    perturb: float,
     trajectory: str,
     q0: str | None,
     bounds: str | None,
+    paper_stack: bool,
     duration: float,
     rate: float,
     noise: float,
@@ -188,44 +301,73 @@ def simulate(
     out: Path,
     no_plots: bool,
 ) -> None:
-    """Simulate identification of any URDF arm against a true URDF."""
-    nominal = Robot.from_urdf(urdf)
-    true_robot = Robot.from_urdf(true_urdf)
-    task = Task.create(nominal, frame, axes, joints)
-    parameters = ParameterSet(nominal, params.split(","))
-    start = parse_floats(q0, "--q0")
-    if start is None:
-        start = choose_start(nominal, parameters, task, seed=seed)
-    task = Task.create(nominal, frame, axes, joints, q_locked=task.configuration(start))
-    settings = ControllerSettings()
+    """Simulate identification of any URDF arm (catalogue name or file).
+
+    Only the identifiable combinations are estimated; the others stay at nominal. Writes run.npz,
+    summary.json, identifiability.json, validation.json, calibrated.urdf (and true.urdf when the
+    truth is drawn with --perturb) into --out.
+    """
+    from .arms import ARM_SETTINGS, arm_experiment, load_robot, validate_setup
+
+    nominal = load_robot(robot_name, urdf, package_dirs)
+    true_robot = None if true_urdf is None else Robot.from_urdf(true_urdf, package_dirs)
+    settings = ARM_SETTINGS
+    if paper_stack:
+        from dataclasses import replace
+
+        settings = replace(settings, absolute_points=False)
+    setup = arm_experiment(
+        nominal,
+        frame=frame,
+        axes=axes,
+        joints=joints,
+        params=None if params is None else params.split(","),
+        true_robot=true_robot,
+        perturb=perturb,
+        seed=seed,
+        duration=duration,
+        rate=rate,
+        noise_std=noise,
+        settings=settings,
+        q0=parse_floats(q0, "--q0"),
+        trajectory=PaperCircle() if trajectory == "paper" else None,
+    )
+    if trajectory == "paper" and setup.task.dim != 2:
+        raise InvalidArgument("--trajectory", "the paper's circle needs two task axes")
     if bounds is not None:
         lo_hi = parse_floats(bounds.replace(":", ","), "--bounds")
         if lo_hi is None or lo_hi.size != 2:
             raise InvalidArgument("--bounds", f"expected LO:HI, got {bounds!r}")
-        p = len(parameters)
-        settings = ControllerSettings(bounds=(np.full(p, lo_hi[0]), np.full(p, lo_hi[1])))
-    if trajectory == "paper":
-        if task.dim != 2:
-            raise InvalidArgument("--trajectory", "the paper's circle needs two task axes")
-        desired = PaperCircle()
-    else:
-        from .regressor import KinematicRegressor
-
-        desired = JointExcitation(KinematicRegressor(nominal, parameters, task), start, seed=seed)
-    experiment = Experiment(
-        nominal,
-        true_robot,
-        parameters,
-        task,
-        desired,
-        settings,
-        q0=start,
-        duration=duration,
-        rate=rate,
-        noise_std=noise,
-        seed=seed,
+        p = len(setup.parameters)
+        setup.experiment.settings = replace_settings(
+            settings, (np.full(p, lo_hi[0]), np.full(p, lo_hi[1]))
+        )
+    print_identifiability(setup.report)
+    result = run_and_write(setup.experiment, out, plots=not no_plots)
+    (out / "identifiability.json").write_text(json.dumps(setup.report.to_dict(), indent=2))
+    setup.write_calibrated_urdf(result.phi_final, out / "calibrated.urdf")
+    written = ["calibrated.urdf"]
+    if true_urdf is None:
+        setup.write_true_urdf(out / "true.urdf")
+        written.append("true.urdf")
+    report = validate_setup(setup, result.phi_final, seed=seed)
+    (out / "validation.json").write_text(json.dumps(report.to_dict(), indent=2))
+    console.print(
+        f"sigma_min(Jhat) along the run: min {np.nanmin(result.sigma_min):.3g}, "
+        f"final {result.sigma_min[-1]:.3g}"
     )
-    run_and_write(experiment, out, plots=not no_plots)
+    for line in report.lines():
+        console.print(line)
+    console.print(
+        f"wrote {out}/" + ", ".join(written + ["identifiability.json", "validation.json"])
+    )
+
+
+def replace_settings(settings: ControllerSettings, bounds: tuple[Any, Any]) -> ControllerSettings:
+    """``settings`` with other projection bounds."""
+    from dataclasses import replace
+
+    return replace(settings, bounds=bounds)
 
 
 __all__ = ["DEFAULT_BOUND_HALF_WIDTH", "PAPER_SETTINGS", "main"]
