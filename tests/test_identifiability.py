@@ -113,3 +113,17 @@ def test_report_is_reproducible_and_serialisable(panda) -> None:
     assert one.base_parameters == two.base_parameters
     summary = one.to_dict()
     assert summary["rank"] == one.rank and len(summary["combinations"]) == one.rank
+
+
+def test_orientation_only_task_identifies_nothing() -> None:
+    robot = load_robot("ur5")
+    parameters = ParameterSet(robot, chain_parameter_names(robot, "tool0"))
+    task = Task.create(robot, "tool0", "rx,ry,rz", robot.one_dof_joint_names[:3])
+    with pytest.raises(NotIdentifiable, match="rx,ry,rz"):
+        analyse(robot, parameters, task)
+
+
+def test_only_measured_axes_count(panda) -> None:
+    parameters = ParameterSet(panda, ["panda_joint1.x", "panda_joint1.y", "panda_joint1.z"])
+    task = Task.create(panda, "panda_hand", "x,y", ["panda_joint1", "panda_joint2"])
+    assert analyse(panda, parameters, task).rank == 2  # z of the base is not measured

@@ -233,15 +233,17 @@ def identifiability(
     seed: int,
     as_json: bool,
 ) -> None:
-    """Which selected parameters the task's position measurements can identify."""
-    from .arms import default_frame, default_joints, load_robot
+    """Which selected parameters the task's position measurements can identify.
+
+    Default: every origin translation on the chain to the frame, every chain joint moving.
+    """
+    from .arms import chain_joints, default_frame, load_robot
     from .identifiability import analyse, chain_parameter_names
-    from .task import parse_axes
 
     robot = load_robot(robot_name, urdf, package_dirs)
     frame = default_frame(robot) if frame is None else frame
     names = chain_parameter_names(robot, frame) if params is None else params.split(",")
-    joint_names = default_joints(robot, frame, parse_axes(axes)) if joints is None else joints
+    joint_names = chain_joints(robot, frame) if joints is None else joints
     task = Task.create(robot, frame, axes, joint_names, square=False)
     report = analyse(robot, ParameterSet(robot, names), task, samples=samples, seed=seed)
     if as_json:

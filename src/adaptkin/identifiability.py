@@ -8,8 +8,8 @@ of the stacked regressor
 
 .. math::
 
-    A = \begin{bmatrix} Y(q_1) \\ \vdots \\ Y(q_K) \end{bmatrix} \in \mathbb{R}^{3K \times p}
-    \quad\text{(position rows only)},
+    A = \begin{bmatrix} Y(q_1) \\ \vdots \\ Y(q_K) \end{bmatrix} \in \mathbb{R}^{m_p K \times p}
+    \quad\text{(the task's position rows only)},
 
 evaluated at ``K`` seeded random configurations. ``rank(A)`` is the number of identifiable
 combinations. Orientation rows of ``Y`` are zero (rotations do not depend on translations), so
@@ -187,13 +187,16 @@ def _rank(singular_values: np.ndarray) -> int:
 def stacked_regressor(
     robot: Robot, parameters: ParameterSet, task: Task, samples: int = 200, seed: int = 0
 ) -> np.ndarray:
-    """Absolute-position regressor ``A`` (3 samples, p) stacked over random configurations."""
-    position_task = Task.create(
-        robot, task.frame, "x,y,z", task.joints, task.q_locked, square=False
-    )
-    regressor = KinematicRegressor(robot, parameters, position_task)
+    """Absolute-position regressor ``A`` (m_p samples, p) stacked over random configurations.
+
+    ``m_p`` is the number of the task's position axes (the rows the sensor measures).
+    """
+    regressor = KinematicRegressor(robot, parameters, task)
+    rows = task.position_rows
     configurations = random_configurations(robot, task, samples, seed)
-    return np.vstack([regressor.evaluate(q).Y for q in configurations])
+    return np.vstack([regressor.evaluate(q).Y[rows] for q in configurations]).reshape(
+        -1, len(parameters)
+    )
 
 
 def analyse(
@@ -205,8 +208,8 @@ def analyse(
 ) -> IdentifiabilityReport:
     """Identifiability of the selection for a task, from absolute positions.
 
-    The three position rows are stacked whatever the task's axes (the sensor measures the
-    frame's position; orientation rows carry no information on translations).
+    The task's position rows are stacked (what the sensor measures; orientation rows carry no
+    information on translations). A task without position axes identifies nothing.
 
     Args:
         robot: Nominal robot.
@@ -227,7 +230,8 @@ def analyse(
     p = len(names)
     singular_values = np.linalg.svd(A, compute_uv=False)
     rank = _rank(singular_values)
-    differences = A.reshape(samples, 3, p)[1:] - A.reshape(samples, 3, p)[:1]
+    rows = A.shape[0] // samples
+    differences = A.reshape(samples, rows, p)[1:] - A.reshape(samples, rows, p)[:1]
     rank_differences = _rank(np.linalg.svd(differences.reshape(-1, p), compute_uv=False))
     column_norms = np.linalg.norm(A, axis=0)
     scale = max(float(column_norms.max()), 1e-300)
@@ -235,7 +239,7 @@ def analyse(
     if rank == 0:
         raise NotIdentifiable(
             f"no selected parameter can be identified from the position of {task.frame!r} "
-            f"with joints {','.join(task.joints)} moving",
+            f"on axes {','.join(task.axes)} with joints {','.join(task.joints)} moving",
             names,
             hint="select parameters of joint origins between the active joints and the frame, "
             "or move more joints",

@@ -6,6 +6,7 @@ At each, the task frame's world position from a model is compared with the true 
 
 .. math::  \epsilon_k = \| p_{model}(q_k) - p_{true}(q_k) \| ,
 
+on the task's position axes (the ones the sensor measures; the others are not identified),
 and the report gives ``sqrt(mean eps_k^2)`` (RMS) and ``max eps_k``, in [mm], for the nominal and
 the calibrated model, and the error of each identified combination ``beta_hat - beta_true`` [m].
 """
@@ -66,24 +67,31 @@ class ValidationReport:
         """Human-readable summary lines."""
         return [
             f"held-out configurations: {self.samples}",
-            f"position error nominal:    RMS {self.rms_nominal_mm:.4f} mm, "
-            f"max {self.max_nominal_mm:.4f} mm",
-            f"position error calibrated: RMS {self.rms_calibrated_mm:.4f} mm, "
-            f"max {self.max_calibrated_mm:.4f} mm",
+            f"position error nominal:    RMS {self.rms_nominal_mm:.4g} mm, "
+            f"max {self.max_nominal_mm:.4g} mm",
+            f"position error calibrated: RMS {self.rms_calibrated_mm:.4g} mm, "
+            f"max {self.max_calibrated_mm:.4g} mm",
             "max |identified combination error|: "
             f"{np.nanmax(np.abs(self.parameter_error)) if self.parameter_error.size else 0:.3e} m",
         ]
 
 
 def position_errors(
-    model_robot: Robot, true_robot: Robot, frame: str, configurations: np.ndarray
+    model_robot: Robot,
+    true_robot: Robot,
+    frame: str,
+    configurations: np.ndarray,
+    axes: Sequence[int] = (0, 1, 2),
 ) -> np.ndarray:
-    """``|p_model(q_k) - p_true(q_k)|`` (K,) [m] of ``frame`` at each configuration."""
+    """``|p_model(q_k) - p_true(q_k)|`` (K,) [m] of ``frame`` on world ``axes`` (0-2)."""
     model_id, true_id = model_robot.frame_id(frame), true_robot.frame_id(frame)
+    rows = list(axes)
     return np.array(
         [
             np.linalg.norm(
-                model_robot.frame_position(q, model_id) - true_robot.frame_position(q, true_id)
+                (model_robot.frame_position(q, model_id) - true_robot.frame_position(q, true_id))[
+                    rows
+                ]
             )
             for q in configurations
         ]
@@ -115,8 +123,11 @@ def validate(
         seed: Seed (offset by :data:`HELD_OUT_SEED`).
     """
     configurations = random_configurations(nominal, task, samples, seed + HELD_OUT_SEED)
-    nominal_errors = position_errors(nominal, true_robot, task.frame, configurations) * 1e3
-    calibrated_errors = position_errors(calibrated, true_robot, task.frame, configurations) * 1e3
+    rows = [r for r in task.rows if r < 3]
+    nominal_errors = position_errors(nominal, true_robot, task.frame, configurations, rows) * 1e3
+    calibrated_errors = (
+        position_errors(calibrated, true_robot, task.frame, configurations, rows) * 1e3
+    )
     beta_hat = np.asarray(beta_hat, dtype=float)
     error = (
         np.full(beta_hat.shape, np.nan)
