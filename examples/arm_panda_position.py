@@ -1,6 +1,7 @@
 """Franka Panda, 3-D position of panda_hand with joints 1, 2 and 4.
 
-Run: `python examples/arm_panda_position.py` (writes examples_out/arm_panda_position/calibrated.urdf and true.urdf).
+Run: `python examples/arm_panda_position.py`
+Writes examples_out/arm_panda_position/true.urdf and calibrated.urdf.
 """
 
 from pathlib import Path

@@ -1,6 +1,7 @@
 """SO-ARM101, 3-D position of the gripper frame with the first three joints.
 
-Run: `python examples/arm_so101_position.py` (writes examples_out/arm_so101_position/calibrated.urdf and true.urdf).
+Run: `python examples/arm_so101_position.py`
+Writes examples_out/arm_so101_position/true.urdf and calibrated.urdf.
 """
 
 from pathlib import Path

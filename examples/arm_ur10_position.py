@@ -1,6 +1,7 @@
 """UR10, 3-D position of tool0 with the first three joints (wrist locked).
 
-Run: `python examples/arm_ur10_position.py` (writes examples_out/arm_ur10_position/calibrated.urdf and true.urdf).
+Run: `python examples/arm_ur10_position.py`
+Writes examples_out/arm_ur10_position/true.urdf and calibrated.urdf.
 """
 
 from pathlib import Path

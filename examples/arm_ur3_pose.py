@@ -1,6 +1,7 @@
 """UR3, full 6-D pose task of tool0 with all six joints.
 
-Run: `python examples/arm_ur3_pose.py` (writes examples_out/arm_ur3_pose/calibrated.urdf and true.urdf).
+Run: `python examples/arm_ur3_pose.py`
+Writes examples_out/arm_ur3_pose/true.urdf and calibrated.urdf.
 """
 
 from pathlib import Path

@@ -1,6 +1,7 @@
 """UFactory xArm7, 3-D position of link_eef with joints 1, 2 and 4.
 
-Run: `python examples/arm_xarm7_position.py` (writes examples_out/arm_xarm7_position/calibrated.urdf and true.urdf).
+Run: `python examples/arm_xarm7_position.py`
+Writes examples_out/arm_xarm7_position/true.urdf and calibrated.urdf.
 """
 
 from pathlib import Path

@@ -1,6 +1,7 @@
 """Double pendulum, 1-D height of link2 with joint 1 (link2 sits on joint 2's axis).
 
-Run: `python examples/double_pendulum_height.py` (writes examples_out/double_pendulum_height/calibrated.urdf and true.urdf).
+Run: `python examples/double_pendulum_height.py`
+Writes examples_out/double_pendulum_height/true.urdf and calibrated.urdf.
 """
 
 from pathlib import Path
