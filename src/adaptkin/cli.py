@@ -28,7 +28,7 @@ from .run_result import RunResult
 from .simulation import Experiment
 from .starts import choose_start
 from .task import Task
-from .trajectories import JointExcitation, PaperCircle
+from .trajectories import JointExcitation, PaperCircle, Trajectory
 
 console = Console()
 
@@ -60,8 +60,7 @@ def summary_table(result: RunResult) -> Table:
     """True, initial and final estimate, and error, per parameter; final tracking error."""
     table = Table(title="Identification summary")
     for column in ("parameter", "true [m]", "initial [m]", "final [m]", "error [m]"):
-        justify = "right" if column != "parameter" else "left"
-        table.add_column(escape(column), justify=justify)
+        table.add_column(escape(column), justify="left" if column == "parameter" else "right")
     final = result.phi_final
     for k, name in enumerate(result.param_names):
         table.add_row(
@@ -204,6 +203,7 @@ def simulate(
             raise InvalidArgument("--bounds", f"expected LO:HI, got {bounds!r}")
         p = len(parameters)
         settings = ControllerSettings(bounds=(np.full(p, lo_hi[0]), np.full(p, lo_hi[1])))
+    desired: Trajectory
     if trajectory == "paper":
         if task.dim != 2:
             raise InvalidArgument("--trajectory", "the paper's circle needs two task axes")

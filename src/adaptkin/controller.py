@@ -71,7 +71,7 @@ class ControllerSettings:
     window: float = 0.01
     record_interval: float = 0.01
     min_excitation: float = 1e-3
-    bounds: tuple[Sequence[float], Sequence[float]] | None = None
+    bounds: tuple[Sequence[float] | np.ndarray, Sequence[float] | np.ndarray] | None = None
     singular_threshold: float = 1e-3
     max_damping: float = 1e-2
     max_joint_velocity: float | Sequence[float] | None = None
@@ -173,6 +173,7 @@ class AdaptiveController:
         phi0 = self.parameters.nominal
         initial = phi0 if self.phi_initial is None else self.phi_initial
         self.phi_initial = self.parameters.check(initial, "phi_initial").copy()
+        self._phi_initial: np.ndarray = self.phi_initial
         s = self.settings
         self.control_gain = _vector(s.control_gain, m, "control_gain")
         self.adaptation_gain = _vector(s.adaptation_gain, p, "adaptation_gain")
@@ -199,7 +200,7 @@ class AdaptiveController:
     def reset(self) -> None:
         """Forget all data: estimate back to ``phi_initial``, empty stack."""
         m, p = self.task.dim, len(self.parameters)
-        self.phi_hat = self.phi_initial.copy()
+        self.phi_hat = self._phi_initial.copy()
         self.stack = HistoryStack(self.settings.stack_size, p, m, self.settings.min_excitation)
         self._window: deque[_Sample] = deque()
         self._last_t: float | None = None
@@ -209,6 +210,11 @@ class AdaptiveController:
         self.last_sigma_min = np.nan
         self.last_clipped = False
         self.kinematics: Kinematics | None = None
+
+    @property
+    def initial_estimate(self) -> np.ndarray:
+        """The estimate ``phihat(0)`` (p,) [m] that :meth:`reset` returns to (a copy)."""
+        return self._phi_initial.copy()
 
     # ----------------------------------------------------------------- helpers
     def configuration(self, q: object) -> np.ndarray:

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, fields
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -85,13 +86,13 @@ class RunResult:
 
     def at(self, time: float) -> int:
         """Index of the first sample at or after ``time`` [s]."""
-        return int(min(np.searchsorted(self.t, time - 1e-12), len(self.t) - 1))
+        return min(int(np.searchsorted(self.t, time - 1e-12)), len(self.t) - 1)
 
     def save(self, path: str | Path) -> Path:
         """Write ``run.npz`` (compressed)."""
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        arrays = {}
+        arrays: dict[str, Any] = {}
         for f in fields(self):
             value = getattr(self, f.name)
             arrays[f.name] = (
@@ -99,7 +100,7 @@ class RunResult:
                 if f.name in ("param_names", "axes", "joints", "frame")
                 else value
             )
-        np.savez_compressed(path, **arrays)
+        np.savez_compressed(path, **arrays)  # type: ignore[arg-type]
         return path
 
     @classmethod
@@ -109,7 +110,7 @@ class RunResult:
             missing = [k for k in REQUIRED_KEYS if k not in data]
             if missing:
                 raise InvalidArgument("path", f"{path} lacks run.npz keys {missing}")
-            kwargs = {}
+            kwargs: dict[str, Any] = {}
             for f in fields(cls):
                 if f.name not in data:
                     continue

@@ -136,7 +136,7 @@ class Experiment:
         return RunResult(
             e=rec["x_desired"] - rec["x"],
             phi_true=self.phi_true,
-            phi_initial=controller.phi_initial.copy(),
+            phi_initial=controller.initial_estimate,
             param_names=self.parameters.names,
             axes=list(task.axes),
             joints=list(task.joints),

@@ -236,7 +236,7 @@ def _joint_edit(
     if len(tags) != len(joint.findall(".//origin")):
         return None
     if joint.find("origin") is None:
-        indent = re.match(r"\s*", masked[start.end() :]).group()
+        indent = re.match(r"\s*", masked[start.end() :]).group()  # type: ignore[union-attr]
         return start.end(), start.end(), f'{indent}<origin xyz="{xyz}" rpy="0 0 0"/>'
     if len(tags) != 1:
         return None
