@@ -88,7 +88,7 @@ class ControllerSettings:
 
 
 def _vector(
-    value: float | Sequence[float], size: int, name: str, positive: bool = True
+    value: float | Sequence[float] | np.ndarray, size: int, name: str, positive: bool = True
 ) -> np.ndarray:
     array = np.asarray(value, dtype=float)
     if array.ndim == 0:
