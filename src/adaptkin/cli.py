@@ -19,15 +19,19 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-from .controller import DEFAULT_BOUND_HALF_WIDTH, ControllerSettings
+from .controller import ControllerSettings
 from .exceptions import AdaptkinError, InvalidArgument
 from .parameters import ParameterSet
-from .presets import PAPER_SETTINGS, paper_experiment
+from .presets import paper_experiment
 from .robot import Robot
 from .run_result import RunResult
 from .simulation import Experiment
 from .task import Task
+<<<<<<< HEAD
 from .trajectories import PaperCircle
+=======
+from .trajectories import JointExcitation, PaperCircle, Trajectory
+>>>>>>> main
 
 console = Console()
 
@@ -59,8 +63,7 @@ def summary_table(result: RunResult) -> Table:
     """True, initial and final estimate, and error, per parameter; final tracking error."""
     table = Table(title="Identification summary")
     for column in ("parameter", "true [m]", "initial [m]", "final [m]", "error [m]"):
-        justify = "right" if column != "parameter" else "left"
-        table.add_column(escape(column), justify=justify)
+        table.add_column(escape(column), justify="left" if column == "parameter" else "right")
     final = result.phi_final
     for k, name in enumerate(result.param_names):
         table.add_row(
@@ -340,6 +343,7 @@ def simulate(
         lo_hi = parse_floats(bounds.replace(":", ","), "--bounds")
         if lo_hi is None or lo_hi.size != 2:
             raise InvalidArgument("--bounds", f"expected LO:HI, got {bounds!r}")
+<<<<<<< HEAD
         p = len(setup.parameters)
         setup.experiment.settings = replace_settings(
             settings, (np.full(p, lo_hi[0]), np.full(p, lo_hi[1]))
@@ -357,6 +361,31 @@ def simulate(
     console.print(
         f"sigma_min(Jhat) along the run: min {np.nanmin(result.sigma_min):.3g}, "
         f"final {result.sigma_min[-1]:.3g}"
+=======
+        p = len(parameters)
+        settings = ControllerSettings(bounds=(np.full(p, lo_hi[0]), np.full(p, lo_hi[1])))
+    desired: Trajectory
+    if trajectory == "paper":
+        if task.dim != 2:
+            raise InvalidArgument("--trajectory", "the paper's circle needs two task axes")
+        desired = PaperCircle()
+    else:
+        from .regressor import KinematicRegressor
+
+        desired = JointExcitation(KinematicRegressor(nominal, parameters, task), start, seed=seed)
+    experiment = Experiment(
+        nominal,
+        true_robot,
+        parameters,
+        task,
+        desired,
+        settings,
+        q0=start,
+        duration=duration,
+        rate=rate,
+        noise_std=noise,
+        seed=seed,
+>>>>>>> main
     )
     for line in report.lines():
         console.print(line)
@@ -372,4 +401,4 @@ def replace_settings(settings: ControllerSettings, bounds: tuple[Any, Any]) -> C
     return replace(settings, bounds=bounds)
 
 
-__all__ = ["DEFAULT_BOUND_HALF_WIDTH", "PAPER_SETTINGS", "main"]
+__all__ = ["main"]

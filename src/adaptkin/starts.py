@@ -17,9 +17,11 @@ def active_limits(robot: Robot, task: Task) -> tuple[np.ndarray, np.ndarray]:
     double pendulum declares ``[0, 0]``) is treated as unbounded.
     """
     model = robot.model
-    idx = list(task.q_indices)
-    lower = np.maximum(np.asarray(model.lowerPositionLimit)[idx], -np.pi)
-    upper = np.minimum(np.asarray(model.upperPositionLimit)[idx], np.pi)
+    lower, upper = np.full(task.n_joints, -np.pi), np.full(task.n_joints, np.pi)
+    for k, (index, size) in enumerate(zip(task.q_indices, task.q_sizes, strict=True)):
+        if size == 1:  # continuous joints (size 2) keep +-pi
+            lower[k] = max(model.lowerPositionLimit[index], -np.pi)
+            upper[k] = min(model.upperPositionLimit[index], np.pi)
     empty = upper <= lower
     lower[empty], upper[empty] = -np.pi, np.pi
     return lower, upper
