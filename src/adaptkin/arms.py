@@ -247,7 +247,8 @@ def export_urdf(
     if nominal.urdf_path is None:
         raise InvalidArgument("nominal", "was not loaded from a URDF file; nothing to patch")
     model = parameters.apply(nominal, phi).model
-    return write_calibrated_urdf(nominal.urdf_path, destination, parameters.origins(model))
+    origins = {joint: tuple(xyz.tolist()) for joint, xyz in parameters.origins(model).items()}
+    return write_calibrated_urdf(nominal.urdf_path, destination, origins)
 
 
 def arm_experiment(
@@ -263,7 +264,7 @@ def arm_experiment(
     rate: float = 1000.0,
     noise_std: float = 0.0,
     settings: ControllerSettings = ARM_SETTINGS,
-    q0: Sequence[float] | None = None,
+    q0: Sequence[float] | np.ndarray | None = None,
     trajectory: Trajectory | None = None,
     samples: int = 200,
 ) -> ArmSetup:

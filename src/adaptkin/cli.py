@@ -27,11 +27,7 @@ from .robot import Robot
 from .run_result import RunResult
 from .simulation import Experiment
 from .task import Task
-<<<<<<< HEAD
 from .trajectories import PaperCircle
-=======
-from .trajectories import JointExcitation, PaperCircle, Trajectory
->>>>>>> main
 
 console = Console()
 
@@ -343,7 +339,6 @@ def simulate(
         lo_hi = parse_floats(bounds.replace(":", ","), "--bounds")
         if lo_hi is None or lo_hi.size != 2:
             raise InvalidArgument("--bounds", f"expected LO:HI, got {bounds!r}")
-<<<<<<< HEAD
         p = len(setup.parameters)
         setup.experiment.settings = replace_settings(
             settings, (np.full(p, lo_hi[0]), np.full(p, lo_hi[1]))
@@ -361,31 +356,6 @@ def simulate(
     console.print(
         f"sigma_min(Jhat) along the run: min {np.nanmin(result.sigma_min):.3g}, "
         f"final {result.sigma_min[-1]:.3g}"
-=======
-        p = len(parameters)
-        settings = ControllerSettings(bounds=(np.full(p, lo_hi[0]), np.full(p, lo_hi[1])))
-    desired: Trajectory
-    if trajectory == "paper":
-        if task.dim != 2:
-            raise InvalidArgument("--trajectory", "the paper's circle needs two task axes")
-        desired = PaperCircle()
-    else:
-        from .regressor import KinematicRegressor
-
-        desired = JointExcitation(KinematicRegressor(nominal, parameters, task), start, seed=seed)
-    experiment = Experiment(
-        nominal,
-        true_robot,
-        parameters,
-        task,
-        desired,
-        settings,
-        q0=start,
-        duration=duration,
-        rate=rate,
-        noise_std=noise,
-        seed=seed,
->>>>>>> main
     )
     for line in report.lines():
         console.print(line)
