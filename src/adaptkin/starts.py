@@ -11,13 +11,19 @@ from .task import Task
 
 
 def active_limits(robot: Robot, task: Task) -> tuple[np.ndarray, np.ndarray]:
-    """Position limits (n,) of the active joints, with unbounded ones clipped to +-pi [rad]."""
+    """Position limits (n,) of the active joints, with unbounded ones clipped to +-pi [rad].
+
+    A joint whose URDF gives no usable range (``upper <= lower``, e.g. example-robot-data's
+    double pendulum declares ``[0, 0]``) is treated as unbounded.
+    """
     model = robot.model
     lower, upper = np.full(task.n_joints, -np.pi), np.full(task.n_joints, np.pi)
     for k, (index, size) in enumerate(zip(task.q_indices, task.q_sizes, strict=True)):
         if size == 1:  # continuous joints (size 2) keep +-pi
             lower[k] = max(model.lowerPositionLimit[index], -np.pi)
             upper[k] = min(model.upperPositionLimit[index], np.pi)
+    empty = upper <= lower
+    lower[empty], upper[empty] = -np.pi, np.pi
     return lower, upper
 
 
