@@ -39,37 +39,18 @@ import numpy as np
 import pinocchio as pin
 
 from . import controller as controller_module
-from .catalogue import get_robot
-from .controller import AdaptiveController, ControllerSettings
-from .exceptions import InvalidArgument, NotIdentifiable
-from .parameters import ParameterSet
+from .controller import AdaptiveController
+from .exceptions import InvalidArgument
 from .presets import paper_experiment
-from .regressor import KinematicRegressor
-from .robot import Robot
 from .simulation import Experiment
-from .starts import active_limits, choose_start
-from .task import Task
-from .trajectories import JointExcitation
 
-#: Benchmark cases: name -> (robot, frame, axes, active joints). ``paper_2link`` is the preset.
-CASES: dict[str, tuple[str, str, str, tuple[str, ...]]] = {
-    "paper_2link": ("planar_2link", "ee_link", "x,y", ("joint1", "joint2")),
-    "ur5_pos3": (
-        "ur5",
-        "tool0",
-        "x,y,z",
-        ("shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint"),
-    ),
-    "panda_pos3": (
-        "panda",
-        "panda_hand",
-        "x,y,z",
-        ("panda_joint2", "panda_joint4", "panda_joint6"),
-    ),
+#: Benchmark cases: name -> (robot, frame, axes, active joints). ``paper_2link`` is the preset;
+#: the arms are built by :func:`adaptkin.arms.arm_experiment` (its defaults otherwise).
+CASES: dict[str, tuple[str, str, str, str | None]] = {
+    "paper_2link": ("planar_2link", "ee_link", "x,y", "joint1,joint2"),
+    "ur5_pose6": ("ur5", "tool0", "x,y,z,rx,ry,rz", None),
+    "panda_pos3": ("panda", "panda_hand", "x,y,z", "panda_joint2,panda_joint4,panda_joint6"),
 }
-
-#: Half-width [m] of the seeded error of the nominal model around the true parameters.
-NOMINAL_ERROR = 0.01
 
 
 @dataclass(frozen=True)
@@ -81,93 +62,40 @@ class BenchCase:
     experiment: Experiment
 
 
-def catalogue_robot(name: str) -> Robot:
-    """A robot of the example-robot-data catalogue."""
-    entry = get_robot(name)
-    return Robot.from_urdf(entry.urdf_path, entry.package_dirs)
-
-
-def identifiable_parameters(
-    robot: Robot, task: Task, samples: int = 200, seed: int = 0, tol: float = 1e-8
-) -> ParameterSet:
-    """The translation parameters that position differences of ``task`` can identify.
-
-    Takes every parameter that moves the task frame, stacks ``Y(q_i) - Y(q_j)`` over seeded random
-    active-joint configurations within the limits, and keeps the columns chosen by QR with column
-    pivoting up to the numerical rank (``|R_kk| > tol |R_00|``): a basis of the identifiable
-    directions, each a named parameter.
-    """
-    import scipy.linalg
-
-    everything = ParameterSet(robot, ["*"])
-    try:
-        KinematicRegressor(robot, everything, task)
-        candidates = everything
-    except NotIdentifiable as error:
-        keep = [n for n in everything.names if n not in error.parameters]
-        candidates = ParameterSet(robot, keep)
-    regressor = KinematicRegressor(robot, candidates, task)
-    lower, upper = active_limits(robot, task)
-    rng = np.random.default_rng(seed)
-    Ys = [
-        regressor.evaluate(task.configuration(rng.uniform(lower, upper))).Y
-        for _ in range(samples + 1)
-    ]
-    stacked = np.vstack([b - a for a, b in zip(Ys[:-1], Ys[1:], strict=True)])
-    _, R, pivots = scipy.linalg.qr(stacked, mode="economic", pivoting=True)
-    diagonal = np.abs(np.diag(R))
-    rank = int(np.sum(diagonal > tol * diagonal[0]))
-    chosen = sorted(int(k) for k in pivots[:rank])  # keep model order
-    return ParameterSet(robot, [candidates.names[k] for k in chosen])
-
-
 def build_case(
     name: str, duration: float = 20.0, rate: float = 1000.0, noise_std: float = 0.0, seed: int = 0
 ) -> BenchCase:
     """Build one of :data:`CASES` as an experiment.
 
-    The catalogue cases: the true arm is the catalogue URDF; the nominal model has the
-    identifiable parameters off by a seeded uniform error of +-:data:`NOMINAL_ERROR` m; the start
-    maximises the nominal Jacobian's smallest singular value; the desired trajectory is a joint
-    multi-sine mapped through the nominal model (:class:`JointExcitation`); default settings.
+    ``paper_2link`` is :func:`adaptkin.presets.paper_experiment`. The arms are
+    :func:`adaptkin.arms.arm_experiment` with its defaults: every joint-origin translation on the
+    chain selected, the base parameters estimated, a true arm perturbed by 5 mm per parameter
+    (seeded), a reachable joint excitation, :data:`adaptkin.arms.ARM_SETTINGS`.
     """
     if name not in CASES:
         raise InvalidArgument("case", f"unknown case {name!r}; valid: {', '.join(CASES)}")
     if name == "paper_2link":
         experiment = paper_experiment(duration=duration, rate=rate, noise_std=noise_std, seed=seed)
         return BenchCase(name, "paper Sec. V: planar 2-link, x,y, 2 lengths", experiment)
+    from .arms import arm_experiment, load_robot
+
     robot_name, frame, axes, joints = CASES[name]
-    true_robot = catalogue_robot(robot_name)
-    task = Task.create(true_robot, frame, axes, joints)
-    truth = identifiable_parameters(true_robot, task, seed=seed)
-    rng = np.random.default_rng(seed)
-    offset = rng.uniform(-NOMINAL_ERROR, NOMINAL_ERROR, size=len(truth))
-    nominal = truth.apply(true_robot, truth.nominal + offset)
-    parameters = ParameterSet(nominal, truth.names)
-    start = choose_start(nominal, parameters, task, seed=seed)
-    task = Task.create(nominal, frame, axes, joints, q_locked=task.configuration(start))
-    lower, upper = active_limits(nominal, task)
-    trajectory = JointExcitation(
-        KinematicRegressor(nominal, parameters, task), start, seed=seed, lower=lower, upper=upper
-    )
-    experiment = Experiment(
-        nominal,
-        true_robot,
-        parameters,
-        task,
-        trajectory,
-        ControllerSettings(),
-        q0=start,
+    setup = arm_experiment(
+        load_robot(robot_name),
+        frame=frame,
+        axes=axes,
+        joints=joints,
+        seed=seed,
         duration=duration,
         rate=rate,
         noise_std=noise_std,
-        seed=seed,
     )
+    task = setup.task
     description = (
-        f"{robot_name}: {frame}, {axes}, {len(joints)} joints, "
-        f"{len(parameters)} identifiable params"
+        f"{robot_name}: {frame}, {','.join(task.axes)}, {task.n_joints} joints, "
+        f"{len(setup.parameters)} base params of {len(setup.selection)}"
     )
-    return BenchCase(name, description, experiment)
+    return BenchCase(name, description, setup.experiment)
 
 
 # ------------------------------------------------------------------------------------ timing
@@ -186,24 +114,23 @@ def _with_controller(experiment: Experiment, make: Callable[[], AdaptiveControll
     return twin
 
 
-def time_steps(
-    experiment: Experiment, warmup: float
-) -> tuple[np.ndarray, list[tuple[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray]]]:
+def time_steps(experiment: Experiment, warmup: float) -> tuple[np.ndarray, list[tuple[Any, ...]]]:
     """Run ``experiment`` timing each ``controller.step``; return times [ns] after ``warmup`` [s]
-    and the step inputs ``(t, q, x, x_desired, xd_dot)`` of the whole run (for replays)."""
+    and the step arguments ``(t, q, x, x_desired, xd_dot, ...)`` of the whole run (copies, for
+    replays)."""
     times: list[int] = []
-    inputs: list[tuple[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
+    inputs: list[tuple[Any, ...]] = []
     clock = time.perf_counter_ns
 
     def make() -> AdaptiveController:
         controller = experiment.controller()
         step = controller.step
 
-        def timed(t: float, q: Any, x: Any, xd: Any, xd_dot: Any) -> np.ndarray:
+        def timed(t: float, *args: Any) -> np.ndarray:
             start = clock()
-            tau = step(t, q, x, xd, xd_dot)
+            tau = step(t, *args)
             times.append(clock() - start)
-            inputs.append((t, np.array(q), np.array(x), np.array(xd), np.array(xd_dot)))
+            inputs.append((t, *(None if a is None else np.array(a) for a in args)))
             return tau
 
         controller.step = timed  # type: ignore[method-assign]
@@ -259,7 +186,7 @@ def floor_ns(experiment: Experiment, configurations: list[np.ndarray]) -> np.nda
 
 def replay_parts(
     experiment: Experiment,
-    inputs: list[tuple[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray]],
+    inputs: list[tuple[Any, ...]],
     warmup: float,
 ) -> dict[str, float]:
     """Replay recorded step inputs through a fresh controller with its pieces timed.
@@ -279,12 +206,12 @@ def replay_parts(
         _patched(controller_module, "update_law_step", _timer(sinks["update"])),
     ):
         stack = None
-        for t, q, x, xd, xd_dot in inputs:
+        for args in inputs:
             if controller.stack is not stack:  # reset() makes a new stack
                 stack = controller.stack
                 stack.consider = _timer(sinks["offer"])(stack.consider)  # type: ignore[method-assign]
             start = clock()
-            controller.step(t, q, x, xd, xd_dot)
+            controller.step(*args)
             step_times.append(clock() - start)
     skip = int(round(warmup * experiment.rate))
     out = {}
@@ -369,7 +296,7 @@ def bench_case(name: str, quick: bool = False, memory: bool = True) -> dict[str,
     times, inputs = time_steps(experiment, warmup)
     median, p99 = _stats_us(times)
     skip = int(round(warmup * experiment.rate))
-    floor = _stats_us(floor_ns(experiment, [q for _, q, *_ in inputs[skip:]]))[0]
+    floor = _stats_us(floor_ns(experiment, [args[1] for args in inputs[skip:]]))[0]
     parts = replay_parts(experiment, inputs, warmup)
     sim_duration = 2.0 if quick else 20.0
     sim_case = build_case(name, duration=sim_duration)

@@ -374,7 +374,7 @@ def replace_settings(settings: ControllerSettings, bounds: tuple[Any, Any]) -> C
 @main.command()
 @click.option("--json", "json_path", type=click.Path(path_type=Path), help="write the figures here")
 @click.option("--quick", is_flag=True, help="short runs (seconds, for smoke tests)")
-@click.option("--cases", help="comma-separated subset of: paper_2link, ur5_pos3, panda_pos3")
+@click.option("--cases", help="comma-separated subset of: paper_2link, ur5_pose6, panda_pos3")
 @click.option("--no-memory", is_flag=True, help="skip the peak-memory subprocess")
 @library_errors
 def bench(json_path: Path | None, quick: bool, cases: str | None, no_memory: bool) -> None:

@@ -11,20 +11,46 @@ every point whose ``||W_i||_F`` is at least ``min_excitation``; when full, try t
 each slot and keep the swap that most increases ``lambda_min(S)``, only if it increases it. So
 ``lambda_min(S)`` never decreases.
 
-Scoring is pruned without changing the choice: with ``v`` the unit eigenvector of ``S`` for
-``lambda_min``, the Rayleigh quotient bounds every candidate,
+Scoring is pruned without changing the choice (up to rounding of the eigenvalues). With ``v``
+the unit eigenvector of ``S`` for ``lambda_min`` (kept from the last refresh), the Rayleigh
+quotient bounds every candidate,
 
-.. math::  \lambda_{min}(S - W_j^T W_j + W^T W) \le \lambda_{min}(S) + |W v|^2 - |W_j v|^2 ,
+.. math::  \lambda_{min}(S - W_j^T W_j + W^T W) \le \lambda_{min}(S) + |W v|^2 - |W_j v|^2
+    =: \beta_j ,
 
-so only the slots with ``|W_j v|^2 < |W v|^2`` can gain and only their eigenvalues are computed
-(``|W_j v|^2`` is kept from the last refresh).
+so slots with ``beta_j <= lambda_min(S)`` cannot gain. The others are taken in decreasing order
+of ``beta_j`` until the best score so far reaches the next bound; a Cholesky factorisation of
+``S_j - best I`` (about 1 us) tells whether slot ``j`` beats the best so far, and only then is
+its smallest eigenvalue computed (LAPACK ``dsyevr`` for the smallest eigenpair only).
 """
 
 from __future__ import annotations
 
 import numpy as np
+from scipy.linalg.lapack import dpotrf, dsyevr
 
 from .exceptions import InvalidArgument
+
+
+def smallest_eigenvalue(A: np.ndarray) -> float:
+    """Smallest eigenvalue of the symmetric matrix ``A`` (LAPACK ``dsyevr``, that one only)."""
+    w, _, _, _, info = dsyevr(A, compute_v=0, range="I", il=1, iu=1)
+    if info != 0:  # pragma: no cover - LAPACK failure: fall back to the full solver
+        return float(np.linalg.eigvalsh(A)[0])
+    return float(w[0])
+
+
+def _smallest_eigenpair(A: np.ndarray) -> tuple[float, np.ndarray]:
+    w, z, _, _, info = dsyevr(A, compute_v=1, range="I", il=1, iu=1)
+    if info != 0:  # pragma: no cover
+        values, vectors = np.linalg.eigh(A)
+        return float(values[0]), vectors[:, 0]
+    return float(w[0]), z[:, 0]
+
+
+def _exceeds(A: np.ndarray, level: float, eye: np.ndarray) -> bool:
+    """Whether ``lambda_min(A) > level``: ``A - level I`` has a Cholesky factor."""
+    return dpotrf(A - level * eye, 1, 0)[1] == 0
 
 
 class HistoryStack:
@@ -57,6 +83,7 @@ class HistoryStack:
         self.lambda_min = 0.0
         self._v = np.zeros(n_params)  # unit eigenvector of S for lambda_min
         self._wv2 = np.zeros(capacity)  # |W_j v|^2 of each slot
+        self._eye = np.eye(n_params)
         self._min_excitation2 = self.min_excitation**2
 
     def __len__(self) -> int:
@@ -78,9 +105,7 @@ class HistoryStack:
         """Recompute S, b and lambda_min from the stored points (no drift from updates)."""
         self.S = self._gram[: self.count].sum(axis=0)
         self.b = self._moment[: self.count].sum(axis=0)
-        values, vectors = np.linalg.eigh(self.S)
-        self.lambda_min = float(values[0])
-        self._v = vectors[:, 0]
+        self.lambda_min, self._v = _smallest_eigenpair(self.S)
         Wv = self.W @ self._v  # (N, m)
         self._wv2 = np.einsum("ij,ij->i", Wv, Wv)
 
@@ -101,16 +126,26 @@ class HistoryStack:
             self._refresh()
             return True
         Wv = W @ self._v
-        slots = np.flatnonzero(self._wv2 < Wv @ Wv)  # the only swaps that can gain
-        if slots.size == 0:
+        bounds = (Wv @ Wv) - self._wv2  # beta_j - lambda_min
+        order = np.argsort(-bounds)
+        threshold = self.lambda_min * (1.0 + 1e-12)
+        gain_needed = threshold - self.lambda_min
+        if bounds[order[0]] <= gain_needed:
             return False
-        gram = W.T @ W
-        candidates = (self.S + gram) - self._gram[slots]
-        scores = np.linalg.eigvalsh(candidates)[:, 0]
-        best = int(np.argmax(scores))
-        if scores[best] <= self.lambda_min * (1.0 + 1e-12):
+        base = self.S + W.T @ W
+        best, best_score = -1, threshold
+        for slot in order:
+            if bounds[slot] <= best_score - self.lambda_min:
+                break  # no later slot can beat best_score
+            candidate = base - self._gram[slot]
+            if not _exceeds(candidate, best_score, self._eye):
+                continue
+            score = smallest_eigenvalue(candidate)
+            if score > best_score:
+                best, best_score = int(slot), score
+        if best < 0:
             return False
-        self._store(int(slots[best]), W, X, t)
+        self._store(best, W, X, t)
         self._refresh()
         return True
 
