@@ -5,8 +5,9 @@ r"""Benchmarks of the control loop: step cost, its parts, simulation throughput,
 * ``step_us_median`` / ``step_us_p99``: wall time of :meth:`AdaptiveController.step` [us]
   (history-stack update included), timed with ``time.perf_counter_ns`` around each call inside a
   normal :meth:`Experiment.run`, after a warm-up;
-* the step's parts [us, medians], timed on a replay of the same measurements with the controller's
-  pieces wrapped: ``pinocchio_us`` (the floor), ``regressor_us`` (``evaluate`` without the floor),
+* the step's parts [us, means per step, so that they add up], timed on a replay of the same
+  measurements with the controller's pieces wrapped: ``pinocchio_us`` (the floor calls),
+  ``regressor_us`` (``evaluate`` without them),
   ``solve_us`` (damped inverse of law (6)), ``update_us`` (implicit step of law (11)),
   ``stack_us`` (window bookkeeping and the stack offer, averaged over all steps) and ``other_us``
   (the rest of ``step``: validation, Jacobian assembly, Python overhead);
@@ -133,7 +134,7 @@ def time_steps(experiment: Experiment, warmup: float) -> tuple[np.ndarray, list[
             inputs.append((t, *(None if a is None else np.array(a) for a in args)))
             return tau
 
-        controller.step = timed  # type: ignore[method-assign]
+        controller.step = timed  # type: ignore[method-assign,assignment]
         return controller
 
     _with_controller(experiment, make).run()
@@ -191,9 +192,10 @@ def replay_parts(
 ) -> dict[str, float]:
     """Replay recorded step inputs through a fresh controller with its pieces timed.
 
-    Returns medians [us] of: ``evaluate_us`` (regressor extractor, Pinocchio included),
-    ``solve_us``, ``update_us``, and ``stack_us`` (window + stack offer, mean per step) with
-    ``stack_offer_us_median`` / ``_p99`` over the offers, and the wrapped step ``replay_step_us``.
+    Returns means per step [us] (so that they add up) of: ``evaluate_us`` (regressor extractor,
+    Pinocchio included), ``solve_us``, ``update_us``, ``stack_us`` (window + stack offers) and
+    the wrapped step ``replay_step_us``; and ``stack_offer_us_median`` / ``_p99`` over the
+    offers.
     """
     controller = experiment.controller()
     sinks: dict[str, list[int]] = {k: [] for k in ("evaluate", "solve", "update", "stack", "offer")}
@@ -214,14 +216,13 @@ def replay_parts(
             controller.step(*args)
             step_times.append(clock() - start)
     skip = int(round(warmup * experiment.rate))
+    steps = max(1, len(step_times) - skip)
     out = {}
-    for key in ("evaluate", "solve", "update"):
-        out[f"{key}_us"] = _stats_us(sinks[key][skip:])[0]
-    stack_all = np.asarray(sinks["stack"][skip:], dtype=float) / 1e3
-    out["stack_us"] = float(stack_all.mean()) if stack_all.size else float("nan")
+    for key in ("evaluate", "solve", "update", "stack"):  # per-step means [us]
+        out[f"{key}_us"] = float(np.sum(sinks[key][skip:]) / steps / 1e3)
     offers = sinks["offer"][int(len(sinks["offer"]) * skip / max(1, len(inputs))) :]
     out["stack_offer_us_median"], out["stack_offer_us_p99"] = _stats_us(offers)
-    out["replay_step_us"] = _stats_us(step_times[skip:])[0]
+    out["replay_step_us"] = float(np.mean(step_times[skip:]) / 1e3)
     return out
 
 
@@ -296,7 +297,9 @@ def bench_case(name: str, quick: bool = False, memory: bool = True) -> dict[str,
     times, inputs = time_steps(experiment, warmup)
     median, p99 = _stats_us(times)
     skip = int(round(warmup * experiment.rate))
-    floor = _stats_us(floor_ns(experiment, [args[1] for args in inputs[skip:]]))[0]
+    floor_samples = floor_ns(experiment, [args[1] for args in inputs[skip:]])
+    floor = _stats_us(floor_samples)[0]
+    floor_mean = float(floor_samples.mean() / 1e3)
     parts = replay_parts(experiment, inputs, warmup)
     sim_duration = 2.0 if quick else 20.0
     sim_case = build_case(name, duration=sim_duration)
@@ -312,11 +315,12 @@ def bench_case(name: str, quick: bool = False, memory: bool = True) -> dict[str,
         "step_us_p99": p99,
         "floor_us": floor,
         "step_over_floor": median / floor,
-        "pinocchio_us": floor,
-        "regressor_us": parts["evaluate_us"] - floor,
+        "pinocchio_us": floor_mean,
+        "regressor_us": parts["evaluate_us"] - floor_mean,
         "solve_us": parts["solve_us"],
         "update_us": parts["update_us"],
         "stack_us": parts["stack_us"],
+        "replay_step_us": parts["replay_step_us"],
         "other_us": parts["replay_step_us"]
         - parts["evaluate_us"]
         - parts["solve_us"]
@@ -362,6 +366,8 @@ def bench_table(rows: list[dict[str, Any]]) -> Any:
         ("step p99", "step_us_p99", "{:.1f}"),
         ("Pinocchio floor", "floor_us", "{:.2f}"),
         ("step / floor [x]", "step_over_floor", "{:.1f}"),
+        ("mean step, parts timed", "replay_step_us", "{:.1f}"),
+        ("  part: Pinocchio", "pinocchio_us", "{:.1f}"),
         ("  part: regressor assembly", "regressor_us", "{:.1f}"),
         ("  part: solve (law 6)", "solve_us", "{:.1f}"),
         ("  part: update (law 11)", "update_us", "{:.1f}"),
