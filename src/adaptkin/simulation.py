@@ -84,11 +84,17 @@ class Experiment:
             self.nominal, self.parameters, self.task, self.settings, self.phi_initial
         )
 
-    def run(self, progress: Callable[[float], None] | None = None) -> RunResult:
+    def run(
+        self,
+        progress: Callable[[float], None] | None = None,
+        callback: Callable[[float, np.ndarray, np.ndarray], None] | None = None,
+    ) -> RunResult:
         """Simulate and return the record.
 
         Args:
             progress: Called with the fraction done (0..1) about a hundred times.
+            callback: Called every control step with ``(t [s], q (nq,), phi_hat (p,))`` after the
+                controller's step (e.g. :class:`adaptkin.viewer.LiveView`, which decimates).
         """
         controller = self.controller()
         task, model = self.task, self.true_robot.model
@@ -127,6 +133,8 @@ class Experiment:
             rec["phi_hat"][k] = controller.phi_hat
             rec["lambda_min"][k] = controller.stack.lambda_min
             rec["sigma_min"][k] = controller.last_sigma_min
+            if callback is not None:
+                callback(t, q, rec["phi_hat"][k])
             v[v_idx] = tau
             q = pin.integrate(model, q, v * dt)
             if progress is not None and k % every == 0:

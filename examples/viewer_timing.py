@@ -1,0 +1,87 @@
+"""Time the static-HTML export of a 20 s, 1 kHz run: the paper's 2-link arm and the Panda.
+
+Run: ``python examples/viewer_timing.py [--duration 20] [--rate 1000] [--out /tmp/adaptkin_timing]``.
+Prints, per case, the simulation time, the HTML write time [s] and the file size [MB]; the
+numbers in docs/viewer.md come from this script.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.metadata
+import time
+from pathlib import Path
+
+import numpy as np
+
+from adaptkin.parameters import ParameterSet
+from adaptkin.presets import paper_experiment
+from adaptkin.regressor import KinematicRegressor
+from adaptkin.robot import Robot
+from adaptkin.simulation import Experiment
+from adaptkin.starts import choose_start
+from adaptkin.task import Task
+from adaptkin.trajectories import JointExcitation
+from adaptkin.viewer import write_html
+
+PANDA_PARAMS = ("panda_joint3.*", "panda_joint4.*")
+PANDA_JOINTS = "panda_joint1,panda_joint2,panda_joint4"
+
+
+def panda_experiment(duration: float, rate: float, seed: int = 0) -> Experiment:
+    """Panda, hand frame, x/y/z with joints 1, 2, 4; true arm: origins of joints 3, 4 moved."""
+    robots = Path(
+        str(
+            importlib.metadata.distribution("example-robot-data").locate_file(
+                "cmeel.prefix/share/example-robot-data/robots"
+            )
+        )
+    )
+    share = robots.parents[1]
+    nominal = Robot.from_urdf(robots / "panda_description/urdf/panda.urdf", [share])
+    parameters = ParameterSet(nominal, PANDA_PARAMS)
+    rng = np.random.default_rng(seed)
+    true_robot = parameters.apply(
+        nominal, parameters.nominal + rng.uniform(-0.03, 0.03, len(parameters))
+    )
+    task = Task.create(nominal, "panda_hand", "x,y,z", PANDA_JOINTS)
+    start = choose_start(nominal, parameters, task, seed=seed)
+    task = Task.create(
+        nominal, "panda_hand", "x,y,z", PANDA_JOINTS, q_locked=task.configuration(start)
+    )
+    desired = JointExcitation(KinematicRegressor(nominal, parameters, task), start, seed=seed)
+    return Experiment(
+        nominal, true_robot, parameters, task, desired, q0=start, duration=duration, rate=rate
+    )
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--duration", type=float, default=20.0, help="[s]")
+    parser.add_argument("--rate", type=float, default=1000.0, help="[Hz]")
+    parser.add_argument("--out", type=Path, default=Path("/tmp/adaptkin_timing"))
+    args = parser.parse_args()
+    cases = {
+        "paper": paper_experiment(duration=args.duration, rate=args.rate),
+        "panda": panda_experiment(args.duration, args.rate),
+    }
+    print(f"{'case':<6} {'steps':>7} {'simulate [s]':>13} {'write_html [s]':>15} {'size [MB]':>10}")
+    for name, experiment in cases.items():
+        start = time.perf_counter()
+        result = experiment.run()
+        simulated = time.perf_counter() - start
+        start = time.perf_counter()
+        path = write_html(
+            result,
+            experiment.nominal,
+            experiment.true_robot,
+            experiment.parameters,
+            args.out / f"{name}.html",
+        )
+        written = time.perf_counter() - start
+        size = path.stat().st_size / 1e6
+        print(f"{name:<6} {len(result.t):>7} {simulated:>13.2f} {written:>15.2f} {size:>10.2f}")
+
+
+if __name__ == "__main__":
+    main()
