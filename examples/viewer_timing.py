@@ -1,6 +1,6 @@
 """Time the static-HTML export of a 20 s, 1 kHz run: the paper's 2-link arm and the Panda.
 
-Run: ``python examples/viewer_timing.py [--duration 20] [--rate 1000] [--out /tmp/adaptkin_timing]``.
+Run: ``python examples/viewer_timing.py [--duration 20] [--rate 1000] [--out DIR]``.
 Prints, per case, the simulation time, the HTML write time [s] and the file size [MB]; the
 numbers in docs/viewer.md come from this script.
 """

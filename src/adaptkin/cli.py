@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import functools
 import json
+import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -91,20 +92,50 @@ def summary_dict(result: RunResult) -> dict[str, Any]:
     }
 
 
-def run_and_write(experiment: Experiment, out: Path, plots: bool = True) -> RunResult:
-    """Run with a progress bar, write run.npz, figures and summary.json, print the table."""
+def run_and_write(
+    experiment: Experiment,
+    out: Path,
+    plots: bool = True,
+    view: bool = False,
+    html: Path | None = None,
+    svg: bool = False,
+) -> RunResult:
+    """Run with a progress bar, write run.npz, figures and summary.json, print the table.
+
+    ``view`` shows the run live in Meshcat, ``html`` writes the recorded scene, ``svg`` adds SVG
+    figures (both need the ``viewer`` extra for the scene).
+    """
     from rich.progress import Progress
 
+    live = None
+    if view:
+        from .viewer import LiveView
+
+        live = LiveView(experiment)
+        console.print(f"Meshcat viewer: {live.url()}")
     with Progress(console=console, transient=True) as progress:
         bar = progress.add_task("simulating", total=1.0)
-        result = experiment.run(progress=lambda f: progress.update(bar, completed=f))
+        result = experiment.run(progress=lambda f: progress.update(bar, completed=f), callback=live)
     out.mkdir(parents=True, exist_ok=True)
     result.save(out / "run.npz")
     (out / "summary.json").write_text(json.dumps(summary_dict(result), indent=2))
     if plots:
         from .plots import plot_run
 
-        plot_run(result, out)
+        plot_run(result, out, formats=("png", "svg") if svg else ("png",))
+    if html is not None:
+        from .viewer import write_html
+
+        write_html(result, experiment.nominal, experiment.true_robot, experiment.parameters, html)
+        console.print(f"wrote {html}")
+    if live is not None:
+        live.finish(result)
+        if sys.stdin.isatty():
+            click.prompt(
+                f"Run recorded in the viewer ({live.url()}, Animations menu); press Enter to quit",
+                default="",
+                show_default=False,
+            )
     console.print(summary_table(result))
     console.print(f"wrote {out}/run.npz, summary.json" + (" and figures" if plots else ""))
     return result
@@ -125,6 +156,13 @@ common = [
     click.option("--seed", type=int, default=0, show_default=True),
     click.option("--out", type=click.Path(path_type=Path), required=True, help="output folder"),
     click.option("--no-plots", is_flag=True, help="skip the PNG figures"),
+    click.option("--svg", is_flag=True, help="also write the figures as SVG"),
+    click.option("--view", is_flag=True, help="show the run live in Meshcat (viewer extra)"),
+    click.option(
+        "--html",
+        type=click.Path(path_type=Path),
+        help="write the run as a self-contained Meshcat HTML animation (viewer extra)",
+    ),
 ]
 
 
@@ -137,10 +175,20 @@ def with_common(command: Callable[..., Any]) -> Callable[..., Any]:
 @main.command()
 @with_common
 @library_errors
-def paper(duration: float, rate: float, noise: float, seed: int, out: Path, no_plots: bool) -> None:
+def paper(
+    duration: float,
+    rate: float,
+    noise: float,
+    seed: int,
+    out: Path,
+    no_plots: bool,
+    svg: bool,
+    view: bool,
+    html: Path | None,
+) -> None:
     """Run the paper's 2-link experiment (Sec. V)."""
     experiment = paper_experiment(duration=duration, rate=rate, noise_std=noise, seed=seed)
-    run_and_write(experiment, out, plots=not no_plots)
+    run_and_write(experiment, out, plots=not no_plots, view=view, html=html, svg=svg)
 
 
 @main.command()
@@ -168,6 +216,13 @@ def paper(duration: float, rate: float, noise: float, seed: int, out: Path, no_p
     help="desired trajectory",
 )
 @click.option("--q0", help="initial active-joint positions [rad], comma-separated")
+@click.option(
+    "--package-dir",
+    "package_dirs",
+    multiple=True,
+    type=click.Path(path_type=Path),
+    help="folder resolving package:// mesh URIs (viewer; repeatable)",
+)
 @click.option("--bounds", help="LO:HI [m] for every parameter (default: nominal +- 0.2 m)")
 @with_common
 @library_errors
@@ -180,6 +235,7 @@ def simulate(
     params: str,
     trajectory: str,
     q0: str | None,
+    package_dirs: tuple[Path, ...],
     bounds: str | None,
     duration: float,
     rate: float,
@@ -187,10 +243,13 @@ def simulate(
     seed: int,
     out: Path,
     no_plots: bool,
+    svg: bool,
+    view: bool,
+    html: Path | None,
 ) -> None:
     """Simulate identification of any URDF arm against a true URDF."""
-    nominal = Robot.from_urdf(urdf)
-    true_robot = Robot.from_urdf(true_urdf)
+    nominal = Robot.from_urdf(urdf, package_dirs)
+    true_robot = Robot.from_urdf(true_urdf, package_dirs)
     task = Task.create(nominal, frame, axes, joints)
     parameters = ParameterSet(nominal, params.split(","))
     start = parse_floats(q0, "--q0")
@@ -225,7 +284,7 @@ def simulate(
         noise_std=noise,
         seed=seed,
     )
-    run_and_write(experiment, out, plots=not no_plots)
+    run_and_write(experiment, out, plots=not no_plots, view=view, html=html, svg=svg)
 
 
 __all__ = ["DEFAULT_BOUND_HALF_WIDTH", "PAPER_SETTINGS", "main"]

@@ -16,7 +16,11 @@ from pathlib import Path
 
 import numpy as np
 
+from .exceptions import InvalidArgument
 from .run_result import RunResult
+
+#: File formats :func:`plot_run` writes (matplotlib back-end names).
+FORMATS = ("png", "svg", "pdf")
 
 FIGURES = (
     "tracking_error",
@@ -38,7 +42,7 @@ def _pyplot():  # type: ignore[no-untyped-def]
 
 def _figure(result: RunResult, name: str):  # type: ignore[no-untyped-def]
     plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(7.0, 4.0), dpi=110)
+    fig, ax = plt.subplots(figsize=(7.0, 4.0), dpi=120)
     t = result.t
     if name == "tracking_error":
         for k, axis in enumerate(result.axes or [str(i) for i in range(result.e.shape[1])]):
@@ -63,21 +67,25 @@ def _figure(result: RunResult, name: str):  # type: ignore[no-untyped-def]
                     linewidth=1,
                     label=f"{pname} true",
                 )
-        ax.set_ylabel("parameter [m]")
+        ax.set_ylabel("origin component $\\hat\\phi$ [m]")
         ax.set_title("Parameter estimates")
     elif name == "parameter_errors":
         error = np.abs(result.phi_error)
         for k, pname in enumerate(result.param_names):
-            ax.semilogy(t, np.maximum(error[:, k], 1e-12), label=pname)
-        ax.set_ylabel("|estimate − true| [m]")
+            ax.semilogy(t, np.where(error[:, k] > 0, error[:, k], np.nan), label=pname)
+        ax.set_ylabel("$|\\hat\\phi - \\phi|$ [m]")
         ax.set_title("Parameter estimation errors")
     elif name == "stack_excitation":
-        ax.semilogy(t, np.maximum(result.lambda_min, 1e-16), label="λ_min(Σ WᵢᵀWᵢ)")
-        ax.set_ylabel("λ_min of the stack's information matrix")
+        # an empty or rank-deficient stack has lambda_min = 0: left out of the log plot
+        lam = np.where(result.lambda_min > 0, result.lambda_min, np.nan)
+        ax.semilogy(t, lam, label="$\\lambda_{min}(\\sum_i W_i^T W_i)$")
+        ax.set_ylabel("$\\lambda_{min}$ of the stack [-] ($W_i$ in m/m)")
         ax.set_title("History-stack excitation")
     else:
-        raise ValueError(f"unknown figure {name!r}; valid: {', '.join(FIGURES)}")
-    ax.set_xlabel("time t [s]")
+        raise InvalidArgument("figures", f"unknown figure {name!r}; valid: {', '.join(FIGURES)}")
+    ax.set_xlabel("time $t$ [s]")
+    ax.xaxis.label.set_size(11)
+    ax.yaxis.label.set_size(11)
     ax.grid(True, alpha=0.3)
     if len(ax.get_legend_handles_labels()[0]) <= 12:
         ax.legend(loc="best", fontsize=8)
@@ -96,12 +104,23 @@ def plot_run(
     Args:
         result: A finished run.
         out_dir: Output folder (created).
-        formats: File formats, e.g. ``("png", "svg")``.
+        formats: File formats among :data:`FORMATS`, e.g. ``("png", "svg")``.
         figures: Which figures (names in :data:`FIGURES`).
 
     Returns:
         The written files.
+
+    Raises:
+        InvalidArgument: An unknown format or figure name.
     """
+    for fmt in formats:
+        if fmt not in FORMATS:
+            raise InvalidArgument("formats", f"unknown format {fmt!r}; valid: {', '.join(FORMATS)}")
+    for name in figures:
+        if name not in FIGURES:
+            raise InvalidArgument(
+                "figures", f"unknown figure {name!r}; valid: {', '.join(FIGURES)}"
+            )
     plt = _pyplot()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

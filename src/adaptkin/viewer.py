@@ -136,10 +136,9 @@ def _mesh_parts(robot: Robot, ghost: bool, color: int, opacity: float) -> list[_
     g = meshcat.geometry
     if robot.urdf_path is None:
         return []
+    package_dirs = [str(d) for d in robot.package_dirs] or _default_package_dirs()
     try:
-        urdf_model, collision, visual = pin.buildModelsFromUrdf(
-            str(robot.urdf_path), [str(d) for d in robot.package_dirs]
-        )
+        urdf_model, collision, visual = pin.buildModelsFromUrdf(str(robot.urdf_path), package_dirs)
     except (RuntimeError, ValueError):
         return []
     geometry_model = collision if ghost and collision.ngeoms else visual
@@ -173,6 +172,20 @@ def _mesh_parts(robot: Robot, ghost: bool, color: int, opacity: float) -> list[_
             material = None
         parts.append(_Part(f"{k:02d}_{go.name}", fid, offset, geometry, material, scale))
     return parts
+
+
+def _default_package_dirs() -> list[str]:
+    """example-robot-data's ``share`` folder (resolves ``package://example-robot-data/...``)."""
+    import importlib.metadata
+
+    try:
+        robots = importlib.metadata.distribution("example-robot-data").locate_file(
+            "cmeel.prefix/share/example-robot-data/robots"
+        )
+    except importlib.metadata.PackageNotFoundError:
+        return []
+    share = Path(str(robots)).parents[1]
+    return [str(share)] if share.is_dir() else []
 
 
 def _skeleton_segments(robot: Robot, frame: int) -> list[tuple[str, int, int, str]]:
