@@ -108,6 +108,10 @@ def run_and_write(
     from rich.progress import Progress
 
     live = None
+    if html is not None:  # fail before simulating, not after
+        from .viewer import require_meshcat
+
+        require_meshcat()
     if view:
         from .viewer import LiveView
 
