@@ -348,7 +348,7 @@ class ComparisonScene:
         self.true_arm.add_to(root["true"])
         self.ghost.add_to(root["estimate"])
         for name, color in (("desired", DESIRED_COLOR), ("measured", MEASURED_COLOR)):
-            root["markers"][name].set_object(g.Sphere(0.012), g.MeshLambertMaterial(color=color))
+            root["markers"][name].set_object(g.Sphere(0.025), g.MeshLambertMaterial(color=color))
 
     def set_paths(self, vis: Any, desired: np.ndarray, measured: np.ndarray) -> None:
         """Draw the desired and measured end-effector paths, (K, 3) world points [m]."""

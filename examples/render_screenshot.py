@@ -1,0 +1,45 @@
+"""Render the paper's scene (true arm, orange ghost, paths) to docs/images/paper_scene.png.
+
+Run: ``python examples/render_screenshot.py [--out docs/images/paper_scene.png] [--time 0.05]``.
+Simulates 5 s of the paper's case at 1 kHz, writes the static HTML (paused at ``--time`` [s], when
+the estimated link lengths are still visibly wrong) and screenshots it in headless Chromium
+(Debian: ``apt-get install chromium-headless-shell``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+from pathlib import Path
+
+from adaptkin.presets import paper_experiment
+from adaptkin.viewer import screenshot, write_html
+
+DEFAULT_OUT = Path(__file__).resolve().parents[1] / "docs" / "images" / "paper_scene.png"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
+    parser.add_argument("--time", type=float, default=0.05, help="pose shown [s]")
+    parser.add_argument("--duration", type=float, default=5.0, help="[s]")
+    args = parser.parse_args()
+    experiment = paper_experiment(duration=args.duration)
+    result = experiment.run()
+    with tempfile.TemporaryDirectory() as folder:
+        html = write_html(
+            result,
+            experiment.nominal,
+            experiment.true_robot,
+            experiment.parameters,
+            Path(folder) / "paper_scene.html",
+            play=False,
+            still_time=args.time,
+        )
+        screenshot(html, args.out, wait_ms=5000)
+    k = result.at(args.time)
+    print(f"wrote {args.out}: t = {result.t[k]:.3f} s, phi_hat = {result.phi_hat[k].round(3)} m")
+
+
+if __name__ == "__main__":
+    main()
