@@ -185,3 +185,30 @@ def test_panda_scene_uses_meshes_and_collision_ghost():
         frame = nominal.model.frames[part.frame].name
         expected = true_robot.frame_pose(q, frame).homogeneous
         np.testing.assert_allclose(poses[f"estimate/{part.name}"], expected, atol=1e-12)
+
+
+def test_live_view_decimates_to_its_rate(paper_run):
+    pytest.importorskip("meshcat")
+    import meshcat
+
+    from adaptkin.viewer import LiveView, _RecordingWindow
+
+    class CountingWindow(_RecordingWindow):
+        def __init__(self):
+            super().__init__()
+            self.moves = 0
+
+        def send(self, command):
+            if type(command).__name__ == "SetTransform" and "measured" in command.path.lower():
+                self.moves += 1
+            super().send(command)
+
+    experiment, result = paper_run
+    window = CountingWindow()
+    live = LiveView(experiment, meshcat.Visualizer(window=window), rate=10.0, speed=None)
+    window.moves = 0
+    rerun = experiment.run(callback=live)
+    # one measured-marker move per 0.1 s of simulated time over 2 s: t = 0, 0.1, ..., 2.0
+    assert window.moves == 21
+    np.testing.assert_allclose(rerun.phi_hat, result.phi_hat)  # the view does not change the run
+    assert len(live.measured) == 21
