@@ -109,7 +109,7 @@ def _mesh_geometry(g: Any, path: str, ghost: bool) -> tuple[Any, bool]:
         return g.DaeMeshGeometry.from_file(path), False
     import trimesh
 
-    mesh = trimesh.load(path, force="mesh")
+    mesh: Any = trimesh.load(path, force="mesh")
     return g.TriangularMeshGeometry(np.asarray(mesh.vertices), np.asarray(mesh.faces)), True
 
 
