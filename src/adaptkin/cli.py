@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import functools
 import json
+import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -89,20 +90,54 @@ def summary_dict(result: RunResult) -> dict[str, Any]:
     }
 
 
-def run_and_write(experiment: Experiment, out: Path, plots: bool = True) -> RunResult:
-    """Run with a progress bar, write run.npz, figures and summary.json, print the table."""
+def run_and_write(
+    experiment: Experiment,
+    out: Path,
+    plots: bool = True,
+    view: bool = False,
+    html: Path | None = None,
+    svg: bool = False,
+) -> RunResult:
+    """Run with a progress bar, write run.npz, figures and summary.json, print the table.
+
+    ``view`` shows the run live in Meshcat, ``html`` writes the recorded scene, ``svg`` adds SVG
+    figures (both need the ``viewer`` extra for the scene).
+    """
     from rich.progress import Progress
 
+    live = None
+    if html is not None:  # fail before simulating, not after
+        from .viewer import require_meshcat
+
+        require_meshcat()
+    if view:
+        from .viewer import LiveView
+
+        live = LiveView(experiment)
+        console.print(f"Meshcat viewer: {live.url()}")
     with Progress(console=console, transient=True) as progress:
         bar = progress.add_task("simulating", total=1.0)
-        result = experiment.run(progress=lambda f: progress.update(bar, completed=f))
+        result = experiment.run(progress=lambda f: progress.update(bar, completed=f), callback=live)
     out.mkdir(parents=True, exist_ok=True)
     result.save(out / "run.npz")
     (out / "summary.json").write_text(json.dumps(summary_dict(result), indent=2))
     if plots:
         from .plots import plot_run
 
-        plot_run(result, out)
+        plot_run(result, out, formats=("png", "svg") if svg else ("png",))
+    if html is not None:
+        from .viewer import write_html
+
+        write_html(result, experiment.nominal, experiment.true_robot, experiment.parameters, html)
+        console.print(f"wrote {html}")
+    if live is not None:
+        live.finish(result)
+        if sys.stdin.isatty():
+            click.prompt(
+                f"Run recorded in the viewer ({live.url()}, Animations menu); press Enter to quit",
+                default="",
+                show_default=False,
+            )
     console.print(summary_table(result))
     console.print(f"wrote {out}/run.npz, summary.json" + (" and figures" if plots else ""))
     return result
@@ -123,6 +158,13 @@ common = [
     click.option("--seed", type=int, default=0, show_default=True),
     click.option("--out", type=click.Path(path_type=Path), required=True, help="output folder"),
     click.option("--no-plots", is_flag=True, help="skip the PNG figures"),
+    click.option("--svg", is_flag=True, help="also write the figures as SVG"),
+    click.option("--view", is_flag=True, help="show the run live in Meshcat (viewer extra)"),
+    click.option(
+        "--html",
+        type=click.Path(path_type=Path),
+        help="write the run as a self-contained Meshcat HTML animation (viewer extra)",
+    ),
 ]
 
 
@@ -135,10 +177,20 @@ def with_common(command: Callable[..., Any]) -> Callable[..., Any]:
 @main.command()
 @with_common
 @library_errors
-def paper(duration: float, rate: float, noise: float, seed: int, out: Path, no_plots: bool) -> None:
+def paper(
+    duration: float,
+    rate: float,
+    noise: float,
+    seed: int,
+    out: Path,
+    no_plots: bool,
+    svg: bool,
+    view: bool,
+    html: Path | None,
+) -> None:
     """Run the paper's 2-link experiment (Sec. V)."""
     experiment = paper_experiment(duration=duration, rate=rate, noise_std=noise, seed=seed)
-    run_and_write(experiment, out, plots=not no_plots)
+    run_and_write(experiment, out, plots=not no_plots, view=view, html=html, svg=svg)
 
 
 def robot_options(command: Callable[..., Any]) -> Callable[..., Any]:
@@ -301,6 +353,9 @@ def simulate(
     seed: int,
     out: Path,
     no_plots: bool,
+    svg: bool,
+    view: bool,
+    html: Path | None,
 ) -> None:
     """Simulate identification of any URDF arm (catalogue name or file).
 
@@ -344,7 +399,7 @@ def simulate(
             settings, (np.full(p, lo_hi[0]), np.full(p, lo_hi[1]))
         )
     print_identifiability(setup.report)
-    result = run_and_write(setup.experiment, out, plots=not no_plots)
+    result = run_and_write(setup.experiment, out, plots=not no_plots, view=view, html=html, svg=svg)
     (out / "identifiability.json").write_text(json.dumps(setup.report.to_dict(), indent=2))
     setup.write_calibrated_urdf(result.phi_final, out / "calibrated.urdf")
     written = ["calibrated.urdf"]
