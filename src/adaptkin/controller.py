@@ -24,17 +24,21 @@ guards the control law when the smallest singular value of ``Jhat`` falls below 
 
 from __future__ import annotations
 
+import json
 from collections import deque
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
+from pathlib import Path
 
 import numpy as np
 
 from .exceptions import InvalidArgument
 from .history_stack import HistoryStack
+from .logs import LogWriter
 from .parameters import ParameterSet
 from .regressor import KinematicRegressor, Kinematics
 from .robot import Robot
+from .robust import GateSettings, ResidualGate
 from .task import Task
 
 #: Half-width [m] of the default bounds around the initial estimate.
@@ -62,6 +66,10 @@ class ControllerSettings:
         max_damping: Damping ``lambda`` [same units as Jhat] reached when ``Jhat`` is singular.
         max_joint_velocity: Optional symmetric limit on ``tau`` [rad/s], scalar or (n,). Windows
             are built from measured positions only, so they stay exact while ``tau`` is clipped.
+        max_window_ratio: A window whose actual length exceeds ``max_window_ratio * window``
+            (after a gap in the samples or missing measurements) is not recorded.
+        outlier_ratio: If set, windows are screened by :class:`adaptkin.robust.ResidualGate`
+            with this ratio before being offered to the stack (robust rule); None: off.
     """
 
     control_gain: float | Sequence[float] = 1.5
@@ -75,6 +83,8 @@ class ControllerSettings:
     singular_threshold: float = 1e-3
     max_damping: float = 1e-2
     max_joint_velocity: float | Sequence[float] | None = None
+    max_window_ratio: float = 3.0
+    outlier_ratio: float | None = None
 
     def __post_init__(self) -> None:
         for name in ("learning_gain", "window", "record_interval", "singular_threshold"):
@@ -83,6 +93,8 @@ class ControllerSettings:
                 raise InvalidArgument(name, f"must be finite and >= 0, got {value}")
         if self.window <= 0:
             raise InvalidArgument("window", f"must be > 0 s, got {self.window}")
+        if not self.max_window_ratio >= 1:
+            raise InvalidArgument("max_window_ratio", f"must be >= 1, got {self.max_window_ratio}")
         if int(self.stack_size) < 1:
             raise InvalidArgument("stack_size", f"must be >= 1, got {self.stack_size}")
 
@@ -203,7 +215,16 @@ class AdaptiveController:
         self.stack = HistoryStack(self.settings.stack_size, p, m, self.settings.min_excitation)
         self._window: deque[_Sample] = deque()
         self._last_t: float | None = None
+        self._last_update_t: float | None = None
         self._last_record_t = -np.inf
+        self.gate = (
+            None
+            if self.settings.outlier_ratio is None
+            else ResidualGate(GateSettings(ratio=self.settings.outlier_ratio))
+        )
+        self.missing_count = 0
+        if not hasattr(self, "recorder"):
+            self.recorder: LogWriter | None = None
         self._last_error = np.zeros(m)
         self._last_W = np.zeros((m, p))
         self.last_sigma_min = np.nan
@@ -251,9 +272,16 @@ class AdaptiveController:
             return
         if t - self._last_record_t < self.settings.record_interval - 1e-12:
             return
+        if t - start.t > self.settings.max_window_ratio * window:
+            return  # a gap: the window is too long to be worth recording
         self._last_record_t = t
         end = self._window[-1]
-        self.stack.consider(end.Y - start.Y, end.x_net - start.x_net, t)
+        W, X = end.Y - start.Y, end.x_net - start.x_net
+        if self.gate is not None and not self.gate.accept(
+            float(np.linalg.norm(X - W @ self.phi_hat))
+        ):
+            return
+        self.stack.consider(W, X, t)
 
     # -------------------------------------------------------------------- step
     def step(
@@ -266,29 +294,56 @@ class AdaptiveController:
     ) -> np.ndarray:
         """Advance the estimator to time ``t`` and return the joint-velocity command.
 
+        Sample times may be irregular. A missing measurement (``x`` None or holding NaN) is
+        not an error: the sample is neither recorded in a window nor used to update the
+        estimate, and the command uses the estimated model's prediction
+        ``x_hat = Y(q) phihat + c(q)`` in place of ``x``. The next measured sample then steps the
+        learning term over the whole time since the last update, without a tracking term for
+        that interval. Every argument is validated before any state changes, so an
+        :class:`InvalidArgument` leaves the controller exactly as it was.
+
         Args:
             t: Time [s], strictly increasing between calls.
             q: Measured joint positions: active joints (n,) or full configuration (nq,) [rad, m].
-            x: Measured task-frame position (m,) [m] on the task axes.
+            x: Measured task-frame position (m,) [m] on the task axes, or None if missing.
             x_desired: Desired position (m,) [m].
             xd_dot: Desired velocity (m,) [m/s].
 
         Returns:
             ``tau`` (n,) [rad/s], the command of law (6), to hold until the next call.
+
+        Raises:
+            InvalidArgument: Non-finite or non-increasing ``t``, non-finite ``q``, infinite ``x``,
+                non-finite desired sample, or a wrong shape.
         """
-        t = float(t)
+        try:
+            t = float(t)  # type: ignore[arg-type]
+        except (TypeError, ValueError):
+            raise InvalidArgument("t", f"time must be a number, got {t!r}") from None
         if not np.isfinite(t):
             raise InvalidArgument("t", f"time must be finite, got {t}")
         if self._last_t is not None and t <= self._last_t:
             raise InvalidArgument("t", f"time must increase: {t} after {self._last_t}")
         q_full = self.configuration(q)
-        x = self._task_vector(x, "x")
+        measured = x is not None
+        if measured:
+            x = self._task_vector(x, "x")
+            if np.any(np.isinf(x)):
+                raise InvalidArgument("x", f"infinite measurement (use NaN for missing): {x}")
+            measured = bool(np.all(np.isfinite(x)))
         x_desired = self._task_vector(x_desired, "x_desired")
         xd_dot = self._task_vector(xd_dot, "xd_dot")
+        for name, value in (("x_desired", x_desired), ("xd_dot", xd_dot)):
+            if not np.all(np.isfinite(value)):
+                raise InvalidArgument(name, f"non-finite entries: {value}")
         kin = self.regressor.evaluate(q_full)
+        if self.recorder is not None:
+            self.recorder.append(t, self.task.active(q_full), x if measured else None)
+        if not measured:
+            return self._step_missing(t, kin, x_desired, xd_dot)
         self._record_window(t, kin, x)
-        if self._last_t is not None:
-            h = t - self._last_t
+        if self._last_update_t is not None:
+            h = t - self._last_update_t
             phi = update_law_step(
                 self.phi_hat,
                 h,
@@ -316,6 +371,36 @@ class AdaptiveController:
         self._last_error = e
         self._last_W = kin.W(tau)
         self._last_t = t
+        self._last_update_t = t
+        self.kinematics = kin
+        return tau
+
+    def _command(self, kin: Kinematics, e: np.ndarray, xd_dot: np.ndarray) -> np.ndarray:
+        J_hat = kin.jacobian(self.phi_hat - self.parameters.nominal)
+        tau, self.last_sigma_min = damped_solve(
+            J_hat,
+            xd_dot + self.control_gain * e,
+            self.settings.singular_threshold,
+            self.settings.max_damping,
+        )
+        self.last_clipped = False
+        if self.max_joint_velocity is not None:
+            clipped = np.clip(tau, -self.max_joint_velocity, self.max_joint_velocity)
+            self.last_clipped = bool(np.any(clipped != tau))
+            tau = clipped
+        return tau
+
+    def _step_missing(
+        self, t: float, kin: Kinematics, x_desired: np.ndarray, xd_dot: np.ndarray
+    ) -> np.ndarray:
+        """Command from the predicted position; no window, no update (see :meth:`step`)."""
+        x_hat = kin.Y @ self.phi_hat + kin.c
+        tau = self._command(kin, x_desired - x_hat, xd_dot)
+        m, p = self.task.dim, len(self.parameters)
+        self._last_error = np.zeros(m)
+        self._last_W = np.zeros((m, p))
+        self._last_t = t
+        self.missing_count += 1
         self.kinematics = kin
         return tau
 
@@ -327,3 +412,175 @@ class AdaptiveController:
         """``V = 1/2 e^T e + 1/2 phi_tilde^T Gamma^-1 phi_tilde``, eq. (16)."""
         phi_tilde = phi_true - self.phi_hat
         return float(0.5 * e @ e + 0.5 * phi_tilde @ (phi_tilde / self.adaptation_gain))
+
+    # ------------------------------------------------------------- recording
+    def record(self, path: str | Path, fsync: bool = False) -> LogWriter:
+        """Append every sample given to :meth:`step` to a CSV log (see :mod:`adaptkin.logs`).
+
+        Columns: ``t``, the active joints, the task axes; a missing measurement is written as
+        empty cells. The file is flushed after every row, so a crash of the calling process
+        loses at most the sample being written.
+
+        Args:
+            path: CSV file to create (overwritten).
+            fsync: Also force every row to disk (survives power loss; slower).
+        """
+        self.stop_recording()
+        self.recorder = LogWriter(path, self.task.joints, self.task.axes, fsync=fsync)
+        return self.recorder
+
+    def stop_recording(self) -> None:
+        """Close the log opened by :meth:`record`, if any."""
+        if self.recorder is not None:
+            self.recorder.close()
+            self.recorder = None
+
+    # ----------------------------------------------------------------- state
+    def state_dict(self) -> dict[str, np.ndarray]:
+        """Everything needed to resume exactly: estimate, stack, window buffer, last error and
+        regressor, times, gate, and the settings and names (for checking compatibility).
+
+        All values are numpy arrays (settings as a JSON string whose floats use ``repr``), so the
+        dict can be written with ``np.savez`` and restored bit for bit.
+        """
+        stack = self.stack
+        window = list(self._window)
+        m, p = self.task.dim, len(self.parameters)
+        state = {
+            "format": np.array("adaptkin.controller/1"),
+            "settings": np.array(_settings_json(self.settings)),
+            "param_names": np.array(self.parameters.names, dtype=str),
+            "axes": np.array(self.task.axes, dtype=str),
+            "joints": np.array(self.task.joints, dtype=str),
+            "frame": np.array(self.task.frame),
+            "phi_initial": self.phi_initial.copy(),
+            "lower": self.lower.copy(),
+            "upper": self.upper.copy(),
+            "phi_hat": self.phi_hat.copy(),
+            "stack_W": stack.W.copy(),
+            "stack_X": stack.X.copy(),
+            "stack_times": stack.times.copy(),
+            "stack_count": np.array(stack.count, dtype=np.int64),
+            "window_t": np.array([s.t for s in window], dtype=float),
+            "window_x_net": np.array([s.x_net for s in window], dtype=float).reshape(-1, m),
+            "window_Y": np.array([s.Y for s in window], dtype=float).reshape(-1, m, p),
+            "times": np.array(
+                [
+                    np.nan if self._last_t is None else self._last_t,
+                    np.nan if self._last_update_t is None else self._last_update_t,
+                    self._last_record_t,
+                ]
+            ),
+            "last_error": self._last_error.copy(),
+            "last_W": self._last_W.copy(),
+            "last_sigma_min": np.array(self.last_sigma_min),
+            "last_clipped": np.array(self.last_clipped),
+            "missing_count": np.array(self.missing_count, dtype=np.int64),
+        }
+        if self.gate is not None:
+            for key, value in self.gate.state().items():
+                state[f"gate_{key}"] = value
+        return state
+
+    def load_state_dict(self, state: dict[str, np.ndarray]) -> None:
+        """Restore a :meth:`state_dict` taken from a controller with the same names and settings.
+
+        Raises:
+            InvalidArgument: The state belongs to another task, parameter set or settings.
+        """
+        own = self.state_dict()
+        for key in ("format", "param_names", "axes", "joints", "frame", "settings"):
+            if key not in state:
+                raise InvalidArgument("state", f"lacks {key!r}; not a controller state")
+            if not np.array_equal(np.asarray(state[key]), own[key]):
+                raise InvalidArgument(
+                    "state", f"{key} differs: saved {state[key]!s}, this controller {own[key]!s}"
+                )
+        missing = [k for k in own if k not in state]
+        if missing:
+            raise InvalidArgument("state", f"lacks {missing}")
+        for key in ("phi_initial", "lower", "upper", "phi_hat", "last_error", "last_W"):
+            if np.shape(state[key]) != own[key].shape:
+                raise InvalidArgument("state", f"{key} has shape {np.shape(state[key])}")
+        self.phi_initial = np.array(state["phi_initial"], dtype=float)
+        self.lower = np.array(state["lower"], dtype=float)
+        self.upper = np.array(state["upper"], dtype=float)
+        self.reset()
+        self.phi_hat = np.array(state["phi_hat"], dtype=float)
+        stack = self.stack
+        stack.W[:] = state["stack_W"]
+        stack.X[:] = state["stack_X"]
+        stack.times[:] = state["stack_times"]
+        stack.count = int(state["stack_count"])
+        for slot in range(stack.count):
+            stack._store(slot, stack.W[slot].copy(), stack.X[slot].copy(), stack.times[slot])
+        if stack.count:
+            stack._refresh()
+        self._window = deque(
+            _Sample(float(t), np.array(xn), np.array(Y))
+            for t, xn, Y in zip(
+                state["window_t"], state["window_x_net"], state["window_Y"], strict=True
+            )
+        )
+        last_t, last_update_t, last_record_t = (float(v) for v in state["times"])
+        self._last_t = None if np.isnan(last_t) else last_t
+        self._last_update_t = None if np.isnan(last_update_t) else last_update_t
+        self._last_record_t = last_record_t
+        self._last_error = np.array(state["last_error"], dtype=float)
+        self._last_W = np.array(state["last_W"], dtype=float)
+        self.last_sigma_min = float(state["last_sigma_min"])
+        self.last_clipped = bool(state["last_clipped"])
+        self.missing_count = int(state["missing_count"])
+        if self.gate is not None:
+            self.gate.load({"residuals": state["gate_residuals"], "counts": state["gate_counts"]})
+
+    def save(self, path: str | Path) -> Path:
+        """Write :meth:`state_dict` to an ``.npz`` file (exact floats)."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with open(path, "wb") as handle:
+            np.savez(handle, **self.state_dict())
+        return path
+
+    @classmethod
+    def load(
+        cls, path: str | Path, robot: Robot, parameters: ParameterSet, task: Task
+    ) -> AdaptiveController:
+        """Rebuild a controller saved with :meth:`save` (settings are taken from the file).
+
+        Args:
+            path: The ``.npz`` written by :meth:`save`.
+            robot, parameters, task: The same nominal robot, parameter selection and task.
+        """
+        with np.load(path, allow_pickle=False) as data:
+            state = {key: data[key] for key in data.files}
+        if "settings" not in state:
+            raise InvalidArgument("path", f"{path} is not a saved controller state")
+        settings = _settings_from_json(str(state["settings"]))
+        controller = cls(robot, parameters, task, settings, np.array(state["phi_initial"]))
+        controller.load_state_dict(state)
+        return controller
+
+
+def _settings_json(settings: ControllerSettings) -> str:
+    """Settings as JSON (floats written with ``repr``, so they read back exactly)."""
+    values = {}
+    for f in fields(settings):
+        value = getattr(settings, f.name)
+        if f.name == "bounds" and value is not None:
+            value = [np.asarray(v, dtype=float).tolist() for v in value]
+        elif isinstance(value, np.ndarray | list | tuple):
+            value = np.asarray(value, dtype=float).tolist()
+        values[f.name] = value
+    return json.dumps(values, sort_keys=True)
+
+
+def _settings_from_json(text: str) -> ControllerSettings:
+    values = json.loads(text)
+    known = {f.name for f in fields(ControllerSettings)}
+    unknown = sorted(set(values) - known)
+    if unknown:
+        raise InvalidArgument("settings", f"unknown settings {unknown}; known: {sorted(known)}")
+    if values.get("bounds") is not None:
+        values["bounds"] = tuple(np.asarray(v) for v in values["bounds"])
+    return ControllerSettings(**values)
