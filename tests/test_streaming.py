@@ -147,26 +147,40 @@ def test_windows_longer_than_the_ratio_after_a_gap_are_not_recorded():
     assert max(lengths) <= settings.max_window_ratio * settings.window
 
 
-def test_outlier_gate_keeps_a_glitch_out_of_the_stack():
-    experiment, controller, measure = make_loop(outlier_ratio=5.0)
-    rng = np.random.default_rng(3)
+def glitched_run(outlier_ratio):
+    """3 cm tracker glitches of 20 samples, the first while the stack is still filling; the
+    initial estimate is 1 cm off (a calibration, not the paper's 40 cm start)."""
+    experiment, _, measure = make_loop(outlier_ratio=outlier_ratio)
+    experiment.phi_initial = np.array([0.61, 0.39])
+    controller = experiment.controller()
     q, t = np.array([-0.5, 0.5]), 0.0
     glitch_times = []
-    for k in range(3000):
+    for k in range(2000):
         x = measure(q)
-        if k % 400 >= 380:
-            x = x + 0.03  # a 3 cm tracker glitch lasting 20 samples
-            if k % 400 == 380:
+        if 370 <= k % 400 < 390:
+            x = x + 0.03
+            if k % 400 == 370:
                 glitch_times.append(t)
         xd, xd_dot = experiment.trajectory.sample(t)
         tau = controller.step(t, q, x, xd, xd_dot)
         q = q + tau * 1e-3
         t += 1e-3
-    window = controller.settings.window
     stored = controller.stack.times[: controller.stack.count]
-    for tg in glitch_times:
-        assert not np.any((stored >= tg - 1e-9) & (stored <= tg + 0.02 + window * 1.5)), tg
-    assert controller.gate.rejected >= len(glitch_times)
+    window = controller.settings.window
+    hits = [
+        np.any((stored >= tg - 1e-9) & (stored <= tg + 0.02 + 1.5 * window)) for tg in glitch_times
+    ]
+    return controller, hits
+
+
+def test_outlier_gate_keeps_a_glitch_out_of_the_stack():
+    ungated, hits = glitched_run(None)
+    assert any(hits), "control: without the gate a glitch enters the filling stack"
+    gated, hits = glitched_run(5.0)
+    assert not any(hits)
+    assert gated.gate.rejected >= 2 * len(hits)
+    phi_true = np.array([0.6, 0.4])
+    assert np.abs(gated.phi_hat - phi_true).max() < np.abs(ungated.phi_hat - phi_true).max()
 
 
 def test_save_and_restore_continue_bit_identically(tmp_path):
