@@ -167,8 +167,10 @@ def glitched_run(outlier_ratio):
         t += 1e-3
     stored = controller.stack.times[: controller.stack.count]
     window = controller.settings.window
+    # a window [t_end - window, t_end] sees the glitch [tg, tg + 19 ms] if they overlap
     hits = [
-        np.any((stored >= tg - 1e-9) & (stored <= tg + 0.02 + 1.5 * window)) for tg in glitch_times
+        np.any((stored >= tg - 1e-9) & (stored - window <= tg + 0.019 + 1e-9))
+        for tg in glitch_times
     ]
     return controller, hits
 
