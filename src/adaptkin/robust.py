@@ -107,7 +107,12 @@ class RobustFit:
 
 
 def robust_lstsq(
-    A: np.ndarray, y: np.ndarray, group: int, threshold: float = 5.0, max_iterations: int = 10
+    A: np.ndarray,
+    y: np.ndarray,
+    group: int,
+    threshold: float = 5.0,
+    max_iterations: int = 10,
+    floor: float = 1e-9,
 ) -> RobustFit:
     """Least squares ``A z = y`` with residual-based rejection of whole observations.
 
@@ -122,6 +127,7 @@ def robust_lstsq(
         group: Rows per observation.
         threshold: Rejection threshold in robust standard deviations.
         max_iterations: Upper bound on refits.
+        floor: Smallest scale [units of y], so noise-free data are not rejected for rounding.
     """
     G = A.shape[0] // group
     keep = np.ones(G, dtype=bool)
@@ -132,9 +138,7 @@ def robust_lstsq(
         z = np.linalg.lstsq(A[rows], y[rows], rcond=None)[0]
         r = (y - A @ z).reshape(G, group)
         kept = r[keep].ravel()
-        scale = MAD_TO_STD * float(np.median(np.abs(kept - np.median(kept))))
-        if scale <= 0:
-            break
+        scale = max(MAD_TO_STD * float(np.median(np.abs(kept - np.median(kept)))), floor)
         new_keep = np.all(np.abs(r) <= threshold * scale, axis=1)
         if np.array_equal(new_keep, keep):
             break
