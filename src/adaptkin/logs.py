@@ -84,6 +84,12 @@ class MeasurementLog:
         return path
 
 
+def _line_of(problem: str) -> int:
+    """Line number a problem message starts with (0 for file-wide problems)."""
+    head = problem.split(":", 1)[0]
+    return int(head[5:]) if head.startswith("line ") and head[5:].isdigit() else 0
+
+
 def _cell(value: float) -> str:
     value = float(value)
     return "" if math.isnan(value) else repr(value)
@@ -290,8 +296,10 @@ def read_log(
     for k in range(1, K):
         if finite_t[k] and finite_t[k - 1] and t[k] <= t[k - 1]:
             problems.append(
-                f"line {k + 2}: time does not increase: t = {t[k]!r} s after {t[k - 1]!r} s"
+                f"line {k + 2}: time does not increase: "
+                f"t = {float(t[k])!r} s after {float(t[k - 1])!r} s"
             )
+    problems.sort(key=_line_of)
     if K < min_samples:
         problems.append(f"{K} samples; at least {min_samples} are needed")
     if problems:
