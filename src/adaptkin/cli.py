@@ -19,16 +19,16 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-from .controller import DEFAULT_BOUND_HALF_WIDTH, ControllerSettings
+from .controller import ControllerSettings
 from .exceptions import AdaptkinError, InvalidArgument
 from .parameters import ParameterSet
-from .presets import PAPER_SETTINGS, paper_experiment
+from .presets import paper_experiment
 from .robot import Robot
 from .run_result import RunResult
 from .simulation import Experiment
 from .starts import choose_start
 from .task import Task
-from .trajectories import JointExcitation, PaperCircle
+from .trajectories import JointExcitation, PaperCircle, Trajectory
 
 console = Console()
 
@@ -60,8 +60,7 @@ def summary_table(result: RunResult) -> Table:
     """True, initial and final estimate, and error, per parameter; final tracking error."""
     table = Table(title="Identification summary")
     for column in ("parameter", "true [m]", "initial [m]", "final [m]", "error [m]"):
-        justify = "right" if column != "parameter" else "left"
-        table.add_column(escape(column), justify=justify)
+        table.add_column(escape(column), justify="left" if column == "parameter" else "right")
     final = result.phi_final
     for k, name in enumerate(result.param_names):
         table.add_row(
@@ -204,6 +203,7 @@ def simulate(
             raise InvalidArgument("--bounds", f"expected LO:HI, got {bounds!r}")
         p = len(parameters)
         settings = ControllerSettings(bounds=(np.full(p, lo_hi[0]), np.full(p, lo_hi[1])))
+    desired: Trajectory
     if trajectory == "paper":
         if task.dim != 2:
             raise InvalidArgument("--trajectory", "the paper's circle needs two task axes")
@@ -226,9 +226,6 @@ def simulate(
         seed=seed,
     )
     run_and_write(experiment, out, plots=not no_plots)
-
-
-__all__ = ["DEFAULT_BOUND_HALF_WIDTH", "PAPER_SETTINGS", "main"]
 
 
 @main.command()
@@ -311,3 +308,6 @@ def chain_parameters(robot: Robot, frame: str) -> list[str]:
             for t in p.targets
         )
     ]
+
+
+__all__ = ["main"]

@@ -79,7 +79,7 @@ class ControllerSettings:
     window: float = 0.01
     record_interval: float = 0.01
     min_excitation: float = 1e-3
-    bounds: tuple[Sequence[float], Sequence[float]] | None = None
+    bounds: tuple[Sequence[float] | np.ndarray, Sequence[float] | np.ndarray] | None = None
     singular_threshold: float = 1e-3
     max_damping: float = 1e-2
     max_joint_velocity: float | Sequence[float] | None = None
@@ -100,7 +100,7 @@ class ControllerSettings:
 
 
 def _vector(
-    value: float | Sequence[float], size: int, name: str, positive: bool = True
+    value: float | Sequence[float] | np.ndarray, size: int, name: str, positive: bool = True
 ) -> np.ndarray:
     array = np.asarray(value, dtype=float)
     if array.ndim == 0:
@@ -185,6 +185,7 @@ class AdaptiveController:
         phi0 = self.parameters.nominal
         initial = phi0 if self.phi_initial is None else self.phi_initial
         self.phi_initial = self.parameters.check(initial, "phi_initial").copy()
+        self._phi_initial: np.ndarray = self.phi_initial
         s = self.settings
         self.control_gain = _vector(s.control_gain, m, "control_gain")
         self.adaptation_gain = _vector(s.adaptation_gain, p, "adaptation_gain")
@@ -211,7 +212,7 @@ class AdaptiveController:
     def reset(self) -> None:
         """Forget all data: estimate back to ``phi_initial``, empty stack."""
         m, p = self.task.dim, len(self.parameters)
-        self.phi_hat = self.phi_initial.copy()
+        self.phi_hat = self._phi_initial.copy()
         self.stack = HistoryStack(self.settings.stack_size, p, m, self.settings.min_excitation)
         self._window: deque[_Sample] = deque()
         self._last_t: float | None = None
@@ -230,6 +231,11 @@ class AdaptiveController:
         self.last_sigma_min = np.nan
         self.last_clipped = False
         self.kinematics: Kinematics | None = None
+
+    @property
+    def initial_estimate(self) -> np.ndarray:
+        """The estimate ``phihat(0)`` (p,) [m] that :meth:`reset` returns to (a copy)."""
+        return self._phi_initial.copy()
 
     # ----------------------------------------------------------------- helpers
     def configuration(self, q: object) -> np.ndarray:
@@ -325,12 +331,14 @@ class AdaptiveController:
         if self._last_t is not None and t <= self._last_t:
             raise InvalidArgument("t", f"time must increase: {t} after {self._last_t}")
         q_full = self.configuration(q)
-        measured = x is not None
-        if measured:
-            x = self._task_vector(x, "x")
-            if np.any(np.isinf(x)):
-                raise InvalidArgument("x", f"infinite measurement (use NaN for missing): {x}")
-            measured = bool(np.all(np.isfinite(x)))
+        x_measured = None if x is None else self._task_vector(x, "x")
+        if x_measured is not None:
+            if np.any(np.isinf(x_measured)):
+                raise InvalidArgument(
+                    "x", f"infinite measurement (use NaN for missing): {x_measured}"
+                )
+            if not np.all(np.isfinite(x_measured)):
+                x_measured = None
         x_desired = self._task_vector(x_desired, "x_desired")
         xd_dot = self._task_vector(xd_dot, "xd_dot")
         for name, value in (("x_desired", x_desired), ("xd_dot", xd_dot)):
@@ -338,9 +346,10 @@ class AdaptiveController:
                 raise InvalidArgument(name, f"non-finite entries: {value}")
         kin = self.regressor.evaluate(q_full)
         if self.recorder is not None:
-            self.recorder.append(t, self.task.active(q_full), x if measured else None)
-        if not measured:
+            self.recorder.append(t, self.task.active(q_full), x_measured)
+        if x_measured is None:
             return self._step_missing(t, kin, x_desired, xd_dot)
+        x = x_measured
         self._record_window(t, kin, x)
         if self._last_update_t is not None:
             h = t - self._last_update_t
@@ -453,7 +462,7 @@ class AdaptiveController:
             "axes": np.array(self.task.axes, dtype=str),
             "joints": np.array(self.task.joints, dtype=str),
             "frame": np.array(self.task.frame),
-            "phi_initial": self.phi_initial.copy(),
+            "phi_initial": np.array(self.phi_initial, dtype=float),
             "lower": self.lower.copy(),
             "upper": self.upper.copy(),
             "phi_hat": self.phi_hat.copy(),
@@ -539,7 +548,7 @@ class AdaptiveController:
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         with open(path, "wb") as handle:
-            np.savez(handle, **self.state_dict())
+            np.savez(handle, **self.state_dict())  # type: ignore[arg-type]
         return path
 
     @classmethod

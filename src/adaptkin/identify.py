@@ -574,7 +574,8 @@ def write_identification(
             ("calibrated_streaming.urdf", ident.streaming_completed),
         ):
             model = parameters.apply(robot, phi).model
-            write_calibrated_urdf(urdf_source, out / name, parameters.origins(model))
+            origins = {j: [float(v) for v in xyz] for j, xyz in parameters.origins(model).items()}
+            write_calibrated_urdf(urdf_source, out / name, origins)
     (out / "results.json").write_text(json.dumps(summary, indent=2))
     (out / "report.md").write_text(report_text(ident, summary))
     return summary
