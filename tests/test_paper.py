@@ -85,5 +85,5 @@ def test_simulate_command_reports_bad_names_with_valid_ones(tmp_path):
         "--params", "joint2.x", "--out", str(tmp_path),
     ]  # fmt: skip
     result = CliRunner().invoke(main, args)
-    assert result.exit_code != 0
+    assert result.exit_code == 2
     assert "FrameNotFound" in result.output and "ee_link" in result.output

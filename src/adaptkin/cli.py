@@ -33,6 +33,12 @@ from .trajectories import PaperCircle
 console = Console()
 
 
+class LibraryError(click.ClickException):
+    """An adaptkin error reported on the command line: one line, exit status 2."""
+
+    exit_code = 2
+
+
 def library_errors(command: Callable[..., Any]) -> Callable[..., Any]:
     """Turn adaptkin errors into a one-line message and exit status 2."""
 
@@ -41,7 +47,7 @@ def library_errors(command: Callable[..., Any]) -> Callable[..., Any]:
         try:
             return command(*args, **kwargs)
         except AdaptkinError as error:
-            raise click.ClickException(f"{type(error).__name__}: {error}") from error
+            raise LibraryError(f"{type(error).__name__}: {error}") from error
 
     return wrapper
 
