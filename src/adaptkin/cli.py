@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import functools
 import json
+import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -32,6 +33,12 @@ from .trajectories import PaperCircle
 console = Console()
 
 
+class LibraryError(click.ClickException):
+    """An adaptkin error reported on the command line: one line, exit status 2."""
+
+    exit_code = 2
+
+
 def library_errors(command: Callable[..., Any]) -> Callable[..., Any]:
     """Turn adaptkin errors into a one-line message and exit status 2."""
 
@@ -40,7 +47,7 @@ def library_errors(command: Callable[..., Any]) -> Callable[..., Any]:
         try:
             return command(*args, **kwargs)
         except AdaptkinError as error:
-            raise click.ClickException(f"{type(error).__name__}: {error}") from error
+            raise LibraryError(f"{type(error).__name__}: {error}") from error
 
     return wrapper
 
@@ -89,20 +96,54 @@ def summary_dict(result: RunResult) -> dict[str, Any]:
     }
 
 
-def run_and_write(experiment: Experiment, out: Path, plots: bool = True) -> RunResult:
-    """Run with a progress bar, write run.npz, figures and summary.json, print the table."""
+def run_and_write(
+    experiment: Experiment,
+    out: Path,
+    plots: bool = True,
+    view: bool = False,
+    html: Path | None = None,
+    svg: bool = False,
+) -> RunResult:
+    """Run with a progress bar, write run.npz, figures and summary.json, print the table.
+
+    ``view`` shows the run live in Meshcat, ``html`` writes the recorded scene, ``svg`` adds SVG
+    figures (both need the ``viewer`` extra for the scene).
+    """
     from rich.progress import Progress
 
+    live = None
+    if html is not None:  # fail before simulating, not after
+        from .viewer import require_meshcat
+
+        require_meshcat()
+    if view:
+        from .viewer import LiveView
+
+        live = LiveView(experiment)
+        console.print(f"Meshcat viewer: {live.url()}")
     with Progress(console=console, transient=True) as progress:
         bar = progress.add_task("simulating", total=1.0)
-        result = experiment.run(progress=lambda f: progress.update(bar, completed=f))
+        result = experiment.run(progress=lambda f: progress.update(bar, completed=f), callback=live)
     out.mkdir(parents=True, exist_ok=True)
     result.save(out / "run.npz")
     (out / "summary.json").write_text(json.dumps(summary_dict(result), indent=2))
     if plots:
         from .plots import plot_run
 
-        plot_run(result, out)
+        plot_run(result, out, formats=("png", "svg") if svg else ("png",))
+    if html is not None:
+        from .viewer import write_html
+
+        write_html(result, experiment.nominal, experiment.true_robot, experiment.parameters, html)
+        console.print(f"wrote {html}")
+    if live is not None:
+        live.finish(result)
+        if sys.stdin.isatty():
+            click.prompt(
+                f"Run recorded in the viewer ({live.url()}, Animations menu); press Enter to quit",
+                default="",
+                show_default=False,
+            )
     console.print(summary_table(result))
     console.print(f"wrote {out}/run.npz, summary.json" + (" and figures" if plots else ""))
     return result
@@ -123,6 +164,13 @@ common = [
     click.option("--seed", type=int, default=0, show_default=True),
     click.option("--out", type=click.Path(path_type=Path), required=True, help="output folder"),
     click.option("--no-plots", is_flag=True, help="skip the PNG figures"),
+    click.option("--svg", is_flag=True, help="also write the figures as SVG"),
+    click.option("--view", is_flag=True, help="show the run live in Meshcat (viewer extra)"),
+    click.option(
+        "--html",
+        type=click.Path(path_type=Path),
+        help="write the run as a self-contained Meshcat HTML animation (viewer extra)",
+    ),
 ]
 
 
@@ -135,10 +183,20 @@ def with_common(command: Callable[..., Any]) -> Callable[..., Any]:
 @main.command()
 @with_common
 @library_errors
-def paper(duration: float, rate: float, noise: float, seed: int, out: Path, no_plots: bool) -> None:
+def paper(
+    duration: float,
+    rate: float,
+    noise: float,
+    seed: int,
+    out: Path,
+    no_plots: bool,
+    svg: bool,
+    view: bool,
+    html: Path | None,
+) -> None:
     """Run the paper's 2-link experiment (Sec. V)."""
     experiment = paper_experiment(duration=duration, rate=rate, noise_std=noise, seed=seed)
-    run_and_write(experiment, out, plots=not no_plots)
+    run_and_write(experiment, out, plots=not no_plots, view=view, html=html, svg=svg)
 
 
 def robot_options(command: Callable[..., Any]) -> Callable[..., Any]:
@@ -301,6 +359,9 @@ def simulate(
     seed: int,
     out: Path,
     no_plots: bool,
+    svg: bool,
+    view: bool,
+    html: Path | None,
 ) -> None:
     """Simulate identification of any URDF arm (catalogue name or file).
 
@@ -344,7 +405,7 @@ def simulate(
             settings, (np.full(p, lo_hi[0]), np.full(p, lo_hi[1]))
         )
     print_identifiability(setup.report)
-    result = run_and_write(setup.experiment, out, plots=not no_plots)
+    result = run_and_write(setup.experiment, out, plots=not no_plots, view=view, html=html, svg=svg)
     (out / "identifiability.json").write_text(json.dumps(setup.report.to_dict(), indent=2))
     setup.write_calibrated_urdf(result.phi_final, out / "calibrated.urdf")
     written = ["calibrated.urdf"]
@@ -369,6 +430,88 @@ def replace_settings(settings: ControllerSettings, bounds: tuple[Any, Any]) -> C
     from dataclasses import replace
 
     return replace(settings, bounds=bounds)
+
+
+@main.command()
+@click.option("--urdf", type=click.Path(path_type=Path), required=True, help="nominal URDF")
+@click.option("--log", "log_path", type=click.Path(path_type=Path), required=True, help="CSV log")
+@click.option("--frame", required=True, help="measured frame (e.g. tool0)")
+@click.option("--axes", default="x,y,z", show_default=True, help="measured axes")
+@click.option("--joints", required=True, help="logged joints used (any number)")
+@click.option(
+    "--params",
+    default=None,
+    help="parameter names or glob patterns (default: every joint origin on the frame's chain)",
+)
+@click.option(
+    "--validate", "validate_path", type=click.Path(path_type=Path), help="held-out CSV log"
+)
+@click.option("--window", type=float, default=0.2, show_default=True, help="window dt_w [s]")
+@click.option("--stack-size", type=int, default=100, show_default=True)
+@click.option("--strict", is_flag=True, help="fail unless every parameter is determined alone")
+@click.option("--out", type=click.Path(path_type=Path), required=True, help="output folder")
+@library_errors
+def identify(
+    urdf: Path,
+    log_path: Path,
+    frame: str,
+    axes: str,
+    joints: str,
+    params: str | None,
+    validate_path: Path | None,
+    window: float,
+    stack_size: int,
+    strict: bool,
+    out: Path,
+) -> None:
+    """Identify joint-origin translations from a measurement log (no controller)."""
+    from .identify import IdentifySettings, identify_from_log, validate, write_identification
+    from .logs import read_log
+
+    nominal = Robot.from_urdf(urdf)
+    task = Task.create(nominal, frame, axes, joints, square=False)
+    patterns = params.split(",") if params else chain_parameters(nominal, frame)
+    parameters = ParameterSet(nominal, patterns)
+    log = read_log(log_path, robot=nominal)
+    settings = IdentifySettings(window=window, record_interval=1.25 * window, stack_size=stack_size)
+    ident = identify_from_log(nominal, parameters, task, log, settings, strict=strict)
+    validation = None
+    if validate_path is not None:
+        held_out = read_log(validate_path, robot=nominal)
+        validation = validate(
+            nominal,
+            parameters,
+            task,
+            {
+                "nominal": parameters.nominal,
+                "calibrated": ident.calibrated,
+                "streaming": ident.streaming_completed,
+            },
+            held_out,
+        )
+    summary = write_identification(ident, nominal, task, out, urdf, validation)
+    click.echo((out / "report.md").read_text())
+    click.echo(
+        f"wrote {out}/calibrated.urdf, calibrated_streaming.urdf, results.json, "
+        f"estimates.npz, report.md (streaming vs batch: max z = {summary['agreement_max_z']:.2f})"
+    )
+
+
+def chain_parameters(robot: Robot, frame: str) -> list[str]:
+    """Names of every joint-origin translation that moves ``frame``."""
+    from .parameters import all_parameters
+
+    model = robot.model
+    fid = robot.frame_id(frame)
+    support = set(int(j) for j in model.supports[int(model.frames[fid].parentJoint)])
+    return [
+        p.name
+        for p in all_parameters(robot)
+        if any(
+            (t.kind == "frame" and t.index == fid) or (t.kind == "joint" and t.index in support)
+            for t in p.targets
+        )
+    ]
 
 
 @main.command()
