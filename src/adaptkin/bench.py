@@ -203,15 +203,13 @@ def replay_parts(
     controller._record_window = _timer(sinks["stack"])(controller._record_window)  # type: ignore[method-assign]
     step_times: list[int] = []
     clock = time.perf_counter_ns
-    with (
-        _patched(controller_module, "damped_solve", _timer(sinks["solve"])),
-        _patched(controller_module, "update_law_step", _timer(sinks["update"])),
-    ):
-        stack = None
+    with _patched(controller_module, "damped_solve", _timer(sinks["solve"])):
+        stack = update = None
         for args in inputs:
-            if controller.stack is not stack:  # reset() makes a new stack
-                stack = controller.stack
+            if controller.stack is not stack:  # reset() makes a new stack and update operator
+                stack, update = controller.stack, controller._update
                 stack.consider = _timer(sinks["offer"])(stack.consider)  # type: ignore[method-assign]
+                update.step = _timer(sinks["update"])(update.step)  # type: ignore[method-assign]
             start = clock()
             controller.step(*args)
             step_times.append(clock() - start)

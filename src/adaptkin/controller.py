@@ -25,6 +25,7 @@ guards the control law when the smallest singular value of ``Jhat`` falls below 
 from __future__ import annotations
 
 import json
+import math
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass, field, fields
@@ -32,6 +33,7 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg.lapack import dgesv, dgesvd
 
 from .exceptions import InvalidArgument
 from .history_stack import HistoryStack
@@ -131,9 +133,16 @@ def damped_solve(
     Returns:
         ``(tau, sigma_min)``.
     """
-    sigma_min = float(np.linalg.svd(J, compute_uv=False)[-1])
+    # LAPACK directly (dgesvd, dgesv): the same factorisations as numpy's, without its overhead
+    _, singular_values, _, info = dgesvd(J, compute_uv=0)
+    sigma_min = (
+        float(singular_values[-1])
+        if info == 0
+        else float(np.linalg.svd(J, compute_uv=False)[-1])  # pragma: no cover
+    )
     if sigma_min >= threshold:
-        return np.linalg.solve(J, rhs), sigma_min
+        _, _, tau, info = dgesv(J, rhs)
+        return (tau if info == 0 else np.linalg.solve(J, rhs)), sigma_min
     damping2 = (1.0 - (sigma_min / threshold) ** 2) * max_damping**2
     m = J.shape[0]
     return J.T @ np.linalg.solve(J @ J.T + damping2 * np.eye(m), rhs), sigma_min
@@ -170,6 +179,54 @@ def update_law_step(
     lhs = np.eye(p) + (h * learning_gain) * (gamma[:, None] * S)
     rhs = phi_hat + h * (-(gamma * (W.T @ e)) + learning_gain * gamma * b)
     return np.linalg.solve(lhs, rhs)
+
+
+def _all_finite(array: np.ndarray) -> bool:
+    """``np.isfinite(array).all()`` for a 1-D array, with a cheaper first test: ``a . a`` is
+    finite (NaN or inf entries make it NaN or inf; only overflow needs the full test)."""
+    return math.isfinite(array @ array) or bool(np.isfinite(array).all())
+
+
+class ImplicitUpdate:
+    r"""Update law (11) stepped implicitly, as :func:`update_law_step`, with its operator cached.
+
+    .. math::  \hat\phi^+ = A \hat\phi + c - G\, W^T e, \qquad
+        A = (I + h k_{cl} \Gamma S)^{-1},\; c = h k_{cl} A \Gamma b,\; G = h A \Gamma ,
+
+    rebuilt only when the stack's ``S`` or ``b`` (new arrays after every change) or the step
+    ``h`` changes (by more than 1e-9 relative: sample times such as ``k * dt`` jitter in their
+    last bits), so a step costs three small products instead of a factorisation.
+
+    Args:
+        gamma: Adaptation gains (p,).
+        learning_gain: ``k_cl``.
+    """
+
+    def __init__(self, gamma: np.ndarray, learning_gain: float) -> None:
+        self.gamma = np.asarray(gamma, dtype=float)
+        self.learning_gain = float(learning_gain)
+        self._key: tuple[object, object, float] | None = None
+        self._eye = np.eye(self.gamma.size)
+
+    def step(
+        self,
+        phi_hat: np.ndarray,
+        h: float,
+        W: np.ndarray,
+        e: np.ndarray,
+        S: np.ndarray,
+        b: np.ndarray,
+    ) -> np.ndarray:
+        """``phihat+`` (before projection) for the step ``h`` [s] from ``phi_hat``."""
+        key = self._key
+        if key is None or key[0] is not S or key[1] is not b or abs(key[2] - h) > 1e-9 * h:
+            gamma, k_cl = self.gamma, self.learning_gain
+            A = np.linalg.solve(self._eye + (h * k_cl) * (gamma[:, None] * S), self._eye)
+            self._A = A
+            self._c = A @ ((h * k_cl) * (gamma * b))
+            self._G = A * (h * gamma)
+            self._key = (S, b, h)
+        return self._A @ phi_hat + self._c - self._G @ (W.T @ e)
 
 
 @dataclass
@@ -230,12 +287,16 @@ class AdaptiveController:
             if s.max_joint_velocity is None
             else _vector(s.max_joint_velocity, n, "max_joint_velocity")
         )
+        self._phi0 = np.array(self.parameters.nominal)
+        self._nq = self.robot.model.nq
+        self._task_shape = (m,)
         self.reset()
 
     def reset(self) -> None:
         """Forget all data: estimate back to ``phi_initial``, empty stack."""
         m, p = self.task.dim, len(self.parameters)
         self.phi_hat = self._phi_initial.copy()
+        self._update = ImplicitUpdate(self.adaptation_gain, self.settings.learning_gain)
         self.stack = HistoryStack(self.settings.stack_size, p, m, self.settings.min_excitation)
         self._window: deque[_Sample] = deque()
         self._last_t: float | None = None
@@ -265,7 +326,7 @@ class AdaptiveController:
     def configuration(self, q: object) -> np.ndarray:
         """Full configuration (nq,) from active-joint (n,) or full (nq,) positions."""
         array = np.asarray(q, dtype=float)
-        nq = self.robot.model.nq
+        nq = self._nq
         if array.shape == (nq,):
             full = array
         elif array.shape == (self.task.n_joints,):
@@ -276,13 +337,13 @@ class AdaptiveController:
                 f"expected {self.task.n_joints} active or {nq} joint positions, "
                 f"got shape {array.shape}",
             )
-        if not np.all(np.isfinite(full)):
+        if not _all_finite(full):
             raise InvalidArgument("q", f"non-finite joint positions: {array}")
         return full
 
     def _task_vector(self, value: object, name: str) -> np.ndarray:
         array = np.asarray(value, dtype=float)
-        if array.shape != (self.task.dim,):
+        if array.shape != self._task_shape:
             raise InvalidArgument(
                 name,
                 f"expected {self.task.dim} values ({','.join(self.task.axes)}), "
@@ -359,13 +420,13 @@ class AdaptiveController:
             t = float(t)  # type: ignore[arg-type]
         except (TypeError, ValueError):
             raise InvalidArgument("t", f"time must be a number, got {t!r}") from None
-        if not np.isfinite(t):
+        if not math.isfinite(t):
             raise InvalidArgument("t", f"time must be finite, got {t}")
         if self._last_t is not None and t <= self._last_t:
             raise InvalidArgument("t", f"time must increase: {t} after {self._last_t}")
         q_full = self.configuration(q)
         x_measured = None if x is None else self._task_vector(x, "x")
-        if x_measured is not None:
+        if x_measured is not None and not math.isfinite(x_measured @ x_measured):
             if np.any(np.isinf(x_measured)):
                 raise InvalidArgument(
                     "x", f"infinite measurement (use NaN for missing): {x_measured}"
@@ -375,7 +436,7 @@ class AdaptiveController:
         x_desired = self._task_vector(x_desired, "x_desired")
         xd_dot = self._task_vector(xd_dot, "xd_dot")
         for name, value in (("x_desired", x_desired), ("xd_dot", xd_dot)):
-            if not np.all(np.isfinite(value)):
+            if not _all_finite(value):
                 raise InvalidArgument(name, f"non-finite entries: {value}")
         orientation = self._orientation_rows
         e_rotation = None
@@ -394,17 +455,10 @@ class AdaptiveController:
         self._record_window(t, kin, x)
         if self._last_update_t is not None:
             h = t - self._last_update_t
-            phi = update_law_step(
-                self.phi_hat,
-                h,
-                self.adaptation_gain,
-                self._last_W,
-                self._last_error,
-                self.settings.learning_gain,
-                self.stack.S,
-                self.stack.b,
+            phi = self._update.step(
+                self.phi_hat, h, self._last_W, self._last_error, self.stack.S, self.stack.b
             )
-            self.phi_hat = np.clip(phi, self.lower, self.upper)
+            self.phi_hat = np.minimum(np.maximum(phi, self.lower), self.upper)  # projection
         e = x_desired - x
         if e_rotation is not None:
             e[orientation] = e_rotation
@@ -430,12 +484,12 @@ class AdaptiveController:
             raise InvalidArgument(
                 "rotation", f"expected (3, 3) matrices, got {R.shape} and {R_d.shape}"
             )
-        if not (np.all(np.isfinite(R)) and np.all(np.isfinite(R_d))):
+        if not (np.isfinite(R).all() and np.isfinite(R_d).all()):
             raise InvalidArgument("rotation", "non-finite rotation matrix")
         return orientation_error(R, R_d)[self._orientation_axes]
 
     def _command(self, kin: Kinematics, e: np.ndarray, xd_dot: np.ndarray) -> np.ndarray:
-        J_hat = kin.jacobian(self.phi_hat - self.parameters.nominal)
+        J_hat = kin.jacobian(self.phi_hat - self._phi0)
         tau, self.last_sigma_min = damped_solve(
             J_hat,
             xd_dot + self.control_gain * e,
