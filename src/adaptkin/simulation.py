@@ -139,33 +139,49 @@ class Experiment:
         v = np.zeros(model.nv)
         v_idx = list(task.v_indices)
         every = max(1, steps // 100)
+        # loop invariants hoisted: indices, flags and the record's arrays
+        position_rows = np.flatnonzero(position)
+        position_axes = rows[position]
+        orientation_rows = np.flatnonzero(orientation)
+        orientation_axes = rows[orientation] - 3
+        has_orientation = bool(orientation.any())
+        n_position = int(position.sum())
+        frame_id, noise_std, trajectory = self.true_frame_id, self.noise_std, self.trajectory
+        times = rec["t"].tolist()
+        r_e, r_x, r_xd, r_tau = rec["e"], rec["x"], rec["x_desired"], rec["tau"]
+        r_q, r_phi, r_lambda, r_sigma = (
+            rec["q"],
+            rec["phi_hat"],
+            rec["lambda_min"],
+            rec["sigma_min"],
+        )
         for k in range(steps):
-            t = rec["t"][k]
+            t = times[k]
             pin.forwardKinematics(model, data, q)
-            pose = pin.updateFramePlacement(model, data, self.true_frame_id)
+            pose = pin.updateFramePlacement(model, data, frame_id)
             x = np.zeros(m)
-            x[position] = pose.translation[rows[position]]
-            if self.noise_std > 0:
-                x[position] += rng.normal(0.0, self.noise_std, size=int(position.sum()))
-            xd, xd_dot = self.trajectory.sample(t)
-            if orientation.any():
-                R_d = self.trajectory.rotation(t)  # type: ignore[attr-defined]
+            x[position_rows] = pose.translation[position_axes]
+            if noise_std > 0:
+                x[position_rows] += rng.normal(0.0, noise_std, size=n_position)
+            xd, xd_dot = trajectory.sample(t)
+            if has_orientation:
+                R_d = trajectory.rotation(t)  # type: ignore[attr-defined]
                 tau = controller.step(t, q, x, xd, xd_dot, pose.rotation, R_d)
-                x[orientation] = pin.log3(pose.rotation)[rows[orientation] - 3]
+                x[orientation_rows] = pin.log3(pose.rotation)[orientation_axes]
                 xd = xd.copy()
-                xd[orientation] = pin.log3(R_d)[rows[orientation] - 3]
+                xd[orientation_rows] = pin.log3(R_d)[orientation_axes]
             else:
                 tau = controller.step(t, q, x, xd, xd_dot)
-            rec["e"][k] = controller.last_error
-            rec["x"][k] = x
-            rec["x_desired"][k] = xd
-            rec["tau"][k] = tau
-            rec["q"][k] = q
-            rec["phi_hat"][k] = controller.phi_hat
-            rec["lambda_min"][k] = controller.stack.lambda_min
-            rec["sigma_min"][k] = controller.last_sigma_min
+            r_e[k] = controller.last_error
+            r_x[k] = x
+            r_xd[k] = xd
+            r_tau[k] = tau
+            r_q[k] = q
+            r_phi[k] = controller.phi_hat
+            r_lambda[k] = controller.stack.lambda_min
+            r_sigma[k] = controller.last_sigma_min
             if callback is not None:
-                callback(t, q, rec["phi_hat"][k])
+                callback(t, q, r_phi[k])
             v[v_idx] = tau
             q = pin.integrate(model, q, v * dt)
             if progress is not None and k % every == 0:
