@@ -35,3 +35,19 @@ def test_bench_rejects_an_unknown_case():
     result = CliRunner().invoke(main, ["bench", "--quick", "--cases", "nope", "--no-memory"])
     assert result.exit_code != 0
     assert "paper_2link" in result.output
+
+
+def test_accuracy_quick_writes_runs_and_summary(tmp_path):
+    out = tmp_path / "accuracy.json"
+    result = CliRunner().invoke(main, ["accuracy", "--quick", "--json", str(out)])
+    assert result.exit_code == 0, result.output
+    data = json.loads(out.read_text())
+    assert {(r["case"], r["noise_mm"]) for r in data["summary"]} == {
+        (case, noise) for case in ("ur5_pose6", "panda_pos3") for noise in (0.0, 0.1)
+    }
+    for run in data["runs"]:
+        # the batch fit of noise-free data is exact, and the truth scores zero held-out error
+        assert run["heldout_rms_truth_mm"] < 1e-9
+        if run["noise_mm"] == 0.0:
+            assert run["param_error_batch_m"] < 1e-9
+            assert run["heldout_rms_batch_mm"] < 1e-6 < run["heldout_rms_nominal_mm"]

@@ -141,7 +141,7 @@ def accuracy_run(
     scorer = held_out(setup, seed=seed)
     grid = np.arange(0, result.t.size, max(1, int(round(0.05 * rate))))
     rms_online = scorer.rms(result.phi_hat[grid])
-    row = {
+    row: dict[str, Any] = {
         "case": name,
         "noise_mm": noise_std * 1e3,
         "seed": seed,

@@ -533,4 +533,26 @@ def bench(json_path: Path | None, quick: bool, cases: str | None, no_memory: boo
         console.print(f"wrote {json_path}")
 
 
+@main.command()
+@click.option("--json", "json_path", type=click.Path(path_type=Path), help="write every run here")
+@click.option("--quick", is_flag=True, help="one seed, two noise levels, 2 s runs (smoke test)")
+@click.option("--seeds", type=int, default=3, show_default=True, help="seeds per noise level")
+@click.option("--duration", type=float, default=10.0, show_default=True, help="run length [s]")
+@library_errors
+def accuracy(json_path: Path | None, quick: bool, seeds: int, duration: float) -> None:
+    """Online estimate vs batch least squares on the same data (UR5 6-D, Panda 3-D)."""
+    from .accuracy import accuracy_study, accuracy_table, summarise
+
+    if quick:
+        rows = accuracy_study(noise_levels=(0.0, 1e-4), seeds=(0,), duration=2.0, rate=500.0)
+    else:
+        rows = accuracy_study(seeds=tuple(range(seeds)), duration=duration)
+    summary = summarise(rows)
+    console.print(accuracy_table(summary))
+    if json_path is not None:
+        json_path.parent.mkdir(parents=True, exist_ok=True)
+        json_path.write_text(json.dumps({"runs": rows, "summary": summary}, indent=2))
+        console.print(f"wrote {json_path}")
+
+
 __all__ = ["main"]
