@@ -22,7 +22,7 @@ def test_bench_quick_writes_every_case_with_the_required_keys(tmp_path):
     assert isinstance(rows, list)
     assert [row["case"] for row in rows] == list(CASES)
     for row in rows:
-        for key in REQUIRED + PARTS + ("peak_rss_mb", "run_rss_mb"):
+        for key in REQUIRED + PARTS + ("peak_rss_mb", "run_rss_mb", "run_alloc_peak_mb"):
             assert key in row, (row["case"], key)
         for key in REQUIRED[1:] + ("peak_rss_mb",):
             assert isinstance(row[key], float) and math.isfinite(row[key]) and row[key] > 0

@@ -115,11 +115,23 @@ def time_within(t: np.ndarray, rms: np.ndarray, level: float = WITHIN) -> float:
 
 
 def accuracy_run(
-    name: str, noise_std: float, seed: int, duration: float, rate: float = 1000.0
+    name: str,
+    noise_std: float,
+    seed: int,
+    duration: float,
+    rate: float = 1000.0,
+    stack_size: int | None = None,
 ) -> dict[str, Any]:
-    """One seeded run of case ``name``: online and batch errors, held-out RMS, time within."""
-    from .arms import arm_experiment, load_robot
+    """One seeded run of case ``name``: online and batch errors, held-out RMS, time within.
+
+    ``stack_size`` replaces that of :data:`adaptkin.arms.ARM_SETTINGS` (default 30).
+    """
+    from dataclasses import replace
+
+    from .arms import ARM_SETTINGS, arm_experiment, load_robot
     from .bench import CASES
+
+    settings = ARM_SETTINGS if stack_size is None else replace(ARM_SETTINGS, stack_size=stack_size)
 
     robot_name, frame, axes, joints = CASES[name]
     setup = arm_experiment(
@@ -131,6 +143,7 @@ def accuracy_run(
         duration=duration,
         rate=rate,
         noise_std=noise_std,
+        settings=settings,
     )
     start = time.perf_counter()
     result = setup.run()
@@ -147,6 +160,7 @@ def accuracy_run(
         "seed": seed,
         "duration_s": duration,
         "n_params": len(setup.parameters),
+        "stack_size": settings.stack_size,
         "param_error_online_m": float(np.abs(beta_online - beta_true).max()),
         "param_error_batch_m": float(np.abs(beta_batch - beta_true).max()),
         "heldout_rms_online_mm": float(scorer.rms(beta_online)) * 1e3,
@@ -170,10 +184,11 @@ def accuracy_study(
     seeds: tuple[int, ...] = (0, 1, 2),
     duration: float = 10.0,
     rate: float = 1000.0,
+    stack_size: int | None = None,
 ) -> list[dict[str, Any]]:
     """Every (case, noise, seed) run of :func:`accuracy_run`."""
     return [
-        accuracy_run(name, noise, seed, duration, rate)
+        accuracy_run(name, noise, seed, duration, rate, stack_size)
         for name in cases
         for noise in noise_levels
         for seed in seeds

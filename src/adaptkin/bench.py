@@ -15,7 +15,8 @@ r"""Benchmarks of the control loop: step cost, its parts, simulation throughput,
   ``computeJointJacobians + updateFramePlacement + getFrameJacobian`` [us, median];
 * ``sim_20s_wall_s``: wall time of a 20 s run at 1 kHz, recording into a :class:`RunResult` [s];
 * ``peak_rss_mb``: peak resident memory of a 60 s run at 1 kHz with full logging, measured in a
-  fresh subprocess, and ``run_rss_mb`` the part of it added by the run itself [MB].
+  fresh subprocess; ``run_rss_mb`` what the run adds to the peak of the build, and
+  ``run_alloc_peak_mb`` the peak of the run's own allocations (``tracemalloc``) [MB].
 
 Timing is wall time on whatever machine runs it; nothing here is asserted by the tests.
 """
@@ -226,16 +227,28 @@ def replay_parts(
 
 # ------------------------------------------------------------------------------------ memory
 def memory_probe(name: str, duration: float) -> dict[str, float]:
-    """Build case ``name``, run it for ``duration`` s at 1 kHz; peak RSS before and after [MB].
+    """Build case ``name``, run it for ``duration`` s at 1 kHz; peak memory [MB].
 
     Meant to run in a fresh process (``python -m adaptkin.bench --memory-probe NAME DURATION``):
-    ``ru_maxrss`` is the process's peak, so the difference is what the run itself adds.
+    ``ru_maxrss`` is the process's peak resident memory (imports and the build included, which
+    can exceed the run's own needs); ``tracemalloc`` gives the peak of what the run itself
+    allocates (numpy arrays included), at the price of a slower run.
     """
+    import tracemalloc
+
     case = build_case(name, duration=duration)
     before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    tracemalloc.start()
     result = case.experiment.run()
+    _, traced_peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
     after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    return {"rss_before_mb": before, "peak_rss_mb": after, "samples": float(result.t.size)}
+    return {
+        "rss_before_mb": before,
+        "peak_rss_mb": after,
+        "run_alloc_peak_mb": traced_peak / 2**20,
+        "samples": float(result.t.size),
+    }
 
 
 def measure_memory(name: str, duration: float) -> dict[str, float]:
@@ -251,6 +264,7 @@ def measure_memory(name: str, duration: float) -> dict[str, float]:
     return {
         "peak_rss_mb": probe["peak_rss_mb"],
         "run_rss_mb": probe["peak_rss_mb"] - probe["rss_before_mb"],
+        "run_alloc_peak_mb": probe["run_alloc_peak_mb"],
         "memory_run_s": duration,
     }
 
@@ -375,7 +389,8 @@ def bench_table(rows: list[dict[str, Any]]) -> Any:
         ("stack offer p99", "stack_offer_us_p99", "{:.1f}"),
         ("20 s sim at 1 kHz [s]", "sim_20s_wall_s", "{:.2f}"),
         ("peak RSS [MB]", "peak_rss_mb", "{:.0f}"),
-        ("run RSS [MB]", "run_rss_mb", "{:.1f}"),
+        ("RSS added by the run [MB]", "run_rss_mb", "{:.1f}"),
+        ("run's peak allocations [MB]", "run_alloc_peak_mb", "{:.1f}"),
     ]
     table.add_column("figure [us unless marked]")
     for row in rows:

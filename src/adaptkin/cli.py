@@ -538,20 +538,43 @@ def bench(json_path: Path | None, quick: bool, cases: str | None, no_memory: boo
 @click.option("--quick", is_flag=True, help="one seed, two noise levels, 2 s runs (smoke test)")
 @click.option("--seeds", type=int, default=3, show_default=True, help="seeds per noise level")
 @click.option("--duration", type=float, default=10.0, show_default=True, help="run length [s]")
+@click.option("--stack-size", type=int, help="history stack size (default: the arms' 30)")
+@click.option("--peer", is_flag=True, help="also FIGAROH on static UR5 postures (bench extra)")
 @library_errors
-def accuracy(json_path: Path | None, quick: bool, seeds: int, duration: float) -> None:
+def accuracy(
+    json_path: Path | None,
+    quick: bool,
+    seeds: int,
+    duration: float,
+    stack_size: int | None,
+    peer: bool,
+) -> None:
     """Online estimate vs batch least squares on the same data (UR5 6-D, Panda 3-D)."""
     from .accuracy import accuracy_study, accuracy_table, summarise
 
     if quick:
-        rows = accuracy_study(noise_levels=(0.0, 1e-4), seeds=(0,), duration=2.0, rate=500.0)
+        rows = accuracy_study(
+            noise_levels=(0.0, 1e-4), seeds=(0,), duration=2.0, rate=500.0, stack_size=stack_size
+        )
     else:
-        rows = accuracy_study(seeds=tuple(range(seeds)), duration=duration)
+        rows = accuracy_study(seeds=tuple(range(seeds)), duration=duration, stack_size=stack_size)
     summary = summarise(rows)
     console.print(accuracy_table(summary))
+    output: dict[str, Any] = {"runs": rows, "summary": summary}
+    if peer:
+        from .peer import peer_study
+
+        output["peer"] = peer_study(seeds=(0,) if quick else tuple(range(seeds)))
+        for row in output["peer"]:
+            console.print(
+                f"UR5, {row['postures']} static postures, noise {row['noise_mm']:.2f} mm, seed "
+                f"{row['seed']}: held-out RMS FIGAROH {row['heldout_rms_figaroh_mm']:.4f} mm in "
+                f"{row['figaroh_s']:.2f} s, adaptkin batch "
+                f"{row['heldout_rms_adaptkin_batch_mm']:.4f} mm in {row['adaptkin_batch_s']:.3f} s"
+            )
     if json_path is not None:
         json_path.parent.mkdir(parents=True, exist_ok=True)
-        json_path.write_text(json.dumps({"runs": rows, "summary": summary}, indent=2))
+        json_path.write_text(json.dumps(output, indent=2))
         console.print(f"wrote {json_path}")
 
 
