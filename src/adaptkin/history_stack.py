@@ -48,11 +48,6 @@ def _smallest_eigenpair(A: np.ndarray) -> tuple[float, np.ndarray]:
     return float(w[0]), z[:, 0]
 
 
-def _exceeds(A: np.ndarray, level: float, eye: np.ndarray) -> bool:
-    """Whether ``lambda_min(A) > level``: ``A - level I`` has a Cholesky factor."""
-    return dpotrf(A - level * eye, 1, 0)[1] == 0
-
-
 class HistoryStack:
     """A fixed-capacity stack of (``W_i``, ``X_i``) points.
 
@@ -134,15 +129,16 @@ class HistoryStack:
             return False
         base = self.S + W.T @ W
         best, best_score = -1, threshold
+        shifted = base - best_score * self._eye  # S_j - best I = shifted - W_j^T W_j
         for slot in order:
             if bounds[slot] <= best_score - self.lambda_min:
                 break  # no later slot can beat best_score
-            candidate = base - self._gram[slot]
-            if not _exceeds(candidate, best_score, self._eye):
-                continue
-            score = smallest_eigenvalue(candidate)
+            if dpotrf(shifted - self._gram[slot], 1, 0)[1] != 0:
+                continue  # no Cholesky factor: lambda_min(S_j) <= best_score
+            score = smallest_eigenvalue(base - self._gram[slot])
             if score > best_score:
                 best, best_score = int(slot), score
+                shifted = base - best_score * self._eye
         if best < 0:
             return False
         self._store(best, W, X, t)
