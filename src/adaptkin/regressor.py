@@ -180,6 +180,7 @@ class KinematicRegressor:
         self._angular = _index(np.array([3, 4, 5]), self._v)
         self._jacobian_index = _index(self._rows, self._v)
         self._pos_index = _as_slice(axes)
+        self._pos_rows = _as_slice(self._pos)  # task rows of the position axes
         self._only_position = self._pos.size == self.task.dim
 
     @property
@@ -216,12 +217,13 @@ class KinematicRegressor:
             Y, B, x = Y3[pos], B_pos, H[pos, 3]
         else:
             m = self.task.dim
+            rows = self._pos_rows
             Y = np.zeros((m, p))
-            Y[self._pos] = Y3[pos]
+            Y[rows] = Y3[pos]
             B = np.zeros((m, p, n))
-            B[self._pos] = B_pos
+            B[rows] = B_pos
             x = np.zeros(m)
-            x[self._pos] = H[pos, 3]
+            x[rows] = H[pos, 3]
         c = x - Y @ self._phi0
         return Kinematics(x, Y, c, J6[self._jacobian_index], B, pose.copy())
 
