@@ -4,7 +4,8 @@ r"""Benchmarks of the control loop: step cost, its parts, simulation throughput,
 
 * ``step_us_median`` / ``step_us_p99``: wall time of :meth:`AdaptiveController.step` [us]
   (history-stack update included), timed with ``time.perf_counter_ns`` around each call inside a
-  normal :meth:`Experiment.run`, after a warm-up;
+  normal :meth:`Experiment.run`, after a warm-up; the best of :data:`REPEATS` runs by median
+  (other processes only ever add time; every run's median is kept in the JSON);
 * the step's parts [us, means per step, so that they add up], timed on a replay of the same
   measurements with the controller's pieces wrapped: ``pinocchio_us`` (the floor calls),
   ``regressor_us`` (``evaluate`` without them),
@@ -46,12 +47,16 @@ from .exceptions import InvalidArgument
 from .presets import paper_experiment
 from .simulation import Experiment
 
+#: Timed runs per case (the one with the lowest median step is reported).
+REPEATS = 3
+
 #: Benchmark cases: name -> (robot, frame, axes, active joints). ``paper_2link`` is the preset;
 #: the arms are built by :func:`adaptkin.arms.arm_experiment` (its defaults otherwise).
 CASES: dict[str, tuple[str, str, str, str | None]] = {
     "paper_2link": ("planar_2link", "ee_link", "x,y", "joint1,joint2"),
     "ur5_pose6": ("ur5", "tool0", "x,y,z,rx,ry,rz", None),
-    "panda_pos3": ("panda", "panda_hand", "x,y,z", "panda_joint2,panda_joint4,panda_joint6"),
+    # joints 2, 4 and 6 are parallel while 3 and 5 are locked at 0: that task is singular
+    "panda_pos3": ("panda", "panda_hand", "x,y,z", "panda_joint1,panda_joint2,panda_joint4"),
 }
 
 
@@ -288,6 +293,7 @@ def machine() -> dict[str, Any]:
         "pinocchio": pin.__version__,
         "OPENBLAS_CORETYPE": os.environ.get("OPENBLAS_CORETYPE"),
         "OPENBLAS_L2_SIZE": os.environ.get("OPENBLAS_L2_SIZE"),
+        "load_average": list(os.getloadavg()),
     }
     try:
         from threadpoolctl import threadpool_info
@@ -306,7 +312,11 @@ def bench_case(name: str, quick: bool = False, memory: bool = True) -> dict[str,
     step_duration, warmup = (1.5, 0.5) if quick else (10.0, 1.0)
     case = build_case(name, duration=step_duration)
     experiment = case.experiment
-    times, inputs = time_steps(experiment, warmup)
+    dataclasses.replace(experiment, duration=warmup).run()  # warm caches and lazy imports
+    # best of `repeats` runs (by median): other processes on the machine only ever add time
+    trials = [time_steps(experiment, warmup) for _ in range(1 if quick else REPEATS)]
+    medians = [_stats_us(times)[0] for times, _ in trials]
+    times, inputs = trials[int(np.argmin(medians))]
     median, p99 = _stats_us(times)
     skip = int(round(warmup * experiment.rate))
     floor_samples = floor_ns(experiment, [args[1] for args in inputs[skip:]])
@@ -341,6 +351,7 @@ def bench_case(name: str, quick: bool = False, memory: bool = True) -> dict[str,
         "stack_offer_us_median": parts["stack_offer_us_median"],
         "stack_offer_us_p99": parts["stack_offer_us_p99"],
         "steps_timed": int(times.size),
+        "step_us_median_of_each_run": medians,
         "sim_20s_wall_s": wall * (20.0 / sim_duration),
         "sim_wall_extrapolated": quick,
         "quick": quick,
@@ -402,7 +413,9 @@ def bench_table(rows: list[dict[str, Any]]) -> Any:
         table.caption = (
             f"{info['cpu']}, {info['nproc']} cores; python {info['python']}, numpy "
             f"{info['numpy']}, pinocchio {info['pinocchio']}; OPENBLAS_CORETYPE="
-            f"{info['OPENBLAS_CORETYPE']}" + ("; quick runs" if rows[0]["quick"] else "")
+            f"{info['OPENBLAS_CORETYPE']}; load average "
+            + ", ".join(f"{v:.2f}" for v in info["load_average"])
+            + ("; quick runs" if rows[0]["quick"] else "")
         )
     return table
 
