@@ -42,8 +42,11 @@ def test_accuracy_quick_writes_runs_and_summary(tmp_path):
     result = CliRunner().invoke(main, ["accuracy", "--quick", "--json", str(out)])
     assert result.exit_code == 0, result.output
     data = json.loads(out.read_text())
-    assert {(r["case"], r["noise_mm"]) for r in data["summary"]} == {
-        (case, noise) for case in ("ur5_pose6", "panda_pos3") for noise in (0.0, 0.1)
+    assert {(r["case"], r["estimator"], r["noise_mm"]) for r in data["summary"]} == {
+        (case, estimator, noise)
+        for case in ("ur5_pose6", "panda_pos3")
+        for estimator in ("stack", "sum")
+        for noise in (0.0, 0.1)
     }
     for run in data["runs"]:
         # the batch fit of noise-free data is exact, and the truth scores zero held-out error

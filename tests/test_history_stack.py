@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from adaptkin.history_stack import HistoryStack
+from adaptkin.history_stack import HistoryStack, InformationSum
 
 
 def test_lambda_min_never_decreases_and_matches_the_stored_points():
@@ -71,3 +71,27 @@ def test_pruned_scoring_makes_the_same_choices_as_scoring_every_slot():
                 np.testing.assert_array_equal(stack.W[expected], W)
                 swaps += was_full
         assert swaps > 10  # the full-stack rule was exercised
+
+
+def test_information_sum_keeps_every_excited_point_and_never_loses_information():
+    rng = np.random.default_rng(4)
+    info = InformationSum(n_params=3, dim=2, min_excitation=1e-3)
+    S, b, history = np.zeros((3, 3)), np.zeros(3), []
+    for _ in range(200):
+        W, X = rng.normal(0, 1, (2, 3)) * rng.uniform(0, 1), rng.normal(0, 1, 2)
+        if np.linalg.norm(W) < 1e-3:
+            W = W * 0  # below the excitation floor: must be ignored
+        held = info.S
+        added = info.consider(W, X)
+        assert added == (np.linalg.norm(W) >= 1e-3)
+        if added:
+            S, b = S + W.T @ W, b + W.T @ X
+            assert info.S is not held  # new arrays: holders of the old ones see no change
+        history.append(info.lambda_min)
+    np.testing.assert_allclose(info.S, S, atol=1e-12)
+    np.testing.assert_allclose(info.b, b, atol=1e-12)
+    assert abs(info.lambda_min - np.linalg.eigvalsh(S)[0]) < 1e-10
+    assert np.all(np.diff(history) >= -1e-12) and not info.full
+    twin = info.copy()
+    twin.consider(np.ones((2, 3)), np.ones(2))
+    assert not np.array_equal(twin.S, info.S)

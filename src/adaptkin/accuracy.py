@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from .exceptions import InvalidArgument
 from .identifiability import random_configurations
 from .identify import subspace_fit
 from .regressor import KinematicRegressor
@@ -40,6 +41,15 @@ NOISE_LEVELS = (0.0, 0.05e-3, 0.1e-3, 0.5e-3)
 ACCURACY_CASES = ("ur5_pose6", "panda_pos3")
 #: Held-out position RMS [m] that "within" refers to.
 WITHIN = 1e-4
+
+#: Online estimators compared, as changes to :data:`adaptkin.arms.ARM_SETTINGS`: the history stack
+#: (N = 30, a window and an absolute point every 10 ms), a larger stack, and the information sum
+#: with every sample offered (:class:`adaptkin.history_stack.InformationSum`).
+ESTIMATORS: dict[str, dict[str, Any]] = {
+    "stack": {},
+    "stack200": {"stack_size": 200},
+    "sum": {"information": "sum", "record_interval": 0.0},
+}
 
 
 @dataclass(frozen=True)
@@ -114,25 +124,32 @@ def time_within(t: np.ndarray, rms: np.ndarray, level: float = WITHIN) -> float:
     return float(t[above[-1] + 1])
 
 
+def estimator_settings(estimator: str) -> Any:
+    """Controller settings of an estimator of :data:`ESTIMATORS` (from the arms' defaults)."""
+    from dataclasses import replace
+
+    from .arms import ARM_SETTINGS
+
+    if estimator not in ESTIMATORS:
+        raise InvalidArgument(
+            "estimator", f"unknown estimator {estimator!r}; valid: {', '.join(ESTIMATORS)}"
+        )
+    return replace(ARM_SETTINGS, **ESTIMATORS[estimator])
+
+
 def accuracy_run(
     name: str,
     noise_std: float,
     seed: int,
     duration: float,
     rate: float = 1000.0,
-    stack_size: int | None = None,
+    estimator: str = "stack",
 ) -> dict[str, Any]:
-    """One seeded run of case ``name``: online and batch errors, held-out RMS, time within.
-
-    ``stack_size`` replaces that of :data:`adaptkin.arms.ARM_SETTINGS` (default 30).
-    """
-    from dataclasses import replace
-
-    from .arms import ARM_SETTINGS, arm_experiment, load_robot
+    """One seeded run of case ``name``: online and batch errors, held-out RMS, time within."""
+    from .arms import arm_experiment, load_robot
     from .bench import CASES
 
-    settings = ARM_SETTINGS if stack_size is None else replace(ARM_SETTINGS, stack_size=stack_size)
-
+    settings = estimator_settings(estimator)
     robot_name, frame, axes, joints = CASES[name]
     setup = arm_experiment(
         load_robot(robot_name),
@@ -160,7 +177,7 @@ def accuracy_run(
         "seed": seed,
         "duration_s": duration,
         "n_params": len(setup.parameters),
-        "stack_size": settings.stack_size,
+        "estimator": estimator,
         "param_error_online_m": float(np.abs(beta_online - beta_true).max()),
         "param_error_batch_m": float(np.abs(beta_batch - beta_true).max()),
         "heldout_rms_online_mm": float(scorer.rms(beta_online)) * 1e3,
@@ -184,12 +201,15 @@ def accuracy_study(
     seeds: tuple[int, ...] = (0, 1, 2),
     duration: float = 10.0,
     rate: float = 1000.0,
-    stack_size: int | None = None,
+    estimators: tuple[str, ...] = ("stack", "sum"),
 ) -> list[dict[str, Any]]:
-    """Every (case, noise, seed) run of :func:`accuracy_run`."""
+    """Every (case, estimator, noise, seed) run of :func:`accuracy_run`."""
+    for estimator in estimators:
+        estimator_settings(estimator)  # fail before running anything
     return [
-        accuracy_run(name, noise, seed, duration, rate, stack_size)
+        accuracy_run(name, noise, seed, duration, rate, estimator)
         for name in cases
+        for estimator in estimators
         for noise in noise_levels
         for seed in seeds
     ]
@@ -197,11 +217,20 @@ def accuracy_study(
 
 def summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """Medians over seeds per (case, noise): errors, ratios, time within 0.1 mm."""
-    keys = sorted({(r["case"], r["noise_mm"]) for r in rows}, key=lambda k: (k[0], k[1]))
+    keys = sorted({(r["case"], r["estimator"], r["noise_mm"]) for r in rows})
     out = []
-    for case, noise in keys:
-        group = [r for r in rows if r["case"] == case and r["noise_mm"] == noise]
-        summary: dict[str, Any] = {"case": case, "noise_mm": noise, "seeds": len(group)}
+    for case, estimator, noise in keys:
+        group = [
+            r
+            for r in rows
+            if (r["case"], r["estimator"], r["noise_mm"]) == (case, estimator, noise)
+        ]
+        summary: dict[str, Any] = {
+            "case": case,
+            "estimator": estimator,
+            "noise_mm": noise,
+            "seeds": len(group),
+        }
         for key in (
             "param_error_online_m",
             "param_error_batch_m",
@@ -213,9 +242,10 @@ def summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
             "batch_wall_s",
         ):
             values = np.array([r[key] for r in group], dtype=float)
-            summary[key] = float(np.median(values)) if np.isfinite(values).all() else float("nan")
+            summary[key] = float(np.median(values))  # NaN (never within) sorts last
             if key == "time_within_0.1mm_s":
                 summary["time_within_0.1mm_s_max"] = float(np.max(values))
+                summary["seeds_within_0.1mm"] = int(np.isfinite(values).sum())
         out.append(summary)
     return out
 
@@ -227,6 +257,7 @@ def accuracy_table(summary: list[dict[str, Any]]) -> Any:
     table = Table(title="online vs batch least squares (medians over seeds)")
     columns = [
         ("case", "case", "{}"),
+        ("estimator", "estimator", "{}"),
         ("noise [mm]", "noise_mm", "{:.2f}"),
         ("param err online [m]", "param_error_online_m", "{:.2e}"),
         ("param err batch [m]", "param_error_batch_m", "{:.2e}"),
@@ -235,6 +266,7 @@ def accuracy_table(summary: list[dict[str, Any]]) -> Any:
         ("held-out RMS batch [mm]", "heldout_rms_batch_mm", "{:.4f}"),
         ("ratio", "heldout_rms_ratio", "{:.2f}"),
         ("within 0.1 mm [s]", "time_within_0.1mm_s", "{:.2f}"),
+        ("seeds within", "seeds_within_0.1mm", "{}"),
     ]
     for title, _, _ in columns:
         table.add_column(title, justify="left" if title == "case" else "right")

@@ -57,6 +57,14 @@ CASES: dict[str, tuple[str, str, str, str | None]] = {
     "ur5_pose6": ("ur5", "tool0", "x,y,z,rx,ry,rz", None),
     # joints 2, 4 and 6 are parallel while 3 and 5 are locked at 0: that task is singular
     "panda_pos3": ("panda", "panda_hand", "x,y,z", "panda_joint1,panda_joint2,panda_joint4"),
+    "ur5_pose6_sum": ("ur5", "tool0", "x,y,z,rx,ry,rz", None),
+}
+
+#: Settings that differ from :data:`adaptkin.arms.ARM_SETTINGS` per case: ``ur5_pose6_sum`` is
+#: the UR5 case with the information sum fed every sample (the estimator that reaches the batch
+#: accuracy, docs/performance.md).
+CASE_SETTINGS: dict[str, dict[str, Any]] = {
+    "ur5_pose6_sum": {"information": "sum", "record_interval": 0.0},
 }
 
 
@@ -84,9 +92,10 @@ def build_case(
     if name == "paper_2link":
         experiment = paper_experiment(duration=duration, rate=rate, noise_std=noise_std, seed=seed)
         return BenchCase(name, "paper Sec. V: planar 2-link, x,y, 2 lengths", experiment)
-    from .arms import arm_experiment, load_robot
+    from .arms import ARM_SETTINGS, arm_experiment, load_robot
 
     robot_name, frame, axes, joints = CASES[name]
+    settings = dataclasses.replace(ARM_SETTINGS, **CASE_SETTINGS.get(name, {}))
     setup = arm_experiment(
         load_robot(robot_name),
         frame=frame,
@@ -96,11 +105,13 @@ def build_case(
         duration=duration,
         rate=rate,
         noise_std=noise_std,
+        settings=settings,
     )
     task = setup.task
     description = (
         f"{robot_name}: {frame}, {','.join(task.axes)}, {task.n_joints} joints, "
         f"{len(setup.parameters)} base params of {len(setup.selection)}"
+        + (f", {CASE_SETTINGS[name]}" if name in CASE_SETTINGS else "")
     )
     return BenchCase(name, description, setup.experiment)
 

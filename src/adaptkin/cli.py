@@ -517,7 +517,9 @@ def chain_parameters(robot: Robot, frame: str) -> list[str]:
 @main.command()
 @click.option("--json", "json_path", type=click.Path(path_type=Path), help="write the figures here")
 @click.option("--quick", is_flag=True, help="short runs (seconds, for smoke tests)")
-@click.option("--cases", help="comma-separated subset of: paper_2link, ur5_pose6, panda_pos3")
+@click.option(
+    "--cases", help="comma-separated subset of: paper_2link, ur5_pose6, panda_pos3, ur5_pose6_sum"
+)
 @click.option("--no-memory", is_flag=True, help="skip the peak-memory subprocess")
 @library_errors
 def bench(json_path: Path | None, quick: bool, cases: str | None, no_memory: bool) -> None:
@@ -538,7 +540,12 @@ def bench(json_path: Path | None, quick: bool, cases: str | None, no_memory: boo
 @click.option("--quick", is_flag=True, help="one seed, two noise levels, 2 s runs (smoke test)")
 @click.option("--seeds", type=int, default=3, show_default=True, help="seeds per noise level")
 @click.option("--duration", type=float, default=10.0, show_default=True, help="run length [s]")
-@click.option("--stack-size", type=int, help="history stack size (default: the arms' 30)")
+@click.option(
+    "--estimators",
+    default="stack,sum",
+    show_default=True,
+    help="comma-separated online estimators: stack, stack200, sum",
+)
 @click.option("--peer", is_flag=True, help="also FIGAROH on static UR5 postures (bench extra)")
 @library_errors
 def accuracy(
@@ -546,20 +553,21 @@ def accuracy(
     quick: bool,
     seeds: int,
     duration: float,
-    stack_size: int | None,
+    estimators: str,
     peer: bool,
 ) -> None:
     """Online estimate vs batch least squares on the same data (UR5 6-D, Panda 3-D)."""
     from .accuracy import accuracy_study, accuracy_table, summarise
 
+    names = tuple(e.strip() for e in estimators.split(",") if e.strip())
     if quick:
         rows = accuracy_study(
-            noise_levels=(0.0, 1e-4), seeds=(0,), duration=2.0, rate=500.0, stack_size=stack_size
+            noise_levels=(0.0, 1e-4), seeds=(0,), duration=2.0, rate=500.0, estimators=names
         )
     else:
-        rows = accuracy_study(seeds=tuple(range(seeds)), duration=duration, stack_size=stack_size)
+        rows = accuracy_study(seeds=tuple(range(seeds)), duration=duration, estimators=names)
     summary = summarise(rows)
-    console.print(accuracy_table(summary))
+    console.print(accuracy_table(summary), width=max(console.width, 160))
     output: dict[str, Any] = {"runs": rows, "summary": summary}
     if peer:
         from .peer import peer_study

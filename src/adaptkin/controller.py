@@ -36,7 +36,7 @@ import pinocchio as pin
 from scipy.linalg.lapack import dgesv, dgesvd
 
 from .exceptions import InvalidArgument
-from .history_stack import HistoryStack
+from .history_stack import HistoryStack, InformationSum
 from .logs import LogWriter
 from .parameters import ParameterSet
 from .regressor import KinematicRegressor, Kinematics
@@ -78,6 +78,11 @@ class ControllerSettings:
             (after a gap in the samples or missing measurements) is not recorded.
         outlier_ratio: If set, windows are screened by :class:`adaptkin.robust.ResidualGate`
             with this ratio before being offered to the stack (robust rule); None: off.
+        information: ``"stack"``: the paper's history stack of ``stack_size`` points
+            (:class:`adaptkin.history_stack.HistoryStack`); ``"sum"``: every offered point is
+            summed and none forgotten (:class:`adaptkin.history_stack.InformationSum`), so the
+            learning term pulls towards the least-squares estimate over all data (use with
+            ``record_interval=0`` to offer every sample; docs/performance.md).
     """
 
     control_gain: float | Sequence[float] = 1.5
@@ -94,8 +99,13 @@ class ControllerSettings:
     absolute_points: bool = False
     max_window_ratio: float = 3.0
     outlier_ratio: float | None = None
+    information: str = "stack"
 
     def __post_init__(self) -> None:
+        if self.information not in ("stack", "sum"):
+            raise InvalidArgument(
+                "information", f"must be 'stack' or 'sum', got {self.information!r}"
+            )
         for name in ("learning_gain", "window", "record_interval", "singular_threshold"):
             value = getattr(self, name)
             if not np.isfinite(value) or value < 0:
@@ -297,7 +307,11 @@ class AdaptiveController:
         m, p = self.task.dim, len(self.parameters)
         self.phi_hat = self._phi_initial.copy()
         self._update = ImplicitUpdate(self.adaptation_gain, self.settings.learning_gain)
-        self.stack = HistoryStack(self.settings.stack_size, p, m, self.settings.min_excitation)
+        self.stack: HistoryStack | InformationSum = (
+            InformationSum(p, m, self.settings.min_excitation)
+            if self.settings.information == "sum"
+            else HistoryStack(self.settings.stack_size, p, m, self.settings.min_excitation)
+        )
         self._window: deque[_Sample] = deque()
         self._last_t: float | None = None
         self._last_update_t: float | None = None
@@ -578,9 +592,6 @@ class AdaptiveController:
             "lower": self.lower.copy(),
             "upper": self.upper.copy(),
             "phi_hat": self.phi_hat.copy(),
-            "stack_W": stack.W.copy(),
-            "stack_X": stack.X.copy(),
-            "stack_times": stack.times.copy(),
             "stack_count": np.array(stack.count, dtype=np.int64),
             "window_t": np.array([s.t for s in window], dtype=float),
             "window_x_net": np.array([s.x_net for s in window], dtype=float).reshape(-1, m),
@@ -598,6 +609,13 @@ class AdaptiveController:
             "last_clipped": np.array(self.last_clipped),
             "missing_count": np.array(self.missing_count, dtype=np.int64),
         }
+        if isinstance(stack, InformationSum):
+            state["stack_S"] = stack.S.copy()
+            state["stack_b"] = stack.b.copy()
+        else:
+            state["stack_W"] = stack.W.copy()
+            state["stack_X"] = stack.X.copy()
+            state["stack_times"] = stack.times.copy()
         if self.gate is not None:
             for key, value in self.gate.state().items():
                 state[f"gate_{key}"] = value
@@ -629,14 +647,17 @@ class AdaptiveController:
         self.reset()
         self.phi_hat = np.array(state["phi_hat"], dtype=float)
         stack = self.stack
-        stack.W[:] = state["stack_W"]
-        stack.X[:] = state["stack_X"]
-        stack.times[:] = state["stack_times"]
-        stack.count = int(state["stack_count"])
-        for slot in range(stack.count):
-            stack._store(slot, stack.W[slot].copy(), stack.X[slot].copy(), stack.times[slot])
-        if stack.count:
-            stack._refresh()
+        if isinstance(stack, InformationSum):
+            stack.restore(state["stack_S"], state["stack_b"], int(state["stack_count"]))
+        else:
+            stack.W[:] = state["stack_W"]
+            stack.X[:] = state["stack_X"]
+            stack.times[:] = state["stack_times"]
+            stack.count = int(state["stack_count"])
+            for slot in range(stack.count):
+                stack._store(slot, stack.W[slot].copy(), stack.X[slot].copy(), stack.times[slot])
+            if stack.count:
+                stack._refresh()
         self._window = deque(
             _Sample(float(t), np.array(xn), np.array(Y))
             for t, xn, Y in zip(

@@ -153,3 +153,76 @@ class HistoryStack:
         twin.count = self.count
         twin.lambda_min = self.lambda_min
         return twin
+
+
+class InformationSum:
+    r"""All offered points summed, none forgotten: the information of recursive least squares.
+
+    The alternative to :class:`HistoryStack` selected by ``ControllerSettings(information="sum")``:
+    every point with ``||W_i||_F >= min_excitation`` is added,
+
+    .. math::  S = \sum_{i \le k} W_i^T W_i, \qquad b = \sum_{i \le k} W_i^T X_i ,
+
+    so the fixed point of the learning term, ``S^{-1} b``, is the least-squares estimate over
+    *all* data so far (with Gaussian noise on absolute points, the batch solution), where the
+    stack's is the least-squares estimate over its N points. ``lambda_min(S)`` never decreases
+    (each point adds a positive semi-definite term). Sums of many points round; with ``1e6``
+    points of unit size the relative error of ``S`` stays near ``1e-10``.
+
+    Args:
+        n_params: Number of parameters p.
+        dim: Rows m of each point.
+        min_excitation: Smallest ``||W_i||_F`` worth recording [m/m].
+    """
+
+    def __init__(self, n_params: int, dim: int, min_excitation: float = 1e-3) -> None:
+        self.n_params = int(n_params)
+        self.dim = int(dim)
+        self.min_excitation = float(min_excitation)
+        self.count = 0
+        self.S = np.zeros((n_params, n_params))
+        self.b = np.zeros(n_params)
+        self._lambda_min: float | None = 0.0
+        self._min_excitation2 = self.min_excitation**2
+
+    def __len__(self) -> int:
+        return self.count
+
+    @property
+    def full(self) -> bool:
+        """Never: every point is kept."""
+        return False
+
+    @property
+    def lambda_min(self) -> float:
+        """Smallest eigenvalue of ``S`` (computed when read after a change)."""
+        if self._lambda_min is None:
+            self._lambda_min = smallest_eigenvalue(self.S) if self.n_params else 0.0
+        return self._lambda_min
+
+    def consider(self, W: np.ndarray, X: np.ndarray, t: float = np.nan) -> bool:
+        """Add a point (unless ``||W||_F < min_excitation``); return whether it was added.
+
+        ``S`` and ``b`` are replaced by new arrays, so holders of the old ones see no change.
+        """
+        flat = W.ravel()
+        if flat @ flat < self._min_excitation2:
+            return False
+        self.S = self.S + W.T @ W
+        self.b = self.b + W.T @ X
+        self.count += 1
+        self._lambda_min = None
+        return True
+
+    def restore(self, S: np.ndarray, b: np.ndarray, count: int) -> None:
+        """Set the sums (from a saved state)."""
+        self.S = np.array(S, dtype=float).reshape(self.n_params, self.n_params)
+        self.b = np.array(b, dtype=float).reshape(self.n_params)
+        self.count = int(count)
+        self._lambda_min = None
+
+    def copy(self) -> InformationSum:
+        """An independent copy."""
+        twin = InformationSum(self.n_params, self.dim, self.min_excitation)
+        twin.restore(self.S, self.b, self.count)
+        return twin
