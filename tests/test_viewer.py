@@ -212,3 +212,27 @@ def test_live_view_decimates_to_its_rate(paper_run):
     assert window.moves == 21
     np.testing.assert_allclose(rerun.phi_hat, result.phi_hat)  # the view does not change the run
     assert len(live.measured) == 21
+
+
+def test_scene_of_a_pose_task_draws_the_position_rows_only():
+    """A 6-D pose task (orientation axes rx, ry, rz) must not break the paths of the scene."""
+    pytest.importorskip("meshcat")
+    import meshcat
+
+    from adaptkin.arms import arm_experiment, load_robot
+    from adaptkin.viewer import ComparisonScene, LiveView, _frames, _paths, _RecordingWindow
+
+    setup = arm_experiment(
+        load_robot("ur5"), axes="x,y,z,rx,ry,rz", duration=0.1, rate=100.0, samples=20
+    )
+    experiment = setup.experiment
+    result = experiment.run()
+    scene = ComparisonScene.from_experiment(experiment)
+    idx = _frames(result, fps=50.0)
+    desired, measured = _paths(scene, result, idx)
+    assert desired.shape == measured.shape == (len(idx), 3)
+    np.testing.assert_allclose(desired, result.x_desired[idx, :3], atol=1e-12)
+    live = LiveView(experiment, meshcat.Visualizer(window=_RecordingWindow()), speed=None)
+    assert live.desired_path.shape[1] == 3
+    live(0.0, result.q[0], result.phi_hat[0])
+    assert len(live.measured) == 1

@@ -433,7 +433,8 @@ def _paths(scene: ComparisonScene, result: RunResult, idx: np.ndarray) -> tuple[
     desired = measured.copy()
     axes = result.axes or ["x", "y", "z"][: result.x_desired.shape[1]]
     for column, axis in enumerate(axes):
-        desired[:, _AXES[axis]] = result.x_desired[idx, column]
+        if axis in _AXES:  # orientation axes (rx, ry, rz) have no point on the path
+            desired[:, _AXES[axis]] = result.x_desired[idx, column]
     return desired, measured
 
 
@@ -667,11 +668,15 @@ class LiveView:
         self.vis[ROOT].delete()
         self.scene.add_to(self.vis)
         times = np.arange(0.0, experiment.duration, 0.01)
-        self.axes = [_AXES[a] for a in experiment.task.axes]
+        task_axes = experiment.task.axes
+        self.axes = [_AXES[a] for a in task_axes if a in _AXES]  # position rows only
+        self._columns = [k for k, a in enumerate(task_axes) if a in _AXES]
         q0 = experiment.task.configuration(experiment.q0)
         start = self.scene.tip(q0)
         desired = np.repeat(start[None, :], len(times), axis=0)
-        desired[:, self.axes] = np.array([experiment.trajectory.sample(t)[0] for t in times])
+        desired[:, self.axes] = np.array(
+            [experiment.trajectory.sample(t)[0][self._columns] for t in times]
+        )
         self.desired_path = desired
         self.measured: list[np.ndarray] = []
         self.scene.set_paths(self.vis, desired, desired[:1])
@@ -696,7 +701,7 @@ class LiveView:
             if lag > 0:
                 time.sleep(lag)
         desired = self.scene.tip(q)
-        desired[self.axes] = self.trajectory.sample(t)[0]
+        desired[self.axes] = self.trajectory.sample(t)[0][self._columns]
         self.measured.append(self.scene.tip(q))
         self.scene.apply(self.vis, self.scene.poses(q, np.array(phi_hat), desired))
         if len(self.measured) >= 2:
