@@ -60,7 +60,11 @@ def load_robot(
         RobotNotFound: Unknown catalogue name (lists the valid ones).
         URDFError: The file cannot be read.
     """
-    if (name is None) == (urdf is None):
+    if name is None and urdf is None:
+        raise InvalidArgument(
+            "robot", "give a catalogue name (--robot, see `adaptkin robots`) or a URDF (--urdf)"
+        )
+    if name is not None and urdf is not None:
         raise InvalidArgument("robot", "give either a catalogue name or a URDF path, not both")
     if name is not None:
         from .catalogue import get_robot

@@ -48,8 +48,19 @@ def library_errors(command: Callable[..., Any]) -> Callable[..., Any]:
             return command(*args, **kwargs)
         except AdaptkinError as error:
             raise LibraryError(f"{type(error).__name__}: {error}") from error
+        except OSError as error:  # a file the command writes or reads (--html, figures, ...)
+            raise LibraryError(f"{type(error).__name__}: {error}") from error
 
     return wrapper
+
+
+def output_folder(out: Path) -> Path:
+    """Create ``--out`` before any work, so that a bad folder fails at once."""
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise InvalidArgument("--out", f"cannot create the folder {out}: {error}") from None
+    return out
 
 
 def parse_floats(text: str | None, argument: str) -> np.ndarray | None:
@@ -112,6 +123,7 @@ def run_and_write(
     from rich.progress import Progress
 
     live = None
+    output_folder(out)
     if html is not None:  # fail before simulating, not after
         from .viewer import require_meshcat
 
@@ -468,6 +480,7 @@ def identify(
     from .identify import IdentifySettings, identify_from_log, validate, write_identification
     from .logs import read_log
 
+    output_folder(out)
     nominal = Robot.from_urdf(urdf)
     task = Task.create(nominal, frame, axes, joints, square=False)
     patterns = params.split(",") if params else chain_parameters(nominal, frame)

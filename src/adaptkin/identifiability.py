@@ -48,7 +48,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from .exceptions import NotIdentifiable
+from .exceptions import InvalidArgument, NotIdentifiable
 from .parameters import ParameterSet, all_parameters
 from .regressor import KinematicRegressor
 from .robot import Robot
@@ -87,6 +87,8 @@ def random_configurations(robot: Robot, task: Task, samples: int, seed: int) -> 
 
     Unbounded joints are drawn in ``[-pi, pi]``; every other joint stays at ``task.q_locked``.
     """
+    if int(samples) < 1:
+        raise InvalidArgument("samples", f"must be >= 1 configuration, got {samples}")
     lower, upper = active_limits(robot, task)
     rng = np.random.default_rng(seed)
     active = rng.uniform(lower, upper, size=(samples, task.n_joints))

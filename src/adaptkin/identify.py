@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from .exceptions import InvalidArgument, NotIdentifiable
+from .exceptions import InvalidArgument, LogFormatError, NotIdentifiable
 from .history_stack import HistoryStack
 from .logs import MeasurementLog
 from .parameters import ParameterSet
@@ -532,6 +532,11 @@ def validate(
     result = {}
     for name, phi in models.items():
         errors = position_errors(robot, parameters, task, phi, log)
+        if not len(errors):
+            raise LogFormatError(
+                str(log.path or "held-out log"),
+                [f"no sample with a measurement of {','.join(task.axes)} to validate on"],
+            )
         result[name] = {"rms": rms(errors), "max": float(errors.max()), "samples": len(errors)}
     return result
 

@@ -246,8 +246,14 @@ def read_log(
         raise LogFormatError(str(path), ["file not found"])
     if path.suffix == ".npz":
         return _read_run(path, joints, axes, robot, min_samples)
-    with open(path, newline="") as handle:
-        rows = list(csv.reader(handle))
+    try:
+        with open(path, newline="", encoding="utf-8") as handle:
+            rows = list(csv.reader(handle))
+    except (UnicodeDecodeError, csv.Error, OSError) as error:
+        raise LogFormatError(
+            str(path),
+            [f"not a UTF-8 CSV text file ({error}); expected a header 't,<joints>,x,y,z'"],
+        ) from None
     if not rows:
         raise LogFormatError(str(path), ["empty file: expected a header row 't,<joints>,x,y,z'"])
     header = [h.strip() for h in rows[0]]

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import InvalidArgument, ParameterNotFound
+from .exceptions import InvalidArgument, JointNotFound, ParameterNotFound
 from .robot import Robot
 
 AXES = ("x", "y", "z")
@@ -127,6 +127,14 @@ def _parameters_of_joint(robot: Robot, frame_id: int) -> list[GeometricParameter
 def _read_one(model: pin.Model, parameter: GeometricParameter) -> float:
     """``O.xyz[a] = u . (t_target - t_link)`` for the parameter's own placement and parent link."""
     frame_type = pin.FrameType.FIXED_JOINT if parameter.fixed else pin.FrameType.JOINT
+    if not model.existFrame(parameter.joint, frame_type):
+        kind = "fixed joint" if parameter.fixed else "moving joint"
+        valid = [f.name for f in model.frames if f.type == frame_type and f.name != "universe"]
+        raise JointNotFound(
+            f"{parameter.joint} (of parameter {parameter.name}, in model {model.name!r})",
+            valid,
+            kind=kind,
+        )
     frame = model.frames[model.getFrameId(parameter.joint, frame_type)]
     link = model.frames[int(frame.parentFrame)]
     if parameter.fixed:
