@@ -151,3 +151,17 @@ def test_identify_command_reports_a_bad_log(ur5, tmp_path):
     )
     assert result.exit_code != 0
     assert "LogFormatError" in result.output and "line 3: time does not increase" in result.output
+
+
+def test_offsets_seen_only_in_absolute_positions_are_identified(ur5):
+    """The base translation vanishes from every window (12) but not from absolute positions."""
+    _, nominal, _, task, _, log = ur5
+    base = ParameterSet(nominal, ["world_joint.*"])
+    true_robot = base.apply(nominal, base.nominal + np.array([0.003, -0.002, 0.004]))
+    times = jittered_times(5, 100.0, seed=1)
+    q = excitation(times, Q0, 1.0, seed=2)
+    exact = SensorModel(noise_std=0.0, outliers=0)
+    moving = simulate_log(true_robot, task, times, q, exact, seed=3)
+    ident = identify_from_log(nominal, base, task, moving)
+    assert ident.windows_fit.rank == 0
+    np.testing.assert_allclose(ident.calibrated - base.nominal, [0.003, -0.002, 0.004], atol=1e-9)

@@ -418,22 +418,35 @@ def identify_from_log(
         lambdas[k] = estimator.stack.lambda_min
 
     # batch on the same candidate windows
-    if not estimator.candidates:
+    logged = log.q[:, [log.joints.index(j) for j in task.joints]]
+    if not estimator.candidates and (not len(logged) or np.ptp(logged, axis=0).max() < 1e-9):
         raise NotIdentifiable(
             f"no window of {settings.window} s shows motion in the log",
             parameters.names,
             hint=f"move the joints {', '.join(task.joints)}",
         )
-    Wc = np.array([c[1][pos] for c in estimator.candidates])  # (G, mp, p)
-    Xc = np.array([c[2][pos] for c in estimator.candidates])
-    windows_fit = subspace_fit(
-        Wc.reshape(-1, p),
-        (Xc - Wc @ phi0).ravel(),
-        phi0,
-        len(pos),
-        settings.rcond,
-        settings.outlier_threshold,
-    )
+    if estimator.candidates:
+        Wc = np.array([c[1][pos] for c in estimator.candidates])  # (G, mp, p)
+        Xc = np.array([c[2][pos] for c in estimator.candidates])
+        windows_fit = subspace_fit(
+            Wc.reshape(-1, p),
+            (Xc - Wc @ phi0).ravel(),
+            phi0,
+            len(pos),
+            settings.rcond,
+            settings.outlier_threshold,
+        )
+    else:  # the joints move, but the selection does not change the windows (constant offsets)
+        windows_fit = SubspaceFit(
+            phi=phi0.copy(),
+            cov=np.zeros((p, p)),
+            std=np.zeros(p),
+            basis=np.zeros((p, 0)),
+            singular_values=np.zeros(0),
+            support=np.zeros(p),
+            sigma=float("nan"),
+            keep=np.zeros(0, dtype=bool),
+        )
 
     # batch on absolute positions
     measured = np.all(np.isfinite(x), axis=1)
@@ -448,7 +461,7 @@ def identify_from_log(
     streaming = estimator.phi_hat.copy()
     projected = phi0 + Vw @ (Vw.T @ (streaming - phi0))
     S_r = Vw.T @ estimator.stack.S @ Vw
-    if np.linalg.matrix_rank(S_r) == Vw.shape[1]:
+    if Vw.shape[1] and np.linalg.matrix_rank(S_r) == Vw.shape[1]:
         cov_s = Vw @ (windows_fit.sigma**2 * np.linalg.inv(S_r)) @ Vw.T
         streaming_std = np.sqrt(np.maximum(np.diag(cov_s), 0.0))
     else:
