@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from adaptkin.catalogue import get_robot
-from adaptkin.cli import chain_parameters
+from adaptkin.identifiability import chain_parameter_names
 from adaptkin.identify import identify_from_log, validate, write_identification
 from adaptkin.logs import read_log
 from adaptkin.parameters import ParameterSet
@@ -29,7 +29,7 @@ make_logs(out / "logs")
 entry = get_robot("ur5")
 nominal = Robot.from_urdf(entry.urdf_path)
 task = Task.create(nominal, "tool0", "x,y,z", entry.joints, square=False)
-parameters = ParameterSet(nominal, chain_parameters(nominal, "tool0"))
+parameters = ParameterSet(nominal, chain_parameter_names(nominal, "tool0"))
 held_out = read_log(out / "logs" / "validate.csv", robot=nominal)
 rms = {}
 for name in ("train", "train_clean"):

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from adaptkin.catalogue import get_robot
-from adaptkin.cli import chain_parameters
+from adaptkin.identifiability import chain_parameter_names
 from adaptkin.parameters import ParameterSet
 from adaptkin.recorder import SensorModel, excitation, jittered_times, simulate_log
 from adaptkin.robot import Robot
@@ -34,7 +34,7 @@ AMPLITUDE = 1.0  # peak joint excursion [rad]
 def make_logs(out: Path, seed: int = 0, duration: float = 60.0, rate: float = 200.0) -> Path:
     entry = get_robot("ur5")
     nominal = Robot.from_urdf(entry.urdf_path)
-    parameters = ParameterSet(nominal, chain_parameters(nominal, "tool0"))
+    parameters = ParameterSet(nominal, chain_parameter_names(nominal, "tool0"))
     rng = np.random.default_rng(seed)
     phi_true = parameters.nominal + rng.normal(0.0, 1e-3, size=len(parameters))
     true_robot = parameters.apply(nominal, phi_true)

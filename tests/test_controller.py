@@ -114,3 +114,17 @@ def test_experiment_validates_its_inputs(planar):
             experiment.trajectory,
             rate=0.0,
         )
+
+
+@pytest.mark.parametrize(
+    "field, value",
+    [("min_excitation", -1.0), ("max_damping", np.nan), ("outlier_ratio", 0.5), ("window", 0.0)],
+)
+def test_invalid_settings_are_errors_naming_the_setting(field, value):
+    with pytest.raises(InvalidArgument, match=field):
+        ControllerSettings(**{field: value})
+
+
+def test_a_run_shorter_than_one_control_period_is_an_error():
+    with pytest.raises(InvalidArgument, match="shorter than one control period"):
+        paper_experiment(duration=1e-4, rate=1000.0)

@@ -10,8 +10,9 @@ import pytest
 from click.testing import CliRunner
 
 from adaptkin.catalogue import get_robot
-from adaptkin.cli import chain_parameters, main
+from adaptkin.cli import main
 from adaptkin.exceptions import NotIdentifiable
+from adaptkin.identifiability import chain_parameter_names
 from adaptkin.identify import IdentifySettings, identify_from_log, validate
 from adaptkin.parameters import ParameterSet
 from adaptkin.recorder import SensorModel, excitation, jittered_times, simulate_log
@@ -26,7 +27,7 @@ Q0 = np.array([0.0, -1.2, 1.2, -1.5, -1.5, 0.0])
 def ur5():
     entry = get_robot("ur5")
     nominal = Robot.from_urdf(entry.urdf_path)
-    parameters = ParameterSet(nominal, chain_parameters(nominal, "tool0"))
+    parameters = ParameterSet(nominal, chain_parameter_names(nominal, "tool0"))
     rng = np.random.default_rng(7)
     phi_true = parameters.nominal + rng.normal(0.0, 1e-3, size=len(parameters))
     true_robot = parameters.apply(nominal, phi_true)
@@ -165,3 +166,43 @@ def test_offsets_seen_only_in_absolute_positions_are_identified(ur5):
     ident = identify_from_log(nominal, base, task, moving)
     assert ident.windows_fit.rank == 0
     np.testing.assert_allclose(ident.calibrated - base.nominal, [0.003, -0.002, 0.004], atol=1e-9)
+
+
+def test_too_few_samples_left_is_not_identifiable_rather_than_a_linear_algebra_error():
+    from adaptkin.identify import subspace_fit
+
+    # 20 consistent samples see only directions a and b; the only two that see c contradict
+    # each other by metres: the robust fit rejects both, leaving c undetermined
+    rng = np.random.default_rng(0)
+    rows = np.hstack([rng.normal(size=(20, 2)), np.zeros((20, 1))])
+    A = np.vstack([rows, [[0.0, 0.0, 1.0], [0.0, 0.0, 1.0]]])
+    y = np.concatenate([rows @ [0.1, -0.2, 0.0], [1e3, -1e3]])
+    with pytest.raises(NotIdentifiable, match="samples are left") as caught:
+        subspace_fit(A, y, np.zeros(3), 1, 1e-3, 5.0, names=["a", "b", "c"])
+    assert "a, b, c" in str(caught.value)
+
+
+def test_learning_law_estimator_rejects_bad_samples_and_keeps_its_state():
+    from adaptkin.exceptions import InvalidArgument
+    from adaptkin.identify import LearningLawEstimator
+    from adaptkin.regressor import KinematicRegressor
+
+    entry = get_robot("ur5")
+    robot = Robot.from_urdf(entry.urdf_path)
+    task = Task.create(robot, "tool0", "x,y,z", entry.joints, square=False)
+    parameters = ParameterSet(robot, chain_parameter_names(robot, "tool0"))
+    estimator = LearningLawEstimator(KinematicRegressor(robot, parameters, task))
+    q = robot.neutral()
+    estimator.observe(0.0, q, np.zeros(3))
+    before = estimator.phi_hat.copy()
+    for t, q_bad, x_bad in [
+        (0.0, q, np.zeros(3)),  # time does not increase
+        (np.nan, q, np.zeros(3)),
+        (0.1, np.full_like(q, np.nan), np.zeros(3)),
+        (0.1, q[:-1], np.zeros(3)),
+        (0.1, q, np.zeros(2)),
+    ]:
+        with pytest.raises(InvalidArgument):
+            estimator.observe(t, q_bad, x_bad)
+    np.testing.assert_array_equal(estimator.phi_hat, before)
+    assert estimator._last_t == 0.0

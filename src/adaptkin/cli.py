@@ -1,8 +1,10 @@
-"""Command line: ``adaptkin paper``, ``simulate``, ``robots``, ``identifiability``.
+"""Command line: ``adaptkin paper``, ``simulate``, ``robots``, ``identifiability``,
+``identify`` (and ``bench``).
 
-Every command writes into ``--out DIR``: ``run.npz`` (schema in :mod:`adaptkin.run_result`) and
-the paper's figures as PNG, and prints a summary table. Library errors are printed as one line
-and exit with status 2.
+``paper`` and ``simulate`` write into ``--out DIR``: ``run.npz`` (schema in
+:mod:`adaptkin.run_result`), the paper's figures as PNG and a summary; ``identify`` writes its
+report, results and calibrated URDFs there. Library errors are printed as one line and exit with
+status 2.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from rich.table import Table
 
 from .controller import ControllerSettings
 from .exceptions import AdaptkinError, InvalidArgument
+from .identifiability import chain_parameter_names
 from .parameters import ParameterSet
 from .presets import paper_experiment
 from .robot import Robot
@@ -307,7 +310,7 @@ def identifiability(
     Default: every origin translation on the chain to the frame, every chain joint moving.
     """
     from .arms import chain_joints, default_frame, load_robot
-    from .identifiability import analyse, chain_parameter_names
+    from .identifiability import analyse
 
     robot = load_robot(robot_name, urdf, package_dirs)
     frame = default_frame(robot) if frame is None else frame
@@ -483,7 +486,7 @@ def identify(
     output_folder(out)
     nominal = Robot.from_urdf(urdf)
     task = Task.create(nominal, frame, axes, joints, square=False)
-    patterns = params.split(",") if params else chain_parameters(nominal, frame)
+    patterns = params.split(",") if params else chain_parameter_names(nominal, frame)
     parameters = ParameterSet(nominal, patterns)
     log = read_log(log_path, robot=nominal)
     settings = IdentifySettings(window=window, record_interval=1.25 * window, stack_size=stack_size)
@@ -508,23 +511,6 @@ def identify(
         f"wrote {out}/calibrated.urdf, calibrated_streaming.urdf, results.json, "
         f"estimates.npz, report.md (streaming vs batch: max z = {summary['agreement_max_z']:.2f})"
     )
-
-
-def chain_parameters(robot: Robot, frame: str) -> list[str]:
-    """Names of every joint-origin translation that moves ``frame``."""
-    from .parameters import all_parameters
-
-    model = robot.model
-    fid = robot.frame_id(frame)
-    support = set(int(j) for j in model.supports[int(model.frames[fid].parentJoint)])
-    return [
-        p.name
-        for p in all_parameters(robot)
-        if any(
-            (t.kind == "frame" and t.index == fid) or (t.kind == "joint" and t.index in support)
-            for t in p.targets
-        )
-    ]
 
 
 __all__ = ["main"]

@@ -54,7 +54,8 @@ class ControllerSettings:
 
     Attributes:
         control_gain: ``K_e`` [1/s], scalar or one value per task axis. Paper: 1.5.
-        adaptation_gain: ``Gamma`` [m^2/s... per unit], scalar or one per parameter. Paper: 0.5.
+        adaptation_gain: ``Gamma`` [m^2/(m s)] = [m/s] per unit of ``W^T e``, scalar or one per
+            parameter. Paper: 0.5.
         learning_gain: ``k_cl``. Paper: 1e4.
         stack_size: History stack size N. Paper: 20.
         window: Integration window ``dt_w`` of eqs. (12)-(13) [s]. Not in the paper; 0.01 s.
@@ -94,7 +95,15 @@ class ControllerSettings:
     outlier_ratio: float | None = None
 
     def __post_init__(self) -> None:
-        for name in ("learning_gain", "window", "record_interval", "singular_threshold"):
+        for name in (
+            "learning_gain",
+            "window",
+            "record_interval",
+            "singular_threshold",
+            "min_excitation",
+            "max_damping",
+            "max_window_ratio",
+        ):
             value = getattr(self, name)
             if not np.isfinite(value) or value < 0:
                 raise InvalidArgument(name, f"must be finite and >= 0, got {value}")
@@ -104,6 +113,13 @@ class ControllerSettings:
             raise InvalidArgument("max_window_ratio", f"must be >= 1, got {self.max_window_ratio}")
         if int(self.stack_size) < 1:
             raise InvalidArgument("stack_size", f"must be >= 1, got {self.stack_size}")
+        if self.outlier_ratio is not None and not (
+            np.isfinite(self.outlier_ratio) and self.outlier_ratio > 1
+        ):
+            raise InvalidArgument(
+                "outlier_ratio",
+                f"must be None (off) or a finite ratio > 1, got {self.outlier_ratio}",
+            )
 
 
 def _vector(

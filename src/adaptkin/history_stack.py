@@ -34,6 +34,10 @@ class HistoryStack:
     ) -> None:
         if capacity < 1:
             raise InvalidArgument("capacity", f"must be at least 1, got {capacity}")
+        if n_params < 1 or dim < 1:
+            raise InvalidArgument(
+                "n_params", f"need at least one parameter and one row, got p={n_params}, m={dim}"
+            )
         self.capacity = int(capacity)
         self.n_params = int(n_params)
         self.dim = int(dim)

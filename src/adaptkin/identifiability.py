@@ -49,7 +49,7 @@ import numpy as np
 import scipy.linalg
 
 from .exceptions import InvalidArgument, NotIdentifiable
-from .parameters import ParameterSet, all_parameters
+from .parameters import ParameterSet, all_parameters, moves_frame
 from .regressor import KinematicRegressor
 from .robot import Robot
 from .starts import active_limits
@@ -68,18 +68,8 @@ def chain_parameter_names(robot: Robot, frame: str) -> list[str]:
     Raises:
         FrameNotFound: Unknown frame.
     """
-    model = robot.model
     frame_id = robot.frame_id(frame)
-    support = {int(j) for j in model.supports[int(model.frames[frame_id].parentJoint)]}
-    names = []
-    for parameter in all_parameters(robot):
-        if any(
-            (t.kind == "frame" and t.index == frame_id)
-            or (t.kind == "joint" and t.index in support)
-            for t in parameter.targets
-        ):
-            names.append(parameter.name)
-    return names
+    return [p.name for p in all_parameters(robot) if moves_frame(robot.model, p, frame_id)]
 
 
 def random_configurations(robot: Robot, task: Task, samples: int, seed: int) -> np.ndarray:

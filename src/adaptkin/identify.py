@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import json
 from collections import deque
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -125,9 +126,23 @@ class LearningLawEstimator:
         self.candidates: list[tuple[float, np.ndarray, np.ndarray, bool]] = []
 
     def observe(self, t: float, q_full: np.ndarray, x: np.ndarray) -> None:
-        """Take one sample: time [s], full configuration (nq,), measurement (m,) (NaN: missing)."""
+        """Take one sample: time [s], full configuration (nq,), measurement (m,) (NaN: missing).
+
+        Raises:
+            InvalidArgument: Non-finite or non-increasing time, wrong shapes, non-finite ``q``
+                (the estimator is left as it was).
+        """
+        t = float(t)
+        if not np.isfinite(t):
+            raise InvalidArgument("t", f"time must be finite, got {t}")
         if self._last_t is not None and t <= self._last_t:
             raise InvalidArgument("t", f"time must increase: {t} after {self._last_t}")
+        q_full = self.regressor.robot.check_configuration(q_full, "q_full")
+        x = np.asarray(x, dtype=float)
+        if x.shape != (self.regressor.task.dim,):
+            raise InvalidArgument(
+                "x", f"expected {self.regressor.task.dim} values, got shape {x.shape}"
+            )
         if np.all(np.isfinite(x)):
             kin = self.regressor.evaluate(q_full)
             self._offer(t, kin.Y, x - kin.c)
@@ -196,6 +211,8 @@ def subspace_fit(
     rcond: float,
     threshold: float,
     basis: np.ndarray | None = None,
+    names: Sequence[str] = (),
+    hint: str = "",
 ) -> SubspaceFit:
     """Robust least squares ``A dphi = y`` on the well-determined directions of ``A``.
 
@@ -207,6 +224,12 @@ def subspace_fit(
         rcond: Keep directions with ``s_j > rcond * s_1``.
         threshold: Robust rejection threshold (MADs).
         basis: Use these directions instead of the SVD's (p, r).
+        names: Parameter names, for the error when nothing can be determined.
+        hint: What to do about it (e.g. which joints to move).
+
+    Raises:
+        NotIdentifiable: No direction is determined, or too few samples are left after the
+            robust rejection to determine the kept directions.
     """
     singular = np.linalg.svd(A, compute_uv=False)
     if basis is None:
@@ -215,11 +238,21 @@ def subspace_fit(
         basis = Vt[:r].T
     p = A.shape[1]
     if basis.shape[1] == 0:
-        raise NotIdentifiable("the data determine no combination of the selected parameters")
+        raise NotIdentifiable(
+            "the data determine no combination of the selected parameters", names, hint
+        )
     Ar = A @ basis
     fit = robust_lstsq(Ar, y, group, threshold)
     rows = np.repeat(fit.keep, group)
-    cov_z = fit.sigma**2 * np.linalg.inv(Ar[rows].T @ Ar[rows])
+    information = Ar[rows].T @ Ar[rows]
+    if np.linalg.matrix_rank(information) < basis.shape[1]:
+        raise NotIdentifiable(
+            f"only {int(fit.keep.sum())} samples are left after rejecting outliers, too few to "
+            f"determine {basis.shape[1]} directions",
+            names,
+            "record a longer, richer motion",
+        )
+    cov_z = fit.sigma**2 * np.linalg.inv(information)
     cov = basis @ cov_z @ basis.T
     return SubspaceFit(
         phi=phi0 + basis @ fit.z,
@@ -452,8 +485,16 @@ def identify_from_log(
     measured = np.all(np.isfinite(x), axis=1)
     Y, x_nom = stacked_positions(regressor, log, q_full)
     Ya, ya = Y[measured][:, pos], (x - x_nom)[measured][:, pos]
+    hints = joint_hints(regressor, logged, parameters.names)
     absolute_fit = subspace_fit(
-        Ya.reshape(-1, p), ya.ravel(), phi0, len(pos), settings.rcond, settings.outlier_threshold
+        Ya.reshape(-1, p),
+        ya.ravel(),
+        phi0,
+        len(pos),
+        settings.rcond,
+        settings.outlier_threshold,
+        names=parameters.names,
+        hint="; ".join(f"{n}: {h}" for n, h in hints.items() if h),
     )
 
     # the streaming estimate on the windows' determined directions, with its uncertainty
@@ -616,7 +657,8 @@ def report_text(ident: Identification, summary: dict[str, Any]) -> str:
         f"{len(ident.estimator.stack)} points.",
         f"Determined directions: {a.rank} of {len(names)} from absolute positions, {w.rank} "
         "from window differences.",
-        f"Residual std: {a.sigma * 1e3:.4f} mm (positions), {w.sigma * 1e3:.4f} mm (windows).",
+        f"Residual std: {a.sigma * 1e3:.4f} mm (positions), "
+        + (f"{w.sigma * 1e3:.4f} mm (windows)." if np.isfinite(w.sigma) else "n/a (no window)."),
         "",
         "| parameter | nominal [m] | calibrated [m] | std [mm] | streaming [m] | status |",
         "|---|---:|---:|---:|---:|---|",

@@ -144,6 +144,16 @@ def _read_one(model: pin.Model, parameter: GeometricParameter) -> float:
     return float(parameter.direction @ (t - link.placement.translation))
 
 
+def moves_frame(model: pin.Model, parameter: GeometricParameter, frame_id: int) -> bool:
+    """Whether the parameter moves the frame: it shifts the frame's own placement, or the
+    placement of a joint that supports the frame's parent joint."""
+    support = {int(j) for j in model.supports[int(model.frames[frame_id].parentJoint)]}
+    return any(
+        (t.kind == "frame" and t.index == frame_id) or (t.kind == "joint" and t.index in support)
+        for t in parameter.targets
+    )
+
+
 def all_parameters(robot: Robot) -> list[GeometricParameter]:
     """Every translation parameter of every URDF joint (moving and fixed), in model order."""
     parameters: list[GeometricParameter] = []

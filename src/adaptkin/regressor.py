@@ -36,7 +36,7 @@ import numpy as np
 import pinocchio as pin
 
 from .exceptions import NotIdentifiable
-from .parameters import ParameterSet
+from .parameters import ParameterSet, moves_frame
 from .robot import Robot
 from .task import Task
 
@@ -90,16 +90,7 @@ class KinematicRegressor:
         model = robot.model
         self._model = model
         self._data = model.createData()
-        frame_joint = int(model.frames[task.frame_id].parentJoint)
-        support = set(int(j) for j in model.supports[frame_joint])
-        relevant = []
-        for parameter in parameters.parameters:
-            hits = any(
-                (t.kind == "frame" and t.index == task.frame_id)
-                or (t.kind == "joint" and t.index in support)
-                for t in parameter.targets
-            )
-            relevant.append(hits)
+        relevant = [moves_frame(model, p, task.frame_id) for p in parameters.parameters]
         self.relevant = np.array(relevant, dtype=bool)
         if not self.relevant.all():
             off = [n for n, r in zip(parameters.names, relevant, strict=True) if not r]

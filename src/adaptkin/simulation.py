@@ -76,6 +76,12 @@ class Experiment:
         for name, value in (("duration", self.duration), ("rate", self.rate)):
             if not np.isfinite(value) or value <= 0:
                 raise InvalidArgument(name, f"must be > 0, got {value}")
+        if self.duration * self.rate < 1:
+            raise InvalidArgument(
+                "duration",
+                f"{self.duration} s is shorter than one control period (1/rate = "
+                f"{1 / self.rate} s)",
+            )
         if not np.isfinite(self.noise_std) or self.noise_std < 0:
             raise InvalidArgument("noise_std", f"must be >= 0 m, got {self.noise_std}")
         q0 = self.task.active(self.task.q_locked) if self.q0 is None else self.q0
