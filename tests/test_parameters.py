@@ -75,3 +75,14 @@ def test_writing_parameters_equals_editing_the_urdf(robot_fixture, request, tmp_
             np.testing.assert_allclose(
                 twin.frame_position(q, frame), reloaded.frame_position(q, frame), atol=1e-12
             )
+
+
+@pytest.mark.parametrize("content", ["not xml at all", "<foo/>", ""])
+def test_a_file_that_is_not_urdf_xml_is_a_urdf_error(tmp_path, content, capfd):
+    from adaptkin.exceptions import URDFError
+
+    path = tmp_path / "bad.urdf"
+    path.write_text(content)
+    with pytest.raises(URDFError, match="bad.urdf"):
+        Robot.from_urdf(path)
+    assert capfd.readouterr().err == ""  # Pinocchio's parser never ran, so printed nothing

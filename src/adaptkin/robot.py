@@ -32,6 +32,18 @@ FRAME_LOOKUP_ORDER = (
 )
 
 
+def _check_urdf_xml(path: Path) -> None:
+    """Reject files that are not URDF XML before Pinocchio's parser prints to stderr."""
+    from lxml import etree
+
+    try:
+        root = etree.parse(str(path)).getroot()
+    except (etree.XMLSyntaxError, OSError) as error:
+        raise URDFError(f"{path} is not well-formed XML: {error}") from error
+    if root.tag != "robot":
+        raise URDFError(f"{path}: the root element is <{root.tag}>, a URDF's is <robot>")
+
+
 @dataclass
 class Robot:
     """A kinematic tree loaded from URDF.
@@ -73,6 +85,7 @@ class Robot:
         path = Path(urdf_path)
         if not path.is_file():
             raise URDFError(f"URDF file not found: {path}")
+        _check_urdf_xml(path)
         try:
             model = pin.buildModelFromUrdf(str(path))
         except (RuntimeError, ValueError) as error:
