@@ -1,8 +1,10 @@
-"""Command line: ``adaptkin paper``, ``simulate``, ``robots``, ``identifiability``.
+"""Command line: ``adaptkin paper``, ``simulate``, ``robots``, ``identifiability``,
+``identify`` (and ``bench``).
 
-Every command writes into ``--out DIR``: ``run.npz`` (schema in :mod:`adaptkin.run_result`) and
-the paper's figures as PNG, and prints a summary table. Library errors are printed as one line
-and exit with status 2.
+``paper`` and ``simulate`` write into ``--out DIR``: ``run.npz`` (schema in
+:mod:`adaptkin.run_result`), the paper's figures as PNG and a summary; ``identify`` writes its
+report, results and calibrated URDFs there. Library errors are printed as one line and exit with
+status 2.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from rich.table import Table
 
 from .controller import ControllerSettings
 from .exceptions import AdaptkinError, InvalidArgument
+from .identifiability import chain_parameter_names
 from .parameters import ParameterSet
 from .presets import paper_experiment
 from .robot import Robot
@@ -48,8 +51,19 @@ def library_errors(command: Callable[..., Any]) -> Callable[..., Any]:
             return command(*args, **kwargs)
         except AdaptkinError as error:
             raise LibraryError(f"{type(error).__name__}: {error}") from error
+        except OSError as error:  # a file the command writes or reads (--html, figures, ...)
+            raise LibraryError(f"{type(error).__name__}: {error}") from error
 
     return wrapper
+
+
+def output_folder(out: Path) -> Path:
+    """Create ``--out`` before any work, so that a bad folder fails at once."""
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise InvalidArgument("--out", f"cannot create the folder {out}: {error}") from None
+    return out
 
 
 def parse_floats(text: str | None, argument: str) -> np.ndarray | None:
@@ -112,6 +126,7 @@ def run_and_write(
     from rich.progress import Progress
 
     live = None
+    output_folder(out)
     if html is not None:  # fail before simulating, not after
         from .viewer import require_meshcat
 
@@ -295,7 +310,7 @@ def identifiability(
     Default: every origin translation on the chain to the frame, every chain joint moving.
     """
     from .arms import chain_joints, default_frame, load_robot
-    from .identifiability import analyse, chain_parameter_names
+    from .identifiability import analyse
 
     robot = load_robot(robot_name, urdf, package_dirs)
     frame = default_frame(robot) if frame is None else frame
@@ -468,9 +483,10 @@ def identify(
     from .identify import IdentifySettings, identify_from_log, validate, write_identification
     from .logs import read_log
 
+    output_folder(out)
     nominal = Robot.from_urdf(urdf)
     task = Task.create(nominal, frame, axes, joints, square=False)
-    patterns = params.split(",") if params else chain_parameters(nominal, frame)
+    patterns = params.split(",") if params else chain_parameter_names(nominal, frame)
     parameters = ParameterSet(nominal, patterns)
     log = read_log(log_path, robot=nominal)
     settings = IdentifySettings(window=window, record_interval=1.25 * window, stack_size=stack_size)
@@ -495,23 +511,6 @@ def identify(
         f"wrote {out}/calibrated.urdf, calibrated_streaming.urdf, results.json, "
         f"estimates.npz, report.md (streaming vs batch: max z = {summary['agreement_max_z']:.2f})"
     )
-
-
-def chain_parameters(robot: Robot, frame: str) -> list[str]:
-    """Names of every joint-origin translation that moves ``frame``."""
-    from .parameters import all_parameters
-
-    model = robot.model
-    fid = robot.frame_id(frame)
-    support = set(int(j) for j in model.supports[int(model.frames[fid].parentJoint)])
-    return [
-        p.name
-        for p in all_parameters(robot)
-        if any(
-            (t.kind == "frame" and t.index == fid) or (t.kind == "joint" and t.index in support)
-            for t in p.targets
-        )
-    ]
 
 
 @main.command()

@@ -27,13 +27,14 @@ from __future__ import annotations
 
 import json
 from collections import deque
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .exceptions import InvalidArgument, NotIdentifiable
+from .exceptions import InvalidArgument, LogFormatError, NotIdentifiable
 from .history_stack import HistoryStack
 from .logs import MeasurementLog
 from .parameters import ParameterSet
@@ -125,9 +126,23 @@ class LearningLawEstimator:
         self.candidates: list[tuple[float, np.ndarray, np.ndarray, bool]] = []
 
     def observe(self, t: float, q_full: np.ndarray, x: np.ndarray) -> None:
-        """Take one sample: time [s], full configuration (nq,), measurement (m,) (NaN: missing)."""
+        """Take one sample: time [s], full configuration (nq,), measurement (m,) (NaN: missing).
+
+        Raises:
+            InvalidArgument: Non-finite or non-increasing time, wrong shapes, non-finite ``q``
+                (the estimator is left as it was).
+        """
+        t = float(t)
+        if not np.isfinite(t):
+            raise InvalidArgument("t", f"time must be finite, got {t}")
         if self._last_t is not None and t <= self._last_t:
             raise InvalidArgument("t", f"time must increase: {t} after {self._last_t}")
+        q_full = self.regressor.robot.check_configuration(q_full, "q_full")
+        x = np.asarray(x, dtype=float)
+        if x.shape != (self.regressor.task.dim,):
+            raise InvalidArgument(
+                "x", f"expected {self.regressor.task.dim} values, got shape {x.shape}"
+            )
         if np.all(np.isfinite(x)):
             kin = self.regressor.evaluate(q_full)
             self._offer(t, kin.Y, x - kin.c)
@@ -196,6 +211,8 @@ def subspace_fit(
     rcond: float,
     threshold: float,
     basis: np.ndarray | None = None,
+    names: Sequence[str] = (),
+    hint: str = "",
 ) -> SubspaceFit:
     """Robust least squares ``A dphi = y`` on the well-determined directions of ``A``.
 
@@ -207,6 +224,12 @@ def subspace_fit(
         rcond: Keep directions with ``s_j > rcond * s_1``.
         threshold: Robust rejection threshold (MADs).
         basis: Use these directions instead of the SVD's (p, r).
+        names: Parameter names, for the error when nothing can be determined.
+        hint: What to do about it (e.g. which joints to move).
+
+    Raises:
+        NotIdentifiable: No direction is determined, or too few samples are left after the
+            robust rejection to determine the kept directions.
     """
     singular = np.linalg.svd(A, compute_uv=False)
     if basis is None:
@@ -215,11 +238,21 @@ def subspace_fit(
         basis = Vt[:r].T
     p = A.shape[1]
     if basis.shape[1] == 0:
-        raise NotIdentifiable("the data determine no combination of the selected parameters")
+        raise NotIdentifiable(
+            "the data determine no combination of the selected parameters", names, hint
+        )
     Ar = A @ basis
     fit = robust_lstsq(Ar, y, group, threshold)
     rows = np.repeat(fit.keep, group)
-    cov_z = fit.sigma**2 * np.linalg.inv(Ar[rows].T @ Ar[rows])
+    information = Ar[rows].T @ Ar[rows]
+    if np.linalg.matrix_rank(information) < basis.shape[1]:
+        raise NotIdentifiable(
+            f"only {int(fit.keep.sum())} samples are left after rejecting outliers, too few to "
+            f"determine {basis.shape[1]} directions",
+            names,
+            "record a longer, richer motion",
+        )
+    cov_z = fit.sigma**2 * np.linalg.inv(information)
     cov = basis @ cov_z @ basis.T
     return SubspaceFit(
         phi=phi0 + basis @ fit.z,
@@ -418,29 +451,50 @@ def identify_from_log(
         lambdas[k] = estimator.stack.lambda_min
 
     # batch on the same candidate windows
-    if not estimator.candidates:
+    logged = log.q[:, [log.joints.index(j) for j in task.joints]]
+    if not estimator.candidates and (not len(logged) or np.ptp(logged, axis=0).max() < 1e-9):
         raise NotIdentifiable(
             f"no window of {settings.window} s shows motion in the log",
             parameters.names,
             hint=f"move the joints {', '.join(task.joints)}",
         )
-    Wc = np.array([c[1][pos] for c in estimator.candidates])  # (G, mp, p)
-    Xc = np.array([c[2][pos] for c in estimator.candidates])
-    windows_fit = subspace_fit(
-        Wc.reshape(-1, p),
-        (Xc - Wc @ phi0).ravel(),
-        phi0,
-        len(pos),
-        settings.rcond,
-        settings.outlier_threshold,
-    )
+    if estimator.candidates:
+        Wc = np.array([c[1][pos] for c in estimator.candidates])  # (G, mp, p)
+        Xc = np.array([c[2][pos] for c in estimator.candidates])
+        windows_fit = subspace_fit(
+            Wc.reshape(-1, p),
+            (Xc - Wc @ phi0).ravel(),
+            phi0,
+            len(pos),
+            settings.rcond,
+            settings.outlier_threshold,
+        )
+    else:  # the joints move, but the selection does not change the windows (constant offsets)
+        windows_fit = SubspaceFit(
+            phi=phi0.copy(),
+            cov=np.zeros((p, p)),
+            std=np.zeros(p),
+            basis=np.zeros((p, 0)),
+            singular_values=np.zeros(0),
+            support=np.zeros(p),
+            sigma=float("nan"),
+            keep=np.zeros(0, dtype=bool),
+        )
 
     # batch on absolute positions
     measured = np.all(np.isfinite(x), axis=1)
     Y, x_nom = stacked_positions(regressor, log, q_full)
     Ya, ya = Y[measured][:, pos], (x - x_nom)[measured][:, pos]
+    hints = joint_hints(regressor, logged, parameters.names)
     absolute_fit = subspace_fit(
-        Ya.reshape(-1, p), ya.ravel(), phi0, len(pos), settings.rcond, settings.outlier_threshold
+        Ya.reshape(-1, p),
+        ya.ravel(),
+        phi0,
+        len(pos),
+        settings.rcond,
+        settings.outlier_threshold,
+        names=parameters.names,
+        hint="; ".join(f"{n}: {h}" for n, h in hints.items() if h),
     )
 
     # the streaming estimate on the windows' determined directions, with its uncertainty
@@ -448,7 +502,7 @@ def identify_from_log(
     streaming = estimator.phi_hat.copy()
     projected = phi0 + Vw @ (Vw.T @ (streaming - phi0))
     S_r = Vw.T @ estimator.stack.S @ Vw
-    if np.linalg.matrix_rank(S_r) == Vw.shape[1]:
+    if Vw.shape[1] and np.linalg.matrix_rank(S_r) == Vw.shape[1]:
         cov_s = Vw @ (windows_fit.sigma**2 * np.linalg.inv(S_r)) @ Vw.T
         streaming_std = np.sqrt(np.maximum(np.diag(cov_s), 0.0))
     else:
@@ -532,6 +586,11 @@ def validate(
     result = {}
     for name, phi in models.items():
         errors = position_errors(robot, parameters, task, phi, log)
+        if not len(errors):
+            raise LogFormatError(
+                str(log.path or "held-out log"),
+                [f"no sample with a measurement of {','.join(task.axes)} to validate on"],
+            )
         result[name] = {"rms": rms(errors), "max": float(errors.max()), "samples": len(errors)}
     return result
 
@@ -598,7 +657,8 @@ def report_text(ident: Identification, summary: dict[str, Any]) -> str:
         f"{len(ident.estimator.stack)} points.",
         f"Determined directions: {a.rank} of {len(names)} from absolute positions, {w.rank} "
         "from window differences.",
-        f"Residual std: {a.sigma * 1e3:.4f} mm (positions), {w.sigma * 1e3:.4f} mm (windows).",
+        f"Residual std: {a.sigma * 1e3:.4f} mm (positions), "
+        + (f"{w.sigma * 1e3:.4f} mm (windows)." if np.isfinite(w.sigma) else "n/a (no window)."),
         "",
         "| parameter | nominal [m] | calibrated [m] | std [mm] | streaming [m] | status |",
         "|---|---:|---:|---:|---:|---|",
