@@ -217,11 +217,14 @@ class ImplicitUpdate:
     r"""Update law (11) stepped implicitly, as :func:`update_law_step`, with its operator cached.
 
     .. math::  \hat\phi^+ = A \hat\phi + c - G\, W^T e, \qquad
-        A = (I + h k_{cl} \Gamma S)^{-1},\; c = h k_{cl} A \Gamma b,\; G = h A \Gamma ,
+        A = (I + h k_{cl} \Gamma S)^{-1},\; c = h k_{cl} A \Gamma b,\; G = h A \Gamma .
 
-    rebuilt only when the stack's ``S`` or ``b`` (new arrays after every change) or the step
-    ``h`` changes (by more than 1e-9 relative: sample times such as ``k * dt`` jitter in their
-    last bits), so a step costs three small products instead of a factorisation.
+    The stack's ``S`` and ``b`` are new arrays after every change. A step whose ``S``, ``b`` and
+    ``h`` (within 1e-9 relative: sample times such as ``k * dt`` jitter in their last bits) are
+    those of the previous step uses the cached operator, three small products; otherwise the
+    step solves the system directly (LAPACK ``dgesv``), and the operator is built on the second
+    step with unchanged inputs. So a history stack (``S`` constant for many steps) pays one
+    factorisation per change, and an information sum (``S`` new every sample) one solve per step.
 
     Args:
         gamma: Adaptation gains (p,).
@@ -232,6 +235,7 @@ class ImplicitUpdate:
         self.gamma = np.asarray(gamma, dtype=float)
         self.learning_gain = float(learning_gain)
         self._key: tuple[object, object, float] | None = None
+        self._built = False
         self._eye = np.eye(self.gamma.size)
 
     def step(
@@ -245,13 +249,21 @@ class ImplicitUpdate:
     ) -> np.ndarray:
         """``phihat+`` (before projection) for the step ``h`` [s] from ``phi_hat``."""
         key = self._key
-        if key is None or key[0] is not S or key[1] is not b or abs(key[2] - h) > 1e-9 * h:
-            gamma, k_cl = self.gamma, self.learning_gain
-            A = np.linalg.solve(self._eye + (h * k_cl) * (gamma[:, None] * S), self._eye)
-            self._A = A
-            self._c = A @ ((h * k_cl) * (gamma * b))
-            self._G = A * (h * gamma)
-            self._key = (S, b, h)
+        same = key is not None and key[0] is S and key[1] is b and abs(key[2] - h) <= 1e-9 * h
+        if same and self._built:
+            return self._A @ phi_hat + self._c - self._G @ (W.T @ e)
+        gamma, k_cl = self.gamma, self.learning_gain
+        lhs = self._eye + (h * k_cl) * (gamma[:, None] * S)
+        if not same:  # inputs changed: solve this step directly, build if they stay
+            self._key, self._built = (S, b, h), False
+            rhs = phi_hat + h * (k_cl * (gamma * b) - gamma * (W.T @ e))
+            _, _, phi, info = dgesv(lhs, rhs)
+            return phi if info == 0 else np.linalg.solve(lhs, rhs)
+        A = np.linalg.solve(lhs, self._eye)
+        self._A = A
+        self._c = A @ ((h * k_cl) * (gamma * b))
+        self._G = A * (h * gamma)
+        self._built = True
         return self._A @ phi_hat + self._c - self._G @ (W.T @ e)
 
 
