@@ -41,8 +41,9 @@ def test_finite_check_agrees_with_isfinite_including_overflow():
         np.array([1.0, np.nan]),
         np.array([np.inf, 1.0]),
         np.array([-np.inf, np.inf]),
-        np.array([1e200, -1e200]),  # finite entries whose squares overflow
+        np.array([1.7e308, 1.7e308]),  # finite entries whose sum overflows
         np.zeros(0),
     ]
-    for array in cases:
-        assert _all_finite(array) == bool(np.isfinite(array).all()), array
+    with np.errstate(over="ignore"):  # the overflow is the point of the last case
+        for array in cases:
+            assert _all_finite(array) == bool(np.isfinite(array).all()), array

@@ -207,10 +207,14 @@ def update_law_step(
     return np.linalg.solve(lhs, rhs)
 
 
+_sum = np.add.reduce
+
+
 def _all_finite(array: np.ndarray) -> bool:
-    """``np.isfinite(array).all()`` for a 1-D array, with a cheaper first test: ``a . a`` is
-    finite (NaN or inf entries make it NaN or inf; only overflow needs the full test)."""
-    return math.isfinite(array @ array) or bool(np.isfinite(array).all())
+    """``np.isfinite(array).all()`` for a 1-D array, with a cheaper first test: the sum is
+    finite (NaN or inf entries make it NaN or inf; only overflow near 1.8e308 needs the full
+    test)."""
+    return math.isfinite(_sum(array)) or bool(np.isfinite(array).all())
 
 
 class ImplicitUpdate:
@@ -236,7 +240,9 @@ class ImplicitUpdate:
         self.learning_gain = float(learning_gain)
         self._key: tuple[object, object, float] | None = None
         self._built = False
-        self._eye = np.eye(self.gamma.size)
+        p = self.gamma.size
+        self._eye = np.eye(p)
+        self._A, self._c, self._G = np.eye(p), np.zeros(p), np.zeros((p, p))
 
     def step(
         self,
@@ -468,7 +474,7 @@ class AdaptiveController:
             raise InvalidArgument("t", f"time must increase: {t} after {self._last_t}")
         q_full = self.configuration(q)
         x_measured = None if x is None else self._task_vector(x, "x")
-        if x_measured is not None and not math.isfinite(x_measured @ x_measured):
+        if x_measured is not None and not math.isfinite(_sum(x_measured)):
             if np.any(np.isinf(x_measured)):
                 raise InvalidArgument(
                     "x", f"infinite measurement (use NaN for missing): {x_measured}"
