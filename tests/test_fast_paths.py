@@ -44,6 +44,6 @@ def test_finite_check_agrees_with_isfinite_including_overflow():
         np.array([1.7e308, 1.7e308]),  # finite entries whose sum overflows
         np.zeros(0),
     ]
-    with np.errstate(over="ignore"):  # the overflow is the point of the last case
+    with np.errstate(over="ignore", invalid="ignore"):  # inf - inf and overflow are the point
         for array in cases:
             assert _all_finite(array) == bool(np.isfinite(array).all()), array
