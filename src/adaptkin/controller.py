@@ -483,9 +483,10 @@ class AdaptiveController:
                 x_measured = None
         x_desired = self._task_vector(x_desired, "x_desired")
         xd_dot = self._task_vector(xd_dot, "xd_dot")
-        for name, value in (("x_desired", x_desired), ("xd_dot", xd_dot)):
-            if not _all_finite(value):
-                raise InvalidArgument(name, f"non-finite entries: {value}")
+        if not math.isfinite(_sum(x_desired) + _sum(xd_dot)):  # one test for both, then which
+            for name, value in (("x_desired", x_desired), ("xd_dot", xd_dot)):
+                if not _all_finite(value):
+                    raise InvalidArgument(name, f"non-finite entries: {value}")
         orientation = self._orientation_rows
         e_rotation = None
         if orientation.size:
