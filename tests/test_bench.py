@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 
+import pytest
 from click.testing import CliRunner
 
 from adaptkin.bench import CASES
@@ -54,3 +55,13 @@ def test_accuracy_quick_writes_runs_and_summary(tmp_path):
         if run["noise_mm"] == 0.0:
             assert run["param_error_batch_m"] < 1e-9
             assert run["heldout_rms_batch_mm"] < 1e-6 < run["heldout_rms_nominal_mm"]
+
+
+def test_figaroh_and_adaptkin_batch_are_exact_on_noise_free_postures():
+    pytest.importorskip("figaroh")
+    from adaptkin.peer import peer_run
+
+    row = peer_run(0.0, seed=0, postures=30)
+    assert row["heldout_rms_nominal_mm"] > 1.0  # the perturbation is visible
+    assert row["heldout_rms_figaroh_mm"] < 1e-6
+    assert row["heldout_rms_adaptkin_batch_mm"] < 1e-6
