@@ -24,11 +24,13 @@ from adaptkin.presets import paper_experiment
 SRC = Path(__file__).resolve().parents[1] / "src"
 
 
-def make_loop(seed: int = 0, outlier_ratio: float | None = None):
+def make_loop(seed: int = 0, outlier_ratio: float | None = None, absolute_points: bool = False):
     """A controller, and a function giving the true arm's measurement at q."""
     experiment = paper_experiment()
     if outlier_ratio is not None:
         experiment.settings = replace(experiment.settings, outlier_ratio=outlier_ratio)
+    if absolute_points:
+        experiment.settings = replace(experiment.settings, absolute_points=True)
     controller = experiment.controller()
     model = experiment.true_robot.model
     data = model.createData()
@@ -185,13 +187,14 @@ def test_outlier_gate_keeps_a_glitch_out_of_the_stack():
     assert np.abs(gated.phi_hat - phi_true).max() < np.abs(ungated.phi_hat - phi_true).max()
 
 
-def test_save_and_restore_continue_bit_identically(tmp_path):
+@pytest.mark.parametrize("absolute_points", [False, True])
+def test_save_and_restore_continue_bit_identically(tmp_path, absolute_points):
     steps = 1200
-    experiment, a, measure = make_loop(outlier_ratio=5.0)
+    experiment, a, measure = make_loop(outlier_ratio=5.0, absolute_points=absolute_points)
     q0 = np.array([-0.5, 0.5])
     qa, ta = run_steps(a, experiment, measure, q0, 0.0, steps, np.random.default_rng(4))
 
-    _, b, _ = make_loop(outlier_ratio=5.0)
+    _, b, _ = make_loop(outlier_ratio=5.0, absolute_points=absolute_points)
     rng = np.random.default_rng(4)
     qb, tb = run_steps(b, experiment, measure, q0, 0.0, steps // 2, rng)
     path = b.save(tmp_path / "state.npz")
@@ -272,3 +275,28 @@ def test_a_killed_recording_reads_back_up_to_the_last_flushed_sample(tmp_path):
     assert len(log) >= 200
     assert np.all(log.measured)
     np.testing.assert_allclose(np.diff(log.t), 1e-3, rtol=1e-6)
+
+
+def test_no_step_offers_the_stack_more_than_one_point():
+    """Windows and absolute points are offered on different samples (the step's p99)."""
+    experiment, controller, measure = make_loop(absolute_points=True)
+    offers: list[float] = []  # the previous step's time, distinct for every step
+    consider = controller.stack.consider
+
+    def counting(W, X, t=np.nan):
+        offers.append(controller._last_t)
+        return consider(W, X, t)
+
+    controller.stack.consider = counting
+    run_steps(
+        controller,
+        experiment,
+        measure,
+        np.array([-0.5, 0.5]),
+        0.0,
+        500,
+        np.random.default_rng(0),
+        0,
+    )
+    assert len(offers) > 60  # windows and absolute points both arrive
+    assert len(set(offers)) == len(offers)

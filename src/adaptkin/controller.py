@@ -350,6 +350,7 @@ class AdaptiveController:
         self._last_t: float | None = None
         self._last_update_t: float | None = None
         self._last_record_t = -np.inf
+        self._pending_absolute: _Sample | None = None
         self.gate = (
             None
             if self.settings.outlier_ratio is None
@@ -407,12 +408,14 @@ class AdaptiveController:
         while len(self._window) > 2 and self._window[1].t <= t - window + 1e-12:
             self._window.popleft()
         start = self._window[0]
-        if start.t > t - window + 1e-12:
+        if (
+            start.t > t - window + 1e-12
+            or t - self._last_record_t < self.settings.record_interval - 1e-12
+            or t - start.t > self.settings.max_window_ratio * window  # a gap: too long
+        ):
+            self._offer_pending_absolute()
             return
-        if t - self._last_record_t < self.settings.record_interval - 1e-12:
-            return
-        if t - start.t > self.settings.max_window_ratio * window:
-            return  # a gap: the window is too long to be worth recording
+        self._offer_pending_absolute()  # only when windows come every sample
         self._last_record_t = t
         end = self._window[-1]
         W, X = end.Y - start.Y, end.x_net - start.x_net
@@ -422,7 +425,15 @@ class AdaptiveController:
             return
         self.stack.consider(W, X, t)
         if self.settings.absolute_points:
-            self.stack.consider(end.Y, end.x_net, t)
+            # the window's end sample, offered at the next sample so that no step pays two
+            # stack offers (the control step's p99); it passed the window's outlier gate
+            self._pending_absolute = end
+
+    def _offer_pending_absolute(self) -> None:
+        """Offer the absolute-position point kept from the last recorded window, if any."""
+        if self._pending_absolute is not None:
+            point, self._pending_absolute = self._pending_absolute, None
+            self.stack.consider(point.Y, point.x_net, point.t)
 
     # -------------------------------------------------------------------- step
     def step(
@@ -638,6 +649,15 @@ class AdaptiveController:
                     self._last_record_t,
                 ]
             ),
+            "pending_t": np.array(
+                np.nan if self._pending_absolute is None else self._pending_absolute.t
+            ),
+            "pending_x_net": (
+                np.zeros(m) if self._pending_absolute is None else self._pending_absolute.x_net
+            ).copy(),
+            "pending_Y": (
+                np.zeros((m, p)) if self._pending_absolute is None else self._pending_absolute.Y
+            ).copy(),
             "last_error": self._last_error.copy(),
             "last_W": self._last_W.copy(),
             "last_sigma_min": np.array(self.last_sigma_min),
@@ -703,6 +723,16 @@ class AdaptiveController:
         self._last_t = None if np.isnan(last_t) else last_t
         self._last_update_t = None if np.isnan(last_update_t) else last_update_t
         self._last_record_t = last_record_t
+        pending_t = float(state["pending_t"]) if "pending_t" in state else np.nan
+        self._pending_absolute = (
+            None
+            if np.isnan(pending_t)
+            else _Sample(
+                pending_t,
+                np.array(state["pending_x_net"], dtype=float),
+                np.array(state["pending_Y"], dtype=float),
+            )
+        )
         self._last_error = np.array(state["last_error"], dtype=float)
         self._last_W = np.array(state["last_W"], dtype=float)
         self.last_sigma_min = float(state["last_sigma_min"])
