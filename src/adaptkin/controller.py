@@ -265,7 +265,9 @@ class ImplicitUpdate:
             rhs = phi_hat + h * (k_cl * (gamma * b) - gamma * (W.T @ e))
             _, _, phi, info = dgesv(lhs, rhs)
             return phi if info == 0 else np.linalg.solve(lhs, rhs)
-        A = np.linalg.solve(lhs, self._eye)
+        _, _, A, info = dgesv(lhs, self._eye)
+        if info != 0:  # pragma: no cover - singular only for a non-positive S
+            A = np.linalg.solve(lhs, self._eye)
         self._A = A
         self._c = A @ ((h * k_cl) * (gamma * b))
         self._G = A * (h * gamma)
