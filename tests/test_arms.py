@@ -194,3 +194,19 @@ def test_cli_robots_and_identifiability() -> None:
 def test_unknown_robot_lists_valid_names() -> None:
     with pytest.raises(RobotNotFound, match="panda"):
         load_robot("nope")
+
+
+def test_cli_simulate_information_sum_averages_noise_better_than_the_stack(tmp_path: Path) -> None:
+    """Seeded UR5 6-D run with 0.1 mm noise: summing every sample beats the 30-point stack."""
+    rms = {}
+    for information in ("stack", "sum"):
+        out = tmp_path / information
+        args = ["simulate", "--robot", "ur5", "--axes", "x,y,z,rx,ry,rz", "--noise", "1e-4",
+                "--duration", "6", "--rate", "500", "--information", information,
+                "--out", str(out), "--no-plots"]  # fmt: skip
+        result = CliRunner().invoke(main, args)
+        assert result.exit_code == 0, result.output
+        validation = json.loads((out / "validation.json").read_text())
+        rms[information] = validation["position_rms_mm"]["calibrated"]
+    assert rms["sum"] < 0.5 * rms["stack"]
+    assert rms["sum"] < 0.1

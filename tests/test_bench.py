@@ -39,10 +39,15 @@ def test_bench_rejects_an_unknown_case():
 
 
 def test_accuracy_quick_writes_runs_and_summary(tmp_path):
-    out = tmp_path / "accuracy.json"
-    result = CliRunner().invoke(main, ["accuracy", "--quick", "--json", str(out)])
+    out, table = tmp_path / "accuracy.json", tmp_path / "accuracy.md"
+    result = CliRunner().invoke(
+        main, ["accuracy", "--quick", "--json", str(out), "--markdown", str(table)]
+    )
     assert result.exit_code == 0, result.output
     data = json.loads(out.read_text())
+    rows = table.read_text().splitlines()
+    assert len(rows) == 2 + len(data["summary"])  # header, rule, one row per summary entry
+    assert all(r.startswith("| `") and r.count("|") == 11 for r in rows[2:])
     assert {(r["case"], r["estimator"], r["noise_mm"]) for r in data["summary"]} == {
         (case, estimator, noise)
         for case in ("ur5_pose6", "panda_pos3")

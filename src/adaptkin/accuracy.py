@@ -250,6 +250,39 @@ def summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return out
 
 
+def accuracy_markdown(summary: list[dict[str, Any]]) -> str:
+    """The :func:`summarise` rows as the markdown table of ``docs/performance.md``.
+
+    Errors in [mm]; ratios online / batch (not shown without noise, where both are round-off);
+    the last column is the median time within 0.1 mm held-out RMS (and its maximum) when every
+    seed gets there, else how many seeds do.
+    """
+    lines = [
+        "| case | estimator | noise [mm] | param error online [mm] | batch [mm] | ratio "
+        "| held-out RMS online [mm] | batch [mm] | ratio | within 0.1 mm [s] |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---|",
+    ]
+    for row in summary:
+        noisy = row["noise_mm"] > 0
+        within, seeds = row["seeds_within_0.1mm"], row["seeds"]
+        if within == seeds:
+            when = f"{row['time_within_0.1mm_s']:.2f} (max {row['time_within_0.1mm_s_max']:.2f})"
+        elif within:
+            when = f"{within} of {seeds} seeds"
+        else:
+            when = "never"
+        param_ratio = f"{row['param_error_ratio']:.2f}" if noisy else "-"
+        rms_ratio = f"{row['heldout_rms_ratio']:.2f}" if noisy else "-"
+        lines.append(
+            f"| `{row['case']}` | {row['estimator']} | {row['noise_mm']:.2f} "
+            f"| {row['param_error_online_m'] * 1e3:.4f} | {row['param_error_batch_m'] * 1e3:.4f} "
+            f"| {param_ratio} "
+            f"| {row['heldout_rms_online_mm']:.4f} | {row['heldout_rms_batch_mm']:.4f} "
+            f"| {rms_ratio} | {when} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
 def accuracy_table(summary: list[dict[str, Any]]) -> Any:
     """A rich table of :func:`summarise` rows."""
     from rich.table import Table

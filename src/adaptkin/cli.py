@@ -339,6 +339,14 @@ def identifiability(
     help="std [m] of the perturbation of every selected parameter (true arm, seeded)",
 )
 @click.option(
+    "--information",
+    type=click.Choice(["stack", "sum"]),
+    default="stack",
+    show_default=True,
+    help="stack: the paper's history stack (N points, singular-value maximisation); sum: every "
+    "sample summed (reaches batch least squares with noise, see docs/performance.md)",
+)
+@click.option(
     "--trajectory",
     type=click.Choice(["excitation", "paper"]),
     default="excitation",
@@ -368,6 +376,7 @@ def simulate(
     q0: str | None,
     bounds: str | None,
     paper_stack: bool,
+    information: str,
     duration: float,
     rate: float,
     noise: float,
@@ -388,11 +397,13 @@ def simulate(
 
     nominal = load_robot(robot_name, urdf, package_dirs)
     true_robot = None if true_urdf is None else Robot.from_urdf(true_urdf, package_dirs)
+    from dataclasses import replace
+
     settings = ARM_SETTINGS
     if paper_stack:
-        from dataclasses import replace
-
         settings = replace(settings, absolute_points=False)
+    if information == "sum":
+        settings = replace(settings, information="sum", record_interval=0.0)
     setup = arm_experiment(
         nominal,
         frame=frame,
@@ -546,6 +557,12 @@ def bench(json_path: Path | None, quick: bool, cases: str | None, no_memory: boo
     help="comma-separated online estimators: stack, stack200, sum",
 )
 @click.option("--peer", is_flag=True, help="also FIGAROH on static UR5 postures (bench extra)")
+@click.option(
+    "--markdown",
+    "markdown_path",
+    type=click.Path(path_type=Path),
+    help="write the summary as the markdown table of docs/performance.md",
+)
 @library_errors
 def accuracy(
     json_path: Path | None,
@@ -554,9 +571,10 @@ def accuracy(
     duration: float,
     estimators: str,
     peer: bool,
+    markdown_path: Path | None,
 ) -> None:
     """Online estimate vs batch least squares on the same data (UR5 6-D, Panda 3-D)."""
-    from .accuracy import accuracy_study, accuracy_table, summarise
+    from .accuracy import accuracy_markdown, accuracy_study, accuracy_table, summarise
 
     names = tuple(e.strip() for e in estimators.split(",") if e.strip())
     if quick:
@@ -583,6 +601,10 @@ def accuracy(
         json_path.parent.mkdir(parents=True, exist_ok=True)
         json_path.write_text(json.dumps(output, indent=2))
         console.print(f"wrote {json_path}")
+    if markdown_path is not None:
+        markdown_path.parent.mkdir(parents=True, exist_ok=True)
+        markdown_path.write_text(accuracy_markdown(summary))
+        console.print(f"wrote {markdown_path}")
 
 
 __all__ = ["main"]
