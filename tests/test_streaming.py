@@ -98,7 +98,7 @@ def test_missing_measurement_is_no_update_no_record_and_commands_from_prediction
     q, t = run_steps(controller, experiment, measure, np.array([-0.5, 0.5]), 0.0, 200, rng, 0)
     phi_before = controller.phi_hat.copy()
     stack_before = controller.stack.count
-    window_before = len(controller._window)
+    window_before = len(controller._windows)
     xd, xd_dot = experiment.trajectory.sample(t)
     for missing in (None, [np.nan, 0.3]):
         tau = controller.step(t, q, missing, xd, xd_dot)
@@ -106,7 +106,7 @@ def test_missing_measurement_is_no_update_no_record_and_commands_from_prediction
         assert np.all(np.isfinite(tau))
         assert np.array_equal(controller.phi_hat, phi_before)
         assert controller.stack.count == stack_before
-        assert len(controller._window) == window_before
+        assert len(controller._windows) == window_before
     # the command equals the one for a measurement equal to the model's prediction
     twin = AdaptiveController(
         controller.robot, controller.parameters, controller.task, controller.settings
@@ -145,7 +145,7 @@ def test_windows_longer_than_the_ratio_after_a_gap_are_not_recorded():
     assert offered == []
     q, t = run_steps(controller, experiment, measure, q, t + 1e-3, 40, rng, 0)
     assert offered, "recording resumes once a full window has been measured after the gap"
-    lengths = [t_end - min(s.t for s in controller._window) for t_end in offered[-1:]]
+    lengths = [t_end - min(s.t for s in controller._windows.samples) for t_end in offered[-1:]]
     assert max(lengths) <= settings.max_window_ratio * settings.window
 
 

@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import json
 import math
-from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass, field, fields
 from pathlib import Path
@@ -43,6 +42,7 @@ from .regressor import KinematicRegressor, Kinematics
 from .robot import Robot
 from .robust import GateSettings, ResidualGate
 from .task import Task
+from .windows import Sample, WindowBuffer
 
 #: Half-width [m] of the default bounds around the initial estimate.
 DEFAULT_BOUND_HALF_WIDTH = 0.2
@@ -276,13 +276,6 @@ class ImplicitUpdate:
 
 
 @dataclass
-class _Sample:
-    t: float
-    x_net: np.ndarray  # x - c(q) on the task rows [m]
-    Y: np.ndarray
-
-
-@dataclass
 class AdaptiveController:
     """Streaming adaptive kinematic controller and estimator.
 
@@ -348,11 +341,11 @@ class AdaptiveController:
             if self.settings.information == "sum"
             else HistoryStack(self.settings.stack_size, p, m, self.settings.min_excitation)
         )
-        self._window: deque[_Sample] = deque()
+        s = self.settings
+        self._windows = WindowBuffer(s.window, s.record_interval, s.max_window_ratio)
         self._last_t: float | None = None
         self._last_update_t: float | None = None
-        self._last_record_t = -np.inf
-        self._pending_absolute: _Sample | None = None
+        self._pending_absolute: Sample | None = None
         self.gate = (
             None
             if self.settings.outlier_ratio is None
@@ -404,22 +397,11 @@ class AdaptiveController:
 
     def _record_window(self, t: float, kin: Kinematics, x: np.ndarray) -> None:
         """Push a sample and offer the window ending at ``t`` to the stack (eqs. (12)-(13))."""
-        window = self.settings.window
-        self._window.append(_Sample(t, x - kin.c, kin.Y))
-        # keep the newest sample at or before t - window as the oldest one
-        while len(self._window) > 2 and self._window[1].t <= t - window + 1e-12:
-            self._window.popleft()
-        start = self._window[0]
-        if (
-            start.t > t - window + 1e-12
-            or t - self._last_record_t < self.settings.record_interval - 1e-12
-            or t - start.t > self.settings.max_window_ratio * window  # a gap: too long
-        ):
-            self._offer_pending_absolute()
+        due = self._windows.push(t, x - kin.c, kin.Y)
+        self._offer_pending_absolute()  # before this sample's window, if any
+        if due is None:
             return
-        self._offer_pending_absolute()  # only when windows come every sample
-        self._last_record_t = t
-        end = self._window[-1]
+        start, end = due
         W, X = end.Y - start.Y, end.x_net - start.x_net
         if self.gate is not None and not self.gate.accept(
             float(np.linalg.norm(X - W @ self.phi_hat))
@@ -627,7 +609,7 @@ class AdaptiveController:
         dict can be written with ``np.savez`` and restored bit for bit.
         """
         stack = self.stack
-        window = list(self._window)
+        window = list(self._windows.samples)
         m, p = self.task.dim, len(self.parameters)
         state = {
             "format": np.array("adaptkin.controller/1"),
@@ -648,7 +630,7 @@ class AdaptiveController:
                 [
                     np.nan if self._last_t is None else self._last_t,
                     np.nan if self._last_update_t is None else self._last_update_t,
-                    self._last_record_t,
+                    self._windows.last_record_t,
                 ]
             ),
             "pending_t": np.array(
@@ -715,8 +697,8 @@ class AdaptiveController:
                 stack._store(slot, stack.W[slot].copy(), stack.X[slot].copy(), stack.times[slot])
             if stack.count:
                 stack._refresh()
-        self._window = deque(
-            _Sample(float(t), np.array(xn), np.array(Y))
+        samples = (
+            Sample(float(t), np.array(xn), np.array(Y))
             for t, xn, Y in zip(
                 state["window_t"], state["window_x_net"], state["window_Y"], strict=True
             )
@@ -724,12 +706,12 @@ class AdaptiveController:
         last_t, last_update_t, last_record_t = (float(v) for v in state["times"])
         self._last_t = None if np.isnan(last_t) else last_t
         self._last_update_t = None if np.isnan(last_update_t) else last_update_t
-        self._last_record_t = last_record_t
+        self._windows.restore(samples, last_record_t)
         pending_t = float(state["pending_t"]) if "pending_t" in state else np.nan
         self._pending_absolute = (
             None
             if np.isnan(pending_t)
-            else _Sample(
+            else Sample(
                 pending_t,
                 np.array(state["pending_x_net"], dtype=float),
                 np.array(state["pending_Y"], dtype=float),

@@ -26,7 +26,6 @@ the data say nothing about it, in between when only a combination with others is
 from __future__ import annotations
 
 import json
-from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -42,6 +41,7 @@ from .regressor import KinematicRegressor
 from .robot import Robot
 from .robust import GateSettings, ResidualGate, robust_lstsq
 from .task import Task
+from .windows import WindowBuffer
 
 #: Support above which a parameter counts as determined on its own.
 DETERMINED = 1.0 - 1e-6
@@ -87,13 +87,6 @@ class IdentifySettings:
             raise InvalidArgument("rcond", f"must be in (0, 1), got {self.rcond}")
 
 
-@dataclass
-class _Sample:
-    t: float
-    x_net: np.ndarray
-    Y: np.ndarray
-
-
 class LearningLawEstimator:
     """Streaming history-stack estimator without a controller (learning law alone).
 
@@ -119,9 +112,9 @@ class LearningLawEstimator:
         self.phi_hat = parameters.check(initial, "phi_initial").copy()
         self.stack = HistoryStack(self.settings.stack_size, p, m, self.settings.min_excitation)
         self.gate = ResidualGate(self.settings.gate)
-        self._window: deque[_Sample] = deque()
+        s = self.settings
+        self._windows = WindowBuffer(s.window, s.record_interval, s.max_window_ratio)
         self._last_t: float | None = None
-        self._last_record_t = -np.inf
         #: Every candidate window: (t_end, W, X, accepted by the gate).
         self.candidates: list[tuple[float, np.ndarray, np.ndarray, bool]] = []
 
@@ -155,18 +148,12 @@ class LearningLawEstimator:
         self._last_t = t
 
     def _offer(self, t: float, Y: np.ndarray, x_net: np.ndarray) -> None:
-        s = self.settings
-        self._window.append(_Sample(t, x_net, Y))
-        while len(self._window) > 2 and self._window[1].t <= t - s.window + 1e-12:
-            self._window.popleft()
-        start = self._window[0]
-        if start.t > t - s.window + 1e-12 or t - self._last_record_t < s.record_interval - 1e-12:
+        due = self._windows.push(t, x_net, Y)
+        if due is None:
             return
-        if t - start.t > s.max_window_ratio * s.window:
-            return
-        self._last_record_t = t
-        W, X = Y - start.Y, x_net - start.x_net
-        if np.linalg.norm(W) < s.min_excitation:
+        start, end = due
+        W, X = end.Y - start.Y, end.x_net - start.x_net
+        if np.linalg.norm(W) < self.settings.min_excitation:
             return
         accepted = self.gate.accept(float(np.linalg.norm(X - W @ self.phi_hat)))
         self.candidates.append((t, W, X, accepted))
