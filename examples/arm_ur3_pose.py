@@ -22,9 +22,8 @@ setup = arm_experiment(
     duration=10.0,
     rate=500.0,
 )
-print(f"rank {setup.report.rank} of {len(setup.selection)} parameters; estimated:")
-print("  " + "\n  ".join(setup.report.combination_texts()))
-print("kept at nominal:", ", ".join(setup.report.unidentifiable) or "none")
+for line in setup.report.lines():
+    print(line)
 
 # run
 result = setup.run()

@@ -127,3 +127,13 @@ def test_only_measured_axes_count(panda) -> None:
     parameters = ParameterSet(panda, ["panda_joint1.x", "panda_joint1.y", "panda_joint1.z"])
     task = Task.create(panda, "panda_hand", "x,y", ["panda_joint1", "panda_joint2"])
     assert analyse(panda, parameters, task).rank == 2  # z of the base is not measured
+
+
+def test_summary_lines_name_the_rank_every_combination_and_what_stays_nominal(panda) -> None:
+    names = [f"panda_joint{k}.*" for k in range(1, 8)] + ["panda_joint8.*"]
+    report = analyse(panda, ParameterSet(panda, names), full_task(panda))
+    lines = report.lines()
+    assert lines[0] == "rank 17 of 24 parameters; estimated:"
+    assert lines[1:-1] == [f"  {text}" for text in report.combination_texts()]
+    assert len(lines) == 17 + 2
+    assert lines[-1] == "kept at nominal: " + ", ".join(report.unidentifiable)

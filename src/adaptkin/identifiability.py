@@ -141,6 +141,14 @@ class IdentifiabilityReport:
         phi[self.base_index] = beta
         return phi
 
+    def lines(self) -> list[str]:
+        """Human-readable summary: rank, the estimated combinations, what stays at nominal."""
+        return [
+            f"rank {self.rank} of {len(self.parameter_names)} parameters; estimated:",
+            *(f"  {text}" for text in self.combination_texts()),
+            "kept at nominal: " + (", ".join(self.unidentifiable) or "none"),
+        ]
+
     def combination_texts(self, threshold: float = 1e-9) -> list[str]:
         """One line per base parameter: ``"beta_j = phi_j + k * phi_r + ..."`` (deviations)."""
         lines = []
