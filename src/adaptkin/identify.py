@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from .controller import update_law_step
 from .exceptions import InvalidArgument, LogFormatError, NotIdentifiable
 from .history_stack import HistoryStack
 from .logs import MeasurementLog
@@ -111,6 +112,8 @@ class LearningLawEstimator:
         initial = parameters.nominal if phi_initial is None else phi_initial
         self.phi_hat = parameters.check(initial, "phi_initial").copy()
         self.stack = HistoryStack(self.settings.stack_size, p, m, self.settings.min_excitation)
+        self._gamma = np.full(p, self.settings.adaptation_gain)
+        self._no_W, self._no_e = np.zeros((m, p)), np.zeros(m)
         self.gate = ResidualGate(self.settings.gate)
         s = self.settings
         self._windows = WindowBuffer(s.window, s.record_interval, s.max_window_ratio)
@@ -140,11 +143,17 @@ class LearningLawEstimator:
             kin = self.regressor.evaluate(q_full)
             self._offer(t, kin.Y, x - kin.c)
         if self._last_t is not None:
-            h = t - self._last_t
-            s = self.settings
-            gain = s.learning_gain * s.adaptation_gain
-            lhs = np.eye(self.phi_hat.size) + (h * gain) * self.stack.S
-            self.phi_hat = np.linalg.solve(lhs, self.phi_hat + (h * gain) * self.stack.b)
+            # update law (11) without the tracking term (no controller in the loop)
+            self.phi_hat = update_law_step(
+                self.phi_hat,
+                t - self._last_t,
+                self._gamma,
+                self._no_W,
+                self._no_e,
+                self.settings.learning_gain,
+                self.stack.S,
+                self.stack.b,
+            )
         self._last_t = t
 
     def _offer(self, t: float, Y: np.ndarray, x_net: np.ndarray) -> None:
