@@ -14,14 +14,16 @@ def test_cached_implicit_update_equals_the_plain_implicit_step():
     update = ImplicitUpdate(gamma, 1e4)
     phi = rng.normal(0, 0.1, p)
     S = b = None
+    version = 0
     for k in range(60):
-        if k % 7 == 0:  # a stack change: new S, b arrays (cache invalidated)
+        if k % 7 == 0:  # a stack change: new S, b and version (cache invalidated)
             A = rng.normal(0, 0.3, (10, p))
             S, b = A.T @ A, A.T @ rng.normal(0, 0.1, 10)
+            version += 1
         h = 1e-3 * (1 + 1e-13 * rng.normal()) if k % 11 else 2e-3  # jitter, and a longer step
         W, e = rng.normal(0, 0.1, (m, p)), rng.normal(0, 1e-3, m)
         expected = update_law_step(phi, h, gamma, W, e, 1e4, S, b)
-        phi_next = update.step(phi, h, W, e, S, b)
+        phi_next = update.step(phi, h, W, e, S, b, version)
         np.testing.assert_allclose(phi_next, expected, rtol=1e-9, atol=1e-12)
         phi = phi_next
 

@@ -81,12 +81,12 @@ def test_information_sum_keeps_every_excited_point_and_never_loses_information()
         W, X = rng.normal(0, 1, (2, 3)) * rng.uniform(0, 1), rng.normal(0, 1, 2)
         if np.linalg.norm(W) < 1e-3:
             W = W * 0  # below the excitation floor: must be ignored
-        held = info.S
+        version = info.version
         added = info.consider(W, X)
         assert added == (np.linalg.norm(W) >= 1e-3)
+        assert info.version == version + added  # the update law's cache key moves with S
         if added:
             S, b = S + W.T @ W, b + W.T @ X
-            assert info.S is not held  # new arrays: holders of the old ones see no change
         history.append(info.lambda_min)
     np.testing.assert_allclose(info.S, S, atol=1e-12)
     np.testing.assert_allclose(info.b, b, atol=1e-12)

@@ -130,23 +130,19 @@ def test_windows_longer_than_the_ratio_after_a_gap_are_not_recorded():
     settings = controller.settings
     rng = np.random.default_rng(2)
     q, t = run_steps(controller, experiment, measure, np.array([-0.5, 0.5]), 0.0, 50, rng, 0)
-    offered = []
-    original = controller.stack.consider
-
-    def spy(W, X, t_end):
-        offered.append(t_end)
-        return original(W, X, t_end)
-
-    controller.stack.consider = spy
+    offered = controller.offered_count
     gap = 5 * settings.window
     t += gap  # a gap of 5 windows: the first window after it would span it
     xd, xd_dot = experiment.trajectory.sample(t)
     controller.step(t, q, measure(q), xd, xd_dot)
-    assert offered == []
+    assert controller.offered_count == offered
     q, t = run_steps(controller, experiment, measure, q, t + 1e-3, 40, rng, 0)
-    assert offered, "recording resumes once a full window has been measured after the gap"
-    lengths = [t_end - min(s.t for s in controller._windows.samples) for t_end in offered[-1:]]
-    assert max(lengths) <= settings.max_window_ratio * settings.window
+    assert controller.offered_count > offered, (
+        "recording resumes once a full window has been measured after the gap"
+    )
+    t_end = controller._windows.last_record_t
+    length = t_end - min(s.t for s in controller._windows.samples)
+    assert length <= settings.max_window_ratio * settings.window
 
 
 def glitched_run(outlier_ratio):
@@ -280,23 +276,12 @@ def test_a_killed_recording_reads_back_up_to_the_last_flushed_sample(tmp_path):
 def test_no_step_offers_the_stack_more_than_one_point():
     """Windows and absolute points are offered on different samples (the step's p99)."""
     experiment, controller, measure = make_loop(absolute_points=True)
-    offers: list[float] = []  # the previous step's time, distinct for every step
-    consider = controller.stack.consider
-
-    def counting(W, X, t=np.nan):
-        offers.append(controller._last_t)
-        return consider(W, X, t)
-
-    controller.stack.consider = counting
-    run_steps(
-        controller,
-        experiment,
-        measure,
-        np.array([-0.5, 0.5]),
-        0.0,
-        500,
-        np.random.default_rng(0),
-        0,
-    )
-    assert len(offers) > 60  # windows and absolute points both arrive
-    assert len(set(offers)) == len(offers)
+    per_step = []  # points offered by each step
+    q, t = np.array([-0.5, 0.5]), 0.0
+    rng = np.random.default_rng(0)
+    for _ in range(500):
+        before = controller.offered_count
+        q, t = run_steps(controller, experiment, measure, q, t, 1, rng, 0)
+        per_step.append(controller.offered_count - before)
+    assert sum(per_step) > 60  # windows and absolute points both arrive
+    assert max(per_step) == 1

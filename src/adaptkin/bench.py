@@ -6,12 +6,13 @@ r"""Benchmarks of the control loop: step cost, its parts, simulation throughput,
   (history-stack update included), timed with ``time.perf_counter_ns`` around each call inside a
   normal :meth:`Experiment.run`, after a warm-up; the best of :data:`REPEATS` runs by median
   (other processes only ever add time; every run's median is kept in the JSON);
-* the step's parts [us, means per step, so that they add up], timed on a replay of the same
-  measurements with the controller's pieces wrapped: ``pinocchio_us`` (the floor calls),
-  ``regressor_us`` (``evaluate`` without them),
-  ``solve_us`` (damped inverse of law (6)), ``update_us`` (implicit step of law (11)),
-  ``stack_us`` (window bookkeeping and the stack offer, averaged over all steps) and ``other_us``
-  (the rest of ``step``: validation, Jacobian assembly, Python overhead);
+* the step's parts [us, means per step, so that they add up], on a replay of the same
+  measurements through a fresh controller: ``pinocchio_us`` (the step's Pinocchio calls, timed
+  from Python), and the compiled kernel's ``regressor_us``, ``stack_us`` (window and stack
+  offers, averaged over all steps), ``update_us`` (implicit step of law (11)) and ``solve_us``
+  (error and law (6)), read from the kernel's cycle counters (:func:`cycles_per_us` converts);
+  ``other_us`` is the rest of the step: validation in Python, the call into the kernel, its
+  bookkeeping, the returned copy;
 * ``floor_us``: the Pinocchio calls any implementation must make per step,
   ``computeJointJacobians + updateFramePlacement + getFrameJacobian`` [us, median];
 * ``sim_20s_wall_s``: wall time of a 20 s run at 1 kHz, recording into a :class:`RunResult` [s];
@@ -40,8 +41,9 @@ from typing import Any
 
 import numpy as np
 import pinocchio as pin
+from numba import njit
 
-from . import controller as controller_module
+from ._kernels.step import PR_COMMAND, PR_REGRESSOR, PR_STACK, PR_TOTAL, PR_UPDATE, cycles
 from .controller import AdaptiveController
 from .exceptions import InvalidArgument
 from .presets import paper_experiment
@@ -202,42 +204,69 @@ def floor_ns(experiment: Experiment, configurations: list[np.ndarray]) -> np.nda
     return out
 
 
+@njit(cache=True)
+def _read_cycles() -> int:
+    return int(cycles())
+
+
+def cycles_per_us(duration: float = 0.05) -> float:
+    """Rate of the processor's cycle counter (the kernel's part timer) [cycles/us], measured
+    against ``time.perf_counter_ns`` over ``duration`` [s]."""
+    _read_cycles()
+    start_ns, start_cycles = time.perf_counter_ns(), _read_cycles()
+    while time.perf_counter_ns() - start_ns < duration * 1e9:
+        pass
+    stop_cycles, stop_ns = _read_cycles(), time.perf_counter_ns()
+    return (stop_cycles - start_cycles) / ((stop_ns - start_ns) / 1e3)
+
+
 def replay_parts(
     experiment: Experiment,
     inputs: list[tuple[Any, ...]],
     warmup: float,
 ) -> dict[str, float]:
-    """Replay recorded step inputs through a fresh controller with its pieces timed.
+    """Replay recorded step inputs through a fresh controller and split each step into parts.
 
-    Returns means per step [us] (so that they add up) of: ``evaluate_us`` (regressor extractor,
-    Pinocchio included), ``solve_us``, ``update_us``, ``stack_us`` (window + stack offers) and
-    the wrapped step ``replay_step_us``; and ``stack_offer_us_median`` / ``_p99`` over the
-    offers.
+    Returns means per step [us] (so that they add up) of: ``pinocchio_us`` (the Pinocchio calls
+    of :meth:`KinematicRegressor.pinocchio_pass`, timed from Python), the compiled kernel's parts
+    ``regressor_us``, ``stack_us`` (window and stack offers), ``update_us`` (law (11)) and
+    ``solve_us`` (error and law (6): orientation error, smallest singular value, solve), read
+    from its cycle counters; ``kernel_us`` the kernel's whole time; and the timed step
+    ``replay_step_us``. ``stack_offer_us_median`` / ``_p99``: the window-and-stack part of the
+    steps that offered a point.
     """
     controller = experiment.controller()
-    sinks: dict[str, list[int]] = {k: [] for k in ("evaluate", "solve", "update", "stack", "offer")}
-    controller.regressor.evaluate = _timer(sinks["evaluate"])(controller.regressor.evaluate)  # type: ignore[method-assign]
-    controller._record_window = _timer(sinks["stack"])(controller._record_window)  # type: ignore[method-assign]
-    step_times: list[int] = []
+    rate = cycles_per_us()
+    pinocchio: list[int] = []
+    controller.regressor.pinocchio_pass = _timer(pinocchio)(controller.regressor.pinocchio_pass)  # type: ignore[method-assign]
+    prof = controller._views["prof"]
     clock = time.perf_counter_ns
-    with _patched(controller_module, "damped_solve", _timer(sinks["solve"])):
-        stack = update = None
-        for args in inputs:
-            if controller.stack is not stack:  # reset() makes a new stack and update operator
-                stack, update = controller.stack, controller._update
-                stack.consider = _timer(sinks["offer"])(stack.consider)  # type: ignore[method-assign]
-                update.step = _timer(sinks["update"])(update.step)  # type: ignore[method-assign]
-            start = clock()
-            controller.step(*args)
-            step_times.append(clock() - start)
+    step_times, stack_cycles, offered = [], [], []
+    for args in inputs:
+        before_stack, before_offers = prof[PR_STACK], controller.offered_count
+        start = clock()
+        controller.step(*args)
+        step_times.append(clock() - start)
+        stack_cycles.append(prof[PR_STACK] - before_stack)
+        offered.append(controller.offered_count > before_offers)
+        if len(step_times) == int(round(warmup * experiment.rate)):
+            prof[:] = 0.0  # count the parts after the warm-up only
+            pinocchio.clear()
     skip = int(round(warmup * experiment.rate))
     steps = max(1, len(step_times) - skip)
-    out = {}
-    for key in ("evaluate", "solve", "update", "stack"):  # per-step means [us]
-        out[f"{key}_us"] = float(np.sum(sinks[key][skip:]) / steps / 1e3)
-    offers = sinks["offer"][int(len(sinks["offer"]) * skip / max(1, len(inputs))) :]
-    out["stack_offer_us_median"], out["stack_offer_us_p99"] = _stats_us(offers)
+    out = {"pinocchio_us": float(np.sum(pinocchio) / steps / 1e3)}
+    for key, index in (
+        ("regressor_us", PR_REGRESSOR),
+        ("stack_us", PR_STACK),
+        ("update_us", PR_UPDATE),
+        ("solve_us", PR_COMMAND),
+        ("kernel_us", PR_TOTAL),
+    ):
+        out[key] = float(prof[index] / steps / rate)
+    offer_us = np.array(stack_cycles[skip:])[np.array(offered[skip:], dtype=bool)] / rate
+    out["stack_offer_us_median"], out["stack_offer_us_p99"] = _stats_us(offer_us * 1e3)
     out["replay_step_us"] = float(np.mean(step_times[skip:]) / 1e3)
+    out["cycles_per_us"] = rate
     return out
 
 
@@ -348,17 +377,22 @@ def bench_case(name: str, quick: bool = False, memory: bool = True) -> dict[str,
         "step_us_p99": p99,
         "floor_us": floor,
         "step_over_floor": median / floor,
-        "pinocchio_us": floor_mean,
-        "regressor_us": parts["evaluate_us"] - floor_mean,
-        "solve_us": parts["solve_us"],
-        "update_us": parts["update_us"],
+        "floor_us_mean": floor_mean,
+        "pinocchio_us": parts["pinocchio_us"],
+        "regressor_us": parts["regressor_us"],
         "stack_us": parts["stack_us"],
+        "update_us": parts["update_us"],
+        "solve_us": parts["solve_us"],
+        "kernel_us": parts["kernel_us"],
         "replay_step_us": parts["replay_step_us"],
+        # validation, the call into the kernel, the kernel's bookkeeping, the returned copy
         "other_us": parts["replay_step_us"]
-        - parts["evaluate_us"]
-        - parts["solve_us"]
+        - parts["pinocchio_us"]
+        - parts["regressor_us"]
+        - parts["stack_us"]
         - parts["update_us"]
-        - parts["stack_us"],
+        - parts["solve_us"],
+        "cycles_per_us": parts["cycles_per_us"],
         "stack_offer_us_median": parts["stack_offer_us_median"],
         "stack_offer_us_p99": parts["stack_offer_us_p99"],
         "steps_timed": int(times.size),
@@ -401,12 +435,12 @@ def bench_table(rows: list[dict[str, Any]]) -> Any:
         ("Pinocchio floor", "floor_us", "{:.2f}"),
         ("step / floor [x]", "step_over_floor", "{:.1f}"),
         ("mean step, parts timed", "replay_step_us", "{:.1f}"),
-        ("  part: Pinocchio", "pinocchio_us", "{:.1f}"),
-        ("  part: regressor assembly", "regressor_us", "{:.1f}"),
-        ("  part: solve (law 6)", "solve_us", "{:.1f}"),
-        ("  part: update (law 11)", "update_us", "{:.1f}"),
-        ("  part: window + stack", "stack_us", "{:.1f}"),
-        ("  part: other", "other_us", "{:.1f}"),
+        ("  part: Pinocchio calls", "pinocchio_us", "{:.2f}"),
+        ("  part: regressor (kernel)", "regressor_us", "{:.2f}"),
+        ("  part: window + stack (kernel)", "stack_us", "{:.2f}"),
+        ("  part: update, law 11 (kernel)", "update_us", "{:.2f}"),
+        ("  part: error + law 6 (kernel)", "solve_us", "{:.2f}"),
+        ("  part: other (validation, call)", "other_us", "{:.2f}"),
         ("stack offer median", "stack_offer_us_median", "{:.1f}"),
         ("stack offer p99", "stack_offer_us_p99", "{:.1f}"),
         ("20 s sim at 1 kHz [s]", "sim_20s_wall_s", "{:.2f}"),

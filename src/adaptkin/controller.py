@@ -34,6 +34,8 @@ import numpy as np
 import pinocchio as pin
 from scipy.linalg.lapack import dgesv, dgesvd
 
+from ._kernels import step as K
+from ._kernels.step import Layout, controller_step, implicit_update
 from .exceptions import InvalidArgument
 from .history_stack import HistoryStack, InformationSum
 from .logs import LogWriter
@@ -134,6 +136,21 @@ class ControllerSettings:
             )
 
 
+#: Names of the controller's buffer views that make up a stack / an information sum.
+_STACK_ARRAYS = {
+    "W": "st_W", "X": "st_X", "times": "st_t", "gram": "st_gram", "moment": "st_mom",
+    "S": "S", "b": "b", "v": "v", "wv2": "wv2", "sf": "sf", "si": "si", "work": "w_stack",
+}  # fmt: skip
+_SUM_ARRAYS = {"S": "S", "b": "b", "sf": "sf", "si": "si"}
+#: Buffer blocks saved so that a restored controller continues bit for bit: the stack's bound
+#: vector and counters, the update law's cached operator, the warm-started singular vectors.
+_KERNEL_STATE = ("si", "sf", "v", "A", "cu", "G", "ui", "uf", "svd_V")
+
+
+def _named(views: dict[str, np.ndarray], names: dict[str, str]) -> dict[str, np.ndarray]:
+    return {key: views[name] for key, name in names.items()}
+
+
 def _vector(
     value: float | Sequence[float] | np.ndarray, size: int, name: str, positive: bool = True
 ) -> np.ndarray:
@@ -223,12 +240,13 @@ class ImplicitUpdate:
     .. math::  \hat\phi^+ = A \hat\phi + c - G\, W^T e, \qquad
         A = (I + h k_{cl} \Gamma S)^{-1},\; c = h k_{cl} A \Gamma b,\; G = h A \Gamma .
 
-    The stack's ``S`` and ``b`` are new arrays after every change. A step whose ``S``, ``b`` and
-    ``h`` (within 1e-9 relative: sample times such as ``k * dt`` jitter in their last bits) are
-    those of the previous step uses the cached operator, three small products; otherwise the
-    step solves the system directly (LAPACK ``dgesv``), and the operator is built on the second
-    step with unchanged inputs. So a history stack (``S`` constant for many steps) pays one
-    factorisation per change, and an information sum (``S`` new every sample) one solve per step.
+    The cache key is the information's ``version`` (incremented whenever ``S`` or ``b`` change)
+    and the step ``h`` (within 1e-9 relative: sample times such as ``k * dt`` jitter in their
+    last bits). A step with a new key solves the system directly; the second step with the same
+    key builds the operator, and later ones apply it (three small products). So a history stack
+    (``S`` constant for many steps) pays one factorisation per change, and an information sum
+    fed every sample one solve per step. The step runs compiled
+    (:func:`adaptkin._kernels.step.implicit_update`), the kernel of the controller's step.
 
     Args:
         gamma: Adaptation gains (p,).
@@ -236,13 +254,13 @@ class ImplicitUpdate:
     """
 
     def __init__(self, gamma: np.ndarray, learning_gain: float) -> None:
-        self.gamma = np.asarray(gamma, dtype=float)
+        self.gamma = np.ascontiguousarray(gamma, dtype=float)
         self.learning_gain = float(learning_gain)
-        self._key: tuple[object, object, float] | None = None
-        self._built = False
         p = self.gamma.size
-        self._eye = np.eye(p)
         self._A, self._c, self._G = np.eye(p), np.zeros(p), np.zeros((p, p))
+        self._uf, self._ui = np.zeros(1), np.array([-1, 0], dtype=np.int64)
+        self._lhs, self._lu = np.zeros((p, p)), np.zeros((p, p + 1))
+        self._column, self._wte, self._rhs = np.zeros(2 * p), np.zeros(p), np.zeros(p)
 
     def step(
         self,
@@ -252,27 +270,19 @@ class ImplicitUpdate:
         e: np.ndarray,
         S: np.ndarray,
         b: np.ndarray,
+        version: int,
     ) -> np.ndarray:
-        """``phihat+`` (before projection) for the step ``h`` [s] from ``phi_hat``."""
-        key = self._key
-        same = key is not None and key[0] is S and key[1] is b and abs(key[2] - h) <= 1e-9 * h
-        if same and self._built:
-            return self._A @ phi_hat + self._c - self._G @ (W.T @ e)
-        gamma, k_cl = self.gamma, self.learning_gain
-        lhs = self._eye + (h * k_cl) * (gamma[:, None] * S)
-        if not same:  # inputs changed: solve this step directly, build if they stay
-            self._key, self._built = (S, b, h), False
-            rhs = phi_hat + h * (k_cl * (gamma * b) - gamma * (W.T @ e))
-            _, _, phi, info = dgesv(lhs, rhs)
-            return phi if info == 0 else np.linalg.solve(lhs, rhs)
-        _, _, A, info = dgesv(lhs, self._eye)
-        if info != 0:  # pragma: no cover - singular only for a non-positive S
-            A = np.linalg.solve(lhs, self._eye)
-        self._A = A
-        self._c = A @ ((h * k_cl) * (gamma * b))
-        self._G = A * (h * gamma)
-        self._built = True
-        return self._A @ phi_hat + self._c - self._G @ (W.T @ e)
+        """``phihat+`` (before projection) for the step ``h`` [s] from ``phi_hat``, with ``S``
+        and ``b`` at ``version``."""
+        out = np.empty_like(self.gamma)
+        implicit_update(
+            self._A, self._c, self._G, self._uf, self._ui, self.gamma, self.learning_gain,
+            np.ascontiguousarray(phi_hat, dtype=float), float(h),
+            np.ascontiguousarray(W, dtype=float), np.ascontiguousarray(e, dtype=float),
+            np.ascontiguousarray(S, dtype=float), np.ascontiguousarray(b, dtype=float),
+            int(version), self._lhs, self._lu, self._column, self._wte, self._rhs, out,
+        )  # fmt: skip
+        return out
 
 
 @dataclass
@@ -328,38 +338,138 @@ class AdaptiveController:
         )
         self._phi0 = np.array(self.parameters.nominal)
         self._nq = self.robot.model.nq
+        self._q_shape = (self._nq,)
         self._task_shape = (m,)
         self.reset()
 
     def reset(self) -> None:
-        """Forget all data: estimate back to ``phi_initial``, empty stack."""
-        m, p = self.task.dim, len(self.parameters)
-        self.phi_hat = self._phi_initial.copy()
-        self._update = ImplicitUpdate(self.adaptation_gain, self.settings.learning_gain)
-        self.stack: HistoryStack | InformationSum = (
-            InformationSum(p, m, self.settings.min_excitation)
-            if self.settings.information == "sum"
-            else HistoryStack(self.settings.stack_size, p, m, self.settings.min_excitation)
-        )
+        """Forget all data: estimate back to ``phi_initial``, empty stack.
+
+        All state lives in two buffers (:class:`adaptkin._kernels.step.Layout`) that the fused
+        step kernel reads and writes; ``stack``, the window buffer and the gate are views of
+        them.
+        """
+        m, p, n = self.task.dim, len(self.parameters), self.task.n_joints
         s = self.settings
-        self._windows = WindowBuffer(s.window, s.record_interval, s.max_window_ratio)
-        self._last_t: float | None = None
-        self._last_update_t: float | None = None
-        self._pending_absolute: Sample | None = None
-        self.gate = (
-            None
-            if self.settings.outlier_ratio is None
-            else ResidualGate(GateSettings(ratio=self.settings.outlier_ratio))
+        info_sum = s.information == "sum"
+        gate_settings = None if s.outlier_ratio is None else GateSettings(ratio=s.outlier_ratio)
+        memory = 1 if gate_settings is None else gate_settings.memory
+        layout = Layout(m, p, n, 0 if info_sum else s.stack_size, len(self._orientation_rows),
+                        memory)  # fmt: skip
+        self._f, self._i, views = layout.allocate()
+        self._views = views
+        reg = self.regressor
+        views["ke"][:] = self.control_gain
+        views["gamma"][:] = self.adaptation_gain
+        views["lower"][:] = self.lower
+        views["upper"][:] = self.upper
+        views["phi0"][:] = self._phi0
+        views["u"][:] = reg._u_local
+        views["moves"][:] = reg._moves
+        views["rows"][:] = self.task.rows
+        views["vcols"][:] = self.task.v_indices
+        views["kcol"][:] = reg._kcol
+        views["ori_rows"][:] = self._orientation_rows
+        views["ori_axes"][:] = self._orientation_axes
+        views["phi"][:] = self._phi_initial
+        views["ui"][:] = [-1, 0]
+        views["svd_V"][:] = np.eye(m)
+        scal, iscal = views["scal"], views["iscal"]
+        scal[K.SC_KCL] = s.learning_gain
+        scal[K.SC_WINDOW] = s.window
+        scal[K.SC_RECORD] = s.record_interval
+        scal[K.SC_MAXRATIO] = s.max_window_ratio
+        scal[K.SC_MINEXC2] = s.min_excitation**2
+        scal[K.SC_THRESH] = s.singular_threshold
+        scal[K.SC_MAXDAMP] = s.max_damping
+        scal[K.SC_SIGMA] = np.nan
+        iscal[[K.IS_M, K.IS_P, K.IS_N]] = m, p, n
+        iscal[K.IS_INFO_SUM] = int(info_sum)
+        iscal[K.IS_ABSOLUTE] = int(s.absolute_points)
+        if self.max_joint_velocity is not None:
+            views["vmax"][:] = self.max_joint_velocity
+            iscal[K.IS_HAS_VMAX] = 1
+        self.stack: HistoryStack | InformationSum = (
+            InformationSum(p, m, s.min_excitation, arrays=_named(views, _SUM_ARRAYS))
+            if info_sum
+            else HistoryStack(s.stack_size, p, m, s.min_excitation, _named(views, _STACK_ARRAYS))
         )
-        self.missing_count = 0
+        self._windows = WindowBuffer(
+            s.window, s.record_interval, s.max_window_ratio, m, p,
+            arrays={"wi": views["wi"], "wf": views["wf"]},
+        )  # fmt: skip
+        self.gate = None
+        if gate_settings is not None:
+            self.gate = ResidualGate(
+                gate_settings, arrays={"residuals": views["gate_r"], "counts": views["gi"]}
+            )
+            iscal[K.IS_GATE_ON] = 1
+            iscal[K.IS_GATE_WARMUP] = gate_settings.warmup
+            scal[K.SC_GATE_RATIO] = gate_settings.ratio
+            scal[K.SC_GATE_FLOOR] = gate_settings.floor
         if not hasattr(self, "recorder"):
             self.recorder: LogWriter | None = None
-        self._last_error = np.zeros(m)
-        self._last_W = np.zeros((m, p))
-        self.last_sigma_min = np.nan
-        self.last_error = np.zeros(m)
-        self.last_clipped = False
-        self.kinematics: Kinematics | None = None
+        self._pose: pin.SE3 | None = None
+        self._q_last: np.ndarray | None = None
+        self._eye3 = np.eye(3)
+        self._nan_x = np.full(m, np.nan)
+
+    # ------------------------------------------------------------- the state, as views
+    @property
+    def phi_hat(self) -> np.ndarray:
+        """The estimate ``phihat`` (p,) [m] (a copy)."""
+        return self._views["phi"].copy()
+
+    @phi_hat.setter
+    def phi_hat(self, value: np.ndarray) -> None:
+        self._views["phi"][:] = self.parameters.check(value, "phi_hat")
+
+    @property
+    def last_error(self) -> np.ndarray:
+        """Tracking error ``e`` (m,) of the last measured sample [m, rad] (a copy)."""
+        return self._views["error"].copy()
+
+    @property
+    def last_sigma_min(self) -> float:
+        """Smallest singular value of ``Jhat`` at the last step (NaN before the first)."""
+        return float(self._views["scal"][K.SC_SIGMA])
+
+    @property
+    def last_clipped(self) -> bool:
+        """Whether the last command was clipped to ``max_joint_velocity``."""
+        return bool(self._views["iscal"][K.IS_CLIPPED])
+
+    @property
+    def missing_count(self) -> int:
+        """Samples stepped without a measurement."""
+        return int(self._views["iscal"][K.IS_MISSING])
+
+    @property
+    def offered_count(self) -> int:
+        """Points offered to the stack (or sum) so far: windows that passed the outlier gate and
+        absolute points, before the excitation test."""
+        return int(self._views["iscal"][K.IS_OFFERS])
+
+    @property
+    def _last_t(self) -> float | None:
+        has = self._views["iscal"][K.IS_HAS_T]
+        return float(self._views["scal"][K.SC_LAST_T]) if has else None
+
+    @property
+    def _last_update_t(self) -> float | None:
+        has = self._views["iscal"][K.IS_HAS_UPDATE]
+        return float(self._views["scal"][K.SC_LAST_UPDATE_T]) if has else None
+
+    @property
+    def kinematics(self) -> Kinematics | None:
+        """Regressors and nominal Jacobian of the last step (copies), None before the first."""
+        if self._pose is None:
+            return None
+        v = self._views
+        return Kinematics(
+            v["x_nom"].copy(), v["Y"].copy(), v["c"].copy(), v["J"].copy(), v["B"].copy(),
+            self._pose.copy(),
+        )  # fmt: skip
 
     @property
     def initial_estimate(self) -> np.ndarray:
@@ -381,8 +491,6 @@ class AdaptiveController:
                 f"expected {self.task.n_joints} active or {nq} joint positions, "
                 f"got shape {array.shape}",
             )
-        if not _all_finite(full):
-            raise InvalidArgument("q", f"non-finite joint positions: {array}")
         return full
 
     def _task_vector(self, value: object, name: str) -> np.ndarray:
@@ -395,29 +503,37 @@ class AdaptiveController:
             )
         return array
 
-    def _record_window(self, t: float, kin: Kinematics, x: np.ndarray) -> None:
-        """Push a sample and offer the window ending at ``t`` to the stack (eqs. (12)-(13))."""
-        due = self._windows.push(t, x - kin.c, kin.Y)
-        self._offer_pending_absolute()  # before this sample's window, if any
-        if due is None:
-            return
-        start, end = due
-        W, X = end.Y - start.Y, end.x_net - start.x_net
-        if self.gate is not None and not self.gate.accept(
-            float(np.linalg.norm(X - W @ self.phi_hat))
-        ):
-            return
-        self.stack.consider(W, X, t)
-        if self.settings.absolute_points:
-            # the window's end sample, offered at the next sample so that no step pays two
-            # stack offers (the control step's p99); it passed the window's outlier gate
-            self._pending_absolute = end
+    def _rotations(self, rotation: object, rotation_desired: object) -> tuple[np.ndarray, ...]:
+        """The measured and desired rotations (3, 3), shape-checked (no state change)."""
+        if rotation is None or rotation_desired is None:
+            raise InvalidArgument(
+                "rotation",
+                f"task axes {','.join(self.task.axes)} include orientation: pass the measured "
+                "and desired rotations (3, 3)",
+            )
+        R, R_d = np.asarray(rotation, dtype=float), np.asarray(rotation_desired, dtype=float)
+        if R.shape != (3, 3) or R_d.shape != (3, 3):
+            raise InvalidArgument(
+                "rotation", f"expected (3, 3) matrices, got {R.shape} and {R_d.shape}"
+            )
+        return R, R_d
 
-    def _offer_pending_absolute(self) -> None:
-        """Offer the absolute-position point kept from the last recorded window, if any."""
-        if self._pending_absolute is not None:
-            point, self._pending_absolute = self._pending_absolute, None
-            self.stack.consider(point.Y, point.x_net, point.t)
+    def _raise(self, status: int, t: float, q: np.ndarray, x: np.ndarray, xd: np.ndarray,
+               xd_dot: np.ndarray) -> None:  # fmt: skip
+        """The :class:`InvalidArgument` for a kernel's error status (nothing has changed)."""
+        if status == K.ERR_TIME:
+            raise InvalidArgument("t", f"time must increase: {t} after {self._last_t}")
+        if status == K.ERR_Q:
+            raise InvalidArgument("q", f"non-finite joint positions: {q}")
+        if status == K.ERR_X_INFINITE:
+            raise InvalidArgument("x", f"infinite measurement (use NaN for missing): {x}")
+        if status == K.ERR_XD:
+            raise InvalidArgument("x_desired", f"non-finite entries: {xd}")
+        if status == K.ERR_XD_DOT:
+            raise InvalidArgument("xd_dot", f"non-finite entries: {xd_dot}")
+        if status == K.ERR_ROTATION:
+            raise InvalidArgument("rotation", "non-finite rotation matrix")
+        raise AssertionError(f"unknown step status {status}")  # pragma: no cover
 
     # -------------------------------------------------------------------- step
     def step(
@@ -440,6 +556,13 @@ class AdaptiveController:
         that interval. Every argument is validated before any state changes, so an
         :class:`InvalidArgument` leaves the controller exactly as it was.
 
+        In order (eqs. of the module docstring): regressor at ``q``; the sample's window
+        ``(W_i, X_i)`` and absolute point offered to the stack; implicit step of update law (11)
+        over the time since the last measured sample, with its regressor and error; projection;
+        control law (6) with ``Jhat`` at the new estimate. Besides the Pinocchio calls of
+        :meth:`KinematicRegressor.pinocchio_pass`, the step is one compiled call
+        (:func:`adaptkin._kernels.step.controller_step`).
+
         Args:
             t: Time [s], strictly increasing between calls.
             q: Measured joint positions: active joints (n,) or full configuration (nq,) [rad, m].
@@ -457,7 +580,7 @@ class AdaptiveController:
 
         Raises:
             InvalidArgument: Non-finite or non-increasing ``t``, non-finite ``q``, infinite ``x``,
-                non-finite desired sample, or a wrong shape.
+                non-finite desired sample or rotation, or a wrong shape.
         """
         try:
             t = float(t)  # type: ignore[arg-type]
@@ -465,109 +588,37 @@ class AdaptiveController:
             raise InvalidArgument("t", f"time must be a number, got {t!r}") from None
         if not math.isfinite(t):
             raise InvalidArgument("t", f"time must be finite, got {t}")
-        if self._last_t is not None and t <= self._last_t:
-            raise InvalidArgument("t", f"time must increase: {t} after {self._last_t}")
-        q_full = self.configuration(q)
-        x_measured = None if x is None else self._task_vector(x, "x")
-        if x_measured is not None and not math.isfinite(_sum(x_measured)):
-            if np.any(np.isinf(x_measured)):
-                raise InvalidArgument(
-                    "x", f"infinite measurement (use NaN for missing): {x_measured}"
-                )
-            if not np.all(np.isfinite(x_measured)):
-                x_measured = None
-        x_desired = self._task_vector(x_desired, "x_desired")
-        xd_dot = self._task_vector(xd_dot, "xd_dot")
-        if not math.isfinite(_sum(x_desired) + _sum(xd_dot)):  # one test for both, then which
-            for name, value in (("x_desired", x_desired), ("xd_dot", xd_dot)):
-                if not _all_finite(value):
-                    raise InvalidArgument(name, f"non-finite entries: {value}")
-        orientation = self._orientation_rows
-        e_rotation = None
-        if orientation.size:
-            e_rotation = self._rotation_error(rotation, rotation_desired)
-        # ---- everything is valid: from here on the state changes
-        kin = self.regressor.evaluate(q_full)
+        # shapes here (inline: this is the hot path), finiteness in the kernel
+        q_full = np.asarray(q, dtype=float)
+        if q_full.shape != self._q_shape:
+            q_full = self.configuration(q_full)
+        shape = self._task_shape
+        x_measured = self._nan_x if x is None else np.asarray(x, dtype=float)
+        if x_measured.shape != shape:
+            self._task_vector(x, "x")
+        x_desired = np.asarray(x_desired, dtype=float)
+        if x_desired.shape != shape:
+            self._task_vector(x_desired, "x_desired")
+        xd_dot = np.asarray(xd_dot, dtype=float)
+        if xd_dot.shape != shape:
+            self._task_vector(xd_dot, "xd_dot")
+        if self._orientation_rows.size:
+            R, R_d = self._rotations(rotation, rotation_desired)
+        else:
+            R = R_d = self._eye3
+        pose, J6, Kr = self.regressor.pinocchio_pass(q_full)
+        args = (q_full, J6, Kr, pose.homogeneous, x_measured, x_desired, xd_dot, R, R_d)
+        status = controller_step(self._f, self._i, self._windows.ring, t, *args)
+        while status == K.NEED_GROW:  # more samples in a window than ring rows: grow, redo
+            self._windows.grow()
+            status = controller_step(self._f, self._i, self._windows.ring, t, *args)
+        if status > K.OK_MISSING:
+            self._raise(status, t, q_full, x_measured, x_desired, xd_dot)
+        self._pose = pose
         if self.recorder is not None:
-            self.recorder.append(t, self.task.active(q_full), x_measured)
-        if x_measured is None:
-            return self._step_missing(t, kin, x_desired, xd_dot, e_rotation)
-        x = x_measured
-        if orientation.size:
-            x = x.copy()
-            x[orientation] = 0.0  # Y and c are zero there: no information on phi
-        self._record_window(t, kin, x)
-        if self._last_update_t is not None:
-            h = t - self._last_update_t
-            phi = self._update.step(
-                self.phi_hat, h, self._last_W, self._last_error, self.stack.S, self.stack.b
-            )
-            self.phi_hat = np.minimum(np.maximum(phi, self.lower), self.upper)  # projection
-        e = x_desired - x
-        if e_rotation is not None:
-            e[orientation] = e_rotation
-        tau = self._command(kin, e, xd_dot)
-        self._last_error = e
-        self.last_error = e
-        self._last_W = kin.W(tau)
-        self._last_t = t
-        self._last_update_t = t
-        self.kinematics = kin
-        return tau
-
-    def _rotation_error(self, rotation: object, rotation_desired: object) -> np.ndarray:
-        """Orientation error on the task's orientation axes, validated (no state change)."""
-        if rotation is None or rotation_desired is None:
-            raise InvalidArgument(
-                "rotation",
-                f"task axes {','.join(self.task.axes)} include orientation: pass the measured "
-                "and desired rotations (3, 3)",
-            )
-        R, R_d = np.asarray(rotation, dtype=float), np.asarray(rotation_desired, dtype=float)
-        if R.shape != (3, 3) or R_d.shape != (3, 3):
-            raise InvalidArgument(
-                "rotation", f"expected (3, 3) matrices, got {R.shape} and {R_d.shape}"
-            )
-        if not (np.isfinite(R).all() and np.isfinite(R_d).all()):
-            raise InvalidArgument("rotation", "non-finite rotation matrix")
-        return orientation_error(R, R_d)[self._orientation_axes]
-
-    def _command(self, kin: Kinematics, e: np.ndarray, xd_dot: np.ndarray) -> np.ndarray:
-        J_hat = kin.jacobian(self.phi_hat - self._phi0)
-        tau, self.last_sigma_min = damped_solve(
-            J_hat,
-            xd_dot + self.control_gain * e,
-            self.settings.singular_threshold,
-            self.settings.max_damping,
-        )
-        self.last_clipped = False
-        if self.max_joint_velocity is not None:
-            clipped = np.clip(tau, -self.max_joint_velocity, self.max_joint_velocity)
-            self.last_clipped = bool(np.any(clipped != tau))
-            tau = clipped
-        return tau
-
-    def _step_missing(
-        self,
-        t: float,
-        kin: Kinematics,
-        x_desired: np.ndarray,
-        xd_dot: np.ndarray,
-        e_rotation: np.ndarray | None,
-    ) -> np.ndarray:
-        """Command from the predicted position; no window, no update (see :meth:`step`)."""
-        x_hat = kin.Y @ self.phi_hat + kin.c
-        e = x_desired - x_hat
-        if e_rotation is not None:
-            e[self._orientation_rows] = e_rotation
-        tau = self._command(kin, e, xd_dot)
-        m, p = self.task.dim, len(self.parameters)
-        self._last_error = np.zeros(m)
-        self._last_W = np.zeros((m, p))
-        self._last_t = t
-        self.missing_count += 1
-        self.kinematics = kin
-        return tau
+            measured = None if status == K.OK_MISSING else x_measured
+            self.recorder.append(t, self.task.active(q_full), measured)
+        return self._views["tau"].copy()
 
     def estimated_robot(self) -> Robot:
         """A copy of the nominal robot with the current estimate written into it."""
@@ -609,8 +660,10 @@ class AdaptiveController:
         dict can be written with ``np.savez`` and restored bit for bit.
         """
         stack = self.stack
-        window = list(self._windows.samples)
+        window = self._windows.samples
         m, p = self.task.dim, len(self.parameters)
+        v = self._views
+        pending = bool(v["iscal"][K.IS_PENDING])
         state = {
             "format": np.array("adaptkin.controller/1"),
             "settings": np.array(_settings_json(self.settings)),
@@ -633,17 +686,12 @@ class AdaptiveController:
                     self._windows.last_record_t,
                 ]
             ),
-            "pending_t": np.array(
-                np.nan if self._pending_absolute is None else self._pending_absolute.t
-            ),
-            "pending_x_net": (
-                np.zeros(m) if self._pending_absolute is None else self._pending_absolute.x_net
-            ).copy(),
-            "pending_Y": (
-                np.zeros((m, p)) if self._pending_absolute is None else self._pending_absolute.Y
-            ).copy(),
-            "last_error": self._last_error.copy(),
-            "last_W": self._last_W.copy(),
+            "pending_t": np.array(v["scal"][K.SC_PEND_T] if pending else np.nan),
+            "pending_x_net": v["pend_x"].copy() if pending else np.zeros(m),
+            "pending_Y": v["pend_Y"].copy() if pending else np.zeros((m, p)),
+            "last_error": v["last_e"].copy(),
+            "last_W": v["last_W"].copy(),
+            "last_measured_error": v["error"].copy(),
             "last_sigma_min": np.array(self.last_sigma_min),
             "last_clipped": np.array(self.last_clipped),
             "missing_count": np.array(self.missing_count, dtype=np.int64),
@@ -655,6 +703,12 @@ class AdaptiveController:
             state["stack_W"] = stack.W.copy()
             state["stack_X"] = stack.X.copy()
             state["stack_times"] = stack.times.copy()
+        # not needed to resume, but to resume bit for bit: the stack's bound vector and
+        # counters, and the cached operator of the update law
+        for key in _KERNEL_STATE:
+            state[f"kernel_{key}"] = v[key].copy()
+        iscal = v["iscal"]
+        state["kernel_counters"] = iscal[[K.IS_OFFERS, K.IS_SVD_CALLS]].copy()
         if self.gate is not None:
             for key, value in self.gate.state().items():
                 state[f"gate_{key}"] = value
@@ -674,7 +728,8 @@ class AdaptiveController:
                 raise InvalidArgument(
                     "state", f"{key} differs: saved {state[key]!s}, this controller {own[key]!s}"
                 )
-        missing = [k for k in own if k not in state]
+        optional = ("kernel_", "last_measured_error")  # absent from files of adaptkin <= 0.1
+        missing = [k for k in own if k not in state and not k.startswith(optional)]
         if missing:
             raise InvalidArgument("state", f"lacks {missing}")
         for key in ("phi_initial", "lower", "upper", "phi_hat", "last_error", "last_W"):
@@ -684,44 +739,46 @@ class AdaptiveController:
         self.lower = np.array(state["lower"], dtype=float)
         self.upper = np.array(state["upper"], dtype=float)
         self.reset()
-        self.phi_hat = np.array(state["phi_hat"], dtype=float)
+        v = self._views
+        v["phi"][:] = np.asarray(state["phi_hat"], dtype=float)
         stack = self.stack
         if isinstance(stack, InformationSum):
             stack.restore(state["stack_S"], state["stack_b"], int(state["stack_count"]))
         else:
-            stack.W[:] = state["stack_W"]
-            stack.X[:] = state["stack_X"]
-            stack.times[:] = state["stack_times"]
-            stack.count = int(state["stack_count"])
-            for slot in range(stack.count):
-                stack._store(slot, stack.W[slot].copy(), stack.X[slot].copy(), stack.times[slot])
-            if stack.count:
-                stack._refresh()
+            stack.restore(
+                state["stack_W"], state["stack_X"], state["stack_times"], int(state["stack_count"])
+            )
+        for key in _KERNEL_STATE:
+            if f"kernel_{key}" in state and np.shape(state[f"kernel_{key}"]) == v[key].shape:
+                v[key][...] = state[f"kernel_{key}"]
+        if "kernel_counters" in state:
+            v["iscal"][[K.IS_OFFERS, K.IS_SVD_CALLS]] = state["kernel_counters"]
         samples = (
             Sample(float(t), np.array(xn), np.array(Y))
             for t, xn, Y in zip(
                 state["window_t"], state["window_x_net"], state["window_Y"], strict=True
             )
         )
-        last_t, last_update_t, last_record_t = (float(v) for v in state["times"])
-        self._last_t = None if np.isnan(last_t) else last_t
-        self._last_update_t = None if np.isnan(last_update_t) else last_update_t
+        last_t, last_update_t, last_record_t = (float(value) for value in state["times"])
+        scal, iscal = v["scal"], v["iscal"]
+        iscal[K.IS_HAS_T] = not np.isnan(last_t)
+        scal[K.SC_LAST_T] = 0.0 if np.isnan(last_t) else last_t
+        iscal[K.IS_HAS_UPDATE] = not np.isnan(last_update_t)
+        scal[K.SC_LAST_UPDATE_T] = 0.0 if np.isnan(last_update_t) else last_update_t
         self._windows.restore(samples, last_record_t)
         pending_t = float(state["pending_t"]) if "pending_t" in state else np.nan
-        self._pending_absolute = (
-            None
-            if np.isnan(pending_t)
-            else Sample(
-                pending_t,
-                np.array(state["pending_x_net"], dtype=float),
-                np.array(state["pending_Y"], dtype=float),
-            )
-        )
-        self._last_error = np.array(state["last_error"], dtype=float)
-        self._last_W = np.array(state["last_W"], dtype=float)
-        self.last_sigma_min = float(state["last_sigma_min"])
-        self.last_clipped = bool(state["last_clipped"])
-        self.missing_count = int(state["missing_count"])
+        iscal[K.IS_PENDING] = not np.isnan(pending_t)
+        if not np.isnan(pending_t):
+            scal[K.SC_PEND_T] = pending_t
+            v["pend_x"][:] = state["pending_x_net"]
+            v["pend_Y"][:] = state["pending_Y"]
+        v["last_e"][:] = state["last_error"]
+        v["last_W"][:] = state["last_W"]
+        if "last_measured_error" in state:
+            v["error"][:] = state["last_measured_error"]
+        scal[K.SC_SIGMA] = float(state["last_sigma_min"])
+        iscal[K.IS_CLIPPED] = bool(state["last_clipped"])
+        iscal[K.IS_MISSING] = int(state["missing_count"])
         if self.gate is not None:
             self.gate.load({"residuals": state["gate_residuals"], "counts": state["gate_counts"]})
 

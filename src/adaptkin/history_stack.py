@@ -12,23 +12,26 @@ each slot and keep the swap that most increases ``lambda_min(S)``, only if it in
 ``lambda_min(S)`` never decreases.
 
 Scoring is pruned without changing the choice (up to rounding of the eigenvalues). With ``v``
-the unit eigenvector of ``S`` for ``lambda_min`` (kept from the last refresh), the Rayleigh
-quotient bounds every candidate,
+a unit vector kept from the last change (the eigenvector of ``lambda_min``, by inverse
+iteration) and ``rho = v^T S v`` its Rayleigh quotient (``= lambda_min`` for the eigenvector),
+every candidate is bounded,
 
-.. math::  \lambda_{min}(S - W_j^T W_j + W^T W) \le \lambda_{min}(S) + |W v|^2 - |W_j v|^2
-    =: \beta_j ,
+.. math::  \lambda_{min}(S - W_j^T W_j + W^T W) \le \rho + |W v|^2 - |W_j v|^2 =: \beta_j ,
 
 so slots with ``beta_j <= lambda_min(S)`` cannot gain. The others are taken in decreasing order
 of ``beta_j`` until the best score so far reaches the next bound; a Cholesky factorisation of
-``S_j - best I`` (about 1 us) tells whether slot ``j`` beats the best so far, and only then is
-its smallest eigenvalue computed (LAPACK ``dsyevr`` for the smallest eigenpair only).
+``S_j - best I`` tells whether slot ``j`` beats the best so far, and only then is its smallest
+eigenvalue computed. The rule runs compiled (:mod:`adaptkin._kernels.stack`).
 """
 
 from __future__ import annotations
 
-import numpy as np
-from scipy.linalg.lapack import dpotrf, dsyevr
+from collections.abc import Mapping
 
+import numpy as np
+from scipy.linalg.lapack import dsyevr
+
+from ._kernels.stack import stack_consider, stack_restore, sum_consider
 from .exceptions import InvalidArgument
 
 
@@ -40,26 +43,29 @@ def smallest_eigenvalue(A: np.ndarray) -> float:
     return float(w[0])
 
 
-def _smallest_eigenpair(A: np.ndarray) -> tuple[float, np.ndarray]:
-    w, z, _, _, info = dsyevr(A, compute_v=1, range="I", il=1, iu=1)
-    if info != 0:  # pragma: no cover
-        values, vectors = np.linalg.eigh(A)
-        return float(values[0]), vectors[:, 0]
-    return float(w[0]), z[:, 0]
-
-
 class HistoryStack:
     """A fixed-capacity stack of (``W_i``, ``X_i``) points.
+
+    The arrays live in numpy (``W``, ``X``, ``times``, ``S``, ``b``, ...) and the recording rule
+    runs compiled (:func:`adaptkin._kernels.stack.stack_consider`), the same kernel the
+    controller's fused step calls on its own buffer.
 
     Args:
         capacity: Number of points N (paper: 20).
         n_params: Number of parameters p.
         dim: Rows m of each point.
         min_excitation: Smallest ``||W_i||_F`` worth recording [m/m].
+        arrays: Storage to use instead of new arrays (views of a controller's buffer), by name:
+            ``W, X, times, gram, moment, S, b, v, wv2, sf, si, work``.
     """
 
     def __init__(
-        self, capacity: int, n_params: int, dim: int, min_excitation: float = 1e-3
+        self,
+        capacity: int,
+        n_params: int,
+        dim: int,
+        min_excitation: float = 1e-3,
+        arrays: Mapping[str, np.ndarray] | None = None,
     ) -> None:
         if capacity < 1:
             raise InvalidArgument("capacity", f"must be at least 1, got {capacity}")
@@ -71,42 +77,55 @@ class HistoryStack:
         self.n_params = int(n_params)
         self.dim = int(dim)
         self.min_excitation = float(min_excitation)
-        self.W = np.zeros((capacity, dim, n_params))
-        self.X = np.zeros((capacity, dim))
-        self.times = np.full(capacity, np.nan)
-        self._gram = np.zeros((capacity, n_params, n_params))
-        self._moment = np.zeros((capacity, n_params))
-        self.count = 0
-        self.S = np.zeros((n_params, n_params))
-        self.b = np.zeros(n_params)
-        self.lambda_min = 0.0
-        self._v = np.zeros(n_params)  # unit eigenvector of S for lambda_min
-        self._wv2 = np.zeros(capacity)  # |W_j v|^2 of each slot
-        self._eye = np.eye(n_params)
+        N, p, m = self.capacity, self.n_params, self.dim
+        if arrays is None:
+            arrays = {
+                "W": np.zeros((N, m, p)),
+                "X": np.zeros((N, m)),
+                "times": np.full(N, np.nan),
+                "gram": np.zeros((N, p, p)),
+                "moment": np.zeros((N, p)),
+                "S": np.zeros((p, p)),
+                "b": np.zeros(p),
+                "v": np.zeros(p),
+                "wv2": np.zeros(N),
+                "sf": np.zeros(2),
+                "si": np.zeros(2, dtype=np.int64),
+                "work": np.zeros(3 * p * p + 3 * N + 8),
+            }
+        else:
+            arrays["times"][:] = np.nan
+        #: Stored points: ``W`` (N, m, p) [m/m], ``X`` (N, m) [m], ``times`` (N,) [s].
+        self.W, self.X, self.times = arrays["W"], arrays["X"], arrays["times"]
+        #: Information matrix ``S`` (p, p) and vector ``b`` (p,), updated in place.
+        self.S, self.b = arrays["S"], arrays["b"]
+        self._gram, self._moment = arrays["gram"], arrays["moment"]
+        self._v, self._wv2 = arrays["v"], arrays["wv2"]  # unit vector for bounds, |W_j v|^2
+        self._sf, self._si, self._work = arrays["sf"], arrays["si"], arrays["work"]
         self._min_excitation2 = self.min_excitation**2
 
     def __len__(self) -> int:
         return self.count
 
     @property
+    def count(self) -> int:
+        """Points stored."""
+        return int(self._si[0])
+
+    @property
+    def version(self) -> int:
+        """Incremented whenever ``S`` and ``b`` change (the update law's cache key)."""
+        return int(self._si[1])
+
+    @property
+    def lambda_min(self) -> float:
+        """Smallest eigenvalue of ``S``."""
+        return float(self._sf[0])
+
+    @property
     def full(self) -> bool:
         """Whether all N slots hold a point."""
         return self.count == self.capacity
-
-    def _store(self, slot: int, W: np.ndarray, X: np.ndarray, t: float) -> None:
-        self.W[slot] = W
-        self.X[slot] = X
-        self.times[slot] = t
-        self._gram[slot] = W.T @ W
-        self._moment[slot] = W.T @ X
-
-    def _refresh(self) -> None:
-        """Recompute S, b and lambda_min from the stored points (no drift from updates)."""
-        self.S = self._gram[: self.count].sum(axis=0)
-        self.b = self._moment[: self.count].sum(axis=0)
-        self.lambda_min, self._v = _smallest_eigenpair(self.S)
-        Wv = self.W @ self._v  # (N, m)
-        self._wv2 = np.einsum("ij,ij->i", Wv, Wv)
 
     def consider(self, W: np.ndarray, X: np.ndarray, t: float = np.nan) -> bool:
         """Offer a new point; return whether it was stored.
@@ -116,46 +135,31 @@ class HistoryStack:
             X: Window-integrated task displacement (m,), net of terms not in ``phi``.
             t: Time of the window's end [s] (kept for inspection).
         """
-        flat = W.ravel()
-        if flat @ flat < self._min_excitation2:  # ||W||_F < min_excitation
-            return False
-        if not self.full:
-            self._store(self.count, W, X, t)
-            self.count += 1
-            self._refresh()
-            return True
-        Wv = W @ self._v
-        bounds = (Wv @ Wv) - self._wv2  # beta_j - lambda_min
-        order = np.argsort(-bounds)
-        threshold = self.lambda_min * (1.0 + 1e-12)
-        gain_needed = threshold - self.lambda_min
-        if bounds[order[0]] <= gain_needed:
-            return False
-        base = self.S + W.T @ W
-        best, best_score = -1, threshold
-        shifted = base - best_score * self._eye  # S_j - best I = shifted - W_j^T W_j
-        for slot in order:
-            if bounds[slot] <= best_score - self.lambda_min:
-                break  # no later slot can beat best_score
-            if dpotrf(shifted - self._gram[slot], 1, 0)[1] != 0:
-                continue  # no Cholesky factor: lambda_min(S_j) <= best_score
-            score = smallest_eigenvalue(base - self._gram[slot])
-            if score > best_score:
-                best, best_score = int(slot), score
-                shifted = base - best_score * self._eye
-        if best < 0:
-            return False
-        self._store(best, W, X, t)
-        self._refresh()
-        return True
+        W = np.ascontiguousarray(W, dtype=float).reshape(self.dim, self.n_params)
+        X = np.ascontiguousarray(X, dtype=float).reshape(self.dim)
+        return bool(
+            stack_consider(
+                self.W, self.X, self.times, self._gram, self._moment, self.S, self.b, self._v,
+                self._wv2, self._sf, self._si, W, X, float(t), self._min_excitation2, self._work,
+            )
+        )  # fmt: skip
+
+    def restore(self, W: np.ndarray, X: np.ndarray, times: np.ndarray, count: int) -> None:
+        """Set the stored points (from a saved state) and recompute ``S``, ``b``,
+        ``lambda_min``."""
+        self.W[:] = W
+        self.X[:] = X
+        self.times[:] = times
+        stack_restore(
+            self.W, self.X, self.times, self._gram, self._moment, self.S, self.b, self._v,
+            self._wv2, self._sf, self._si, int(count),
+        )  # fmt: skip
 
     def copy(self) -> HistoryStack:
         """An independent copy (arrays copied)."""
         twin = HistoryStack(self.capacity, self.n_params, self.dim, self.min_excitation)
-        for name in ("W", "X", "times", "_gram", "_moment", "S", "b", "_v", "_wv2"):
-            setattr(twin, name, getattr(self, name).copy())
-        twin.count = self.count
-        twin.lambda_min = self.lambda_min
+        for name in ("W", "X", "times", "_gram", "_moment", "S", "b", "_v", "_wv2", "_sf", "_si"):
+            getattr(twin, name)[...] = getattr(self, name)
         return twin
 
 
@@ -177,20 +181,45 @@ class InformationSum:
         n_params: Number of parameters p.
         dim: Rows m of each point.
         min_excitation: Smallest ``||W_i||_F`` worth recording [m/m].
+        arrays: Storage to use instead of new arrays, by name: ``S, b, sf, si``.
     """
 
-    def __init__(self, n_params: int, dim: int, min_excitation: float = 1e-3) -> None:
+    def __init__(
+        self,
+        n_params: int,
+        dim: int,
+        min_excitation: float = 1e-3,
+        arrays: Mapping[str, np.ndarray] | None = None,
+    ) -> None:
         self.n_params = int(n_params)
         self.dim = int(dim)
         self.min_excitation = float(min_excitation)
-        self.count = 0
-        self.S = np.zeros((n_params, n_params))
-        self.b = np.zeros(n_params)
-        self._lambda_min: float | None = 0.0
+        p = self.n_params
+        if arrays is None:
+            arrays = {
+                "S": np.zeros((p, p)),
+                "b": np.zeros(p),
+                "sf": np.zeros(2),
+                "si": np.zeros(2, dtype=np.int64),
+            }
+        #: Information matrix ``S`` (p, p) and vector ``b`` (p,), updated in place.
+        self.S, self.b = arrays["S"], arrays["b"]
+        self._sf, self._si = arrays["sf"], arrays["si"]
+        self._lambda_version = 0  # version of S at which _sf[0] was computed
         self._min_excitation2 = self.min_excitation**2
 
     def __len__(self) -> int:
         return self.count
+
+    @property
+    def count(self) -> int:
+        """Points summed."""
+        return int(self._si[0])
+
+    @property
+    def version(self) -> int:
+        """Incremented whenever ``S`` and ``b`` change."""
+        return int(self._si[1])
 
     @property
     def full(self) -> bool:
@@ -200,30 +229,23 @@ class InformationSum:
     @property
     def lambda_min(self) -> float:
         """Smallest eigenvalue of ``S`` (computed when read after a change)."""
-        if self._lambda_min is None:
-            self._lambda_min = smallest_eigenvalue(self.S) if self.n_params else 0.0
-        return self._lambda_min
+        if self._lambda_version != self.version:
+            self._sf[0] = smallest_eigenvalue(self.S)
+            self._lambda_version = self.version
+        return float(self._sf[0])
 
     def consider(self, W: np.ndarray, X: np.ndarray, t: float = np.nan) -> bool:
-        """Add a point (unless ``||W||_F < min_excitation``); return whether it was added.
-
-        ``S`` and ``b`` are replaced by new arrays, so holders of the old ones see no change.
-        """
-        flat = W.ravel()
-        if flat @ flat < self._min_excitation2:
-            return False
-        self.S = self.S + W.T @ W
-        self.b = self.b + W.T @ X
-        self.count += 1
-        self._lambda_min = None
-        return True
+        """Add a point (unless ``||W||_F < min_excitation``); return whether it was added."""
+        W = np.ascontiguousarray(W, dtype=float).reshape(self.dim, self.n_params)
+        X = np.ascontiguousarray(X, dtype=float).reshape(self.dim)
+        return bool(sum_consider(self.S, self.b, self._si, W, X, self._min_excitation2))
 
     def restore(self, S: np.ndarray, b: np.ndarray, count: int) -> None:
         """Set the sums (from a saved state)."""
-        self.S = np.array(S, dtype=float).reshape(self.n_params, self.n_params)
-        self.b = np.array(b, dtype=float).reshape(self.n_params)
-        self.count = int(count)
-        self._lambda_min = None
+        self.S[:] = np.asarray(S, dtype=float).reshape(self.n_params, self.n_params)
+        self.b[:] = np.asarray(b, dtype=float).reshape(self.n_params)
+        self._si[0] = int(count)
+        self._si[1] += 1
 
     def copy(self) -> InformationSum:
         """An independent copy."""

@@ -35,26 +35,11 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from ._kernels.regressor import regressor_eval
 from .exceptions import NotIdentifiable
 from .parameters import ParameterSet, moves_frame
 from .robot import Robot
 from .task import Task
-
-
-def _as_slice(index: np.ndarray) -> slice | np.ndarray:
-    """A slice equal to the integer ``index`` when it is a contiguous increasing run."""
-    if index.size and np.array_equal(index, np.arange(index[0], index[0] + index.size)):
-        return slice(int(index[0]), int(index[0]) + index.size)
-    return index
-
-
-def _index(rows: np.ndarray, columns: np.ndarray) -> tuple[slice | np.ndarray, ...]:
-    """Basic (slice) indexing for a rows x columns block when both are contiguous runs,
-    else an ``np.ix_`` fancy index (slower)."""
-    row_index, column_index = _as_slice(rows), _as_slice(columns)
-    if isinstance(row_index, slice) and isinstance(column_index, slice):
-        return row_index, column_index
-    return np.ix_(rows, columns)
 
 
 @dataclass
@@ -126,54 +111,60 @@ class KinematicRegressor:
         ).reshape(len(parameters), len(active_ids))
         self._v = np.array(task.v_indices, dtype=int)
         self._rows = np.array(task.rows, dtype=int)
-        self._pos = np.array([k for k, r in enumerate(task.rows) if r < 3], dtype=int)
-        self._pos_axes = self._rows[self._pos]
         self._phi0 = parameters.nominal.copy()
         frame_joint = int(model.frames[task.frame_id].parentJoint)
         self._build_maps(frame_joint, [int(j) for j in model.supports[frame_joint]])
 
     def _build_maps(self, frame_joint: int, chain: list[int]) -> None:
-        r"""Constant maps that turn one Pinocchio pass into ``Y`` and ``B`` with a few products.
+        r"""Constants that turn one Pinocchio pass into ``Y`` and ``B``.
 
         The world rotation of parameter ``p``'s parent joint ``P`` is read from what Pinocchio
         already computed: if a joint ``c`` of the chain hangs from ``P``, the translation block of
         ``c`` in the frame kinematic regressor ``K`` (``LOCAL_WORLD_ALIGNED``) is
         ``R_P M_c.rotation`` (``M_c = jointPlacements[c]``), so ``R_P u_p = K_c (M_c.rotation^T
         u_p)``; if ``P`` is the task frame's own joint, ``R_P u_p = R_f (F.rotation^T u_p)`` with
-        ``R_f`` the frame's world rotation and ``F`` its placement. Hence
-        ``Y_{xyz} = K_{:3} C_K + R_f C_F`` with constant ``C_K`` (6 (njoints - 1), p) and
-        ``C_F`` (3, p). The velocity basis is
-        ``B_{k, p, j} = moves_{p j} (a_j \times Y_{xyz, p})_k = sum_i T_{p k i} a_{i j}`` with
-        ``T_{p k i} = sum_l \epsilon_{k i l} Y_{l p}``, a fixed contraction.
+        ``R_f`` the frame's world rotation and ``F`` its placement. ``kcol[p]`` is the first
+        column of ``K_c`` (``-1`` for ``R_f``) and ``u[p]`` the rotated vector; the products run
+        compiled (:func:`adaptkin._kernels.regressor.regressor_eval`).
         """
         model = self._model
         p = len(self.parameters)
         child = {int(model.parents[c]): c for c in chain[1:]}
-        c_k = np.zeros((6 * (model.njoints - 1), p))
-        c_f = np.zeros((3, p))
+        kcol = np.full(p, -1, dtype=np.int64)
+        u = np.zeros((p, 3))
         frame_rotation = model.frames[self.task.frame_id].placement.rotation
-        for k, (P, u) in enumerate(zip(self._parent, self._u, strict=True)):
+        for k, (P, direction) in enumerate(zip(self._parent, self._u, strict=True)):
             if int(P) == frame_joint:
-                c_f[:, k] = frame_rotation.T @ u
+                u[k] = frame_rotation.T @ direction
             else:
                 c = child[int(P)]
-                c_k[6 * (c - 1) : 6 * (c - 1) + 3, k] = model.jointPlacements[c].rotation.T @ u
-        self._use_k = bool(np.any(c_k))
-        self._use_f = bool(np.any(c_f))
-        self._c_k, self._c_f = c_k, c_f
-        # A[k, l, j] = sum_i epsilon[k, i, l] a_ij, so (a_j x y)_k = sum_l A[k, l, j] y_l; only
-        # the task's position rows k are built.
-        epsilon = np.zeros((3, 3, 3))  # Levi-Civita epsilon[k, i, l]
-        for k, i, l_ in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
-            epsilon[k, i, l_], epsilon[k, l_, i] = 1.0, -1.0
-        axes = self._pos_axes
-        self._skew = np.ascontiguousarray(epsilon[axes].transpose(0, 2, 1).reshape(-1, 3))
-        self._n_pos = axes.size
-        self._angular = _index(np.array([3, 4, 5]), self._v)
-        self._jacobian_index = _index(self._rows, self._v)
-        self._pos_index = _as_slice(axes)
-        self._pos_rows = _as_slice(self._pos)  # task rows of the position axes
-        self._only_position = self._pos.size == self.task.dim
+                kcol[k] = 6 * (c - 1)
+                u[k] = model.jointPlacements[c].rotation.T @ direction
+        self._kcol, self._u_local = kcol, u
+        self._use_k = bool(np.any(kcol >= 0))
+        self._rows64 = self._rows.astype(np.int64)
+        self._v64 = self._v.astype(np.int64)
+        self._no_K = np.zeros((6, 6))
+
+    def pinocchio_pass(self, q: np.ndarray) -> tuple[pin.SE3, np.ndarray, np.ndarray]:
+        """The Pinocchio calls of one evaluation at the full configuration ``q`` (nq,):
+        ``computeFrameJacobian`` (forward kinematics and the frame's Jacobian in one pass),
+        ``updateFramePlacement`` and, when a parameter sits before the frame's own joint,
+        ``computeFrameKinematicRegressor``.
+
+        Returns:
+            ``(pose, J6, K)``: the frame's world pose, its Jacobian (6, nv)
+            (``LOCAL_WORLD_ALIGNED``) and the kinematic regressor (or a placeholder).
+        """
+        model, data, frame = self._model, self._data, self.task.frame_id
+        J6 = pin.computeFrameJacobian(model, data, q, frame, pin.LOCAL_WORLD_ALIGNED)
+        pose = pin.updateFramePlacement(model, data, frame)
+        K = (
+            pin.computeFrameKinematicRegressor(model, data, frame, pin.LOCAL_WORLD_ALIGNED)
+            if self._use_k
+            else self._no_K
+        )
+        return pose, J6, K
 
     @property
     def dim(self) -> tuple[int, int, int]:
@@ -183,41 +174,18 @@ class KinematicRegressor:
     def evaluate(self, q: np.ndarray) -> Kinematics:
         """Regressors and nominal Jacobian at the full configuration ``q`` (nq,).
 
-        One Pinocchio pass (``computeJointJacobians``, ``updateFramePlacement``,
-        ``getFrameJacobian`` and, when a parameter sits before the frame's own joint,
-        ``computeFrameKinematicRegressor``) and a few fixed products (see :meth:`_build_maps`).
-        Every returned array is new (views only of arrays made in this call).
+        One Pinocchio pass (:meth:`pinocchio_pass`) and the products of
+        :func:`adaptkin._kernels.regressor.regressor_eval`. Every returned array is new.
         """
-        model, data, frame = self._model, self._data, self.task.frame_id
-        pin.computeJointJacobians(model, data, q)
-        pose = pin.updateFramePlacement(model, data, frame)
-        J6 = pin.getFrameJacobian(model, data, frame, pin.LOCAL_WORLD_ALIGNED)
-        H = pose.homogeneous  # a new (4, 4) array
-        if self._use_k:
-            K = pin.computeFrameKinematicRegressor(model, data, frame, pin.LOCAL_WORLD_ALIGNED)
-            Y3 = K[:3] @ self._c_k  # (3, p) world columns R_P u_p
-            if self._use_f:
-                Y3 += H[:3, :3] @ self._c_f
-        else:
-            Y3 = H[:3, :3] @ self._c_f
-        p, n = Y3.shape[1], self._v.size
-        A = (self._skew @ J6[self._angular]).reshape(self._n_pos, 3, n)  # [k, l, j]
-        B_pos = Y3.T @ A  # (k, p, n): (a_j x Y_p)_k
-        B_pos *= self._moves
-        pos = self._pos_index
-        if self._only_position:
-            Y, B, x = Y3[pos], B_pos, H[pos, 3]
-        else:
-            m = self.task.dim
-            rows = self._pos_rows
-            Y = np.zeros((m, p))
-            Y[rows] = Y3[pos]
-            B = np.zeros((m, p, n))
-            B[rows] = B_pos
-            x = np.zeros(m)
-            x[rows] = H[pos, 3]
-        c = x - Y @ self._phi0
-        return Kinematics(x, Y, c, J6[self._jacobian_index], B, pose.copy())
+        pose, J6, K = self.pinocchio_pass(np.asarray(q, dtype=float))
+        m, p, n = self.dim
+        x, Y, c = np.empty(m), np.empty((m, p)), np.empty(m)
+        J, B = np.empty((m, n)), np.empty((m, p, n))
+        regressor_eval(
+            J6, K, pose.homogeneous, self._kcol, self._u_local, self._moves, self._rows64,
+            self._v64, self._phi0, x, Y, c, J, B,
+        )  # fmt: skip
+        return Kinematics(x, Y, c, J, B, pose.copy())
 
     def position_regressor(self, q: np.ndarray) -> np.ndarray:
         """``Y(q)`` (m, p)."""

@@ -17,11 +17,12 @@ Two rules, one for the streaming stack and one for batch fits, both scaled by th
 
 from __future__ import annotations
 
-from collections import deque
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
 
+from ._kernels.stack import gate_accept
 from .exceptions import InvalidArgument
 
 #: ``1.4826 MAD`` estimates the standard deviation of Gaussian data.
@@ -54,39 +55,67 @@ class GateSettings:
 class ResidualGate:
     """Running-median residual test for windows offered to a history stack.
 
+    The rule runs compiled (:func:`adaptkin._kernels.stack.gate_accept`) on a ring of the last
+    ``memory`` residuals, the kernel the controller's fused step calls.
+
     Args:
         settings: Ratio, memory, warm-up and floor.
+        arrays: Storage instead of new arrays (views of a controller's buffer): ``residuals``
+            (memory,) float and ``counts`` (4,) int ``[seen, rejected, next, length]``.
     """
 
-    def __init__(self, settings: GateSettings | None = None) -> None:
+    def __init__(
+        self, settings: GateSettings | None = None, arrays: Mapping[str, np.ndarray] | None = None
+    ) -> None:
         self.settings = settings or GateSettings()
-        self.residuals: deque[float] = deque(maxlen=self.settings.memory)
-        self.seen = 0
-        self.rejected = 0
+        memory = self.settings.memory
+        if arrays is None:
+            arrays = {"residuals": np.zeros(memory), "counts": np.zeros(4, dtype=np.int64)}
+        self._ring, self._counts = arrays["residuals"], arrays["counts"]
+
+    @property
+    def seen(self) -> int:
+        """Residuals offered so far."""
+        return int(self._counts[0])
+
+    @property
+    def rejected(self) -> int:
+        """Windows rejected after the warm-up."""
+        return int(self._counts[1])
+
+    @property
+    def residuals(self) -> np.ndarray:
+        """The residuals in memory [m], oldest first (a copy)."""
+        nxt, length = int(self._counts[2]), int(self._counts[3])
+        if length < self._ring.size:
+            return self._ring[:length].copy()
+        return np.concatenate([self._ring[nxt:], self._ring[:nxt]])
 
     def accept(self, residual: float) -> bool:
-        """Record ``residual`` [m] and say whether its window may be offered to the stack."""
+        """Record ``residual`` [m] and say whether its window may be offered to the stack.
+
+        Accepted when past the warm-up and ``residual <= ratio * max(median, floor)``; an
+        outlier enters the median's memory too (one value barely moves a median).
+        """
         s = self.settings
-        scale = max(float(np.median(self.residuals)), s.floor) if self.residuals else np.inf
-        self.seen += 1
-        ok = self.seen > s.warmup and residual <= s.ratio * scale
-        # an outlier enters the median's memory too: one value barely moves a median
-        self.residuals.append(float(residual))
-        if self.seen > s.warmup and not ok:
-            self.rejected += 1
-        return ok
+        return bool(
+            gate_accept(self._ring, self._counts, s.ratio, s.warmup, s.floor, float(residual))
+        )
 
     def state(self) -> dict[str, np.ndarray]:
         """Arrays that restore the gate exactly."""
         return {
-            "residuals": np.array(self.residuals, dtype=float),
+            "residuals": self.residuals,
             "counts": np.array([self.seen, self.rejected], dtype=np.int64),
         }
 
     def load(self, state: dict[str, np.ndarray]) -> None:
         """Restore from :meth:`state`."""
-        self.residuals = deque((float(v) for v in state["residuals"]), maxlen=self.settings.memory)
-        self.seen, self.rejected = (int(v) for v in state["counts"])
+        values = np.asarray(state["residuals"], dtype=float)[-self._ring.size :]
+        self._ring[:] = 0.0
+        self._ring[: values.size] = values
+        seen, rejected = (int(v) for v in state["counts"])
+        self._counts[:] = [seen, rejected, values.size % self._ring.size, values.size]
 
 
 @dataclass

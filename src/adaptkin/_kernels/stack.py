@@ -1,0 +1,406 @@
+r"""Kernels of the history stack, the information sum, the window ring and the residual gate.
+
+Each works in place on the arrays of its owner (:mod:`adaptkin.history_stack`,
+:mod:`adaptkin.windows`, :mod:`adaptkin.robust`), whose docstrings give the rules; the integer
+and float *scalar blocks* hold the counters, so that the same kernel serves the Python objects
+and the fused control step (:mod:`adaptkin._kernels.step`).
+
+Stack scalars: ``si = [count, version]`` (``version`` is incremented whenever ``S`` or ``b``
+changes; the implicit update caches its operator per version) and
+``sf = [lambda_min, rho]``, with ``rho = v^T S v`` the Rayleigh quotient of the kept unit vector
+``v`` (``rho = lambda_min`` up to rounding when ``v`` is the eigenvector; any unit ``v`` keeps
+the pruning bounds valid).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .linalg import cholesky, cholesky_solve
+
+#: Relative margin by which a swap must raise lambda_min to be made.
+SWAP_MARGIN = 1e-12
+
+
+@njit(cache=True)
+def _store(
+    W: np.ndarray,
+    X: np.ndarray,
+    times: np.ndarray,
+    gram: np.ndarray,
+    moment: np.ndarray,
+    slot: int,
+    Wn: np.ndarray,
+    Xn: np.ndarray,
+    t: float,
+) -> None:
+    m, p = Wn.shape
+    for r in range(m):
+        X[slot, r] = Xn[r]
+        for c in range(p):
+            W[slot, r, c] = Wn[r, c]
+    times[slot] = t
+    for a in range(p):
+        s = 0.0
+        for r in range(m):
+            s += Wn[r, a] * Xn[r]
+        moment[slot, a] = s
+        for c in range(a, p):
+            s = 0.0
+            for r in range(m):
+                s += Wn[r, a] * Wn[r, c]
+            gram[slot, a, c] = s
+            gram[slot, c, a] = s
+
+
+@njit(cache=True)
+def _sums(gram: np.ndarray, moment: np.ndarray, count: int, S: np.ndarray, b: np.ndarray) -> None:
+    p = S.shape[0]
+    for a in range(p):
+        b[a] = 0.0
+        for c in range(p):
+            S[a, c] = 0.0
+    for j in range(count):
+        for a in range(p):
+            b[a] += moment[j, a]
+            for c in range(p):
+                S[a, c] += gram[j, a, c]
+
+
+@njit(cache=True)
+def _slot_products(W: np.ndarray, count: int, v: np.ndarray, wv2: np.ndarray) -> None:
+    """``wv2[j] = |W_j v|^2``."""
+    _, m, p = W.shape
+    for j in range(W.shape[0]):
+        total = 0.0
+        if j < count:
+            for r in range(m):
+                s = 0.0
+                for c in range(p):
+                    s += W[j, r, c] * v[c]
+                total += s * s
+        wv2[j] = total
+
+
+@njit(cache=True)
+def _rayleigh(S: np.ndarray, v: np.ndarray) -> float:
+    p = S.shape[0]
+    total = 0.0
+    for a in range(p):
+        s = 0.0
+        for c in range(p):
+            s += S[a, c] * v[c]
+        total += v[a] * s
+    return total
+
+
+@njit(cache=True)
+def stack_refresh(
+    W: np.ndarray,
+    gram: np.ndarray,
+    moment: np.ndarray,
+    S: np.ndarray,
+    b: np.ndarray,
+    v: np.ndarray,
+    wv2: np.ndarray,
+    sf: np.ndarray,
+    si: np.ndarray,
+) -> None:
+    """Recompute ``S``, ``b`` from the stored points, and ``lambda_min`` with its eigenvector
+    (full symmetric eigendecomposition; used while the stack fills and on restore)."""
+    count = si[0]
+    _sums(gram, moment, count, S, b)
+    values, vectors = np.linalg.eigh(S)
+    sf[0] = values[0]
+    for a in range(S.shape[0]):
+        v[a] = vectors[a, 0]
+    sf[1] = _rayleigh(S, v)
+    _slot_products(W, count, v, wv2)
+    si[1] += 1
+
+
+@njit(cache=True)
+def stack_restore(
+    W: np.ndarray,
+    X: np.ndarray,
+    times: np.ndarray,
+    gram: np.ndarray,
+    moment: np.ndarray,
+    S: np.ndarray,
+    b: np.ndarray,
+    v: np.ndarray,
+    wv2: np.ndarray,
+    sf: np.ndarray,
+    si: np.ndarray,
+    count: int,
+) -> None:
+    """Rebuild products, sums and ``lambda_min`` from the first ``count`` points of ``W``,
+    ``X`` (with the same arithmetic as when they were stored)."""
+    gram[:] = 0.0
+    moment[:] = 0.0
+    for slot in range(count):
+        _store(W, X, times, gram, moment, slot, W[slot].copy(), X[slot].copy(), times[slot])
+    si[0] = count
+    if count > 0:
+        stack_refresh(W, gram, moment, S, b, v, wv2, sf, si)
+    else:
+        S[:] = 0.0
+        b[:] = 0.0
+        sf[:] = 0.0
+
+
+@njit(cache=True)
+def _inverse_iteration(S: np.ndarray, lam: float, v: np.ndarray, L: np.ndarray) -> bool:
+    """Two steps of inverse iteration for the eigenvector of ``S`` nearest below ``lam``,
+    starting from ``v`` (updated in place, unit norm); False if no shift gave a factor."""
+    p = S.shape[0]
+    scale = 0.0
+    for a in range(p):
+        scale = max(scale, abs(S[a, a]))
+    delta = max(1e-6 * abs(lam), 1e-13 * scale, 1e-300)
+    for _attempt in range(4):
+        sigma = lam - delta
+        for a in range(p):
+            S[a, a] -= sigma
+        ok = cholesky(S, L)
+        for a in range(p):
+            S[a, a] += sigma
+        if ok:
+            for _it in range(2):
+                cholesky_solve(L, v, v)
+                norm = 0.0
+                for a in range(p):
+                    norm += v[a] * v[a]
+                norm = math.sqrt(norm)
+                if not (norm > 0.0 and math.isfinite(norm)):
+                    return False
+                for a in range(p):
+                    v[a] /= norm
+            return True
+        delta *= 100.0
+    return False
+
+
+@njit(cache=True)
+def stack_consider(
+    W: np.ndarray,
+    X: np.ndarray,
+    times: np.ndarray,
+    gram: np.ndarray,
+    moment: np.ndarray,
+    S: np.ndarray,
+    b: np.ndarray,
+    v: np.ndarray,
+    wv2: np.ndarray,
+    sf: np.ndarray,
+    si: np.ndarray,
+    Wn: np.ndarray,
+    Xn: np.ndarray,
+    t: float,
+    min_excitation2: float,
+    work: np.ndarray,
+) -> bool:
+    r"""Offer ``(Wn, Xn)`` to the stack; return whether it was stored.
+
+    Singular-value maximisation with pruned scoring (:mod:`adaptkin.history_stack`):
+    ``beta_j = rho + |Wn v|^2 - |W_j v|^2 >= lambda_min(S - W_j^T W_j + Wn^T Wn)``; slots in
+    decreasing ``beta_j`` are tested by a Cholesky factorisation of ``S_j - best I`` and only a
+    passing slot's smallest eigenvalue is computed. ``work`` is scratch of at least
+    ``3 p^2 + 3 N`` floats.
+    """
+    capacity, m, p = W.shape
+    flat2 = 0.0
+    for r in range(m):
+        for c in range(p):
+            flat2 += Wn[r, c] * Wn[r, c]
+    if flat2 < min_excitation2:  # ||Wn||_F < min_excitation
+        return False
+    count = si[0]
+    if count < capacity:
+        _store(W, X, times, gram, moment, count, Wn, Xn, t)
+        si[0] = count + 1
+        stack_refresh(W, gram, moment, S, b, v, wv2, sf, si)
+        return True
+    lam, rho = sf[0], sf[1]
+    wv_new = 0.0
+    for r in range(m):
+        s = 0.0
+        for c in range(p):
+            s += Wn[r, c] * v[c]
+        wv_new += s * s
+    bounds = work[:capacity]
+    for j in range(capacity):
+        bounds[j] = wv_new - wv2[j]  # beta_j - rho
+    threshold = lam * (1.0 + SWAP_MARGIN)
+    order = np.argsort(-bounds)
+    if rho + bounds[order[0]] <= threshold:
+        return False
+    base = work[capacity : capacity + p * p].reshape(p, p)
+    shifted = work[capacity + p * p : capacity + 2 * p * p].reshape(p, p)
+    L = work[capacity + 2 * p * p : capacity + 3 * p * p].reshape(p, p)
+    for a in range(p):
+        for c in range(p):
+            s = 0.0
+            for r in range(m):
+                s += Wn[r, a] * Wn[r, c]
+            base[a, c] = S[a, c] + s
+    best, best_score = -1, threshold
+    for k in range(capacity):
+        slot = order[k]
+        if rho + bounds[slot] <= best_score:
+            break  # no later slot can beat best_score
+        for a in range(p):
+            for c in range(p):
+                shifted[a, c] = base[a, c] - gram[slot, a, c]
+            shifted[a, a] -= best_score
+        if not cholesky(shifted, L):
+            continue  # lambda_min(S_j) <= best_score
+        for a in range(p):
+            shifted[a, a] += best_score  # now S_j itself
+        score = np.linalg.eigvalsh(shifted)[0]
+        if score > best_score:
+            best, best_score = slot, score
+    if best < 0:
+        return False
+    _store(W, X, times, gram, moment, best, Wn, Xn, t)
+    _sums(gram, moment, count, S, b)
+    sf[0] = best_score  # lambda_min(S_best), the new S up to summation order
+    if not _inverse_iteration(S, best_score, v, L):
+        values, vectors = np.linalg.eigh(S)
+        sf[0] = values[0]
+        for a in range(p):
+            v[a] = vectors[a, 0]
+    sf[1] = _rayleigh(S, v)
+    _slot_products(W, count, v, wv2)
+    si[1] += 1
+    return True
+
+
+@njit(cache=True)
+def sum_consider(
+    S: np.ndarray,
+    b: np.ndarray,
+    si: np.ndarray,
+    Wn: np.ndarray,
+    Xn: np.ndarray,
+    min_excitation2: float,
+) -> bool:
+    """Add ``Wn^T Wn`` to ``S`` and ``Wn^T Xn`` to ``b`` unless ``||Wn||_F < min_excitation``
+    (:class:`adaptkin.history_stack.InformationSum`); ``si = [count, version]``."""
+    m, p = Wn.shape
+    flat2 = 0.0
+    for r in range(m):
+        for c in range(p):
+            flat2 += Wn[r, c] * Wn[r, c]
+    if flat2 < min_excitation2:
+        return False
+    for a in range(p):
+        s = 0.0
+        for r in range(m):
+            s += Wn[r, a] * Xn[r]
+        b[a] += s
+        for c in range(p):
+            s = 0.0
+            for r in range(m):
+                s += Wn[r, a] * Wn[r, c]
+            S[a, c] += s
+    si[0] += 1
+    si[1] += 1
+    return True
+
+
+# ----------------------------------------------------------------------------- window ring
+#: Tolerance [s] on time comparisons (as :data:`adaptkin.windows.TIME_TOLERANCE`).
+TIME_TOLERANCE = 1e-12
+
+#: :func:`window_push` results.
+NOT_DUE, DUE, GROW = 0, 1, -1
+
+
+@njit(cache=True)
+def window_push(
+    ring: np.ndarray,
+    wi: np.ndarray,
+    wf: np.ndarray,
+    t: float,
+    x_net: np.ndarray,
+    Y: np.ndarray,
+    window: float,
+    record_interval: float,
+    max_window_ratio: float,
+) -> int:
+    """Append a sample to the ring; say whether a window ending at ``t`` is due.
+
+    ``ring`` (C, 1 + m + m p) holds rows ``[t, x_net, Y.ravel()]``; ``wi = [start, length]``,
+    ``wf = [last_record_t]``. Keeps the newest sample at or before ``t - window`` as the oldest.
+    Returns :data:`DUE` (the window runs from row ``wi[0]`` to the newest row), :data:`NOT_DUE`,
+    or :data:`GROW` when the ring is full and nothing may be dropped (nothing changed; grow the
+    ring and push again).
+    """
+    capacity = ring.shape[0]
+    start, length = wi[0], wi[1]
+    cutoff = t - window + TIME_TOLERANCE
+    if length == capacity:
+        # the push below would drop the oldest only if the second oldest is old enough
+        if not (length >= 2 and ring[(start + 1) % capacity, 0] <= cutoff):
+            return GROW
+        start = (start + 1) % capacity
+        length -= 1
+    end = (start + length) % capacity
+    m = x_net.shape[0]
+    ring[end, 0] = t
+    for r in range(m):
+        ring[end, 1 + r] = x_net[r]
+    k = 1 + m
+    for r in range(Y.shape[0]):
+        for c in range(Y.shape[1]):
+            ring[end, k] = Y[r, c]
+            k += 1
+    length += 1
+    while length > 2 and ring[(start + 1) % capacity, 0] <= cutoff:
+        start = (start + 1) % capacity
+        length -= 1
+    wi[0], wi[1] = start, length
+    t_start = ring[start, 0]
+    if (
+        t_start > cutoff
+        or t - wf[0] < record_interval - TIME_TOLERANCE
+        or t - t_start > max_window_ratio * window
+    ):
+        return NOT_DUE
+    wf[0] = t
+    return DUE
+
+
+# ---------------------------------------------------------------------------- residual gate
+@njit(cache=True)
+def gate_accept(
+    residuals: np.ndarray,
+    gi: np.ndarray,
+    ratio: float,
+    warmup: int,
+    floor: float,
+    residual: float,
+) -> bool:
+    """The rule of :class:`adaptkin.robust.ResidualGate`: accept when past the warm-up and
+    ``residual <= ratio * max(median(recent), floor)``; ``residual`` then enters the memory.
+
+    ``residuals`` (memory,) is a ring; ``gi = [seen, rejected, next, length]``.
+    """
+    length = gi[3]
+    scale = math.inf
+    if length > 0:
+        scale = max(np.median(residuals[:length]), floor)
+    gi[0] += 1
+    past_warmup = gi[0] > warmup
+    ok = past_warmup and residual <= ratio * scale
+    memory = residuals.shape[0]
+    residuals[gi[2]] = residual
+    gi[2] = (gi[2] + 1) % memory
+    gi[3] = min(length + 1, memory)
+    if past_warmup and not ok:
+        gi[1] += 1
+    return ok
