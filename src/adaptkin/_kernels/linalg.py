@@ -111,14 +111,25 @@ def cholesky_solve(L: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
 
 
 @njit(cache=True)
+def _all_finite_2d(A: np.ndarray) -> bool:
+    for r in range(A.shape[0]):
+        for c in range(A.shape[1]):
+            if not math.isfinite(A[r, c]):
+                return False
+    return True
+
+
+@njit(cache=True)
 def smallest_singular_value(A: np.ndarray, work: np.ndarray) -> float:
     r"""Smallest singular value of the square ``A`` (n x n) by one-sided Jacobi.
 
     Columns of ``work`` (n, n), a copy of ``A``, are rotated pairwise until orthogonal to
-    ``1e-15`` relative (at most 60 sweeps); the singular values are then their norms. NaN in,
-    NaN out.
+    ``1e-15`` relative (at most 60 sweeps); the singular values are then their norms. NaN or
+    inf in, NaN out.
     """
     n = A.shape[0]
+    if not _all_finite_2d(A):
+        return math.nan
     for r in range(n):
         for c in range(n):
             work[r, c] = A[r, c]
@@ -167,9 +178,13 @@ def smallest_singular_value_warm(
     of ``A V`` are then nearly orthogonal when ``A`` changed little, and one or two sweeps
     finish. The rotations are applied to ``V`` too, so it follows ``A``. With
     ``orthonormalize``, ``V`` is first re-orthonormalised (modified Gram-Schmidt) against the
-    slow drift of many rotations.
+    slow drift of many rotations. NaN or inf in: NaN out and ``V`` untouched; should the
+    rotations overflow to NaN, ``V`` is reset to the identity, so that no later call inherits
+    the NaN (the sums of squares are not scaled: entries beyond ~1e150 give inf or NaN).
     """
     n = A.shape[0]
+    if not _all_finite_2d(A):
+        return math.nan
     if orthonormalize:
         for c in range(n):
             for k in range(c):
@@ -228,6 +243,9 @@ def smallest_singular_value_warm(
         for r in range(n):
             norm2 += work[r, c] * work[r, c]
         if math.isnan(norm2):
+            for a in range(n):
+                for b in range(n):
+                    V[a, b] = 1.0 if a == b else 0.0
             return math.nan
         smallest = min(smallest, math.sqrt(norm2))
     return smallest
