@@ -398,10 +398,15 @@ class Loop:
             "e": c._views["last_e"].copy(),
             "t_last": c._last_update_t,
             "offers": c.offered_count,
+            "S": c.stack.S.copy(),
+            "b": c.stack.b.copy(),
         }
         tau = c.step(t, self.q, None if missing else x, xd, xd_dot, *args)
         offered = c.offered_count != before["offers"]
         if check:
+            if not offered:  # no offer: the update used the S and b of before the step
+                np.testing.assert_array_equal(c.stack.S, before["S"])
+                np.testing.assert_array_equal(c.stack.b, before["b"])
             self.check(t, x, xd, xd_dot, R, R_d, before, tau, missing)
         self.v[list(self.experiment.task.v_indices)] = tau
         self.q = pin.integrate(self.model, self.q, self.v * self.dt)
@@ -416,7 +421,8 @@ class Loop:
             np.testing.assert_array_equal(phi, before["phi"])
         else:
             assert before["t_last"] is not None
-            # S and b after this sample's offer (none: those before the step)
+            # the sample's point is offered before the update: S and b after the step (on a
+            # step without an offer, those before it)
             expected_phi = np.clip(
                 update_law_step(
                     before["phi"], t - before["t_last"], c.adaptation_gain, before["W"],
