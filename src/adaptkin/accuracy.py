@@ -42,9 +42,10 @@ ACCURACY_CASES = ("ur5_pose6", "panda_pos3")
 #: Held-out position RMS [m] that "within" refers to.
 WITHIN = 1e-4
 
-#: Online estimators compared, as changes to :data:`adaptkin.arms.ARM_SETTINGS`: the history stack
-#: (N = 30, a window and an absolute point every 10 ms), a larger stack, and the information sum
-#: with every sample offered (:class:`adaptkin.history_stack.InformationSum`).
+#: Online estimators compared, as changes to :data:`adaptkin.arms.ARM_STACK_SETTINGS`: the
+#: history stack (N = 30, a window and an absolute point every 10 ms), a larger stack, and the
+#: information sum with every sample offered (:class:`adaptkin.history_stack.InformationSum`),
+#: which is :data:`adaptkin.arms.ARM_SETTINGS`, the default for arms.
 ESTIMATORS: dict[str, dict[str, Any]] = {
     "stack": {},
     "stack200": {"stack_size": 200},
@@ -128,13 +129,13 @@ def estimator_settings(estimator: str) -> Any:
     """Controller settings of an estimator of :data:`ESTIMATORS` (from the arms' defaults)."""
     from dataclasses import replace
 
-    from .arms import ARM_SETTINGS
+    from .arms import ARM_STACK_SETTINGS
 
     if estimator not in ESTIMATORS:
         raise InvalidArgument(
             "estimator", f"unknown estimator {estimator!r}; valid: {', '.join(ESTIMATORS)}"
         )
-    return replace(ARM_SETTINGS, **ESTIMATORS[estimator])
+    return replace(ARM_STACK_SETTINGS, **ESTIMATORS[estimator])
 
 
 def accuracy_run(

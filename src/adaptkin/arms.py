@@ -41,8 +41,15 @@ from .task import Task, parse_axes, parse_names
 from .trajectories import JointExcitation, Trajectory
 from .urdf_export import write_calibrated_urdf
 
-#: Controller settings for arms: the paper's gains, absolute points on, a larger stack.
-ARM_SETTINGS = ControllerSettings(stack_size=30, absolute_points=True)
+#: The paper's estimator on arms: its gains and history stack (N = 30, a window and an absolute
+#: point offered every 10 ms, singular-value maximisation). It keeps N points chosen for
+#: conditioning, so with noise it stays well above the statistical limit (docs/performance.md).
+ARM_STACK_SETTINGS = ControllerSettings(stack_size=30, absolute_points=True)
+
+#: Default settings for calibrating arms: the paper's gains and update law (11), with the
+#: information sum in place of the stack (every sample's window and absolute point summed into
+#: ``S`` and ``b``, none forgotten), which reaches the batch least-squares accuracy with noise.
+ARM_SETTINGS = replace(ARM_STACK_SETTINGS, information="sum", record_interval=0.0)
 
 #: Base frequencies [Hz] of the default excitation; a 5-10 s run sees about one period.
 ARM_FREQUENCIES = (0.13, 0.31)
@@ -337,6 +344,7 @@ def arm_experiment(
 
 __all__ = [
     "ARM_SETTINGS",
+    "ARM_STACK_SETTINGS",
     "ArmSetup",
     "arm_experiment",
     "chain_joints",

@@ -59,14 +59,23 @@ CASES: dict[str, tuple[str, str, str, str | None]] = {
     "ur5_pose6": ("ur5", "tool0", "x,y,z,rx,ry,rz", None),
     # joints 2, 4 and 6 are parallel while 3 and 5 are locked at 0: that task is singular
     "panda_pos3": ("panda", "panda_hand", "x,y,z", "panda_joint1,panda_joint2,panda_joint4"),
-    "ur5_pose6_sum": ("ur5", "tool0", "x,y,z,rx,ry,rz", None),
+    "ur5_pose6_stack": ("ur5", "tool0", "x,y,z,rx,ry,rz", None),
+    "panda_pos3_stack": (
+        "panda",
+        "panda_hand",
+        "x,y,z",
+        "panda_joint1,panda_joint2,panda_joint4",
+    ),
 }
 
-#: Settings that differ from :data:`adaptkin.arms.ARM_SETTINGS` per case: ``ur5_pose6_sum`` is
-#: the UR5 case with the information sum fed every sample (the estimator that reaches the batch
-#: accuracy, docs/performance.md).
-CASE_SETTINGS: dict[str, dict[str, Any]] = {
-    "ur5_pose6_sum": {"information": "sum", "record_interval": 0.0},
+#: Settings per arm case: the default for arms (:data:`adaptkin.arms.ARM_SETTINGS`, the
+#: information sum fed every sample, which reaches the batch accuracy, docs/performance.md), or
+#: for the ``_stack`` cases the paper's history stack (:data:`adaptkin.arms.ARM_STACK_SETTINGS`).
+CASE_SETTINGS: dict[str, str] = {
+    "ur5_pose6": "ARM_SETTINGS",
+    "panda_pos3": "ARM_SETTINGS",
+    "ur5_pose6_stack": "ARM_STACK_SETTINGS",
+    "panda_pos3_stack": "ARM_STACK_SETTINGS",
 }
 
 
@@ -94,12 +103,12 @@ def build_case(
     if name == "paper_2link":
         experiment = paper_experiment(duration=duration, rate=rate, noise_std=noise_std, seed=seed)
         return BenchCase(name, "paper Sec. V: planar 2-link, x,y, 2 lengths", experiment)
-    from .arms import ARM_SETTINGS, arm_experiment, load_robot
+    from . import arms
 
     robot_name, frame, axes, joints = CASES[name]
-    settings = dataclasses.replace(ARM_SETTINGS, **CASE_SETTINGS.get(name, {}))
-    setup = arm_experiment(
-        load_robot(robot_name),
+    settings = getattr(arms, CASE_SETTINGS[name])
+    setup = arms.arm_experiment(
+        arms.load_robot(robot_name),
         frame=frame,
         axes=axes,
         joints=joints,
@@ -113,7 +122,7 @@ def build_case(
     description = (
         f"{robot_name}: {frame}, {','.join(task.axes)}, {task.n_joints} joints, "
         f"{len(setup.parameters)} base params of {len(setup.selection)}"
-        + (f", {CASE_SETTINGS[name]}" if name in CASE_SETTINGS else "")
+        + f", {settings.information} ({CASE_SETTINGS[name]})"
     )
     return BenchCase(name, description, setup.experiment)
 

@@ -341,10 +341,11 @@ def identifiability(
 @click.option(
     "--information",
     type=click.Choice(["stack", "sum"]),
-    default="stack",
+    default="sum",
     show_default=True,
-    help="stack: the paper's history stack (N points, singular-value maximisation); sum: every "
-    "sample summed (reaches batch least squares with noise, see docs/performance.md)",
+    help="sum: every sample's window and absolute point summed into the learning term (reaches "
+    "batch least squares with noise, docs/performance.md); stack: the paper's history stack "
+    "(30 points, singular-value maximisation)",
 )
 @click.option(
     "--trajectory",
@@ -393,17 +394,15 @@ def simulate(
     summary.json, identifiability.json, validation.json, calibrated.urdf (and true.urdf when the
     truth is drawn with --perturb) into --out.
     """
-    from .arms import ARM_SETTINGS, arm_experiment, load_robot, validate_setup
+    from .arms import ARM_SETTINGS, ARM_STACK_SETTINGS, arm_experiment, load_robot, validate_setup
 
     nominal = load_robot(robot_name, urdf, package_dirs)
     true_robot = None if true_urdf is None else Robot.from_urdf(true_urdf, package_dirs)
     from dataclasses import replace
 
-    settings = ARM_SETTINGS
+    settings = ARM_SETTINGS if information == "sum" else ARM_STACK_SETTINGS
     if paper_stack:
         settings = replace(settings, absolute_points=False)
-    if information == "sum":
-        settings = replace(settings, information="sum", record_interval=0.0)
     setup = arm_experiment(
         nominal,
         frame=frame,
@@ -473,7 +472,16 @@ def replace_settings(settings: ControllerSettings, bounds: tuple[Any, Any]) -> C
     "--validate", "validate_path", type=click.Path(path_type=Path), help="held-out CSV log"
 )
 @click.option("--window", type=float, default=0.2, show_default=True, help="window dt_w [s]")
-@click.option("--stack-size", type=int, default=100, show_default=True)
+@click.option(
+    "--information",
+    type=click.Choice(["sum", "stack"]),
+    default="sum",
+    show_default=True,
+    help="streaming estimator: every window summed, or the paper's history stack",
+)
+@click.option(
+    "--stack-size", type=int, default=100, show_default=True, help="with --information stack"
+)
 @click.option("--strict", is_flag=True, help="fail unless every parameter is determined alone")
 @click.option("--out", type=click.Path(path_type=Path), required=True, help="output folder")
 @library_errors
@@ -487,6 +495,7 @@ def identify(
     validate_path: Path | None,
     window: float,
     stack_size: int,
+    information: str,
     strict: bool,
     out: Path,
 ) -> None:
@@ -500,7 +509,12 @@ def identify(
     patterns = params.split(",") if params else chain_parameter_names(nominal, frame)
     parameters = ParameterSet(nominal, patterns)
     log = read_log(log_path, robot=nominal)
-    settings = IdentifySettings(window=window, record_interval=1.25 * window, stack_size=stack_size)
+    settings = IdentifySettings(
+        window=window,
+        record_interval=1.25 * window,
+        stack_size=stack_size,
+        information=information,
+    )
     ident = identify_from_log(nominal, parameters, task, log, settings, strict=strict)
     validation = None
     if validate_path is not None:

@@ -2,11 +2,12 @@ r"""Identification from a measurement log: the learning law alone, and batch lea
 
 Two estimators run on the same data (:class:`~adaptkin.logs.MeasurementLog`):
 
-* **Streaming** (:class:`LearningLawEstimator`): the history-stack estimator of the paper without
-  a controller in the loop. Windows ``W_i = Y(q(t_i)) - Y(q(t_i - dt_w))``,
+* **Streaming** (:class:`LearningLawEstimator`): the learning law of the paper without a
+  controller in the loop, on the information sum of all windows (default) or the paper's
+  history stack. Windows ``W_i = Y(q(t_i)) - Y(q(t_i - dt_w))``,
   ``X_i = (x - c)(t_i) - (x - c)(t_i - dt_w)`` (eqs. (12)-(13), positions only, so ``X_i = W_i
   phi`` exactly up to noise) are screened by :class:`~adaptkin.robust.ResidualGate` and offered
-  to the stack; between samples the learning law
+  to the sum or stack; between samples the learning law
   ``phihat_dot = k_cl Gamma sum_i W_i^T (X_i - W_i phihat)`` is stepped implicitly,
   ``(I + h k_cl Gamma S) phihat+ = phihat + h k_cl Gamma b``. No ``tau`` is needed, so the task
   need not be square: any logged joints, any measured axes.
@@ -35,7 +36,7 @@ import numpy as np
 
 from .controller import update_law_step
 from .exceptions import InvalidArgument, LogFormatError, NotIdentifiable
-from .history_stack import HistoryStack
+from .history_stack import HistoryStack, InformationSum
 from .logs import MeasurementLog
 from .parameters import ParameterSet
 from .regressor import KinematicRegressor
@@ -61,7 +62,14 @@ class IdentifySettings:
         record_interval: Time between candidate windows [s]; longer than ``window`` so that
             successive windows share no sample (independent noise): 0.25 s.
         max_window_ratio: Skip a window whose span exceeds this times ``window`` (gaps).
-        stack_size: History stack size N (more points average the noise): 100.
+        stack_size: History stack size N with ``information="stack"``: 100.
+        information: ``"sum"`` (default): every accepted window is summed into the learning
+            term's ``S``, ``b`` (:class:`~adaptkin.history_stack.InformationSum`), so the
+            streaming estimate is least squares over all windows so far; ``"stack"``: the
+            paper's history stack of ``stack_size`` points. The stack maximises
+            ``lambda_min(S)``, which is round-off when parameters the windows cannot see are
+            selected (the full chain: the base translation), so its choice of points, and the
+            streaming estimate, then depend on rounding.
         learning_gain: ``k_cl``.
         adaptation_gain: ``Gamma`` (scalar).
         min_excitation: Smallest ``||W_i||_F`` recorded.
@@ -74,6 +82,7 @@ class IdentifySettings:
     record_interval: float = 0.25
     max_window_ratio: float = 3.0
     stack_size: int = 100
+    information: str = "sum"
     learning_gain: float = 1e4
     adaptation_gain: float = 0.5
     min_excitation: float = 1e-3
@@ -86,6 +95,10 @@ class IdentifySettings:
             raise InvalidArgument("settings", "need window > 0, record_interval >= 0, ratio >= 1")
         if not 0 < self.rcond < 1:
             raise InvalidArgument("rcond", f"must be in (0, 1), got {self.rcond}")
+        if self.information not in ("sum", "stack"):
+            raise InvalidArgument(
+                "information", f"must be 'sum' or 'stack', got {self.information!r}"
+            )
 
 
 class LearningLawEstimator:
@@ -111,11 +124,15 @@ class LearningLawEstimator:
         m, p = regressor.task.dim, len(parameters)
         initial = parameters.nominal if phi_initial is None else phi_initial
         self.phi_hat = parameters.check(initial, "phi_initial").copy()
-        self.stack = HistoryStack(self.settings.stack_size, p, m, self.settings.min_excitation)
+        s = self.settings
+        self.stack: HistoryStack | InformationSum = (
+            InformationSum(p, m, s.min_excitation)
+            if s.information == "sum"
+            else HistoryStack(s.stack_size, p, m, s.min_excitation)
+        )
         self._gamma = np.full(p, self.settings.adaptation_gain)
         self._no_W, self._no_e = np.zeros((m, p)), np.zeros(m)
         self.gate = ResidualGate(self.settings.gate)
-        s = self.settings
         self._windows = WindowBuffer(s.window, s.record_interval, s.max_window_ratio)
         self._last_t: float | None = None
         #: Every candidate window: (t_end, W, X, accepted by the gate).
