@@ -16,10 +16,17 @@ PARTS = ("pinocchio_us", "regressor_us", "solve_us", "update_us", "stack_us", "o
 
 
 def test_bench_quick_writes_every_case_with_the_required_keys(tmp_path):
-    out = tmp_path / "bench.json"
-    result = CliRunner().invoke(main, ["bench", "--quick", "--json", str(out)])
+    out, table = tmp_path / "bench.json", tmp_path / "bench.md"
+    result = CliRunner().invoke(
+        main, ["bench", "--quick", "--json", str(out), "--markdown", str(table)]
+    )
     assert result.exit_code == 0, result.output
     rows = json.loads(out.read_text())
+    markdown = table.read_text().splitlines()
+    assert markdown[0].count("|") == len(CASES) + 2  # a column per case
+    median_row = next(line for line in markdown if line.startswith("| step median |"))
+    cells = [float(c) for c in median_row.strip("|").split("|")[1:]]
+    assert cells == [round(row["step_us_median"], 1) for row in rows]
     assert isinstance(rows, list)
     assert [row["case"] for row in rows] == list(CASES)
     for row in rows:

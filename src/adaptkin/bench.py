@@ -432,46 +432,67 @@ def run_bench(
     return rows
 
 
+#: Rows of the tables: (title, key, format); times in [us] unless marked.
+COLUMNS = [
+    ("case", "case", "{}"),
+    ("step median", "step_us_median", "{:.1f}"),
+    ("step p99", "step_us_p99", "{:.1f}"),
+    ("Pinocchio floor", "floor_us", "{:.2f}"),
+    ("step / floor [x]", "step_over_floor", "{:.1f}"),
+    ("mean step, parts timed", "replay_step_us", "{:.1f}"),
+    ("  part: Pinocchio calls", "pinocchio_us", "{:.2f}"),
+    ("  part: regressor (kernel)", "regressor_us", "{:.2f}"),
+    ("  part: window + stack (kernel)", "stack_us", "{:.2f}"),
+    ("  part: update, law 11 (kernel)", "update_us", "{:.2f}"),
+    ("  part: error + law 6 (kernel)", "solve_us", "{:.2f}"),
+    ("  part: other (validation, call)", "other_us", "{:.2f}"),
+    ("stack offer median", "stack_offer_us_median", "{:.1f}"),
+    ("stack offer p99", "stack_offer_us_p99", "{:.1f}"),
+    ("20 s sim at 1 kHz [s]", "sim_20s_wall_s", "{:.2f}"),
+    ("peak RSS [MB]", "peak_rss_mb", "{:.0f}"),
+    ("RSS added by the run [MB]", "run_rss_mb", "{:.1f}"),
+    ("run's peak allocations [MB]", "run_alloc_peak_mb", "{:.1f}"),
+]
+
+
+def _caption(rows: list[dict[str, Any]]) -> str:
+    info = rows[0]["machine"]
+    return (
+        f"{info['cpu']}, {info['nproc']} cores; python {info['python']}, numpy "
+        f"{info['numpy']}, pinocchio {info['pinocchio']}; OPENBLAS_CORETYPE="
+        f"{info['OPENBLAS_CORETYPE']}; load average "
+        + ", ".join(f"{v:.2f}" for v in info["load_average"])
+        + ("; quick runs" if rows[0]["quick"] else "")
+    )
+
+
 def bench_table(rows: list[dict[str, Any]]) -> Any:
     """A rich table of :func:`run_bench` rows (times in [us] unless marked)."""
     from rich.table import Table
 
     table = Table(title="adaptkin bench (medians; p99 where marked)")
-    columns = [
-        ("case", "case", "{}"),
-        ("step median", "step_us_median", "{:.1f}"),
-        ("step p99", "step_us_p99", "{:.1f}"),
-        ("Pinocchio floor", "floor_us", "{:.2f}"),
-        ("step / floor [x]", "step_over_floor", "{:.1f}"),
-        ("mean step, parts timed", "replay_step_us", "{:.1f}"),
-        ("  part: Pinocchio calls", "pinocchio_us", "{:.2f}"),
-        ("  part: regressor (kernel)", "regressor_us", "{:.2f}"),
-        ("  part: window + stack (kernel)", "stack_us", "{:.2f}"),
-        ("  part: update, law 11 (kernel)", "update_us", "{:.2f}"),
-        ("  part: error + law 6 (kernel)", "solve_us", "{:.2f}"),
-        ("  part: other (validation, call)", "other_us", "{:.2f}"),
-        ("stack offer median", "stack_offer_us_median", "{:.1f}"),
-        ("stack offer p99", "stack_offer_us_p99", "{:.1f}"),
-        ("20 s sim at 1 kHz [s]", "sim_20s_wall_s", "{:.2f}"),
-        ("peak RSS [MB]", "peak_rss_mb", "{:.0f}"),
-        ("RSS added by the run [MB]", "run_rss_mb", "{:.1f}"),
-        ("run's peak allocations [MB]", "run_alloc_peak_mb", "{:.1f}"),
-    ]
     table.add_column("figure [us unless marked]")
     for row in rows:
         table.add_column(row["case"], justify="right")
-    for title, key, fmt in columns[1:]:
+    for title, key, fmt in COLUMNS[1:]:
         table.add_row(title, *(fmt.format(row[key]) if key in row else "-" for row in rows))
     if rows:
-        info = rows[0]["machine"]
-        table.caption = (
-            f"{info['cpu']}, {info['nproc']} cores; python {info['python']}, numpy "
-            f"{info['numpy']}, pinocchio {info['pinocchio']}; OPENBLAS_CORETYPE="
-            f"{info['OPENBLAS_CORETYPE']}; load average "
-            + ", ".join(f"{v:.2f}" for v in info["load_average"])
-            + ("; quick runs" if rows[0]["quick"] else "")
-        )
+        table.caption = _caption(rows)
     return table
+
+
+def bench_markdown(rows: list[dict[str, Any]]) -> str:
+    """The table of :func:`bench_table` as Markdown, with the machine below it."""
+    lines = [
+        "| figure [us unless marked] | " + " | ".join(f"`{row['case']}`" for row in rows) + " |",
+        "|---|" + "---:|" * len(rows),
+    ]
+    for title, key, fmt in COLUMNS[1:]:
+        cells = (fmt.format(row[key]) if key in row else "-" for row in rows)
+        lines.append(f"| {title.strip()} | " + " | ".join(cells) + " |")
+    if rows:
+        lines += ["", _caption(rows)]
+    return "\n".join(lines) + "\n"
 
 
 def _main(argv: list[str]) -> None:

@@ -542,13 +542,27 @@ def identify(
 @click.option("--json", "json_path", type=click.Path(path_type=Path), help="write the figures here")
 @click.option("--quick", is_flag=True, help="short runs (seconds, for smoke tests)")
 @click.option(
-    "--cases", help="comma-separated subset of: paper_2link, ur5_pose6, panda_pos3, ur5_pose6_sum"
+    "--cases",
+    help="comma-separated subset of: paper_2link, ur5_pose6, panda_pos3, ur5_pose6_stack, "
+    "panda_pos3_stack",
 )
 @click.option("--no-memory", is_flag=True, help="skip the peak-memory subprocess")
+@click.option(
+    "--markdown",
+    "markdown_path",
+    type=click.Path(path_type=Path),
+    help="also write the table as Markdown",
+)
 @library_errors
-def bench(json_path: Path | None, quick: bool, cases: str | None, no_memory: bool) -> None:
+def bench(
+    json_path: Path | None,
+    quick: bool,
+    cases: str | None,
+    no_memory: bool,
+    markdown_path: Path | None,
+) -> None:
     """Time the control step, its parts and the Pinocchio floor; simulation speed; memory."""
-    from .bench import bench_table, run_bench
+    from .bench import bench_markdown, bench_table, run_bench
 
     names = None if cases is None else [c.strip() for c in cases.split(",") if c.strip()]
     rows = run_bench(names, quick=quick, memory=not no_memory)
@@ -557,6 +571,10 @@ def bench(json_path: Path | None, quick: bool, cases: str | None, no_memory: boo
         json_path.parent.mkdir(parents=True, exist_ok=True)
         json_path.write_text(json.dumps(rows, indent=2))
         console.print(f"wrote {json_path}")
+    if markdown_path is not None:
+        markdown_path.parent.mkdir(parents=True, exist_ok=True)
+        markdown_path.write_text(bench_markdown(rows))
+        console.print(f"wrote {markdown_path}")
 
 
 @main.command()
