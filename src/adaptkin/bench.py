@@ -59,14 +59,23 @@ CASES: dict[str, tuple[str, str, str, str | None]] = {
     "ur5_pose6": ("ur5", "tool0", "x,y,z,rx,ry,rz", None),
     # joints 2, 4 and 6 are parallel while 3 and 5 are locked at 0: that task is singular
     "panda_pos3": ("panda", "panda_hand", "x,y,z", "panda_joint1,panda_joint2,panda_joint4"),
-    "ur5_pose6_sum": ("ur5", "tool0", "x,y,z,rx,ry,rz", None),
+    "ur5_pose6_stack": ("ur5", "tool0", "x,y,z,rx,ry,rz", None),
+    "panda_pos3_stack": (
+        "panda",
+        "panda_hand",
+        "x,y,z",
+        "panda_joint1,panda_joint2,panda_joint4",
+    ),
 }
 
-#: Settings that differ from :data:`adaptkin.arms.ARM_SETTINGS` per case: ``ur5_pose6_sum`` is
-#: the UR5 case with the information sum fed every sample (the estimator that reaches the batch
-#: accuracy, docs/performance.md).
-CASE_SETTINGS: dict[str, dict[str, Any]] = {
-    "ur5_pose6_sum": {"information": "sum", "record_interval": 0.0},
+#: Settings per arm case: the default for arms (:data:`adaptkin.arms.ARM_SETTINGS`, the
+#: information sum fed every sample, which reaches the batch accuracy, docs/performance.md), or
+#: for the ``_stack`` cases the paper's history stack (:data:`adaptkin.arms.ARM_STACK_SETTINGS`).
+CASE_SETTINGS: dict[str, str] = {
+    "ur5_pose6": "ARM_SETTINGS",
+    "panda_pos3": "ARM_SETTINGS",
+    "ur5_pose6_stack": "ARM_STACK_SETTINGS",
+    "panda_pos3_stack": "ARM_STACK_SETTINGS",
 }
 
 
@@ -94,12 +103,12 @@ def build_case(
     if name == "paper_2link":
         experiment = paper_experiment(duration=duration, rate=rate, noise_std=noise_std, seed=seed)
         return BenchCase(name, "paper Sec. V: planar 2-link, x,y, 2 lengths", experiment)
-    from .arms import ARM_SETTINGS, arm_experiment, load_robot
+    from . import arms
 
     robot_name, frame, axes, joints = CASES[name]
-    settings = dataclasses.replace(ARM_SETTINGS, **CASE_SETTINGS.get(name, {}))
-    setup = arm_experiment(
-        load_robot(robot_name),
+    settings = getattr(arms, CASE_SETTINGS[name])
+    setup = arms.arm_experiment(
+        arms.load_robot(robot_name),
         frame=frame,
         axes=axes,
         joints=joints,
@@ -113,7 +122,7 @@ def build_case(
     description = (
         f"{robot_name}: {frame}, {','.join(task.axes)}, {task.n_joints} joints, "
         f"{len(setup.parameters)} base params of {len(setup.selection)}"
-        + (f", {CASE_SETTINGS[name]}" if name in CASE_SETTINGS else "")
+        + f", {settings.information} ({CASE_SETTINGS[name]})"
     )
     return BenchCase(name, description, setup.experiment)
 
@@ -423,46 +432,67 @@ def run_bench(
     return rows
 
 
+#: Rows of the tables: (title, key, format); times in [us] unless marked.
+COLUMNS = [
+    ("case", "case", "{}"),
+    ("step median", "step_us_median", "{:.1f}"),
+    ("step p99", "step_us_p99", "{:.1f}"),
+    ("Pinocchio floor", "floor_us", "{:.2f}"),
+    ("step / floor [x]", "step_over_floor", "{:.1f}"),
+    ("mean step, parts timed", "replay_step_us", "{:.1f}"),
+    ("  part: Pinocchio calls", "pinocchio_us", "{:.2f}"),
+    ("  part: regressor (kernel)", "regressor_us", "{:.2f}"),
+    ("  part: window + stack (kernel)", "stack_us", "{:.2f}"),
+    ("  part: update, law 11 (kernel)", "update_us", "{:.2f}"),
+    ("  part: error + law 6 (kernel)", "solve_us", "{:.2f}"),
+    ("  part: other (validation, call)", "other_us", "{:.2f}"),
+    ("stack offer median", "stack_offer_us_median", "{:.1f}"),
+    ("stack offer p99", "stack_offer_us_p99", "{:.1f}"),
+    ("20 s sim at 1 kHz [s]", "sim_20s_wall_s", "{:.2f}"),
+    ("peak RSS [MB]", "peak_rss_mb", "{:.0f}"),
+    ("RSS added by the run [MB]", "run_rss_mb", "{:.1f}"),
+    ("run's peak allocations [MB]", "run_alloc_peak_mb", "{:.1f}"),
+]
+
+
+def _caption(rows: list[dict[str, Any]]) -> str:
+    info = rows[0]["machine"]
+    return (
+        f"{info['cpu']}, {info['nproc']} cores; python {info['python']}, numpy "
+        f"{info['numpy']}, pinocchio {info['pinocchio']}; OPENBLAS_CORETYPE="
+        f"{info['OPENBLAS_CORETYPE']}; load average "
+        + ", ".join(f"{v:.2f}" for v in info["load_average"])
+        + ("; quick runs" if rows[0]["quick"] else "")
+    )
+
+
 def bench_table(rows: list[dict[str, Any]]) -> Any:
     """A rich table of :func:`run_bench` rows (times in [us] unless marked)."""
     from rich.table import Table
 
     table = Table(title="adaptkin bench (medians; p99 where marked)")
-    columns = [
-        ("case", "case", "{}"),
-        ("step median", "step_us_median", "{:.1f}"),
-        ("step p99", "step_us_p99", "{:.1f}"),
-        ("Pinocchio floor", "floor_us", "{:.2f}"),
-        ("step / floor [x]", "step_over_floor", "{:.1f}"),
-        ("mean step, parts timed", "replay_step_us", "{:.1f}"),
-        ("  part: Pinocchio calls", "pinocchio_us", "{:.2f}"),
-        ("  part: regressor (kernel)", "regressor_us", "{:.2f}"),
-        ("  part: window + stack (kernel)", "stack_us", "{:.2f}"),
-        ("  part: update, law 11 (kernel)", "update_us", "{:.2f}"),
-        ("  part: error + law 6 (kernel)", "solve_us", "{:.2f}"),
-        ("  part: other (validation, call)", "other_us", "{:.2f}"),
-        ("stack offer median", "stack_offer_us_median", "{:.1f}"),
-        ("stack offer p99", "stack_offer_us_p99", "{:.1f}"),
-        ("20 s sim at 1 kHz [s]", "sim_20s_wall_s", "{:.2f}"),
-        ("peak RSS [MB]", "peak_rss_mb", "{:.0f}"),
-        ("RSS added by the run [MB]", "run_rss_mb", "{:.1f}"),
-        ("run's peak allocations [MB]", "run_alloc_peak_mb", "{:.1f}"),
-    ]
     table.add_column("figure [us unless marked]")
     for row in rows:
         table.add_column(row["case"], justify="right")
-    for title, key, fmt in columns[1:]:
+    for title, key, fmt in COLUMNS[1:]:
         table.add_row(title, *(fmt.format(row[key]) if key in row else "-" for row in rows))
     if rows:
-        info = rows[0]["machine"]
-        table.caption = (
-            f"{info['cpu']}, {info['nproc']} cores; python {info['python']}, numpy "
-            f"{info['numpy']}, pinocchio {info['pinocchio']}; OPENBLAS_CORETYPE="
-            f"{info['OPENBLAS_CORETYPE']}; load average "
-            + ", ".join(f"{v:.2f}" for v in info["load_average"])
-            + ("; quick runs" if rows[0]["quick"] else "")
-        )
+        table.caption = _caption(rows)
     return table
+
+
+def bench_markdown(rows: list[dict[str, Any]]) -> str:
+    """The table of :func:`bench_table` as Markdown, with the machine below it."""
+    lines = [
+        "| figure [us unless marked] | " + " | ".join(f"`{row['case']}`" for row in rows) + " |",
+        "|---|" + "---:|" * len(rows),
+    ]
+    for title, key, fmt in COLUMNS[1:]:
+        cells = (fmt.format(row[key]) if key in row else "-" for row in rows)
+        lines.append(f"| {title.strip()} | " + " | ".join(cells) + " |")
+    if rows:
+        lines += ["", _caption(rows)]
+    return "\n".join(lines) + "\n"
 
 
 def _main(argv: list[str]) -> None:

@@ -341,10 +341,11 @@ def identifiability(
 @click.option(
     "--information",
     type=click.Choice(["stack", "sum"]),
-    default="stack",
+    default="sum",
     show_default=True,
-    help="stack: the paper's history stack (N points, singular-value maximisation); sum: every "
-    "sample summed (reaches batch least squares with noise, see docs/performance.md)",
+    help="sum: every sample's window and absolute point summed into the learning term (reaches "
+    "batch least squares with noise, docs/performance.md); stack: the paper's history stack "
+    "(30 points, singular-value maximisation)",
 )
 @click.option(
     "--trajectory",
@@ -393,17 +394,15 @@ def simulate(
     summary.json, identifiability.json, validation.json, calibrated.urdf (and true.urdf when the
     truth is drawn with --perturb) into --out.
     """
-    from .arms import ARM_SETTINGS, arm_experiment, load_robot, validate_setup
+    from .arms import ARM_SETTINGS, ARM_STACK_SETTINGS, arm_experiment, load_robot, validate_setup
 
     nominal = load_robot(robot_name, urdf, package_dirs)
     true_robot = None if true_urdf is None else Robot.from_urdf(true_urdf, package_dirs)
     from dataclasses import replace
 
-    settings = ARM_SETTINGS
+    settings = ARM_SETTINGS if information == "sum" else ARM_STACK_SETTINGS
     if paper_stack:
         settings = replace(settings, absolute_points=False)
-    if information == "sum":
-        settings = replace(settings, information="sum", record_interval=0.0)
     setup = arm_experiment(
         nominal,
         frame=frame,
@@ -473,7 +472,16 @@ def replace_settings(settings: ControllerSettings, bounds: tuple[Any, Any]) -> C
     "--validate", "validate_path", type=click.Path(path_type=Path), help="held-out CSV log"
 )
 @click.option("--window", type=float, default=0.2, show_default=True, help="window dt_w [s]")
-@click.option("--stack-size", type=int, default=100, show_default=True)
+@click.option(
+    "--information",
+    type=click.Choice(["sum", "stack"]),
+    default="sum",
+    show_default=True,
+    help="streaming estimator: every window summed, or the paper's history stack",
+)
+@click.option(
+    "--stack-size", type=int, default=100, show_default=True, help="with --information stack"
+)
 @click.option("--strict", is_flag=True, help="fail unless every parameter is determined alone")
 @click.option("--out", type=click.Path(path_type=Path), required=True, help="output folder")
 @library_errors
@@ -487,6 +495,7 @@ def identify(
     validate_path: Path | None,
     window: float,
     stack_size: int,
+    information: str,
     strict: bool,
     out: Path,
 ) -> None:
@@ -500,7 +509,12 @@ def identify(
     patterns = params.split(",") if params else chain_parameter_names(nominal, frame)
     parameters = ParameterSet(nominal, patterns)
     log = read_log(log_path, robot=nominal)
-    settings = IdentifySettings(window=window, record_interval=1.25 * window, stack_size=stack_size)
+    settings = IdentifySettings(
+        window=window,
+        record_interval=1.25 * window,
+        stack_size=stack_size,
+        information=information,
+    )
     ident = identify_from_log(nominal, parameters, task, log, settings, strict=strict)
     validation = None
     if validate_path is not None:
@@ -528,13 +542,27 @@ def identify(
 @click.option("--json", "json_path", type=click.Path(path_type=Path), help="write the figures here")
 @click.option("--quick", is_flag=True, help="short runs (seconds, for smoke tests)")
 @click.option(
-    "--cases", help="comma-separated subset of: paper_2link, ur5_pose6, panda_pos3, ur5_pose6_sum"
+    "--cases",
+    help="comma-separated subset of: paper_2link, ur5_pose6, panda_pos3, ur5_pose6_stack, "
+    "panda_pos3_stack",
 )
 @click.option("--no-memory", is_flag=True, help="skip the peak-memory subprocess")
+@click.option(
+    "--markdown",
+    "markdown_path",
+    type=click.Path(path_type=Path),
+    help="also write the table as Markdown",
+)
 @library_errors
-def bench(json_path: Path | None, quick: bool, cases: str | None, no_memory: bool) -> None:
+def bench(
+    json_path: Path | None,
+    quick: bool,
+    cases: str | None,
+    no_memory: bool,
+    markdown_path: Path | None,
+) -> None:
     """Time the control step, its parts and the Pinocchio floor; simulation speed; memory."""
-    from .bench import bench_table, run_bench
+    from .bench import bench_markdown, bench_table, run_bench
 
     names = None if cases is None else [c.strip() for c in cases.split(",") if c.strip()]
     rows = run_bench(names, quick=quick, memory=not no_memory)
@@ -543,6 +571,10 @@ def bench(json_path: Path | None, quick: bool, cases: str | None, no_memory: boo
         json_path.parent.mkdir(parents=True, exist_ok=True)
         json_path.write_text(json.dumps(rows, indent=2))
         console.print(f"wrote {json_path}")
+    if markdown_path is not None:
+        markdown_path.parent.mkdir(parents=True, exist_ok=True)
+        markdown_path.write_text(bench_markdown(rows))
+        console.print(f"wrote {markdown_path}")
 
 
 @main.command()
