@@ -468,7 +468,7 @@ def check_steps(experiment: Experiment, warmup_steps: int, quiet_steps: int) -> 
     return loop
 
 
-@pytest.mark.parametrize("case", ["ur5_pose6", "ur5_pose6_sum"])
+@pytest.mark.parametrize("case", ["ur5_pose6", "ur5_pose6_stack"])
 def test_a_ur5_pose_step_is_the_update_law_projection_and_damped_control_law(case):
     experiment = build_case(case, duration=1.0).experiment
     sums = experiment.settings.information == "sum"  # offers every sample: no quiet step
