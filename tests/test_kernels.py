@@ -108,40 +108,27 @@ def test_smallest_singular_value_cold_equals_numpy_svd_incl_rank_deficient_and_n
             assert np.isnan(linalg.smallest_singular_value(A, work))
 
 
-def test_warm_started_smallest_singular_value_follows_a_slowly_changing_matrix():
+def test_lu_factor_apply_and_the_inverse_frobenius_bound_on_sigma_min():
     rng = np.random.default_rng(14)
-    for n in range(1, 7):
-        A0, dA = rng.normal(size=(n, n)), rng.normal(size=(n, n))
-        V, work = np.eye(n), np.empty((n, n))
-        worst_orthogonality = 0.0
-        for k in range(1500):
-            A = A0 + 1e-3 * np.sin(1e-3 * k) * dA + 1e-4 * rng.normal(size=(n, n))
-            sigma = linalg.smallest_singular_value_warm(A, V, work, k % 300 == 299)
-            assert np.isclose(sigma, numpy_sigma_min(A), rtol=1e-10), (n, k)
-            worst_orthogonality = max(worst_orthogonality, np.abs(V.T @ V - np.eye(n)).max())
-        assert worst_orthogonality < 1e-12
-        # rank deficient, from the carried V
-        A = A0.copy()
-        A[:, -1] = A[:, :-1] @ rng.normal(size=n - 1) if n > 1 else 0.0
-        sigma = linalg.smallest_singular_value_warm(A, V, work, False)
-        assert abs(sigma - numpy_sigma_min(A)) <= 1e-13 * max(np.linalg.norm(A, 2), 1.0)
-        assert np.abs(V.T @ V - np.eye(n)).max() < 1e-12
-        # a non-finite matrix gives NaN and leaves V to the next call, which is exact
-        for bad in (np.nan, np.inf, -np.inf):
-            kept = V.copy()
-            B = A0.copy()
-            B[-1, 0] = bad
-            assert np.isnan(linalg.smallest_singular_value_warm(B, V, work, False))
-            np.testing.assert_array_equal(V, kept)
-            sigma = linalg.smallest_singular_value_warm(A0, V, work, False)
-            assert np.isclose(sigma, numpy_sigma_min(A0), rtol=1e-10)
-        # entries so large that the sums of squares overflow (inf or NaN out, no scaling), and
-        # V stays a usable start
-        sigma = linalg.smallest_singular_value_warm(1e200 * A0, V, work, False)
-        assert not np.isfinite(sigma)
-        assert np.isfinite(V).all()
-        sigma = linalg.smallest_singular_value_warm(A0, V, work, False)
-        assert np.isclose(sigma, numpy_sigma_min(A0), rtol=1e-10)
+    for n in range(1, 8):
+        A = rng.normal(size=(n, n)) + 2 * np.eye(n)
+        b = rng.normal(size=n)
+        LU, pivots, out, column = (
+            np.empty((n, n)),
+            np.empty(n, dtype=np.int64),
+            np.empty(n),
+            np.empty(n),
+        )
+        assert linalg.lu_factor(A, LU, pivots)
+        linalg.lu_apply(LU, pivots, b, out)
+        np.testing.assert_allclose(out, np.linalg.solve(A, b), rtol=1e-10, atol=1e-12)
+        inverse = np.linalg.inv(A)
+        frobenius2 = linalg.inverse_frobenius2(LU, pivots, column)
+        assert np.isclose(frobenius2, (inverse**2).sum(), rtol=1e-10)
+        # the certified bound: sigma_min >= 1 / ||A^-1||_F
+        assert numpy_sigma_min(A) >= 1 / np.sqrt(frobenius2) * (1 - 1e-12)
+    singular = np.ones((3, 3))
+    assert not linalg.lu_factor(singular, np.empty((3, 3)), np.empty(3, dtype=np.int64))
 
 
 def log3_cases(rng: np.random.Generator) -> list[np.ndarray]:

@@ -237,7 +237,8 @@ def replay_parts(
     """Replay recorded step inputs through a fresh controller and split each step into parts.
 
     Returns means per step [us] (so that they add up) of: ``pinocchio_us`` (the Pinocchio calls
-    of :meth:`KinematicRegressor.pinocchio_pass`, timed from Python), the compiled kernel's parts
+    the step makes, :meth:`KinematicRegressor.pinocchio_pass`, timed on the same configurations
+    after the replay), the compiled kernel's parts
     ``regressor_us``, ``stack_us`` (window and stack offers), ``update_us`` (law (11)) and
     ``solve_us`` (error and law (6): orientation error, smallest singular value, solve), read
     from its cycle counters; ``kernel_us`` the kernel's whole time; and the timed step
@@ -246,8 +247,6 @@ def replay_parts(
     """
     controller = experiment.controller()
     rate = cycles_per_us()
-    pinocchio: list[int] = []
-    controller.regressor.pinocchio_pass = _timer(pinocchio)(controller.regressor.pinocchio_pass)  # type: ignore[method-assign]
     prof = controller._views["prof"]
     clock = time.perf_counter_ns
     step_times, stack_cycles, offered = [], [], []
@@ -260,10 +259,16 @@ def replay_parts(
         offered.append(controller.offered_count > before_offers)
         if len(step_times) == int(round(warmup * experiment.rate)):
             prof[:] = 0.0  # count the parts after the warm-up only
-            pinocchio.clear()
     skip = int(round(warmup * experiment.rate))
     steps = max(1, len(step_times) - skip)
-    out = {"pinocchio_us": float(np.sum(pinocchio) / steps / 1e3)}
+    pinocchio_pass = controller.regressor.pinocchio_pass
+    pinocchio = []
+    for args in inputs[skip:]:
+        q_full = controller.configuration(args[1])
+        start = clock()
+        pinocchio_pass(q_full)
+        pinocchio.append(clock() - start)
+    out = {"pinocchio_us": float(np.mean(pinocchio) / 1e3) if pinocchio else 0.0}
     for key, index in (
         ("regressor_us", PR_REGRESSOR),
         ("stack_us", PR_STACK),

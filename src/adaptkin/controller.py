@@ -29,12 +29,14 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field, fields
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 import pinocchio as pin
 from scipy.linalg.lapack import dgesv, dgesvd
 
 from ._kernels import step as K
+from ._kernels.linalg import smallest_singular_value
 from ._kernels.step import Layout, controller_step, implicit_update
 from .exceptions import InvalidArgument
 from .history_stack import HistoryStack, InformationSum
@@ -143,8 +145,11 @@ _STACK_ARRAYS = {
 }  # fmt: skip
 _SUM_ARRAYS = {"S": "S", "b": "b", "sf": "sf", "si": "si"}
 #: Buffer blocks saved so that a restored controller continues bit for bit: the stack's bound
-#: vector and counters, the update law's cached operator, the warm-started singular vectors.
-_KERNEL_STATE = ("si", "sf", "v", "A", "cu", "G", "ui", "uf", "svd_V")
+#: vector and counters, the update law's cached operator.
+_KERNEL_STATE = ("si", "sf", "v", "A", "cu", "G", "ui", "uf")
+
+
+_ndarray, _float64, _SHAPE_3x3 = np.ndarray, np.dtype(np.float64), (3, 3)
 
 
 def _named(views: dict[str, np.ndarray], names: dict[str, str]) -> dict[str, np.ndarray]:
@@ -373,7 +378,6 @@ class AdaptiveController:
         views["ori_axes"][:] = self._orientation_axes
         views["phi"][:] = self._phi_initial
         views["ui"][:] = [-1, 0]
-        views["svd_V"][:] = np.eye(m)
         scal, iscal = views["scal"], views["iscal"]
         scal[K.SC_KCL] = s.learning_gain
         scal[K.SC_WINDOW] = s.window
@@ -413,6 +417,10 @@ class AdaptiveController:
         self._q_last: np.ndarray | None = None
         self._eye3 = np.eye(3)
         self._nan_x = np.full(m, np.nan)
+        self._tau = views["tau"]
+        self._has_orientation = bool(self._orientation_rows.size)
+        self._pinocchio = (reg._model, reg._data, self.task.frame_id)
+        self._use_k, self._no_K = reg._use_k, reg._no_K
 
     # ------------------------------------------------------------- the state, as views
     @property
@@ -431,8 +439,17 @@ class AdaptiveController:
 
     @property
     def last_sigma_min(self) -> float:
-        """Smallest singular value of ``Jhat`` at the last step (NaN before the first)."""
-        return float(self._views["scal"][K.SC_SIGMA])
+        """Smallest singular value of ``Jhat`` at the last step (NaN before the first).
+
+        The step itself computes it only when ``1 / ||Jhat^-1||_F`` does not already prove it
+        above ``singular_threshold``; otherwise it is computed here, when read (Jacobi on the
+        step's ``Jhat``, about 2 us), and kept.
+        """
+        scal, iscal = self._views["scal"], self._views["iscal"]
+        if not iscal[K.IS_SIGMA_KNOWN] and iscal[K.IS_HAS_T]:
+            scal[K.SC_SIGMA] = smallest_singular_value(self._views["w_Jhat"], self._views["w_svd"])
+            iscal[K.IS_SIGMA_KNOWN] = 1
+        return float(scal[K.SC_SIGMA])
 
     @property
     def last_clipped(self) -> bool:
@@ -560,7 +577,7 @@ class AdaptiveController:
         ``(W_i, X_i)`` and absolute point offered to the stack; implicit step of update law (11)
         over the time since the last measured sample, with its regressor and error; projection;
         control law (6) with ``Jhat`` at the new estimate. Besides the Pinocchio calls of
-        :meth:`KinematicRegressor.pinocchio_pass`, the step is one compiled call
+        :meth:`KinematicRegressor.pinocchio_pass` (made inline), the step is one compiled call
         (:func:`adaptkin._kernels.step.controller_step`).
 
         Args:
@@ -588,37 +605,70 @@ class AdaptiveController:
             raise InvalidArgument("t", f"time must be a number, got {t!r}") from None
         if not math.isfinite(t):
             raise InvalidArgument("t", f"time must be finite, got {t}")
-        # shapes here (inline: this is the hot path), finiteness in the kernel
-        q_full = np.asarray(q, dtype=float)
-        if q_full.shape != self._q_shape:
-            q_full = self.configuration(q_full)
+        # shapes here (inline: this is the hot path), finiteness in the kernel; float64
+        # arrays are taken as they are (np.asarray costs twice the test)
+        if not (type(q) is _ndarray and q.dtype is _float64):
+            q = np.asarray(q, dtype=float)
+        q_full = q if q.shape == self._q_shape else self.configuration(q)
         shape = self._task_shape
-        x_measured = self._nan_x if x is None else np.asarray(x, dtype=float)
-        if x_measured.shape != shape:
-            self._task_vector(x, "x")
-        x_desired = np.asarray(x_desired, dtype=float)
+        if x is None:
+            x_measured = self._nan_x
+        else:
+            x_measured = x if type(x) is _ndarray and x.dtype is _float64 else np.asarray(x, float)
+            if x_measured.shape != shape:
+                self._task_vector(x, "x")
+        if not (type(x_desired) is _ndarray and x_desired.dtype is _float64):
+            x_desired = np.asarray(x_desired, dtype=float)
         if x_desired.shape != shape:
             self._task_vector(x_desired, "x_desired")
-        xd_dot = np.asarray(xd_dot, dtype=float)
+        if not (type(xd_dot) is _ndarray and xd_dot.dtype is _float64):
+            xd_dot = np.asarray(xd_dot, dtype=float)
         if xd_dot.shape != shape:
             self._task_vector(xd_dot, "xd_dot")
-        if self._orientation_rows.size:
-            R, R_d = self._rotations(rotation, rotation_desired)
+        if self._has_orientation:
+            if not (type(rotation) is _ndarray and rotation.dtype is _float64):
+                rotation = None if rotation is None else np.asarray(rotation, dtype=float)
+            if not (type(rotation_desired) is _ndarray and rotation_desired.dtype is _float64):
+                rotation_desired = (
+                    None if rotation_desired is None else np.asarray(rotation_desired, dtype=float)
+                )
+            if (
+                rotation is None
+                or rotation_desired is None
+                or not (rotation.shape == _SHAPE_3x3 and rotation_desired.shape == _SHAPE_3x3)
+            ):
+                self._rotations(rotation, rotation_desired)  # raises, naming what is wrong
+            R, R_d = cast(np.ndarray, rotation), cast(np.ndarray, rotation_desired)
         else:
             R = R_d = self._eye3
-        pose, J6, Kr = self.regressor.pinocchio_pass(q_full)
-        args = (q_full, J6, Kr, pose.homogeneous, x_measured, x_desired, xd_dot, R, R_d)
-        status = controller_step(self._f, self._i, self._windows.ring, t, *args)
-        while status == K.NEED_GROW:  # more samples in a window than ring rows: grow, redo
-            self._windows.grow()
-            status = controller_step(self._f, self._i, self._windows.ring, t, *args)
+        # KinematicRegressor.pinocchio_pass, inlined
+        model, data, frame = self._pinocchio
+        J6 = pin.computeFrameJacobian(model, data, q_full, frame, pin.LOCAL_WORLD_ALIGNED)
+        pose = pin.updateFramePlacement(model, data, frame)
+        Kr = (
+            pin.computeFrameKinematicRegressor(model, data, frame, pin.LOCAL_WORLD_ALIGNED)
+            if self._use_k
+            else self._no_K
+        )
+        H = pose.homogeneous
+        status = controller_step(
+            self._f, self._i, self._windows.ring, t, q_full, J6, Kr, H, x_measured, x_desired,
+            xd_dot, R, R_d,
+        )  # fmt: skip
         if status > K.OK_MISSING:
-            self._raise(status, t, q_full, x_measured, x_desired, xd_dot)
+            while status == K.NEED_GROW:  # more samples in a window than ring rows: grow, redo
+                self._windows.grow()
+                status = controller_step(
+                    self._f, self._i, self._windows.ring, t, q_full, J6, Kr, H, x_measured,
+                    x_desired, xd_dot, R, R_d,
+                )  # fmt: skip
+            if status > K.OK_MISSING:
+                self._raise(status, t, q_full, x_measured, x_desired, xd_dot)
         self._pose = pose
         if self.recorder is not None:
             measured = None if status == K.OK_MISSING else x_measured
             self.recorder.append(t, self.task.active(q_full), measured)
-        return self._views["tau"].copy()
+        return self._tau.copy()
 
     def estimated_robot(self) -> Robot:
         """A copy of the nominal robot with the current estimate written into it."""
@@ -708,7 +758,7 @@ class AdaptiveController:
         for key in _KERNEL_STATE:
             state[f"kernel_{key}"] = v[key].copy()
         iscal = v["iscal"]
-        state["kernel_counters"] = iscal[[K.IS_OFFERS, K.IS_SVD_CALLS]].copy()
+        state["kernel_counters"] = iscal[[K.IS_OFFERS]].copy()
         if self.gate is not None:
             for key, value in self.gate.state().items():
                 state[f"gate_{key}"] = value
@@ -752,7 +802,7 @@ class AdaptiveController:
             if f"kernel_{key}" in state and np.shape(state[f"kernel_{key}"]) == v[key].shape:
                 v[key][...] = state[f"kernel_{key}"]
         if "kernel_counters" in state:
-            v["iscal"][[K.IS_OFFERS, K.IS_SVD_CALLS]] = state["kernel_counters"]
+            v["iscal"][K.IS_OFFERS] = int(np.ravel(state["kernel_counters"])[0])
         samples = (
             Sample(float(t), np.array(xn), np.array(Y))
             for t, xn, Y in zip(
@@ -777,6 +827,7 @@ class AdaptiveController:
         if "last_measured_error" in state:
             v["error"][:] = state["last_measured_error"]
         scal[K.SC_SIGMA] = float(state["last_sigma_min"])
+        iscal[K.IS_SIGMA_KNOWN] = 1
         iscal[K.IS_CLIPPED] = bool(state["last_clipped"])
         iscal[K.IS_MISSING] = int(state["missing_count"])
         if self.gate is not None:

@@ -56,6 +56,77 @@ def lu_solve(A: np.ndarray, b: np.ndarray, work: np.ndarray, out: np.ndarray) ->
 
 
 @njit(cache=True)
+def lu_factor(A: np.ndarray, LU: np.ndarray, pivots: np.ndarray) -> bool:
+    """``P A = L U`` with partial pivoting, ``L`` (unit diagonal) and ``U`` stored in ``LU``
+    (n x n), row swaps in ``pivots`` (n,); False if a pivot is exactly zero."""
+    n = A.shape[0]
+    for r in range(n):
+        for c in range(n):
+            LU[r, c] = A[r, c]
+    for k in range(n):
+        pivot, big = k, abs(LU[k, k])
+        for r in range(k + 1, n):
+            if abs(LU[r, k]) > big:
+                pivot, big = r, abs(LU[r, k])
+        pivots[k] = pivot
+        if big == 0.0:
+            return False
+        if pivot != k:
+            for c in range(n):
+                LU[k, c], LU[pivot, c] = LU[pivot, c], LU[k, c]
+        inverse = 1.0 / LU[k, k]
+        for r in range(k + 1, n):
+            LU[r, k] *= inverse
+            factor = LU[r, k]
+            if factor != 0.0:
+                for c in range(k + 1, n):
+                    LU[r, c] -= factor * LU[k, c]
+    return True
+
+
+@njit(cache=True)
+def lu_apply(LU: np.ndarray, pivots: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
+    """``out = A^-1 b`` from :func:`lu_factor` (``out`` may alias ``b``)."""
+    n = LU.shape[0]
+    if out is not b:
+        for r in range(n):
+            out[r] = b[r]
+    for k in range(n):
+        p = pivots[k]
+        if p != k:
+            out[k], out[p] = out[p], out[k]
+    for r in range(n):
+        s = out[r]
+        for c in range(r):
+            s -= LU[r, c] * out[c]
+        out[r] = s
+    for r in range(n - 1, -1, -1):
+        s = out[r]
+        for c in range(r + 1, n):
+            s -= LU[r, c] * out[c]
+        out[r] = s / LU[r, r]
+
+
+@njit(cache=True)
+def inverse_frobenius2(LU: np.ndarray, pivots: np.ndarray, column: np.ndarray) -> float:
+    r"""``||A^-1||_F^2`` from :func:`lu_factor` (``column`` (n,) scratch).
+
+    Since ``||A^-1||_2 <= ||A^-1||_F``, ``sigma_min(A) >= 1 / ||A^-1||_F``: a certified lower
+    bound on the smallest singular value for ``n`` solves.
+    """
+    n = LU.shape[0]
+    total = 0.0
+    for j in range(n):
+        for r in range(n):
+            column[r] = 0.0
+        column[j] = 1.0
+        lu_apply(LU, pivots, column, column)
+        for r in range(n):
+            total += column[r] * column[r]
+    return total
+
+
+@njit(cache=True)
 def lu_inverse(A: np.ndarray, work: np.ndarray, column: np.ndarray, out: np.ndarray) -> bool:
     """``out = A^-1`` (n x n), column by column with :func:`lu_solve` (``work`` (n, n + 1),
     ``column`` (2 n,) scratch)."""
@@ -163,89 +234,6 @@ def smallest_singular_value(A: np.ndarray, work: np.ndarray) -> float:
         for r in range(n):
             norm2 += work[r, c] * work[r, c]
         if math.isnan(norm2):
-            return math.nan
-        smallest = min(smallest, math.sqrt(norm2))
-    return smallest
-
-
-@njit(cache=True)
-def smallest_singular_value_warm(
-    A: np.ndarray, V: np.ndarray, work: np.ndarray, orthonormalize: bool
-) -> float:
-    r"""Smallest singular value of the square ``A`` by one-sided Jacobi started from ``V``.
-
-    ``V`` (n, n) orthogonal holds the right singular vectors of the previous call: the columns
-    of ``A V`` are then nearly orthogonal when ``A`` changed little, and one or two sweeps
-    finish. The rotations are applied to ``V`` too, so it follows ``A``. With
-    ``orthonormalize``, ``V`` is first re-orthonormalised (modified Gram-Schmidt) against the
-    slow drift of many rotations. NaN or inf in: NaN out and ``V`` untouched; should the
-    rotations overflow to NaN, ``V`` is reset to the identity, so that no later call inherits
-    the NaN (the sums of squares are not scaled: entries beyond ~1e150 give inf or NaN).
-    """
-    n = A.shape[0]
-    if not _all_finite_2d(A):
-        return math.nan
-    if orthonormalize:
-        for c in range(n):
-            for k in range(c):
-                dot = 0.0
-                for r in range(n):
-                    dot += V[r, k] * V[r, c]
-                for r in range(n):
-                    V[r, c] -= dot * V[r, k]
-            norm = 0.0
-            for r in range(n):
-                norm += V[r, c] * V[r, c]
-            norm = math.sqrt(norm)
-            if not norm > 1e-8:  # degenerate: start again from the identity
-                for a in range(n):
-                    for b in range(n):
-                        V[a, b] = 1.0 if a == b else 0.0
-                break
-            for r in range(n):
-                V[r, c] /= norm
-    for r in range(n):
-        for c in range(n):
-            s = 0.0
-            for k in range(n):
-                s += A[r, k] * V[k, c]
-            work[r, c] = s
-    for _sweep in range(60):
-        rotated = False
-        for p in range(n - 1):
-            for q in range(p + 1, n):
-                alpha = 0.0
-                beta = 0.0
-                gamma = 0.0
-                for r in range(n):
-                    alpha += work[r, p] * work[r, p]
-                    beta += work[r, q] * work[r, q]
-                    gamma += work[r, p] * work[r, q]
-                if gamma == 0.0 or abs(gamma) <= 1e-15 * math.sqrt(alpha * beta):
-                    continue
-                rotated = True
-                zeta = (beta - alpha) / (2.0 * gamma)
-                t = math.copysign(1.0, zeta) / (abs(zeta) + math.sqrt(1.0 + zeta * zeta))
-                cs = 1.0 / math.sqrt(1.0 + t * t)
-                sn = cs * t
-                for r in range(n):
-                    wp, wq = work[r, p], work[r, q]
-                    work[r, p] = cs * wp - sn * wq
-                    work[r, q] = sn * wp + cs * wq
-                    vp, vq = V[r, p], V[r, q]
-                    V[r, p] = cs * vp - sn * vq
-                    V[r, q] = sn * vp + cs * vq
-        if not rotated:
-            break
-    smallest = math.inf
-    for c in range(n):
-        norm2 = 0.0
-        for r in range(n):
-            norm2 += work[r, c] * work[r, c]
-        if math.isnan(norm2):
-            for a in range(n):
-                for b in range(n):
-                    V[a, b] = 1.0 if a == b else 0.0
             return math.nan
         smallest = min(smallest, math.sqrt(norm2))
     return smallest

@@ -302,11 +302,13 @@ def sum_consider(
         for r in range(m):
             s += Wn[r, a] * Xn[r]
         b[a] += s
-        for c in range(p):
+        for c in range(a, p):  # S stays exactly symmetric
             s = 0.0
             for r in range(m):
                 s += Wn[r, a] * Wn[r, c]
             S[a, c] += s
+            if c != a:
+                S[c, a] += s
     si[0] += 1
     si[1] += 1
     return True

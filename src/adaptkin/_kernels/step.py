@@ -26,10 +26,13 @@ from numba.extending import intrinsic
 from .linalg import (
     cholesky,
     cholesky_solve,
+    inverse_frobenius2,
     log3,
+    lu_apply,
+    lu_factor,
     lu_inverse,
     lu_solve,
-    smallest_singular_value_warm,
+    smallest_singular_value,
 )
 from .regressor import regressor_eval
 from .stack import DUE, gate_accept, stack_consider, sum_consider, window_push
@@ -46,10 +49,12 @@ FLOAT_BLOCKS = (
     "A", "cu", "G", "uf", "wf", "gate_r", "scal",
     "w_stack", "w_lu", "w_col", "w_x", "w_e", "w_rhs", "w_Wwin", "w_Xwin",
     "w_Jhat", "w_svd", "w_mm", "w_mm2", "w_y", "w_lhs", "w_p", "w_p2", "w_p3", "w_R", "w_rot",
-    "svd_V", "prof",
+    "prof",
 )  # fmt: skip
 #: Integer blocks of ``i`` after the offsets.
-INT_BLOCKS = ("rows", "vcols", "kcol", "ori_rows", "ori_axes", "si", "ui", "wi", "gi", "iscal")
+INT_BLOCKS = (
+    "rows", "vcols", "kcol", "ori_rows", "ori_axes", "si", "ui", "wi", "gi", "iscal", "w_piv",
+)  # fmt: skip
 
 F = {name: k for k, name in enumerate(FLOAT_BLOCKS)}
 I_OFFSET = len(FLOAT_BLOCKS)
@@ -67,10 +72,8 @@ N_PROF = 5
 # indices into the "iscal" int block
 IS_M, IS_P, IS_N, IS_HAS_T, IS_HAS_UPDATE, IS_PENDING, IS_MISSING, IS_CLIPPED = range(8)
 IS_INFO_SUM, IS_ABSOLUTE, IS_HAS_VMAX, IS_GATE_ON, IS_GATE_WARMUP, IS_OFFERS = range(8, 14)
-IS_SVD_CALLS = 14
+IS_SIGMA_KNOWN = 14  # 1 when scal[SC_SIGMA] holds sigma_min of the last step's Jhat
 N_ISCAL = 15
-#: Calls between re-orthonormalisations of the warm-started singular vectors.
-SVD_ORTHONORMALIZE_EVERY = 4096
 
 # the constants above, as literals numba freezes at compile time
 _F_KE, _F_GAMMA, _F_LOWER, _F_UPPER, _F_PHI0, _F_VMAX, _F_U, _F_MOVES = range(8)
@@ -82,10 +85,11 @@ _F_WSTACK, _F_WLU, _F_WCOL, _F_WX, _F_WE, _F_WRHS, _F_WWWIN, _F_WXWIN = range(37
 _F_WJHAT, _F_WSVD, _F_WMM, _F_WMM2, _F_WY, _F_WLHS, _F_WP, _F_WP2, _F_WP3, _F_WR, _F_WROT = range(
     45, 56
 )
-_F_SVD_V, _F_PROF = 56, 57
-_I0 = 58
+_F_PROF = 56
+_I0 = 57
 _I_ROWS, _I_VCOLS, _I_KCOL, _I_ORI_ROWS, _I_ORI_AXES = _I0, _I0 + 1, _I0 + 2, _I0 + 3, _I0 + 4
 _I_SI, _I_UI, _I_WI, _I_GI, _I_ISCAL = _I0 + 5, _I0 + 6, _I0 + 7, _I0 + 8, _I0 + 9
+_I_WPIV = _I0 + 10
 assert [F[n] for n in ("w_rot", "scal", "sf")] == [_F_WROT, _F_SCAL, _F_SF]
 assert IB["iscal"] == _I_ISCAL and I_OFFSET == _I0
 
@@ -119,12 +123,12 @@ class Layout:
             "w_x": (m,), "w_e": (m,), "w_rhs": (m,), "w_Wwin": (m, p), "w_Xwin": (m,),
             "w_Jhat": (m, n), "w_svd": (m, m), "w_mm": (m, m), "w_mm2": (m, m), "w_y": (m,),
             "w_lhs": (p, p), "w_p": (p,), "w_p2": (p,), "w_p3": (p,), "w_R": (3, 3),
-            "w_rot": (3,), "svd_V": (m, m), "prof": (N_PROF,),
+            "w_rot": (3,), "prof": (N_PROF,),
         }  # fmt: skip
         self.int_shapes: dict[str, tuple[int, ...]] = {
             "rows": (m,), "vcols": (n,), "kcol": (p,), "ori_rows": (n_orientation,),
             "ori_axes": (n_orientation,), "si": (2,), "ui": (2,), "wi": (2,), "gi": (4,),
-            "iscal": (N_ISCAL,),
+            "iscal": (N_ISCAL,), "w_piv": (m,),
         }  # fmt: skip
         assert tuple(self.float_shapes) == FLOAT_BLOCKS
         assert tuple(self.int_shapes) == INT_BLOCKS
@@ -206,6 +210,12 @@ def _iv(i: np.ndarray, k: int, n: int) -> np.ndarray:
 
 
 @njit(cache=True)
+def _v2_from(work: np.ndarray, p: int) -> np.ndarray:
+    """The first ``p * p`` entries of the 2-D scratch ``work`` as a (p, p) array."""
+    return carray(_void_pointer(work.ctypes.data), (p, p), np.float64)
+
+
+@njit(cache=True)
 def implicit_update(
     A: np.ndarray,
     cu: np.ndarray,
@@ -252,17 +262,32 @@ def implicit_update(
             out[a] = s
         return
     hk = h * learning_gain
+    if not same:
+        ui[0], ui[1], uf[0] = version, 0, h
+        # (I + h k Gamma S) phi+ = r  <=>  (Gamma^-1 + h k S) phi+ = Gamma^-1 r, symmetric
+        # positive definite for a positive semi-definite S: Cholesky, half the work of LU
+        spd = _v2_from(lu_work, p)
+        for a in range(p):
+            for c in range(p):
+                spd[a, c] = hk * S[a, c]
+            spd[a, a] += 1.0 / gamma[a]
+            rhs[a] = phi[a] / gamma[a] + h * (learning_gain * b[a] - wte[a])
+        if cholesky(spd, lhs):
+            cholesky_solve(lhs, rhs, out)
+            return
+        for a in range(p):  # pragma: no cover - S not positive semi-definite (rounding)
+            g = hk * gamma[a]
+            for c in range(p):
+                lhs[a, c] = g * S[a, c]
+            lhs[a, a] += 1.0
+            rhs[a] = phi[a] + h * (learning_gain * gamma[a] * b[a] - gamma[a] * wte[a])
+        lu_solve(lhs, rhs, lu_work, out)
+        return
     for a in range(p):
         g = hk * gamma[a]
         for c in range(p):
             lhs[a, c] = g * S[a, c]
         lhs[a, a] += 1.0
-    if not same:
-        ui[0], ui[1], uf[0] = version, 0, h
-        for a in range(p):
-            rhs[a] = phi[a] + h * (learning_gain * gamma[a] * b[a] - gamma[a] * wte[a])
-        lu_solve(lhs, rhs, lu_work, out)
-        return
     lu_inverse(lhs, lu_work, column, A)
     for a in range(p):
         s = 0.0
@@ -284,8 +309,8 @@ def damped_command(
     rhs: np.ndarray,
     threshold: float,
     max_damping: float,
-    svd_V: np.ndarray,
-    orthonormalize: bool,
+    LU: np.ndarray,
+    pivots: np.ndarray,
     svd_work: np.ndarray,
     lu_work: np.ndarray,
     mm: np.ndarray,
@@ -294,12 +319,24 @@ def damped_command(
     tau: np.ndarray,
 ) -> float:
     """``Jhat tau = rhs``, damped below ``sigma_min = threshold`` (as
-    :func:`adaptkin.controller.damped_solve`); returns ``sigma_min`` (Jacobi warm-started from
-    the right singular vectors ``svd_V`` of the previous step, which it updates)."""
+    :func:`adaptkin.controller.damped_solve`).
+
+    ``sigma_min >= 1 / ||Jhat^-1||_F`` (:func:`~adaptkin._kernels.linalg.inverse_frobenius2`,
+    from the LU factors the solve needs anyway) certifies most steps as undamped; only when the
+    bound does not is ``sigma_min`` computed (Jacobi). Returns ``sigma_min``, or NaN when it was
+    not needed (certified ``>= threshold``).
+    """
     m = Jhat.shape[0]
-    sigma = smallest_singular_value_warm(Jhat, svd_V, svd_work, orthonormalize)
+    factored = lu_factor(Jhat, LU, pivots)
+    if factored and inverse_frobenius2(LU, pivots, y) * threshold * threshold <= 1.0:
+        lu_apply(LU, pivots, rhs, tau)
+        return math.nan
+    sigma = smallest_singular_value(Jhat, svd_work)
     if sigma >= threshold:
-        lu_solve(Jhat, rhs, lu_work, tau)
+        if factored:
+            lu_apply(LU, pivots, rhs, tau)
+        else:  # pragma: no cover - an exactly zero pivot has sigma_min = 0
+            lu_solve(Jhat, rhs, lu_work, tau)
         return sigma
     damping2 = (1.0 - (sigma / threshold) ** 2) * max_damping * max_damping
     for a in range(m):
@@ -574,13 +611,14 @@ def controller_step(  # noqa: C901 - one fused step, in the order of the control
     for r in range(m):
         rhs[r] = xd_dot[r] + ke[r] * e[r]
     tau = _v1(f, i, _F_TAU, n)
-    iscal[IS_SVD_CALLS] += 1
-    scal[SC_SIGMA] = damped_command(
-        Jhat, rhs, scal[SC_THRESH], scal[SC_MAXDAMP], _v2(f, i, _F_SVD_V, m, m),
-        iscal[IS_SVD_CALLS] % SVD_ORTHONORMALIZE_EVERY == 0, _v2(f, i, _F_WSVD, m, m),
+    sigma = damped_command(
+        Jhat, rhs, scal[SC_THRESH], scal[SC_MAXDAMP], _v2(f, i, _F_WSVD, m, m),
+        _iv(i, _I_WPIV, m), _v2(f, i, _F_WMM2, m, m),  # (Jacobi scratch, dead before mm2)
         _v2(f, i, _F_WLU, max(m, p), max(m, p) + 1),
         _v2(f, i, _F_WMM, m, m), _v2(f, i, _F_WMM2, m, m), _v1(f, i, _F_WY, m), tau,
     )  # fmt: skip
+    scal[SC_SIGMA] = sigma
+    iscal[IS_SIGMA_KNOWN] = 0 if math.isnan(sigma) else 1
     iscal[IS_CLIPPED] = 0
     if iscal[IS_HAS_VMAX] == 1:
         vmax = _v1(f, i, _F_VMAX, n)
