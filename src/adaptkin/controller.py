@@ -376,6 +376,7 @@ class AdaptiveController:
         views["kcol"][:] = reg._kcol
         views["ori_rows"][:] = self._orientation_rows
         views["ori_axes"][:] = self._orientation_axes
+        views["pos_rows"][:] = np.flatnonzero(np.array(self.task.rows) < 3)
         views["phi"][:] = self._phi_initial
         views["ui"][:] = [-1, 0]
         scal, iscal = views["scal"], views["iscal"]
@@ -394,9 +395,18 @@ class AdaptiveController:
             views["vmax"][:] = self.max_joint_velocity
             iscal[K.IS_HAS_VMAX] = 1
         self.stack: HistoryStack | InformationSum = (
-            InformationSum(p, m, s.min_excitation, arrays=_named(views, _SUM_ARRAYS))
+            InformationSum(
+                p, m, s.min_excitation, _named(views, _SUM_ARRAYS), rows=views["pos_rows"]
+            )
             if info_sum
-            else HistoryStack(s.stack_size, p, m, s.min_excitation, _named(views, _STACK_ARRAYS))
+            else HistoryStack(
+                s.stack_size,
+                p,
+                m,
+                s.min_excitation,
+                _named(views, _STACK_ARRAYS),
+                rows=views["pos_rows"],
+            )
         )
         self._windows = WindowBuffer(
             s.window, s.record_interval, s.max_window_ratio, m, p,

@@ -43,6 +43,16 @@ def smallest_eigenvalue(A: np.ndarray) -> float:
     return float(w[0])
 
 
+def _rows(rows: np.ndarray | None, dim: int) -> np.ndarray:
+    """The rows a stack's kernels use (int64), all of them by default."""
+    if rows is None:
+        return np.arange(dim, dtype=np.int64)
+    rows = np.asarray(rows, dtype=np.int64)
+    if rows.ndim != 1 or np.any(rows < 0) or np.any(rows >= dim):
+        raise InvalidArgument("rows", f"must be indices below {dim}, got {rows}")
+    return rows
+
+
 class HistoryStack:
     """A fixed-capacity stack of (``W_i``, ``X_i``) points.
 
@@ -57,6 +67,8 @@ class HistoryStack:
         min_excitation: Smallest ``||W_i||_F`` worth recording [m/m].
         arrays: Storage to use instead of new arrays (views of a controller's buffer), by name:
             ``W, X, times, gram, moment, S, b, v, wv2, sf, si, work``.
+        rows: The rows of the points that can be non-zero (default all; a pose task's
+            orientation rows are always zero).
     """
 
     def __init__(
@@ -66,6 +78,7 @@ class HistoryStack:
         dim: int,
         min_excitation: float = 1e-3,
         arrays: Mapping[str, np.ndarray] | None = None,
+        rows: np.ndarray | None = None,
     ) -> None:
         if capacity < 1:
             raise InvalidArgument("capacity", f"must be at least 1, got {capacity}")
@@ -102,6 +115,7 @@ class HistoryStack:
         self._gram, self._moment = arrays["gram"], arrays["moment"]
         self._v, self._wv2 = arrays["v"], arrays["wv2"]  # unit vector for bounds, |W_j v|^2
         self._sf, self._si, self._work = arrays["sf"], arrays["si"], arrays["work"]
+        self._rows = _rows(rows, m)
         self._min_excitation2 = self.min_excitation**2
 
     def __len__(self) -> int:
@@ -141,6 +155,7 @@ class HistoryStack:
             stack_consider(
                 self.W, self.X, self.times, self._gram, self._moment, self.S, self.b, self._v,
                 self._wv2, self._sf, self._si, W, X, float(t), self._min_excitation2, self._work,
+                self._rows,
             )
         )  # fmt: skip
 
@@ -152,12 +167,14 @@ class HistoryStack:
         self.times[:] = times
         stack_restore(
             self.W, self.X, self.times, self._gram, self._moment, self.S, self.b, self._v,
-            self._wv2, self._sf, self._si, int(count),
+            self._wv2, self._sf, self._si, int(count), self._rows,
         )  # fmt: skip
 
     def copy(self) -> HistoryStack:
         """An independent copy (arrays copied)."""
-        twin = HistoryStack(self.capacity, self.n_params, self.dim, self.min_excitation)
+        twin = HistoryStack(
+            self.capacity, self.n_params, self.dim, self.min_excitation, rows=self._rows
+        )
         for name in ("W", "X", "times", "_gram", "_moment", "S", "b", "_v", "_wv2", "_sf", "_si"):
             getattr(twin, name)[...] = getattr(self, name)
         return twin
@@ -182,6 +199,7 @@ class InformationSum:
         dim: Rows m of each point.
         min_excitation: Smallest ``||W_i||_F`` worth recording [m/m].
         arrays: Storage to use instead of new arrays, by name: ``S, b, sf, si``.
+        rows: The rows of the points that can be non-zero (default all).
     """
 
     def __init__(
@@ -190,6 +208,7 @@ class InformationSum:
         dim: int,
         min_excitation: float = 1e-3,
         arrays: Mapping[str, np.ndarray] | None = None,
+        rows: np.ndarray | None = None,
     ) -> None:
         self.n_params = int(n_params)
         self.dim = int(dim)
@@ -206,6 +225,7 @@ class InformationSum:
         self.S, self.b = arrays["S"], arrays["b"]
         self._sf, self._si = arrays["sf"], arrays["si"]
         self._lambda_version = 0  # version of S at which _sf[0] was computed
+        self._rows = _rows(rows, self.dim)
         self._min_excitation2 = self.min_excitation**2
 
     def __len__(self) -> int:
@@ -238,7 +258,7 @@ class InformationSum:
         """Add a point (unless ``||W||_F < min_excitation``); return whether it was added."""
         W = np.ascontiguousarray(W, dtype=float).reshape(self.dim, self.n_params)
         X = np.ascontiguousarray(X, dtype=float).reshape(self.dim)
-        return bool(sum_consider(self.S, self.b, self._si, W, X, self._min_excitation2))
+        return bool(sum_consider(self.S, self.b, self._si, W, X, self._min_excitation2, self._rows))
 
     def restore(self, S: np.ndarray, b: np.ndarray, count: int) -> None:
         """Set the sums (from a saved state)."""
@@ -249,6 +269,6 @@ class InformationSum:
 
     def copy(self) -> InformationSum:
         """An independent copy."""
-        twin = InformationSum(self.n_params, self.dim, self.min_excitation)
+        twin = InformationSum(self.n_params, self.dim, self.min_excitation, rows=self._rows)
         twin.restore(self.S, self.b, self.count)
         return twin

@@ -36,6 +36,7 @@ def _store(
     Wn: np.ndarray,
     Xn: np.ndarray,
     t: float,
+    rows: np.ndarray,
 ) -> None:
     m, p = Wn.shape
     for r in range(m):
@@ -45,12 +46,12 @@ def _store(
     times[slot] = t
     for a in range(p):
         s = 0.0
-        for r in range(m):
+        for r in rows:
             s += Wn[r, a] * Xn[r]
         moment[slot, a] = s
         for c in range(a, p):
             s = 0.0
-            for r in range(m):
+            for r in rows:
                 s += Wn[r, a] * Wn[r, c]
             gram[slot, a, c] = s
             gram[slot, c, a] = s
@@ -71,13 +72,15 @@ def _sums(gram: np.ndarray, moment: np.ndarray, count: int, S: np.ndarray, b: np
 
 
 @njit(cache=True)
-def _slot_products(W: np.ndarray, count: int, v: np.ndarray, wv2: np.ndarray) -> None:
+def _slot_products(
+    W: np.ndarray, count: int, v: np.ndarray, wv2: np.ndarray, rows: np.ndarray
+) -> None:
     """``wv2[j] = |W_j v|^2``."""
-    _, m, p = W.shape
+    p = W.shape[2]
     for j in range(W.shape[0]):
         total = 0.0
         if j < count:
-            for r in range(m):
+            for r in rows:
                 s = 0.0
                 for c in range(p):
                     s += W[j, r, c] * v[c]
@@ -108,6 +111,7 @@ def stack_refresh(
     wv2: np.ndarray,
     sf: np.ndarray,
     si: np.ndarray,
+    rows: np.ndarray,
 ) -> None:
     """Recompute ``S``, ``b`` from the stored points, and ``lambda_min`` with its eigenvector
     (full symmetric eigendecomposition; used while the stack fills and on restore)."""
@@ -118,7 +122,7 @@ def stack_refresh(
     for a in range(S.shape[0]):
         v[a] = vectors[a, 0]
     sf[1] = _rayleigh(S, v)
-    _slot_products(W, count, v, wv2)
+    _slot_products(W, count, v, wv2, rows)
     si[1] += 1
 
 
@@ -136,16 +140,17 @@ def stack_restore(
     sf: np.ndarray,
     si: np.ndarray,
     count: int,
+    rows: np.ndarray,
 ) -> None:
     """Rebuild products, sums and ``lambda_min`` from the first ``count`` points of ``W``,
     ``X`` (with the same arithmetic as when they were stored)."""
     gram[:] = 0.0
     moment[:] = 0.0
     for slot in range(count):
-        _store(W, X, times, gram, moment, slot, W[slot].copy(), X[slot].copy(), times[slot])
+        _store(W, X, times, gram, moment, slot, W[slot].copy(), X[slot].copy(), times[slot], rows)
     si[0] = count
     if count > 0:
-        stack_refresh(W, gram, moment, S, b, v, wv2, sf, si)
+        stack_refresh(W, gram, moment, S, b, v, wv2, sf, si, rows)
     else:
         S[:] = 0.0
         b[:] = 0.0
@@ -202,6 +207,7 @@ def stack_consider(
     t: float,
     min_excitation2: float,
     work: np.ndarray,
+    rows: np.ndarray,
 ) -> bool:
     r"""Offer ``(Wn, Xn)`` to the stack; return whether it was stored.
 
@@ -209,24 +215,25 @@ def stack_consider(
     ``beta_j = rho + |Wn v|^2 - |W_j v|^2 >= lambda_min(S - W_j^T W_j + Wn^T Wn)``; slots in
     decreasing ``beta_j`` are tested by a Cholesky factorisation of ``S_j - best I`` and only a
     passing slot's smallest eigenvalue is computed. ``work`` is scratch of at least
-    ``3 p^2 + 3 N`` floats.
+    ``3 p^2 + 3 N`` floats. Only the rows ``rows`` of the points enter the products (the others
+    must be zero, as the orientation rows of a pose task are).
     """
     capacity, m, p = W.shape
     flat2 = 0.0
-    for r in range(m):
+    for r in rows:
         for c in range(p):
             flat2 += Wn[r, c] * Wn[r, c]
     if flat2 < min_excitation2:  # ||Wn||_F < min_excitation
         return False
     count = si[0]
     if count < capacity:
-        _store(W, X, times, gram, moment, count, Wn, Xn, t)
+        _store(W, X, times, gram, moment, count, Wn, Xn, t, rows)
         si[0] = count + 1
-        stack_refresh(W, gram, moment, S, b, v, wv2, sf, si)
+        stack_refresh(W, gram, moment, S, b, v, wv2, sf, si, rows)
         return True
     lam, rho = sf[0], sf[1]
     wv_new = 0.0
-    for r in range(m):
+    for r in rows:
         s = 0.0
         for c in range(p):
             s += Wn[r, c] * v[c]
@@ -244,7 +251,7 @@ def stack_consider(
     for a in range(p):
         for c in range(p):
             s = 0.0
-            for r in range(m):
+            for r in rows:
                 s += Wn[r, a] * Wn[r, c]
             base[a, c] = S[a, c] + s
     best, best_score = -1, threshold
@@ -265,7 +272,7 @@ def stack_consider(
             best, best_score = slot, score
     if best < 0:
         return False
-    _store(W, X, times, gram, moment, best, Wn, Xn, t)
+    _store(W, X, times, gram, moment, best, Wn, Xn, t, rows)
     _sums(gram, moment, count, S, b)
     sf[0] = best_score  # lambda_min(S_best), the new S up to summation order
     if not _inverse_iteration(S, best_score, v, L):
@@ -274,7 +281,7 @@ def stack_consider(
         for a in range(p):
             v[a] = vectors[a, 0]
     sf[1] = _rayleigh(S, v)
-    _slot_products(W, count, v, wv2)
+    _slot_products(W, count, v, wv2, rows)
     si[1] += 1
     return True
 
@@ -287,24 +294,26 @@ def sum_consider(
     Wn: np.ndarray,
     Xn: np.ndarray,
     min_excitation2: float,
+    rows: np.ndarray,
 ) -> bool:
     """Add ``Wn^T Wn`` to ``S`` and ``Wn^T Xn`` to ``b`` unless ``||Wn||_F < min_excitation``
-    (:class:`adaptkin.history_stack.InformationSum`); ``si = [count, version]``."""
-    m, p = Wn.shape
+    (:class:`adaptkin.history_stack.InformationSum`); ``si = [count, version]``. Only the rows
+    ``rows`` enter (the others must be zero)."""
+    p = Wn.shape[1]
     flat2 = 0.0
-    for r in range(m):
+    for r in rows:
         for c in range(p):
             flat2 += Wn[r, c] * Wn[r, c]
     if flat2 < min_excitation2:
         return False
     for a in range(p):
         s = 0.0
-        for r in range(m):
+        for r in rows:
             s += Wn[r, a] * Xn[r]
         b[a] += s
         for c in range(a, p):  # S stays exactly symmetric
             s = 0.0
-            for r in range(m):
+            for r in rows:
                 s += Wn[r, a] * Wn[r, c]
             S[a, c] += s
             if c != a:

@@ -54,6 +54,7 @@ FLOAT_BLOCKS = (
 #: Integer blocks of ``i`` after the offsets.
 INT_BLOCKS = (
     "rows", "vcols", "kcol", "ori_rows", "ori_axes", "si", "ui", "wi", "gi", "iscal", "w_piv",
+    "pos_rows",
 )  # fmt: skip
 
 F = {name: k for k, name in enumerate(FLOAT_BLOCKS)}
@@ -89,7 +90,7 @@ _F_PROF = 56
 _I0 = 57
 _I_ROWS, _I_VCOLS, _I_KCOL, _I_ORI_ROWS, _I_ORI_AXES = _I0, _I0 + 1, _I0 + 2, _I0 + 3, _I0 + 4
 _I_SI, _I_UI, _I_WI, _I_GI, _I_ISCAL = _I0 + 5, _I0 + 6, _I0 + 7, _I0 + 8, _I0 + 9
-_I_WPIV = _I0 + 10
+_I_WPIV, _I_POS_ROWS = _I0 + 10, _I0 + 11
 assert [F[n] for n in ("w_rot", "scal", "sf")] == [_F_WROT, _F_SCAL, _F_SF]
 assert IB["iscal"] == _I_ISCAL and I_OFFSET == _I0
 
@@ -128,7 +129,7 @@ class Layout:
         self.int_shapes: dict[str, tuple[int, ...]] = {
             "rows": (m,), "vcols": (n,), "kcol": (p,), "ori_rows": (n_orientation,),
             "ori_axes": (n_orientation,), "si": (2,), "ui": (2,), "wi": (2,), "gi": (4,),
-            "iscal": (N_ISCAL,), "w_piv": (m,),
+            "iscal": (N_ISCAL,), "w_piv": (m,), "pos_rows": (m - n_orientation,),
         }  # fmt: skip
         assert tuple(self.float_shapes) == FLOAT_BLOCKS
         assert tuple(self.int_shapes) == INT_BLOCKS
@@ -422,6 +423,7 @@ def controller_step(  # noqa: C901 - one fused step, in the order of the control
     if not _finite(xd_dot):
         return ERR_XD_DOT
     n_ori = i[_I_ORI_AXES] - i[_I_ORI_ROWS]
+    pos_rows = _iv(i, _I_POS_ROWS, m - n_ori)  # rows on which Y, W, B, X can be non-zero
     ori_rows = _iv(i, _I_ORI_ROWS, n_ori)
     if n_ori > 0:
         for a in range(3):
@@ -522,11 +524,11 @@ def controller_step(  # noqa: C901 - one fused step, in the order of the control
             iscal[IS_PENDING] = 0
             iscal[IS_OFFERS] += 1
             if info_sum:
-                sum_consider(S, bvec, si, pend_Y, pend_x, minexc2)
+                sum_consider(S, bvec, si, pend_Y, pend_x, minexc2, pos_rows)
             else:
                 stack_consider(
                     st_W, st_X, st_t, st_gram, st_mom, S, bvec, v, wv2, sf, si,
-                    pend_Y, pend_x, scal[SC_PEND_T], minexc2, w_stack,
+                    pend_Y, pend_x, scal[SC_PEND_T], minexc2, w_stack, pos_rows,
                 )  # fmt: skip
         if status == DUE:
             capacity = ring.shape[0]
@@ -559,11 +561,11 @@ def controller_step(  # noqa: C901 - one fused step, in the order of the control
             if accepted:
                 iscal[IS_OFFERS] += 1
                 if info_sum:
-                    sum_consider(S, bvec, si, Wwin, Xwin, minexc2)
+                    sum_consider(S, bvec, si, Wwin, Xwin, minexc2, pos_rows)
                 else:
                     stack_consider(
                         st_W, st_X, st_t, st_gram, st_mom, S, bvec, v, wv2, sf, si,
-                        Wwin, Xwin, t, minexc2, w_stack,
+                        Wwin, Xwin, t, minexc2, w_stack, pos_rows,
                     )  # fmt: skip
                 if iscal[IS_ABSOLUTE] == 1:
                     # the window's end sample, offered at the next sample so that no step pays
@@ -601,6 +603,9 @@ def controller_step(  # noqa: C901 - one fused step, in the order of the control
     # ---- control law (6)
     Jhat = _v2(f, i, _F_WJHAT, m, n)
     for r in range(m):
+        for j in range(n):
+            Jhat[r, j] = J[r, j]
+    for r in pos_rows:  # B is zero on the orientation rows
         for j in range(n):
             s = J[r, j]
             for k in range(p):
@@ -645,10 +650,13 @@ def controller_step(  # noqa: C901 - one fused step, in the order of the control
         last_e[r] = e[r]
         error[r] = e[r]
         for k in range(p):
+            last_W[r, k] = 0.0
+    for r in pos_rows:
+        for k in range(p):
             s = 0.0
             for j in range(n):
                 s += B[r, k, j] * tau[j]
-            last_W[r, k] = s  # W(q, tau) = B tau
+            last_W[r, k] = s  # W(q, tau) = B tau (zero on the orientation rows)
     scal[SC_LAST_UPDATE_T] = t
     iscal[IS_HAS_UPDATE] = 1
     prof[PR_TOTAL] += cycles() - t_start
