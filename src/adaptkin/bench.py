@@ -13,8 +13,12 @@ r"""Benchmarks of the control loop: step cost, its parts, simulation throughput,
   (error and law (6)), read from the kernel's cycle counters (:func:`cycles_per_us` converts);
   ``other_us`` is the rest of the step: validation in Python, the call into the kernel, its
   bookkeeping, the returned copy;
-* ``floor_us``: the Pinocchio calls any implementation must make per step,
-  ``computeJointJacobians + updateFramePlacement + getFrameJacobian`` [us, median];
+* ``floor_in_run_us``: the Pinocchio calls any implementation must make per step,
+  ``computeJointJacobians + updateFramePlacement + getFrameJacobian`` [us, median], timed inside
+  a normal run where the step is timed (:func:`floor_in_run_ns`: same caches as the step);
+  ``step_over_floor`` is the step's median over it. ``floor_us`` times the same calls in a tight
+  loop over the run's configurations (warm caches, the lower figure) and
+  ``step_over_floor_tight_loop`` the step over that;
 * ``sim_20s_wall_s``: wall time of a 20 s run at 1 kHz, recording into a :class:`RunResult` [s];
 * ``peak_rss_mb``: peak resident memory of a 60 s run at 1 kHz with full logging, measured in a
   fresh subprocess; ``run_rss_mb`` what the run adds to the peak of the build, and
@@ -193,6 +197,38 @@ def _timer(sink: list[int]) -> Callable[[Callable[..., Any]], Callable[..., Any]
         return timed
 
     return wrap
+
+
+def floor_in_run_ns(experiment: Experiment, warmup: float) -> np.ndarray:
+    """The floor calls (as :func:`floor_ns`) timed inside a normal run, where the step would be
+    timed: just before each (untimed) ``controller.step``, on a separate ``Data``, so that they
+    meet the caches the step meets after the simulation's own work [ns, after ``warmup``]."""
+    model = experiment.nominal.model
+    data = model.createData()
+    frame = experiment.task.frame_id
+    world = pin.LOCAL_WORLD_ALIGNED
+    clock = time.perf_counter_ns
+    times: list[int] = []
+
+    def make() -> AdaptiveController:
+        controller = experiment.controller()
+        step = controller.step
+        configuration = controller.configuration
+
+        def timed(t: float, q: Any, *args: Any) -> np.ndarray:
+            q_full = configuration(q)
+            start = clock()
+            pin.computeJointJacobians(model, data, q_full)
+            pin.updateFramePlacement(model, data, frame)
+            pin.getFrameJacobian(model, data, frame, world)
+            times.append(clock() - start)
+            return step(t, q, *args)
+
+        controller.step = timed  # type: ignore[method-assign,assignment]
+        return controller
+
+    _with_controller(experiment, make).run()
+    return np.array(times[int(round(warmup * experiment.rate)) :])
 
 
 def floor_ns(experiment: Experiment, configurations: list[np.ndarray]) -> np.ndarray:
@@ -376,6 +412,9 @@ def bench_case(name: str, quick: bool = False, memory: bool = True) -> dict[str,
     floor_samples = floor_ns(experiment, [args[1] for args in inputs[skip:]])
     floor = _stats_us(floor_samples)[0]
     floor_mean = float(floor_samples.mean() / 1e3)
+    # the same calls inside a run (best of the repeats by median, as the step)
+    floor_runs = [floor_in_run_ns(experiment, warmup) for _ in range(1 if quick else REPEATS)]
+    floor_in_run = min(_stats_us(times_ns)[0] for times_ns in floor_runs)
     parts = replay_parts(experiment, inputs, warmup)
     sim_duration = 2.0 if quick else 20.0
     sim_case = build_case(name, duration=sim_duration)
@@ -390,7 +429,9 @@ def bench_case(name: str, quick: bool = False, memory: bool = True) -> dict[str,
         "step_us_median": median,
         "step_us_p99": p99,
         "floor_us": floor,
-        "step_over_floor": median / floor,
+        "floor_in_run_us": floor_in_run,
+        "step_over_floor": median / floor_in_run,
+        "step_over_floor_tight_loop": median / floor,
         "floor_us_mean": floor_mean,
         "pinocchio_us": parts["pinocchio_us"],
         "regressor_us": parts["regressor_us"],
@@ -442,8 +483,10 @@ COLUMNS = [
     ("case", "case", "{}"),
     ("step median", "step_us_median", "{:.1f}"),
     ("step p99", "step_us_p99", "{:.1f}"),
-    ("Pinocchio floor", "floor_us", "{:.2f}"),
-    ("step / floor [x]", "step_over_floor", "{:.1f}"),
+    ("Pinocchio floor, in the run", "floor_in_run_us", "{:.2f}"),
+    ("step / floor in the run [x]", "step_over_floor", "{:.1f}"),
+    ("Pinocchio floor, tight loop", "floor_us", "{:.2f}"),
+    ("step / tight-loop floor [x]", "step_over_floor_tight_loop", "{:.1f}"),
     ("mean step, parts timed", "replay_step_us", "{:.1f}"),
     ("  part: Pinocchio calls", "pinocchio_us", "{:.2f}"),
     ("  part: regressor (kernel)", "regressor_us", "{:.2f}"),
