@@ -5,13 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from adaptkin.controller import (
-    AdaptiveController,
-    ControllerSettings,
-    damped_solve,
-    update_law_step,
-)
+from adaptkin.controller import AdaptiveController, ControllerSettings
 from adaptkin.exceptions import InvalidArgument
+from adaptkin.laws import damped_solve, update_law_step
 from adaptkin.presets import PAPER_SETTINGS, paper_experiment
 from adaptkin.simulation import Experiment
 

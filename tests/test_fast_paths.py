@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from adaptkin.controller import ImplicitUpdate, _all_finite, damped_solve, update_law_step
+from adaptkin.laws import ImplicitUpdate, damped_solve, update_law_step
 
 
 def test_cached_implicit_update_equals_the_plain_implicit_step():
@@ -35,17 +35,3 @@ def test_lapack_damped_solve_equals_numpy_svd_and_solve():
         tau, sigma = damped_solve(J, rhs, 1e-3, 1e-2)
         assert np.isclose(sigma, np.linalg.svd(J, compute_uv=False)[-1], rtol=1e-12)
         np.testing.assert_allclose(tau, np.linalg.solve(J, rhs), rtol=1e-10)
-
-
-def test_finite_check_agrees_with_isfinite_including_overflow():
-    cases = [
-        np.array([1.0, -2.0, 3.0]),
-        np.array([1.0, np.nan]),
-        np.array([np.inf, 1.0]),
-        np.array([-np.inf, np.inf]),
-        np.array([1.7e308, 1.7e308]),  # finite entries whose sum overflows
-        np.zeros(0),
-    ]
-    with np.errstate(over="ignore", invalid="ignore"):  # inf - inf and overflow are the point
-        for array in cases:
-            assert _all_finite(array) == bool(np.isfinite(array).all()), array

@@ -17,13 +17,9 @@ import pytest
 
 from adaptkin._kernels import linalg
 from adaptkin.bench import build_case
-from adaptkin.controller import (
-    AdaptiveController,
-    damped_solve,
-    orientation_error,
-    update_law_step,
-)
+from adaptkin.controller import AdaptiveController
 from adaptkin.history_stack import HistoryStack
+from adaptkin.laws import damped_solve, orientation_error, update_law_step
 from adaptkin.presets import paper_experiment
 from adaptkin.robust import GateSettings, ResidualGate
 from adaptkin.simulation import Experiment

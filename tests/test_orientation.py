@@ -7,8 +7,9 @@ import pinocchio as pin
 import pytest
 
 from adaptkin.arms import ARM_SETTINGS, load_robot, reachable_excitation
-from adaptkin.controller import AdaptiveController, orientation_error
+from adaptkin.controller import AdaptiveController
 from adaptkin.exceptions import InvalidArgument
+from adaptkin.laws import orientation_error
 from adaptkin.parameters import ParameterSet
 from adaptkin.simulation import Experiment
 from adaptkin.starts import choose_start

@@ -34,9 +34,9 @@ from typing import Any
 
 import numpy as np
 
-from .controller import update_law_step
 from .exceptions import InvalidArgument, LogFormatError, NotIdentifiable
 from .history_stack import HistoryStack, InformationSum
+from .laws import update_law_step
 from .logs import MeasurementLog
 from .parameters import ParameterSet
 from .regressor import KinematicRegressor

@@ -245,7 +245,7 @@ def implicit_update(
     The operator ``A = (I + h k_cl Gamma S)^-1``, ``cu = h k_cl A Gamma b``, ``G = h A Gamma``
     is cached for ``(version, h)`` (``ui = [version, built]``, ``uf = [h]``; ``h`` within 1e-9
     relative): a step with a new key solves directly, the second with the same key builds the
-    operator, later ones apply it (:class:`adaptkin.controller.ImplicitUpdate`).
+    operator, later ones apply it (:class:`adaptkin.laws.ImplicitUpdate`).
     """
     p = phi.shape[0]
     m = e.shape[0]
@@ -320,7 +320,7 @@ def damped_command(
     tau: np.ndarray,
 ) -> float:
     """``Jhat tau = rhs``, damped below ``sigma_min = threshold`` (as
-    :func:`adaptkin.controller.damped_solve`).
+    :func:`adaptkin.laws.damped_solve`).
 
     ``sigma_min >= 1 / ||Jhat^-1||_F`` (:func:`~adaptkin._kernels.linalg.inverse_frobenius2`,
     from the LU factors the solve needs anyway) certifies most steps as undamped; only when the
