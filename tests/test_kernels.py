@@ -39,11 +39,11 @@ def test_lu_solve_and_inverse_equal_numpy_on_well_conditioned_matrices():
     for n in range(1, 16):
         for _ in range(3):
             A, b = well_conditioned(rng, n), rng.normal(size=n)
-            work, out = np.empty((n, n + 1)), np.empty(n)
-            assert linalg.lu_solve(A, b, work, out)
+            LU, pivots, out = np.empty((n, n)), np.empty(n, dtype=np.int64), np.empty(n)
+            assert linalg.lu_solve(A, b, LU, pivots, out)
             np.testing.assert_allclose(out, np.linalg.solve(A, b), rtol=1e-10, atol=1e-13)
-            inverse, column = np.empty((n, n)), np.empty(2 * n)
-            assert linalg.lu_inverse(A, work, column, inverse)
+            inverse, column = np.empty((n, n)), np.empty(n)
+            assert linalg.lu_inverse(A, LU, pivots, column, inverse)
             np.testing.assert_allclose(inverse, np.linalg.inv(A), rtol=1e-10, atol=1e-13)
 
 
@@ -52,9 +52,9 @@ def test_lu_solve_reports_an_exactly_singular_matrix():
     for n in range(1, 8):
         A = rng.normal(size=(n, n))
         A[:, rng.integers(n)] = 0.0  # a zero column
-        work, out = np.empty((n, n + 1)), np.empty(n)
-        assert not linalg.lu_solve(A, rng.normal(size=n), work, out)
-        assert not linalg.lu_inverse(A, work, np.empty(2 * n), np.empty((n, n)))
+        LU, pivots, out = np.empty((n, n)), np.empty(n, dtype=np.int64), np.empty(n)
+        assert not linalg.lu_solve(A, rng.normal(size=n), LU, pivots, out)
+        assert not linalg.lu_inverse(A, LU, pivots, np.empty(n), np.empty((n, n)))
 
 
 def test_cholesky_equals_numpy_and_fails_exactly_off_positive_definite():

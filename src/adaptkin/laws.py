@@ -107,8 +107,9 @@ class ImplicitUpdate:
         p = self.gamma.size
         self._A, self._c, self._G = np.eye(p), np.zeros(p), np.zeros((p, p))
         self._uf, self._ui = np.zeros(1), np.array([-1, 0], dtype=np.int64)
-        self._lhs, self._lu = np.zeros((p, p)), np.zeros((p, p + 1))
-        self._column, self._wte, self._rhs = np.zeros(2 * p), np.zeros(p), np.zeros(p)
+        self._lhs, self._lu = np.zeros((p, p)), np.zeros((p, p))
+        self._pivots = np.zeros(p, dtype=np.int64)
+        self._column, self._wte, self._rhs = np.zeros(p), np.zeros(p), np.zeros(p)
 
     def step(
         self,
@@ -128,6 +129,7 @@ class ImplicitUpdate:
             np.ascontiguousarray(phi_hat, dtype=float), float(h),
             np.ascontiguousarray(W, dtype=float), np.ascontiguousarray(e, dtype=float),
             np.ascontiguousarray(S, dtype=float), np.ascontiguousarray(b, dtype=float),
-            int(version), self._lhs, self._lu, self._column, self._wte, self._rhs, out,
+            int(version), self._lhs, self._lu, self._pivots, self._column, self._wte, self._rhs,
+            out,
         )  # fmt: skip
         return out

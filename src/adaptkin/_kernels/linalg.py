@@ -2,8 +2,9 @@ r"""Small dense linear algebra for the kernels (sizes 1..~40), without allocatio
 
 Everything works on caller-provided scratch arrays so the control step allocates nothing:
 
-* :func:`lu_solve`: ``A x = b`` by Gaussian elimination with partial pivoting (as LAPACK
-  ``dgesv``, unblocked);
+* :func:`lu_factor` / :func:`lu_apply` / :func:`lu_solve` / :func:`lu_inverse`: ``A x = b`` by
+  Gaussian elimination with partial pivoting (as LAPACK ``dgetrf``/``dgetrs``, unblocked), the
+  factors kept for more right-hand sides;
 * :func:`cholesky` / :func:`cholesky_solve`: ``A = L L^T`` for symmetric ``A``; the
   factorisation fails (returns False) exactly when a pivot is not positive, i.e. when ``A`` is
   not numerically positive definite (the stack's slot test);
@@ -18,41 +19,6 @@ import math
 
 import numpy as np
 from numba import njit
-
-
-@njit(cache=True)
-def lu_solve(A: np.ndarray, b: np.ndarray, work: np.ndarray, out: np.ndarray) -> bool:
-    """Solve ``A out = b`` (n x n) with partial pivoting; ``work`` (n, n + 1) is overwritten.
-
-    Returns False (``out`` undefined) if a pivot is exactly zero.
-    """
-    n = A.shape[0]
-    for r in range(n):
-        for c in range(n):
-            work[r, c] = A[r, c]
-        work[r, n] = b[r]
-    for k in range(n):
-        pivot, big = k, abs(work[k, k])
-        for r in range(k + 1, n):
-            if abs(work[r, k]) > big:
-                pivot, big = r, abs(work[r, k])
-        if big == 0.0:
-            return False
-        if pivot != k:
-            for c in range(k, n + 1):
-                work[k, c], work[pivot, c] = work[pivot, c], work[k, c]
-        inverse = 1.0 / work[k, k]
-        for r in range(k + 1, n):
-            factor = work[r, k] * inverse
-            if factor != 0.0:
-                for c in range(k + 1, n + 1):
-                    work[r, c] -= factor * work[k, c]
-    for r in range(n - 1, -1, -1):
-        s = work[r, n]
-        for c in range(r + 1, n):
-            s -= work[r, c] * out[c]
-        out[r] = s / work[r, r]
-    return True
 
 
 @njit(cache=True)
@@ -127,20 +93,33 @@ def inverse_frobenius2(LU: np.ndarray, pivots: np.ndarray, column: np.ndarray) -
 
 
 @njit(cache=True)
-def lu_inverse(A: np.ndarray, work: np.ndarray, column: np.ndarray, out: np.ndarray) -> bool:
-    """``out = A^-1`` (n x n), column by column with :func:`lu_solve` (``work`` (n, n + 1),
-    ``column`` (2 n,) scratch)."""
+def lu_solve(
+    A: np.ndarray, b: np.ndarray, LU: np.ndarray, pivots: np.ndarray, out: np.ndarray
+) -> bool:
+    """Solve ``A out = b`` (n x n): :func:`lu_factor` into ``LU``, ``pivots``, then
+    :func:`lu_apply`. Returns False (``out`` undefined) if a pivot is exactly zero."""
+    if not lu_factor(A, LU, pivots):
+        return False
+    lu_apply(LU, pivots, b, out)
+    return True
+
+
+@njit(cache=True)
+def lu_inverse(
+    A: np.ndarray, LU: np.ndarray, pivots: np.ndarray, column: np.ndarray, out: np.ndarray
+) -> bool:
+    """``out = A^-1`` (n x n): one :func:`lu_factor`, then :func:`lu_apply` per column
+    (``column`` (n,) scratch). False if a pivot is exactly zero."""
     n = A.shape[0]
-    e = column[:n]
-    x = column[n : 2 * n]
+    if not lu_factor(A, LU, pivots):
+        return False
     for j in range(n):
         for r in range(n):
-            e[r] = 0.0
-        e[j] = 1.0
-        if not lu_solve(A, e, work, x):
-            return False
+            column[r] = 0.0
+        column[j] = 1.0
+        lu_apply(LU, pivots, column, column)
         for r in range(n):
-            out[r, j] = x[r]
+            out[r, j] = column[r]
     return True
 
 

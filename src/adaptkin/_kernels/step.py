@@ -120,7 +120,7 @@ class Layout:
             "st_mom": (N, p), "S": (p, p), "b": (p,), "v": (p,), "wv2": (N,), "sf": (2,),
             "A": (p, p), "cu": (p,), "G": (p, p), "uf": (1,), "wf": (1,),
             "gate_r": (gate_memory,), "scal": (N_SCAL,),
-            "w_stack": (3 * p * p + 3 * N + 8,), "w_lu": (q, q + 1), "w_col": (2 * q,),
+            "w_stack": (3 * p * p + 3 * N + 8,), "w_lu": (q, q), "w_col": (q,),
             "w_x": (m,), "w_e": (m,), "w_rhs": (m,), "w_Wwin": (m, p), "w_Xwin": (m,),
             "w_Jhat": (m, n), "w_svd": (m, m), "w_mm": (m, m), "w_mm2": (m, m), "w_y": (m,),
             "w_lhs": (p, p), "w_p": (p,), "w_p2": (p,), "w_p3": (p,), "w_R": (3, 3),
@@ -129,7 +129,7 @@ class Layout:
         self.int_shapes: dict[str, tuple[int, ...]] = {
             "rows": (m,), "vcols": (n,), "kcol": (p,), "ori_rows": (n_orientation,),
             "ori_axes": (n_orientation,), "si": (2,), "ui": (2,), "wi": (2,), "gi": (4,),
-            "iscal": (N_ISCAL,), "w_piv": (m,), "pos_rows": (m - n_orientation,),
+            "iscal": (N_ISCAL,), "w_piv": (q,), "pos_rows": (m - n_orientation,),
         }  # fmt: skip
         assert tuple(self.float_shapes) == FLOAT_BLOCKS
         assert tuple(self.int_shapes) == INT_BLOCKS
@@ -234,6 +234,7 @@ def implicit_update(
     version: int,
     lhs: np.ndarray,
     lu_work: np.ndarray,
+    pivots: np.ndarray,
     column: np.ndarray,
     wte: np.ndarray,
     rhs: np.ndarray,
@@ -267,7 +268,7 @@ def implicit_update(
         ui[0], ui[1], uf[0] = version, 0, h
         # (I + h k Gamma S) phi+ = r  <=>  (Gamma^-1 + h k S) phi+ = Gamma^-1 r, symmetric
         # positive definite for a positive semi-definite S: Cholesky, half the work of LU
-        spd = _v2_from(lu_work, p)
+        spd = _v2_from(lu_work, p)  # LU scratch, free until the fallback below
         for a in range(p):
             for c in range(p):
                 spd[a, c] = hk * S[a, c]
@@ -282,14 +283,14 @@ def implicit_update(
                 lhs[a, c] = g * S[a, c]
             lhs[a, a] += 1.0
             rhs[a] = phi[a] + h * (learning_gain * gamma[a] * b[a] - gamma[a] * wte[a])
-        lu_solve(lhs, rhs, lu_work, out)
+        lu_solve(lhs, rhs, _v2_from(lu_work, p), pivots, out)
         return
     for a in range(p):
         g = hk * gamma[a]
         for c in range(p):
             lhs[a, c] = g * S[a, c]
         lhs[a, a] += 1.0
-    lu_inverse(lhs, lu_work, column, A)
+    lu_inverse(lhs, _v2_from(lu_work, p), pivots, column, A)
     for a in range(p):
         s = 0.0
         for c in range(p):
@@ -313,7 +314,6 @@ def damped_command(
     LU: np.ndarray,
     pivots: np.ndarray,
     svd_work: np.ndarray,
-    lu_work: np.ndarray,
     mm: np.ndarray,
     mm2: np.ndarray,
     y: np.ndarray,
@@ -333,11 +333,8 @@ def damped_command(
         lu_apply(LU, pivots, rhs, tau)
         return math.nan
     sigma = smallest_singular_value(Jhat, svd_work)
-    if sigma >= threshold:
-        if factored:
-            lu_apply(LU, pivots, rhs, tau)
-        else:  # pragma: no cover - an exactly zero pivot has sigma_min = 0
-            lu_solve(Jhat, rhs, lu_work, tau)
+    if sigma >= threshold:  # (an exactly singular Jhat has sigma ~ 0: here only if threshold ~ 0)
+        lu_apply(LU, pivots, rhs, tau)
         return sigma
     damping2 = (1.0 - (sigma / threshold) ** 2) * max_damping * max_damping
     for a in range(m):
@@ -350,7 +347,7 @@ def damped_command(
     if cholesky(mm, mm2):
         cholesky_solve(mm2, rhs, y)
     else:  # pragma: no cover - J J^T + lambda^2 I is positive definite unless NaN
-        lu_solve(mm, rhs, lu_work, y)
+        lu_solve(mm, rhs, LU, pivots, y)
     for k in range(Jhat.shape[1]):
         s = 0.0
         for a in range(m):
@@ -586,8 +583,9 @@ def controller_step(  # noqa: C901 - one fused step, in the order of the control
                 _v2(f, i, _F_A, p, p), _v1(f, i, _F_CU, p), _v2(f, i, _F_G, p, p),
                 _v1(f, i, _F_UF, 1), _iv(i, _I_UI, 2), _v1(f, i, _F_GAMMA, p), scal[SC_KCL],
                 phi, t - scal[SC_LAST_UPDATE_T], last_W, last_e, S, bvec, si[1],
-                _v2(f, i, _F_WLHS, p, p), _v2(f, i, _F_WLU, max(m, p), max(m, p) + 1),
-                _v1(f, i, _F_WCOL, 2 * max(m, p)), _v1(f, i, _F_WP2, p), _v1(f, i, _F_WP3, p),
+                _v2(f, i, _F_WLHS, p, p), _v2(f, i, _F_WLU, max(m, p), max(m, p)),
+                _iv(i, _I_WPIV, p), _v1(f, i, _F_WCOL, p), _v1(f, i, _F_WP2, p),
+                _v1(f, i, _F_WP3, p),
                 out,
             )  # fmt: skip
             lower = _v1(f, i, _F_LOWER, p)
@@ -619,7 +617,6 @@ def controller_step(  # noqa: C901 - one fused step, in the order of the control
     sigma = damped_command(
         Jhat, rhs, scal[SC_THRESH], scal[SC_MAXDAMP], _v2(f, i, _F_WSVD, m, m),
         _iv(i, _I_WPIV, m), _v2(f, i, _F_WMM2, m, m),  # (Jacobi scratch, dead before mm2)
-        _v2(f, i, _F_WLU, max(m, p), max(m, p) + 1),
         _v2(f, i, _F_WMM, m, m), _v2(f, i, _F_WMM2, m, m), _v1(f, i, _F_WY, m), tau,
     )  # fmt: skip
     scal[SC_SIGMA] = sigma
