@@ -285,3 +285,28 @@ def test_no_step_offers_the_stack_more_than_one_point():
         per_step.append(controller.offered_count - before)
     assert sum(per_step) > 60  # windows and absolute points both arrive
     assert max(per_step) == 1
+
+
+def test_a_10_khz_loop_grows_the_window_ring_without_changing_the_run():
+    """100 samples per 10 ms window overflow the ring's first 32 rows: the step asks for a
+    larger ring and is redone, giving what a controller with a large ring from the start gives."""
+    runs = []
+    for pre_grow in (False, True):
+        experiment, controller, measure = make_loop()
+        if pre_grow:
+            for _ in range(3):
+                controller._windows.grow()  # 256 rows: never full in this run
+        rows_before = controller._windows.ring.shape[0]
+        q, t = np.array([-0.5, 0.5]), 0.0
+        for _ in range(3000):
+            xd, xd_dot = experiment.trajectory.sample(t)
+            tau = controller.step(t, q, measure(q), xd, xd_dot)
+            q = q + tau * 1e-4
+            t += 1e-4
+        runs.append((controller, rows_before))
+    (grown, rows_grown), (large, _) = runs
+    assert grown._windows.ring.shape[0] > rows_grown  # it had to grow during the run
+    assert large._windows.ring.shape[0] == 256
+    assert grown.stack.count > 0
+    assert np.array_equal(grown.phi_hat, large.phi_hat)
+    assert states_equal(grown.state_dict(), large.state_dict())

@@ -35,7 +35,7 @@ from .linalg import (
     smallest_singular_value,
 )
 from .regressor import regressor_eval
-from .stack import DUE, gate_accept, stack_consider, sum_consider, window_push
+from .stack import DUE, GROW, gate_accept, stack_consider, sum_consider, window_push
 
 OK, OK_MISSING = 0, 1
 ERR_TIME, ERR_Q, ERR_X_INFINITE, ERR_XD, ERR_XD_DOT, ERR_ROTATION, NEED_GROW = 2, 3, 4, 5, 6, 7, 8
@@ -428,11 +428,6 @@ def controller_step(  # noqa: C901 - one fused step, in the order of the control
                 if not (math.isfinite(R[a, c]) and math.isfinite(R_d[a, c])):
                     return ERR_ROTATION
     wi = _iv(i, _I_WI, 2)
-    if not missing and wi[1] == ring.shape[0]:
-        start = wi[0]
-        cutoff = t - scal[SC_WINDOW] + 1e-12
-        if not (wi[1] >= 2 and ring[(start + 1) % ring.shape[0], 0] <= cutoff):
-            return NEED_GROW
     prof = _v1(f, i, _F_PROF, N_PROF)
     t_start = cycles()
     # ---- regressor at q
@@ -505,6 +500,8 @@ def controller_step(  # noqa: C901 - one fused step, in the order of the control
         status = window_push(
             ring, wi, wf, t, x_net, Y, scal[SC_WINDOW], scal[SC_RECORD], scal[SC_MAXRATIO]
         )
+        if status == GROW:  # nothing but scratch has changed so far: grow the ring, call again
+            return NEED_GROW
         st_W = _v3(f, i, _F_ST_W, N, m, p)
         st_X = _v2(f, i, _F_ST_X, N, m)
         st_t = _v1(f, i, _F_ST_T, N)
