@@ -319,8 +319,7 @@ class AdaptiveController:
         self._nan_x = np.full(m, np.nan)
         self._tau = views["tau"]
         self._has_orientation = bool(self._orientation_rows.size)
-        self._pinocchio = (reg._model, reg._data, self.task.frame_id)
-        self._use_k, self._no_K = reg._use_k, reg._no_K
+        self._pinocchio_pass = reg.pinocchio_pass
 
     # ------------------------------------------------------------- the state, as views
     @property
@@ -477,7 +476,7 @@ class AdaptiveController:
         ``(W_i, X_i)`` and absolute point offered to the stack; implicit step of update law (11)
         over the time since the last measured sample, with its regressor and error; projection;
         control law (6) with ``Jhat`` at the new estimate. Besides the Pinocchio calls of
-        :meth:`KinematicRegressor.pinocchio_pass` (made inline), the step is one compiled call
+        :meth:`KinematicRegressor.pinocchio_pass`, the step is one compiled call
         (:func:`adaptkin._kernels.step.controller_step`).
 
         Args:
@@ -541,15 +540,7 @@ class AdaptiveController:
             R, R_d = cast(np.ndarray, rotation), cast(np.ndarray, rotation_desired)
         else:
             R = R_d = self._eye3
-        # KinematicRegressor.pinocchio_pass, inlined
-        model, data, frame = self._pinocchio
-        J6 = pin.computeFrameJacobian(model, data, q_full, frame, pin.LOCAL_WORLD_ALIGNED)
-        pose = pin.updateFramePlacement(model, data, frame)
-        Kr = (
-            pin.computeFrameKinematicRegressor(model, data, frame, pin.LOCAL_WORLD_ALIGNED)
-            if self._use_k
-            else self._no_K
-        )
+        pose, J6, Kr = self._pinocchio_pass(q_full)
         H = pose.homogeneous
         status = controller_step(
             self._f, self._i, self._windows.ring, t, q_full, J6, Kr, H, x_measured, x_desired,
