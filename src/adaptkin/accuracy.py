@@ -147,22 +147,9 @@ def accuracy_run(
     estimator: str = "stack",
 ) -> dict[str, Any]:
     """One seeded run of case ``name``: online and batch errors, held-out RMS, time within."""
-    from .arms import arm_experiment, load_robot
-    from .bench import CASES
+    from .bench import arm_setup
 
-    settings = estimator_settings(estimator)
-    robot_name, frame, axes, joints = CASES[name]
-    setup = arm_experiment(
-        load_robot(robot_name),
-        frame=frame,
-        axes=axes,
-        joints=joints,
-        seed=seed,
-        duration=duration,
-        rate=rate,
-        noise_std=noise_std,
-        settings=settings,
-    )
+    setup = arm_setup(name, estimator_settings(estimator), duration, rate, noise_std, seed)
     start = time.perf_counter()
     result = setup.run()
     online_seconds = time.perf_counter() - start

@@ -48,7 +48,7 @@ import pinocchio as pin
 from numba import njit
 
 from ._kernels.step import PR_COMMAND, PR_REGRESSOR, PR_STACK, PR_TOTAL, PR_UPDATE, cycles
-from .controller import AdaptiveController
+from .controller import AdaptiveController, ControllerSettings
 from .exceptions import InvalidArgument
 from .presets import paper_experiment
 from .simulation import Experiment
@@ -92,26 +92,27 @@ class BenchCase:
     experiment: Experiment
 
 
-def build_case(
-    name: str, duration: float = 20.0, rate: float = 1000.0, noise_std: float = 0.0, seed: int = 0
-) -> BenchCase:
-    """Build one of :data:`CASES` as an experiment.
-
-    ``paper_2link`` is :func:`adaptkin.presets.paper_experiment`. The arms are
-    :func:`adaptkin.arms.arm_experiment` with its defaults: every joint-origin translation on the
-    chain selected, the base parameters estimated, a true arm perturbed by 5 mm per parameter
-    (seeded), a reachable joint excitation, :data:`adaptkin.arms.ARM_SETTINGS`.
-    """
-    if name not in CASES:
-        raise InvalidArgument("case", f"unknown case {name!r}; valid: {', '.join(CASES)}")
-    if name == "paper_2link":
-        experiment = paper_experiment(duration=duration, rate=rate, noise_std=noise_std, seed=seed)
-        return BenchCase(name, "paper Sec. V: planar 2-link, x,y, 2 lengths", experiment)
+def arm_setup(
+    name: str,
+    settings: ControllerSettings | None = None,
+    duration: float = 20.0,
+    rate: float = 1000.0,
+    noise_std: float = 0.0,
+    seed: int = 0,
+) -> Any:
+    """The :class:`~adaptkin.arms.ArmSetup` of arm case ``name`` of :data:`CASES`:
+    :func:`adaptkin.arms.arm_experiment` with its defaults (every joint-origin translation on
+    the chain selected, the base parameters estimated, a true arm perturbed by 5 mm per
+    parameter, seeded, a reachable joint excitation) and ``settings`` (default: the case's,
+    :data:`CASE_SETTINGS`)."""
+    if name not in CASE_SETTINGS:
+        raise InvalidArgument(
+            "case", f"unknown arm case {name!r}; valid: {', '.join(CASE_SETTINGS)}"
+        )
     from . import arms
 
     robot_name, frame, axes, joints = CASES[name]
-    settings = getattr(arms, CASE_SETTINGS[name])
-    setup = arms.arm_experiment(
+    return arms.arm_experiment(
         arms.load_robot(robot_name),
         frame=frame,
         axes=axes,
@@ -120,11 +121,27 @@ def build_case(
         duration=duration,
         rate=rate,
         noise_std=noise_std,
-        settings=settings,
+        settings=getattr(arms, CASE_SETTINGS[name]) if settings is None else settings,
     )
-    task = setup.task
+
+
+def build_case(
+    name: str, duration: float = 20.0, rate: float = 1000.0, noise_std: float = 0.0, seed: int = 0
+) -> BenchCase:
+    """Build one of :data:`CASES` as an experiment.
+
+    ``paper_2link`` is :func:`adaptkin.presets.paper_experiment`; the arms are
+    :func:`arm_setup` with the settings of :data:`CASE_SETTINGS`.
+    """
+    if name not in CASES:
+        raise InvalidArgument("case", f"unknown case {name!r}; valid: {', '.join(CASES)}")
+    if name == "paper_2link":
+        experiment = paper_experiment(duration=duration, rate=rate, noise_std=noise_std, seed=seed)
+        return BenchCase(name, "paper Sec. V: planar 2-link, x,y, 2 lengths", experiment)
+    setup = arm_setup(name, None, duration, rate, noise_std, seed)
+    task, settings = setup.task, setup.experiment.settings
     description = (
-        f"{robot_name}: {frame}, {','.join(task.axes)}, {task.n_joints} joints, "
+        f"{CASES[name][0]}: {task.frame}, {','.join(task.axes)}, {task.n_joints} joints, "
         f"{len(setup.parameters)} base params of {len(setup.selection)}"
         + f", {settings.information} ({CASE_SETTINGS[name]})"
     )
