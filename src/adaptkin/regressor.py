@@ -109,8 +109,8 @@ class KinematicRegressor:
             [[jid in set(model.supports[int(P)]) for jid in active_ids] for P in self._parent],
             dtype=float,
         ).reshape(len(parameters), len(active_ids))
-        self._v = np.array(task.v_indices, dtype=int)
-        self._rows = np.array(task.rows, dtype=int)
+        self._v = np.array(task.v_indices, dtype=np.int64)  # (int64: the kernel's index type)
+        self._rows = np.array(task.rows, dtype=np.int64)
         self._phi0 = parameters.nominal.copy()
         frame_joint = int(model.frames[task.frame_id].parentJoint)
         self._build_maps(frame_joint, [int(j) for j in model.supports[frame_joint]])
@@ -142,8 +142,6 @@ class KinematicRegressor:
                 u[k] = model.jointPlacements[c].rotation.T @ direction
         self._kcol, self._u_local = kcol, u
         self._use_k = bool(np.any(kcol >= 0))
-        self._rows64 = self._rows.astype(np.int64)
-        self._v64 = self._v.astype(np.int64)
         self._no_K = np.zeros((6, 6))
 
     def pinocchio_pass(self, q: np.ndarray) -> tuple[pin.SE3, np.ndarray, np.ndarray]:
@@ -182,8 +180,8 @@ class KinematicRegressor:
         x, Y, c = np.empty(m), np.empty((m, p)), np.empty(m)
         J, B = np.empty((m, n)), np.empty((m, p, n))
         regressor_eval(
-            J6, K, pose.homogeneous, self._kcol, self._u_local, self._moves, self._rows64,
-            self._v64, self._phi0, x, Y, c, J, B,
+            J6, K, pose.homogeneous, self._kcol, self._u_local, self._moves, self._rows,
+            self._v, self._phi0, x, Y, c, J, B,
         )  # fmt: skip
         return Kinematics(x, Y, c, J, B, pose.copy())
 
