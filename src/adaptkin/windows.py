@@ -128,8 +128,11 @@ class WindowBuffer:
         Y = np.ascontiguousarray(Y, dtype=float)
         if self._shape is None:
             self._allocate(*Y.shape)
-        while True:
-            status = self.push_raw(t, x_net, Y)
+        while True:  # GROW: the ring is full and nothing changed; grow it and push again
+            status = window_push(
+                self.ring, self._wi, self._wf, float(t), x_net, Y, self.window,
+                self.record_interval, self.max_window_ratio,
+            )  # fmt: skip
             if status != GROW:
                 break
             self.grow()
@@ -141,15 +144,6 @@ class WindowBuffer:
             self._sample(self.ring[start]),
             self._sample(self.ring[(start + length - 1) % capacity]),
         )
-
-    def push_raw(self, t: float, x_net: np.ndarray, Y: np.ndarray) -> int:
-        """The kernel's push: DUE, NOT_DUE or GROW (nothing changed), no ``Sample`` built."""
-        return int(
-            window_push(
-                self.ring, self._wi, self._wf, float(t), x_net, Y, self.window,
-                self.record_interval, self.max_window_ratio,
-            )
-        )  # fmt: skip
 
     def restore(self, samples: Iterable[Sample], last_record_t: float) -> None:
         """Set the buffer's content (from a saved state)."""
