@@ -401,9 +401,9 @@ def controller_step(  # noqa: C901 - one fused step, in the order of the control
 ) -> int:
     """One step of :meth:`adaptkin.controller.AdaptiveController.step` (see there); ``tau`` is
     left in the ``tau`` block. Returns a status code (module docstring)."""
-    iscal = _iv(i, _I_ISCAL, 15)
+    iscal = _iv(i, _I_ISCAL, N_ISCAL)
     m, p, n = iscal[IS_M], iscal[IS_P], iscal[IS_N]
-    scal = _v1(f, i, _F_SCAL, 13)
+    scal = _v1(f, i, _F_SCAL, N_SCAL)
     # ---- validation: nothing changes before every check has passed
     if iscal[IS_HAS_T] == 1 and not t > scal[SC_LAST_T]:
         return ERR_TIME
