@@ -76,23 +76,33 @@ IS_INFO_SUM, IS_ABSOLUTE, IS_HAS_VMAX, IS_GATE_ON, IS_GATE_WARMUP, IS_OFFERS = r
 IS_SIGMA_KNOWN = 14  # 1 when scal[SC_SIGMA] holds sigma_min of the last step's Jhat
 N_ISCAL = 15
 
-# the constants above, as literals numba freezes at compile time
-_F_KE, _F_GAMMA, _F_LOWER, _F_UPPER, _F_PHI0, _F_VMAX, _F_U, _F_MOVES = range(8)
-_F_PHI, _F_LAST_E, _F_LAST_W, _F_ERROR, _F_XNOM, _F_Y, _F_C, _F_J, _F_B, _F_TAU = range(8, 18)
-_F_PEND_X, _F_PEND_Y = 18, 19
-_F_ST_W, _F_ST_X, _F_ST_T, _F_ST_GRAM, _F_ST_MOM, _F_S, _F_BV, _F_V, _F_WV2, _F_SF = range(20, 30)
-_F_A, _F_CU, _F_G, _F_UF, _F_WF, _F_GATE_R, _F_SCAL = range(30, 37)
-_F_WSTACK, _F_WLU, _F_WCOL, _F_WX, _F_WE, _F_WRHS, _F_WWWIN, _F_WXWIN = range(37, 45)
-_F_WJHAT, _F_WSVD, _F_WMM, _F_WMM2, _F_WY, _F_WLHS, _F_WP, _F_WP2, _F_WP3, _F_WR, _F_WROT = range(
-    45, 56
+# Offsets' positions in ``i``, by block name (numba freezes these module ints at compile time)
+_F_KE, _F_GAMMA, _F_LOWER, _F_UPPER, _F_PHI0, _F_VMAX, _F_U, _F_MOVES = (
+    F[n] for n in ("ke", "gamma", "lower", "upper", "phi0", "vmax", "u", "moves")
 )
-_F_PROF = 56
-_I0 = 57
-_I_ROWS, _I_VCOLS, _I_KCOL, _I_ORI_ROWS, _I_ORI_AXES = _I0, _I0 + 1, _I0 + 2, _I0 + 3, _I0 + 4
-_I_SI, _I_UI, _I_WI, _I_GI, _I_ISCAL = _I0 + 5, _I0 + 6, _I0 + 7, _I0 + 8, _I0 + 9
-_I_WPIV, _I_POS_ROWS = _I0 + 10, _I0 + 11
-assert [F[n] for n in ("w_rot", "scal", "sf")] == [_F_WROT, _F_SCAL, _F_SF]
-assert IB["iscal"] == _I_ISCAL and I_OFFSET == _I0
+_F_PHI, _F_LAST_E, _F_LAST_W, _F_ERROR, _F_XNOM, _F_Y, _F_C, _F_J, _F_B, _F_TAU = (
+    F[n] for n in ("phi", "last_e", "last_W", "error", "x_nom", "Y", "c", "J", "B", "tau")
+)
+_F_PEND_X, _F_PEND_Y = F["pend_x"], F["pend_Y"]
+_F_ST_W, _F_ST_X, _F_ST_T, _F_ST_GRAM, _F_ST_MOM, _F_S, _F_BV, _F_V, _F_WV2, _F_SF = (
+    F[n] for n in ("st_W", "st_X", "st_t", "st_gram", "st_mom", "S", "b", "v", "wv2", "sf")
+)
+_F_A, _F_CU, _F_G, _F_UF, _F_WF, _F_GATE_R, _F_SCAL = (
+    F[n] for n in ("A", "cu", "G", "uf", "wf", "gate_r", "scal")
+)
+_F_WSTACK, _F_WLU, _F_WCOL, _F_WX, _F_WE, _F_WRHS, _F_WWWIN, _F_WXWIN = (
+    F[n] for n in ("w_stack", "w_lu", "w_col", "w_x", "w_e", "w_rhs", "w_Wwin", "w_Xwin")
+)
+_F_WJHAT, _F_WSVD, _F_WMM, _F_WMM2, _F_WY, _F_WLHS, _F_WP, _F_WP2, _F_WP3, _F_WR, _F_WROT = (
+    F[n]
+    for n in ("w_Jhat", "w_svd", "w_mm", "w_mm2", "w_y", "w_lhs", "w_p", "w_p2", "w_p3", "w_R",
+              "w_rot")
+)  # fmt: skip
+_F_PROF = F["prof"]
+_I_ROWS, _I_VCOLS, _I_KCOL, _I_ORI_ROWS, _I_ORI_AXES, _I_SI, _I_UI, _I_WI = (
+    IB[n] for n in ("rows", "vcols", "kcol", "ori_rows", "ori_axes", "si", "ui", "wi")
+)
+_I_GI, _I_ISCAL, _I_WPIV, _I_POS_ROWS = (IB[n] for n in ("gi", "iscal", "w_piv", "pos_rows"))
 
 
 class Layout:
