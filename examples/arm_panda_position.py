@@ -6,7 +6,7 @@ Writes examples_out/arm_panda_position/true.urdf and calibrated.urdf.
 
 from pathlib import Path
 
-from adaptkin.arms import arm_experiment, load_robot, validate_setup
+from adaptkin.arms.setup import arm_experiment, load_robot, validate_setup
 
 out = Path("examples_out") / "arm_panda_position"
 out.mkdir(parents=True, exist_ok=True)

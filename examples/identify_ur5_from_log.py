@@ -13,13 +13,13 @@ from pathlib import Path
 
 import numpy as np
 
-from adaptkin.catalogue import get_robot
-from adaptkin.identifiability import chain_parameter_names
-from adaptkin.identify import identify_from_log, validate, write_identification
-from adaptkin.logs import read_log
-from adaptkin.parameters import ParameterSet
-from adaptkin.robot import Robot
-from adaptkin.task import Task
+from adaptkin.arms.catalogue import get_robot
+from adaptkin.calibration.identifiability import chain_parameter_names
+from adaptkin.calibration.identify import identify_from_log, validate, write_identification
+from adaptkin.io.logs import read_log
+from adaptkin.model.parameters import ParameterSet
+from adaptkin.model.robot import Robot
+from adaptkin.model.task import Task
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from make_ur5_log import make_logs  # noqa: E402

@@ -19,13 +19,13 @@ from pathlib import Path
 
 import numpy as np
 
-from adaptkin.catalogue import get_robot
-from adaptkin.identifiability import chain_parameter_names
-from adaptkin.parameters import ParameterSet
-from adaptkin.recorder import SensorModel, excitation, jittered_times, simulate_log
-from adaptkin.robot import Robot
-from adaptkin.task import Task
-from adaptkin.urdf_export import write_calibrated_urdf
+from adaptkin.arms.catalogue import get_robot
+from adaptkin.calibration.identifiability import chain_parameter_names
+from adaptkin.calibration.urdf_export import write_calibrated_urdf
+from adaptkin.model.parameters import ParameterSet
+from adaptkin.model.robot import Robot
+from adaptkin.model.task import Task
+from adaptkin.sim.simulated_log import SensorModel, excitation, jittered_times, simulate_log
 
 Q0 = np.array([0.0, -1.2, 1.2, -1.5, -1.5, 0.0])  # [rad], away from the UR5's singularities
 AMPLITUDE = 1.0  # peak joint excursion [rad]

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from adaptkin import paper_experiment
-from adaptkin.plots import plot_run
+from adaptkin.views.plots import plot_run
 
 experiment = paper_experiment(duration=20.0, rate=1000.0)  # build: an inspectable object
 print("parameters:", experiment.parameters.names, "true:", experiment.phi_true)

@@ -14,15 +14,15 @@ from pathlib import Path
 
 import numpy as np
 
-from adaptkin.parameters import ParameterSet
-from adaptkin.presets import paper_experiment
-from adaptkin.regressor import KinematicRegressor
-from adaptkin.robot import Robot
-from adaptkin.simulation import Experiment
-from adaptkin.starts import choose_start
-from adaptkin.task import Task
-from adaptkin.trajectories import JointExcitation
-from adaptkin.viewer import write_html
+from adaptkin.model.parameters import ParameterSet
+from adaptkin.model.regressor import KinematicRegressor
+from adaptkin.model.robot import Robot
+from adaptkin.model.starts import choose_start
+from adaptkin.model.task import Task
+from adaptkin.sim.experiment import Experiment
+from adaptkin.sim.presets import paper_experiment
+from adaptkin.sim.trajectories import JointExcitation
+from adaptkin.views.viewer import write_html
 
 PANDA_PARAMS = ("panda_joint3.*", "panda_joint4.*")
 PANDA_JOINTS = "panda_joint1,panda_joint2,panda_joint4"

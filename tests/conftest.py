@@ -6,9 +6,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from adaptkin.catalogue import get_robot
-from adaptkin.presets import robot_path
-from adaptkin.robot import Robot
+from adaptkin.arms.catalogue import get_robot
+from adaptkin.model.robot import Robot
+from adaptkin.sim.presets import robot_path
 
 
 @pytest.fixture(scope="session")

@@ -4,15 +4,15 @@ The adaptive kinematic controller with integral concurrent learning of Tabrizi e
 ``docs/method.md``), generalised to any URDF arm through Pinocchio.
 """
 
-from .controller import AdaptiveController, ControllerSettings
-from .exceptions import AdaptkinError
-from .parameters import ParameterSet
-from .presets import paper_experiment
-from .regressor import KinematicRegressor
-from .robot import Robot
-from .run_result import RunResult
-from .simulation import Experiment
-from .task import Task
+from adaptkin.control.controller import AdaptiveController, ControllerSettings
+from adaptkin.exceptions import AdaptkinError
+from adaptkin.model.parameters import ParameterSet
+from adaptkin.model.regressor import KinematicRegressor
+from adaptkin.model.robot import Robot
+from adaptkin.model.task import Task
+from adaptkin.sim.experiment import Experiment
+from adaptkin.sim.presets import paper_experiment
+from adaptkin.sim.run_result import RunResult
 
 __version__ = "0.1.0"
 

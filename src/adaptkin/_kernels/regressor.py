@@ -1,4 +1,4 @@
-r"""The regressor products of :mod:`adaptkin.regressor`, from one Pinocchio pass.
+r"""The regressor products of :mod:`adaptkin.model.regressor`, from one Pinocchio pass.
 
 Inputs: ``J6`` (6, nv) the task frame's Jacobian (``LOCAL_WORLD_ALIGNED``), ``K`` the frame
 kinematic regressor (6, 6 (njoints - 1)) (unused when no parameter needs it), ``H`` (4, 4) the

@@ -1,7 +1,8 @@
 r"""Kernels of the history stack, the information sum, the window ring and the residual gate.
 
-Each works in place on the arrays of its owner (:mod:`adaptkin.history_stack`,
-:mod:`adaptkin.windows`, :mod:`adaptkin.robust`), whose docstrings give the rules; the integer
+Each works in place on the arrays of its owner (:mod:`adaptkin.estimation.history_stack`,
+:mod:`adaptkin.estimation.windows`, :mod:`adaptkin.estimation.robust`), whose docstrings give the
+rules; the integer
 and float *scalar blocks* hold the counters, so that the same kernel serves the Python objects
 and the fused control step (:mod:`adaptkin._kernels.step`).
 
@@ -211,7 +212,7 @@ def stack_consider(
 ) -> bool:
     r"""Offer ``(Wn, Xn)`` to the stack; return whether it was stored.
 
-    Singular-value maximisation with pruned scoring (:mod:`adaptkin.history_stack`):
+    Singular-value maximisation with pruned scoring (:mod:`adaptkin.estimation.history_stack`):
     ``beta_j = rho + |Wn v|^2 - |W_j v|^2 >= lambda_min(S - W_j^T W_j + Wn^T Wn)``; slots in
     decreasing ``beta_j`` are tested by a Cholesky factorisation of ``S_j - best I`` and only a
     passing slot's smallest eigenvalue is computed. ``work`` is scratch of at least
@@ -297,7 +298,8 @@ def sum_consider(
     rows: np.ndarray,
 ) -> bool:
     """Add ``Wn^T Wn`` to ``S`` and ``Wn^T Xn`` to ``b`` unless ``||Wn||_F < min_excitation``
-    (:class:`adaptkin.history_stack.InformationSum`); ``si = [count, version]``. Only the rows
+    (:class:`adaptkin.estimation.history_stack.InformationSum`); ``si = [count, version]``. Only
+    the rows
     ``rows`` enter (the others must be zero)."""
     p = Wn.shape[1]
     flat2 = 0.0
@@ -324,7 +326,7 @@ def sum_consider(
 
 
 # ----------------------------------------------------------------------------- window ring
-#: Tolerance [s] on time comparisons (as :data:`adaptkin.windows.TIME_TOLERANCE`).
+#: Tolerance [s] on time comparisons (as :data:`adaptkin.estimation.windows.TIME_TOLERANCE`).
 TIME_TOLERANCE = 1e-12
 
 #: :func:`window_push` results.
@@ -396,7 +398,8 @@ def gate_accept(
     floor: float,
     residual: float,
 ) -> bool:
-    """The rule of :class:`adaptkin.robust.ResidualGate`: accept when past the warm-up and
+    """The rule of :class:`adaptkin.estimation.robust.ResidualGate`: accept when past the warm-up
+    and
     ``residual <= ratio * max(median(recent), floor)``; ``residual`` then enters the memory.
 
     ``residuals`` (memory,) is a ring; ``gi = [seen, rejected, next, length]``.

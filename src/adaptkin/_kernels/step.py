@@ -3,7 +3,7 @@ r"""The fused control step: validation, regressor, window and stack, update law 
 One call per sample on the controller's two buffers (:class:`Layout`): ``f`` (float64) holds
 constants, estimate, stack, cache and scratch; ``i`` (int64) holds the offsets of ``f``'s blocks,
 index arrays and counters. The equations and their order are those documented in
-:mod:`adaptkin.controller`; this module only says where each quantity lives.
+:mod:`adaptkin.control.controller`; this module only says where each quantity lives.
 
 Status codes returned by :func:`controller_step`: :data:`OK` (measured sample),
 :data:`OK_MISSING` (no measurement: command from the prediction), or an error (nothing
@@ -67,7 +67,7 @@ SC_KCL, SC_WINDOW, SC_RECORD, SC_MAXRATIO, SC_MINEXC2 = 4, 5, 6, 7, 8
 SC_THRESH, SC_MAXDAMP, SC_GATE_RATIO, SC_GATE_FLOOR = 9, 10, 11, 12
 N_SCAL = 13
 # indices into the "prof" float block: processor cycles spent in each part of the kernel,
-# summed over calls (read by adaptkin.bench; a cycle counter read costs some 10 ns)
+# summed over calls (read by adaptkin.apps.bench; a cycle counter read costs some 10 ns)
 PR_REGRESSOR, PR_STACK, PR_UPDATE, PR_COMMAND, PR_TOTAL = 0, 1, 2, 3, 4
 N_PROF = 5
 # indices into the "iscal" int block
@@ -256,7 +256,7 @@ def implicit_update(
     The operator ``A = (I + h k_cl Gamma S)^-1``, ``cu = h k_cl A Gamma b``, ``G = h A Gamma``
     is cached for ``(version, h)`` (``ui = [version, built]``, ``uf = [h]``; ``h`` within 1e-9
     relative): a step with a new key solves directly, the second with the same key builds the
-    operator, later ones apply it (:class:`adaptkin.laws.ImplicitUpdate`).
+    operator, later ones apply it (:class:`adaptkin.estimation.laws.ImplicitUpdate`).
     """
     p = phi.shape[0]
     m = e.shape[0]
@@ -330,7 +330,7 @@ def damped_command(
     tau: np.ndarray,
 ) -> float:
     """``Jhat tau = rhs``, damped below ``sigma_min = threshold`` (as
-    :func:`adaptkin.laws.damped_solve`).
+    :func:`adaptkin.estimation.laws.damped_solve`).
 
     ``sigma_min >= 1 / ||Jhat^-1||_F`` (:func:`~adaptkin._kernels.linalg.inverse_frobenius2`,
     from the LU factors the solve needs anyway) certifies most steps as undamped; only when the
@@ -409,7 +409,8 @@ def controller_step(  # noqa: C901 - one fused step, in the order of the control
     R: np.ndarray,
     R_d: np.ndarray,
 ) -> int:
-    """One step of :meth:`adaptkin.controller.AdaptiveController.step` (see there); ``tau`` is
+    """One step of :meth:`adaptkin.control.controller.AdaptiveController.step` (see there); ``tau``
+    is
     left in the ``tau`` block. Returns a status code (module docstring)."""
     iscal = _iv(i, _I_ISCAL, N_ISCAL)
     m, p, n = iscal[IS_M], iscal[IS_P], iscal[IS_N]

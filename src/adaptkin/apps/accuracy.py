@@ -1,0 +1,298 @@
+r"""Accuracy study: the online estimate against batch least squares on the same measurements.
+
+For each arm case of :mod:`adaptkin.apps.bench` and each noise level, seeded runs of
+:func:`adaptkin.arms.setup.arm_experiment` (true arm perturbed by 5 mm per parameter, the base
+parameters estimated) give the online estimate ``beta_online = phihat(T)``. On the *same*
+measurements (every sample's joint positions and noisy frame position of the run), batch least
+squares on the absolute positions,
+
+.. math::  x_k - x_{nominal}(q_k) = Y(q_k)\, (\beta - \beta_0) + \varepsilon_k ,
+
+solved by :func:`adaptkin.calibration.identify.subspace_fit` (no rejection), gives ``beta_batch``.
+With
+Gaussian noise this is the efficient estimator of the linear model, so ``online / batch`` says how
+close the online method gets to what the data allow.
+
+Figures per run: the identifiable-parameter error ``max |beta - beta_true|`` [m], the held-out
+position RMS [m] over seeded configurations not in the run (:data:`adaptkin.calibration.validation
+.HELD_OUT_SEED`), and for the online estimate the time after which its held-out RMS stays below
+:data:`WITHIN` (0.1 mm). The held-out error of any ``beta`` is exact and cheap because the model is
+linear in it: ``x_model(q) = Y(q) beta + c(q)`` (:mod:`adaptkin.model.regressor`).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from adaptkin.calibration.identifiability import random_configurations
+from adaptkin.calibration.identify import subspace_fit
+from adaptkin.calibration.validation import HELD_OUT_SEED
+from adaptkin.exceptions import InvalidArgument
+from adaptkin.model.regressor import KinematicRegressor
+from adaptkin.sim.run_result import RunResult
+
+#: Measurement noise levels [m] (standard deviation per position axis).
+NOISE_LEVELS = (0.0, 0.05e-3, 0.1e-3, 0.5e-3)
+#: Arm cases studied (names of :data:`adaptkin.apps.bench.CASES`).
+ACCURACY_CASES = ("ur5_pose6", "panda_pos3")
+#: Held-out position RMS [m] that "within" refers to.
+WITHIN = 1e-4
+
+#: Online estimators compared, as changes to :data:`adaptkin.arms.setup.ARM_STACK_SETTINGS`: the
+#: history stack (N = 30, a window and an absolute point every 10 ms), a larger stack, and the
+#: information sum with every sample offered
+#: (:class:`adaptkin.estimation.history_stack.InformationSum`),
+#: which is :data:`adaptkin.arms.setup.ARM_SETTINGS`, the default for arms.
+ESTIMATORS: dict[str, dict[str, Any]] = {
+    "stack": {},
+    "stack200": {"stack_size": 200},
+    "sum": {"information": "sum", "record_interval": 0.0},
+}
+
+
+@dataclass(frozen=True)
+class HeldOut:
+    """Held-out configurations with what is needed to score any estimate.
+
+    Attributes:
+        Y: Position rows of the regressor at each configuration (K, 3, p).
+        c: Position rows of ``c(q)`` (K, 3) [m].
+        x_true: True frame positions (K, 3) [m].
+    """
+
+    Y: np.ndarray
+    c: np.ndarray
+    x_true: np.ndarray
+
+    def rms(self, beta: np.ndarray) -> np.ndarray:
+        """Held-out position RMS [m] of the estimate(s) ``beta`` (p,) or (T, p)."""
+        beta = np.asarray(beta, dtype=float)
+        predicted = np.einsum("kmp,...p->...km", self.Y, beta) + self.c
+        return np.sqrt(((predicted - self.x_true) ** 2).sum(axis=-1).mean(axis=-1))
+
+
+def held_out(setup: Any, samples: int = 200, seed: int = 0) -> HeldOut:
+    """Seeded held-out configurations of the active joints of an arm setup
+    (:class:`~adaptkin.arms.setup.ArmSetup`)."""
+    task = setup.task
+    regressor = KinematicRegressor(setup.nominal, setup.parameters, task)
+    true_model = setup.true_robot.model
+    true_data = true_model.createData()
+    frame = setup.true_robot.frame_id(task.frame)
+    rows = [k for k, r in enumerate(task.rows) if r < 3]
+    axes = [task.rows[k] for k in rows]
+    Y, c, x_true = [], [], []
+    for q in random_configurations(setup.nominal, task, samples, seed + HELD_OUT_SEED):
+        kin = regressor.evaluate(q)
+        Y.append(kin.Y[rows])
+        c.append(kin.c[rows])
+        pin.forwardKinematics(true_model, true_data, q)
+        x_true.append(pin.updateFramePlacement(true_model, true_data, frame).translation[axes])
+    return HeldOut(np.array(Y), np.array(c), np.array(x_true))
+
+
+def batch_estimate(setup: Any, result: RunResult) -> tuple[np.ndarray, float]:
+    """Batch least squares on every measured position of the run; ``(beta, seconds)``.
+
+    The seconds count the regressor evaluations and the solve (what a batch tool must do).
+    """
+    task = setup.task
+    start = time.perf_counter()
+    regressor = KinematicRegressor(setup.nominal, setup.parameters, task)
+    rows = [k for k, r in enumerate(task.rows) if r < 3]
+    A, y = [], []
+    for q, x in zip(result.q, result.x, strict=True):
+        kin = regressor.evaluate(q)
+        A.append(kin.Y[rows])
+        y.append(x[rows] - kin.x_nominal[rows])
+    phi0 = setup.parameters.nominal
+    fit = subspace_fit(
+        np.concatenate(A), np.concatenate(y), phi0, group=len(rows), rcond=1e-10, threshold=1e9
+    )
+    return fit.phi, time.perf_counter() - start
+
+
+def time_within(t: np.ndarray, rms: np.ndarray, level: float = WITHIN) -> float:
+    """First time [s] after which ``rms`` stays at or below ``level`` (NaN if it never does)."""
+    above = np.flatnonzero(rms > level)
+    if above.size == 0:
+        return float(t[0])
+    if above[-1] == rms.size - 1:
+        return float("nan")
+    return float(t[above[-1] + 1])
+
+
+def estimator_settings(estimator: str) -> Any:
+    """Controller settings of an estimator of :data:`ESTIMATORS` (from the arms' defaults)."""
+    from dataclasses import replace
+
+    from adaptkin.arms.setup import ARM_STACK_SETTINGS
+
+    if estimator not in ESTIMATORS:
+        raise InvalidArgument(
+            "estimator", f"unknown estimator {estimator!r}; valid: {', '.join(ESTIMATORS)}"
+        )
+    return replace(ARM_STACK_SETTINGS, **ESTIMATORS[estimator])
+
+
+def accuracy_run(
+    name: str,
+    noise_std: float,
+    seed: int,
+    duration: float,
+    rate: float = 1000.0,
+    estimator: str = "stack",
+) -> dict[str, Any]:
+    """One seeded run of case ``name``: online and batch errors, held-out RMS, time within."""
+    from adaptkin.apps.bench import arm_setup
+
+    setup = arm_setup(name, estimator_settings(estimator), duration, rate, noise_std, seed)
+    start = time.perf_counter()
+    result = setup.run()
+    online_seconds = time.perf_counter() - start
+    beta_true = setup.beta_true
+    beta_online = result.phi_hat[-1]
+    beta_batch, batch_seconds = batch_estimate(setup, result)
+    scorer = held_out(setup, seed=seed)
+    grid = np.arange(0, result.t.size, max(1, int(round(0.05 * rate))))
+    rms_online = scorer.rms(result.phi_hat[grid])
+    row: dict[str, Any] = {
+        "case": name,
+        "noise_mm": noise_std * 1e3,
+        "seed": seed,
+        "duration_s": duration,
+        "n_params": len(setup.parameters),
+        "estimator": estimator,
+        "param_error_online_m": float(np.abs(beta_online - beta_true).max()),
+        "param_error_batch_m": float(np.abs(beta_batch - beta_true).max()),
+        "heldout_rms_online_mm": float(scorer.rms(beta_online)) * 1e3,
+        "heldout_rms_batch_mm": float(scorer.rms(beta_batch)) * 1e3,
+        "heldout_rms_nominal_mm": float(scorer.rms(setup.parameters.nominal)) * 1e3,
+        "heldout_rms_truth_mm": float(scorer.rms(beta_true)) * 1e3,
+        "time_within_0.1mm_s": time_within(result.t[grid], rms_online),
+        "online_run_wall_s": online_seconds,
+        "batch_wall_s": batch_seconds,
+    }
+    row["param_error_ratio"] = row["param_error_online_m"] / max(row["param_error_batch_m"], 1e-300)
+    row["heldout_rms_ratio"] = row["heldout_rms_online_mm"] / max(
+        row["heldout_rms_batch_mm"], 1e-300
+    )
+    return row
+
+
+def accuracy_study(
+    cases: tuple[str, ...] = ACCURACY_CASES,
+    noise_levels: tuple[float, ...] = NOISE_LEVELS,
+    seeds: tuple[int, ...] = (0, 1, 2),
+    duration: float = 10.0,
+    rate: float = 1000.0,
+    estimators: tuple[str, ...] = ("stack", "sum"),
+) -> list[dict[str, Any]]:
+    """Every (case, estimator, noise, seed) run of :func:`accuracy_run`."""
+    for estimator in estimators:
+        estimator_settings(estimator)  # fail before running anything
+    return [
+        accuracy_run(name, noise, seed, duration, rate, estimator)
+        for name in cases
+        for estimator in estimators
+        for noise in noise_levels
+        for seed in seeds
+    ]
+
+
+def summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Medians over seeds per (case, noise): errors, ratios, time within 0.1 mm."""
+    keys = sorted({(r["case"], r["estimator"], r["noise_mm"]) for r in rows})
+    out = []
+    for case, estimator, noise in keys:
+        group = [
+            r
+            for r in rows
+            if (r["case"], r["estimator"], r["noise_mm"]) == (case, estimator, noise)
+        ]
+        summary: dict[str, Any] = {
+            "case": case,
+            "estimator": estimator,
+            "noise_mm": noise,
+            "seeds": len(group),
+        }
+        for key in (
+            "param_error_online_m",
+            "param_error_batch_m",
+            "param_error_ratio",
+            "heldout_rms_online_mm",
+            "heldout_rms_batch_mm",
+            "heldout_rms_ratio",
+            "time_within_0.1mm_s",
+            "batch_wall_s",
+        ):
+            values = np.array([r[key] for r in group], dtype=float)
+            summary[key] = float(np.median(values))  # NaN (never within) sorts last
+            if key == "time_within_0.1mm_s":
+                summary["time_within_0.1mm_s_max"] = float(np.max(values))
+                summary["seeds_within_0.1mm"] = int(np.isfinite(values).sum())
+        out.append(summary)
+    return out
+
+
+def accuracy_markdown(summary: list[dict[str, Any]]) -> str:
+    """The :func:`summarise` rows as the markdown table of ``docs/performance.md``.
+
+    Errors in [mm]; ratios online / batch (not shown without noise, where both are round-off);
+    the last column is the median time within 0.1 mm held-out RMS (and its maximum) when every
+    seed gets there, else how many seeds do.
+    """
+    lines = [
+        "| case | estimator | noise [mm] | param error online [mm] | batch [mm] | ratio "
+        "| held-out RMS online [mm] | batch [mm] | ratio | within 0.1 mm [s] |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---|",
+    ]
+    for row in summary:
+        noisy = row["noise_mm"] > 0
+        within, seeds = row["seeds_within_0.1mm"], row["seeds"]
+        if within == seeds:
+            when = f"{row['time_within_0.1mm_s']:.2f} (max {row['time_within_0.1mm_s_max']:.2f})"
+        elif within:
+            when = f"{within} of {seeds} seeds"
+        else:
+            when = "never"
+        param_ratio = f"{row['param_error_ratio']:.2f}" if noisy else "-"
+        rms_ratio = f"{row['heldout_rms_ratio']:.2f}" if noisy else "-"
+        lines.append(
+            f"| `{row['case']}` | {row['estimator']} | {row['noise_mm']:.2f} "
+            f"| {row['param_error_online_m'] * 1e3:.4f} | {row['param_error_batch_m'] * 1e3:.4f} "
+            f"| {param_ratio} "
+            f"| {row['heldout_rms_online_mm']:.4f} | {row['heldout_rms_batch_mm']:.4f} "
+            f"| {rms_ratio} | {when} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def accuracy_table(summary: list[dict[str, Any]]) -> Any:
+    """A rich table of :func:`summarise` rows."""
+    from rich.table import Table
+
+    table = Table(title="online vs batch least squares (medians over seeds)")
+    columns = [
+        ("case", "case", "{}"),
+        ("estimator", "estimator", "{}"),
+        ("noise [mm]", "noise_mm", "{:.2f}"),
+        ("param err online [m]", "param_error_online_m", "{:.2e}"),
+        ("param err batch [m]", "param_error_batch_m", "{:.2e}"),
+        ("ratio", "param_error_ratio", "{:.2f}"),
+        ("held-out RMS online [mm]", "heldout_rms_online_mm", "{:.4f}"),
+        ("held-out RMS batch [mm]", "heldout_rms_batch_mm", "{:.4f}"),
+        ("ratio", "heldout_rms_ratio", "{:.2f}"),
+        ("within 0.1 mm [s]", "time_within_0.1mm_s", "{:.2f}"),
+        ("seeds within", "seeds_within_0.1mm", "{}"),
+    ]
+    for title, _, _ in columns:
+        table.add_column(title, justify="left" if title == "case" else "right")
+    for row in summary:
+        table.add_row(*(fmt.format(row[key]) for _, key, fmt in columns))
+    return table

@@ -1,0 +1,573 @@
+r"""Benchmarks of the control loop: step cost, its parts, simulation throughput, peak memory.
+
+``adaptkin bench`` runs three cases (:data:`CASES`) and reports, per case:
+
+* ``step_us_median`` / ``step_us_p99``: wall time of :meth:`AdaptiveController.step` [us]
+  (history-stack update included), timed with ``time.perf_counter_ns`` around each call inside a
+  normal :meth:`Experiment.run`, after a warm-up; the best of :data:`REPEATS` runs by median
+  (other processes only ever add time; every run's median is kept in the JSON);
+* the step's parts [us, means per step, so that they add up], on a replay of the same
+  measurements through a fresh controller: ``pinocchio_us`` (the step's Pinocchio calls, timed
+  from Python), and the compiled kernel's ``regressor_us``, ``stack_us`` (window and stack
+  offers, averaged over all steps), ``update_us`` (implicit step of law (11)) and ``solve_us``
+  (error and law (6)), read from the kernel's cycle counters (:func:`cycles_per_us` converts);
+  ``other_us`` is the rest of the step: validation in Python, the call into the kernel, its
+  bookkeeping, the returned copy;
+* ``floor_in_run_us``: the Pinocchio calls any implementation must make per step,
+  ``computeJointJacobians + updateFramePlacement + getFrameJacobian`` [us, median], timed inside
+  a normal run where the step is timed (:func:`floor_in_run_ns`: same caches as the step);
+  ``step_over_floor`` is the step's median over it. ``floor_us`` times the same calls in a tight
+  loop over the run's configurations (warm caches, the lower figure) and
+  ``step_over_floor_tight_loop`` the step over that;
+* ``sim_20s_wall_s``: wall time of a 20 s run at 1 kHz, recording into a :class:`RunResult` [s];
+* ``peak_rss_mb``: peak resident memory of a 60 s run at 1 kHz with full logging, measured in a
+  fresh subprocess; ``run_rss_mb`` what the run adds to the peak of the build, and
+  ``run_alloc_peak_mb`` the peak of the run's own allocations (``tracemalloc``) [MB].
+
+Timing is wall time on whatever machine runs it; nothing here is asserted by the tests.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import platform
+import resource
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+from numba import njit
+
+from adaptkin._kernels.step import PR_COMMAND, PR_REGRESSOR, PR_STACK, PR_TOTAL, PR_UPDATE, cycles
+from adaptkin.control.controller import AdaptiveController, ControllerSettings
+from adaptkin.exceptions import InvalidArgument
+from adaptkin.sim.experiment import Experiment
+from adaptkin.sim.presets import paper_experiment
+
+#: Timed runs per case (the one with the lowest median step is reported).
+REPEATS = 3
+
+#: Benchmark cases: name -> (robot, frame, axes, active joints). ``paper_2link`` is the preset;
+#: the arms are built by :func:`adaptkin.arms.setup.arm_experiment` (its defaults otherwise).
+CASES: dict[str, tuple[str, str, str, str | None]] = {
+    "paper_2link": ("planar_2link", "ee_link", "x,y", "joint1,joint2"),
+    "ur5_pose6": ("ur5", "tool0", "x,y,z,rx,ry,rz", None),
+    # joints 2, 4 and 6 are parallel while 3 and 5 are locked at 0: that task is singular
+    "panda_pos3": ("panda", "panda_hand", "x,y,z", "panda_joint1,panda_joint2,panda_joint4"),
+    "ur5_pose6_stack": ("ur5", "tool0", "x,y,z,rx,ry,rz", None),
+    "panda_pos3_stack": (
+        "panda",
+        "panda_hand",
+        "x,y,z",
+        "panda_joint1,panda_joint2,panda_joint4",
+    ),
+}
+
+#: Settings per arm case: the default for arms (:data:`adaptkin.arms.setup.ARM_SETTINGS`, the
+#: information sum fed every sample, which reaches the batch accuracy, docs/performance.md), or
+#: for the ``_stack`` cases the paper's history stack
+#: (:data:`adaptkin.arms.setup.ARM_STACK_SETTINGS`).
+CASE_SETTINGS: dict[str, str] = {
+    "ur5_pose6": "ARM_SETTINGS",
+    "panda_pos3": "ARM_SETTINGS",
+    "ur5_pose6_stack": "ARM_STACK_SETTINGS",
+    "panda_pos3_stack": "ARM_STACK_SETTINGS",
+}
+
+
+@dataclass(frozen=True)
+class BenchCase:
+    """A benchmark case: its name, a one-line description and the experiment it runs."""
+
+    name: str
+    description: str
+    experiment: Experiment
+
+
+def arm_setup(
+    name: str,
+    settings: ControllerSettings | None = None,
+    duration: float = 20.0,
+    rate: float = 1000.0,
+    noise_std: float = 0.0,
+    seed: int = 0,
+) -> Any:
+    """The :class:`~adaptkin.arms.setup.ArmSetup` of arm case ``name`` of :data:`CASES`:
+    :func:`adaptkin.arms.setup.arm_experiment` with its defaults (every joint-origin translation on
+    the chain selected, the base parameters estimated, a true arm perturbed by 5 mm per
+    parameter, seeded, a reachable joint excitation) and ``settings`` (default: the case's,
+    :data:`CASE_SETTINGS`)."""
+    if name not in CASE_SETTINGS:
+        raise InvalidArgument(
+            "case", f"unknown arm case {name!r}; valid: {', '.join(CASE_SETTINGS)}"
+        )
+    from adaptkin.arms import setup as arms
+
+    robot_name, frame, axes, joints = CASES[name]
+    return arms.arm_experiment(
+        arms.load_robot(robot_name),
+        frame=frame,
+        axes=axes,
+        joints=joints,
+        seed=seed,
+        duration=duration,
+        rate=rate,
+        noise_std=noise_std,
+        settings=getattr(arms, CASE_SETTINGS[name]) if settings is None else settings,
+    )
+
+
+def build_case(
+    name: str, duration: float = 20.0, rate: float = 1000.0, noise_std: float = 0.0, seed: int = 0
+) -> BenchCase:
+    """Build one of :data:`CASES` as an experiment.
+
+    ``paper_2link`` is :func:`adaptkin.sim.presets.paper_experiment`; the arms are
+    :func:`arm_setup` with the settings of :data:`CASE_SETTINGS`.
+    """
+    if name not in CASES:
+        raise InvalidArgument("case", f"unknown case {name!r}; valid: {', '.join(CASES)}")
+    if name == "paper_2link":
+        experiment = paper_experiment(duration=duration, rate=rate, noise_std=noise_std, seed=seed)
+        return BenchCase(name, "paper Sec. V: planar 2-link, x,y, 2 lengths", experiment)
+    setup = arm_setup(name, None, duration, rate, noise_std, seed)
+    task, settings = setup.task, setup.experiment.settings
+    description = (
+        f"{CASES[name][0]}: {task.frame}, {','.join(task.axes)}, {task.n_joints} joints, "
+        f"{len(setup.parameters)} base params of {len(setup.selection)}"
+        + f", {settings.information} ({CASE_SETTINGS[name]})"
+    )
+    return BenchCase(name, description, setup.experiment)
+
+
+# ------------------------------------------------------------------------------------ timing
+def _stats_us(samples_ns: list[int] | np.ndarray) -> tuple[float, float]:
+    """(median, 99th percentile) of nanosecond samples, in [us]."""
+    array = np.asarray(samples_ns, dtype=float) / 1e3
+    if array.size == 0:
+        return float("nan"), float("nan")
+    return float(np.median(array)), float(np.percentile(array, 99))
+
+
+def _with_controller(experiment: Experiment, make: Callable[[], AdaptiveController]) -> Experiment:
+    """A copy of ``experiment`` whose ``run`` uses the controller ``make()`` returns."""
+    twin = dataclasses.replace(experiment)
+    twin.controller = make  # type: ignore[method-assign]
+    return twin
+
+
+def time_steps(experiment: Experiment, warmup: float) -> tuple[np.ndarray, list[tuple[Any, ...]]]:
+    """Run ``experiment`` timing each ``controller.step``; return times [ns] after ``warmup`` [s]
+    and the step arguments ``(t, q, x, x_desired, xd_dot, ...)`` of the whole run (copies, for
+    replays)."""
+    times: list[int] = []
+    inputs: list[tuple[Any, ...]] = []
+    clock = time.perf_counter_ns
+
+    def make() -> AdaptiveController:
+        controller = experiment.controller()
+        step = controller.step
+
+        def timed(t: float, *args: Any) -> np.ndarray:
+            start = clock()
+            tau = step(t, *args)
+            times.append(clock() - start)
+            inputs.append((t, *(None if a is None else np.array(a) for a in args)))
+            return tau
+
+        controller.step = timed  # type: ignore[method-assign,assignment]
+        return controller
+
+    _with_controller(experiment, make).run()
+    skip = int(round(warmup * experiment.rate))
+    return np.array(times[skip:]), inputs
+
+
+@contextmanager
+def _patched(module: Any, name: str, wrapper: Callable[[Callable[..., Any]], Callable[..., Any]]):
+    original = getattr(module, name)
+    setattr(module, name, wrapper(original))
+    try:
+        yield
+    finally:
+        setattr(module, name, original)
+
+
+def _timer(sink: list[int]) -> Callable[[Callable[..., Any]], Callable[..., Any]]:
+    clock = time.perf_counter_ns
+
+    def wrap(function: Callable[..., Any]) -> Callable[..., Any]:
+        def timed(*args: Any, **kwargs: Any) -> Any:
+            start = clock()
+            out = function(*args, **kwargs)
+            sink.append(clock() - start)
+            return out
+
+        return timed
+
+    return wrap
+
+
+def floor_in_run_ns(experiment: Experiment, warmup: float) -> np.ndarray:
+    """The floor calls (as :func:`floor_ns`) timed inside a normal run, where the step would be
+    timed: just before each (untimed) ``controller.step``, on a separate ``Data``, so that they
+    meet the caches the step meets after the simulation's own work [ns, after ``warmup``]."""
+    model = experiment.nominal.model
+    data = model.createData()
+    frame = experiment.task.frame_id
+    world = pin.LOCAL_WORLD_ALIGNED
+    clock = time.perf_counter_ns
+    times: list[int] = []
+
+    def make() -> AdaptiveController:
+        controller = experiment.controller()
+        step = controller.step
+        configuration = controller.configuration
+
+        def timed(t: float, q: Any, *args: Any) -> np.ndarray:
+            q_full = configuration(q)
+            start = clock()
+            pin.computeJointJacobians(model, data, q_full)
+            pin.updateFramePlacement(model, data, frame)
+            pin.getFrameJacobian(model, data, frame, world)
+            times.append(clock() - start)
+            return step(t, q, *args)
+
+        controller.step = timed  # type: ignore[method-assign,assignment]
+        return controller
+
+    _with_controller(experiment, make).run()
+    return np.array(times[int(round(warmup * experiment.rate)) :])
+
+
+def floor_ns(experiment: Experiment, configurations: list[np.ndarray]) -> np.ndarray:
+    """Per-configuration time [ns] of the Pinocchio calls any implementation must make:
+    ``computeJointJacobians``, ``updateFramePlacement``, ``getFrameJacobian``."""
+    model = experiment.nominal.model
+    data = model.createData()
+    frame = experiment.task.frame_id
+    world = pin.LOCAL_WORLD_ALIGNED
+    clock = time.perf_counter_ns
+    out = np.empty(len(configurations), dtype=np.int64)
+    for k, q in enumerate(configurations):
+        start = clock()
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacement(model, data, frame)
+        pin.getFrameJacobian(model, data, frame, world)
+        out[k] = clock() - start
+    return out
+
+
+@njit(cache=True)
+def _read_cycles() -> int:
+    return int(cycles())
+
+
+def cycles_per_us(duration: float = 0.05) -> float:
+    """Rate of the processor's cycle counter (the kernel's part timer) [cycles/us], measured
+    against ``time.perf_counter_ns`` over ``duration`` [s]."""
+    _read_cycles()
+    start_ns, start_cycles = time.perf_counter_ns(), _read_cycles()
+    while time.perf_counter_ns() - start_ns < duration * 1e9:
+        pass
+    stop_cycles, stop_ns = _read_cycles(), time.perf_counter_ns()
+    return (stop_cycles - start_cycles) / ((stop_ns - start_ns) / 1e3)
+
+
+def replay_parts(
+    experiment: Experiment,
+    inputs: list[tuple[Any, ...]],
+    warmup: float,
+) -> dict[str, float]:
+    """Replay recorded step inputs through a fresh controller and split each step into parts.
+
+    Returns means per step [us] (so that they add up) of: ``pinocchio_us`` (the Pinocchio calls
+    the step makes, :meth:`KinematicRegressor.pinocchio_pass`, timed on the same configurations
+    after the replay), the compiled kernel's parts
+    ``regressor_us``, ``stack_us`` (window and stack offers), ``update_us`` (law (11)) and
+    ``solve_us`` (error and law (6): orientation error, smallest singular value, solve), read
+    from its cycle counters; ``kernel_us`` the kernel's whole time; and the timed step
+    ``replay_step_us``. ``stack_offer_us_median`` / ``_p99``: the window-and-stack part of the
+    steps that offered a point.
+    """
+    controller = experiment.controller()
+    rate = cycles_per_us()
+    prof = controller._views["prof"]
+    clock = time.perf_counter_ns
+    step_times, stack_cycles, offered = [], [], []
+    for args in inputs:
+        before_stack, before_offers = prof[PR_STACK], controller.offered_count
+        start = clock()
+        controller.step(*args)
+        step_times.append(clock() - start)
+        stack_cycles.append(prof[PR_STACK] - before_stack)
+        offered.append(controller.offered_count > before_offers)
+        if len(step_times) == int(round(warmup * experiment.rate)):
+            prof[:] = 0.0  # count the parts after the warm-up only
+    skip = int(round(warmup * experiment.rate))
+    steps = max(1, len(step_times) - skip)
+    pinocchio_pass = controller.regressor.pinocchio_pass
+    pinocchio = []
+    for args in inputs[skip:]:
+        q_full = controller.configuration(args[1])
+        start = clock()
+        pinocchio_pass(q_full)
+        pinocchio.append(clock() - start)
+    out = {"pinocchio_us": float(np.mean(pinocchio) / 1e3) if pinocchio else 0.0}
+    for key, index in (
+        ("regressor_us", PR_REGRESSOR),
+        ("stack_us", PR_STACK),
+        ("update_us", PR_UPDATE),
+        ("solve_us", PR_COMMAND),
+        ("kernel_us", PR_TOTAL),
+    ):
+        out[key] = float(prof[index] / steps / rate)
+    offer_us = np.array(stack_cycles[skip:])[np.array(offered[skip:], dtype=bool)] / rate
+    out["stack_offer_us_median"], out["stack_offer_us_p99"] = _stats_us(offer_us * 1e3)
+    out["replay_step_us"] = float(np.mean(step_times[skip:]) / 1e3)
+    out["cycles_per_us"] = rate
+    return out
+
+
+# ------------------------------------------------------------------------------------ memory
+def memory_probe(name: str, duration: float) -> dict[str, float]:
+    """Build case ``name``, run it for ``duration`` s at 1 kHz; peak memory [MB].
+
+    Meant to run in a fresh process (``python -m adaptkin.apps.bench --memory-probe NAME
+    DURATION``):
+    ``ru_maxrss`` is the process's peak resident memory (imports and the build included, which
+    can exceed the run's own needs); ``tracemalloc`` gives the peak of what the run itself
+    allocates (numpy arrays included), at the price of a slower run.
+    """
+    import tracemalloc
+
+    case = build_case(name, duration=duration)
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    tracemalloc.start()
+    result = case.experiment.run()
+    _, traced_peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    return {
+        "rss_before_mb": before,
+        "peak_rss_mb": after,
+        "run_alloc_peak_mb": traced_peak / 2**20,
+        "samples": float(result.t.size),
+    }
+
+
+def measure_memory(name: str, duration: float) -> dict[str, float]:
+    """Run :func:`memory_probe` in a subprocess of the same interpreter and code."""
+    source = str(Path(__file__).resolve().parents[2])
+    env = dict(os.environ)
+    env["PYTHONPATH"] = source + os.pathsep + env.get("PYTHONPATH", "")
+    command = [sys.executable, "-m", "adaptkin.apps.bench", "--memory-probe", name, str(duration)]
+    done = subprocess.run(command, capture_output=True, text=True, env=env, check=False)
+    if done.returncode != 0:
+        raise RuntimeError(f"memory probe failed: {done.stderr.strip()[-500:]}")
+    probe = json.loads(done.stdout.strip().splitlines()[-1])
+    return {
+        "peak_rss_mb": probe["peak_rss_mb"],
+        "run_rss_mb": probe["peak_rss_mb"] - probe["rss_before_mb"],
+        "run_alloc_peak_mb": probe["run_alloc_peak_mb"],
+        "memory_run_s": duration,
+    }
+
+
+# ------------------------------------------------------------------------------------ driver
+def machine() -> dict[str, Any]:
+    """The machine and library versions the figures were measured with."""
+    cpu = platform.processor() or "unknown"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    info: dict[str, Any] = {
+        "cpu": cpu,
+        "nproc": os.cpu_count(),
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "pinocchio": pin.__version__,
+        "OPENBLAS_CORETYPE": os.environ.get("OPENBLAS_CORETYPE"),
+        "OPENBLAS_L2_SIZE": os.environ.get("OPENBLAS_L2_SIZE"),
+        "load_average": list(os.getloadavg()),
+    }
+    try:
+        from threadpoolctl import threadpool_info
+
+        info["blas"] = [
+            {k: pool.get(k) for k in ("internal_api", "version", "architecture", "num_threads")}
+            for pool in threadpool_info()
+        ]
+    except ImportError:
+        info["blas"] = "threadpoolctl not installed"
+    return info
+
+
+def bench_case(name: str, quick: bool = False, memory: bool = True) -> dict[str, Any]:
+    """All figures of one case (see the module docstring for the keys)."""
+    step_duration, warmup = (1.5, 0.5) if quick else (10.0, 1.0)
+    case = build_case(name, duration=step_duration)
+    experiment = case.experiment
+    dataclasses.replace(experiment, duration=warmup).run()  # warm caches and lazy imports
+    # best of `repeats` runs (by median): other processes on the machine only ever add time
+    trials = [time_steps(experiment, warmup) for _ in range(1 if quick else REPEATS)]
+    medians = [_stats_us(times)[0] for times, _ in trials]
+    times, inputs = trials[int(np.argmin(medians))]
+    median, p99 = _stats_us(times)
+    skip = int(round(warmup * experiment.rate))
+    floor_samples = floor_ns(experiment, [args[1] for args in inputs[skip:]])
+    floor = _stats_us(floor_samples)[0]
+    floor_mean = float(floor_samples.mean() / 1e3)
+    # the same calls inside a run (best of the repeats by median, as the step)
+    floor_runs = [floor_in_run_ns(experiment, warmup) for _ in range(1 if quick else REPEATS)]
+    floor_in_run = min(_stats_us(times_ns)[0] for times_ns in floor_runs)
+    parts = replay_parts(experiment, inputs, warmup)
+    sim_duration = 2.0 if quick else 20.0
+    sim_case = build_case(name, duration=sim_duration)
+    start = time.perf_counter()
+    sim_case.experiment.run()
+    wall = time.perf_counter() - start
+    row: dict[str, Any] = {
+        "case": name,
+        "description": case.description,
+        "n_params": len(experiment.parameters),
+        "params": experiment.parameters.names,
+        "step_us_median": median,
+        "step_us_p99": p99,
+        "floor_us": floor,
+        "floor_in_run_us": floor_in_run,
+        "step_over_floor": median / floor_in_run,
+        "step_over_floor_tight_loop": median / floor,
+        "floor_us_mean": floor_mean,
+        "pinocchio_us": parts["pinocchio_us"],
+        "regressor_us": parts["regressor_us"],
+        "stack_us": parts["stack_us"],
+        "update_us": parts["update_us"],
+        "solve_us": parts["solve_us"],
+        "kernel_us": parts["kernel_us"],
+        "replay_step_us": parts["replay_step_us"],
+        # validation, the call into the kernel, the kernel's bookkeeping, the returned copy
+        "other_us": parts["replay_step_us"]
+        - parts["pinocchio_us"]
+        - parts["regressor_us"]
+        - parts["stack_us"]
+        - parts["update_us"]
+        - parts["solve_us"],
+        "cycles_per_us": parts["cycles_per_us"],
+        "stack_offer_us_median": parts["stack_offer_us_median"],
+        "stack_offer_us_p99": parts["stack_offer_us_p99"],
+        "steps_timed": int(times.size),
+        "step_us_median_of_each_run": medians,
+        "sim_20s_wall_s": wall * (20.0 / sim_duration),
+        "sim_wall_extrapolated": quick,
+        "quick": quick,
+    }
+    if memory:
+        row.update(measure_memory(name, 3.0 if quick else 60.0))
+    return row
+
+
+def run_bench(
+    cases: list[str] | None = None, quick: bool = False, memory: bool = True
+) -> list[dict[str, Any]]:
+    """Benchmark ``cases`` (default: all of :data:`CASES`); one dict per case."""
+    names = list(CASES) if cases is None else cases
+    for name in names:
+        if name not in CASES:
+            raise InvalidArgument("case", f"unknown case {name!r}; valid: {', '.join(CASES)}")
+    info = machine()
+    rows = []
+    for name in names:
+        row = bench_case(name, quick=quick, memory=memory)
+        row["machine"] = info
+        rows.append(row)
+    return rows
+
+
+#: Rows of the tables: (title, key, format); times in [us] unless marked.
+COLUMNS = [
+    ("case", "case", "{}"),
+    ("step median", "step_us_median", "{:.1f}"),
+    ("step p99", "step_us_p99", "{:.1f}"),
+    ("Pinocchio floor, in the run", "floor_in_run_us", "{:.2f}"),
+    ("step / floor in the run [x]", "step_over_floor", "{:.1f}"),
+    ("Pinocchio floor, tight loop", "floor_us", "{:.2f}"),
+    ("step / tight-loop floor [x]", "step_over_floor_tight_loop", "{:.1f}"),
+    ("mean step, parts timed", "replay_step_us", "{:.1f}"),
+    ("  part: Pinocchio calls", "pinocchio_us", "{:.2f}"),
+    ("  part: regressor (kernel)", "regressor_us", "{:.2f}"),
+    ("  part: window + stack (kernel)", "stack_us", "{:.2f}"),
+    ("  part: update, law 11 (kernel)", "update_us", "{:.2f}"),
+    ("  part: error + law 6 (kernel)", "solve_us", "{:.2f}"),
+    ("  part: other (validation, call)", "other_us", "{:.2f}"),
+    ("stack offer median", "stack_offer_us_median", "{:.1f}"),
+    ("stack offer p99", "stack_offer_us_p99", "{:.1f}"),
+    ("20 s sim at 1 kHz [s]", "sim_20s_wall_s", "{:.2f}"),
+    ("peak RSS [MB]", "peak_rss_mb", "{:.0f}"),
+    ("RSS added by the run [MB]", "run_rss_mb", "{:.1f}"),
+    ("run's peak allocations [MB]", "run_alloc_peak_mb", "{:.1f}"),
+]
+
+
+def _caption(rows: list[dict[str, Any]]) -> str:
+    info = rows[0]["machine"]
+    return (
+        f"{info['cpu']}, {info['nproc']} cores; python {info['python']}, numpy "
+        f"{info['numpy']}, pinocchio {info['pinocchio']}; OPENBLAS_CORETYPE="
+        f"{info['OPENBLAS_CORETYPE']}; load average "
+        + ", ".join(f"{v:.2f}" for v in info["load_average"])
+        + ("; quick runs" if rows[0]["quick"] else "")
+    )
+
+
+def bench_table(rows: list[dict[str, Any]]) -> Any:
+    """A rich table of :func:`run_bench` rows (times in [us] unless marked)."""
+    from rich.table import Table
+
+    table = Table(title="adaptkin bench (medians; p99 where marked)")
+    table.add_column("figure [us unless marked]")
+    for row in rows:
+        table.add_column(row["case"], justify="right")
+    for title, key, fmt in COLUMNS[1:]:
+        table.add_row(title, *(fmt.format(row[key]) if key in row else "-" for row in rows))
+    if rows:
+        table.caption = _caption(rows)
+    return table
+
+
+def bench_markdown(rows: list[dict[str, Any]]) -> str:
+    """The table of :func:`bench_table` as Markdown, with the machine below it."""
+    lines = [
+        "| figure [us unless marked] | " + " | ".join(f"`{row['case']}`" for row in rows) + " |",
+        "|---|" + "---:|" * len(rows),
+    ]
+    for title, key, fmt in COLUMNS[1:]:
+        cells = (fmt.format(row[key]) if key in row else "-" for row in rows)
+        lines.append(f"| {title.strip()} | " + " | ".join(cells) + " |")
+    if rows:
+        lines += ["", _caption(rows)]
+    return "\n".join(lines) + "\n"
+
+
+def _main(argv: list[str]) -> None:
+    if len(argv) == 3 and argv[0] == "--memory-probe":
+        print(json.dumps(memory_probe(argv[1], float(argv[2]))))
+        return
+    raise SystemExit("usage: python -m adaptkin.apps.bench --memory-probe CASE DURATION")
+
+
+if __name__ == "__main__":
+    _main(sys.argv[1:])

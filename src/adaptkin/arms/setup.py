@@ -1,0 +1,377 @@
+r"""Any URDF arm: load by name or path, draw a true arm, build and run an identification.
+
+:func:`arm_experiment` is the Python equivalent of ``adaptkin simulate --robot NAME``:
+
+1. the nominal robot (catalogue name or URDF + package dirs) and a square task;
+2. the selection ``phi`` (default: every joint-origin translation on the chain to the frame,
+   :func:`adaptkin.calibration.identifiability.chain_parameter_names`);
+3. the identifiability analysis over the active joints' range; only the base parameters are
+   estimated, the others stay at nominal (:mod:`adaptkin.calibration.identifiability`);
+4. the true arm: a given URDF, or the nominal one with every selected parameter perturbed,
+   ``phi_true = phi_0 + sigma * N(0, I)`` (seeded);
+5. a reachable excitation (:func:`reachable_excitation`) and the experiment, with absolute-position
+   points in the stack.
+
+After :meth:`ArmSetup.run`, :meth:`ArmSetup.calibrated_robot` and
+:meth:`ArmSetup.write_calibrated_urdf` give the identified geometry.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from adaptkin.calibration.identifiability import (
+    IdentifiabilityReport,
+    analyse,
+    chain_parameter_names,
+)
+from adaptkin.calibration.urdf_export import write_calibrated_urdf
+from adaptkin.control.controller import ControllerSettings
+from adaptkin.exceptions import InvalidArgument, InvalidTask
+from adaptkin.model.parameters import ParameterSet
+from adaptkin.model.regressor import KinematicRegressor
+from adaptkin.model.robot import Robot
+from adaptkin.model.starts import active_limits, choose_start
+from adaptkin.model.task import Task, parse_axes, parse_names
+from adaptkin.sim.experiment import Experiment
+from adaptkin.sim.run_result import RunResult
+from adaptkin.sim.trajectories import JointExcitation, Trajectory
+
+#: The paper's estimator on arms: its gains and history stack (N = 30, a window and an absolute
+#: point offered every 10 ms, singular-value maximisation). It keeps N points chosen for
+#: conditioning, so with noise it stays well above the statistical limit (docs/performance.md).
+ARM_STACK_SETTINGS = ControllerSettings(stack_size=30, absolute_points=True)
+
+#: Default settings for calibrating arms: the paper's gains and update law (11), with the
+#: information sum in place of the stack (every sample's window and absolute point summed into
+#: ``S`` and ``b``, none forgotten), which reaches the batch least-squares accuracy with noise.
+ARM_SETTINGS = replace(ARM_STACK_SETTINGS, information="sum", record_interval=0.0)
+
+#: Base frequencies [Hz] of the default excitation; a 5-10 s run sees about one period.
+ARM_FREQUENCIES = (0.13, 0.31)
+
+
+def load_robot(
+    name: str | None = None,
+    urdf: str | Path | None = None,
+    package_dirs: Sequence[str | Path] = (),
+) -> Robot:
+    """A robot from the catalogue (``name``) or from a URDF file (``urdf``).
+
+    Raises:
+        InvalidArgument: Neither or both given.
+        RobotNotFound: Unknown catalogue name (lists the valid ones).
+        URDFError: The file cannot be read.
+    """
+    if name is None and urdf is None:
+        raise InvalidArgument(
+            "robot", "give a catalogue name (--robot, see `adaptkin robots`) or a URDF (--urdf)"
+        )
+    if name is not None and urdf is not None:
+        raise InvalidArgument("robot", "give either a catalogue name or a URDF path, not both")
+    if name is not None:
+        from adaptkin.arms.catalogue import get_robot
+
+        entry = get_robot(name)
+        dirs = tuple(entry.package_dirs) + tuple(Path(d) for d in package_dirs)
+        robot = Robot.from_urdf(entry.urdf_path, dirs)
+        robot.name = entry.name
+        return robot
+    return Robot.from_urdf(urdf, package_dirs)  # type: ignore[arg-type]
+
+
+def default_frame(robot: Robot) -> str:
+    """The catalogue's default end-effector frame, else the last link of the model."""
+    from adaptkin.arms.catalogue import get_robot, robot_names
+
+    if robot.name in robot_names():
+        return get_robot(robot.name).default_frame
+    return robot.link_names[-1]
+
+
+def chain_joints(robot: Robot, frame: str) -> list[str]:
+    """Moving one-DoF joints from the root to ``frame``, base first."""
+    model = robot.model
+    parent = int(model.frames[robot.frame_id(frame)].parentJoint)
+    valid = set(robot.one_dof_joint_names)
+    return [model.names[int(j)] for j in model.supports[parent][1:] if model.names[int(j)] in valid]
+
+
+def default_joints(robot: Robot, frame: str, axes: Sequence[str]) -> list[str]:
+    """The chain's joints when they are as many as the axes; else an error listing them.
+
+    Raises:
+        InvalidTask: The chain has a different number of joints than the task has axes.
+    """
+    chain = chain_joints(robot, frame)
+    if len(chain) != len(axes):
+        raise InvalidTask(
+            f"the chain to {frame!r} has {len(chain)} joints ({','.join(chain)}) but the task "
+            f"has {len(axes)} axes ({','.join(axes)}); name {len(axes)} active joints"
+        )
+    return chain
+
+
+def perturbed_robot(
+    nominal: Robot, parameters: ParameterSet, sigma: float, seed: int
+) -> tuple[Robot, np.ndarray]:
+    """A true arm with every selected parameter perturbed: ``phi_0 + sigma * N(0, I)`` [m].
+
+    Returns:
+        ``(robot, phi_true)``.
+
+    Raises:
+        InvalidArgument: ``sigma`` negative or not finite.
+    """
+    if not np.isfinite(sigma) or sigma < 0:
+        raise InvalidArgument("sigma", f"must be >= 0 m, got {sigma}")
+    rng = np.random.default_rng(seed)
+    phi_true = parameters.nominal + sigma * rng.standard_normal(len(parameters))
+    return parameters.apply(nominal, phi_true), phi_true
+
+
+def sigma_min_along(trajectory: JointExcitation, duration: float, samples: int = 200) -> np.ndarray:
+    """Smallest singular value of the nominal task Jacobian at ``samples`` times in
+    ``[0, duration]`` along a joint excitation [m/rad]."""
+    regressor, task = trajectory.regressor, trajectory.regressor.task
+    values = []
+    for t in np.linspace(0.0, duration, samples):
+        q_active, _ = trajectory.joint_sample(float(t))
+        J = regressor.evaluate(task.configuration(q_active)).J_nominal
+        values.append(np.linalg.svd(J, compute_uv=False)[-1])
+    return np.array(values)
+
+
+def reachable_excitation(
+    robot: Robot,
+    parameters: ParameterSet,
+    task: Task,
+    q0: np.ndarray,
+    duration: float,
+    seed: int = 0,
+    amplitude: float = 0.6,
+    frequencies: Sequence[float] = ARM_FREQUENCIES,
+    min_sigma_ratio: float = 0.3,
+    attempts: int = 8,
+) -> JointExcitation:
+    """A joint multi-sine of the active joints, inside their limits, away from singularities.
+
+    Candidates (phase seeds ``seed, seed + 1, ...``, amplitude shrinking by 0.8 each time) are
+    mapped through the nominal model; the first whose smallest singular value of the nominal
+    task Jacobian stays above ``min_sigma_ratio * sigma_min(J(q0))`` over ``[0, duration]`` is
+    returned, else the candidate with the largest such minimum.
+
+    Args:
+        q0: Centre (n,) [rad], e.g. from :func:`adaptkin.model.starts.choose_start`.
+        duration: Length of the run [s].
+        amplitude: Peak excursion per joint [rad] of the first candidate (clipped to 90 % of the
+            room to the limits).
+    """
+    regressor = KinematicRegressor(robot, parameters, task)
+    lower, upper = active_limits(robot, task)
+    J0 = regressor.evaluate(task.configuration(q0)).J_nominal
+    target = min_sigma_ratio * float(np.linalg.svd(J0, compute_uv=False)[-1])
+    best, best_sigma = None, -np.inf
+    for attempt in range(attempts):
+        candidate = JointExcitation(
+            regressor,
+            q0,
+            amplitude=amplitude * 0.8**attempt,
+            frequencies=frequencies,
+            seed=seed + attempt,
+            lower=lower,
+            upper=upper,
+        )
+        sigma = float(sigma_min_along(candidate, duration).min())
+        if sigma >= target:
+            return candidate
+        if sigma > best_sigma:
+            best, best_sigma = candidate, sigma
+    assert best is not None
+    return best
+
+
+@dataclass
+class ArmSetup:
+    """An identification experiment on an arm, with what is needed to interpret it.
+
+    Attributes:
+        nominal: Nominal robot.
+        true_robot: The simulated true arm.
+        selection: All selected parameters (on ``nominal``).
+        report: Identifiability of ``selection`` for the task.
+        parameters: The estimated base parameters (``report.base_parameters``).
+        phi_true: True values of the whole selection [m].
+        experiment: The experiment (estimates ``parameters``; ``phi_reference`` is the true
+            identifiable combinations).
+        trajectory: The desired trajectory.
+    """
+
+    nominal: Robot
+    true_robot: Robot
+    selection: ParameterSet
+    report: IdentifiabilityReport
+    parameters: ParameterSet
+    phi_true: np.ndarray
+    experiment: Experiment
+    trajectory: Trajectory
+
+    @property
+    def task(self) -> Task:
+        return self.experiment.task
+
+    @property
+    def beta_true(self) -> np.ndarray:
+        """True identifiable combinations (rank,) [m]."""
+        return self.report.base_values(self.phi_true, self.selection.nominal)
+
+    def run(self, progress=None) -> RunResult:  # type: ignore[no-untyped-def]
+        """Run the experiment."""
+        return self.experiment.run(progress)
+
+    def calibrated_robot(self, beta: np.ndarray) -> Robot:
+        """The nominal robot with the estimate ``beta`` on the base parameters."""
+        return self.parameters.apply(self.nominal, beta)
+
+    def write_calibrated_urdf(self, beta: np.ndarray, destination: str | Path) -> Path:
+        """Write the calibrated URDF: the nominal file with the base parameters' origins
+        replaced (other components of those origins and everything else kept)."""
+        return export_urdf(self.nominal, self.parameters, beta, destination)
+
+    def write_true_urdf(self, destination: str | Path) -> Path:
+        """Write the true arm as a URDF (the nominal file with every selected origin changed)."""
+        return export_urdf(self.nominal, self.selection, self.phi_true, destination)
+
+
+def export_urdf(
+    nominal: Robot, parameters: ParameterSet, phi: np.ndarray, destination: str | Path
+) -> Path:
+    """Write ``nominal``'s URDF with ``phi`` on ``parameters`` (only their joints' origins change).
+
+    Raises:
+        InvalidArgument: The nominal robot was not loaded from a URDF file.
+    """
+    if nominal.urdf_path is None:
+        raise InvalidArgument("nominal", "was not loaded from a URDF file; nothing to patch")
+    model = parameters.apply(nominal, phi).model
+    origins = {joint: tuple(xyz.tolist()) for joint, xyz in parameters.origins(model).items()}
+    return write_calibrated_urdf(nominal.urdf_path, destination, origins)
+
+
+def arm_experiment(
+    nominal: Robot,
+    frame: str | None = None,
+    axes: str | Sequence[str] = "x,y,z",
+    joints: str | Sequence[str] | None = None,
+    params: Sequence[str] | None = None,
+    true_robot: Robot | None = None,
+    perturb: float = 0.005,
+    seed: int = 0,
+    duration: float = 10.0,
+    rate: float = 1000.0,
+    noise_std: float = 0.0,
+    settings: ControllerSettings = ARM_SETTINGS,
+    q0: Sequence[float] | np.ndarray | None = None,
+    trajectory: Trajectory | None = None,
+    samples: int = 200,
+) -> ArmSetup:
+    """Build an identification experiment on any arm.
+
+    Args:
+        nominal: Nominal robot (e.g. from :func:`load_robot`).
+        frame: Task frame; default :func:`default_frame`.
+        axes: Task axes, e.g. ``"x,y,z"`` or ``"x,y,z,rx,ry,rz"``.
+        joints: Active joints, as many as axes; default: the chain if it has that many.
+        params: Parameter names or patterns; default: every origin translation on the chain.
+        true_robot: The true arm; default: ``nominal`` perturbed by ``perturb`` [m] (seeded).
+        perturb: Standard deviation of the perturbation of every selected parameter [m].
+        seed: Seed of the perturbation, the start and the excitation.
+        duration, rate, noise_std: As :class:`adaptkin.sim.experiment.Experiment`.
+        settings: Controller settings; the bounds are set around the nominal values if None.
+        q0: Start of the active joints (n,) [rad]; default :func:`choose_start`.
+        trajectory: Desired trajectory; default :func:`reachable_excitation`.
+        samples: Configurations of the identifiability analysis.
+
+    Raises:
+        NotIdentifiable: Nothing selected can be identified with this task.
+        InvalidTask, FrameNotFound, JointNotFound, ParameterNotFound: Bad task or selection.
+    """
+    frame = default_frame(nominal) if frame is None else frame
+    parsed_axes = parse_axes(axes)
+    joint_names = (
+        default_joints(nominal, frame, parsed_axes) if joints is None else parse_names(joints)
+    )
+    names = chain_parameter_names(nominal, frame) if params is None else list(params)
+    selection = ParameterSet(nominal, names)
+    task = Task.create(nominal, frame, parsed_axes, joint_names)
+    report = analyse(nominal, selection, task, samples=samples, seed=seed)
+    parameters = ParameterSet(nominal, report.base_parameters)
+    start = (
+        choose_start(nominal, parameters, task, seed=seed)
+        if q0 is None
+        else np.asarray(q0, dtype=float)
+    )
+    task = Task.create(nominal, frame, parsed_axes, joint_names, task.configuration(start))
+    if true_robot is None:
+        true_robot, phi_true = perturbed_robot(nominal, selection, perturb, seed)
+    else:
+        phi_true = selection.read(true_robot.model)
+    if trajectory is None:
+        trajectory = reachable_excitation(nominal, parameters, task, start, duration, seed=seed)
+    beta_true = report.base_values(phi_true, selection.nominal)
+    experiment = Experiment(
+        nominal,
+        true_robot,
+        parameters,
+        task,
+        trajectory,
+        settings,
+        q0=start,
+        duration=duration,
+        rate=rate,
+        noise_std=noise_std,
+        seed=seed,
+        phi_reference=beta_true,
+    )
+    return ArmSetup(
+        nominal, true_robot, selection, report, parameters, phi_true, experiment, trajectory
+    )
+
+
+__all__ = [
+    "ARM_SETTINGS",
+    "ARM_STACK_SETTINGS",
+    "ArmSetup",
+    "arm_experiment",
+    "chain_joints",
+    "default_frame",
+    "export_urdf",
+    "load_robot",
+    "perturbed_robot",
+    "reachable_excitation",
+    "replace",
+    "sigma_min_along",
+    "validate_setup",
+]
+
+
+def validate_setup(setup: ArmSetup, beta_hat: np.ndarray, samples: int = 200, seed: int = 0):  # type: ignore[no-untyped-def]
+    """Validation report (:mod:`adaptkin.calibration.validation`) of an estimate from an arm
+    experiment."""
+    from adaptkin.calibration.validation import validate
+
+    return validate(
+        setup.nominal,
+        setup.calibrated_robot(beta_hat),
+        setup.true_robot,
+        setup.task,
+        setup.parameters.names,
+        beta_hat,
+        setup.beta_true,
+        samples=samples,
+        seed=seed,
+    )

@@ -1,0 +1,360 @@
+r"""Measurement logs: what a physical calibration records, read and written with validation.
+
+CSV format (one header row, then one row per sample, SI units):
+
+=====================  =========================================================================
+column                 meaning [unit]
+=====================  =========================================================================
+``t``                  time [s], strictly increasing (irregular spacing is fine)
+``<urdf joint name>``  one column per logged joint: its position [rad] (prismatic: [m])
+``x``, ``y``, ``z``    measured task-frame position in the URDF root (world) frame [m]
+``rx``, ``ry``, ``rz`` optional: measured orientation [rad], where the sensor gives it
+=====================  =========================================================================
+
+The measurement columns are any non-empty subset of ``x, y, z, rx, ry, rz`` (the task axes).
+An empty cell (or ``nan``) in a measurement column means *missing measurement* (the tracker lost
+the target): it is read as NaN, and estimators skip the sample. Joint positions and time must
+always be present and finite. Reading also accepts the ``run.npz`` schema of
+:mod:`adaptkin.sim.run_result` (a simulated run).
+
+Every problem found while reading is collected, with its line number in the file (the header is
+line 1), and raised together as one :class:`~adaptkin.exceptions.LogFormatError`.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+import os
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from adaptkin.exceptions import InvalidArgument, LogFormatError
+from adaptkin.model.robot import Robot
+from adaptkin.model.task import TASK_AXES
+
+#: Problems listed in a LogFormatError before the rest are summarised as a count.
+MAX_PROBLEMS = 20
+
+
+@dataclass
+class MeasurementLog:
+    """Samples of joint positions and measured task-frame position.
+
+    Attributes:
+        t: Times (K,) [s], strictly increasing.
+        joints: Logged joint names (n,), URDF names, the column order of ``q``.
+        q: Joint positions (K, n) [rad or m], finite.
+        axes: Measured task axes (m,), a subset of :data:`adaptkin.model.task.TASK_AXES`.
+        x: Measurements (K, m) [m, rad]; a row holding NaN is a missing measurement.
+        path: The file the log was read from, if any.
+    """
+
+    t: np.ndarray
+    joints: tuple[str, ...]
+    q: np.ndarray
+    axes: tuple[str, ...]
+    x: np.ndarray
+    path: Path | None = None
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+    @property
+    def measured(self) -> np.ndarray:
+        """Mask (K,) of the samples whose measurement is complete (no NaN)."""
+        return np.all(np.isfinite(self.x), axis=1)
+
+    @property
+    def columns(self) -> list[str]:
+        """Header of the CSV form."""
+        return ["t", *self.joints, *self.axes]
+
+    def write(self, path: str | Path) -> Path:
+        """Write the CSV form (floats with ``repr`` precision, so a round trip is exact)."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with LogWriter(path, self.joints, self.axes, flush=False) as writer:
+            for k in range(len(self.t)):
+                writer.append(self.t[k], self.q[k], self.x[k])
+        return path
+
+
+def _line_of(problem: str) -> int:
+    """Line number a problem message starts with (0 for file-wide problems)."""
+    head = problem.split(":", 1)[0]
+    return int(head[5:]) if head.startswith("line ") and head[5:].isdigit() else 0
+
+
+def _cell(value: float) -> str:
+    value = float(value)
+    return "" if math.isnan(value) else repr(value)
+
+
+class LogWriter:
+    """Append samples to a CSV log as they come, flushed after every row.
+
+    After :meth:`append` returns, the row is in the operating system's buffers, so a crash of the
+    calling process (even ``SIGKILL``) loses at most the sample being written. With
+    ``fsync=True`` every row is also forced to disk (survives a power cut; slower).
+
+    Args:
+        path: File to create (overwritten if it exists).
+        joints: Joint column names (URDF joint names).
+        axes: Measurement columns, e.g. ``("x", "y", "z")``.
+        flush: Flush after every row.
+        fsync: Also ``os.fsync`` after every row.
+    """
+
+    def __init__(
+        self,
+        path: str | Path,
+        joints: Sequence[str],
+        axes: Sequence[str] = ("x", "y", "z"),
+        flush: bool = True,
+        fsync: bool = False,
+    ) -> None:
+        self.path = Path(path)
+        self.joints = tuple(joints)
+        self.axes = tuple(axes)
+        if not self.joints:
+            raise InvalidArgument("joints", "a log needs at least one joint column")
+        for axis in self.axes:
+            if axis not in TASK_AXES:
+                raise InvalidArgument("axes", f"unknown axis {axis!r}; valid: {TASK_AXES}")
+        clash = set(self.joints) & ({"t"} | set(TASK_AXES))
+        if clash or len(set(self.joints)) != len(self.joints):
+            raise InvalidArgument("joints", f"joint names repeat or clash with columns: {clash}")
+        self.flush, self.fsync = flush, fsync
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._file: io.TextIOWrapper | None = open(self.path, "w", newline="")  # noqa: SIM115
+        self._file.write(",".join(["t", *self.joints, *self.axes]) + "\n")
+        self._sync()
+        self.rows = 0
+
+    def _sync(self) -> None:
+        if self._file is None:
+            return
+        if self.flush or self.fsync:
+            self._file.flush()
+        if self.fsync:
+            os.fsync(self._file.fileno())
+
+    def append(self, t: float, q: Iterable[float], x: Iterable[float] | None) -> None:
+        """Write one row: time [s], joint positions (n,), measurement (m,) or None if missing."""
+        if self._file is None:
+            raise InvalidArgument("LogWriter", f"{self.path} is closed")
+        q = np.asarray(q, dtype=float).reshape(-1)
+        if q.size != len(self.joints):
+            raise InvalidArgument("q", f"expected {len(self.joints)} values, got {q.size}")
+        values = np.full(len(self.axes), np.nan) if x is None else np.asarray(x, dtype=float)
+        if values.shape != (len(self.axes),):
+            raise InvalidArgument("x", f"expected {len(self.axes)} values, got {values.shape}")
+        cells = [repr(float(t)), *(repr(float(v)) for v in q), *(_cell(v) for v in values)]
+        self._file.write(",".join(cells) + "\n")
+        self.rows += 1
+        self._sync()
+
+    def close(self) -> None:
+        """Flush and close the file (idempotent)."""
+        if self._file is not None:
+            self._file.flush()
+            self._file.close()
+            self._file = None
+
+    def __enter__(self) -> LogWriter:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def _check_header(
+    header: list[str],
+    joints: Sequence[str] | None,
+    axes: Sequence[str] | None,
+    robot: Robot | None,
+) -> tuple[list[str], list[str], list[str]]:
+    """Split the header into joint and axis columns; return (joints, axes, problems)."""
+    problems: list[str] = []
+    names = [h.strip() for h in header]
+    repeated = sorted({n for n in names if names.count(n) > 1})
+    if repeated:
+        problems.append(f"line 1: repeated columns {repeated}")
+    if not names or names[0] != "t":
+        problems.append(f"line 1: the first column must be 't' (time [s]), got {names[:1]}")
+    rest = [n for n in names if n != "t"]
+    found_axes = [n for n in rest if n in TASK_AXES]
+    found_joints = [n for n in rest if n not in TASK_AXES]
+    if joints is not None:
+        missing = [j for j in joints if j not in found_joints]
+        unknown = [j for j in found_joints if j not in joints]
+        if missing:
+            problems.append(f"line 1: missing joint columns {missing}")
+        if unknown:
+            problems.append(f"line 1: unknown columns {unknown}; expected joints {list(joints)}")
+    elif robot is not None:
+        valid = robot.one_dof_joint_names
+        unknown = [j for j in found_joints if j not in valid]
+        if unknown:
+            problems.append(
+                f"line 1: unknown columns {unknown}; valid columns: t, the joints "
+                f"{valid}, and axes {list(TASK_AXES)}"
+            )
+    if not found_joints and joints is None:
+        problems.append("line 1: no joint columns")
+    if axes is not None:
+        missing = [a for a in axes if a not in found_axes]
+        if missing:
+            problems.append(f"line 1: missing measurement columns {missing}")
+    elif not found_axes:
+        problems.append(f"line 1: no measurement columns; expected some of {list(TASK_AXES)}")
+    return found_joints, found_axes, problems
+
+
+def read_log(
+    path: str | Path,
+    joints: Sequence[str] | None = None,
+    axes: Sequence[str] | None = None,
+    robot: Robot | None = None,
+    min_samples: int = 2,
+) -> MeasurementLog:
+    """Read and validate a CSV log (or a ``run.npz``).
+
+    Args:
+        path: ``.csv`` log, or ``.npz`` in the run schema.
+        joints: Joint columns the log must have (and no others), in the order wanted for ``q``;
+            default: every non-axis column, in file order.
+        axes: Measurement columns wanted, in order; the log must have them (others are ignored).
+            Default: every axis column, in file order.
+        robot: If given (and ``joints`` is not), joint columns must be its 1-DoF joints.
+        min_samples: Fewest rows accepted.
+
+    Returns:
+        The log, with NaN where a measurement is missing.
+
+    Raises:
+        LogFormatError: Every problem found, with line numbers (header = line 1): missing or
+            unknown columns, malformed or non-finite cells, non-increasing time, too few rows.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise LogFormatError(str(path), ["file not found"])
+    if path.suffix == ".npz":
+        return _read_run(path, joints, axes, robot, min_samples)
+    try:
+        with open(path, newline="", encoding="utf-8") as handle:
+            rows = list(csv.reader(handle))
+    except (UnicodeDecodeError, csv.Error, OSError) as error:
+        raise LogFormatError(
+            str(path),
+            [f"not a UTF-8 CSV text file ({error}); expected a header 't,<joints>,x,y,z'"],
+        ) from None
+    if not rows:
+        raise LogFormatError(str(path), ["empty file: expected a header row 't,<joints>,x,y,z'"])
+    header = [h.strip() for h in rows[0]]
+    found_joints, found_axes, problems = _check_header(header, joints, axes, robot)
+    if problems:
+        raise LogFormatError(str(path), problems)
+    order_joints = list(joints) if joints is not None else found_joints
+    order_axes = list(axes) if axes is not None else found_axes
+    col = {name: k for k, name in enumerate(header)}
+    joint_cols = [col[j] for j in order_joints]
+    axis_cols = [col[a] for a in order_axes]
+    data = rows[1:]
+    K = len(data)
+    t = np.full(K, np.nan)
+    q = np.full((K, len(joint_cols)), np.nan)
+    x = np.full((K, len(axis_cols)), np.nan)
+    for k, row in enumerate(data):
+        line = k + 2
+        if len(row) != len(header):
+            problems.append(f"line {line}: {len(row)} cells, the header has {len(header)}")
+            continue
+
+        def number(cell: str, name: str, allow_empty: bool, line: int = line) -> float:
+            text = cell.strip()
+            if text == "" or text.lower() == "nan":
+                if allow_empty:
+                    return math.nan
+                problems.append(f"line {line}: column {name!r} is empty (or nan)")
+                return math.nan
+            try:
+                value = float(text)
+            except ValueError:
+                problems.append(f"line {line}: column {name!r} is not a number: {text!r}")
+                return math.nan
+            if not math.isfinite(value):
+                problems.append(f"line {line}: column {name!r} is not finite: {text!r}")
+                return math.nan
+            return value
+
+        t[k] = number(row[0], "t", False)
+        for j, c in enumerate(joint_cols):
+            q[k, j] = number(row[c], header[c], False)
+        for a, c in enumerate(axis_cols):
+            x[k, a] = number(row[c], header[c], True)
+    finite_t = np.isfinite(t)
+    for k in range(1, K):
+        if finite_t[k] and finite_t[k - 1] and t[k] <= t[k - 1]:
+            problems.append(
+                f"line {k + 2}: time does not increase: "
+                f"t = {float(t[k])!r} s after {float(t[k - 1])!r} s"
+            )
+    problems.sort(key=_line_of)
+    if K < min_samples:
+        problems.append(f"{K} samples; at least {min_samples} are needed")
+    if problems:
+        shown = problems[:MAX_PROBLEMS]
+        if len(problems) > MAX_PROBLEMS:
+            shown.append(f"... and {len(problems) - MAX_PROBLEMS} more problems")
+        raise LogFormatError(str(path), shown)
+    return MeasurementLog(t, tuple(order_joints), q, tuple(order_axes), x, path)
+
+
+def _read_run(
+    path: Path,
+    joints: Sequence[str] | None,
+    axes: Sequence[str] | None,
+    robot: Robot | None,
+    min_samples: int,
+) -> MeasurementLog:
+    """A run.npz as a log: the measured ``x`` and the active joints of ``q``."""
+    from adaptkin.sim.run_result import RunResult
+
+    try:
+        run = RunResult.load(path)
+    except (InvalidArgument, OSError, ValueError) as error:
+        raise LogFormatError(str(path), [f"not a run.npz: {error}"]) from error
+    problems = []
+    run_joints, run_axes = list(run.joints), list(run.axes)
+    want_joints = list(joints) if joints is not None else run_joints
+    want_axes = list(axes) if axes is not None else run_axes
+    missing = [j for j in want_joints if j not in run_joints]
+    if missing:
+        problems.append(f"run has joints {run_joints}, missing {missing}")
+    missing = [a for a in want_axes if a not in run_axes]
+    if missing:
+        problems.append(f"run has axes {run_axes}, missing {missing}")
+    if run.q.shape[1] != len(run_joints) and robot is None:
+        problems.append("q holds full configurations: pass the robot to pick the joints")
+    if len(run.t) < min_samples:
+        problems.append(f"{len(run.t)} samples; at least {min_samples} are needed")
+    if problems:
+        raise LogFormatError(str(path), problems)
+    if run.q.shape[1] == len(run_joints):
+        q = run.q[:, [run_joints.index(j) for j in want_joints]]
+    elif robot is not None:
+        q_idx = [int(robot.model.joints[robot.joint_id(j)].idx_q) for j in want_joints]
+        q = run.q[:, q_idx]
+    x = run.x[:, [run_axes.index(a) for a in want_axes]]
+    bad = np.flatnonzero(np.diff(run.t) <= 0)
+    if bad.size:
+        raise LogFormatError(str(path), [f"time does not increase at samples {bad[:10] + 1}"])
+    return MeasurementLog(
+        run.t.copy(), tuple(want_joints), q.copy(), tuple(want_axes), x.copy(), path
+    )

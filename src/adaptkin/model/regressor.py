@@ -1,0 +1,195 @@
+r"""The regressor extractor: ``x = Y(q) phi + c(q)`` and ``J(q) tau = W(q, tau) phi + c_dot``.
+
+For translation parameters (:mod:`adaptkin.model.parameters`) the world position of the task frame
+is
+exactly affine in ``phi``. Parameter ``p`` moves placements expressed in the frame of joint
+``P_p`` along the constant unit vector ``u_p``; the frame's world position therefore changes by
+``R_P(q) u_p`` per metre when that placement lies on the frame's chain, and not at all otherwise:
+
+.. math::
+
+    Y(q)_{:, p} = R_{P_p}(q)\, u_p \quad\text{(or 0)}, \qquad
+    c(q) = x(q; \phi_0) - Y(q)\,\phi_0 .
+
+Differentiating along ``qdot = tau`` (eq. (3) of the paper) with ``omega_P`` the world angular
+velocity of joint ``P``:
+
+.. math::
+
+    W(q, \tau)_{:, p} = \dot Y_{:, p} = \omega_{P_p} \times (R_{P_p} u_p),
+    \qquad \omega_P = \sum_{j \in \mathrm{supp}(P)} a_j \tau_j ,
+
+with ``a_j`` the world axis of revolute joint ``j`` (zero for prismatic). ``W`` is linear in
+``tau``: ``W(q, tau) = sum_j tau_j B_j(q)``, and the Jacobian for any parameter vector is
+``J(q; phi) = J(q; phi_0) + sum_p (phi - phi_0)_p B_{:, p, :}``. Rotations do not depend on
+translation parameters, so ``Y``, ``W`` and ``B`` are known exactly from the nominal model; the
+orientation rows of ``Y``, ``W`` and ``B`` are zero and those of ``J`` are exact.
+
+Frames: world (Pinocchio's root frame) for positions, velocities and Jacobians
+(``LOCAL_WORLD_ALIGNED`` rows). Units: ``Y`` dimensionless [m/m], ``W`` [1/s], ``J`` [m/rad].
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from adaptkin._kernels.regressor import regressor_eval
+from adaptkin.exceptions import NotIdentifiable
+from adaptkin.model.parameters import ParameterSet, moves_frame
+from adaptkin.model.robot import Robot
+from adaptkin.model.task import Task
+
+
+@dataclass
+class Kinematics:
+    """Everything the controller needs at one configuration.
+
+    Attributes:
+        x_nominal: Task-frame position/orientation rows predicted by the nominal model, (m,).
+            Orientation rows hold zeros (orientation is handled as an error, not a coordinate).
+        Y: Position regressor (m, p); orientation rows are zero.
+        c: Terms of ``x`` not in ``phi``, (m,): ``x = Y phi + c`` on the position rows.
+        J_nominal: Task Jacobian of the nominal model (m, n) over the active joints.
+        B: Velocity-regressor basis (m, p, n): ``W(q, tau) = B @ tau``.
+        pose: World pose of the task frame in the nominal model.
+    """
+
+    x_nominal: np.ndarray
+    Y: np.ndarray
+    c: np.ndarray
+    J_nominal: np.ndarray
+    B: np.ndarray
+    pose: pin.SE3
+
+    def W(self, tau: np.ndarray) -> np.ndarray:
+        """Velocity regressor ``W(q, tau)`` (m, p) [1/s] for joint velocities ``tau`` [rad/s]."""
+        return self.B @ tau
+
+    def jacobian(self, delta_phi: np.ndarray) -> np.ndarray:
+        """Task Jacobian (m, n) of the model with ``phi = phi_0 + delta_phi``."""
+        return self.J_nominal + delta_phi @ self.B  # sum_p delta_p B[:, p, :]
+
+
+class KinematicRegressor:
+    """Numeric regressor extractor for a parameter selection and a task.
+
+    Args:
+        robot: The nominal robot (never modified).
+        parameters: The selected parameters ``phi``.
+        task: Task frame, axes and active joints.
+
+    Raises:
+        NotIdentifiable: A selected parameter does not move the task frame at all.
+    """
+
+    def __init__(self, robot: Robot, parameters: ParameterSet, task: Task) -> None:
+        self.robot = robot
+        self.parameters = parameters
+        self.task = task
+        model = robot.model
+        self._model = model
+        self._data = model.createData()
+        relevant = [moves_frame(model, p, task.frame_id) for p in parameters.parameters]
+        self.relevant = np.array(relevant, dtype=bool)
+        if not self.relevant.all():
+            off = [n for n, r in zip(parameters.names, relevant, strict=True) if not r]
+            raise NotIdentifiable(
+                f"selected parameters do not move frame {task.frame!r}",
+                off,
+                hint="select joints on the chain from the root to the task frame",
+            )
+        # Parent joint of each parameter, and which active joints rotate it.
+        self._parent = np.array([p.parent_joint for p in parameters.parameters], dtype=int)
+        self._u = np.array([p.direction for p in parameters.parameters]).reshape(-1, 3)
+        active_ids = [robot.joint_id(n) for n in task.joints]
+        # moves[p, j]: active joint j is in the support of parameter p's parent joint
+        self._moves = np.array(
+            [[jid in set(model.supports[int(P)]) for jid in active_ids] for P in self._parent],
+            dtype=float,
+        ).reshape(len(parameters), len(active_ids))
+        self._v = np.array(task.v_indices, dtype=np.int64)  # (int64: the kernel's index type)
+        self._rows = np.array(task.rows, dtype=np.int64)
+        self._phi0 = parameters.nominal.copy()
+        frame_joint = int(model.frames[task.frame_id].parentJoint)
+        self._build_maps(frame_joint, [int(j) for j in model.supports[frame_joint]])
+
+    def _build_maps(self, frame_joint: int, chain: list[int]) -> None:
+        r"""Constants that turn one Pinocchio pass into ``Y`` and ``B``.
+
+        The world rotation of parameter ``p``'s parent joint ``P`` is read from what Pinocchio
+        already computed: if a joint ``c`` of the chain hangs from ``P``, the translation block of
+        ``c`` in the frame kinematic regressor ``K`` (``LOCAL_WORLD_ALIGNED``) is
+        ``R_P M_c.rotation`` (``M_c = jointPlacements[c]``), so ``R_P u_p = K_c (M_c.rotation^T
+        u_p)``; if ``P`` is the task frame's own joint, ``R_P u_p = R_f (F.rotation^T u_p)`` with
+        ``R_f`` the frame's world rotation and ``F`` its placement. ``kcol[p]`` is the first
+        column of ``K_c`` (``-1`` for ``R_f``) and ``u[p]`` the rotated vector; the products run
+        compiled (:func:`adaptkin._kernels.regressor.regressor_eval`).
+        """
+        model = self._model
+        p = len(self.parameters)
+        child = {int(model.parents[c]): c for c in chain[1:]}
+        kcol = np.full(p, -1, dtype=np.int64)
+        u = np.zeros((p, 3))
+        frame_rotation = model.frames[self.task.frame_id].placement.rotation
+        for k, (P, direction) in enumerate(zip(self._parent, self._u, strict=True)):
+            if int(P) == frame_joint:
+                u[k] = frame_rotation.T @ direction
+            else:
+                c = child[int(P)]
+                kcol[k] = 6 * (c - 1)
+                u[k] = model.jointPlacements[c].rotation.T @ direction
+        self._kcol, self._u_local = kcol, u
+        self._use_k = bool(np.any(kcol >= 0))
+        self._no_K = np.zeros((6, 6))
+
+    def pinocchio_pass(self, q: np.ndarray) -> tuple[pin.SE3, np.ndarray, np.ndarray]:
+        """The Pinocchio calls of one evaluation at the full configuration ``q`` (nq,):
+        ``computeFrameJacobian`` (forward kinematics and the frame's Jacobian in one pass),
+        ``updateFramePlacement`` and, when a parameter sits before the frame's own joint,
+        ``computeFrameKinematicRegressor``.
+
+        Returns:
+            ``(pose, J6, K)``: the frame's world pose, its Jacobian (6, nv)
+            (``LOCAL_WORLD_ALIGNED``) and the kinematic regressor (or a placeholder).
+        """
+        model, data, frame = self._model, self._data, self.task.frame_id
+        J6 = pin.computeFrameJacobian(model, data, q, frame, pin.LOCAL_WORLD_ALIGNED)
+        pose = pin.updateFramePlacement(model, data, frame)
+        K = (
+            pin.computeFrameKinematicRegressor(model, data, frame, pin.LOCAL_WORLD_ALIGNED)
+            if self._use_k
+            else self._no_K
+        )
+        return pose, J6, K
+
+    @property
+    def dim(self) -> tuple[int, int, int]:
+        """(m, p, n): task axes, parameters, active joints."""
+        return self.task.dim, len(self.parameters), self.task.n_joints
+
+    def evaluate(self, q: np.ndarray) -> Kinematics:
+        """Regressors and nominal Jacobian at the full configuration ``q`` (nq,).
+
+        One Pinocchio pass (:meth:`pinocchio_pass`) and the products of
+        :func:`adaptkin._kernels.regressor.regressor_eval`. Every returned array is new.
+        """
+        pose, J6, K = self.pinocchio_pass(np.asarray(q, dtype=float))
+        m, p, n = self.dim
+        x, Y, c = np.empty(m), np.empty((m, p)), np.empty(m)
+        J, B = np.empty((m, n)), np.empty((m, p, n))
+        regressor_eval(
+            J6, K, pose.homogeneous, self._kcol, self._u_local, self._moves, self._rows,
+            self._v, self._phi0, x, Y, c, J, B,
+        )  # fmt: skip
+        return Kinematics(x, Y, c, J, B, pose.copy())
+
+    def position_regressor(self, q: np.ndarray) -> np.ndarray:
+        """``Y(q)`` (m, p)."""
+        return self.evaluate(q).Y
+
+    def velocity_regressor(self, q: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """``W(q, tau)`` (m, p) with ``J(q) tau = W(q, tau) phi + dc/dt``."""
+        return self.evaluate(q).W(np.asarray(tau, dtype=float))

@@ -1,0 +1,188 @@
+"""The robot model: a URDF loaded through Pinocchio, with the names of the URDF kept.
+
+A :class:`Robot` is the one stateful object that owns a Pinocchio model. The nominal robot and
+its estimated twin are two :class:`Robot` instances; regressors, control and update laws are
+functions of them (see :mod:`adaptkin.model.regressor`, :mod:`adaptkin.control.controller`).
+
+Frames: Pinocchio's world frame is the URDF root link's frame. Units: metres and radians.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from adaptkin.exceptions import FrameNotFound, InvalidArgument, JointNotFound, URDFError
+
+#: Pinocchio joint types that adaptkin can drive as one active joint of a task.
+ONE_DOF_JOINT_PREFIXES = ("JointModelR", "JointModelP")
+
+
+#: Frame types tried, in order, when a frame is looked up by name.
+FRAME_LOOKUP_ORDER = (
+    pin.FrameType.BODY,
+    pin.FrameType.FIXED_JOINT,
+    pin.FrameType.OP_FRAME,
+    pin.FrameType.JOINT,
+    pin.FrameType.SENSOR,
+)
+
+
+def _check_urdf_xml(path: Path) -> None:
+    """Reject files that are not URDF XML before Pinocchio's parser prints to stderr."""
+    from lxml import etree
+
+    try:
+        root = etree.parse(str(path)).getroot()
+    except (etree.XMLSyntaxError, OSError) as error:
+        raise URDFError(f"{path} is not well-formed XML: {error}") from error
+    if root.tag != "robot":
+        raise URDFError(f"{path}: the root element is <{root.tag}>, a URDF's is <robot>")
+
+
+@dataclass
+class Robot:
+    """A kinematic tree loaded from URDF.
+
+    Attributes:
+        model: The Pinocchio model. Owned by this object; use :meth:`copy` for an independent one.
+        urdf_path: The URDF file the model was read from, if any.
+        package_dirs: Folders used to resolve ``package://`` URIs of the URDF's meshes.
+        name: The robot's name (URDF ``<robot name=...>``).
+    """
+
+    model: pin.Model
+    urdf_path: Path | None = None
+    package_dirs: tuple[Path, ...] = ()
+    name: str = ""
+    data: pin.Data = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        self.data = self.model.createData()
+        if not self.name:
+            self.name = self.model.name
+
+    @classmethod
+    def from_urdf(cls, urdf_path: str | Path, package_dirs: Sequence[str | Path] = ()) -> Robot:
+        """Load a robot from a URDF file.
+
+        Args:
+            urdf_path: Path to the URDF file.
+            package_dirs: Folders that contain the packages named by ``package://`` URIs. Only
+                needed for meshes (viewer); the kinematics never reads them.
+
+        Returns:
+            The robot, with Pinocchio joint and frame names equal to the URDF's joint and link
+            names (fixed URDF joints become frames of type ``FIXED_JOINT``).
+
+        Raises:
+            URDFError: The file does not exist or Pinocchio cannot parse it.
+        """
+        path = Path(urdf_path)
+        if not path.is_file():
+            raise URDFError(f"URDF file not found: {path}")
+        _check_urdf_xml(path)
+        try:
+            model = pin.buildModelFromUrdf(str(path))
+        except (RuntimeError, ValueError) as error:
+            raise URDFError(f"Pinocchio cannot parse {path}: {error}") from error
+        return cls(model, path, tuple(Path(d) for d in package_dirs))
+
+    def copy(self) -> Robot:
+        """Return an independent robot whose model can be edited without touching this one."""
+        return Robot(self.model.copy(), self.urdf_path, self.package_dirs, self.name)
+
+    # ----------------------------------------------------------------- names
+    @property
+    def frame_names(self) -> list[str]:
+        """Names of all frames (links, joints, fixed joints), in model order."""
+        return [frame.name for frame in self.model.frames]
+
+    @property
+    def link_names(self) -> list[str]:
+        """Names of the URDF links (Pinocchio BODY frames)."""
+        return [f.name for f in self.model.frames if f.type == pin.FrameType.BODY]
+
+    @property
+    def joint_names(self) -> list[str]:
+        """Names of the moving joints, in model order (``universe`` excluded)."""
+        return list(self.model.names)[1:]
+
+    @property
+    def fixed_joint_names(self) -> list[str]:
+        """Names of the URDF's fixed joints (Pinocchio ``FIXED_JOINT`` frames)."""
+        return [
+            f.name
+            for f in self.model.frames
+            if f.type == pin.FrameType.FIXED_JOINT and f.name != "universe"
+        ]
+
+    @property
+    def one_dof_joint_names(self) -> list[str]:
+        """Moving joints with one degree of freedom (revolute, continuous, prismatic)."""
+        return [
+            name
+            for jid, name in enumerate(self.model.names)
+            if jid > 0
+            and self.model.joints[jid].nv == 1
+            and self.model.joints[jid].shortname().startswith(ONE_DOF_JOINT_PREFIXES)
+        ]
+
+    def frame_id(self, name: str) -> int:
+        """Index of a frame, with an error listing valid names when it does not exist.
+
+        A URDF may give a link and a joint the same name (so_arm100's ``gripper``); Pinocchio 4.1's
+        ``getFrameId(name)`` then raises. The link (BODY frame) wins, then a fixed joint, then
+        any other frame of that name.
+
+        Raises:
+            FrameNotFound: No frame has this name.
+        """
+        for frame_type in FRAME_LOOKUP_ORDER:
+            if self.model.existFrame(name, frame_type):
+                return int(self.model.getFrameId(name, frame_type))
+        raise FrameNotFound(name, self.frame_names)
+
+    def joint_id(self, name: str) -> int:
+        """Index of a moving joint.
+
+        Raises:
+            JointNotFound: No moving joint has this name (fixed joints are not moving joints).
+        """
+        if not self.model.existJointName(name):
+            raise JointNotFound(name, self.joint_names, kind="moving joint")
+        return int(self.model.getJointId(name))
+
+    # ---------------------------------------------------------- configurations
+    def neutral(self) -> np.ndarray:
+        """The neutral configuration, shape (nq,)."""
+        return pin.neutral(self.model)
+
+    def check_configuration(self, q: object, argument: str = "q") -> np.ndarray:
+        """Convert a configuration to a float array of shape (nq,), or raise.
+
+        Raises:
+            InvalidArgument: Wrong shape or non-finite entries.
+        """
+        array = np.asarray(q, dtype=float)
+        if array.shape != (self.model.nq,):
+            raise InvalidArgument(argument, f"expected shape ({self.model.nq},), got {array.shape}")
+        if not np.all(np.isfinite(array)):
+            raise InvalidArgument(argument, f"non-finite entries: {array}")
+        return array
+
+    def frame_position(self, q: np.ndarray, frame: str | int) -> np.ndarray:
+        """World position [m] of a frame at configuration ``q``, shape (3,)."""
+        fid = self.frame_id(frame) if isinstance(frame, str) else frame
+        pin.framesForwardKinematics(self.model, self.data, q)
+        return self.data.oMf[fid].translation.copy()
+
+    def frame_pose(self, q: np.ndarray, frame: str | int) -> pin.SE3:
+        """World pose of a frame at configuration ``q`` (a copy)."""
+        fid = self.frame_id(frame) if isinstance(frame, str) else frame
+        pin.framesForwardKinematics(self.model, self.data, q)
+        return pin.SE3(self.data.oMf[fid])
