@@ -122,6 +122,19 @@ class LogFormatError(AdaptkinError, ValueError):
         super().__init__(f"{path}: " + "; ".join(self.problems))
 
 
+class StateFileError(AdaptkinError, ValueError):
+    """A saved controller or estimator state cannot be read.
+
+    Attributes:
+        path: The file that was read.
+        reason: What was wrong with it.
+    """
+
+    def __init__(self, path: str, reason: str) -> None:
+        self.path, self.reason = path, reason
+        super().__init__(f"{path}: cannot load a saved state: {reason}")
+
+
 class MissingExtra(AdaptkinError, ImportError):
     """An optional dependency is needed for a feature and is not installed.
 

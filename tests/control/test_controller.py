@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from adaptkin.control.controller import AdaptiveController, ControllerSettings
-from adaptkin.estimation.laws import damped_solve, update_law_step
+from adaptkin.control.law import damped_solve
+from adaptkin.estimation.laws import update_law_step
 from adaptkin.exceptions import InvalidArgument
 from adaptkin.sim.experiment import Experiment
 from adaptkin.sim.presets import PAPER_SETTINGS, paper_experiment

@@ -8,7 +8,7 @@ import pytest
 
 from adaptkin.arms.setup import ARM_SETTINGS, load_robot, reachable_excitation
 from adaptkin.control.controller import AdaptiveController
-from adaptkin.estimation.laws import orientation_error
+from adaptkin.control.law import orientation_error
 from adaptkin.exceptions import InvalidArgument
 from adaptkin.model.parameters import ParameterSet
 from adaptkin.model.starts import choose_start

@@ -18,7 +18,7 @@ import pytest
 
 from adaptkin.control.controller import AdaptiveController
 from adaptkin.exceptions import InvalidArgument
-from adaptkin.io.logs import read_log
+from adaptkin.io.logs import LogWriter, read_log
 from adaptkin.sim.presets import paper_experiment
 
 SRC = Path(__file__).resolve().parents[2] / "src"
@@ -43,8 +43,9 @@ def make_loop(seed: int = 0, outlier_ratio: float | None = None, absolute_points
     return experiment, controller, measure
 
 
-def run_steps(controller, experiment, measure, q, t0, steps, rng, missing=0.05):
-    """Jittered 1 kHz loop with dropped measurements; returns (q, t)."""
+def run_steps(controller, experiment, measure, q, t0, steps, rng, missing=0.05, writer=None):
+    """Jittered 1 kHz loop with dropped measurements, each sample handed to ``writer`` if
+    given; returns (q, t)."""
     t = t0
     for _ in range(steps):
         x = measure(q)
@@ -52,6 +53,8 @@ def run_steps(controller, experiment, measure, q, t0, steps, rng, missing=0.05):
             x = None if rng.uniform() < 0.5 else np.full(2, np.nan)
         xd, xd_dot = experiment.trajectory.sample(t)
         tau = controller.step(t, q, x, xd, xd_dot)
+        if writer is not None:
+            writer.append(t, q, x)
         dt = 1e-3 * rng.uniform(0.7, 1.3)
         q = q + np.asarray(tau) * dt
         t += dt
@@ -59,8 +62,10 @@ def run_steps(controller, experiment, measure, q, t0, steps, rng, missing=0.05):
 
 
 def states_equal(a: dict, b: dict) -> bool:
+    """Same keys, and every value equal bit for bit (NaN included)."""
     return a.keys() == b.keys() and all(
-        np.array_equal(a[k], b[k], equal_nan=a[k].dtype.kind == "f") for k in a
+        a[k].dtype == b[k].dtype and a[k].shape == b[k].shape and a[k].tobytes() == b[k].tobytes()
+        for k in a
     )
 
 
@@ -75,7 +80,7 @@ def test_bad_inputs_leave_the_state_unchanged():
         (t, [np.nan, 0.1], x, xd, xd_dot),  # NaN joint position
         (t, [np.inf, 0.1], x, xd, xd_dot),  # infinite joint position
         (t - 0.1, q, x, xd, xd_dot),  # time going backwards
-        (before["times"][0], q, x, xd, xd_dot),  # repeated time
+        (controller.last_t, q, x, xd, xd_dot),  # repeated time
         (np.nan, q, x, xd, xd_dot),  # non-finite time
         ("soon", q, x, xd, xd_dot),  # not a number
         (t, [0.1, 0.2, 0.3], x, xd, xd_dot),  # wrong q shape
@@ -98,7 +103,7 @@ def test_missing_measurement_is_no_update_no_record_and_commands_from_prediction
     q, t = run_steps(controller, experiment, measure, np.array([-0.5, 0.5]), 0.0, 200, rng, 0)
     phi_before = controller.phi_hat.copy()
     stack_before = controller.stack.count
-    window_before = len(controller._windows)
+    window_before = len(controller.estimator.window_samples)
     xd, xd_dot = experiment.trajectory.sample(t)
     for missing in (None, [np.nan, 0.3]):
         tau = controller.step(t, q, missing, xd, xd_dot)
@@ -106,7 +111,7 @@ def test_missing_measurement_is_no_update_no_record_and_commands_from_prediction
         assert np.all(np.isfinite(tau))
         assert np.array_equal(controller.phi_hat, phi_before)
         assert controller.stack.count == stack_before
-        assert len(controller._windows) == window_before
+        assert len(controller.estimator.window_samples) == window_before
     # the command equals the one for a measurement equal to the model's prediction
     twin = AdaptiveController(
         controller.robot, controller.parameters, controller.task, controller.settings
@@ -140,8 +145,8 @@ def test_windows_longer_than_the_ratio_after_a_gap_are_not_recorded():
     assert controller.offered_count > offered, (
         "recording resumes once a full window has been measured after the gap"
     )
-    t_end = controller._windows.last_record_t
-    length = t_end - min(s.t for s in controller._windows.samples)
+    t_end = controller.estimator.last_window_t
+    length = t_end - min(s.t for s in controller.estimator.window_samples)
     assert length <= settings.max_window_ratio * settings.window
 
 
@@ -214,10 +219,12 @@ def test_state_of_another_task_is_refused():
 
 def test_recording_reads_back_with_missing_samples_as_nan(tmp_path):
     experiment, controller, measure = make_loop()
-    controller.record(tmp_path / "log.csv")
+    task = experiment.task
     rng = np.random.default_rng(5)
-    run_steps(controller, experiment, measure, np.array([-0.5, 0.5]), 0.0, 300, rng, 0.1)
-    controller.stop_recording()
+    with LogWriter(tmp_path / "log.csv", task.joints, task.axes) as writer:
+        run_steps(
+            controller, experiment, measure, np.array([-0.5, 0.5]), 0.0, 300, rng, 0.1, writer
+        )
     log = read_log(tmp_path / "log.csv", joints=("joint1", "joint2"))
     assert len(log) == 300
     assert log.axes == ("x", "y")
@@ -233,15 +240,17 @@ def test_a_killed_recording_reads_back_up_to_the_last_flushed_sample(tmp_path):
         import sys, time
         import numpy as np
         sys.path.insert(0, {str(SRC)!r})
+        from adaptkin.io.logs import LogWriter
         from adaptkin.sim.presets import paper_experiment
         e = paper_experiment()
         c = e.controller()
-        c.record({str(log_path)!r})
+        writer = LogWriter({str(log_path)!r}, e.task.joints, e.task.axes)
         q, t = np.array([-0.5, 0.5]), 0.0
         k = 0
         while True:
             xd, xd_dot = e.trajectory.sample(t)
             tau = c.step(t, q, xd + 1e-3, xd, xd_dot)
+            writer.append(t, q, xd + 1e-3)
             q = q + tau * 1e-3
             t += 1e-3
             k += 1
@@ -295,8 +304,8 @@ def test_a_10_khz_loop_grows_the_window_ring_without_changing_the_run():
         experiment, controller, measure = make_loop()
         if pre_grow:
             for _ in range(3):
-                controller._windows.grow()  # 256 rows: never full in this run
-        rows_before = controller._windows.ring.shape[0]
+                controller.grow_window_ring()  # 256 rows: never full in this run
+        rows_before = controller.estimator.arrays.ring.shape[0]
         q, t = np.array([-0.5, 0.5]), 0.0
         for _ in range(3000):
             xd, xd_dot = experiment.trajectory.sample(t)
@@ -305,8 +314,8 @@ def test_a_10_khz_loop_grows_the_window_ring_without_changing_the_run():
             t += 1e-4
         runs.append((controller, rows_before))
     (grown, rows_grown), (large, _) = runs
-    assert grown._windows.ring.shape[0] > rows_grown  # it had to grow during the run
-    assert large._windows.ring.shape[0] == 256
+    assert grown.estimator.arrays.ring.shape[0] > rows_grown  # it had to grow during the run
+    assert large.estimator.arrays.ring.shape[0] == 256
     assert grown.stack.count > 0
     assert np.array_equal(grown.phi_hat, large.phi_hat)
     assert states_equal(grown.state_dict(), large.state_dict())

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from adaptkin.estimation.laws import ImplicitUpdate, damped_solve, update_law_step
+from adaptkin.control.law import damped_solve
+from adaptkin.estimation.laws import ImplicitUpdate, update_law_step
 
 
 def test_cached_implicit_update_equals_the_plain_implicit_step():

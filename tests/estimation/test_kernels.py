@@ -19,8 +19,9 @@ import pytest
 from adaptkin._kernels import linalg
 from adaptkin.apps.bench import build_case
 from adaptkin.control.controller import AdaptiveController
+from adaptkin.control.law import damped_solve, orientation_error
 from adaptkin.estimation.history_stack import HistoryStack
-from adaptkin.estimation.laws import damped_solve, orientation_error, update_law_step
+from adaptkin.estimation.laws import update_law_step
 from adaptkin.estimation.robust import GateSettings, ResidualGate
 from adaptkin.estimation.windows import RING_ROWS, WindowBuffer
 from adaptkin.sim.experiment import Experiment
@@ -378,9 +379,9 @@ class Loop:
             args = (R, R_d)
         before = {
             "phi": c.phi_hat,
-            "W": c._views["last_W"].copy(),
-            "e": c._views["last_e"].copy(),
-            "t_last": c._last_update_t,
+            "W": c.estimator.arrays.tracking_W.copy(),
+            "e": c.estimator.arrays.tracking_e.copy(),
+            "t_last": c.estimator.last_update_t,
             "offers": c.offered_count,
             "S": c.stack.S.copy(),
             "b": c.stack.b.copy(),
@@ -445,7 +446,7 @@ def check_steps(experiment: Experiment, warmup_steps: int, quiet_steps: int) -> 
         offered = loop.step(check=True)
         quiet += not offered
         offering += offered
-    assert not np.array_equal(loop.controller.phi_hat, loop.controller.initial_estimate)
+    assert not np.array_equal(loop.controller.phi_hat, loop.controller.phi_initial)
     loop.step(check=True, missing=True)
     assert loop.controller.missing_count == 1
     loop.step(check=True)  # steps the learning term over two periods, without tracking term

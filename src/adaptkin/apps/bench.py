@@ -7,12 +7,11 @@ r"""Benchmarks of the control loop: step cost, its parts, simulation throughput,
   normal :meth:`Experiment.run`, after a warm-up; the best of :data:`REPEATS` runs by median
   (other processes only ever add time; every run's median is kept in the JSON);
 * the step's parts [us, means per step, so that they add up], on a replay of the same
-  measurements through a fresh controller: ``pinocchio_us`` (the step's Pinocchio calls, timed
-  from Python), and the compiled kernel's ``regressor_us``, ``stack_us`` (window and stack
-  offers, averaged over all steps), ``update_us`` (implicit step of law (11)) and ``solve_us``
-  (error and law (6)), read from the kernel's cycle counters (:func:`cycles_per_us` converts);
-  ``other_us`` is the rest of the step: validation in Python, the call into the kernel, its
-  bookkeeping, the returned copy;
+  measurements through a fresh controller whose sub-kernels are called and timed one by one
+  (:mod:`adaptkin.apps.bench_parts`): ``pinocchio_us``, ``validate_us``, ``regressor_us``,
+  ``stack_us`` (window, gate and information offers, averaged over all steps), ``update_us``
+  (implicit step of law (11)) and ``solve_us`` (errors and law (6)); ``other_us`` is the rest of
+  the step: shape checks in Python, the call into the kernel, the returned copy;
 * ``floor_in_run_us``: the Pinocchio calls any implementation must make per step,
   ``computeJointJacobians + updateFramePlacement + getFrameJacobian`` [us, median], timed inside
   a normal run where the step is timed (:func:`floor_in_run_ns`: same caches as the step);
@@ -45,9 +44,8 @@ from typing import Any
 
 import numpy as np
 import pinocchio as pin
-from numba import njit
 
-from adaptkin._kernels.step import PR_COMMAND, PR_REGRESSOR, PR_STACK, PR_TOTAL, PR_UPDATE, cycles
+from adaptkin.apps.bench_parts import replay_parts
 from adaptkin.control.controller import AdaptiveController, ControllerSettings
 from adaptkin.exceptions import InvalidArgument
 from adaptkin.sim.experiment import Experiment
@@ -267,77 +265,6 @@ def floor_ns(experiment: Experiment, configurations: list[np.ndarray]) -> np.nda
     return out
 
 
-@njit(cache=True)
-def _read_cycles() -> int:
-    return int(cycles())
-
-
-def cycles_per_us(duration: float = 0.05) -> float:
-    """Rate of the processor's cycle counter (the kernel's part timer) [cycles/us], measured
-    against ``time.perf_counter_ns`` over ``duration`` [s]."""
-    _read_cycles()
-    start_ns, start_cycles = time.perf_counter_ns(), _read_cycles()
-    while time.perf_counter_ns() - start_ns < duration * 1e9:
-        pass
-    stop_cycles, stop_ns = _read_cycles(), time.perf_counter_ns()
-    return (stop_cycles - start_cycles) / ((stop_ns - start_ns) / 1e3)
-
-
-def replay_parts(
-    experiment: Experiment,
-    inputs: list[tuple[Any, ...]],
-    warmup: float,
-) -> dict[str, float]:
-    """Replay recorded step inputs through a fresh controller and split each step into parts.
-
-    Returns means per step [us] (so that they add up) of: ``pinocchio_us`` (the Pinocchio calls
-    the step makes, :meth:`KinematicRegressor.pinocchio_pass`, timed on the same configurations
-    after the replay), the compiled kernel's parts
-    ``regressor_us``, ``stack_us`` (window and stack offers), ``update_us`` (law (11)) and
-    ``solve_us`` (error and law (6): orientation error, smallest singular value, solve), read
-    from its cycle counters; ``kernel_us`` the kernel's whole time; and the timed step
-    ``replay_step_us``. ``stack_offer_us_median`` / ``_p99``: the window-and-stack part of the
-    steps that offered a point.
-    """
-    controller = experiment.controller()
-    rate = cycles_per_us()
-    prof = controller._views["prof"]
-    clock = time.perf_counter_ns
-    step_times, stack_cycles, offered = [], [], []
-    for args in inputs:
-        before_stack, before_offers = prof[PR_STACK], controller.offered_count
-        start = clock()
-        controller.step(*args)
-        step_times.append(clock() - start)
-        stack_cycles.append(prof[PR_STACK] - before_stack)
-        offered.append(controller.offered_count > before_offers)
-        if len(step_times) == int(round(warmup * experiment.rate)):
-            prof[:] = 0.0  # count the parts after the warm-up only
-    skip = int(round(warmup * experiment.rate))
-    steps = max(1, len(step_times) - skip)
-    pinocchio_pass = controller.regressor.pinocchio_pass
-    pinocchio = []
-    for args in inputs[skip:]:
-        q_full = controller.configuration(args[1])
-        start = clock()
-        pinocchio_pass(q_full)
-        pinocchio.append(clock() - start)
-    out = {"pinocchio_us": float(np.mean(pinocchio) / 1e3) if pinocchio else 0.0}
-    for key, index in (
-        ("regressor_us", PR_REGRESSOR),
-        ("stack_us", PR_STACK),
-        ("update_us", PR_UPDATE),
-        ("solve_us", PR_COMMAND),
-        ("kernel_us", PR_TOTAL),
-    ):
-        out[key] = float(prof[index] / steps / rate)
-    offer_us = np.array(stack_cycles[skip:])[np.array(offered[skip:], dtype=bool)] / rate
-    out["stack_offer_us_median"], out["stack_offer_us_p99"] = _stats_us(offer_us * 1e3)
-    out["replay_step_us"] = float(np.mean(step_times[skip:]) / 1e3)
-    out["cycles_per_us"] = rate
-    return out
-
-
 # ------------------------------------------------------------------------------------ memory
 def memory_probe(name: str, duration: float) -> dict[str, float]:
     """Build case ``name``, run it for ``duration`` s at 1 kHz; peak memory [MB].
@@ -452,23 +379,9 @@ def bench_case(name: str, quick: bool = False, memory: bool = True) -> dict[str,
         "step_over_floor": median / floor_in_run,
         "step_over_floor_tight_loop": median / floor,
         "floor_us_mean": floor_mean,
-        "pinocchio_us": parts["pinocchio_us"],
-        "regressor_us": parts["regressor_us"],
-        "stack_us": parts["stack_us"],
-        "update_us": parts["update_us"],
-        "solve_us": parts["solve_us"],
-        "kernel_us": parts["kernel_us"],
-        "replay_step_us": parts["replay_step_us"],
-        # validation, the call into the kernel, the kernel's bookkeeping, the returned copy
-        "other_us": parts["replay_step_us"]
-        - parts["pinocchio_us"]
-        - parts["regressor_us"]
-        - parts["stack_us"]
-        - parts["update_us"]
-        - parts["solve_us"],
-        "cycles_per_us": parts["cycles_per_us"],
-        "stack_offer_us_median": parts["stack_offer_us_median"],
-        "stack_offer_us_p99": parts["stack_offer_us_p99"],
+        **parts,
+        # validation in Python, the call into the kernel, the returned copy
+        "other_us": parts["replay_step_us"] - parts["pinocchio_us"] - parts["kernel_us"],
         "steps_timed": int(times.size),
         "step_us_median_of_each_run": medians,
         "sim_20s_wall_s": wall * (20.0 / sim_duration),
@@ -508,11 +421,12 @@ COLUMNS = [
     ("step / tight-loop floor [x]", "step_over_floor_tight_loop", "{:.1f}"),
     ("mean step, parts timed", "replay_step_us", "{:.1f}"),
     ("  part: Pinocchio calls", "pinocchio_us", "{:.2f}"),
+    ("  part: validation (kernel)", "validate_us", "{:.2f}"),
     ("  part: regressor (kernel)", "regressor_us", "{:.2f}"),
     ("  part: window + stack (kernel)", "stack_us", "{:.2f}"),
     ("  part: update, law 11 (kernel)", "update_us", "{:.2f}"),
     ("  part: error + law 6 (kernel)", "solve_us", "{:.2f}"),
-    ("  part: other (validation, call)", "other_us", "{:.2f}"),
+    ("  part: other (checks, call)", "other_us", "{:.2f}"),
     ("stack offer median", "stack_offer_us_median", "{:.1f}"),
     ("stack offer p99", "stack_offer_us_p99", "{:.1f}"),
     ("20 s sim at 1 kHz [s]", "sim_20s_wall_s", "{:.2f}"),

@@ -1,0 +1,7 @@
+"""The controller: the estimator plus control law (6).
+
+* :mod:`~adaptkin.control.controller`: :class:`AdaptiveController`, the streaming controller;
+* :mod:`~adaptkin.control.settings`: :class:`ControllerSettings`, its gains and choices;
+* :mod:`~adaptkin.control.law`: control law (6) and the tracking error (4) in numpy;
+* :mod:`~adaptkin.control.inputs`: checks of the step's inputs.
+"""

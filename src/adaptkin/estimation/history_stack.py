@@ -21,7 +21,7 @@ every candidate is bounded,
 so slots with ``beta_j <= lambda_min(S)`` cannot gain. The others are taken in decreasing order
 of ``beta_j`` until the best score so far reaches the next bound; a Cholesky factorisation of
 ``S_j - best I`` tells whether slot ``j`` beats the best so far, and only then is its smallest
-eigenvalue computed. The rule runs compiled (:mod:`adaptkin._kernels.stack`).
+eigenvalue computed. The rule runs compiled (:mod:`adaptkin._kernels.information`).
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ from collections.abc import Mapping
 import numpy as np
 from scipy.linalg.lapack import dsyevr
 
-from adaptkin._kernels.stack import stack_consider, stack_restore, sum_consider
+from adaptkin._kernels.information import stack_consider, stack_restore, sum_consider
 from adaptkin.exceptions import InvalidArgument
 
 
@@ -57,8 +57,8 @@ class HistoryStack:
     """A fixed-capacity stack of (``W_i``, ``X_i``) points.
 
     The arrays live in numpy (``W``, ``X``, ``times``, ``S``, ``b``, ...) and the recording rule
-    runs compiled (:func:`adaptkin._kernels.stack.stack_consider`), the same kernel the
-    controller's fused step calls on its own buffer.
+    runs compiled (:func:`adaptkin._kernels.information.stack_consider`), the same kernel the
+    estimator's step calls on its state.
 
     Args:
         capacity: Number of points N (paper: 20).

@@ -11,56 +11,16 @@ LAPACK, for a test to call directly and for estimators without a controller
   ``e_R = log3(R_d R^T)`` [rad];
 * :func:`update_law_step`: one implicit step of update law (11),
   ``(I + h k_cl Gamma S) phihat+ = phihat + h (-Gamma W^T e + k_cl Gamma b)``;
-* :class:`ImplicitUpdate`: the same step with its operator cached between changes of ``S``.
+* :class:`ImplicitUpdate`: the same step with its operator cached between changes of ``S``
+  (the kernel the estimator calls);
+* :func:`project`: the projection onto the bounds (footnote 3).
 """
 
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
-from scipy.linalg.lapack import dgesv, dgesvd
 
-from adaptkin._kernels.step import implicit_update
-
-
-def damped_solve(
-    J: np.ndarray, rhs: np.ndarray, threshold: float, max_damping: float
-) -> tuple[np.ndarray, float]:
-    """Solve ``J tau = rhs``, damped near singularities.
-
-    Exact inverse while ``sigma_min(J) >= threshold``; below it, damped least squares
-    ``tau = J^T (J J^T + lambda^2 I)^-1 rhs`` with
-    ``lambda^2 = (1 - (sigma_min / threshold)^2) max_damping^2`` (Nakamura & Hanafusa).
-
-    Returns:
-        ``(tau, sigma_min)``.
-    """
-    # LAPACK directly (dgesvd, dgesv): the same factorisations as numpy's, without its overhead
-    _, singular_values, _, info = dgesvd(J, compute_uv=0)
-    sigma_min = (
-        float(singular_values[-1])
-        if info == 0
-        else float(np.linalg.svd(J, compute_uv=False)[-1])  # pragma: no cover
-    )
-    if sigma_min >= threshold:
-        _, _, tau, info = dgesv(J, rhs)
-        return (tau if info == 0 else np.linalg.solve(J, rhs)), sigma_min
-    damping2 = (1.0 - (sigma_min / threshold) ** 2) * max_damping**2
-    m = J.shape[0]
-    return J.T @ np.linalg.solve(J @ J.T + damping2 * np.eye(m), rhs), sigma_min
-
-
-def orientation_error(rotation: np.ndarray, rotation_desired: np.ndarray) -> np.ndarray:
-    r"""Minimal orientation error in the world frame, (3,) [rad].
-
-    .. math::  e_R = \log_3(R_d R^T)
-
-    the rotation vector that carries the measured orientation ``R`` (frame to world) onto the
-    desired ``R_d``, expressed in world axes. For small errors
-    ``d/dt e_R = omega_d - omega`` with ``omega`` the world angular velocity, i.e. the angular
-    rows of Pinocchio's ``LOCAL_WORLD_ALIGNED`` Jacobian, so law (6) applies row by row.
-    """
-    return pin.log3(np.asarray(rotation_desired) @ np.asarray(rotation).T)
+from adaptkin._kernels.update import implicit_update
 
 
 def update_law_step(
@@ -95,7 +55,7 @@ class ImplicitUpdate:
     key builds the operator, and later ones apply it (three small products). So a history stack
     (``S`` constant for many steps) pays one factorisation per change, and an information sum
     fed every sample one solve per step. The step runs compiled
-    (:func:`adaptkin._kernels.step.implicit_update`), the kernel of the controller's step.
+    (:func:`adaptkin._kernels.update.implicit_update`), the kernel of the estimator's step.
 
     Args:
         gamma: Adaptation gains (p,).
@@ -108,7 +68,7 @@ class ImplicitUpdate:
         p = self.gamma.size
         self._A, self._c, self._G = np.eye(p), np.zeros(p), np.zeros((p, p))
         self._uf, self._ui = np.zeros(1), np.array([-1, 0], dtype=np.int64)
-        self._lhs, self._lu = np.zeros((p, p)), np.zeros((p, p))
+        self._lhs, self._spd, self._lu = np.zeros((p, p)), np.zeros((p, p)), np.zeros((p, p))
         self._pivots = np.zeros(p, dtype=np.int64)
         self._column, self._wte, self._rhs = np.zeros(p), np.zeros(p), np.zeros(p)
 
@@ -130,7 +90,13 @@ class ImplicitUpdate:
             np.ascontiguousarray(phi_hat, dtype=float), float(h),
             np.ascontiguousarray(W, dtype=float), np.ascontiguousarray(e, dtype=float),
             np.ascontiguousarray(S, dtype=float), np.ascontiguousarray(b, dtype=float),
-            int(version), self._lhs, self._lu, self._pivots, self._column, self._wte, self._rhs,
-            out,
+            int(version), self._lhs, self._spd, self._lu, self._pivots, self._column, self._wte,
+            self._rhs, out,
         )  # fmt: skip
         return out
+
+
+def project(phi: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """The projection of footnote 3 onto the box ``[lower, upper]``, applied after each step of
+    update law (11): ``min(max(phi, lower), upper)`` per parameter."""
+    return np.minimum(np.maximum(phi, lower), upper)

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from adaptkin._kernels.stack import gate_accept
+from adaptkin._kernels.gate import gate_accept
 from adaptkin.exceptions import InvalidArgument
 
 #: ``1.4826 MAD`` estimates the standard deviation of Gaussian data.
@@ -55,8 +55,8 @@ class GateSettings:
 class ResidualGate:
     """Running-median residual test for windows offered to a history stack.
 
-    The rule runs compiled (:func:`adaptkin._kernels.stack.gate_accept`) on a ring of the last
-    ``memory`` residuals, the kernel the controller's fused step calls.
+    The rule runs compiled (:func:`adaptkin._kernels.gate.gate_accept`) on a ring of the last
+    ``memory`` residuals, the kernel the estimator's step calls.
 
     Args:
         settings: Ratio, memory, warm-up and floor.

@@ -21,12 +21,23 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from adaptkin._kernels.stack import DUE, GROW, TIME_TOLERANCE, window_push
+from adaptkin._kernels.state import RING_ROWS
+from adaptkin._kernels.windows import DUE, GROW, TIME_TOLERANCE, window_push
 
-#: Rows of a new ring (samples in one window); it doubles when needed.
-RING_ROWS = 32
 
-__all__ = ["DUE", "GROW", "RING_ROWS", "TIME_TOLERANCE", "Sample", "WindowBuffer"]
+__all__ = ["DUE", "GROW", "RING_ROWS", "TIME_TOLERANCE", "Sample", "WindowBuffer", "grown_ring"]
+
+
+def grown_ring(ring: np.ndarray, span: np.ndarray) -> np.ndarray:
+    """A ring of twice the rows holding ``ring``'s samples in order; ``span`` (``[start,
+    length]``) is set to ``[0, length]``."""
+    start, length = int(span[0]), int(span[1])
+    capacity = ring.shape[0]
+    rows = ring[(start + np.arange(length)) % capacity] if capacity else ring
+    grown = np.zeros((max(2 * capacity, RING_ROWS), ring.shape[1]))
+    grown[:length] = rows
+    span[:] = [0, length]
+    return grown
 
 
 @dataclass
@@ -47,8 +58,8 @@ class Sample:
 class WindowBuffer:
     """The samples of the last window, and the schedule of window offers.
 
-    Samples are rows ``[t, x_net, Y.ravel()]`` of a ring (:func:`adaptkin._kernels.stack.
-    window_push`, the kernel the controller's fused step calls); the ring doubles when a window
+    Samples are rows ``[t, x_net, Y.ravel()]`` of a ring (:func:`adaptkin._kernels.windows.
+    window_push`, the kernel the estimator's step calls); the ring doubles when a window
     holds more samples than it has rows.
 
     Args:
@@ -97,10 +108,7 @@ class WindowBuffer:
 
     def grow(self) -> None:
         """Double the ring's rows, keeping the samples in order."""
-        rows = self._rows()
-        self.ring = np.zeros((2 * self.ring.shape[0], self.ring.shape[1]))
-        self.ring[: len(rows)] = rows
-        self._wi[:] = [0, len(rows)]
+        self.ring = grown_ring(self.ring, self._wi)
 
     def _rows(self) -> np.ndarray:
         start, length = int(self._wi[0]), int(self._wi[1])

@@ -32,6 +32,7 @@ Frames: world (Pinocchio's root frame) for positions, velocities and Jacobians
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -41,6 +42,29 @@ from adaptkin.exceptions import NotIdentifiable
 from adaptkin.model.parameters import ParameterSet, moves_frame
 from adaptkin.model.robot import Robot
 from adaptkin.model.task import Task
+
+
+class RegressorMaps(NamedTuple):
+    """The constants that turn one Pinocchio pass into ``Y`` and ``B``
+    (:func:`adaptkin._kernels.regressor.regressor_eval`; see
+    :meth:`KinematicRegressor._build_maps`).
+
+    Attributes:
+        kcol: Per parameter, the first column of the kinematic-regressor block that carries its
+            parent joint's world rotation, or -1 for the task frame's own rotation; int (p,).
+        u: Per parameter, the direction in the frame of that block (p, 3).
+        moves: ``moves[k, j]`` 1 when active joint ``j`` rotates parameter ``k`` (p, n).
+        rows: Task rows: 0-2 position x, y, z; 3-5 orientation; int (m,).
+        vcols: Velocity index of each active joint; int (n,).
+        phi0: Nominal parameter values (p,).
+    """
+
+    kcol: np.ndarray
+    u: np.ndarray
+    moves: np.ndarray
+    rows: np.ndarray
+    vcols: np.ndarray
+    phi0: np.ndarray
 
 
 @dataclass
@@ -164,6 +188,18 @@ class KinematicRegressor:
             else self._no_K
         )
         return pose, J6, K
+
+    @property
+    def maps(self) -> RegressorMaps:
+        """The constants of :func:`adaptkin._kernels.regressor.regressor_eval` (read-only
+        views)."""
+        arrays = (self._kcol, self._u_local, self._moves, self._rows, self._v, self._phi0)
+        views = []
+        for array in arrays:
+            view = array.view()
+            view.setflags(write=False)
+            views.append(view)
+        return RegressorMaps(*views)
 
     @property
     def dim(self) -> tuple[int, int, int]:

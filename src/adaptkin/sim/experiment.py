@@ -196,7 +196,7 @@ class Experiment:
             progress(1.0)
         return RunResult(
             phi_true=self.phi_true,
-            phi_initial=controller.initial_estimate,
+            phi_initial=controller.phi_initial,
             param_names=self.parameters.names,
             axes=list(task.axes),
             joints=list(task.joints),

@@ -1,12 +1,11 @@
-r"""Kernels of the history stack, the information sum, the window ring and the residual gate.
+r"""Kernels of the history stack and the information sum.
 
-Each works in place on the arrays of its owner (:mod:`adaptkin.estimation.history_stack`,
-:mod:`adaptkin.estimation.windows`, :mod:`adaptkin.estimation.robust`), whose docstrings give the
-rules; the integer
-and float *scalar blocks* hold the counters, so that the same kernel serves the Python objects
-and the fused control step (:mod:`adaptkin._kernels.step`).
+Each works in place on the arrays of its owner: the Python classes of
+:mod:`adaptkin.estimation.history_stack` (whose docstring gives the recording rule), or the
+estimator's state (:class:`adaptkin._kernels.state.EstimatorArrays`, fields ``stack_*``, ``S``,
+``b``, ``bound_*``) in the compiled estimator step (:mod:`adaptkin._kernels.estimator`).
 
-Stack scalars: ``si = [count, version]`` (``version`` is incremented whenever ``S`` or ``b``
+Stack counters: ``si = [count, version]`` (``version`` is incremented whenever ``S`` or ``b``
 changes; the implicit update caches its operator per version) and
 ``sf = [lambda_min, rho]``, with ``rho = v^T S v`` the Rayleigh quotient of the kept unit vector
 ``v`` (``rho = lambda_min`` up to rounding when ``v`` is the eigenvector; any unit ``v`` keeps
@@ -215,9 +214,10 @@ def stack_consider(
     Singular-value maximisation with pruned scoring (:mod:`adaptkin.estimation.history_stack`):
     ``beta_j = rho + |Wn v|^2 - |W_j v|^2 >= lambda_min(S - W_j^T W_j + Wn^T Wn)``; slots in
     decreasing ``beta_j`` are tested by a Cholesky factorisation of ``S_j - best I`` and only a
-    passing slot's smallest eigenvalue is computed. ``work`` is scratch of at least
-    ``3 p^2 + 3 N`` floats. Only the rows ``rows`` of the points enter the products (the others
-    must be zero, as the orientation rows of a pose task are).
+    passing slot's smallest eigenvalue is computed. ``work`` is scratch of
+    :func:`adaptkin._kernels.state.stack_work_size` floats. Only the rows ``rows`` of the
+    points enter the products (the others must be zero, as the orientation rows of a pose task
+    are).
     """
     capacity, m, p = W.shape
     flat2 = 0.0
@@ -323,98 +323,3 @@ def sum_consider(
     si[0] += 1
     si[1] += 1
     return True
-
-
-# ----------------------------------------------------------------------------- window ring
-#: Tolerance [s] on time comparisons (as :data:`adaptkin.estimation.windows.TIME_TOLERANCE`).
-TIME_TOLERANCE = 1e-12
-
-#: :func:`window_push` results.
-NOT_DUE, DUE, GROW = 0, 1, -1
-
-
-@njit(cache=True)
-def window_push(
-    ring: np.ndarray,
-    wi: np.ndarray,
-    wf: np.ndarray,
-    t: float,
-    x_net: np.ndarray,
-    Y: np.ndarray,
-    window: float,
-    record_interval: float,
-    max_window_ratio: float,
-) -> int:
-    """Append a sample to the ring; say whether a window ending at ``t`` is due.
-
-    ``ring`` (C, 1 + m + m p) holds rows ``[t, x_net, Y.ravel()]``; ``wi = [start, length]``,
-    ``wf = [last_record_t]``. Keeps the newest sample at or before ``t - window`` as the oldest.
-    Returns :data:`DUE` (the window runs from row ``wi[0]`` to the newest row), :data:`NOT_DUE`,
-    or :data:`GROW` when the ring is full and nothing may be dropped (nothing changed; grow the
-    ring and push again).
-    """
-    capacity = ring.shape[0]
-    start, length = wi[0], wi[1]
-    cutoff = t - window + TIME_TOLERANCE
-    if length == capacity:
-        # the push below would drop the oldest only if the second oldest is old enough
-        if not (length >= 2 and ring[(start + 1) % capacity, 0] <= cutoff):
-            return GROW
-        start = (start + 1) % capacity
-        length -= 1
-    end = (start + length) % capacity
-    m = x_net.shape[0]
-    ring[end, 0] = t
-    for r in range(m):
-        ring[end, 1 + r] = x_net[r]
-    k = 1 + m
-    for r in range(Y.shape[0]):
-        for c in range(Y.shape[1]):
-            ring[end, k] = Y[r, c]
-            k += 1
-    length += 1
-    while length > 2 and ring[(start + 1) % capacity, 0] <= cutoff:
-        start = (start + 1) % capacity
-        length -= 1
-    wi[0], wi[1] = start, length
-    t_start = ring[start, 0]
-    if (
-        t_start > cutoff
-        or t - wf[0] < record_interval - TIME_TOLERANCE
-        or t - t_start > max_window_ratio * window
-    ):
-        return NOT_DUE
-    wf[0] = t
-    return DUE
-
-
-# ---------------------------------------------------------------------------- residual gate
-@njit(cache=True)
-def gate_accept(
-    residuals: np.ndarray,
-    gi: np.ndarray,
-    ratio: float,
-    warmup: int,
-    floor: float,
-    residual: float,
-) -> bool:
-    """The rule of :class:`adaptkin.estimation.robust.ResidualGate`: accept when past the warm-up
-    and
-    ``residual <= ratio * max(median(recent), floor)``; ``residual`` then enters the memory.
-
-    ``residuals`` (memory,) is a ring; ``gi = [seen, rejected, next, length]``.
-    """
-    length = gi[3]
-    scale = math.inf
-    if length > 0:
-        scale = max(np.median(residuals[:length]), floor)
-    gi[0] += 1
-    past_warmup = gi[0] > warmup
-    ok = past_warmup and residual <= ratio * scale
-    memory = residuals.shape[0]
-    residuals[gi[2]] = residual
-    gi[2] = (gi[2] + 1) % memory
-    gi[3] = min(length + 1, memory)
-    if past_warmup and not ok:
-        gi[1] += 1
-    return ok
