@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import base64
 import time
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -341,7 +340,7 @@ class ComparisonScene:
             **kwargs,
         )
 
-    def add_to(self, vis: Any, title_paths: bool = True) -> None:
+    def add_to(self, vis: Any) -> None:
         """Create all objects under ``vis[ROOT]``."""
         g = require_meshcat().geometry
         root = vis[ROOT]
@@ -786,8 +785,6 @@ def screenshot(
         raise AdaptkinError(f"{exe} failed ({done.returncode}): {done.stderr[-500:]}")
     return png_path
 
-
-ProgressCallback = Callable[[float, np.ndarray, np.ndarray], None]
 
 __all__ = [
     "GHOST_COLOR",
