@@ -13,7 +13,7 @@ import tempfile
 from pathlib import Path
 
 from adaptkin.sim.presets import paper_experiment
-from adaptkin.views.viewer import screenshot, write_html
+from adaptkin.views import screenshot, write_html
 
 DEFAULT_OUT = Path(__file__).resolve().parents[1] / "docs" / "images" / "paper_scene.png"
 

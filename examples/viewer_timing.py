@@ -22,7 +22,7 @@ from adaptkin.model.task import Task
 from adaptkin.sim.experiment import Experiment
 from adaptkin.sim.presets import paper_experiment
 from adaptkin.sim.trajectories import JointExcitation
-from adaptkin.views.viewer import write_html
+from adaptkin.views import write_html
 
 PANDA_PARAMS = ("panda_joint3.*", "panda_joint4.*")
 PANDA_JOINTS = "panda_joint1,panda_joint2,panda_joint4"

@@ -86,7 +86,7 @@ def test_cli_svg_flag_writes_svg(tmp_path):
 
 def test_core_does_not_import_matplotlib():
     code = (
-        "import sys, adaptkin, adaptkin.apps.cli, adaptkin.sim.experiment, adaptkin.views.viewer\n"
+        "import sys, adaptkin, adaptkin.apps.cli, adaptkin.sim.experiment, adaptkin.views\n"
         "assert 'matplotlib' not in sys.modules, 'matplotlib imported'\n"
         "assert 'meshcat' not in sys.modules, 'meshcat imported'\n"
     )

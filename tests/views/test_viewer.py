@@ -24,7 +24,7 @@ def paper_run():
 
 def test_ghost_link_lengths_follow_the_estimate(paper_run):
     pytest.importorskip("meshcat")
-    from adaptkin.views.viewer import ComparisonScene
+    from adaptkin.views import ComparisonScene
 
     experiment, result = paper_run
     scene = ComparisonScene.from_experiment(experiment)
@@ -47,7 +47,7 @@ def test_ghost_link_lengths_follow_the_estimate(paper_run):
 
 def test_animation_has_one_key_per_frame_and_changing_ghost(paper_run):
     pytest.importorskip("meshcat")
-    from adaptkin.views.viewer import ComparisonScene, animation
+    from adaptkin.views import ComparisonScene, animation
 
     experiment, result = paper_run
     scene = ComparisonScene.from_experiment(experiment)
@@ -76,7 +76,7 @@ def _hue_fraction(image, rgb: int, hue_tol: float = 0.04) -> float:
 def test_static_html_renders_with_the_ghost_in_a_headless_browser(paper_run, tmp_path):
     pytest.importorskip("meshcat")
     image_module = pytest.importorskip("PIL.Image")
-    from adaptkin.views.viewer import GHOST_COLOR, find_browser, screenshot, write_html
+    from adaptkin.views import GHOST_COLOR, find_browser, screenshot, write_html
 
     browser = find_browser()
     if browser is None:
@@ -105,11 +105,11 @@ def test_viewer_without_meshcat_raises_missing_extra(monkeypatch, paper_run):
     for name in [m for m in sys.modules if m == "meshcat" or m.startswith("meshcat.")]:
         monkeypatch.delitem(sys.modules, name)
     monkeypatch.setitem(sys.modules, "meshcat", None)
-    import adaptkin.views.viewer as viewer
+    import adaptkin.views.html_recording as html_recording
 
-    viewer = importlib.reload(viewer)
+    html_recording = importlib.reload(html_recording)
     with pytest.raises(MissingExtra) as info:
-        viewer.write_html(
+        html_recording.write_html(
             result, experiment.nominal, experiment.true_robot, experiment.parameters, "x.html"
         )
     assert info.value.extra == "viewer"
@@ -120,7 +120,7 @@ def test_core_and_cli_do_not_import_meshcat(tmp_path):
     code = (
         "import sys; sys.modules['meshcat'] = None\n"
         "import adaptkin, adaptkin.apps.cli, adaptkin.sim.experiment\n"
-        "import adaptkin.views.plots, adaptkin.views.viewer\n"
+        "import adaptkin.views\n"
         "from adaptkin.apps.cli import main\n"
         "main(['paper', '--duration', '0.2', '--rate', '200', '--no-plots',"
         f" '--out', r'{tmp_path}'], standalone_mode=False)\n"
@@ -162,7 +162,7 @@ def test_panda_scene_uses_meshes_and_collision_ghost():
 
     from adaptkin.model.parameters import ParameterSet
     from adaptkin.model.robot import Robot
-    from adaptkin.views.viewer import ComparisonScene
+    from adaptkin.views import ComparisonScene
 
     robots = Path(
         str(
@@ -192,9 +192,10 @@ def test_live_view_decimates_to_its_rate(paper_run):
     pytest.importorskip("meshcat")
     import meshcat
 
-    from adaptkin.views.viewer import LiveView, _RecordingWindow
+    from adaptkin.views import LiveView
+    from adaptkin.views.html_recording import RecordingWindow
 
-    class CountingWindow(_RecordingWindow):
+    class CountingWindow(RecordingWindow):
         def __init__(self):
             super().__init__()
             self.moves = 0
@@ -221,7 +222,9 @@ def test_scene_of_a_pose_task_draws_the_position_rows_only():
     import meshcat
 
     from adaptkin.arms.setup import arm_experiment, load_robot
-    from adaptkin.views.viewer import ComparisonScene, LiveView, _frames, _paths, _RecordingWindow
+    from adaptkin.views import ComparisonScene, LiveView
+    from adaptkin.views.html_recording import RecordingWindow
+    from adaptkin.views.run_animation import end_effector_paths, frame_indices
 
     setup = arm_experiment(
         load_robot("ur5"), axes="x,y,z,rx,ry,rz", duration=0.1, rate=100.0, samples=20
@@ -229,11 +232,11 @@ def test_scene_of_a_pose_task_draws_the_position_rows_only():
     experiment = setup.experiment
     result = experiment.run()
     scene = ComparisonScene.from_experiment(experiment)
-    idx = _frames(result, fps=50.0)
-    desired, measured = _paths(scene, result, idx)
+    idx = frame_indices(result, fps=50.0)
+    desired, measured = end_effector_paths(scene, result, idx)
     assert desired.shape == measured.shape == (len(idx), 3)
     np.testing.assert_allclose(desired, result.x_desired[idx, :3], atol=1e-12)
-    live = LiveView(experiment, meshcat.Visualizer(window=_RecordingWindow()), speed=None)
+    live = LiveView(experiment, meshcat.Visualizer(window=RecordingWindow()), speed=None)
     assert live.desired_path.shape[1] == 3
     live(0.0, result.q[0], result.phi_hat[0])
     assert len(live.measured) == 1

@@ -128,11 +128,11 @@ def run_and_write(
     live = None
     output_folder(out)
     if html is not None:  # fail before simulating, not after
-        from adaptkin.views.viewer import require_meshcat
+        from adaptkin.views import require_meshcat
 
         require_meshcat()
     if view:
-        from adaptkin.views.viewer import LiveView
+        from adaptkin.views import LiveView
 
         live = LiveView(experiment)
         console.print(f"Meshcat viewer: {live.url()}")
@@ -147,7 +147,7 @@ def run_and_write(
 
         plot_run(result, out, formats=("png", "svg") if svg else ("png",))
     if html is not None:
-        from adaptkin.views.viewer import write_html
+        from adaptkin.views import write_html
 
         write_html(result, experiment.nominal, experiment.true_robot, experiment.parameters, html)
         console.print(f"wrote {html}")
