@@ -24,7 +24,6 @@ import numpy as np
 from adaptkin._kernels.state import RING_ROWS
 from adaptkin._kernels.windows import DUE, GROW, TIME_TOLERANCE, window_push
 
-
 __all__ = ["DUE", "GROW", "RING_ROWS", "TIME_TOLERANCE", "Sample", "WindowBuffer", "grown_ring"]
 
 
