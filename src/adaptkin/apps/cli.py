@@ -651,3 +651,7 @@ def accuracy(
 
 
 __all__ = ["main"]
+
+
+if __name__ == "__main__":
+    main()
