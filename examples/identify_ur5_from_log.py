@@ -15,7 +15,8 @@ import numpy as np
 
 from adaptkin.arms.catalogue import get_robot
 from adaptkin.calibration.identifiability import chain_parameter_names
-from adaptkin.calibration.identify import identify_from_log, validate, write_identification
+from adaptkin.calibration.log_identification import identify_from_log, validate
+from adaptkin.calibration.report import write_identification
 from adaptkin.io.logs import read_log
 from adaptkin.model.parameters import ParameterSet
 from adaptkin.model.robot import Robot

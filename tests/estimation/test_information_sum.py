@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from adaptkin.calibration.identify import subspace_fit
+from adaptkin.calibration.batch import subspace_fit
 from adaptkin.control.controller import AdaptiveController, ControllerSettings
 from adaptkin.exceptions import InvalidArgument
 from adaptkin.sim.presets import PAPER_SETTINGS, paper_experiment

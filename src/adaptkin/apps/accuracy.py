@@ -8,7 +8,7 @@ squares on the absolute positions,
 
 .. math::  x_k - x_{nominal}(q_k) = Y(q_k)\, (\beta - \beta_0) + \varepsilon_k ,
 
-solved by :func:`adaptkin.calibration.identify.subspace_fit` (no rejection), gives ``beta_batch``.
+solved by :func:`adaptkin.calibration.batch.subspace_fit` (no rejection), gives ``beta_batch``.
 With
 Gaussian noise this is the efficient estimator of the linear model, so ``online / batch`` says how
 close the online method gets to what the data allow.
@@ -29,8 +29,8 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from adaptkin.calibration.batch import subspace_fit
 from adaptkin.calibration.identifiability import random_configurations
-from adaptkin.calibration.identify import subspace_fit
 from adaptkin.calibration.validation import HELD_OUT_SEED
 from adaptkin.exceptions import InvalidArgument
 from adaptkin.model.regressor import KinematicRegressor

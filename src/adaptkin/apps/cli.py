@@ -506,12 +506,12 @@ def identify(
     out: Path,
 ) -> None:
     """Identify joint-origin translations from a measurement log (no controller)."""
-    from adaptkin.calibration.identify import (
+    from adaptkin.calibration.log_identification import (
         IdentifySettings,
         identify_from_log,
         validate,
-        write_identification,
     )
+    from adaptkin.calibration.report import write_identification
     from adaptkin.io.logs import read_log
 
     output_folder(out)

@@ -10,7 +10,7 @@ Here, for the UR5 case of :mod:`adaptkin.apps.bench` (the true arm of
 2. FIGAROH: a unified YAML config and a CSV (``x1, y1, z1`` and one column per joint) written to a
    temporary folder, ``BaseCalibration`` with the position residual as cost, ``initialize()`` and
    ``solve()``; its model is scored with ``calc_updated_fkm``;
-3. adaptkin's batch least squares (:func:`adaptkin.calibration.identify.subspace_fit`) on the same
+3. adaptkin's batch least squares (:func:`adaptkin.calibration.batch.subspace_fit`) on the same
 postures;
 4. both scored on the held-out configurations of :mod:`adaptkin.apps.accuracy`.
 
@@ -35,8 +35,8 @@ import numpy as np
 import pinocchio as pin
 
 from adaptkin.apps.accuracy import held_out
+from adaptkin.calibration.batch import subspace_fit
 from adaptkin.calibration.identifiability import random_configurations
-from adaptkin.calibration.identify import subspace_fit
 from adaptkin.calibration.validation import HELD_OUT_SEED
 from adaptkin.exceptions import MissingExtra
 from adaptkin.model.regressor import KinematicRegressor

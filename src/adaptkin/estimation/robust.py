@@ -1,18 +1,15 @@
-r"""Robust rules against measurement outliers (a tracker glitch of centimetres).
+r"""Robust rule against measurement outliers (a tracker glitch of centimetres) in the stream.
 
-Two rules, one for the streaming stack and one for batch fits, both scaled by the data:
+:class:`ResidualGate`: before a window ``(W_i, X_i)`` is offered to the history stack, its
+residual under the current estimate, ``r_i = ||X_i - W_i phihat||`` [m], is compared with the
+median of the last ``memory`` residuals. The window is rejected when
+``r_i > ratio * max(median, floor)``. The first ``warmup`` windows only feed the median (they are
+never recorded), so a glitch at the start cannot enter the stack. The median follows the estimate
+as it converges (large residuals while ``phihat`` is wrong, the noise level later), and a single
+outlier barely moves it.
 
-* :class:`ResidualGate` (streaming): before a window ``(W_i, X_i)`` is offered to the history
-  stack, its residual under the current estimate, ``r_i = ||X_i - W_i phihat||`` [m], is compared
-  with the median of the last ``memory`` residuals. The window is rejected when
-  ``r_i > ratio * max(median, floor)``. The first ``warmup`` windows only feed the median (they
-  are never recorded), so a glitch at the start cannot enter the stack. The median follows the
-  estimate as it converges (large residuals while ``phihat`` is wrong, the noise level later), and
-  a single outlier barely moves it.
-* :func:`robust_lstsq` (batch): least squares, then residual-based rejection: the scale is
-  ``s = 1.4826 MAD(r)`` of all residual components (the standard deviation for Gaussian noise);
-  every observation (group of rows) with a component beyond ``threshold * s`` is rejected and the
-  rest refitted, until the rejected set no longer changes.
+The batch counterpart, least squares with residual-based rejection, is
+:func:`adaptkin.calibration.batch.robust_lstsq`.
 """
 
 from __future__ import annotations
@@ -24,9 +21,6 @@ import numpy as np
 
 from adaptkin._kernels.stack import gate_accept
 from adaptkin.exceptions import InvalidArgument
-
-#: ``1.4826 MAD`` estimates the standard deviation of Gaussian data.
-MAD_TO_STD = 1.4826
 
 
 @dataclass(frozen=True)
@@ -116,63 +110,3 @@ class ResidualGate:
         self._ring[: values.size] = values
         seen, rejected = (int(v) for v in state["counts"])
         self._counts[:] = [seen, rejected, values.size % self._ring.size, values.size]
-
-
-@dataclass
-class RobustFit:
-    """Result of :func:`robust_lstsq`.
-
-    Attributes:
-        z: Solution in the coordinates of the columns given.
-        keep: Mask (G,) of the observation groups kept.
-        sigma: Residual standard deviation per row [units of y], ``sqrt(RSS / (rows - r))``.
-        iterations: Refits done.
-    """
-
-    z: np.ndarray
-    keep: np.ndarray
-    sigma: float
-    iterations: int
-
-
-def robust_lstsq(
-    A: np.ndarray,
-    y: np.ndarray,
-    group: int,
-    threshold: float = 5.0,
-    max_iterations: int = 10,
-    floor: float = 1e-9,
-) -> RobustFit:
-    """Least squares ``A z = y`` with residual-based rejection of whole observations.
-
-    Rows come in groups of ``group`` (the axes of one sample or window). After each fit, the
-    scale ``s = 1.4826 MAD`` of the kept residual components is computed and every group with a
-    component beyond ``threshold * s`` (of the current fit) is dropped; refit until the kept set is
-    stable.
-
-    Args:
-        A: (G * group, r) full column rank.
-        y: (G * group,).
-        group: Rows per observation.
-        threshold: Rejection threshold in robust standard deviations.
-        max_iterations: Upper bound on refits.
-        floor: Smallest scale [units of y], so noise-free data are not rejected for rounding.
-    """
-    G = A.shape[0] // group
-    keep = np.ones(G, dtype=bool)
-    z = np.zeros(A.shape[1])
-    iterations = 0
-    for iterations in range(1, max_iterations + 1):  # noqa: B007
-        rows = np.repeat(keep, group)
-        z = np.linalg.lstsq(A[rows], y[rows], rcond=None)[0]
-        r = (y - A @ z).reshape(G, group)
-        kept = r[keep].ravel()
-        scale = max(MAD_TO_STD * float(np.median(np.abs(kept - np.median(kept)))), floor)
-        new_keep = np.all(np.abs(r) <= threshold * scale, axis=1)
-        if np.array_equal(new_keep, keep):
-            break
-        keep = new_keep
-    rows = np.repeat(keep, group)
-    dof = max(int(rows.sum()) - A.shape[1], 1)
-    rss = float(np.sum((y[rows] - A[rows] @ z) ** 2))
-    return RobustFit(z, keep, float(np.sqrt(rss / dof)), iterations)

@@ -1,5 +1,5 @@
-"""Identification from logs: seeded UR5 accuracy, agreement of streaming and batch, robust rule,
-non-identifiable parameters, the identify command."""
+"""Identification from logs: seeded UR5 accuracy, agreement of streaming and batch,
+non-identifiable parameters, the identify command (and its report)."""
 
 from __future__ import annotations
 
@@ -12,8 +12,7 @@ from click.testing import CliRunner
 from adaptkin.apps.cli import main
 from adaptkin.arms.catalogue import get_robot
 from adaptkin.calibration.identifiability import chain_parameter_names
-from adaptkin.calibration.identify import IdentifySettings, identify_from_log, validate
-from adaptkin.estimation.robust import robust_lstsq
+from adaptkin.calibration.log_identification import IdentifySettings, identify_from_log, validate
 from adaptkin.exceptions import NotIdentifiable
 from adaptkin.model.parameters import ParameterSet
 from adaptkin.model.robot import Robot
@@ -68,18 +67,6 @@ def test_determined_parameters_are_within_their_reported_uncertainty(ur5):
     assert z.max() < 4.0
     # the rest is determined only in combination: the prediction is right even so
     assert np.all(fit.std[alone] < 5e-4)
-
-
-def test_outliers_do_not_ruin_the_batch_fit():
-    rng = np.random.default_rng(0)
-    A = rng.normal(size=(600, 4))
-    z_true = rng.normal(size=4)
-    y = A @ z_true + rng.normal(0, 1e-4, 600)
-    y[rng.choice(600, 6, replace=False)] += 0.03
-    naive = np.linalg.lstsq(A, y, rcond=None)[0]
-    fit = robust_lstsq(A, y, group=3)
-    assert np.abs(fit.z - z_true).max() < 3e-5 < np.abs(naive - z_true).max()
-    assert (~fit.keep).sum() >= 2 and fit.sigma < 2e-4
 
 
 def test_unexcited_parameters_are_named_with_the_joints_to_move(ur5):
@@ -166,43 +153,3 @@ def test_offsets_seen_only_in_absolute_positions_are_identified(ur5):
     ident = identify_from_log(nominal, base, task, moving)
     assert ident.windows_fit.rank == 0
     np.testing.assert_allclose(ident.calibrated - base.nominal, [0.003, -0.002, 0.004], atol=1e-9)
-
-
-def test_too_few_samples_left_is_not_identifiable_rather_than_a_linear_algebra_error():
-    from adaptkin.calibration.identify import subspace_fit
-
-    # 20 consistent samples see only directions a and b; the only two that see c contradict
-    # each other by metres: the robust fit rejects both, leaving c undetermined
-    rng = np.random.default_rng(0)
-    rows = np.hstack([rng.normal(size=(20, 2)), np.zeros((20, 1))])
-    A = np.vstack([rows, [[0.0, 0.0, 1.0], [0.0, 0.0, 1.0]]])
-    y = np.concatenate([rows @ [0.1, -0.2, 0.0], [1e3, -1e3]])
-    with pytest.raises(NotIdentifiable, match="samples are left") as caught:
-        subspace_fit(A, y, np.zeros(3), 1, 1e-3, 5.0, names=["a", "b", "c"])
-    assert "a, b, c" in str(caught.value)
-
-
-def test_learning_law_estimator_rejects_bad_samples_and_keeps_its_state():
-    from adaptkin.calibration.identify import LearningLawEstimator
-    from adaptkin.exceptions import InvalidArgument
-    from adaptkin.model.regressor import KinematicRegressor
-
-    entry = get_robot("ur5")
-    robot = Robot.from_urdf(entry.urdf_path)
-    task = Task.create(robot, "tool0", "x,y,z", entry.joints, square=False)
-    parameters = ParameterSet(robot, chain_parameter_names(robot, "tool0"))
-    estimator = LearningLawEstimator(KinematicRegressor(robot, parameters, task))
-    q = robot.neutral()
-    estimator.observe(0.0, q, np.zeros(3))
-    before = estimator.phi_hat.copy()
-    for t, q_bad, x_bad in [
-        (0.0, q, np.zeros(3)),  # time does not increase
-        (np.nan, q, np.zeros(3)),
-        (0.1, np.full_like(q, np.nan), np.zeros(3)),
-        (0.1, q[:-1], np.zeros(3)),
-        (0.1, q, np.zeros(2)),
-    ]:
-        with pytest.raises(InvalidArgument):
-            estimator.observe(t, q_bad, x_bad)
-    np.testing.assert_array_equal(estimator.phi_hat, before)
-    assert estimator._last_t == 0.0

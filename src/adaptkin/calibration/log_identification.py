@@ -1,0 +1,387 @@
+r"""Identification from a measurement log: the learning law alone, and batch least squares.
+
+Two estimators run on the same data (:class:`~adaptkin.io.logs.MeasurementLog`):
+
+* **Streaming** (:class:`~adaptkin.calibration.streaming.LearningLawEstimator`): the learning law
+  of the paper without a controller in the loop, on the information sum of all windows (default)
+  or the paper's history stack, over windows ``(W_i, X_i)`` of eqs. (12)-(13).
+* **Batch**: robust least squares on the well-determined subspace
+  (:func:`~adaptkin.calibration.batch.subspace_fit`) on (a) the same candidate windows,
+  ``X_i - W_i phi_0 = W_i dphi``, to check the streaming estimate, and (b) the absolute
+  positions, ``x_k - x_nominal(q_k) = Y(q_k) dphi`` [m], which also see the base translation that
+  window differences cannot see. (b) is the calibrated model.
+
+Identifiability: a parameter whose support ``||V_r[k, :]||`` (:class:`~adaptkin.calibration.batch
+.SubspaceFit`) reaches :data:`DETERMINED` is determined on its own, one below
+:data:`UNSUPPORTED` not at all, one in between only in combination with others;
+:func:`joint_hints` says which logged joints would excite it.
+
+Held-out check: :func:`validate` scores models ``phi`` on another measured log by the
+position error ``||x_measured - x_model(q)||`` [m] of each measured sample
+(:func:`position_errors`), as RMS and maximum.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from adaptkin.calibration.batch import SubspaceFit, robust_lstsq, subspace_fit
+from adaptkin.calibration.identify_settings import IdentifySettings
+from adaptkin.calibration.streaming import LearningLawEstimator
+from adaptkin.exceptions import InvalidArgument, LogFormatError, NotIdentifiable
+from adaptkin.io.logs import MeasurementLog
+from adaptkin.model.parameters import ParameterSet
+from adaptkin.model.regressor import KinematicRegressor
+from adaptkin.model.robot import Robot
+from adaptkin.model.task import Task
+
+__all__ = [
+    "DETERMINED",
+    "UNSUPPORTED",
+    "Identification",
+    "IdentifySettings",
+    "full_configurations",
+    "identify_from_log",
+    "joint_hints",
+    "position_errors",
+    "rms",
+    "stacked_positions",
+    "validate",
+]
+
+#: Support above which a parameter counts as determined on its own.
+DETERMINED = 1.0 - 1e-6
+#: Support below which a parameter counts as not identified at all.
+UNSUPPORTED = 1e-3
+
+
+def joint_hints(
+    regressor: KinematicRegressor, log_q: np.ndarray, names: list[str], min_range: float = 0.2
+) -> dict[str, str]:
+    """For each named parameter, which logged joints would excite it, or why none can.
+
+    A translation parameter of joint ``P``'s frame changes the measured position only through
+    the rotations of the joints above ``P`` (it enters ``W`` through them), or as a constant
+    offset (seen only in absolute positions).
+    """
+    robot, task, parameters = regressor.robot, regressor.task, regressor.parameters
+    model = robot.model
+    ranges = np.ptp(log_q, axis=0) if len(log_q) else np.zeros(task.n_joints)
+    hints = {}
+    for name in names:
+        parameter = parameters.parameters[parameters.index(name)]
+        above = set(int(j) for j in model.supports[parameter.parent_joint][1:])
+        movers = [
+            (joint, ranges[k])
+            for k, joint in enumerate(task.joints)
+            if robot.joint_id(joint) in above
+        ]
+        still = [j for j, r in movers if r < min_range]
+        if not movers:
+            hints[name] = (
+                "no logged joint rotates it: it is a constant offset (visible only in absolute "
+                "positions, together with every other offset above the first moving joint)"
+            )
+        elif still:
+            hints[name] = f"move {', '.join(still)} further (range < {min_range} rad in the log)"
+        else:
+            hints[name] = (
+                "structurally tied to other parameters (e.g. translations along parallel joint "
+                "axes); only their combination is determined: keep one at nominal or deselect it"
+            )
+    return hints
+
+
+@dataclass
+class Identification:
+    """Everything identification from a log produces (see :func:`identify_from_log`)."""
+
+    parameters: ParameterSet
+    times: np.ndarray
+    phi_history: np.ndarray
+    lambda_history: np.ndarray
+    streaming: np.ndarray
+    streaming_projected: np.ndarray
+    streaming_std: np.ndarray
+    streaming_completed: np.ndarray
+    windows_fit: SubspaceFit
+    absolute_fit: SubspaceFit
+    estimator: LearningLawEstimator
+    samples: int
+    missing: int
+    hints: dict[str, str]
+    agreement: np.ndarray
+
+    @property
+    def calibrated(self) -> np.ndarray:
+        """The calibrated parameters: the robust batch fit on absolute positions."""
+        return self.absolute_fit.phi
+
+    def status(self, fit: SubspaceFit) -> list[str]:
+        """Per parameter: ``determined``, ``combination`` or ``not identified``."""
+        return [
+            "determined"
+            if s >= DETERMINED
+            else "not identified"
+            if s < UNSUPPORTED
+            else "combination"
+            for s in fit.support
+        ]
+
+    def summary(self) -> dict[str, Any]:
+        """JSON-ready results."""
+        names = self.parameters.names
+
+        def fit_dict(fit: SubspaceFit) -> dict[str, Any]:
+            return {
+                "phi": fit.phi.tolist(),
+                "std": fit.std.tolist(),
+                "support": fit.support.tolist(),
+                "status": self.status(fit),
+                "rank": fit.rank,
+                "sigma": fit.sigma,
+                "observations": int(fit.keep.size),
+                "rejected": int((~fit.keep).sum()),
+                "singular_values": fit.singular_values.tolist(),
+            }
+
+        return {
+            "param_names": names,
+            "nominal": self.parameters.nominal.tolist(),
+            "samples": self.samples,
+            "missing_measurements": self.missing,
+            "batch_absolute": fit_dict(self.absolute_fit),
+            "batch_windows": fit_dict(self.windows_fit),
+            "streaming": {
+                "phi": self.streaming.tolist(),
+                "phi_projected": self.streaming_projected.tolist(),
+                "std": self.streaming_std.tolist(),
+                "phi_completed": self.streaming_completed.tolist(),
+                "stack_points": len(self.estimator.stack),
+                "lambda_min": self.estimator.stack.lambda_min,
+                "candidate_windows": len(self.estimator.candidates),
+                "gate_rejected": self.estimator.gate.rejected,
+            },
+            "agreement_z": self.agreement.tolist(),
+            "agreement_max_z": float(np.max(self.agreement)) if self.agreement.size else 0.0,
+            "hints": self.hints,
+        }
+
+
+def stacked_positions(
+    regressor: KinematicRegressor, log: MeasurementLog, q_full: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """``Y`` (K, m, p) and ``x_nominal`` (K, m) at every sample."""
+    K = len(log)
+    m, p = regressor.task.dim, len(regressor.parameters)
+    Y = np.zeros((K, m, p))
+    x_nom = np.zeros((K, m))
+    for k in range(K):
+        kin = regressor.evaluate(q_full[k])
+        Y[k], x_nom[k] = kin.Y, kin.x_nominal
+    return Y, x_nom
+
+
+def full_configurations(task: Task, log: MeasurementLog) -> np.ndarray:
+    """Full configurations (K, nq) from the log's joints (others locked at ``task.q_locked``)."""
+    order = [log.joints.index(j) for j in task.joints]
+    q = np.repeat(task.q_locked[None, :], len(log), axis=0)
+    q[:, list(task.q_indices)] = log.q[:, order]
+    return q
+
+
+def identify_from_log(
+    robot: Robot,
+    parameters: ParameterSet,
+    task: Task,
+    log: MeasurementLog,
+    settings: IdentifySettings | None = None,
+    strict: bool = False,
+) -> Identification:
+    """Run the streaming estimator and both batch fits over a log.
+
+    Args:
+        robot: Nominal robot.
+        parameters: Parameters to identify.
+        task: Frame, measured axes (position rows carry the information) and logged joints;
+            build it with ``Task.create(..., square=False)``.
+        log: The measurements; must contain the task's joints and axes.
+        settings: Windows, stack, robust rules.
+        strict: Raise :class:`NotIdentifiable` when any parameter is not determined on its own
+            by the absolute-position data (default: estimate the determined combinations, keep
+            the rest at nominal, and report it).
+
+    Raises:
+        NotIdentifiable: Nothing is determined, or (``strict``) some parameter is not.
+        InvalidArgument: The log lacks the task's joints or axes.
+    """
+    settings = settings or IdentifySettings()
+    for joint in task.joints:
+        if joint not in log.joints:
+            raise InvalidArgument("log", f"has no column for joint {joint!r}: {log.joints}")
+    missing_axes = [a for a in task.axes if a not in log.axes]
+    if missing_axes:
+        raise InvalidArgument("log", f"has no measurement columns {missing_axes}: {log.axes}")
+    x = log.x[:, [log.axes.index(a) for a in task.axes]]
+    regressor = KinematicRegressor(robot, parameters, task)
+    q_full = full_configurations(task, log)
+    phi0 = parameters.nominal.copy()
+    p = len(parameters)
+    pos = task.position_rows
+
+    # streaming: learning law alone
+    estimator = LearningLawEstimator(regressor, settings)
+    K = len(log)
+    history = np.zeros((K, p))
+    lambdas = np.zeros(K)
+    for k in range(K):
+        estimator.observe(float(log.t[k]), q_full[k], x[k])
+        history[k] = estimator.phi_hat
+        lambdas[k] = estimator.stack.lambda_min
+
+    # batch on the same candidate windows
+    logged = log.q[:, [log.joints.index(j) for j in task.joints]]
+    if not estimator.candidates and (not len(logged) or np.ptp(logged, axis=0).max() < 1e-9):
+        raise NotIdentifiable(
+            f"no window of {settings.window} s shows motion in the log",
+            parameters.names,
+            hint=f"move the joints {', '.join(task.joints)}",
+        )
+    if estimator.candidates:
+        Wc = np.array([c[1][pos] for c in estimator.candidates])  # (G, mp, p)
+        Xc = np.array([c[2][pos] for c in estimator.candidates])
+        windows_fit = subspace_fit(
+            Wc.reshape(-1, p),
+            (Xc - Wc @ phi0).ravel(),
+            phi0,
+            len(pos),
+            settings.rcond,
+            settings.outlier_threshold,
+        )
+    else:  # the joints move, but the selection does not change the windows (constant offsets)
+        windows_fit = SubspaceFit(
+            phi=phi0.copy(),
+            cov=np.zeros((p, p)),
+            std=np.zeros(p),
+            basis=np.zeros((p, 0)),
+            singular_values=np.zeros(0),
+            support=np.zeros(p),
+            sigma=float("nan"),
+            keep=np.zeros(0, dtype=bool),
+        )
+
+    # batch on absolute positions
+    measured = np.all(np.isfinite(x), axis=1)
+    Y, x_nom = stacked_positions(regressor, log, q_full)
+    Ya, ya = Y[measured][:, pos], (x - x_nom)[measured][:, pos]
+    hints = joint_hints(regressor, logged, parameters.names)
+    absolute_fit = subspace_fit(
+        Ya.reshape(-1, p),
+        ya.ravel(),
+        phi0,
+        len(pos),
+        settings.rcond,
+        settings.outlier_threshold,
+        names=parameters.names,
+        hint="; ".join(f"{n}: {h}" for n, h in hints.items() if h),
+    )
+
+    # the streaming estimate on the windows' determined directions, with its uncertainty
+    Vw = windows_fit.basis
+    streaming = estimator.phi_hat.copy()
+    projected = phi0 + Vw @ (Vw.T @ (streaming - phi0))
+    S_r = Vw.T @ estimator.stack.S @ Vw
+    if Vw.shape[1] and np.linalg.matrix_rank(S_r) == Vw.shape[1]:
+        cov_s = Vw @ (windows_fit.sigma**2 * np.linalg.inv(S_r)) @ Vw.T
+        streaming_std = np.sqrt(np.maximum(np.diag(cov_s), 0.0))
+    else:
+        streaming_std = np.full(p, np.inf)
+    combined = np.sqrt(streaming_std**2 + windows_fit.std**2)
+    determined = windows_fit.support >= DETERMINED
+    with np.errstate(divide="ignore", invalid="ignore"):
+        agreement = np.abs(projected - windows_fit.phi)[determined] / combined[determined]
+
+    # complete it with what only absolute positions see
+    P = np.eye(p) - Vw @ Vw.T
+    U, s, _ = np.linalg.svd(P @ absolute_fit.basis, full_matrices=False)
+    extra = U[:, s > 1e-6]
+    completed = projected.copy()
+    if extra.shape[1]:
+        y_rest = ya.ravel() - Ya.reshape(-1, p) @ (projected - phi0)
+        fit = robust_lstsq(Ya.reshape(-1, p) @ extra, y_rest, len(pos), settings.outlier_threshold)
+        completed = projected + extra @ fit.z
+
+    not_determined = [
+        n for n, sup in zip(parameters.names, absolute_fit.support, strict=True) if sup < DETERMINED
+    ]
+    hints = joint_hints(
+        regressor, log.q[:, [log.joints.index(j) for j in task.joints]], not_determined
+    )
+    if strict and not_determined:
+        raise NotIdentifiable(
+            "the log does not determine every selected parameter on its own",
+            not_determined,
+            hint="; ".join(f"{n}: {h}" for n, h in hints.items()),
+        )
+    return Identification(
+        parameters=parameters,
+        times=log.t.copy(),
+        phi_history=history,
+        lambda_history=lambdas,
+        streaming=streaming,
+        streaming_projected=projected,
+        streaming_std=streaming_std,
+        streaming_completed=completed,
+        windows_fit=windows_fit,
+        absolute_fit=absolute_fit,
+        estimator=estimator,
+        samples=K,
+        missing=int((~measured).sum()),
+        hints=hints,
+        agreement=agreement,
+    )
+
+
+def position_errors(
+    robot: Robot, parameters: ParameterSet, task: Task, phi: np.ndarray, log: MeasurementLog
+) -> np.ndarray:
+    """Norm of ``x_measured - x_model(q)`` on the position axes at each measured sample [m]."""
+    model_robot = parameters.apply(robot, phi)
+    twin = ParameterSet(model_robot, parameters.names)
+    regressor = KinematicRegressor(model_robot, twin, task)
+    q_full = full_configurations(task, log)
+    pos = task.position_rows
+    x = log.x[:, [log.axes.index(a) for a in task.axes]]
+    errors = []
+    for k in np.flatnonzero(np.all(np.isfinite(x), axis=1)):
+        x_model = regressor.evaluate(q_full[k]).x_nominal
+        errors.append(np.linalg.norm((x[k] - x_model)[pos]))
+    return np.array(errors)
+
+
+def rms(values: np.ndarray) -> float:
+    """Root mean square [same unit]."""
+    return float(np.sqrt(np.mean(np.square(values)))) if len(values) else float("nan")
+
+
+def validate(
+    robot: Robot,
+    parameters: ParameterSet,
+    task: Task,
+    models: dict[str, np.ndarray],
+    log: MeasurementLog,
+) -> dict[str, dict[str, float]]:
+    """Position RMS and max error [m] of each model on a held-out log (measured samples)."""
+    result = {}
+    for name, phi in models.items():
+        errors = position_errors(robot, parameters, task, phi, log)
+        if not len(errors):
+            raise LogFormatError(
+                str(log.path or "held-out log"),
+                [f"no sample with a measurement of {','.join(task.axes)} to validate on"],
+            )
+        result[name] = {"rms": rms(errors), "max": float(errors.max()), "samples": len(errors)}
+    return result
