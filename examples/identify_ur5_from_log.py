@@ -15,7 +15,7 @@ import numpy as np
 
 from adaptkin.arms.catalogue import get_robot
 from adaptkin.calibration.identifiability import chain_parameter_names
-from adaptkin.calibration.log_identification import identify_from_log, validate
+from adaptkin.calibration.log_identification import identify_from_log, validate_on_log
 from adaptkin.calibration.report import write_identification
 from adaptkin.io.logs import read_log
 from adaptkin.model.parameters import ParameterSet
@@ -38,7 +38,7 @@ for name in ("train", "train_clean"):
     ident = identify_from_log(nominal, parameters, task, log)
     models = {"nominal": parameters.nominal, "calibrated": ident.calibrated}
     models["streaming"] = ident.streaming_completed
-    validation = validate(nominal, parameters, task, models, held_out)
+    validation = validate_on_log(nominal, parameters, task, models, held_out)
     write_identification(ident, nominal, task, out / name, entry.urdf_path, validation)
     rms[name] = validation["calibrated"]["rms"]
     print(

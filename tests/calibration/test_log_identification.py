@@ -12,7 +12,11 @@ from click.testing import CliRunner
 from adaptkin.apps.cli import main
 from adaptkin.arms.catalogue import get_robot
 from adaptkin.calibration.identifiability import chain_parameter_names
-from adaptkin.calibration.log_identification import IdentifySettings, identify_from_log, validate
+from adaptkin.calibration.log_identification import (
+    IdentifySettings,
+    identify_from_log,
+    validate_on_log,
+)
 from adaptkin.exceptions import NotIdentifiable
 from adaptkin.model.parameters import ParameterSet
 from adaptkin.model.robot import Robot
@@ -48,7 +52,7 @@ def test_noisy_log_calibrates_like_the_noise_free_one(ur5):
     held_out = log(10, 50, SensorModel(outliers=0))
     models = {"nominal": parameters.nominal, "noisy": noisy.calibrated, "clean": clean.calibrated}
     models["streaming"] = noisy.streaming_completed
-    v = validate(nominal, parameters, task, models, held_out)
+    v = validate_on_log(nominal, parameters, task, models, held_out)
     assert v["nominal"]["rms"] > 1e-3
     assert v["noisy"]["rms"] < 2e-4
     assert v["noisy"]["rms"] <= 1.5 * v["clean"]["rms"]

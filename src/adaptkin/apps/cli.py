@@ -509,7 +509,7 @@ def identify(
     from adaptkin.calibration.log_identification import (
         IdentifySettings,
         identify_from_log,
-        validate,
+        validate_on_log,
     )
     from adaptkin.calibration.report import write_identification
     from adaptkin.io.logs import read_log
@@ -530,7 +530,7 @@ def identify(
     validation = None
     if validate_path is not None:
         held_out = read_log(validate_path, robot=nominal)
-        validation = validate(
+        validation = validate_on_log(
             nominal,
             parameters,
             task,

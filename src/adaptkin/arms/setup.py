@@ -362,9 +362,9 @@ __all__ = [
 def validate_setup(setup: ArmSetup, beta_hat: np.ndarray, samples: int = 200, seed: int = 0):  # type: ignore[no-untyped-def]
     """Validation report (:mod:`adaptkin.calibration.validation`) of an estimate from an arm
     experiment."""
-    from adaptkin.calibration.validation import validate
+    from adaptkin.calibration.validation import validate_against_truth
 
-    return validate(
+    return validate_against_truth(
         setup.nominal,
         setup.calibrated_robot(beta_hat),
         setup.true_robot,

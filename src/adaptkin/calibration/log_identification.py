@@ -16,9 +16,10 @@ Identifiability: a parameter whose support ``||V_r[k, :]||`` (:class:`~adaptkin.
 :data:`UNSUPPORTED` not at all, one in between only in combination with others;
 :func:`joint_hints` says which logged joints would excite it.
 
-Held-out check: :func:`validate` scores models ``phi`` on another measured log by the
+Held-out check: :func:`validate_on_log` scores models ``phi`` on another measured log by the
 position error ``||x_measured - x_model(q)||`` [m] of each measured sample
-(:func:`position_errors`), as RMS and maximum.
+(:func:`log_position_errors`), as RMS and maximum. (Against the true arm of a simulation, on
+random configurations: :func:`adaptkin.calibration.validation.validate_against_truth`.)
 """
 
 from __future__ import annotations
@@ -46,10 +47,10 @@ __all__ = [
     "full_configurations",
     "identify_from_log",
     "joint_hints",
-    "position_errors",
+    "log_position_errors",
     "rms",
     "stacked_positions",
-    "validate",
+    "validate_on_log",
 ]
 
 #: Support above which a parameter counts as determined on its own.
@@ -345,7 +346,7 @@ def identify_from_log(
     )
 
 
-def position_errors(
+def log_position_errors(
     robot: Robot, parameters: ParameterSet, task: Task, phi: np.ndarray, log: MeasurementLog
 ) -> np.ndarray:
     """Norm of ``x_measured - x_model(q)`` on the position axes at each measured sample [m]."""
@@ -367,7 +368,7 @@ def rms(values: np.ndarray) -> float:
     return float(np.sqrt(np.mean(np.square(values)))) if len(values) else float("nan")
 
 
-def validate(
+def validate_on_log(
     robot: Robot,
     parameters: ParameterSet,
     task: Task,
@@ -377,7 +378,7 @@ def validate(
     """Position RMS and max error [m] of each model on a held-out log (measured samples)."""
     result = {}
     for name, phi in models.items():
-        errors = position_errors(robot, parameters, task, phi, log)
+        errors = log_position_errors(robot, parameters, task, phi, log)
         if not len(errors):
             raise LogFormatError(
                 str(log.path or "held-out log"),

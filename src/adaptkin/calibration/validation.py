@@ -9,6 +9,9 @@ At each, the task frame's world position from a model is compared with the true 
 on the task's position axes (the ones the sensor measures; the others are not identified),
 and the report gives ``sqrt(mean eps_k^2)`` (RMS) and ``max eps_k``, in [mm], for the nominal and
 the calibrated model, and the error of each identified combination ``beta_hat - beta_true`` [m].
+
+This needs the truth, so it scores simulations; a physical arm is scored on a held-out measured
+log instead (:func:`adaptkin.calibration.log_identification.validate_on_log`).
 """
 
 from __future__ import annotations
@@ -76,7 +79,7 @@ class ValidationReport:
         ]
 
 
-def position_errors(
+def truth_position_errors(
     model_robot: Robot,
     true_robot: Robot,
     frame: str,
@@ -98,7 +101,7 @@ def position_errors(
     )
 
 
-def validate(
+def validate_against_truth(
     nominal: Robot,
     calibrated: Robot,
     true_robot: Robot,
@@ -124,9 +127,11 @@ def validate(
     """
     configurations = random_configurations(nominal, task, samples, seed + HELD_OUT_SEED)
     rows = [r for r in task.rows if r < 3]
-    nominal_errors = position_errors(nominal, true_robot, task.frame, configurations, rows) * 1e3
+    nominal_errors = (
+        truth_position_errors(nominal, true_robot, task.frame, configurations, rows) * 1e3
+    )
     calibrated_errors = (
-        position_errors(calibrated, true_robot, task.frame, configurations, rows) * 1e3
+        truth_position_errors(calibrated, true_robot, task.frame, configurations, rows) * 1e3
     )
     beta_hat = np.asarray(beta_hat, dtype=float)
     error = (
