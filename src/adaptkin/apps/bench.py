@@ -38,7 +38,6 @@ import subprocess
 import sys
 import time
 from collections.abc import Callable
-from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -190,31 +189,6 @@ def time_steps(experiment: Experiment, warmup: float) -> tuple[np.ndarray, list[
     _with_controller(experiment, make).run()
     skip = int(round(warmup * experiment.rate))
     return np.array(times[skip:]), inputs
-
-
-@contextmanager
-def _patched(module: Any, name: str, wrapper: Callable[[Callable[..., Any]], Callable[..., Any]]):
-    original = getattr(module, name)
-    setattr(module, name, wrapper(original))
-    try:
-        yield
-    finally:
-        setattr(module, name, original)
-
-
-def _timer(sink: list[int]) -> Callable[[Callable[..., Any]], Callable[..., Any]]:
-    clock = time.perf_counter_ns
-
-    def wrap(function: Callable[..., Any]) -> Callable[..., Any]:
-        def timed(*args: Any, **kwargs: Any) -> Any:
-            start = clock()
-            out = function(*args, **kwargs)
-            sink.append(clock() - start)
-            return out
-
-        return timed
-
-    return wrap
 
 
 def floor_in_run_ns(experiment: Experiment, warmup: float) -> np.ndarray:

@@ -269,8 +269,3 @@ def analyse(
         base_index=base_index,
         other_index=other_index,
     )
-
-
-def base_parameter_set(robot: Robot, report: IdentifiabilityReport) -> ParameterSet:
-    """The :class:`ParameterSet` of the report's base parameters (what ``simulate`` estimates)."""
-    return ParameterSet(robot, report.base_parameters)

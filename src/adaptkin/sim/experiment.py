@@ -14,7 +14,7 @@ trajectory's ``rotation(t)``; ``run.npz`` stores, on those rows, the world rotat
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -203,21 +203,3 @@ class Experiment:
             frame=task.frame,
             **rec,
         )
-
-
-def make_experiment(
-    nominal: Robot,
-    true_robot: Robot,
-    frame: str,
-    axes: str | Sequence[str],
-    joints: str | Sequence[str],
-    params: Sequence[str],
-    trajectory: Trajectory | Callable[[Task, ParameterSet], Trajectory],
-    **kwargs: object,
-) -> Experiment:
-    """Build an experiment from names (what the command line does)."""
-    task = Task.create(nominal, frame, axes, joints, kwargs.pop("q_locked", None))  # type: ignore[arg-type]
-    parameters = ParameterSet(nominal, params)
-    if callable(trajectory) and not hasattr(trajectory, "sample"):
-        trajectory = trajectory(task, parameters)
-    return Experiment(nominal, true_robot, parameters, task, trajectory, **kwargs)  # type: ignore[arg-type]

@@ -143,24 +143,3 @@ class JointExcitation:
         """Desired orientation ``R_d(t)`` (3, 3) of the task frame in the world (nominal model)."""
         kin, _ = self._kinematics(t)
         return kin.pose.rotation.copy()
-
-
-@dataclass(frozen=True)
-class SampledTrajectory:
-    """A trajectory given as samples, linearly interpolated (velocity by finite differences).
-
-    Args:
-        times: Sample times (K,) [s], increasing.
-        positions: Desired positions (K, m) [m].
-    """
-
-    times: np.ndarray
-    positions: np.ndarray
-
-    def sample(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        times, positions = np.asarray(self.times), np.asarray(self.positions)
-        k = int(np.clip(np.searchsorted(times, t) - 1, 0, len(times) - 2))
-        dt = times[k + 1] - times[k]
-        v = (positions[k + 1] - positions[k]) / dt
-        s = np.clip((t - times[k]) / dt, 0.0, 1.0)
-        return positions[k] + s * (positions[k + 1] - positions[k]), v
