@@ -30,6 +30,7 @@ from adaptkin.calibration.identifiability import (
     chain_parameter_names,
 )
 from adaptkin.calibration.urdf_export import write_calibrated_urdf
+from adaptkin.calibration.validation import ValidationReport, validate_against_truth
 from adaptkin.control.controller import ControllerSettings
 from adaptkin.exceptions import InvalidArgument, InvalidTask
 from adaptkin.model.parameters import ParameterSet
@@ -40,6 +41,23 @@ from adaptkin.model.task import Task, parse_axes, parse_names
 from adaptkin.sim.experiment import Experiment
 from adaptkin.sim.run_result import RunResult
 from adaptkin.sim.trajectories import JointExcitation, Trajectory
+
+__all__ = [
+    "ARM_FREQUENCIES",
+    "ARM_SETTINGS",
+    "ARM_STACK_SETTINGS",
+    "ArmSetup",
+    "arm_experiment",
+    "chain_joints",
+    "default_frame",
+    "default_joints",
+    "export_urdf",
+    "load_robot",
+    "perturbed_robot",
+    "reachable_excitation",
+    "sigma_min_along",
+    "validate_setup",
+]
 
 #: The paper's estimator on arms: its gains and history stack (N = 30, a window and an absolute
 #: point offered every 10 ms, singular-value maximisation). It keeps N points chosen for
@@ -342,28 +360,11 @@ def arm_experiment(
     )
 
 
-__all__ = [
-    "ARM_SETTINGS",
-    "ARM_STACK_SETTINGS",
-    "ArmSetup",
-    "arm_experiment",
-    "chain_joints",
-    "default_frame",
-    "export_urdf",
-    "load_robot",
-    "perturbed_robot",
-    "reachable_excitation",
-    "replace",
-    "sigma_min_along",
-    "validate_setup",
-]
-
-
-def validate_setup(setup: ArmSetup, beta_hat: np.ndarray, samples: int = 200, seed: int = 0):  # type: ignore[no-untyped-def]
+def validate_setup(
+    setup: ArmSetup, beta_hat: np.ndarray, samples: int = 200, seed: int = 0
+) -> ValidationReport:
     """Validation report (:mod:`adaptkin.calibration.validation`) of an estimate from an arm
     experiment."""
-    from adaptkin.calibration.validation import validate_against_truth
-
     return validate_against_truth(
         setup.nominal,
         setup.calibrated_robot(beta_hat),
