@@ -8,8 +8,8 @@ import math
 import pytest
 from click.testing import CliRunner
 
-from adaptkin.apps.bench import CASES
 from adaptkin.apps.cli import main
+from adaptkin.arms.cases import CASES
 
 REQUIRED = ("case", "step_us_median", "step_us_p99", "floor_us", "sim_20s_wall_s")
 PARTS = ("pinocchio_us", "regressor_us", "solve_us", "update_us", "stack_us", "other_us")

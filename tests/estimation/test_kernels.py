@@ -17,7 +17,7 @@ import pinocchio as pin
 import pytest
 
 from adaptkin._kernels import linalg
-from adaptkin.apps.bench import build_case
+from adaptkin.arms.cases import build_case
 from adaptkin.control.controller import AdaptiveController
 from adaptkin.estimation.history_stack import HistoryStack
 from adaptkin.estimation.laws import damped_solve, orientation_error, update_law_step

@@ -1,6 +1,6 @@
 r"""Accuracy study: the online estimate against batch least squares on the same measurements.
 
-For each arm case of :mod:`adaptkin.apps.bench` and each noise level, seeded runs of
+For each arm case of :mod:`adaptkin.arms.cases` and each noise level, seeded runs of
 :func:`adaptkin.arms.setup.arm_experiment` (true arm perturbed by 5 mm per parameter, the base
 parameters estimated) give the online estimate ``beta_online = phihat(T)``. On the *same*
 measurements (every sample's joint positions and noisy frame position of the run), batch least
@@ -29,16 +29,19 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from adaptkin.arms.cases import arm_setup
+from adaptkin.arms.setup import ArmSetup
 from adaptkin.calibration.batch import subspace_fit
 from adaptkin.calibration.identifiability import random_configurations
 from adaptkin.calibration.validation import HELD_OUT_SEED
+from adaptkin.control.controller import ControllerSettings
 from adaptkin.exceptions import InvalidArgument
 from adaptkin.model.regressor import KinematicRegressor
 from adaptkin.sim.run_result import RunResult
 
 #: Measurement noise levels [m] (standard deviation per position axis).
 NOISE_LEVELS = (0.0, 0.05e-3, 0.1e-3, 0.5e-3)
-#: Arm cases studied (names of :data:`adaptkin.apps.bench.CASES`).
+#: Arm cases studied (names of :data:`adaptkin.arms.cases.CASES`).
 ACCURACY_CASES = ("ur5_pose6", "panda_pos3")
 #: Held-out position RMS [m] that "within" refers to.
 WITHIN = 1e-4
@@ -76,7 +79,7 @@ class HeldOut:
         return np.sqrt(((predicted - self.x_true) ** 2).sum(axis=-1).mean(axis=-1))
 
 
-def held_out(setup: Any, samples: int = 200, seed: int = 0) -> HeldOut:
+def held_out(setup: ArmSetup, samples: int = 200, seed: int = 0) -> HeldOut:
     """Seeded held-out configurations of the active joints of an arm setup
     (:class:`~adaptkin.arms.setup.ArmSetup`)."""
     task = setup.task
@@ -96,25 +99,44 @@ def held_out(setup: Any, samples: int = 200, seed: int = 0) -> HeldOut:
     return HeldOut(np.array(Y), np.array(c), np.array(x_true))
 
 
-def batch_estimate(setup: Any, result: RunResult) -> tuple[np.ndarray, float]:
-    """Batch least squares on every measured position of the run; ``(beta, seconds)``.
+def position_fit(setup: ArmSetup, Q: np.ndarray, X: np.ndarray) -> np.ndarray:
+    """Batch least squares on measured positions, ``X_k - x_nominal(q_k) = Y(q_k) dbeta``.
 
-    The seconds count the regressor evaluations and the solve (what a batch tool must do).
+    Solved by :func:`adaptkin.calibration.batch.subspace_fit` without rejection.
+
+    Args:
+        setup: The arm setup (nominal robot, estimated base parameters, task).
+        Q: Configurations (K, nq) [rad, m].
+        X: Measured positions (K, m_p) [m] on the task's position axes.
+
+    Returns:
+        The estimate ``beta`` (p,) [m].
     """
     task = setup.task
-    start = time.perf_counter()
     regressor = KinematicRegressor(setup.nominal, setup.parameters, task)
     rows = [k for k, r in enumerate(task.rows) if r < 3]
     A, y = [], []
-    for q, x in zip(result.q, result.x, strict=True):
+    for q, x in zip(Q, X, strict=True):
         kin = regressor.evaluate(q)
         A.append(kin.Y[rows])
-        y.append(x[rows] - kin.x_nominal[rows])
+        y.append(x - kin.x_nominal[rows])
     phi0 = setup.parameters.nominal
     fit = subspace_fit(
         np.concatenate(A), np.concatenate(y), phi0, group=len(rows), rcond=1e-10, threshold=1e9
     )
-    return fit.phi, time.perf_counter() - start
+    return fit.phi
+
+
+def batch_estimate(setup: ArmSetup, result: RunResult) -> tuple[np.ndarray, float]:
+    """Batch least squares (:func:`position_fit`) on every measured position of the run;
+    ``(beta, seconds)``.
+
+    The seconds count the regressor evaluations and the solve (what a batch tool must do).
+    """
+    start = time.perf_counter()
+    rows = [k for k, r in enumerate(setup.task.rows) if r < 3]
+    beta = position_fit(setup, result.q, result.x[:, rows])
+    return beta, time.perf_counter() - start
 
 
 def time_within(t: np.ndarray, rms: np.ndarray, level: float = WITHIN) -> float:
@@ -127,7 +149,7 @@ def time_within(t: np.ndarray, rms: np.ndarray, level: float = WITHIN) -> float:
     return float(t[above[-1] + 1])
 
 
-def estimator_settings(estimator: str) -> Any:
+def estimator_settings(estimator: str) -> ControllerSettings:
     """Controller settings of an estimator of :data:`ESTIMATORS` (from the arms' defaults)."""
     from dataclasses import replace
 
@@ -149,8 +171,6 @@ def accuracy_run(
     estimator: str = "stack",
 ) -> dict[str, Any]:
     """One seeded run of case ``name``: online and batch errors, held-out RMS, time within."""
-    from adaptkin.apps.bench import arm_setup
-
     setup = arm_setup(name, estimator_settings(estimator), duration, rate, noise_std, seed)
     start = time.perf_counter()
     result = setup.run()

@@ -1,6 +1,6 @@
 r"""Benchmarks of the control loop: step cost, its parts, simulation throughput, peak memory.
 
-``adaptkin bench`` runs three cases (:data:`CASES`) and reports, per case:
+``adaptkin bench`` runs the cases of :data:`adaptkin.arms.cases.CASES` and reports, per case:
 
 * ``step_us_median`` / ``step_us_p99``: wall time of :meth:`AdaptiveController.step` [us]
   (history-stack update included), timed with ``time.perf_counter_ns`` around each call inside a
@@ -38,7 +38,6 @@ import subprocess
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -47,105 +46,13 @@ import pinocchio as pin
 from numba import njit
 
 from adaptkin._kernels.step import PR_COMMAND, PR_REGRESSOR, PR_STACK, PR_TOTAL, PR_UPDATE, cycles
-from adaptkin.control.controller import AdaptiveController, ControllerSettings
+from adaptkin.arms.cases import CASES, build_case
+from adaptkin.control.controller import AdaptiveController
 from adaptkin.exceptions import InvalidArgument
 from adaptkin.sim.experiment import Experiment
-from adaptkin.sim.presets import paper_experiment
 
 #: Timed runs per case (the one with the lowest median step is reported).
 REPEATS = 3
-
-#: Benchmark cases: name -> (robot, frame, axes, active joints). ``paper_2link`` is the preset;
-#: the arms are built by :func:`adaptkin.arms.setup.arm_experiment` (its defaults otherwise).
-CASES: dict[str, tuple[str, str, str, str | None]] = {
-    "paper_2link": ("planar_2link", "ee_link", "x,y", "joint1,joint2"),
-    "ur5_pose6": ("ur5", "tool0", "x,y,z,rx,ry,rz", None),
-    # joints 2, 4 and 6 are parallel while 3 and 5 are locked at 0: that task is singular
-    "panda_pos3": ("panda", "panda_hand", "x,y,z", "panda_joint1,panda_joint2,panda_joint4"),
-    "ur5_pose6_stack": ("ur5", "tool0", "x,y,z,rx,ry,rz", None),
-    "panda_pos3_stack": (
-        "panda",
-        "panda_hand",
-        "x,y,z",
-        "panda_joint1,panda_joint2,panda_joint4",
-    ),
-}
-
-#: Settings per arm case: the default for arms (:data:`adaptkin.arms.setup.ARM_SETTINGS`, the
-#: information sum fed every sample, which reaches the batch accuracy, docs/performance.md), or
-#: for the ``_stack`` cases the paper's history stack
-#: (:data:`adaptkin.arms.setup.ARM_STACK_SETTINGS`).
-CASE_SETTINGS: dict[str, str] = {
-    "ur5_pose6": "ARM_SETTINGS",
-    "panda_pos3": "ARM_SETTINGS",
-    "ur5_pose6_stack": "ARM_STACK_SETTINGS",
-    "panda_pos3_stack": "ARM_STACK_SETTINGS",
-}
-
-
-@dataclass(frozen=True)
-class BenchCase:
-    """A benchmark case: its name, a one-line description and the experiment it runs."""
-
-    name: str
-    description: str
-    experiment: Experiment
-
-
-def arm_setup(
-    name: str,
-    settings: ControllerSettings | None = None,
-    duration: float = 20.0,
-    rate: float = 1000.0,
-    noise_std: float = 0.0,
-    seed: int = 0,
-) -> Any:
-    """The :class:`~adaptkin.arms.setup.ArmSetup` of arm case ``name`` of :data:`CASES`:
-    :func:`adaptkin.arms.setup.arm_experiment` with its defaults (every joint-origin translation on
-    the chain selected, the base parameters estimated, a true arm perturbed by 5 mm per
-    parameter, seeded, a reachable joint excitation) and ``settings`` (default: the case's,
-    :data:`CASE_SETTINGS`)."""
-    if name not in CASE_SETTINGS:
-        raise InvalidArgument(
-            "case", f"unknown arm case {name!r}; valid: {', '.join(CASE_SETTINGS)}"
-        )
-    from adaptkin.arms import setup as arms
-
-    robot_name, frame, axes, joints = CASES[name]
-    return arms.arm_experiment(
-        arms.load_robot(robot_name),
-        frame=frame,
-        axes=axes,
-        joints=joints,
-        seed=seed,
-        duration=duration,
-        rate=rate,
-        noise_std=noise_std,
-        settings=getattr(arms, CASE_SETTINGS[name]) if settings is None else settings,
-    )
-
-
-def build_case(
-    name: str, duration: float = 20.0, rate: float = 1000.0, noise_std: float = 0.0, seed: int = 0
-) -> BenchCase:
-    """Build one of :data:`CASES` as an experiment.
-
-    ``paper_2link`` is :func:`adaptkin.sim.presets.paper_experiment`; the arms are
-    :func:`arm_setup` with the settings of :data:`CASE_SETTINGS`.
-    """
-    if name not in CASES:
-        raise InvalidArgument("case", f"unknown case {name!r}; valid: {', '.join(CASES)}")
-    if name == "paper_2link":
-        experiment = paper_experiment(duration=duration, rate=rate, noise_std=noise_std, seed=seed)
-        return BenchCase(name, "paper Sec. V: planar 2-link, x,y, 2 lengths", experiment)
-    setup = arm_setup(name, None, duration, rate, noise_std, seed)
-    task, settings = setup.task, setup.experiment.settings
-    description = (
-        f"{CASES[name][0]}: {task.frame}, {','.join(task.axes)}, {task.n_joints} joints, "
-        f"{len(setup.parameters)} base params of {len(setup.selection)}"
-        + f", {settings.information} ({CASE_SETTINGS[name]})"
-    )
-    return BenchCase(name, description, setup.experiment)
 
 
 # ------------------------------------------------------------------------------------ timing

@@ -2,7 +2,7 @@ r"""The peer: FIGAROH's batch geometric calibration on static postures, beside a
 
 FIGAROH (PyPI ``figaroh``, ``pip install 'adaptkin[bench]'``) calibrates offline from a set of
 static postures: Pinocchio's kinematic regressor, QR base parameters, scipy Levenberg-Marquardt.
-Here, for the UR5 case of :mod:`adaptkin.apps.bench` (the true arm of
+Here, for the UR5 case ``ur5_pose6`` of :mod:`adaptkin.arms.cases` (the true arm of
 :func:`adaptkin.arms.setup.arm_experiment`, 5 mm per parameter, seeded):
 
 1. ``postures`` seeded random configurations of the six joints within their limits, the true
@@ -10,8 +10,8 @@ Here, for the UR5 case of :mod:`adaptkin.apps.bench` (the true arm of
 2. FIGAROH: a unified YAML config and a CSV (``x1, y1, z1`` and one column per joint) written to a
    temporary folder, ``BaseCalibration`` with the position residual as cost, ``initialize()`` and
    ``solve()``; its model is scored with ``calc_updated_fkm``;
-3. adaptkin's batch least squares (:func:`adaptkin.calibration.batch.subspace_fit`) on the same
-postures;
+3. adaptkin's batch least squares (:func:`adaptkin.apps.accuracy.position_fit`, solved by
+   :func:`adaptkin.calibration.batch.subspace_fit`) on the same postures;
 4. both scored on the held-out configurations of :mod:`adaptkin.apps.accuracy`.
 
 FIGAROH's ``full_params`` model has six parameters per joint (translations and rotations) and an
@@ -34,12 +34,12 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from adaptkin.apps.accuracy import held_out
-from adaptkin.calibration.batch import subspace_fit
+from adaptkin.apps.accuracy import held_out, position_fit
+from adaptkin.arms.cases import arm_setup
+from adaptkin.arms.setup import ArmSetup
 from adaptkin.calibration.identifiability import random_configurations
 from adaptkin.calibration.validation import HELD_OUT_SEED
 from adaptkin.exceptions import MissingExtra
-from adaptkin.model.regressor import KinematicRegressor
 
 #: Seed offset of the static postures (distinct from the run's and the held-out set's).
 POSTURE_SEED = 4241
@@ -53,18 +53,8 @@ def _import_figaroh() -> Any:
     return base_calibration, calibration_tools
 
 
-def _ur5_setup(seed: int) -> Any:
-    from adaptkin.apps.bench import CASES
-    from adaptkin.arms.setup import arm_experiment, load_robot
-
-    robot_name, frame, axes, joints = CASES["ur5_pose6"]
-    return arm_experiment(
-        load_robot(robot_name), frame=frame, axes=axes, joints=joints, seed=seed, duration=1.0
-    )
-
-
 def static_measurements(
-    setup: Any, postures: int, noise_std: float, seed: int
+    setup: ArmSetup, postures: int, noise_std: float, seed: int
 ) -> tuple[np.ndarray, np.ndarray]:
     """Configurations (P, nq) and noisy true frame positions (P, 3) [m] at static postures."""
     model = setup.true_robot.model
@@ -79,22 +69,15 @@ def static_measurements(
     return Q, X + rng.normal(0.0, noise_std, X.shape)
 
 
-def adaptkin_batch(setup: Any, Q: np.ndarray, X: np.ndarray) -> tuple[np.ndarray, float]:
-    """adaptkin's batch least squares on static postures; ``(beta, seconds)``."""
+def adaptkin_batch(setup: ArmSetup, Q: np.ndarray, X: np.ndarray) -> tuple[np.ndarray, float]:
+    """adaptkin's batch least squares (:func:`adaptkin.apps.accuracy.position_fit`) on static
+    postures; ``(beta, seconds)``."""
     start = time.perf_counter()
-    regressor = KinematicRegressor(setup.nominal, setup.parameters, setup.task)
-    rows = [k for k, r in enumerate(setup.task.rows) if r < 3]
-    A, y = [], []
-    for q, x in zip(Q, X, strict=True):
-        kin = regressor.evaluate(q)
-        A.append(kin.Y[rows])
-        y.append(x - kin.x_nominal[rows])
-    phi0 = setup.parameters.nominal
-    fit = subspace_fit(np.concatenate(A), np.concatenate(y), phi0, 3, rcond=1e-10, threshold=1e9)
-    return fit.phi, time.perf_counter() - start
+    beta = position_fit(setup, Q, X)
+    return beta, time.perf_counter() - start
 
 
-def figaroh_calibration(setup: Any, Q: np.ndarray, X: np.ndarray) -> tuple[Any, float]:
+def figaroh_calibration(setup: ArmSetup, Q: np.ndarray, X: np.ndarray) -> tuple[Any, float]:
     """Run FIGAROH on the postures; ``(predict, seconds)`` with ``predict(Q) -> (K, 3)`` [m]."""
     import pandas as pd
     import yaml
@@ -178,7 +161,7 @@ def figaroh_calibration(setup: Any, Q: np.ndarray, X: np.ndarray) -> tuple[Any, 
 
 def peer_run(noise_std: float, seed: int, postures: int = 60) -> dict[str, Any]:
     """FIGAROH and adaptkin's batch on the same static postures of the UR5 case."""
-    setup = _ur5_setup(seed)
+    setup = arm_setup("ur5_pose6", duration=1.0, seed=seed)
     Q, X = static_measurements(setup, postures, noise_std, seed)
     scorer = held_out(setup, seed=seed)
     beta, adaptkin_seconds = adaptkin_batch(setup, Q, X)
