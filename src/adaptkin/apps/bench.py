@@ -4,21 +4,22 @@ r"""Benchmarks of the control loop: step cost, its parts, simulation throughput,
 
 * ``step_us_median`` / ``step_us_p99``: wall time of :meth:`AdaptiveController.step` [us]
   (history-stack update included), timed with ``time.perf_counter_ns`` around each call inside a
-  normal :meth:`Experiment.run`, after a warm-up; the best of :data:`REPEATS` runs by median
-  (other processes only ever add time; every run's median is kept in the JSON);
+  normal :meth:`Experiment.run`, after a warm-up (:mod:`adaptkin.apps.bench_timing`); the best
+  of :data:`REPEATS` runs by median (other processes only ever add time; every run's median is
+  kept in the JSON);
 * the step's parts [us, means per step, so that they add up], on a replay of the same
-  measurements through a fresh controller: ``pinocchio_us`` (the step's Pinocchio calls, timed
-  from Python), and the compiled kernel's ``regressor_us``, ``stack_us`` (window and stack
-  offers, averaged over all steps), ``update_us`` (implicit step of law (11)) and ``solve_us``
-  (error and law (6)), read from the kernel's cycle counters (:func:`cycles_per_us` converts);
-  ``other_us`` is the rest of the step: validation in Python, the call into the kernel, its
-  bookkeeping, the returned copy;
+  measurements through a fresh controller (:mod:`adaptkin.apps.bench_parts`): ``pinocchio_us``
+  (the step's Pinocchio calls, timed from Python), and the compiled kernel's ``regressor_us``,
+  ``stack_us`` (window and stack offers, averaged over all steps), ``update_us`` (implicit step
+  of law (11)) and ``solve_us`` (error and law (6)), read from the kernel's cycle counters
+  (:func:`~adaptkin.apps.bench_parts.cycles_per_us` converts); ``other_us`` is the rest of the
+  step: validation in Python, the call into the kernel, its bookkeeping, the returned copy;
 * ``floor_in_run_us``: the Pinocchio calls any implementation must make per step,
   ``computeJointJacobians + updateFramePlacement + getFrameJacobian`` [us, median], timed inside
-  a normal run where the step is timed (:func:`floor_in_run_ns`: same caches as the step);
-  ``step_over_floor`` is the step's median over it. ``floor_us`` times the same calls in a tight
-  loop over the run's configurations (warm caches, the lower figure) and
-  ``step_over_floor_tight_loop`` the step over that;
+  a normal run where the step is timed (:func:`~adaptkin.apps.bench_timing.floor_in_run_ns`:
+  same caches as the step); ``step_over_floor`` is the step's median over it. ``floor_us`` times
+  the same calls in a tight loop over the run's configurations (warm caches, the lower figure)
+  and ``step_over_floor_tight_loop`` the step over that;
 * ``sim_20s_wall_s``: wall time of a 20 s run at 1 kHz, recording into a :class:`RunResult` [s];
 * ``peak_rss_mb``: peak resident memory of a 60 s run at 1 kHz with full logging, measured in a
   fresh subprocess; ``run_rss_mb`` what the run adds to the peak of the build, and
@@ -37,186 +38,19 @@ import resource
 import subprocess
 import sys
 import time
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
-from numba import njit
 
-from adaptkin._kernels.step import PR_COMMAND, PR_REGRESSOR, PR_STACK, PR_TOTAL, PR_UPDATE, cycles
+from adaptkin.apps.bench_parts import replay_parts
+from adaptkin.apps.bench_timing import floor_in_run_ns, floor_ns, stats_us, time_steps
 from adaptkin.arms.cases import CASES, build_case
-from adaptkin.control.controller import AdaptiveController
 from adaptkin.exceptions import InvalidArgument
-from adaptkin.sim.experiment import Experiment
 
 #: Timed runs per case (the one with the lowest median step is reported).
 REPEATS = 3
-
-
-# ------------------------------------------------------------------------------------ timing
-def _stats_us(samples_ns: list[int] | np.ndarray) -> tuple[float, float]:
-    """(median, 99th percentile) of nanosecond samples, in [us]."""
-    array = np.asarray(samples_ns, dtype=float) / 1e3
-    if array.size == 0:
-        return float("nan"), float("nan")
-    return float(np.median(array)), float(np.percentile(array, 99))
-
-
-def _with_controller(experiment: Experiment, make: Callable[[], AdaptiveController]) -> Experiment:
-    """A copy of ``experiment`` whose ``run`` uses the controller ``make()`` returns."""
-    twin = dataclasses.replace(experiment)
-    twin.controller = make  # type: ignore[method-assign]
-    return twin
-
-
-def time_steps(experiment: Experiment, warmup: float) -> tuple[np.ndarray, list[tuple[Any, ...]]]:
-    """Run ``experiment`` timing each ``controller.step``; return times [ns] after ``warmup`` [s]
-    and the step arguments ``(t, q, x, x_desired, xd_dot, ...)`` of the whole run (copies, for
-    replays)."""
-    times: list[int] = []
-    inputs: list[tuple[Any, ...]] = []
-    clock = time.perf_counter_ns
-
-    def make() -> AdaptiveController:
-        controller = experiment.controller()
-        step = controller.step
-
-        def timed(t: float, *args: Any) -> np.ndarray:
-            start = clock()
-            tau = step(t, *args)
-            times.append(clock() - start)
-            inputs.append((t, *(None if a is None else np.array(a) for a in args)))
-            return tau
-
-        controller.step = timed  # type: ignore[method-assign,assignment]
-        return controller
-
-    _with_controller(experiment, make).run()
-    skip = int(round(warmup * experiment.rate))
-    return np.array(times[skip:]), inputs
-
-
-def floor_in_run_ns(experiment: Experiment, warmup: float) -> np.ndarray:
-    """The floor calls (as :func:`floor_ns`) timed inside a normal run, where the step would be
-    timed: just before each (untimed) ``controller.step``, on a separate ``Data``, so that they
-    meet the caches the step meets after the simulation's own work [ns, after ``warmup``]."""
-    model = experiment.nominal.model
-    data = model.createData()
-    frame = experiment.task.frame_id
-    world = pin.LOCAL_WORLD_ALIGNED
-    clock = time.perf_counter_ns
-    times: list[int] = []
-
-    def make() -> AdaptiveController:
-        controller = experiment.controller()
-        step = controller.step
-        configuration = controller.configuration
-
-        def timed(t: float, q: Any, *args: Any) -> np.ndarray:
-            q_full = configuration(q)
-            start = clock()
-            pin.computeJointJacobians(model, data, q_full)
-            pin.updateFramePlacement(model, data, frame)
-            pin.getFrameJacobian(model, data, frame, world)
-            times.append(clock() - start)
-            return step(t, q, *args)
-
-        controller.step = timed  # type: ignore[method-assign,assignment]
-        return controller
-
-    _with_controller(experiment, make).run()
-    return np.array(times[int(round(warmup * experiment.rate)) :])
-
-
-def floor_ns(experiment: Experiment, configurations: list[np.ndarray]) -> np.ndarray:
-    """Per-configuration time [ns] of the Pinocchio calls any implementation must make:
-    ``computeJointJacobians``, ``updateFramePlacement``, ``getFrameJacobian``."""
-    model = experiment.nominal.model
-    data = model.createData()
-    frame = experiment.task.frame_id
-    world = pin.LOCAL_WORLD_ALIGNED
-    clock = time.perf_counter_ns
-    out = np.empty(len(configurations), dtype=np.int64)
-    for k, q in enumerate(configurations):
-        start = clock()
-        pin.computeJointJacobians(model, data, q)
-        pin.updateFramePlacement(model, data, frame)
-        pin.getFrameJacobian(model, data, frame, world)
-        out[k] = clock() - start
-    return out
-
-
-@njit(cache=True)
-def _read_cycles() -> int:
-    return int(cycles())
-
-
-def cycles_per_us(duration: float = 0.05) -> float:
-    """Rate of the processor's cycle counter (the kernel's part timer) [cycles/us], measured
-    against ``time.perf_counter_ns`` over ``duration`` [s]."""
-    _read_cycles()
-    start_ns, start_cycles = time.perf_counter_ns(), _read_cycles()
-    while time.perf_counter_ns() - start_ns < duration * 1e9:
-        pass
-    stop_cycles, stop_ns = _read_cycles(), time.perf_counter_ns()
-    return (stop_cycles - start_cycles) / ((stop_ns - start_ns) / 1e3)
-
-
-def replay_parts(
-    experiment: Experiment,
-    inputs: list[tuple[Any, ...]],
-    warmup: float,
-) -> dict[str, float]:
-    """Replay recorded step inputs through a fresh controller and split each step into parts.
-
-    Returns means per step [us] (so that they add up) of: ``pinocchio_us`` (the Pinocchio calls
-    the step makes, :meth:`KinematicRegressor.pinocchio_pass`, timed on the same configurations
-    after the replay), the compiled kernel's parts
-    ``regressor_us``, ``stack_us`` (window and stack offers), ``update_us`` (law (11)) and
-    ``solve_us`` (error and law (6): orientation error, smallest singular value, solve), read
-    from its cycle counters; ``kernel_us`` the kernel's whole time; and the timed step
-    ``replay_step_us``. ``stack_offer_us_median`` / ``_p99``: the window-and-stack part of the
-    steps that offered a point.
-    """
-    controller = experiment.controller()
-    rate = cycles_per_us()
-    prof = controller._views["prof"]
-    clock = time.perf_counter_ns
-    step_times, stack_cycles, offered = [], [], []
-    for args in inputs:
-        before_stack, before_offers = prof[PR_STACK], controller.offered_count
-        start = clock()
-        controller.step(*args)
-        step_times.append(clock() - start)
-        stack_cycles.append(prof[PR_STACK] - before_stack)
-        offered.append(controller.offered_count > before_offers)
-        if len(step_times) == int(round(warmup * experiment.rate)):
-            prof[:] = 0.0  # count the parts after the warm-up only
-    skip = int(round(warmup * experiment.rate))
-    steps = max(1, len(step_times) - skip)
-    pinocchio_pass = controller.regressor.pinocchio_pass
-    pinocchio = []
-    for args in inputs[skip:]:
-        q_full = controller.configuration(args[1])
-        start = clock()
-        pinocchio_pass(q_full)
-        pinocchio.append(clock() - start)
-    out = {"pinocchio_us": float(np.mean(pinocchio) / 1e3) if pinocchio else 0.0}
-    for key, index in (
-        ("regressor_us", PR_REGRESSOR),
-        ("stack_us", PR_STACK),
-        ("update_us", PR_UPDATE),
-        ("solve_us", PR_COMMAND),
-        ("kernel_us", PR_TOTAL),
-    ):
-        out[key] = float(prof[index] / steps / rate)
-    offer_us = np.array(stack_cycles[skip:])[np.array(offered[skip:], dtype=bool)] / rate
-    out["stack_offer_us_median"], out["stack_offer_us_p99"] = _stats_us(offer_us * 1e3)
-    out["replay_step_us"] = float(np.mean(step_times[skip:]) / 1e3)
-    out["cycles_per_us"] = rate
-    return out
 
 
 # ------------------------------------------------------------------------------------ memory
@@ -305,16 +139,16 @@ def bench_case(name: str, quick: bool = False, memory: bool = True) -> dict[str,
     dataclasses.replace(experiment, duration=warmup).run()  # warm caches and lazy imports
     # best of `repeats` runs (by median): other processes on the machine only ever add time
     trials = [time_steps(experiment, warmup) for _ in range(1 if quick else REPEATS)]
-    medians = [_stats_us(times)[0] for times, _ in trials]
+    medians = [stats_us(times)[0] for times, _ in trials]
     times, inputs = trials[int(np.argmin(medians))]
-    median, p99 = _stats_us(times)
+    median, p99 = stats_us(times)
     skip = int(round(warmup * experiment.rate))
     floor_samples = floor_ns(experiment, [args[1] for args in inputs[skip:]])
-    floor = _stats_us(floor_samples)[0]
+    floor = stats_us(floor_samples)[0]
     floor_mean = float(floor_samples.mean() / 1e3)
     # the same calls inside a run (best of the repeats by median, as the step)
     floor_runs = [floor_in_run_ns(experiment, warmup) for _ in range(1 if quick else REPEATS)]
-    floor_in_run = min(_stats_us(times_ns)[0] for times_ns in floor_runs)
+    floor_in_run = min(stats_us(times_ns)[0] for times_ns in floor_runs)
     parts = replay_parts(experiment, inputs, warmup)
     sim_duration = 2.0 if quick else 20.0
     sim_case = build_case(name, duration=sim_duration)
