@@ -1,11 +1,12 @@
 r"""Benchmarks of the control loop: step cost, its parts, simulation throughput, peak memory.
 
-``adaptkin bench`` runs three cases (:data:`CASES`) and reports, per case:
+``adaptkin bench`` runs the cases of :data:`adaptkin.arms.cases.CASES` and reports, per case:
 
 * ``step_us_median`` / ``step_us_p99``: wall time of :meth:`AdaptiveController.step` [us]
   (history-stack update included), timed with ``time.perf_counter_ns`` around each call inside a
-  normal :meth:`Experiment.run`, after a warm-up; the best of :data:`REPEATS` runs by median
-  (other processes only ever add time; every run's median is kept in the JSON);
+  normal :meth:`Experiment.run`, after a warm-up (:mod:`adaptkin.apps.bench_timing`); the best
+  of :data:`REPEATS` runs by median (other processes only ever add time; every run's median is
+  kept in the JSON);
 * the step's parts [us, means per step, so that they add up], on a replay of the same
   measurements through a fresh controller whose sub-kernels are called and timed one by one
   (:mod:`adaptkin.apps.bench_parts`): ``pinocchio_us``, ``validate_us``, ``regressor_us``,
@@ -14,10 +15,10 @@ r"""Benchmarks of the control loop: step cost, its parts, simulation throughput,
   the step: shape checks in Python, the call into the kernel, the returned copy;
 * ``floor_in_run_us``: the Pinocchio calls any implementation must make per step,
   ``computeJointJacobians + updateFramePlacement + getFrameJacobian`` [us, median], timed inside
-  a normal run where the step is timed (:func:`floor_in_run_ns`: same caches as the step);
-  ``step_over_floor`` is the step's median over it. ``floor_us`` times the same calls in a tight
-  loop over the run's configurations (warm caches, the lower figure) and
-  ``step_over_floor_tight_loop`` the step over that;
+  a normal run where the step is timed (:func:`~adaptkin.apps.bench_timing.floor_in_run_ns`:
+  same caches as the step); ``step_over_floor`` is the step's median over it. ``floor_us`` times
+  the same calls in a tight loop over the run's configurations (warm caches, the lower figure)
+  and ``step_over_floor_tight_loop`` the step over that;
 * ``sim_20s_wall_s``: wall time of a 20 s run at 1 kHz, recording into a :class:`RunResult` [s];
 * ``peak_rss_mb``: peak resident memory of a 60 s run at 1 kHz with full logging, measured in a
   fresh subprocess; ``run_rss_mb`` what the run adds to the peak of the build, and
@@ -36,9 +37,6 @@ import resource
 import subprocess
 import sys
 import time
-from collections.abc import Callable
-from contextlib import contextmanager
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -46,223 +44,12 @@ import numpy as np
 import pinocchio as pin
 
 from adaptkin.apps.bench_parts import replay_parts
-from adaptkin.control.controller import AdaptiveController, ControllerSettings
+from adaptkin.apps.bench_timing import floor_in_run_ns, floor_ns, stats_us, time_steps
+from adaptkin.arms.cases import CASES, build_case
 from adaptkin.exceptions import InvalidArgument
-from adaptkin.sim.experiment import Experiment
-from adaptkin.sim.presets import paper_experiment
 
 #: Timed runs per case (the one with the lowest median step is reported).
 REPEATS = 3
-
-#: Benchmark cases: name -> (robot, frame, axes, active joints). ``paper_2link`` is the preset;
-#: the arms are built by :func:`adaptkin.arms.setup.arm_experiment` (its defaults otherwise).
-CASES: dict[str, tuple[str, str, str, str | None]] = {
-    "paper_2link": ("planar_2link", "ee_link", "x,y", "joint1,joint2"),
-    "ur5_pose6": ("ur5", "tool0", "x,y,z,rx,ry,rz", None),
-    # joints 2, 4 and 6 are parallel while 3 and 5 are locked at 0: that task is singular
-    "panda_pos3": ("panda", "panda_hand", "x,y,z", "panda_joint1,panda_joint2,panda_joint4"),
-    "ur5_pose6_stack": ("ur5", "tool0", "x,y,z,rx,ry,rz", None),
-    "panda_pos3_stack": (
-        "panda",
-        "panda_hand",
-        "x,y,z",
-        "panda_joint1,panda_joint2,panda_joint4",
-    ),
-}
-
-#: Settings per arm case: the default for arms (:data:`adaptkin.arms.setup.ARM_SETTINGS`, the
-#: information sum fed every sample, which reaches the batch accuracy, docs/performance.md), or
-#: for the ``_stack`` cases the paper's history stack
-#: (:data:`adaptkin.arms.setup.ARM_STACK_SETTINGS`).
-CASE_SETTINGS: dict[str, str] = {
-    "ur5_pose6": "ARM_SETTINGS",
-    "panda_pos3": "ARM_SETTINGS",
-    "ur5_pose6_stack": "ARM_STACK_SETTINGS",
-    "panda_pos3_stack": "ARM_STACK_SETTINGS",
-}
-
-
-@dataclass(frozen=True)
-class BenchCase:
-    """A benchmark case: its name, a one-line description and the experiment it runs."""
-
-    name: str
-    description: str
-    experiment: Experiment
-
-
-def arm_setup(
-    name: str,
-    settings: ControllerSettings | None = None,
-    duration: float = 20.0,
-    rate: float = 1000.0,
-    noise_std: float = 0.0,
-    seed: int = 0,
-) -> Any:
-    """The :class:`~adaptkin.arms.setup.ArmSetup` of arm case ``name`` of :data:`CASES`:
-    :func:`adaptkin.arms.setup.arm_experiment` with its defaults (every joint-origin translation on
-    the chain selected, the base parameters estimated, a true arm perturbed by 5 mm per
-    parameter, seeded, a reachable joint excitation) and ``settings`` (default: the case's,
-    :data:`CASE_SETTINGS`)."""
-    if name not in CASE_SETTINGS:
-        raise InvalidArgument(
-            "case", f"unknown arm case {name!r}; valid: {', '.join(CASE_SETTINGS)}"
-        )
-    from adaptkin.arms import setup as arms
-
-    robot_name, frame, axes, joints = CASES[name]
-    return arms.arm_experiment(
-        arms.load_robot(robot_name),
-        frame=frame,
-        axes=axes,
-        joints=joints,
-        seed=seed,
-        duration=duration,
-        rate=rate,
-        noise_std=noise_std,
-        settings=getattr(arms, CASE_SETTINGS[name]) if settings is None else settings,
-    )
-
-
-def build_case(
-    name: str, duration: float = 20.0, rate: float = 1000.0, noise_std: float = 0.0, seed: int = 0
-) -> BenchCase:
-    """Build one of :data:`CASES` as an experiment.
-
-    ``paper_2link`` is :func:`adaptkin.sim.presets.paper_experiment`; the arms are
-    :func:`arm_setup` with the settings of :data:`CASE_SETTINGS`.
-    """
-    if name not in CASES:
-        raise InvalidArgument("case", f"unknown case {name!r}; valid: {', '.join(CASES)}")
-    if name == "paper_2link":
-        experiment = paper_experiment(duration=duration, rate=rate, noise_std=noise_std, seed=seed)
-        return BenchCase(name, "paper Sec. V: planar 2-link, x,y, 2 lengths", experiment)
-    setup = arm_setup(name, None, duration, rate, noise_std, seed)
-    task, settings = setup.task, setup.experiment.settings
-    description = (
-        f"{CASES[name][0]}: {task.frame}, {','.join(task.axes)}, {task.n_joints} joints, "
-        f"{len(setup.parameters)} base params of {len(setup.selection)}"
-        + f", {settings.information} ({CASE_SETTINGS[name]})"
-    )
-    return BenchCase(name, description, setup.experiment)
-
-
-# ------------------------------------------------------------------------------------ timing
-def _stats_us(samples_ns: list[int] | np.ndarray) -> tuple[float, float]:
-    """(median, 99th percentile) of nanosecond samples, in [us]."""
-    array = np.asarray(samples_ns, dtype=float) / 1e3
-    if array.size == 0:
-        return float("nan"), float("nan")
-    return float(np.median(array)), float(np.percentile(array, 99))
-
-
-def _with_controller(experiment: Experiment, make: Callable[[], AdaptiveController]) -> Experiment:
-    """A copy of ``experiment`` whose ``run`` uses the controller ``make()`` returns."""
-    twin = dataclasses.replace(experiment)
-    twin.controller = make  # type: ignore[method-assign]
-    return twin
-
-
-def time_steps(experiment: Experiment, warmup: float) -> tuple[np.ndarray, list[tuple[Any, ...]]]:
-    """Run ``experiment`` timing each ``controller.step``; return times [ns] after ``warmup`` [s]
-    and the step arguments ``(t, q, x, x_desired, xd_dot, ...)`` of the whole run (copies, for
-    replays)."""
-    times: list[int] = []
-    inputs: list[tuple[Any, ...]] = []
-    clock = time.perf_counter_ns
-
-    def make() -> AdaptiveController:
-        controller = experiment.controller()
-        step = controller.step
-
-        def timed(t: float, *args: Any) -> np.ndarray:
-            start = clock()
-            tau = step(t, *args)
-            times.append(clock() - start)
-            inputs.append((t, *(None if a is None else np.array(a) for a in args)))
-            return tau
-
-        controller.step = timed  # type: ignore[method-assign,assignment]
-        return controller
-
-    _with_controller(experiment, make).run()
-    skip = int(round(warmup * experiment.rate))
-    return np.array(times[skip:]), inputs
-
-
-@contextmanager
-def _patched(module: Any, name: str, wrapper: Callable[[Callable[..., Any]], Callable[..., Any]]):
-    original = getattr(module, name)
-    setattr(module, name, wrapper(original))
-    try:
-        yield
-    finally:
-        setattr(module, name, original)
-
-
-def _timer(sink: list[int]) -> Callable[[Callable[..., Any]], Callable[..., Any]]:
-    clock = time.perf_counter_ns
-
-    def wrap(function: Callable[..., Any]) -> Callable[..., Any]:
-        def timed(*args: Any, **kwargs: Any) -> Any:
-            start = clock()
-            out = function(*args, **kwargs)
-            sink.append(clock() - start)
-            return out
-
-        return timed
-
-    return wrap
-
-
-def floor_in_run_ns(experiment: Experiment, warmup: float) -> np.ndarray:
-    """The floor calls (as :func:`floor_ns`) timed inside a normal run, where the step would be
-    timed: just before each (untimed) ``controller.step``, on a separate ``Data``, so that they
-    meet the caches the step meets after the simulation's own work [ns, after ``warmup``]."""
-    model = experiment.nominal.model
-    data = model.createData()
-    frame = experiment.task.frame_id
-    world = pin.LOCAL_WORLD_ALIGNED
-    clock = time.perf_counter_ns
-    times: list[int] = []
-
-    def make() -> AdaptiveController:
-        controller = experiment.controller()
-        step = controller.step
-        configuration = controller.configuration
-
-        def timed(t: float, q: Any, *args: Any) -> np.ndarray:
-            q_full = configuration(q)
-            start = clock()
-            pin.computeJointJacobians(model, data, q_full)
-            pin.updateFramePlacement(model, data, frame)
-            pin.getFrameJacobian(model, data, frame, world)
-            times.append(clock() - start)
-            return step(t, q, *args)
-
-        controller.step = timed  # type: ignore[method-assign,assignment]
-        return controller
-
-    _with_controller(experiment, make).run()
-    return np.array(times[int(round(warmup * experiment.rate)) :])
-
-
-def floor_ns(experiment: Experiment, configurations: list[np.ndarray]) -> np.ndarray:
-    """Per-configuration time [ns] of the Pinocchio calls any implementation must make:
-    ``computeJointJacobians``, ``updateFramePlacement``, ``getFrameJacobian``."""
-    model = experiment.nominal.model
-    data = model.createData()
-    frame = experiment.task.frame_id
-    world = pin.LOCAL_WORLD_ALIGNED
-    clock = time.perf_counter_ns
-    out = np.empty(len(configurations), dtype=np.int64)
-    for k, q in enumerate(configurations):
-        start = clock()
-        pin.computeJointJacobians(model, data, q)
-        pin.updateFramePlacement(model, data, frame)
-        pin.getFrameJacobian(model, data, frame, world)
-        out[k] = clock() - start
-    return out
 
 
 # ------------------------------------------------------------------------------------ memory
@@ -351,16 +138,16 @@ def bench_case(name: str, quick: bool = False, memory: bool = True) -> dict[str,
     dataclasses.replace(experiment, duration=warmup).run()  # warm caches and lazy imports
     # best of `repeats` runs (by median): other processes on the machine only ever add time
     trials = [time_steps(experiment, warmup) for _ in range(1 if quick else REPEATS)]
-    medians = [_stats_us(times)[0] for times, _ in trials]
+    medians = [stats_us(times)[0] for times, _ in trials]
     times, inputs = trials[int(np.argmin(medians))]
-    median, p99 = _stats_us(times)
+    median, p99 = stats_us(times)
     skip = int(round(warmup * experiment.rate))
     floor_samples = floor_ns(experiment, [args[1] for args in inputs[skip:]])
-    floor = _stats_us(floor_samples)[0]
+    floor = stats_us(floor_samples)[0]
     floor_mean = float(floor_samples.mean() / 1e3)
     # the same calls inside a run (best of the repeats by median, as the step)
     floor_runs = [floor_in_run_ns(experiment, warmup) for _ in range(1 if quick else REPEATS)]
-    floor_in_run = min(_stats_us(times_ns)[0] for times_ns in floor_runs)
+    floor_in_run = min(stats_us(times_ns)[0] for times_ns in floor_runs)
     parts = replay_parts(experiment, inputs, warmup)
     sim_duration = 2.0 if quick else 20.0
     sim_case = build_case(name, duration=sim_duration)
@@ -380,7 +167,7 @@ def bench_case(name: str, quick: bool = False, memory: bool = True) -> dict[str,
         "step_over_floor_tight_loop": median / floor,
         "floor_us_mean": floor_mean,
         **parts,
-        # validation in Python, the call into the kernel, the returned copy
+        # shape checks in Python, the call into the kernel, the returned copy
         "other_us": parts["replay_step_us"] - parts["pinocchio_us"] - parts["kernel_us"],
         "steps_timed": int(times.size),
         "step_us_median_of_each_run": medians,

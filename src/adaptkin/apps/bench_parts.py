@@ -27,6 +27,7 @@ from numba import njit
 
 from adaptkin._kernels import step as K
 from adaptkin._kernels.estimator import NEED_GROW, estimator_record, estimator_update
+from adaptkin.apps.bench_timing import stats_us
 from adaptkin.sim.experiment import Experiment
 
 __all__ = ["call_overhead_ns", "replay_parts"]
@@ -47,12 +48,6 @@ def call_overhead_ns(state: Any, x: np.ndarray, calls: int = 20000) -> float:
         _empty(state, 0.0, x, x)
         samples[k] = clock() - start
     return float(np.median(samples))
-
-
-def _stats_us(samples_ns: np.ndarray) -> tuple[float, float]:
-    if samples_ns.size == 0:
-        return float("nan"), float("nan")
-    return float(np.median(samples_ns) / 1e3), float(np.percentile(samples_ns, 99) / 1e3)
 
 
 def replay_parts(
@@ -137,5 +132,5 @@ def replay_parts(
     out["call_overhead_us"] = overhead / 1e3
     out["replay_step_us"] = float(np.mean(step_ns[skip:]) / 1e3)
     offer_ns = times["stack"][skip:][offered[skip:]]
-    out["stack_offer_us_median"], out["stack_offer_us_p99"] = _stats_us(offer_ns)
+    out["stack_offer_us_median"], out["stack_offer_us_p99"] = stats_us(offer_ns)
     return out

@@ -506,12 +506,12 @@ def identify(
     out: Path,
 ) -> None:
     """Identify joint-origin translations from a measurement log (no controller)."""
-    from adaptkin.calibration.identify import (
+    from adaptkin.calibration.log_identification import (
         IdentifySettings,
         identify_from_log,
-        validate,
-        write_identification,
+        validate_on_log,
     )
+    from adaptkin.calibration.report import write_identification
     from adaptkin.io.logs import read_log
 
     output_folder(out)
@@ -530,7 +530,7 @@ def identify(
     validation = None
     if validate_path is not None:
         held_out = read_log(validate_path, robot=nominal)
-        validation = validate(
+        validation = validate_on_log(
             nominal,
             parameters,
             task,
@@ -651,3 +651,7 @@ def accuracy(
 
 
 __all__ = ["main"]
+
+
+if __name__ == "__main__":
+    main()
