@@ -32,6 +32,7 @@ nominal = Robot.from_urdf(entry.urdf_path)
 task = Task.create(nominal, "tool0", "x,y,z", entry.joints, square=False)
 parameters = ParameterSet(nominal, chain_parameter_names(nominal, "tool0"))
 held_out = read_log(out / "logs" / "validate.csv", robot=nominal)
+held_out_clean = read_log(out / "logs" / "validate_clean.csv", robot=nominal)
 rms = {}
 for name in ("train", "train_clean"):
     log = read_log(out / "logs" / f"{name}.csv", robot=nominal)
@@ -45,6 +46,13 @@ for name in ("train", "train_clean"):
         f"{name:12s} held-out RMS [mm]: nominal {validation['nominal']['rms'] * 1e3:.4f}, "
         f"calibrated {validation['calibrated']['rms'] * 1e3:.4f}, "
         f"streaming {validation['streaming']['rms'] * 1e3:.4f}"
+    )
+    exact = validate_on_log(nominal, parameters, task, models, held_out_clean)
+    print(
+        f"{'':12s} on the noise-free held-out log [um]: nominal "
+        f"{exact['nominal']['rms'] * 1e6:.4g}, calibrated {exact['calibrated']['rms'] * 1e6:.4g}, "
+        f"streaming {exact['streaming']['rms'] * 1e6:.4g} (streaming / calibrated "
+        f"{exact['streaming']['rms'] / exact['calibrated']['rms']:.2f})"
     )
     if name == "train":  # (noise-free data have no uncertainty to compare with)
         print(

@@ -7,7 +7,9 @@ Writes to OUT (default ``ur5_logs``):
 * ``train.csv``: 60 s at 200 Hz with 20 % timing jitter, 0.1 mm Gaussian noise per axis, 5 %
   dropped samples and 5 glitches of 1-3 cm lasting 2 samples;
 * ``train_clean.csv``: the same samples without noise, dropouts or glitches;
-* ``validate.csv``: a different 30 s excitation, noise and dropouts, no glitches (held out).
+* ``validate.csv``: a different 30 s excitation, noise and dropouts, no glitches (held out);
+* ``validate_clean.csv``: the same held-out samples without noise or dropouts, so that a model's
+  held-out error is its own (the noise of ``validate.csv`` alone gives about 0.17 mm RMS).
 
 Run: ``python examples/make_ur5_log.py --out ur5_logs``.
 """
@@ -52,6 +54,7 @@ def make_logs(out: Path, seed: int = 0, duration: float = 60.0, rate: float = 20
     simulate_log(true_robot, task, times_v, q_v, held_out, seed=seed + 13).write(
         out / "validate.csv"
     )
+    simulate_log(true_robot, task, times_v, q_v, clean).write(out / "validate_clean.csv")
     return out
 
 
@@ -63,5 +66,5 @@ if __name__ == "__main__":
     parser.add_argument("--rate", type=float, default=200.0, help="[Hz]")
     args = parser.parse_args()
     folder = make_logs(args.out, args.seed, args.duration, args.rate)
-    print(f"wrote {folder}/true.urdf, train.csv, train_clean.csv, validate.csv")
+    print(f"wrote {folder}/true.urdf, train.csv, train_clean.csv, validate.csv, validate_clean.csv")
     print("UR5 joints:", ",".join(get_robot("ur5").joints))

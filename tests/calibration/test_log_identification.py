@@ -157,3 +157,18 @@ def test_offsets_seen_only_in_absolute_positions_are_identified(ur5):
     ident = identify_from_log(nominal, base, task, moving)
     assert ident.windows_fit.rank == 0
     np.testing.assert_allclose(ident.calibrated - base.nominal, [0.003, -0.002, 0.004], atol=1e-9)
+
+
+def test_the_streaming_estimate_of_a_noisy_log_reaches_the_batch_fit(ur5):
+    """Held out on noise-free samples, so that the error is the model's own (the held-out noise
+    alone would give ~0.17 mm): the one estimator, fed the log sample by sample, within 1.5x of
+    robust batch least squares on every sample, on a log with 0.1 mm noise, dropouts and
+    tracker glitches."""
+    _, nominal, parameters, task, _, log = ur5
+    noisy = identify_from_log(nominal, parameters, task, log(30, 1, SensorModel()))
+    held_out = log(10, 50, SensorModel(noise_std=0.0, dropout=0.0, outliers=0))
+    models = {"batch": noisy.calibrated, "streaming": noisy.streaming_completed}
+    v = validate_on_log(nominal, parameters, task, models, held_out)
+    assert v["batch"]["rms"] < 2e-5  # the floor is far below the held-out noise of 0.17 mm
+    assert v["streaming"]["rms"] <= 1.5 * v["batch"]["rms"]
+    assert noisy.estimator.gate.rejected > 0  # the glitches were screened

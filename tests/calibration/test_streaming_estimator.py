@@ -34,4 +34,4 @@ def test_learning_law_estimator_rejects_bad_samples_and_keeps_its_state():
         with pytest.raises(InvalidArgument):
             estimator.observe(t, q_bad, x_bad)
     np.testing.assert_array_equal(estimator.phi_hat, before)
-    assert estimator._last_t == 0.0
+    assert estimator.last_t == 0.0

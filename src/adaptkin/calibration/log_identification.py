@@ -2,9 +2,11 @@ r"""Identification from a measurement log: the learning law alone, and batch lea
 
 Two estimators run on the same data (:class:`~adaptkin.io.logs.MeasurementLog`):
 
-* **Streaming** (:class:`~adaptkin.calibration.streaming.LearningLawEstimator`): the learning law
-  of the paper without a controller in the loop, on the information sum of all windows (default)
-  or the paper's history stack, over windows ``(W_i, X_i)`` of eqs. (12)-(13).
+* **Streaming** (:class:`~adaptkin.calibration.streaming.LearningLawEstimator`): the
+  controller's estimator (:class:`~adaptkin.estimation.estimator.Estimator`) without a
+  controller in the loop: windows ``(W_i, X_i)`` of eqs. (12)-(13) through the outlier gate, and
+  the end sample of each accepted window as an absolute point, into the information sum
+  (default) or the paper's history stack; update law (11) without its tracking term.
 * **Batch**: robust least squares on the well-determined subspace
   (:func:`~adaptkin.calibration.batch.subspace_fit`) on (a) the same candidate windows,
   ``X_i - W_i phi_0 = W_i dphi``, to check the streaming estimate, and (b) the absolute
@@ -29,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from adaptkin.calibration.batch import SubspaceFit, robust_lstsq, subspace_fit
+from adaptkin.calibration.batch import SubspaceFit, subspace_fit
 from adaptkin.calibration.identify_settings import IdentifySettings
 from adaptkin.calibration.streaming import LearningLawEstimator
 from adaptkin.exceptions import InvalidArgument, LogFormatError, NotIdentifiable
@@ -290,30 +292,22 @@ def identify_from_log(
         hint="; ".join(f"{n}: {h}" for n, h in hints.items() if h),
     )
 
-    # the streaming estimate on the windows' determined directions, with its uncertainty
-    Vw = windows_fit.basis
+    # the streaming estimate (windows and absolute points, the one estimator) on the
+    # directions the absolute positions determine, with its uncertainty
+    Va = absolute_fit.basis
     streaming = estimator.phi_hat.copy()
-    projected = phi0 + Vw @ (Vw.T @ (streaming - phi0))
-    S_r = Vw.T @ estimator.stack.S @ Vw
-    if Vw.shape[1] and np.linalg.matrix_rank(S_r) == Vw.shape[1]:
-        cov_s = Vw @ (windows_fit.sigma**2 * np.linalg.inv(S_r)) @ Vw.T
+    projected = phi0 + Va @ (Va.T @ (streaming - phi0))
+    S_r = Va.T @ estimator.stack.S @ Va
+    if Va.shape[1] and np.linalg.matrix_rank(S_r) == Va.shape[1]:
+        cov_s = Va @ (absolute_fit.sigma**2 * np.linalg.inv(S_r)) @ Va.T
         streaming_std = np.sqrt(np.maximum(np.diag(cov_s), 0.0))
     else:
         streaming_std = np.full(p, np.inf)
-    combined = np.sqrt(streaming_std**2 + windows_fit.std**2)
-    determined = windows_fit.support >= DETERMINED
+    combined = np.sqrt(streaming_std**2 + absolute_fit.std**2)
+    determined = absolute_fit.support >= DETERMINED
     with np.errstate(divide="ignore", invalid="ignore"):
-        agreement = np.abs(projected - windows_fit.phi)[determined] / combined[determined]
-
-    # complete it with what only absolute positions see
-    P = np.eye(p) - Vw @ Vw.T
-    U, s, _ = np.linalg.svd(P @ absolute_fit.basis, full_matrices=False)
-    extra = U[:, s > 1e-6]
-    completed = projected.copy()
-    if extra.shape[1]:
-        y_rest = ya.ravel() - Ya.reshape(-1, p) @ (projected - phi0)
-        fit = robust_lstsq(Ya.reshape(-1, p) @ extra, y_rest, len(pos), settings.outlier_threshold)
-        completed = projected + extra @ fit.z
+        agreement = np.abs(projected - absolute_fit.phi)[determined] / combined[determined]
+    completed = projected
 
     not_determined = [
         n for n, sup in zip(parameters.names, absolute_fit.support, strict=True) if sup < DETERMINED

@@ -1,25 +1,24 @@
-r"""Streaming identification from a log: the learning law of the paper without a controller.
+r"""Streaming identification from a log: the one estimator, fed sample by sample.
 
-:class:`LearningLawEstimator` takes one sample at a time, ``(t, q, x)``. Windows
-``W_i = Y(q(t_i)) - Y(q(t_i - dt_w))``, ``X_i = (x - c)(t_i) - (x - c)(t_i - dt_w)`` (eqs.
-(12)-(13), positions only, so ``X_i = W_i phi`` exactly up to noise) [m] are screened by
-:class:`~adaptkin.estimation.robust.ResidualGate` and offered to the information sum
-(:class:`~adaptkin.estimation.history_stack.InformationSum`, default) or the paper's history stack
-(:class:`~adaptkin.estimation.history_stack.HistoryStack`). Between samples the learning law
-``phihat_dot = k_cl Gamma sum_i W_i^T (X_i - W_i phihat)`` is stepped implicitly,
-``(I + h k_cl Gamma S) phihat+ = phihat + h k_cl Gamma b`` with ``h`` the sample interval [s].
-No ``tau`` is needed, so the task need not be square: any logged joints, any measured axes.
+:class:`LearningLawEstimator` evaluates the regressor at each logged configuration and hands
+``(t, Y(q), x - c(q))`` to :class:`adaptkin.estimation.estimator.Estimator`, the estimator the
+controller's step runs: window integrals (12)-(13), the outlier gate, the information sum (or the
+paper's stack) with absolute points, update law (11) stepped implicitly and the projection. With
+no controller in the loop the tracking term is zero, so the estimate follows the learning term
+alone, ``phihat_dot = k_cl Gamma (b - S phihat)``, whose fixed point is the least-squares
+estimate over the points in the information. No ``tau`` is needed, so the task need not be
+square: any logged joints, any measured axes.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from adaptkin._kernels.state import WINDOW_ACCEPTED
 from adaptkin.calibration.identify_settings import IdentifySettings
+from adaptkin.estimation.estimator import Estimator
 from adaptkin.estimation.history_stack import HistoryStack, InformationSum
-from adaptkin.estimation.laws import update_law_step
 from adaptkin.estimation.robust import ResidualGate
-from adaptkin.estimation.windows import WindowBuffer
 from adaptkin.exceptions import InvalidArgument
 from adaptkin.model.regressor import KinematicRegressor
 
@@ -27,13 +26,13 @@ __all__ = ["LearningLawEstimator"]
 
 
 class LearningLawEstimator:
-    """Streaming history-stack estimator without a controller (learning law alone).
+    """The estimator over a log, one sample at a time (module docstring).
 
     Call :meth:`observe` once per sample. Missing measurements (NaN in ``x``) are skipped.
 
     Args:
         regressor: Regressor of the nominal robot, parameters and (possibly non-square) task.
-        settings: Windows, stack and gains.
+        settings: Windows, information, gains and gate.
         phi_initial: Initial estimate (p,) [m]; default nominal.
     """
 
@@ -46,22 +45,38 @@ class LearningLawEstimator:
         self.regressor = regressor
         self.settings = settings or IdentifySettings()
         parameters = regressor.parameters
-        m, p = regressor.task.dim, len(parameters)
         initial = parameters.nominal if phi_initial is None else phi_initial
-        self.phi_hat = parameters.check(initial, "phi_initial").copy()
-        s = self.settings
-        self.stack: HistoryStack | InformationSum = (
-            InformationSum(p, m, s.min_excitation)
-            if s.information == "sum"
-            else HistoryStack(s.stack_size, p, m, s.min_excitation)
+        self.estimator = Estimator(
+            self.settings.estimator(),
+            parameters.check(initial, "phi_initial"),
+            regressor.task.dim,
+            regressor.task.position_rows,
         )
-        self._gamma = np.full(p, self.settings.adaptation_gain)
-        self._no_W, self._no_e = np.zeros((m, p)), np.zeros(m)
-        self.gate = ResidualGate(self.settings.gate)
-        self._windows = WindowBuffer(s.window, s.record_interval, s.max_window_ratio)
+        self._min_excitation = self.settings.min_excitation
         self._last_t: float | None = None
-        #: Every candidate window: (t_end, W, X, accepted by the gate).
+        #: Every candidate window with motion: (t_end, W, X, accepted by the gate).
         self.candidates: list[tuple[float, np.ndarray, np.ndarray, bool]] = []
+
+    @property
+    def phi_hat(self) -> np.ndarray:
+        """The estimate (p,) [m] (a copy)."""
+        return self.estimator.phi_hat
+
+    @property
+    def stack(self) -> HistoryStack | InformationSum:
+        """The estimator's information (sum or stack)."""
+        return self.estimator.information
+
+    @property
+    def gate(self) -> ResidualGate:
+        """The estimator's outlier gate."""
+        assert self.estimator.gate is not None  # IdentifySettings always has one
+        return self.estimator.gate
+
+    @property
+    def last_t(self) -> float | None:
+        """Time [s] of the last sample taken, None before the first."""
+        return self._last_t
 
     def observe(self, t: float, q_full: np.ndarray, x: np.ndarray) -> None:
         """Take one sample: time [s], full configuration (nq,), measurement (m,) (NaN: missing).
@@ -81,32 +96,13 @@ class LearningLawEstimator:
             raise InvalidArgument(
                 "x", f"expected {self.regressor.task.dim} values, got shape {x.shape}"
             )
-        if np.all(np.isfinite(x)):
-            kin = self.regressor.evaluate(q_full)
-            self._offer(t, kin.Y, x - kin.c)
-        if self._last_t is not None:
-            # update law (11) without the tracking term (no controller in the loop)
-            self.phi_hat = update_law_step(
-                self.phi_hat,
-                t - self._last_t,
-                self._gamma,
-                self._no_W,
-                self._no_e,
-                self.settings.learning_gain,
-                self.stack.S,
-                self.stack.b,
-            )
         self._last_t = t
-
-    def _offer(self, t: float, Y: np.ndarray, x_net: np.ndarray) -> None:
-        due = self._windows.push(t, x_net, Y)
-        if due is None:
-            return
-        start, end = due
-        W, X = end.Y - start.Y, end.x_net - start.x_net
-        if np.linalg.norm(W) < self.settings.min_excitation:
-            return
-        accepted = self.gate.accept(float(np.linalg.norm(X - W @ self.phi_hat)))
-        self.candidates.append((t, W, X, accepted))
-        if accepted:
-            self.stack.consider(W, X, t)
+        if not np.all(np.isfinite(x)):
+            return  # missing: the next measured sample steps the law over the whole interval
+        kin = self.regressor.evaluate(q_full)
+        self.estimator.observe(t, kin.Y, x - kin.c)
+        window = self.estimator.last_window
+        if window is not None:
+            status, W, X = window
+            if np.linalg.norm(W) >= self._min_excitation:
+                self.candidates.append((t, W, X, status == WINDOW_ACCEPTED))

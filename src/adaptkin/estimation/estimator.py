@@ -63,7 +63,7 @@ class EstimatorSettings:
         min_excitation: Smallest ``||W_i||_F`` recorded.
         absolute_points: Also offer each accepted window's end sample as an absolute point.
         gate: The outlier gate's settings, or None (off).
-        bounds: ``(lower, upper)`` (p,) of the projection, or None for
+        bounds: ``(lower, upper)``, scalars or (p,), of the projection, or None for
             ``initial +- DEFAULT_BOUND_HALF_WIDTH``.
     """
 
@@ -77,7 +77,9 @@ class EstimatorSettings:
     min_excitation: float = 1e-3
     absolute_points: bool = False
     gate: GateSettings | None = None
-    bounds: tuple[Sequence[float] | np.ndarray, Sequence[float] | np.ndarray] | None = None
+    bounds: (
+        tuple[float | Sequence[float] | np.ndarray, float | Sequence[float] | np.ndarray] | None
+    ) = None
 
 
 def _vector(value: object, size: int, name: str, positive: bool = True) -> np.ndarray:
