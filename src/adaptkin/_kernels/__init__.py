@@ -1,12 +1,19 @@
-"""Compiled (numba) kernels of the control step; private.
+"""Compiled (numba) kernels of the estimator and the control step; private to adaptkin.
 
-The public objects (:class:`adaptkin.control.controller.AdaptiveController`,
-:class:`adaptkin.estimation.history_stack.HistoryStack`,
-:class:`adaptkin.estimation.windows.WindowBuffer`,
-:class:`adaptkin.estimation.robust.ResidualGate`,
-:class:`adaptkin.model.regressor.KinematicRegressor`) keep their
-state in numpy arrays and call these functions on them; the controller's step calls one fused
-kernel (:func:`adaptkin._kernels.step.controller_step`) on views of a single buffer, so that a
-step costs one call from Python besides the Pinocchio calls (docs/performance.md). Every kernel
-is compiled once and cached on disk (``cache=True``).
+* :mod:`~adaptkin._kernels.state`: the typed state (:class:`EstimatorArrays`,
+  :class:`ControllerArrays`) and the ``structref`` views the kernels take;
+* :mod:`~adaptkin._kernels.step`: the controller's step, :func:`controller_step`;
+* :mod:`~adaptkin._kernels.estimator`: the estimator's step, :func:`estimator_observe`;
+* :mod:`~adaptkin._kernels.windows`, :mod:`~adaptkin._kernels.gate`,
+  :mod:`~adaptkin._kernels.information`, :mod:`~adaptkin._kernels.update`,
+  :mod:`~adaptkin._kernels.control`, :mod:`~adaptkin._kernels.regressor`: one rule each (the
+  window ring, the outlier gate, the stack and the sum, update law (11), law (6), the regressor
+  products);
+* :mod:`~adaptkin._kernels.linalg`: small dense linear algebra without allocation.
+
+Each equation's definition is a numpy function (:mod:`adaptkin.estimation.laws`,
+:mod:`adaptkin.control.law`, :class:`adaptkin.model.regressor.Kinematics`); the kernels
+implement the same equations on caller-provided arrays (outputs and scratch last), and
+``tests/estimation/test_kernels.py`` holds each kernel to its definition. Every kernel is
+compiled once and cached on disk (``cache=True``).
 """

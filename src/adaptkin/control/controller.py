@@ -32,7 +32,6 @@ records hands its samples to :class:`adaptkin.io.logs.LogWriter`.
 from __future__ import annotations
 
 import math
-import zipfile
 from pathlib import Path
 from typing import cast
 
@@ -41,31 +40,24 @@ import pinocchio as pin
 
 from adaptkin._kernels import step as K
 from adaptkin._kernels.linalg import smallest_singular_value
-from adaptkin._kernels.state import (
-    ControllerArrays,
-    ControllerState,
-    arrays_from_dict,
-    arrays_to_dict,
-    controller_struct,
-)
+from adaptkin._kernels.state import ControllerArrays, ControllerState, controller_struct
 from adaptkin._kernels.step import controller_step
+from adaptkin.checks import as_vector
 from adaptkin.control.inputs import full_configuration, raise_for_status, rotations, task_vector
-from adaptkin.control.settings import ControllerSettings, settings_from_json, settings_json
+from adaptkin.control.settings import ControllerSettings, settings_from_json
+from adaptkin.control.state import controller_state, restore_controller
 from adaptkin.estimation.estimator import Estimator
 from adaptkin.estimation.history_stack import HistoryStack, InformationSum
 from adaptkin.estimation.robust import ResidualGate
-from adaptkin.exceptions import InvalidArgument, StateFileError
+from adaptkin.exceptions import InvalidArgument
+from adaptkin.io.state_file import read_state_file, write_state_file
 from adaptkin.model.parameters import ParameterSet
 from adaptkin.model.regressor import KinematicRegressor, Kinematics
 from adaptkin.model.robot import Robot
 from adaptkin.model.task import Task
 
-__all__ = ["STATE_FORMAT", "AdaptiveController", "ControllerSettings"]
+__all__ = ["AdaptiveController", "ControllerSettings"]
 
-#: ``format`` entry of a saved controller state.
-STATE_FORMAT = "adaptkin.controller/2"
-#: Entries of a saved state that must match the controller it is loaded into.
-_IDENTITY = ("format", "settings", "param_names", "axes", "joints", "frame")
 
 _ndarray, _float64, _SHAPE_3x3 = np.ndarray, np.dtype(np.float64), (3, 3)
 
@@ -106,11 +98,11 @@ class AdaptiveController:
             settings.estimator(), parameters.check(initial, "phi_initial"), m,
             self._position_rows,
         )  # fmt: skip
-        self._control_gain = _positive(settings.control_gain, m, "control_gain")
+        self._control_gain = as_vector(settings.control_gain, m, "control_gain")
         self._velocity_limit = (
             None
             if settings.max_joint_velocity is None
-            else _positive(settings.max_joint_velocity, n, "max_joint_velocity")
+            else as_vector(settings.max_joint_velocity, n, "max_joint_velocity")
         )
         self._nq = robot.model.nq
         self._q_shape, self._task_shape = (self._nq,), (m,)
@@ -366,55 +358,19 @@ class AdaptiveController:
 
     # ----------------------------------------------------------------- state
     def state_dict(self) -> dict[str, np.ndarray]:
-        """Everything needed to resume bit for bit: every field of the state
-        (:class:`adaptkin._kernels.state.ControllerArrays`, the estimator's nested as
-        ``estimator.*``), and the settings and names (for checking compatibility).
-
-        All values are numpy arrays (settings as a JSON string whose floats use ``repr``), so
-        the dict can be written with ``np.savez`` and restored exactly.
-        """
-        return {
-            "format": np.array(STATE_FORMAT),
-            "settings": np.array(settings_json(self.settings)),
-            "param_names": np.array(self.parameters.names, dtype=str),
-            "axes": np.array(self.task.axes, dtype=str),
-            "joints": np.array(self.task.joints, dtype=str),
-            "frame": np.array(self.task.frame),
-            **arrays_to_dict(self.arrays),
-        }
+        """Everything needed to resume bit for bit (:func:`adaptkin.control.state.
+        controller_state`): every field of the typed state, the settings and names."""
+        return controller_state(self)
 
     def load_state_dict(self, state: dict[str, np.ndarray]) -> None:
-        """Restore a :meth:`state_dict` taken from a controller with the same names and settings.
-
-        Raises:
-            InvalidArgument: The state belongs to another task, parameter set or settings, lacks
-                a field or holds one of another shape, or a non-finite estimate (nothing is
-                changed then).
-        """
-        own = self.state_dict()
-        for key in _IDENTITY:
-            if key not in state:
-                raise InvalidArgument("state", f"lacks {key!r}; not a controller state")
-            if not np.array_equal(np.asarray(state[key]), own[key]):
-                raise InvalidArgument(
-                    "state", f"{key} differs: saved {state[key]!s}, this controller {own[key]!s}"
-                )
-        for key in ("estimator.phi", "estimator.phi_initial", "estimator.lower"):
-            if key in state and not np.all(np.isfinite(np.asarray(state[key], dtype=float))):
-                raise InvalidArgument("state", f"{key} holds non-finite values: {state[key]}")
-        problems = arrays_from_dict(self.arrays, state)
-        if problems:
-            raise InvalidArgument("state", "; ".join(problems))
-        self.estimator.load_state_dict(arrays_to_dict(self.arrays.estimator))
-        self._struct = controller_struct(self.arrays)
+        """Restore a :meth:`state_dict` of a controller with the same names and settings
+        (:func:`adaptkin.control.state.restore_controller`; raises :class:`InvalidArgument`
+        and changes nothing when it does not fit)."""
+        restore_controller(self, state)
 
     def save(self, path: str | Path) -> Path:
         """Write :meth:`state_dict` to an ``.npz`` file (exact floats)."""
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        with open(path, "wb") as handle:
-            np.savez(handle, **self.state_dict())  # type: ignore[arg-type]
-        return path
+        return write_state_file(path, self.state_dict())
 
     @classmethod
     def load(
@@ -430,31 +386,9 @@ class AdaptiveController:
             StateFileError: The file cannot be read or is not a saved controller state.
             InvalidArgument: It belongs to another robot, task, selection or settings.
         """
-        try:
-            with np.load(path, allow_pickle=False) as data:
-                state = {key: data[key] for key in data.files}
-        except (
-            OSError,
-            ValueError,
-            EOFError,
-            zipfile.BadZipFile,
-        ) as error:  # truncated, foreign, missing
-            raise StateFileError(str(path), str(error)) from None
-        if "settings" not in state or "format" not in state:
-            raise StateFileError(str(path), "not a saved controller state (no settings)")
+        state = read_state_file(path, required=("format", "settings"))
         settings = settings_from_json(str(state["settings"]))
         initial = np.asarray(state.get("estimator.phi_initial", parameters.nominal), dtype=float)
         controller = cls(robot, parameters, task, settings, initial)
         controller.load_state_dict(state)
         return controller
-
-
-def _positive(value: object, size: int, name: str) -> np.ndarray:
-    array = np.asarray(value, dtype=float)
-    if array.ndim == 0:
-        array = np.full(size, float(array))
-    if array.shape != (size,):
-        raise InvalidArgument(name, f"expected a scalar or {size} values, got shape {array.shape}")
-    if not np.all(np.isfinite(array)) or np.any(array <= 0):
-        raise InvalidArgument(name, f"must be finite and > 0: {array}")
-    return array

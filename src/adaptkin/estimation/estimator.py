@@ -36,6 +36,7 @@ from adaptkin._kernels.state import (
     arrays_to_dict,
     estimator_struct,
 )
+from adaptkin.checks import as_vector
 from adaptkin.estimation.history_stack import HistoryStack, InformationSum
 from adaptkin.estimation.robust import GateSettings, ResidualGate
 from adaptkin.estimation.windows import RING_ROWS, TIME_TOLERANCE, Sample, grown_ring
@@ -82,17 +83,6 @@ class EstimatorSettings:
     ) = None
 
 
-def _vector(value: object, size: int, name: str, positive: bool = True) -> np.ndarray:
-    array = np.asarray(value, dtype=float)
-    if array.ndim == 0:
-        array = np.full(size, float(array))
-    if array.shape != (size,):
-        raise InvalidArgument(name, f"expected a scalar or {size} values, got shape {array.shape}")
-    if np.any(np.isnan(array)) or (positive and not np.all(np.isfinite(array) & (array > 0))):
-        raise InvalidArgument(name, f"must be finite{' and > 0' if positive else ''}: {array}")
-    return array
-
-
 class Estimator:
     """The streaming estimator (module docstring) over ``m`` task rows and ``p`` parameters.
 
@@ -118,13 +108,13 @@ class Estimator:
             raise InvalidArgument("phi_initial", f"need a finite vector, got {phi_initial!r}")
         self.dim, self.n_params = int(dim), p
         self._rows = np.arange(self.dim) if rows is None else np.asarray(rows, dtype=np.int64)
-        gamma = _vector(settings.adaptation_gain, p, "adaptation_gain")
+        gamma = as_vector(settings.adaptation_gain, p, "adaptation_gain")
         if settings.bounds is None:
             lower = initial - DEFAULT_BOUND_HALF_WIDTH
             upper = initial + DEFAULT_BOUND_HALF_WIDTH
         else:
-            lower = _vector(settings.bounds[0], p, "bounds[0]", positive=False)
-            upper = _vector(settings.bounds[1], p, "bounds[1]", positive=False)
+            lower = as_vector(settings.bounds[0], p, "bounds[0]", positive=False)
+            upper = as_vector(settings.bounds[1], p, "bounds[1]", positive=False)
             if np.any(lower > upper):
                 raise InvalidArgument("bounds", f"lower > upper: {lower} > {upper}")
         if np.any(initial < lower) or np.any(initial > upper):
