@@ -1,0 +1,5 @@
+"""Files: measurement logs (CSV) and saved states (npz).
+
+* :mod:`~adaptkin.io.logs`: :class:`MeasurementLog`, :func:`read_log`, :class:`LogWriter`;
+* :mod:`~adaptkin.io.state_file`: saved controller states as ``.npz``.
+"""
