@@ -256,7 +256,9 @@ class Linearization:
         nj = model.njoints - 1
         self._A = np.zeros((6 * nj, p))  # xi = K_local @ A + C for the chain's parameters
         self._C = np.zeros((6, p))
-        self._base_t, self._base_w, self._marker = [], [], []
+        self._base_t: list[int] = []
+        self._base_w: list[int] = []
+        self._marker: list[int] = []
         chain = geometry.chain
         frame = model.frames[self.frame_id]
         for index, joint in enumerate(chain):
