@@ -1,0 +1,382 @@
+r"""Batch calibration of the full geometric model: base parameters, Gauss-Newton with a trust
+region (Levenberg-Marquardt), robust rejection, Gaussian priors.
+
+Data: ``K`` observations ``(q_k, x_k)`` (static postures or samples of a motion), with the
+orientation ``R_k`` for pose measurements. Residuals, stacked per observation,
+
+.. math::  r_k(\theta) = \big(x_k - x(q_k; \theta),\; w_R \log_3(R_k R(q_k; \theta)^T)\big),
+
+``w_R`` [m/rad] the stated weight of orientation rows (:class:`FitSettings`), and prior rows
+``(theta_j - theta_{0,j}) / sigma_kind`` for the kinds given a prior (MAP estimation), scaled by
+the residual standard deviation so that ``sigma_kind`` reads in parameter units.
+
+1. **Registration** (when base rotations are selected): the base pose starts from the rigid
+   transform that best maps the nominal model's predictions onto the measurements (Kabsch), so
+   that Gauss-Newton starts in its basin even when the tracker is metres away and turned.
+2. **Base parameters**: QR with column pivoting of the stacked Jacobian (columns scaled to unit
+   norm) at the start; columns whose pivot falls below ``rcond`` times the largest are not
+   identifiable from these data on their own, and each is reported with the identified columns
+   it moves with (:attr:`GeometryFit.combinations`).
+3. **Levenberg-Marquardt**: each step is the minimum-norm solution of the linearised system
+   with the prior rows and a damping ``lambda`` (:func:`_levenberg_marquardt`), accepted when
+   the cost decreases (``lambda`` shrinks) and retried with a larger ``lambda`` otherwise, until
+   the step is below ``tolerance``. Directions the data do not determine (the dependent columns
+   of step 2, and their combinations) are not moved by the data: without priors they keep the
+   start value to first order; with priors the priors decide them.
+4. **Robust rule**: after the first converged pass, observations with a residual component
+   beyond ``outlier_threshold`` robust standard deviations (``1.4826 MAD``) are dropped and the
+   fit resumes, until the kept set no longer changes.
+5. **Uncertainty**: ``cov = sigma^2 (J^T J + sigma^2 P)^+`` on the determined directions,
+   ``sigma`` the residual standard deviation per row.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+from scipy.linalg import qr
+
+from adaptkin.calibration.batch import MAD_TO_STD
+from adaptkin.exceptions import InvalidArgument, NotIdentifiable
+from adaptkin.model.geometric_model import GeometricModel
+
+__all__ = ["FitSettings", "GeometryFit", "fit_geometry", "identifiable_columns", "predict"]
+
+#: Default prior standard deviations per kind [m or rad], used when priors are on.
+PRIOR_SIGMAS: dict[str, float] = {
+    "translation": 1e-3,
+    "rotation": 2e-3,
+    "offset": 1e-2,
+}
+
+
+@dataclass(frozen=True)
+class FitSettings:
+    """Choices of the batch fit.
+
+    Attributes:
+        orientation_weight: ``w_R`` [m/rad]: an orientation error of 1 rad weighs as much as a
+            position error of ``w_R`` metres (0.1 m/rad: 1 mrad ~ 0.1 mm).
+        priors: Prior standard deviation per kind (``translation``, ``rotation``, ``offset``,
+            ``base``, ``marker``) [m or rad]; a kind not given has no prior. None: no priors.
+        rcond: A pivot of the scaled QR below ``rcond`` times the largest marks a column as not
+            identifiable.
+        outlier_threshold: Robust rejection threshold [robust standard deviations]; None: off.
+        max_iterations: Upper bound on Gauss-Newton steps.
+        tolerance: Stop when the largest step is below this [m or rad].
+    """
+
+    orientation_weight: float = 0.1
+    priors: Mapping[str, float] | None = None
+    rcond: float = 1e-6
+    outlier_threshold: float | None = 5.0
+    max_iterations: int = 50
+    tolerance: float = 1e-12
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.orientation_weight) and self.orientation_weight >= 0):
+            raise InvalidArgument("orientation_weight", "must be finite and >= 0 [m/rad]")
+        if not 0 < self.rcond < 1:
+            raise InvalidArgument("rcond", f"must be in (0, 1), got {self.rcond}")
+        for kind, sigma in (self.priors or {}).items():
+            if not (np.isfinite(sigma) and sigma > 0):
+                raise InvalidArgument("priors", f"{kind}: sigma must be finite and > 0")
+
+
+@dataclass
+class GeometryFit:
+    """Result of :func:`fit_geometry`.
+
+    Attributes:
+        theta: Estimate (p,).
+        std: Standard deviations (p,) of the minimum-norm estimate.
+        cov: Covariance (p, p).
+        identified: Indices of the identified (base) columns, in pivot order.
+        dependent: Indices not identifiable on their own from the data.
+        combinations: For each dependent column, ``{identified column: coefficient}`` of the
+            (scaled) combination it moves with.
+        condition: Condition number of the identified, scaled Jacobian.
+        sigma: Residual standard deviation per row [m].
+        rms: RMS position error over the kept observations [m].
+        keep: Mask (K,) of the observations kept by the robust rule.
+        iterations: Gauss-Newton steps taken.
+        names: Parameter names.
+    """
+
+    theta: np.ndarray
+    std: np.ndarray
+    cov: np.ndarray
+    identified: list[int]
+    dependent: list[int]
+    combinations: dict[int, dict[int, float]]
+    condition: float
+    sigma: float
+    rms: float
+    keep: np.ndarray
+    iterations: int
+    names: list[str] = field(default_factory=list)
+
+
+def _rows(has_orientation: bool) -> list[int]:
+    return [0, 1, 2, 3, 4, 5] if has_orientation else [0, 1, 2]
+
+
+def predict(
+    geometry: GeometricModel, theta: np.ndarray, q: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(x (K, 3), R (K, 3, 3), Y (K, 6, p))`` of the model at ``theta`` on configurations
+    ``q`` (K, nq)."""
+    lin = geometry.linearize(theta)
+    K = q.shape[0]
+    x, R, Y = np.empty((K, 3)), np.empty((K, 3, 3)), np.empty((K, 6, geometry.size))
+    for k in range(K):
+        m = lin.evaluate(q[k])
+        x[k], R[k], Y[k] = m.x, m.R, m.Y
+    return x, R, Y
+
+
+def _residuals(
+    geometry: GeometricModel,
+    theta: np.ndarray,
+    q: np.ndarray,
+    x: np.ndarray,
+    R: np.ndarray | None,
+    weight: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """``r`` (K, m) and ``J = dr/dtheta`` (K, m, p) with the sign of ``-Y``'s prediction."""
+    x_model, R_model, Y = predict(geometry, theta, q)
+    if R is None:
+        return x - x_model, Y[:, :3]
+    ori = np.array([pin.log3(R[k] @ R_model[k].T) for k in range(len(q))])
+    r = np.concatenate([x - x_model, weight * ori], axis=1)
+    J = np.concatenate([Y[:, :3], weight * Y[:, 3:]], axis=1)
+    return r, J
+
+
+def registration(points_model: np.ndarray, points_measured: np.ndarray) -> pin.SE3:
+    """The rigid transform ``T`` minimising ``sum |T p_model - p_measured|^2`` (Kabsch)."""
+    a, b = points_model.mean(axis=0), points_measured.mean(axis=0)
+    H = (points_model - a).T @ (points_measured - b)
+    U, _, Vt = np.linalg.svd(H)
+    D = np.diag([1.0, 1.0, np.sign(np.linalg.det(Vt.T @ U.T))])
+    rotation = Vt.T @ D @ U.T
+    return pin.SE3(rotation, b - rotation @ a)
+
+
+def identifiable_columns(
+    J: np.ndarray, rcond: float
+) -> tuple[list[int], list[int], dict[int, dict[int, float]], float]:
+    """Pivoted QR of ``J`` (rows, p) with unit-norm columns: ``(identified, dependent,
+    combinations, condition)`` (see :class:`GeometryFit`)."""
+    norms = np.linalg.norm(J, axis=0)
+    p = J.shape[1]
+    moving = norms > 0
+    scaled = J[:, moving] / norms[moving]
+    columns = np.flatnonzero(moving)
+    if scaled.shape[1] == 0:
+        return [], list(range(p)), {}, float("inf")
+    Rq, pivots = qr(scaled, mode="r", pivoting=True)
+    diag = np.abs(np.diag(Rq))
+    r = int(np.sum(diag > rcond * diag[0])) if diag.size else 0
+    identified = [int(columns[i]) for i in pivots[:r]]
+    dependent = sorted(set(range(p)) - set(identified))
+    combinations: dict[int, dict[int, float]] = {}
+    if r and r < scaled.shape[1]:
+        coefficients = np.linalg.lstsq(Rq[:r, :r], Rq[:r, r:], rcond=None)[0]
+        for j, col in enumerate(pivots[r:]):
+            weights = coefficients[:, j]
+            combinations[int(columns[col])] = {
+                int(columns[pivots[i]]): float(weights[i])
+                for i in np.argsort(-np.abs(weights))[:4]
+                if abs(weights[i]) > 1e-6
+            }
+    singular = np.linalg.svd(scaled[:, pivots[:r]], compute_uv=False) if r else np.ones(1)
+    condition = float(singular[0] / singular[-1]) if singular[-1] > 0 else float("inf")
+    return identified, dependent, combinations, condition
+
+
+def fit_geometry(
+    geometry: GeometricModel,
+    q: np.ndarray,
+    x: np.ndarray,
+    R: np.ndarray | None = None,
+    settings: FitSettings | None = None,
+    theta0: Sequence[float] | np.ndarray | None = None,
+) -> GeometryFit:
+    """Calibrate ``geometry`` on observations (module docstring).
+
+    Args:
+        geometry: The model and its selected parameters.
+        q: Full configurations (K, nq).
+        x: Measured points (K, 3) in the measurement frame [m].
+        R: Measured orientations (K, 3, 3), for pose data; None for positions only.
+        settings: Weights, priors, thresholds.
+        theta0: Prior mean and start (p,); default zero (the nominal model).
+
+    Raises:
+        InvalidArgument: Shapes that do not match, or non-finite data.
+        NotIdentifiable: The data determine no parameter.
+    """
+    s = settings or FitSettings()
+    q, x = np.asarray(q, dtype=float), np.asarray(x, dtype=float)
+    K = q.shape[0]
+    if q.ndim != 2 or x.shape != (K, 3) or (R is not None and np.shape(R) != (K, 3, 3)):
+        raise InvalidArgument(
+            "x", f"need q (K, nq), x (K, 3), R (K, 3, 3); got {q.shape}, {x.shape}"
+        )
+    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(x))):
+        raise InvalidArgument("x", "non-finite configurations or measurements")
+    p = geometry.size
+    theta = np.zeros(p) if theta0 is None else geometry.check(theta0, "theta0").copy()
+    prior_mean = theta.copy()
+    base_rot = [
+        k for k, par in enumerate(geometry.parameters) if par.kind == "base" and par.axis >= 3
+    ]
+    base_tr = [
+        k for k, par in enumerate(geometry.parameters) if par.kind == "base" and par.axis < 3
+    ]
+    if len(base_rot) == 3 and len(base_tr) == 3:
+        theta = _registered(geometry, theta, q, x, base_tr, base_rot)
+    weight = s.orientation_weight
+    r, J = _residuals(geometry, theta, q, x, R, weight)
+    m = r.shape[1]
+    identified, dependent, combinations, condition = identifiable_columns(
+        J.reshape(K * m, p), s.rcond
+    )
+    if not identified:
+        raise NotIdentifiable("the data determine none of the selected parameters", geometry.names)
+    sigmas = np.full(p, np.inf)
+    for k, parameter in enumerate(geometry.parameters):
+        if s.priors and parameter.kind in s.priors:
+            sigmas[k] = s.priors[parameter.kind]
+    keep = np.ones(K, dtype=bool)
+    iterations = 0
+    for _round in range(10):
+        theta, r, J, iterations = _levenberg_marquardt(
+            geometry, theta, q, x, R, weight, keep, sigmas, prior_mean, s, iterations
+        )
+        if s.outlier_threshold is None:
+            break
+        kept = r[keep].ravel()
+        scale = max(MAD_TO_STD * float(np.median(np.abs(kept - np.median(kept)))), 1e-12)
+        new_keep = np.all(np.abs(r) <= s.outlier_threshold * scale, axis=1)
+        if np.array_equal(new_keep, keep) or new_keep.sum() * m <= len(identified):
+            break
+        keep = new_keep
+    rows = r[keep].ravel()
+    dof = max(rows.size - len(identified), 1)
+    sigma = float(np.sqrt(rows @ rows / dof))
+    cov = _covariance(J[keep].reshape(-1, p), sigma, sigmas, s.rcond)
+    rms = float(np.sqrt(np.mean(np.sum(r[keep][:, :3] ** 2, axis=1))))
+    return GeometryFit(
+        theta=theta, std=np.sqrt(np.maximum(np.diag(cov), 0.0)), cov=cov,
+        identified=identified, dependent=dependent, combinations=combinations,
+        condition=condition, sigma=sigma, rms=rms, keep=keep, iterations=iterations,
+        names=list(geometry.names),
+    )  # fmt: skip
+
+
+def _covariance(J: np.ndarray, sigma: float, sigmas: np.ndarray, rcond: float) -> np.ndarray:
+    """``sigma^2 (J^T J + sigma^2 P)^+`` on the directions the data (and priors) determine."""
+    prior = np.where(np.isfinite(sigmas), 1.0 / sigmas**2, 0.0)
+    H = J.T @ J + sigma**2 * np.diag(prior)
+    values, vectors = np.linalg.eigh(H)
+    top = values.max() if values.size else 0.0
+    kept = values > (rcond**2) * top
+    inverse = (vectors[:, kept] / values[kept]) @ vectors[:, kept].T
+    return sigma**2 * inverse
+
+
+def _registered(
+    geometry: GeometricModel,
+    theta: np.ndarray,
+    q: np.ndarray,
+    x: np.ndarray,
+    base_tr: list[int],
+    base_rot: list[int],
+) -> np.ndarray:
+    """``theta`` with its base part set by rigid registration of the predictions."""
+    lin = geometry.linearize(theta)
+    root_points = np.array([lin.evaluate(qk).x for qk in q])  # in the measurement frame at theta
+    # undo the current base to get the root-frame points, then register them
+    base = geometry.base_pose(theta)
+    local = (root_points - base.translation) @ base.rotation
+    T = registration(local, x)
+    theta = theta.copy()
+    w = pin.log3(geometry.base.rotation.T @ T.rotation)
+    d = T.translation - geometry.base.translation
+    for k in base_rot:
+        theta[k] = w[geometry.parameters[k].axis - 3]
+    for k in base_tr:
+        theta[k] = d[geometry.parameters[k].axis]
+    return theta
+
+
+def _levenberg_marquardt(
+    geometry: GeometricModel,
+    theta: np.ndarray,
+    q: np.ndarray,
+    x: np.ndarray,
+    R: np.ndarray | None,
+    weight: float,
+    keep: np.ndarray,
+    sigmas: np.ndarray,
+    prior_mean: np.ndarray,
+    s: FitSettings,
+    iterations: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    """Step 3 of the module docstring on the kept observations; returns the new ``theta``, its
+    residuals, Jacobian and the step count.
+
+    Each step is the minimum-norm least-squares solution of the linearised, augmented system
+    ``[J; sqrt(noise P); sqrt(lambda) I] d = [r; -sqrt(noise P) (theta - theta_0); 0]``
+    (singular values below ``rcond`` times the largest dropped), so that directions the data
+    do not determine are not moved by the data.
+    """
+    p = theta.size
+    prior_rows = np.where(np.isfinite(sigmas), 1.0 / sigmas, 0.0)
+    has_prior = prior_rows > 0
+    r, J = _residuals(geometry, theta, q, x, R, weight)
+
+    def noise_of(residuals: np.ndarray) -> float:
+        rows = residuals[keep].ravel()
+        return max(float(rows @ rows) / max(rows.size - p, 1), 1e-30)
+
+    def cost(residuals: np.ndarray, th: np.ndarray, noise: float) -> float:
+        rows = residuals[keep].ravel()
+        prior = prior_rows * (th - prior_mean)
+        return float(rows @ rows + noise * prior @ prior)
+
+    damping = 0.0
+    while iterations < s.max_iterations:
+        noise = noise_of(r) if has_prior.any() else 0.0
+        current = cost(r, theta, noise)
+        Jk = J[keep].reshape(-1, p)
+        rows = r[keep].ravel()
+        scale = float(np.max(np.linalg.norm(Jk, axis=0))) or 1.0
+        accepted = False
+        for _ in range(12):
+            blocks, rhs = [Jk], [rows]
+            if has_prior.any():
+                P = np.sqrt(noise) * np.diag(prior_rows)[has_prior]
+                blocks.append(P)
+                rhs.append(-(P @ (theta - prior_mean)))
+            if damping > 0:
+                blocks.append(np.sqrt(damping) * scale * np.eye(p))
+                rhs.append(np.zeros(p))
+            step = np.linalg.lstsq(np.vstack(blocks), np.concatenate(rhs), rcond=s.rcond)[0]
+            candidate = theta + step
+            r_new, J_new = _residuals(geometry, candidate, q, x, R, weight)
+            if cost(r_new, candidate, noise) <= current:
+                theta, r, J = candidate, r_new, J_new
+                damping = damping / 10.0 if damping > 1e-12 else 0.0
+                accepted = True
+                break
+            damping = max(damping * 10.0, 1e-8)
+        iterations += 1
+        if not accepted or np.max(np.abs(step)) < s.tolerance:
+            break
+    return theta, r, J, iterations
