@@ -12,14 +12,13 @@ from click.testing import CliRunner
 from lxml import etree
 
 from adaptkin.apps.cli import main
+from adaptkin.arms.excitation import reachable_excitation, sigma_min_along
 from adaptkin.arms.setup import (
     arm_experiment,
     default_joints,
     export_urdf,
     load_robot,
     perturbed_robot,
-    reachable_excitation,
-    sigma_min_along,
     validate_setup,
 )
 from adaptkin.calibration.identifiability import chain_parameter_names

@@ -6,7 +6,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from adaptkin.arms.setup import ARM_SETTINGS, load_robot, reachable_excitation
+from adaptkin.arms.excitation import reachable_excitation
+from adaptkin.arms.setup import ARM_SETTINGS, load_robot
 from adaptkin.control.controller import AdaptiveController
 from adaptkin.estimation.laws import orientation_error
 from adaptkin.exceptions import InvalidArgument

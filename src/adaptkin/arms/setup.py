@@ -1,6 +1,7 @@
 r"""Any URDF arm: load by name or path, draw a true arm, build and run an identification.
 
-:func:`arm_experiment` is the Python equivalent of ``adaptkin simulate --robot NAME``:
+:func:`arm_experiment` builds the experiment of ``adaptkin simulate --robot NAME`` (the whole
+command, run and outputs included, is :func:`adaptkin.arms.pipeline.simulate_arm`):
 
 1. the nominal robot (catalogue name or URDF + package dirs) and a square task;
 2. the selection ``phi`` (default: every joint-origin translation on the chain to the frame,
@@ -9,8 +10,8 @@ r"""Any URDF arm: load by name or path, draw a true arm, build and run an identi
    estimated, the others stay at nominal (:mod:`adaptkin.calibration.identifiability`);
 4. the true arm: a given URDF, or the nominal one with every selected parameter perturbed,
    ``phi_true = phi_0 + sigma * N(0, I)`` (seeded);
-5. a reachable excitation (:func:`reachable_excitation`) and the experiment, with absolute-position
-   points in the stack.
+5. a reachable excitation (:func:`adaptkin.arms.excitation.reachable_excitation`) and the
+   experiment, with absolute-position points in the stack.
 
 After :meth:`ArmSetup.run`, :meth:`ArmSetup.calibrated_robot` and
 :meth:`ArmSetup.write_calibrated_urdf` give the identified geometry.
@@ -24,26 +25,25 @@ from pathlib import Path
 
 import numpy as np
 
+from adaptkin.arms.excitation import reachable_excitation
 from adaptkin.calibration.identifiability import (
     IdentifiabilityReport,
     analyse,
     chain_parameter_names,
 )
-from adaptkin.calibration.urdf_export import write_calibrated_urdf
+from adaptkin.calibration.urdf_export import calibrated_urdf_bytes, write_calibrated_urdf
 from adaptkin.calibration.validation import ValidationReport, validate_against_truth
 from adaptkin.control.controller import ControllerSettings
 from adaptkin.exceptions import InvalidArgument, InvalidTask
 from adaptkin.model.parameters import ParameterSet
-from adaptkin.model.regressor import KinematicRegressor
 from adaptkin.model.robot import Robot
-from adaptkin.model.starts import active_limits, choose_start
+from adaptkin.model.starts import choose_start
 from adaptkin.model.task import Task, parse_axes, parse_names
 from adaptkin.sim.experiment import Experiment
 from adaptkin.sim.run_result import RunResult
-from adaptkin.sim.trajectories import JointExcitation, Trajectory
+from adaptkin.sim.trajectories import Trajectory
 
 __all__ = [
-    "ARM_FREQUENCIES",
     "ARM_SETTINGS",
     "ARM_STACK_SETTINGS",
     "ArmSetup",
@@ -52,10 +52,9 @@ __all__ = [
     "default_frame",
     "default_joints",
     "export_urdf",
+    "export_urdf_bytes",
     "load_robot",
     "perturbed_robot",
-    "reachable_excitation",
-    "sigma_min_along",
     "validate_setup",
 ]
 
@@ -68,9 +67,6 @@ ARM_STACK_SETTINGS = ControllerSettings(stack_size=30, absolute_points=True)
 #: information sum in place of the stack (every sample's window and absolute point summed into
 #: ``S`` and ``b``, none forgotten), which reaches the batch least-squares accuracy with noise.
 ARM_SETTINGS = replace(ARM_STACK_SETTINGS, information="sum", record_interval=0.0)
-
-#: Base frequencies [Hz] of the default excitation; a 5-10 s run sees about one period.
-ARM_FREQUENCIES = (0.13, 0.31)
 
 
 def load_robot(
@@ -152,67 +148,6 @@ def perturbed_robot(
     return parameters.apply(nominal, phi_true), phi_true
 
 
-def sigma_min_along(trajectory: JointExcitation, duration: float, samples: int = 200) -> np.ndarray:
-    """Smallest singular value of the nominal task Jacobian at ``samples`` times in
-    ``[0, duration]`` along a joint excitation [m/rad]."""
-    regressor, task = trajectory.regressor, trajectory.regressor.task
-    values = []
-    for t in np.linspace(0.0, duration, samples):
-        q_active, _ = trajectory.joint_sample(float(t))
-        J = regressor.evaluate(task.configuration(q_active)).J_nominal
-        values.append(np.linalg.svd(J, compute_uv=False)[-1])
-    return np.array(values)
-
-
-def reachable_excitation(
-    robot: Robot,
-    parameters: ParameterSet,
-    task: Task,
-    q0: np.ndarray,
-    duration: float,
-    seed: int = 0,
-    amplitude: float = 0.6,
-    frequencies: Sequence[float] = ARM_FREQUENCIES,
-    min_sigma_ratio: float = 0.3,
-    attempts: int = 8,
-) -> JointExcitation:
-    """A joint multi-sine of the active joints, inside their limits, away from singularities.
-
-    Candidates (phase seeds ``seed, seed + 1, ...``, amplitude shrinking by 0.8 each time) are
-    mapped through the nominal model; the first whose smallest singular value of the nominal
-    task Jacobian stays above ``min_sigma_ratio * sigma_min(J(q0))`` over ``[0, duration]`` is
-    returned, else the candidate with the largest such minimum.
-
-    Args:
-        q0: Centre (n,) [rad], e.g. from :func:`adaptkin.model.starts.choose_start`.
-        duration: Length of the run [s].
-        amplitude: Peak excursion per joint [rad] of the first candidate (clipped to 90 % of the
-            room to the limits).
-    """
-    regressor = KinematicRegressor(robot, parameters, task)
-    lower, upper = active_limits(robot, task)
-    J0 = regressor.evaluate(task.configuration(q0)).J_nominal
-    target = min_sigma_ratio * float(np.linalg.svd(J0, compute_uv=False)[-1])
-    best, best_sigma = None, -np.inf
-    for attempt in range(attempts):
-        candidate = JointExcitation(
-            regressor,
-            q0,
-            amplitude=amplitude * 0.8**attempt,
-            frequencies=frequencies,
-            seed=seed + attempt,
-            lower=lower,
-            upper=upper,
-        )
-        sigma = float(sigma_min_along(candidate, duration).min())
-        if sigma >= target:
-            return candidate
-        if sigma > best_sigma:
-            best, best_sigma = candidate, sigma
-    assert best is not None
-    return best
-
-
 @dataclass
 class ArmSetup:
     """An identification experiment on an arm, with what is needed to interpret it.
@@ -227,6 +162,8 @@ class ArmSetup:
         experiment: The experiment (estimates ``parameters``; ``phi_reference`` is the true
             identifiable combinations).
         trajectory: The desired trajectory.
+        perturbed: Whether the true arm was drawn by perturbing the nominal one (then
+            :meth:`write_true_urdf` reproduces it exactly); False when it was given.
     """
 
     nominal: Robot
@@ -237,6 +174,7 @@ class ArmSetup:
     phi_true: np.ndarray
     experiment: Experiment
     trajectory: Trajectory
+    perturbed: bool = True
 
     @property
     def task(self) -> Task:
@@ -264,6 +202,26 @@ class ArmSetup:
         """Write the true arm as a URDF (the nominal file with every selected origin changed)."""
         return export_urdf(self.nominal, self.selection, self.phi_true, destination)
 
+    def calibrated_urdf(self, beta: np.ndarray) -> bytes:
+        """The content :meth:`write_calibrated_urdf` writes."""
+        return export_urdf_bytes(self.nominal, self.parameters, beta)
+
+    def true_urdf(self) -> bytes:
+        """The content :meth:`write_true_urdf` writes."""
+        return export_urdf_bytes(self.nominal, self.selection, self.phi_true)
+
+
+def _patch(
+    nominal: Robot, parameters: ParameterSet, phi: np.ndarray
+) -> tuple[Path, dict[str, tuple[float, ...]]]:
+    """``nominal``'s URDF file, and joint name -> origin translation [m] of the joints of
+    ``parameters`` with ``phi`` on them."""
+    if nominal.urdf_path is None:
+        raise InvalidArgument("nominal", "was not loaded from a URDF file; nothing to patch")
+    model = parameters.apply(nominal, phi).model
+    origins = {joint: tuple(xyz.tolist()) for joint, xyz in parameters.origins(model).items()}
+    return Path(nominal.urdf_path), origins
+
 
 def export_urdf(
     nominal: Robot, parameters: ParameterSet, phi: np.ndarray, destination: str | Path
@@ -273,11 +231,18 @@ def export_urdf(
     Raises:
         InvalidArgument: The nominal robot was not loaded from a URDF file.
     """
-    if nominal.urdf_path is None:
-        raise InvalidArgument("nominal", "was not loaded from a URDF file; nothing to patch")
-    model = parameters.apply(nominal, phi).model
-    origins = {joint: tuple(xyz.tolist()) for joint, xyz in parameters.origins(model).items()}
-    return write_calibrated_urdf(nominal.urdf_path, destination, origins)
+    source, origins = _patch(nominal, parameters, phi)
+    return write_calibrated_urdf(source, destination, origins)
+
+
+def export_urdf_bytes(nominal: Robot, parameters: ParameterSet, phi: np.ndarray) -> bytes:
+    """The content :func:`export_urdf` writes, unwritten.
+
+    Raises:
+        InvalidArgument: The nominal robot was not loaded from a URDF file.
+    """
+    source, origins = _patch(nominal, parameters, phi)
+    return calibrated_urdf_bytes(source, origins)
 
 
 def arm_experiment(
@@ -334,6 +299,7 @@ def arm_experiment(
         else np.asarray(q0, dtype=float)
     )
     task = Task.create(nominal, frame, parsed_axes, joint_names, task.configuration(start))
+    perturbed = true_robot is None
     if true_robot is None:
         true_robot, phi_true = perturbed_robot(nominal, selection, perturb, seed)
     else:
@@ -356,7 +322,15 @@ def arm_experiment(
         phi_reference=beta_true,
     )
     return ArmSetup(
-        nominal, true_robot, selection, report, parameters, phi_true, experiment, trajectory
+        nominal,
+        true_robot,
+        selection,
+        report,
+        parameters,
+        phi_true,
+        experiment,
+        trajectory,
+        perturbed,
     )
 
 

@@ -29,7 +29,7 @@ from lxml import etree
 
 from adaptkin.exceptions import InvalidArgument, JointNotFound, URDFError
 
-__all__ = ["read_joint_origins", "write_calibrated_urdf"]
+__all__ = ["calibrated_urdf_bytes", "read_joint_origins", "write_calibrated_urdf"]
 
 _ATTRIBUTES = r"(?:\s+[^\s=/>]+\s*=\s*(?:\"[^\"]*\"|'[^']*'))*\s*"
 _JOINT_START = re.compile(r"<joint(?=[\s/>])" + _ATTRIBUTES + r"(/?)>")
@@ -49,7 +49,8 @@ def write_calibrated_urdf(
     For each joint ``name`` of ``origins``, the ``xyz`` attribute of the joint's ``<origin>`` is
     set to ``origins[name]``, written with ``repr`` precision so that reading it back gives the
     same floats. A joint without ``<origin>`` gets ``<origin xyz="..." rpy="0 0 0"/>``. The
-    ``rpy`` of existing origins and everything else in the file are kept.
+    ``rpy`` of existing origins and everything else in the file are kept. The bytes written are
+    :func:`calibrated_urdf_bytes`.
 
     Args:
         source: URDF file to read.
@@ -66,6 +67,30 @@ def write_calibrated_urdf(
         URDFError: ``source`` cannot be read or parsed, or ``destination`` cannot be written.
     """
     source, destination = Path(source), Path(destination)
+    spliced = calibrated_urdf_bytes(source, origins)
+    try:
+        destination.write_bytes(spliced)
+    except OSError as error:
+        raise URDFError(f"cannot write {destination}: {error}") from error
+    return destination
+
+
+def calibrated_urdf_bytes(source: str | Path, origins: Mapping[str, Sequence[float]]) -> bytes:
+    """The content of the calibrated copy of ``source`` (:func:`write_calibrated_urdf`), unwritten.
+
+    Args:
+        source: URDF file to read.
+        origins: Joint name -> new origin translation ``(x, y, z)`` [m] in the parent link frame.
+
+    Returns:
+        The file's bytes, in the source's encoding (BOM and XML declaration kept).
+
+    Raises:
+        JointNotFound: A name of ``origins`` is not a joint of the URDF; lists the joints.
+        InvalidArgument: ``origins`` is not a mapping, or a value is not 3 finite floats.
+        URDFError: ``source`` cannot be read or parsed.
+    """
+    source = Path(source)
     raw = _read_bytes(source)
     tree = _parse(raw, source)
     joints = _top_level_joints(tree.getroot(), source)
@@ -75,11 +100,7 @@ def write_calibrated_urdf(
         _set_origin_xyz(joints[name], xyz)
     if spliced is None or not _same_document(spliced, tree):
         spliced = _serialise(tree)
-    try:
-        destination.write_bytes(spliced)
-    except OSError as error:
-        raise URDFError(f"cannot write {destination}: {error}") from error
-    return destination
+    return spliced
 
 
 def read_joint_origins(path: str | Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:

@@ -84,6 +84,19 @@ class RunResult:
         """Final estimate (p,) [m]."""
         return self.phi_hat[-1].copy()
 
+    def summary(self) -> dict[str, Any]:
+        """Machine-readable summary (``summary.json``): names, true, initial and final
+        parameters [m], the final ``max |phi_hat - phi_true|`` [m] and ``|e|`` [m], duration [s]."""
+        return {
+            "param_names": self.param_names,
+            "phi_true": self.phi_true.tolist(),
+            "phi_initial": self.phi_initial.tolist(),
+            "phi_final": self.phi_final.tolist(),
+            "max_abs_phi_error_final": float(np.abs(self.phi_error[-1]).max()),
+            "tracking_error_final": float(self.error_norm[-1]),
+            "duration": float(self.t[-1]),
+        }
+
     def at(self, time: float) -> int:
         """Index of the first sample at or after ``time`` [s]."""
         return min(int(np.searchsorted(self.t, time - 1e-12)), len(self.t) - 1)

@@ -1,0 +1,259 @@
+r"""The simulate pipeline: identifiability, run, calibrated URDF, validation against the truth.
+
+:func:`simulate_arm` is what ``adaptkin simulate`` computes, as one call:
+
+1. :func:`prepare_simulation`: the controller settings (:data:`~adaptkin.arms.setup.ARM_SETTINGS`,
+   the information sum, or :data:`~adaptkin.arms.setup.ARM_STACK_SETTINGS`, the paper's history
+   stack; optionally without absolute-position points, as in the paper) and
+   :func:`~adaptkin.arms.setup.arm_experiment` (identifiability analysis, true arm, start,
+   excitation), then projection bounds ``[lo, hi]`` [m] on every estimated parameter if given;
+2. :func:`run_simulation`: the run, the calibrated URDF (the nominal file with the final
+   estimate ``beta = phihat(T)`` [m] on the base parameters' origins), the true arm's URDF when it
+   was drawn by perturbing the nominal one, and the validation of ``beta`` against the true arm
+   on held-out configurations (:func:`~adaptkin.arms.setup.validate_setup`, seeded with the run's
+   seed).
+
+:class:`ArmSimulation` holds every output and :meth:`ArmSimulation.write` writes the files of the
+command: ``run.npz``, ``summary.json``, ``identifiability.json``, ``calibrated.urdf``,
+``true.urdf`` (perturbed truth only) and ``validation.json``.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from adaptkin.arms.setup import (
+    ARM_SETTINGS,
+    ARM_STACK_SETTINGS,
+    ArmSetup,
+    arm_experiment,
+    validate_setup,
+)
+from adaptkin.calibration.identifiability import IdentifiabilityReport
+from adaptkin.calibration.validation import ValidationReport
+from adaptkin.exceptions import InvalidArgument
+from adaptkin.model.robot import Robot
+from adaptkin.sim.run_result import RunResult
+from adaptkin.sim.trajectories import Trajectory
+
+__all__ = ["ArmSimulation", "prepare_simulation", "run_simulation", "simulate_arm"]
+
+#: Estimators of :func:`prepare_simulation`: ``information`` -> settings.
+INFORMATION_SETTINGS = {"sum": ARM_SETTINGS, "stack": ARM_STACK_SETTINGS}
+
+
+@dataclass(frozen=True)
+class ArmSimulation:
+    """Everything a simulated identification of an arm produces (what ``adaptkin simulate``
+    writes).
+
+    Attributes:
+        setup: The arm setup: nominal and true arms, selection, identifiability report, experiment.
+        result: The run (``run.npz``).
+        validation: Position errors of the nominal and calibrated models against the true arm on
+            held-out configurations [mm], and the error of each identified combination [m]
+            (``validation.json``).
+        calibrated_urdf: Content of ``calibrated.urdf``: the nominal URDF with the final estimate
+            on the base parameters' origins (bytes, in the nominal file's encoding).
+        true_urdf: Content of ``true.urdf`` when the true arm was drawn by perturbing the nominal
+            one; None when it was given.
+    """
+
+    setup: ArmSetup
+    result: RunResult
+    validation: ValidationReport
+    calibrated_urdf: bytes
+    true_urdf: bytes | None
+
+    @property
+    def identifiability(self) -> IdentifiabilityReport:
+        """The identifiability analysis of the selection (``identifiability.json``)."""
+        return self.setup.report
+
+    @property
+    def summary(self) -> dict[str, Any]:
+        """The run's summary (``summary.json``, :meth:`RunResult.summary`)."""
+        return self.result.summary()
+
+    def write(self, out: str | Path) -> list[str]:
+        """Write the command's files into the folder ``out`` (created if needed).
+
+        Returns:
+            The names written, in order: ``run.npz``, ``summary.json``, ``identifiability.json``,
+            ``calibrated.urdf``, ``true.urdf`` (if any), ``validation.json``.
+        """
+        out = Path(out)
+        out.mkdir(parents=True, exist_ok=True)
+        self.result.save(out / "run.npz")
+        files: dict[str, str | bytes] = {
+            "summary.json": json.dumps(self.summary, indent=2),
+            "identifiability.json": json.dumps(self.identifiability.to_dict(), indent=2),
+            "calibrated.urdf": self.calibrated_urdf,
+        }
+        if self.true_urdf is not None:
+            files["true.urdf"] = self.true_urdf
+        files["validation.json"] = json.dumps(self.validation.to_dict(), indent=2)
+        for name, content in files.items():
+            if isinstance(content, bytes):
+                (out / name).write_bytes(content)
+            else:
+                (out / name).write_text(content)
+        return ["run.npz", *files]
+
+
+def prepare_simulation(
+    nominal: Robot,
+    frame: str | None = None,
+    axes: str | Sequence[str] = "x,y,z",
+    joints: str | Sequence[str] | None = None,
+    params: Sequence[str] | None = None,
+    true_robot: Robot | None = None,
+    perturb: float = 0.005,
+    information: str = "sum",
+    paper_stack: bool = False,
+    trajectory: Trajectory | None = None,
+    q0: Sequence[float] | np.ndarray | None = None,
+    bounds: tuple[float, float] | None = None,
+    duration: float = 20.0,
+    rate: float = 1000.0,
+    noise_std: float = 0.0,
+    seed: int = 0,
+) -> ArmSetup:
+    """Build the experiment of :func:`simulate_arm` without running it.
+
+    Args:
+        nominal: Nominal robot (e.g. :func:`adaptkin.arms.setup.load_robot`).
+        frame: Task frame; default: the robot's default end-effector frame.
+        axes: Task axes, e.g. ``"x,y,z"`` or ``"x,y,z,rx,ry,rz"``.
+        joints: Active joints, as many as axes; default: the chain if it has that many.
+        params: Parameter names or glob patterns; default: every origin translation on the chain.
+        true_robot: The true arm; default: ``nominal`` with every selected parameter perturbed by
+            ``perturb`` [m] (seeded).
+        perturb: Standard deviation of that perturbation [m].
+        information: ``"sum"``: every sample's window and absolute point summed into the learning
+            term (:data:`~adaptkin.arms.setup.ARM_SETTINGS`); ``"stack"``: the paper's history
+            stack of 30 points (:data:`~adaptkin.arms.setup.ARM_STACK_SETTINGS`).
+        paper_stack: Window integrals only, no absolute-position points (the paper).
+        trajectory: Desired trajectory; default: a reachable joint excitation.
+        q0: Start of the active joints (n,) [rad]; default: chosen by the setup.
+        bounds: ``(lo, hi)`` [m], projection bounds of every estimated parameter; default: the
+            settings' (initial +- 0.2 m).
+        duration: Run length [s].
+        rate: Control rate [Hz].
+        noise_std: Position measurement noise, standard deviation per axis [m].
+        seed: Seed of the perturbation, start, excitation, noise and held-out configurations.
+
+    Raises:
+        InvalidArgument: Unknown ``information``.
+        NotIdentifiable: Nothing selected can be identified with this task.
+        InvalidTask, FrameNotFound, JointNotFound, ParameterNotFound: Bad task or selection.
+    """
+    if information not in INFORMATION_SETTINGS:
+        raise InvalidArgument("information", f"must be 'sum' or 'stack', got {information!r}")
+    settings = INFORMATION_SETTINGS[information]
+    if paper_stack:
+        settings = replace(settings, absolute_points=False)
+    setup = arm_experiment(
+        nominal,
+        frame=frame,
+        axes=axes,
+        joints=joints,
+        params=params,
+        true_robot=true_robot,
+        perturb=perturb,
+        seed=seed,
+        duration=duration,
+        rate=rate,
+        noise_std=noise_std,
+        settings=settings,
+        q0=q0,
+        trajectory=trajectory,
+    )
+    if bounds is not None:
+        p = len(setup.parameters)
+        setup.experiment.settings = replace(
+            settings, bounds=(np.full(p, bounds[0]), np.full(p, bounds[1]))
+        )
+    return setup
+
+
+def run_simulation(
+    setup: ArmSetup,
+    progress: Callable[[float], None] | None = None,
+    callback: Callable[[float, np.ndarray, np.ndarray], None] | None = None,
+) -> ArmSimulation:
+    """Run a prepared setup and derive the calibrated URDF and the validation.
+
+    Args:
+        setup: From :func:`prepare_simulation` (or :func:`~adaptkin.arms.setup.arm_experiment`).
+        progress: Called with the fraction done (0..1), as :meth:`Experiment.run`.
+        callback: Called every control step with ``(t, q, phi_hat)`` (e.g. a live view).
+    """
+    result = setup.experiment.run(progress=progress, callback=callback)
+    beta = result.phi_final
+    return ArmSimulation(
+        setup=setup,
+        result=result,
+        validation=validate_setup(setup, beta, seed=setup.experiment.seed),
+        calibrated_urdf=setup.calibrated_urdf(beta),
+        true_urdf=setup.true_urdf() if setup.perturbed else None,
+    )
+
+
+def simulate_arm(
+    nominal: Robot,
+    frame: str | None = None,
+    axes: str | Sequence[str] = "x,y,z",
+    joints: str | Sequence[str] | None = None,
+    params: Sequence[str] | None = None,
+    true_robot: Robot | None = None,
+    perturb: float = 0.005,
+    information: str = "sum",
+    paper_stack: bool = False,
+    trajectory: Trajectory | None = None,
+    q0: Sequence[float] | np.ndarray | None = None,
+    bounds: tuple[float, float] | None = None,
+    duration: float = 20.0,
+    rate: float = 1000.0,
+    noise_std: float = 0.0,
+    seed: int = 0,
+    progress: Callable[[float], None] | None = None,
+    callback: Callable[[float, np.ndarray, np.ndarray], None] | None = None,
+) -> ArmSimulation:
+    """Simulate the identification of an arm: ``adaptkin simulate`` as a function.
+
+    The arguments are those of :func:`prepare_simulation` (defaults as the command's) and of
+    :func:`run_simulation`; ``simulate_arm(load_robot("ur5"), axes="x,y,z,rx,ry,rz")`` gives what
+    ``adaptkin simulate --robot ur5 --axes x,y,z,rx,ry,rz`` writes
+    (:meth:`ArmSimulation.write`).
+
+    Raises:
+        InvalidArgument: Unknown ``information``, bad bounds or start.
+        NotIdentifiable: Nothing selected can be identified with this task.
+        InvalidTask, FrameNotFound, JointNotFound, ParameterNotFound: Bad task or selection.
+    """
+    setup = prepare_simulation(
+        nominal,
+        frame=frame,
+        axes=axes,
+        joints=joints,
+        params=params,
+        true_robot=true_robot,
+        perturb=perturb,
+        information=information,
+        paper_stack=paper_stack,
+        trajectory=trajectory,
+        q0=q0,
+        bounds=bounds,
+        duration=duration,
+        rate=rate,
+        noise_std=noise_std,
+        seed=seed,
+    )
+    return run_simulation(setup, progress, callback)
