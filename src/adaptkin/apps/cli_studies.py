@@ -1,0 +1,116 @@
+"""``adaptkin bench`` and ``adaptkin accuracy``: the benchmark and the accuracy study.
+
+Figures in docs/performance.md (:mod:`adaptkin.apps.bench`, :mod:`adaptkin.apps.accuracy`,
+:mod:`adaptkin.apps.peer`).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import click
+
+from adaptkin.apps.cli_common import console, library_errors
+
+
+@click.command()
+@click.option("--json", "json_path", type=click.Path(path_type=Path), help="write the figures here")
+@click.option("--quick", is_flag=True, help="short runs (seconds, for smoke tests)")
+@click.option(
+    "--cases",
+    help="comma-separated subset of: paper_2link, ur5_pose6, panda_pos3, ur5_pose6_stack, "
+    "panda_pos3_stack",
+)
+@click.option("--no-memory", is_flag=True, help="skip the peak-memory subprocess")
+@click.option(
+    "--markdown",
+    "markdown_path",
+    type=click.Path(path_type=Path),
+    help="also write the table as Markdown",
+)
+@library_errors
+def bench(
+    json_path: Path | None,
+    quick: bool,
+    cases: str | None,
+    no_memory: bool,
+    markdown_path: Path | None,
+) -> None:
+    """Time the control step, its parts and the Pinocchio floor; simulation speed; memory."""
+    from adaptkin.apps.bench import bench_markdown, bench_table, run_bench
+
+    names = None if cases is None else [c.strip() for c in cases.split(",") if c.strip()]
+    rows = run_bench(names, quick=quick, memory=not no_memory)
+    console.print(bench_table(rows))
+    if json_path is not None:
+        json_path.parent.mkdir(parents=True, exist_ok=True)
+        json_path.write_text(json.dumps(rows, indent=2))
+        console.print(f"wrote {json_path}")
+    if markdown_path is not None:
+        markdown_path.parent.mkdir(parents=True, exist_ok=True)
+        markdown_path.write_text(bench_markdown(rows))
+        console.print(f"wrote {markdown_path}")
+
+
+@click.command()
+@click.option("--json", "json_path", type=click.Path(path_type=Path), help="write every run here")
+@click.option("--quick", is_flag=True, help="one seed, two noise levels, 2 s runs (smoke test)")
+@click.option("--seeds", type=int, default=3, show_default=True, help="seeds per noise level")
+@click.option("--duration", type=float, default=10.0, show_default=True, help="run length [s]")
+@click.option(
+    "--estimators",
+    default="stack,sum",
+    show_default=True,
+    help="comma-separated online estimators: stack, stack200, sum",
+)
+@click.option("--peer", is_flag=True, help="also FIGAROH on static UR5 postures (bench extra)")
+@click.option(
+    "--markdown",
+    "markdown_path",
+    type=click.Path(path_type=Path),
+    help="write the summary as the markdown table of docs/performance.md",
+)
+@library_errors
+def accuracy(
+    json_path: Path | None,
+    quick: bool,
+    seeds: int,
+    duration: float,
+    estimators: str,
+    peer: bool,
+    markdown_path: Path | None,
+) -> None:
+    """Online estimate vs batch least squares on the same data (UR5 6-D, Panda 3-D)."""
+    from adaptkin.apps.accuracy import accuracy_markdown, accuracy_study, accuracy_table, summarise
+
+    names = tuple(e.strip() for e in estimators.split(",") if e.strip())
+    if quick:
+        rows = accuracy_study(
+            noise_levels=(0.0, 1e-4), seeds=(0,), duration=2.0, rate=500.0, estimators=names
+        )
+    else:
+        rows = accuracy_study(seeds=tuple(range(seeds)), duration=duration, estimators=names)
+    summary = summarise(rows)
+    console.print(accuracy_table(summary), width=max(console.width, 160))
+    output: dict[str, Any] = {"runs": rows, "summary": summary}
+    if peer:
+        from adaptkin.apps.peer import peer_study
+
+        output["peer"] = peer_study(seeds=(0,) if quick else tuple(range(seeds)))
+        for row in output["peer"]:
+            console.print(
+                f"UR5, {row['postures']} static postures, noise {row['noise_mm']:.2f} mm, seed "
+                f"{row['seed']}: held-out RMS FIGAROH {row['heldout_rms_figaroh_mm']:.4f} mm in "
+                f"{row['figaroh_s']:.2f} s, adaptkin batch "
+                f"{row['heldout_rms_adaptkin_batch_mm']:.4f} mm in {row['adaptkin_batch_s']:.3f} s"
+            )
+    if json_path is not None:
+        json_path.parent.mkdir(parents=True, exist_ok=True)
+        json_path.write_text(json.dumps(output, indent=2))
+        console.print(f"wrote {json_path}")
+    if markdown_path is not None:
+        markdown_path.parent.mkdir(parents=True, exist_ok=True)
+        markdown_path.write_text(accuracy_markdown(summary))
+        console.print(f"wrote {markdown_path}")
