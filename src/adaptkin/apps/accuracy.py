@@ -8,16 +8,16 @@ squares on the absolute positions,
 
 .. math::  x_k - x_{nominal}(q_k) = Y(q_k)\, (\beta - \beta_0) + \varepsilon_k ,
 
-solved by :func:`adaptkin.calibration.batch.subspace_fit` (no rejection), gives ``beta_batch``.
-With
-Gaussian noise this is the efficient estimator of the linear model, so ``online / batch`` says how
-close the online method gets to what the data allow.
+solved by :func:`position_fit` (:func:`adaptkin.calibration.batch.subspace_fit`, no rejection),
+gives ``beta_batch``. With Gaussian noise this is the efficient estimator of the linear model, so
+``online / batch`` says how close the online method gets to what the data allow.
 
 Figures per run: the identifiable-parameter error ``max |beta - beta_true|`` [m], the held-out
-position RMS [m] over seeded configurations not in the run (:data:`adaptkin.calibration.validation
-.HELD_OUT_SEED`), and for the online estimate the time after which its held-out RMS stays below
-:data:`WITHIN` (0.1 mm). The held-out error of any ``beta`` is exact and cheap because the model is
-linear in it: ``x_model(q) = Y(q) beta + c(q)`` (:mod:`adaptkin.model.regressor`).
+position RMS [m] over seeded configurations not in the run
+(:data:`adaptkin.calibration.validation.HELD_OUT_SEED`), and for the online estimate the time
+after which its held-out RMS stays below :data:`WITHIN` (0.1 mm). The held-out error of any
+``beta`` is exact and cheap because the model is linear in it: ``x_model(q) = Y(q) beta + c(q)``
+(:mod:`adaptkin.model.regressor`).
 """
 
 from __future__ import annotations

@@ -1,9 +1,10 @@
 r"""The default desired trajectory of an arm: a reachable, well-conditioned joint excitation.
 
-:func:`reachable_excitation` draws joint multi-sines (:class:`~adaptkin.sim.trajectories
-.JointExcitation`) of the active joints around a start ``q0`` [rad], inside their limits, mapped
-through the nominal model, and keeps the first whose smallest singular value of the nominal task
-Jacobian, :func:`sigma_min_along` [m/rad], stays above a fraction of its value at ``q0``.
+:func:`reachable_excitation` draws joint multi-sines
+(:class:`~adaptkin.sim.trajectories.JointExcitation`) of the active joints around a start ``q0``
+[rad], inside their limits, mapped through the nominal model, and keeps the first whose smallest
+singular value of the nominal task Jacobian, :func:`sigma_min_along` [m/rad], stays above a
+fraction of its value at ``q0``.
 """
 
 from __future__ import annotations

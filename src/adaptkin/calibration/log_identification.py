@@ -11,10 +11,10 @@ Two estimators run on the same data (:class:`~adaptkin.io.logs.MeasurementLog`):
   positions, ``x_k - x_nominal(q_k) = Y(q_k) dphi`` [m], which also see the base translation that
   window differences cannot see. (b) is the calibrated model.
 
-Identifiability: a parameter whose support ``||V_r[k, :]||`` (:class:`~adaptkin.calibration.batch
-.SubspaceFit`) reaches :data:`DETERMINED` is determined on its own, one below
-:data:`UNSUPPORTED` not at all, one in between only in combination with others;
-:func:`joint_hints` says which logged joints would excite it.
+Identifiability: a parameter whose support ``||V_r[k, :]||``
+(:class:`~adaptkin.calibration.batch.SubspaceFit`) reaches :data:`DETERMINED` is determined on
+its own, one below :data:`UNSUPPORTED` not at all, one in between only in combination with
+others; :func:`joint_hints` says which logged joints would excite it.
 
 Held-out check: :func:`validate_on_log` scores models ``phi`` on another measured log by the
 position error ``||x_measured - x_model(q)||`` [m] of each measured sample
