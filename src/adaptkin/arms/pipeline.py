@@ -42,7 +42,13 @@ from adaptkin.model.robot import Robot
 from adaptkin.sim.run_result import RunResult
 from adaptkin.sim.trajectories import Trajectory
 
-__all__ = ["ArmSimulation", "prepare_simulation", "run_simulation", "simulate_arm"]
+__all__ = [
+    "INFORMATION_SETTINGS",
+    "ArmSimulation",
+    "prepare_simulation",
+    "run_simulation",
+    "simulate_arm",
+]
 
 #: Estimators of :func:`prepare_simulation`: ``information`` -> settings.
 INFORMATION_SETTINGS = {"sum": ARM_SETTINGS, "stack": ARM_STACK_SETTINGS}
