@@ -176,6 +176,30 @@ class Estimator:
             )
         )
 
+    def restart_information(self, S: np.ndarray, b: np.ndarray, count: int) -> None:
+        """Replace the information by ``(S, b)`` of ``count`` points, and empty the window ring
+        and the pending absolute point (a re-linearised model's information: their samples
+        belong to the old linearisation). Information sum only.
+
+        Raises:
+            InvalidArgument: A history stack (its points cannot be re-linearised here), or
+                ``S``, ``b`` of another size.
+        """
+        if self.settings.information != "sum":
+            raise InvalidArgument("information", "only the information sum can be restarted")
+        p = self.n_params
+        S = np.asarray(S, dtype=float)
+        b = np.asarray(b, dtype=float)
+        if S.shape != (p, p) or b.shape != (p,):
+            raise InvalidArgument("S", f"expected ({p}, {p}) and ({p},), got {S.shape}, {b.shape}")
+        a = self.arrays
+        a.S[:] = 0.5 * (S + S.T)
+        a.b[:] = b
+        a.stack_counts[0] = int(count)
+        a.stack_counts[1] += 1
+        a.window_span[:] = 0
+        a.clock[0]["pending"] = 0
+
     def grow_ring(self) -> None:
         """Double the window ring's rows (a window holds more samples than it has)."""
         self.arrays.ring = grown_ring(self.arrays.ring, self.arrays.window_span)

@@ -44,6 +44,7 @@ import numpy as np
 import pinocchio as pin
 from lxml import etree
 
+from adaptkin._kernels.geometry import measurement_eval
 from adaptkin.exceptions import InvalidArgument, URDFError
 from adaptkin.model.geometry_parameters import (
     ChainJoint,
@@ -285,6 +286,16 @@ class Linearization:
         for k in self._base_w:
             w_b[geometry.parameters[k].axis - 3] = theta[k]
         self._Jr_base = pin.Jexp3(w_b)
+        axes = geometry.parameters
+
+        def table(columns: list[int]) -> np.ndarray:
+            rows = [[k, axes[k].axis % 3] for k in columns]
+            return np.array(rows, dtype=np.int64).reshape(-1, 2)
+
+        self._marker_columns = table(self._marker)
+        self._base_t_columns = table(self._base_t)
+        self._base_w_columns = table(self._base_w)
+        self._xi = np.zeros((6, p))
 
     def _placement(self, joint: ChainJoint) -> pin.SE3:
         """Placement of ``joint``'s frame relative to its parent joint, in the rebuilt model."""
@@ -328,33 +339,20 @@ class Linearization:
         return E
 
     def evaluate(self, q: np.ndarray) -> Measurement:
-        """Prediction, ``theta``-Jacobian and ``q``-Jacobian at the full configuration ``q``."""
+        """Prediction, ``theta``-Jacobian and ``q``-Jacobian at the full configuration ``q``
+        (one Pinocchio pass and :func:`adaptkin._kernels.geometry.measurement_eval`). The
+        returned arrays are new."""
         model, data, fid = self.model, self.data, self.frame_id
         J6 = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
         pose = pin.updateFramePlacement(model, data, fid)
         K = pin.computeFrameKinematicRegressor(model, data, fid, pin.LOCAL)
-        R_b, t_b, m = self.base.rotation, self.base.translation, self.marker
-        R_f = pose.rotation
-        point = pose.translation + R_f @ m  # oMf m, in the root
-        x = R_b @ point + t_b
-        R = R_b @ R_f
-        xi = K @ self._A + self._C
-        Y = np.zeros((6, self.geometry.size))
-        RbRf = R_b @ R_f
-        Y[:3] = RbRf @ (xi[:3] - skew(m) @ xi[3:])
-        Y[3:] = RbRf @ xi[3:]
-        for k in self._marker:
-            Y[:3, k] = RbRf[:, self.geometry.parameters[k].axis]
-        for k in self._base_t:
-            Y[self.geometry.parameters[k].axis, k] = 1.0
-        if self._base_w:
-            axes = [self.geometry.parameters[k].axis - 3 for k in self._base_w]
-            rotated = R_b @ self._Jr_base[:, axes]
-            Y[:3, self._base_w] = -skew(R_b @ point) @ rotated
-            Y[3:, self._base_w] = rotated
-        J = np.zeros((6, model.nv))
-        J[:3] = R_b @ (J6[:3] - skew(R_f @ m) @ J6[3:])
-        J[3:] = R_b @ J6[3:]
+        x, R = np.empty(3), np.empty((3, 3))
+        Y, J = np.empty((6, self.geometry.size)), np.empty((6, model.nv))
+        measurement_eval(
+            J6, K, pose.homogeneous, self._A, self._C, self.base.rotation, self.base.translation,
+            self.marker, self._marker_columns, self._base_t_columns, self._base_w_columns,
+            self._Jr_base, x, R, Y, J, self._xi,
+        )  # fmt: skip
         return Measurement(x, R, Y, J)
 
     def rows(self, measurement: Measurement, rows: Sequence[int]) -> np.ndarray:

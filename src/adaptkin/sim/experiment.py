@@ -118,7 +118,7 @@ class Experiment:
         Args:
             progress: Called with the fraction done (0..1) about a hundred times.
             callback: Called every control step with ``(t [s], q (nq,), phi_hat (p,))`` after the
-                controller's step (e.g. :class:`adaptkin.views.viewer.LiveView`, which decimates).
+                controller's step (e.g. :class:`adaptkin.views.live.LiveView`, which decimates).
         """
         controller = self.controller()
         task, model = self.task, self.true_robot.model

@@ -1,0 +1,119 @@
+r"""The full geometric model's prediction and Jacobians at one configuration:
+:func:`measurement_eval`.
+
+The equations are those of :mod:`adaptkin.model.geometric_model` (whose
+:meth:`~adaptkin.model.geometric_model.Linearization.evaluate` calls this kernel); a finite-
+difference test holds the result to the model.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def measurement_eval(
+    J6: np.ndarray,
+    K: np.ndarray,
+    H: np.ndarray,
+    A: np.ndarray,
+    C: np.ndarray,
+    R_b: np.ndarray,
+    t_b: np.ndarray,
+    marker: np.ndarray,
+    marker_columns: np.ndarray,
+    base_t_columns: np.ndarray,
+    base_w_columns: np.ndarray,
+    Jr_base: np.ndarray,
+    x_out: np.ndarray,
+    R_out: np.ndarray,
+    Y_out: np.ndarray,
+    J_out: np.ndarray,
+    xi: np.ndarray,
+) -> None:
+    """``x``, ``R``, ``Y`` (6, p) and ``J`` (6, nv) from one Pinocchio pass.
+
+    Args:
+        J6: Frame Jacobian (6, nv), ``LOCAL_WORLD_ALIGNED``.
+        K: Frame kinematic regressor (6, 6 (njoints - 1)), ``LOCAL``.
+        H: Frame pose (4, 4) in the URDF root.
+        A, C: ``xi = K A + C`` (6, p), the frame's local twist per parameter.
+        R_b, t_b: Base pose (root -> measurement frame).
+        marker: Marker in the frame (3,) [m].
+        marker_columns: ``[column, axis]`` rows (k, 2) of the marker parameters.
+        base_t_columns, base_w_columns: Likewise for base translations and rotations (axes
+            0-2).
+        Jr_base: Right Jacobian of SO(3) at the base rotation parameters (3, 3).
+        x_out, R_out, Y_out, J_out: Outputs; ``xi`` (6, p) scratch.
+    """
+    p = A.shape[1]
+    n6 = A.shape[0]
+    for r in range(6):
+        for c in range(p):
+            s = C[r, c]
+            for k in range(n6):
+                s += K[r, k] * A[k, c]
+            xi[r, c] = s
+    # R_f m, the point in the root, and R_b R_f
+    Rm = np.empty(3)
+    point = np.empty(3)
+    RbRf = np.empty((3, 3))
+    for a in range(3):
+        Rm[a] = H[a, 0] * marker[0] + H[a, 1] * marker[1] + H[a, 2] * marker[2]
+        point[a] = H[a, 3] + Rm[a]
+    for a in range(3):
+        x_out[a] = t_b[a] + R_b[a, 0] * point[0] + R_b[a, 1] * point[1] + R_b[a, 2] * point[2]
+        for c in range(3):
+            RbRf[a, c] = R_b[a, 0] * H[0, c] + R_b[a, 1] * H[1, c] + R_b[a, 2] * H[2, c]
+            R_out[a, c] = RbRf[a, c]
+    # Y: R_b R_f (xi_v - [m]x xi_w) on the position rows, R_b R_f xi_w on the orientation rows
+    m0, m1, m2 = marker[0], marker[1], marker[2]
+    for c in range(p):
+        w0, w1, w2 = xi[3, c], xi[4, c], xi[5, c]
+        v0 = xi[0, c] - (m1 * w2 - m2 * w1)
+        v1 = xi[1, c] - (m2 * w0 - m0 * w2)
+        v2 = xi[2, c] - (m0 * w1 - m1 * w0)
+        for a in range(3):
+            Y_out[a, c] = RbRf[a, 0] * v0 + RbRf[a, 1] * v1 + RbRf[a, 2] * v2
+            Y_out[3 + a, c] = RbRf[a, 0] * w0 + RbRf[a, 1] * w1 + RbRf[a, 2] * w2
+    for j in range(marker_columns.shape[0]):
+        c, axis = marker_columns[j, 0], marker_columns[j, 1]
+        for a in range(3):
+            Y_out[a, c] = RbRf[a, axis]
+            Y_out[3 + a, c] = 0.0
+    for j in range(base_t_columns.shape[0]):
+        c, axis = base_t_columns[j, 0], base_t_columns[j, 1]
+        for a in range(6):
+            Y_out[a, c] = 0.0
+        Y_out[axis, c] = 1.0
+    if base_w_columns.shape[0] > 0:
+        # world point in the measurement frame minus t_b: R_b p
+        Rp = np.empty(3)
+        for a in range(3):
+            Rp[a] = x_out[a] - t_b[a]
+        for j in range(base_w_columns.shape[0]):
+            c, axis = base_w_columns[j, 0], base_w_columns[j, 1]
+            u = np.empty(3)  # R_b J_r[:, axis]
+            for a in range(3):
+                u[a] = (
+                    R_b[a, 0] * Jr_base[0, axis]
+                    + R_b[a, 1] * Jr_base[1, axis]
+                    + (R_b[a, 2] * Jr_base[2, axis])
+                )
+            # -[R_b p]x u = u x (R_b p)
+            Y_out[0, c] = u[1] * Rp[2] - u[2] * Rp[1]
+            Y_out[1, c] = u[2] * Rp[0] - u[0] * Rp[2]
+            Y_out[2, c] = u[0] * Rp[1] - u[1] * Rp[0]
+            for a in range(3):
+                Y_out[3 + a, c] = u[a]
+    # J: R_b (J_v - [R_f m]x J_w) and R_b J_w
+    nv = J6.shape[1]
+    for j in range(nv):
+        w0, w1, w2 = J6[3, j], J6[4, j], J6[5, j]
+        v0 = J6[0, j] - (Rm[1] * w2 - Rm[2] * w1)
+        v1 = J6[1, j] - (Rm[2] * w0 - Rm[0] * w2)
+        v2 = J6[2, j] - (Rm[0] * w1 - Rm[1] * w0)
+        for a in range(3):
+            J_out[a, j] = R_b[a, 0] * v0 + R_b[a, 1] * v1 + R_b[a, 2] * v2
+            J_out[3 + a, j] = R_b[a, 0] * w0 + R_b[a, 1] * w1 + R_b[a, 2] * w2

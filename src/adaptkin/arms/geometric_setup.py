@@ -1,0 +1,105 @@
+r"""Simulated full-model calibration of any arm: the true arm, the task, the excitation.
+
+:func:`geometric_arm_experiment` perturbs the nominal model (every selected origin translation
+by ``N(0, perturb)`` [m], origin rotation by ``N(0, perturb_angle)`` [rad] per axis, joint
+offset by ``N(0, 2 perturb_angle)`` [rad], the base by ``N(0, 10 perturb)`` [m] and
+``N(0, 10 perturb_angle)`` [rad], the marker by ``N(0, 4 perturb)`` [m]; seeded), chooses a
+well-conditioned start and a reachable excitation as the translation-only arms do
+(:mod:`adaptkin.arms.setup`), and returns a
+:class:`adaptkin.sim.geometric_experiment.GeometricExperiment`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from adaptkin.arms.setup import ARM_SETTINGS, default_frame, default_joints, reachable_excitation
+from adaptkin.control.geometric_controller import RelinearizationSettings
+from adaptkin.control.settings import ControllerSettings
+from adaptkin.model.geometric_model import GeometricModel
+from adaptkin.model.geometry_parameters import preset_names
+from adaptkin.model.parameters import ParameterSet
+from adaptkin.model.robot import Robot
+from adaptkin.model.starts import choose_start
+from adaptkin.model.task import Task, parse_axes, parse_names
+from adaptkin.sim.geometric_experiment import GeometricExperiment
+
+__all__ = ["geometric_arm_experiment", "perturbation"]
+
+#: Standard deviation of each kind's perturbation, in units of ``perturb`` (lengths) or
+#: ``perturb_angle`` (angles).
+_SCALES = {"translation": 1.0, "rotation": 1.0, "offset": 2.0, "marker": 4.0}
+
+
+def perturbation(
+    geometry: GeometricModel, perturb: float, perturb_angle: float, seed: int
+) -> np.ndarray:
+    """A seeded true ``theta`` (module docstring)."""
+    rng = np.random.default_rng(seed)
+    theta = np.zeros(geometry.size)
+    for k, parameter in enumerate(geometry.parameters):
+        unit = perturb if parameter.unit == "m" else perturb_angle
+        scale = 10.0 if parameter.kind == "base" else _SCALES[parameter.kind]
+        theta[k] = rng.normal(0.0, scale * unit)
+    return theta
+
+
+def geometric_arm_experiment(
+    nominal: Robot,
+    frame: str | None = None,
+    axes: str | Sequence[str] = "x,y,z,rx,ry,rz",
+    joints: str | Sequence[str] | None = None,
+    model: str = "full",
+    base: bool = False,
+    marker: bool = False,
+    params: Sequence[str] | None = None,
+    perturb: float = 0.005,
+    perturb_angle: float = 0.005,
+    seed: int = 0,
+    duration: float = 10.0,
+    rate: float = 1000.0,
+    noise_std: float = 0.0,
+    settings: ControllerSettings = ARM_SETTINGS,
+    relinearization: RelinearizationSettings | None = None,
+) -> GeometricExperiment:
+    """Build a full-model online calibration experiment on any arm.
+
+    Args:
+        nominal: Nominal robot (loaded from a URDF file).
+        frame: Task frame; default the catalogue's.
+        axes: Task axes in the measurement frame.
+        joints: Active joints, as many as axes; default the chain's.
+        model: Preset ``translations``, ``offsets`` or ``full``.
+        base, marker: Also identify the base pose and the marker.
+        params: Explicit parameter names or globs instead of the preset.
+        perturb, perturb_angle: Size of the true arm's perturbation [m], [rad].
+        seed: Seed of the perturbation, start and excitation.
+        duration, rate, noise_std: Length [s], control rate [Hz], position noise [m].
+        settings: Controller gains (the estimator is the information sum).
+        relinearization: When to re-linearise.
+    """
+    frame = default_frame(nominal) if frame is None else frame
+    parsed_axes = parse_axes(axes)
+    names = list(params) if params else preset_names(nominal, frame, model, base, marker)
+    geometry = GeometricModel(nominal, frame, names)
+    joint_names = (
+        default_joints(nominal, frame, parsed_axes) if joints is None else parse_names(joints)
+    )
+    task = Task.create(nominal, frame, parsed_axes, joint_names)
+    translations = ParameterSet(nominal, preset_names(nominal, frame, "translations"))
+    q0 = choose_start(nominal, translations, task, seed=seed)
+    excitation = reachable_excitation(nominal, translations, task, q0, duration, seed=seed)
+    return GeometricExperiment(
+        geometry=geometry,
+        theta_true=perturbation(geometry, perturb, perturb_angle, seed),
+        task=task,
+        excitation=excitation,
+        settings=settings,
+        relinearization=relinearization or RelinearizationSettings(),
+        duration=duration,
+        rate=rate,
+        noise_std=noise_std,
+        seed=seed,
+    )

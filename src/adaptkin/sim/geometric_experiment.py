@@ -1,0 +1,165 @@
+r"""A simulated online calibration of the full geometric model.
+
+The true arm is the model at ``theta_true`` (origins, offsets, base and marker changed); a tracker
+measures its marker (and, for pose tasks, its orientation) in the measurement frame, with
+Gaussian noise ``noise_std`` [m] per axis and ``orientation_noise_std`` [rad] per axis (a
+rotation ``Exp(n) R``). The desired trajectory is a joint excitation mapped through the
+*nominal* model (``theta = 0``), so it is reachable: ``x_d(t) = x(q_exc(t); 0)``,
+``xd_dot = J(q_exc; 0) qdot_exc``. The controller is
+:class:`adaptkin.control.geometric_controller.GeometricController`; joint velocities are
+integrated exactly over each control period (zero-order hold).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from adaptkin.control.geometric_controller import GeometricController, RelinearizationSettings
+from adaptkin.control.settings import ControllerSettings
+from adaptkin.exceptions import InvalidArgument
+from adaptkin.model.geometric_model import GeometricModel
+from adaptkin.model.task import Task
+from adaptkin.sim.trajectories import JointExcitation
+
+__all__ = ["GeometricExperiment", "GeometricRun"]
+
+
+@dataclass
+class GeometricRun:
+    """The record of a run (K samples, m task rows, p parameters).
+
+    Attributes:
+        t: Times (K,) [s].
+        q: Configurations (K, nq).
+        x: Measured points (K, 3) [m] (with noise).
+        R: Measured orientations (K, 3, 3).
+        e: Tracking errors (K, m) [m, rad].
+        tau: Commands (K, n) [rad/s].
+        theta: Estimates (K, p).
+        theta_true: The true parameters (p,).
+        names: Parameter names.
+        relinearizations: Re-linearisations during the run.
+        sigma_min: ``sigma_min(Jhat)`` per step (K,).
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    x: np.ndarray
+    R: np.ndarray
+    e: np.ndarray
+    tau: np.ndarray
+    theta: np.ndarray
+    theta_true: np.ndarray
+    names: list[str]
+    relinearizations: int
+    sigma_min: np.ndarray
+
+    @property
+    def theta_final(self) -> np.ndarray:
+        """The last estimate (p,)."""
+        return self.theta[-1].copy()
+
+
+@dataclass
+class GeometricExperiment:
+    """Everything a simulated full-model run needs (module docstring).
+
+    Attributes:
+        geometry: The model and selected parameters (nominal at ``theta = 0``).
+        theta_true: The true arm (p,).
+        task: Square task on ``geometry.robot``.
+        excitation: Joint excitation of the task's joints (``joint_sample(t)``).
+        settings: Controller gains and the estimator's choices.
+        relinearization: When the controller re-linearises.
+        duration: Simulated time [s].
+        rate: Control rate [Hz].
+        noise_std: Position noise per axis [m].
+        orientation_noise_std: Orientation noise per axis [rad]; default ``noise_std / 0.1``
+            (the orientation weight's ratio).
+        orientation_weight: ``w_R`` [m/rad] of the controller's information.
+        seed: Seed of the noise.
+        theta_initial: Initial estimate (p,); default zero.
+    """
+
+    geometry: GeometricModel
+    theta_true: np.ndarray
+    task: Task
+    excitation: JointExcitation
+    settings: ControllerSettings = field(default_factory=ControllerSettings)
+    relinearization: RelinearizationSettings = field(default_factory=RelinearizationSettings)
+    duration: float = 10.0
+    rate: float = 1000.0
+    noise_std: float = 0.0
+    orientation_noise_std: float | None = None
+    orientation_weight: float = 0.1
+    seed: int = 0
+    theta_initial: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        self.theta_true = self.geometry.check(self.theta_true, "theta_true")
+        for name in ("duration", "rate"):
+            if not getattr(self, name) > 0:
+                raise InvalidArgument(name, f"must be > 0, got {getattr(self, name)}")
+        if not (np.isfinite(self.noise_std) and self.noise_std >= 0):
+            raise InvalidArgument("noise_std", f"must be >= 0 m, got {self.noise_std}")
+
+    def controller(self) -> GeometricController:
+        """A fresh controller for this experiment."""
+        return GeometricController(
+            self.geometry, self.task, self.settings, self.relinearization, self.theta_initial,
+            self.orientation_weight,
+        )  # fmt: skip
+
+    def run(self, controller: GeometricController | None = None) -> GeometricRun:
+        """Simulate and return the record."""
+        ctl = controller or self.controller()
+        task, geometry = self.task, self.geometry
+        truth = geometry.linearize(self.theta_true)
+        nominal = geometry.linearize(np.zeros(geometry.size))
+        model = truth.model
+        dt = 1.0 / self.rate
+        steps = int(round(self.duration * self.rate)) + 1
+        rng = np.random.default_rng(self.seed)
+        sigma_R = (
+            self.noise_std / self.orientation_weight
+            if self.orientation_noise_std is None
+            else self.orientation_noise_std
+        )
+        rows, v = list(task.rows), list(task.v_indices)
+        orientation = any(r >= 3 for r in rows)
+        rec: dict[str, Any] = {
+            "t": np.arange(steps) * dt, "q": np.empty((steps, model.nq)),
+            "x": np.empty((steps, 3)), "R": np.empty((steps, 3, 3)),
+            "e": np.empty((steps, task.dim)), "tau": np.empty((steps, task.n_joints)),
+            "theta": np.empty((steps, geometry.size)), "sigma_min": np.empty(steps),
+        }  # fmt: skip
+        q = task.configuration(self.excitation.joint_sample(0.0)[0])
+        velocity = np.zeros(model.nv)
+        for k in range(steps):
+            t = float(rec["t"][k])
+            measured = truth.evaluate(q)
+            x = measured.x + (rng.normal(0.0, self.noise_std, 3) if self.noise_std else 0.0)
+            R = measured.R
+            if sigma_R > 0:
+                R = pin.exp3(rng.normal(0.0, sigma_R, 3)) @ R
+            q_exc, qdot_exc = self.excitation.joint_sample(t)
+            desired = nominal.evaluate(task.configuration(q_exc))
+            xd = np.array([desired.x[r] if r < 3 else 0.0 for r in rows])
+            xd_dot = desired.J[rows][:, v] @ qdot_exc
+            if orientation:
+                tau = ctl.step(t, q, x, xd, xd_dot, R, desired.R)
+            else:
+                tau = ctl.step(t, q, x, xd, xd_dot)
+            rec["q"][k], rec["x"][k], rec["R"][k] = q, x, R
+            rec["e"][k], rec["tau"][k], rec["theta"][k] = ctl.last_error, tau, ctl.phi_hat
+            rec["sigma_min"][k] = ctl.last_sigma_min
+            velocity[v] = tau
+            q = pin.integrate(model, q, velocity * dt)
+        return GeometricRun(
+            theta_true=self.theta_true.copy(), names=list(geometry.names),
+            relinearizations=ctl.relinearizations, **rec,
+        )  # fmt: skip
