@@ -18,11 +18,15 @@ identifiable directions.
 
 **Re-linearisation** (:class:`RelinearizationSettings`): when ``max |theta - theta_L|`` passes
 ``threshold`` (at most once per ``min_interval``), the model is rebuilt at ``theta_L = theta``
-and the information is rebuilt from a reservoir of kept absolute points ``(q_i, x_i, R_i)``
-(one per ``record_interval``, at most ``reservoir``; halved by dropping every other one when
-full): ``S`` and ``b`` are summed anew with ``Y`` and ``x_net`` at the new ``theta_L``, the
-window ring is emptied (its samples belong to the old linearisation). Each re-linearisation is
-one Gauss-Newton step on the reservoir; the learning term converges between them.
+(new samples are linearised there) and the window ring is emptied (its samples belong to the
+old linearisation). The information holds each point's first-order model at the linearisation
+it arrived under; while those models agree with the new linearisation to within ``refresh``
+[m] (checked on a few reservoir points), the information is kept, so that it goes on summing
+every sample, as the batch fit does. Otherwise (the transient, when the estimate moves far)
+``S`` and ``b`` are rebuilt from a reservoir of kept absolute points ``(q_i, x_i, R_i)`` (one
+per ``record_interval``, at most ``reservoir``; halved by dropping every other one when full),
+with ``Y`` and ``x_net`` at the new ``theta_L``: one Gauss-Newton step on the reservoir, the
+learning term converging between them.
 
 **Control law (6)** uses the Jacobian of the measured point of the model at ``theta_L``
 (:class:`adaptkin.model.geometric_model.Linearization`, which includes the base and the
@@ -61,21 +65,32 @@ class RelinearizationSettings:
 
     Attributes:
         threshold: Re-linearise when an estimate moved this far from ``theta_L`` [m or rad].
+        refresh, refresh_ratio: Rebuild the information from the reservoir when the first-order
+            models of the points it holds are off, at the new ``theta_L``, by more than
+            ``max(refresh, refresh_ratio * residual RMS)`` [m] (measured on ``probes``
+            reservoir points against each linearisation the information holds; the residual
+            RMS is that of the same points, the noise once converged); otherwise keep it.
+        probes: Reservoir points on which that error is measured.
         min_interval: Least time between two re-linearisations [s].
         reservoir: Most absolute points kept for re-linearisation.
         record_interval: Least time between two kept points [s].
     """
 
     threshold: float = 1e-7
+    refresh: float = 1e-9
+    refresh_ratio: float = 0.01
+    probes: int = 16
     min_interval: float = 0.1
     reservoir: int = 1000
     record_interval: float = 0.01
 
     def __post_init__(self) -> None:
-        for name in ("threshold", "min_interval", "record_interval"):
+        for name in ("threshold", "refresh", "refresh_ratio", "min_interval", "record_interval"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0):
                 raise InvalidArgument(name, f"must be finite and >= 0, got {value}")
+        if self.probes < 1:
+            raise InvalidArgument("probes", f"must be >= 1, got {self.probes}")
         if self.reservoir < 2:
             raise InvalidArgument("reservoir", f"must be >= 2, got {self.reservoir}")
 
@@ -135,7 +150,10 @@ class GeometricController:
         self._seen = 0
         self._last_kept = -np.inf
         self._last_relinearized = -np.inf
+        # linearisations the information's points were taken under
+        self._held: list[Linearization] = [self.linearization]
         self.relinearizations = 0
+        self.refreshes = 0
         self.last_error = np.zeros(self.task.dim)
         self.last_sigma_min = float("nan")
         self._last_t: float | None = None
@@ -260,16 +278,44 @@ class GeometricController:
         self.relinearize()
         self._last_relinearized = t
 
+    def _model_error(self, lin: Linearization) -> tuple[float, float]:
+        """``(largest error, residual RMS)`` [m, weighted rad] of the first-order models the
+        information holds, at ``lin.theta``: ``|f(q; theta) - f(q; theta_h) - Y(q; theta_h)
+        (theta - theta_h)|`` on probe points of the reservoir, for each held linearisation
+        ``theta_h``; and the RMS of those points' residuals at ``theta``."""
+        probes = self._reservoir[:: max(1, len(self._reservoir) // self.relinearization.probes)]
+        worst, squares = 0.0, []
+        for q, x, R in probes:
+            Y, x_net, _ = self._net(q, x, R, lin)
+            exact = x_net - Y @ lin.theta  # residual at theta
+            squares.append(float(exact @ exact) / exact.size)
+            for held in self._held:
+                Yh, x_net_h, _ = self._net(q, x, R, held)
+                linear = x_net_h - Yh @ lin.theta  # the held first-order model's residual
+                worst = max(worst, float(np.max(np.abs(exact - linear))))
+        return worst, float(np.sqrt(np.mean(squares))) if squares else 0.0
+
     def relinearize(self) -> None:
-        """Rebuild the model at the current estimate and the information from the reservoir."""
+        """Rebuild the model at the current estimate; rebuild the information from the
+        reservoir if it holds points linearised farther than ``refresh`` from it, else keep
+        it (and empty the window ring, whose samples belong to the old linearisation)."""
         theta = self.estimator.phi_hat
         lin = self.geometry.linearize(theta)
-        p = self.geometry.size
-        S, b = np.zeros((p, p)), np.zeros(p)
-        for q, x, R in self._reservoir:
-            Y, x_net, _ = self._net(q, x, R, lin)
-            S += Y.T @ Y
-            b += Y.T @ x_net
-        self.estimator.restart_information(S, b, len(self._reservoir))
+        error, residual = self._model_error(lin)
+        relin = self.relinearization
+        if error > max(relin.refresh, relin.refresh_ratio * residual):
+            p = self.geometry.size
+            S, b = np.zeros((p, p)), np.zeros(p)
+            for q, x, R in self._reservoir:
+                Y, x_net, _ = self._net(q, x, R, lin)
+                S += Y.T @ Y
+                b += Y.T @ x_net
+            self.estimator.restart_information(S, b, len(self._reservoir))
+            self._held = []
+            self.refreshes += 1
+        else:
+            a = self.estimator.arrays
+            self.estimator.restart_information(a.S.copy(), a.b.copy(), int(a.stack_counts[0]))
+        self._held.append(lin)
         self.linearization = lin
         self.relinearizations += 1
