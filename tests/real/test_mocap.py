@@ -1,0 +1,110 @@
+"""Static-posture sessions (FIGAROH's CSV layout) read as adaptkin logs, on tiny synthetic files."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from adaptkin.exceptions import InvalidArgument, LogFormatError
+from adaptkin.io.logs import read_log
+from adaptkin.io.mocap import convert_static_postures, read_static_postures
+from adaptkin.model.robot import Robot
+from adaptkin.sim.presets import robot_path
+
+# two points, the planar arm's joints, then figaroh-examples' bookkeeping columns
+HEADER = "x1,y1,z1,x2,y2,z2,joint1,joint2,t_start_robot,t_end_robot,marker_std_mm"
+ROWS = [
+    "0.5,0.25,0.125,0.51,0.26,0.13,0.1,-0.2,1638287278.5,1638287285.2,0.28",
+    "0.4,-0.1,0.3,0.41,-0.09,0.31,0.3,0.4,1638287295.4,1638287302.0,0.15",
+    "0.7,0.0,-0.05,0.71,0.01,-0.04,-1.5,2.0,1638287312.4,1638287318.8,0.18",
+]
+
+
+def session(tmp_path, rows=ROWS, header=HEADER, name="session.csv"):
+    path = tmp_path / name
+    path.write_text("\n".join([header, *rows]) + "\n")
+    return path
+
+
+def problems(path, **kwargs):
+    with pytest.raises(LogFormatError) as info:
+        read_static_postures(path, **kwargs)
+    assert info.value.path == str(path)
+    return info.value.problems
+
+
+@pytest.fixture(scope="module")
+def planar():
+    return Robot.from_urdf(robot_path("planar_2link"))
+
+
+def test_one_row_per_posture_indexed_from_zero(tmp_path, planar):
+    log = read_static_postures(session(tmp_path), robot=planar)
+    assert log.joints == ("joint1", "joint2") and log.axes == ("x", "y", "z")
+    assert np.array_equal(log.t, [0.0, 1.0, 2.0])
+    assert np.array_equal(log.q, [[0.1, -0.2], [0.3, 0.4], [-1.5, 2.0]])
+    assert np.array_equal(log.x, [[0.5, 0.25, 0.125], [0.4, -0.1, 0.3], [0.7, 0.0, -0.05]])
+    assert log.measured.all()
+
+
+def test_other_point_and_joint_order(tmp_path):
+    log = read_static_postures(session(tmp_path), point=2, joints=("joint2", "joint1"))
+    assert log.joints == ("joint2", "joint1")
+    assert np.array_equal(log.q[0], [-0.2, 0.1])
+    assert np.array_equal(log.x[1], [0.41, -0.09, 0.31])
+
+
+def test_written_log_has_adaptkin_header_and_reads_back_exactly(tmp_path, planar):
+    target = tmp_path / "out" / "log.csv"
+    log = convert_static_postures(session(tmp_path), target, robot=planar)
+    assert target.read_text().splitlines()[0] == "t,joint1,joint2,x,y,z"
+    back = read_log(target, robot=planar)
+    assert back.joints == log.joints and back.axes == log.axes
+    assert np.array_equal(back.t, log.t) and np.array_equal(back.q, log.q)
+    assert np.array_equal(back.x, log.x)
+
+
+def test_lost_point_is_a_missing_measurement_not_an_error(tmp_path, planar):
+    rows = [ROWS[0], ",,,0.41,-0.09,0.31,0.3,0.4,0,0,0", "0.7,nan,-0.05,0,0,0,-1.5,2.0,0,0,0"]
+    target = tmp_path / "log.csv"
+    log = convert_static_postures(session(tmp_path, rows), target, robot=planar)
+    assert list(log.measured) == [True, False, False]
+    assert np.isnan(log.x[2]).all()  # a point seen on some axes only is not a measurement
+    assert list(read_log(target).measured) == [True, False, False]
+
+
+def test_unknown_column_is_named_with_the_robot_joints(tmp_path, planar):
+    path = session(tmp_path, header=HEADER.replace("joint2", "elbow"))
+    found = problems(path, robot=planar)
+    assert any("['elbow']" in p and "joint2" in p for p in found)
+
+
+def test_missing_columns_are_named(tmp_path):
+    path = session(tmp_path)
+    assert any(
+        "missing point columns ['x3', 'y3', 'z3']" in p and "[1, 2]" in p
+        for p in problems(path, point=3)
+    )
+    assert any(
+        "missing joint columns ['joint3']" in p for p in problems(path, joints=("joint1", "joint3"))
+    )
+
+
+def test_bad_cells_are_reported_with_line_numbers(tmp_path):
+    rows = [
+        ROWS[0],
+        ROWS[1].replace("0.3,0.4,", "0.3,abc,"),
+        ROWS[2].replace("-1.5", "inf"),
+        "0.1,0.2",
+    ]
+    found = problems(session(tmp_path, rows))
+    assert any(p.startswith("line 3: joint 'joint2' is not a number") for p in found)
+    assert any(p.startswith("line 4: joint 'joint1' is not finite") for p in found)
+    assert any(p.startswith("line 5: 2 cells") for p in found)
+
+
+def test_too_few_postures_and_bad_point_number(tmp_path):
+    assert any("1 postures" in p for p in problems(session(tmp_path, ROWS[:1])))
+    with pytest.raises(InvalidArgument):
+        read_static_postures(session(tmp_path), point=0)
+    assert problems(tmp_path / "absent.csv") == ["file not found"]
