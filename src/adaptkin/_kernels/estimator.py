@@ -132,11 +132,14 @@ def estimator_record(s, t: float, x_net: np.ndarray, Y: np.ndarray) -> int:  # t
 @njit(cache=True)
 def estimator_update(s, t: float) -> None:  # type: ignore[no-untyped-def]
     """Steps 5-6: update law (11) stepped implicitly from the last update to ``t``, then the
-    projection (the first sample only sets the time)."""
+    projection (the first sample only sets the time). Skipped while less than
+    ``update_interval`` has passed since the last update (the information still grows)."""
     config = s.config[0]
     clock = s.clock[0]
     phi = s.phi
     p = phi.shape[0]
+    if clock.has_update == 1 and t - clock.last_update_t < config.update_interval:
+        return  # the next update steps over the whole interval
     if clock.has_update == 1:
         out = s.scratch_phi
         implicit_update(

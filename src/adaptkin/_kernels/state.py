@@ -35,6 +35,7 @@ ESTIMATOR_CONFIG = np.dtype(
         ("min_excitation2", "f8"),  # smallest ||W_i||_F^2 recorded
         ("gate_ratio", "f8"),  # outlier gate: reject above ratio * median residual
         ("gate_floor", "f8"),  # outlier gate: smallest scale [m]
+        ("update_interval", "f8"),  # least time between two steps of update law (11) [s]
         ("information_sum", "i8"),  # 1: information sum, 0: history stack
         ("absolute_points", "i8"),  # 1: offer each window's end sample as an absolute point
         ("gate_on", "i8"),  # 1: windows pass the outlier gate before being offered

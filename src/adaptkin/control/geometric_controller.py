@@ -23,10 +23,12 @@ old linearisation). The information holds each point's first-order model at the 
 it arrived under; while those models agree with the new linearisation to within ``refresh``
 [m] (checked on a few reservoir points), the information is kept, so that it goes on summing
 every sample, as the batch fit does. Otherwise (the transient, when the estimate moves far)
-``S`` and ``b`` are rebuilt from a reservoir of kept absolute points ``(q_i, x_i, R_i)`` (one
-per ``record_interval``, at most ``reservoir``; halved by dropping every other one when full),
+``S`` and ``b`` are rebuilt from a reservoir of kept absolute points ``(q_i, x_i, R_i)`` (every
+measured sample by default, at most ``reservoir``; halved by dropping every other one when full)
 with ``Y`` and ``x_net`` at the new ``theta_L``: one Gauss-Newton step on the reservoir, the
-learning term converging between them.
+learning term converging between them. The rebuild is spread over the next control steps
+(``chunk`` points each), so that no step pays for it whole; the estimate follows the old
+information until the new one is complete, then both the model and the information switch.
 
 **Control law (6)** uses the Jacobian of the measured point of the model at ``theta_L``
 (:class:`adaptkin.model.geometric_model.Linearization`, which includes the base and the
@@ -48,8 +50,9 @@ from dataclasses import dataclass, replace
 import numpy as np
 import pinocchio as pin
 
+from adaptkin._kernels.geometric_state import GeometricArrays, geometric_struct
+from adaptkin._kernels.geometric_step import NEED_GROW, accumulate_points, geometric_step
 from adaptkin.checks import as_vector
-from adaptkin.control.law import damped_solve
 from adaptkin.control.settings import ControllerSettings
 from adaptkin.estimation.estimator import Estimator
 from adaptkin.exceptions import InvalidArgument
@@ -71,6 +74,9 @@ class RelinearizationSettings:
             reservoir points against each linearisation the information holds; the residual
             RMS is that of the same points, the noise once converged); otherwise keep it.
         probes: Reservoir points on which that error is measured.
+        chunk: Reservoir points re-linearised per control step while the information is
+            rebuilt (the rebuild is spread over steps; the old information drives the estimate
+            until the new one is complete).
         min_interval: Least time between two re-linearisations [s].
         reservoir: Most absolute points kept for re-linearisation.
         record_interval: Least time between two kept points [s].
@@ -81,14 +87,17 @@ class RelinearizationSettings:
     refresh_ratio: float = 0.01
     probes: int = 16
     min_interval: float = 0.1
-    reservoir: int = 1000
-    record_interval: float = 0.01
+    reservoir: int = 20000
+    record_interval: float = 0.0
+    chunk: int = 4
 
     def __post_init__(self) -> None:
         for name in ("threshold", "refresh", "refresh_ratio", "min_interval", "record_interval"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0):
                 raise InvalidArgument(name, f"must be finite and >= 0, got {value}")
+        if self.chunk < 1:
+            raise InvalidArgument("chunk", f"must be >= 1, got {self.chunk}")
         if self.probes < 1:
             raise InvalidArgument("probes", f"must be >= 1, got {self.probes}")
         if self.reservoir < 2:
@@ -108,6 +117,9 @@ class GeometricController:
         orientation_weight: ``w_R`` [m/rad] of the orientation rows in the information (as
             :class:`adaptkin.calibration.geometric_fit.FitSettings`): the tracker's position
             noise over its orientation noise.
+        update_interval: Least time between two steps of update law (11) [s]
+            (:class:`adaptkin.estimation.estimator.EstimatorSettings`): every sample still
+            enters the information; the ``p x p`` implicit solve is made every 5 ms.
     """
 
     def __init__(
@@ -118,10 +130,13 @@ class GeometricController:
         relinearization: RelinearizationSettings | None = None,
         theta_initial: Sequence[float] | np.ndarray | None = None,
         orientation_weight: float = 0.1,
+        update_interval: float = 0.005,
     ) -> None:
+        if not (np.isfinite(update_interval) and update_interval >= 0):
+            raise InvalidArgument("update_interval", f"must be >= 0 s, got {update_interval}")
+        self.update_interval = float(update_interval)
         if not (np.isfinite(orientation_weight) and orientation_weight > 0):
             raise InvalidArgument("orientation_weight", "must be finite and > 0 [m/rad]")
-        self.orientation_weight = float(orientation_weight)
         if task.dim != task.n_joints:
             raise InvalidArgument("task", f"control law (6) needs a square task, got {task.dim}")
         if task.frame != geometry.frame:
@@ -129,35 +144,60 @@ class GeometricController:
                 "task", f"frame {task.frame!r} is not the model's {geometry.frame!r}"
             )
         self.geometry, self.task = geometry, task
+        self.orientation_weight = float(orientation_weight)
         base = settings or ControllerSettings()
         self.settings = replace(base, information="sum", absolute_points=True)
         self.relinearization = relinearization or RelinearizationSettings()
         initial = np.zeros(geometry.size) if theta_initial is None else theta_initial
         self._initial = geometry.check(initial, "theta_initial").copy()
-        self._rows = list(task.rows)
-        self._position = [k for k, r in enumerate(self._rows) if r < 3]
-        self._orientation = [k for k, r in enumerate(self._rows) if r >= 3]
-        self._v = list(task.v_indices)
+        self._orientation = any(r >= 3 for r in task.rows)
         self.control_gain = as_vector(self.settings.control_gain, task.dim, "control_gain")
+        self._nq = geometry.robot.model.nq
+        self._eye3 = np.eye(3)
         self.reset()
 
     def reset(self) -> None:
         """Forget all data: estimate back to the initial one, model linearised there."""
-        self.estimator = Estimator(self.settings.estimator(), self._initial, self.task.dim)
-        self.linearization: Linearization = self.geometry.linearize(self._initial)
-        self._reservoir: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+        estimator = replace(self.settings.estimator(), update_interval=self.update_interval)
+        self.estimator = Estimator(estimator, self._initial, self.task.dim)
+        p, nv = self.geometry.size, self.geometry.robot.model.nv
+        self.arrays = GeometricArrays.allocate(
+            self.estimator.arrays, np.array(self.task.rows), np.array(self.task.v_indices), p, nv
+        )
+        config = self.arrays.config[0]
+        config["singular_threshold"] = self.settings.singular_threshold
+        config["max_damping"] = self.settings.max_damping
+        config["orientation_weight"] = self.orientation_weight
+        self.arrays.control_gain[:] = self.control_gain
+        self._install(self.arrays, self.geometry.linearize(self._initial))
+        self.linearization: Linearization
+        capacity = self.relinearization.reservoir
+        self._q = np.zeros((capacity, self._nq))
+        self._x = np.zeros((capacity, 3))
+        self._R = np.zeros((capacity, 3, 3))
+        self._count = 0
         self._stride = 1
         self._seen = 0
         self._last_kept = -np.inf
-        self._last_relinearized = -np.inf
-        # linearisations the information's points were taken under
+        self._last_checked = -np.inf
         self._held: list[Linearization] = [self.linearization]
+        self._pending: tuple[Linearization, GeometricArrays, np.ndarray, np.ndarray] | None = None
+        self._pending_next = 0
         self.relinearizations = 0
         self.refreshes = 0
-        self.last_error = np.zeros(self.task.dim)
-        self.last_sigma_min = float("nan")
         self._last_t: float | None = None
 
+    def _install(self, arrays: GeometricArrays, lin: Linearization) -> None:
+        """Make ``lin`` the linearisation of ``arrays`` (and of the step, for the main arrays)."""
+        maps = lin.maps
+        for name in maps._fields:
+            setattr(arrays, name, np.array(getattr(maps, name)))
+        arrays.lin_theta = lin.theta.copy()
+        if arrays is self.arrays:
+            self.linearization = lin
+            self._struct = geometric_struct(arrays)
+
+    # ------------------------------------------------------------------ reading
     @property
     def phi_hat(self) -> np.ndarray:
         """The estimate ``theta`` (p,) (a copy)."""
@@ -173,22 +213,23 @@ class GeometricController:
         """The estimator's information sum."""
         return self.estimator.information
 
-    def _net(self, q_full: np.ndarray, x: np.ndarray, R: np.ndarray | None, lin: Linearization):
-        """``(Y, x_net, measurement)`` of a measured sample at ``lin`` on the task rows."""
-        m = lin.evaluate(q_full)
-        Y = m.Y[self._rows]
-        r = np.empty(self.task.dim)
-        for k in self._position:
-            r[k] = x[self._rows[k]] - m.x[self._rows[k]]
-        if self._orientation:
-            assert R is not None
-            rot = pin.log3(R @ m.R.T)
-            w = self.orientation_weight
-            for k in self._orientation:
-                r[k] = w * rot[self._rows[k] - 3]
-                Y[k] *= w
-        return Y, r + Y @ lin.theta, m
+    @property
+    def last_error(self) -> np.ndarray:
+        """Tracking error (m,) of the last step [m, rad] (a copy)."""
+        return self.arrays.error.copy()
 
+    @property
+    def last_sigma_min(self) -> float:
+        """``sigma_min`` of the last step's task Jacobian (NaN when certified above the damping
+        threshold without being computed)."""
+        return float(self.arrays.clock[0]["sigma_min"])
+
+    @property
+    def reservoir_size(self) -> int:
+        """Points kept for re-linearisation."""
+        return self._count
+
+    # -------------------------------------------------------------------- step
     def step(
         self,
         t: float,
@@ -209,52 +250,52 @@ class GeometricController:
             x_desired: Desired task vector (m,) (position rows [m]; orientation rows ignored).
             xd_dot: Desired velocity (m,) [m/s, rad/s].
             rotation, rotation_desired: Measured and desired orientation (3, 3) for pose tasks.
+
+        Raises:
+            InvalidArgument: Time not increasing, wrong shapes, non-finite values.
         """
         t = float(t)
-        if self._last_t is not None and not t > self._last_t:
-            raise InvalidArgument("t", f"time must increase: {t} after {self._last_t}")
+        if not np.isfinite(t) or (self._last_t is not None and not t > self._last_t):
+            raise InvalidArgument(
+                "t", f"time must be finite and increase: {t} after {self._last_t}"
+            )
         q_arr = np.asarray(q, dtype=float)
-        q_full = (
-            q_arr
-            if q_arr.shape == (self.geometry.robot.model.nq,)
-            else self.task.configuration(q_arr)
-        )
-        xd, xd_dot = np.asarray(x_desired, dtype=float), np.asarray(xd_dot, dtype=float)
-        R = None if rotation is None else np.asarray(rotation, dtype=float)
-        R_d = None if rotation_desired is None else np.asarray(rotation_desired, dtype=float)
-        if self._orientation and (R is None or R_d is None):
+        q_full = q_arr if q_arr.shape == (self._nq,) else self.task.configuration(q_arr)
+        if not np.all(np.isfinite(q_full)):
+            raise InvalidArgument("q", f"non-finite joint positions: {q_full}")
+        xd = np.asarray(x_desired, dtype=float)
+        xd_dot = np.asarray(xd_dot, dtype=float)
+        m = self.task.dim
+        if xd.shape != (m,) or xd_dot.shape != (m,) or not np.all(np.isfinite(xd_dot)):
+            raise InvalidArgument("x_desired", f"need finite ({m},) desired position and velocity")
+        x_m = self._eye3[0] if x is None else np.asarray(x, dtype=float)
+        measured = x is not None and x_m.shape == (3,) and bool(np.all(np.isfinite(x_m)))
+        if x is not None and x_m.shape != (3,):
+            raise InvalidArgument("x", f"the measured point has 3 components, got {x_m.shape}")
+        R = self._eye3 if rotation is None else np.asarray(rotation, dtype=float)
+        R_d = self._eye3 if rotation_desired is None else np.asarray(rotation_desired, dtype=float)
+        if self._orientation and (rotation is None or rotation_desired is None):
             raise InvalidArgument(
                 "rotation", "a pose task needs the measured and desired rotations"
             )
-        lin = self.linearization
-        measured = x is not None and bool(np.all(np.isfinite(np.asarray(x, dtype=float))))
-        if measured:
-            x_m = np.asarray(x, dtype=float)
-            Y, x_net, m = self._net(q_full, x_m, R, lin)
-            self.estimator.observe(t, Y, x_net)
-            self._keep(t, q_full, x_m, R)
-        else:
-            m = lin.evaluate(q_full)
-            x_m = m.x + m.Y[:3] @ (self.estimator.arrays.phi - lin.theta)
-        e = np.empty(self.task.dim)
-        for k in self._position:
-            e[k] = xd[k] - x_m[self._rows[k]]
-        if self._orientation:
-            assert R_d is not None
-            rot = pin.log3(R_d @ (R if R is not None else m.R).T)
-            for k in self._orientation:
-                e[k] = rot[self._rows[k] - 3]
-        J = m.J[self._rows][:, self._v]
-        s = self.settings
-        tau, self.last_sigma_min = damped_solve(
-            J, xd_dot + self.control_gain * e, s.singular_threshold, s.max_damping
-        )
-        self.last_error = e
+        J6, K, H = self.linearization.pinocchio_pass(q_full)
+        status = geometric_step(self._struct, t, J6, K, H, x_m, R, measured, xd, xd_dot, R_d)
+        while status == NEED_GROW:
+            self.estimator.grow_ring()
+            self._struct = geometric_struct(self.arrays)
+            status = geometric_step(self._struct, t, J6, K, H, x_m, R, measured, xd, xd_dot, R_d)
         self._last_t = t
-        self._maybe_relinearize(t)
-        return tau
+        if measured:
+            self._keep(t, q_full, x_m, R)
+        if self._pending is not None:
+            self._rebuild_some()
+        elif t - self._last_checked >= self.relinearization.min_interval:
+            self._last_checked = t
+            self._maybe_relinearize()
+        return self.arrays.tau.copy()
 
-    def _keep(self, t: float, q: np.ndarray, x: np.ndarray, R: np.ndarray | None) -> None:
+    # ------------------------------------------------------------ re-linearisation
+    def _keep(self, t: float, q: np.ndarray, x: np.ndarray, R: np.ndarray) -> None:
         """Add a reservoir point every ``record_interval`` (every ``stride``-th when thinned)."""
         relin = self.relinearization
         if t - self._last_kept < relin.record_interval - 1e-12:
@@ -263,59 +304,110 @@ class GeometricController:
         self._seen += 1
         if self._seen % self._stride:
             return
-        self._reservoir.append((q.copy(), x.copy(), np.eye(3) if R is None else R.copy()))
-        if len(self._reservoir) >= relin.reservoir:
-            self._reservoir = self._reservoir[::2]
+        k = self._count
+        self._q[k], self._x[k], self._R[k] = q, x, R
+        self._count += 1
+        if self._count == relin.reservoir:  # thin: keep every other point
+            half = self._count // 2
+            for array in (self._q, self._x, self._R):
+                array[:half] = array[: 2 * half : 2].copy()
+            self._count = half
             self._stride *= 2
+            if self._pending is not None:  # its indices moved: start it again
+                self._start_rebuild(self._pending[0])
 
-    def _maybe_relinearize(self, t: float) -> None:
-        relin = self.relinearization
-        if t - self._last_relinearized < relin.min_interval or not self._reservoir:
-            return
+    def _maybe_relinearize(self) -> None:
         theta = self.estimator.arrays.phi
-        if np.max(np.abs(theta - self.linearization.theta)) <= relin.threshold:
+        if self._count == 0 or np.max(np.abs(theta - self.linearization.theta)) <= (
+            self.relinearization.threshold
+        ):
             return
         self.relinearize()
-        self._last_relinearized = t
 
-    def _model_error(self, lin: Linearization) -> tuple[float, float]:
+    def _first_order_error(self, lin: Linearization) -> tuple[float, float]:
         """``(largest error, residual RMS)`` [m, weighted rad] of the first-order models the
         information holds, at ``lin.theta``: ``|f(q; theta) - f(q; theta_h) - Y(q; theta_h)
-        (theta - theta_h)|`` on probe points of the reservoir, for each held linearisation
-        ``theta_h``; and the RMS of those points' residuals at ``theta``."""
-        probes = self._reservoir[:: max(1, len(self._reservoir) // self.relinearization.probes)]
+        (theta - theta_h)|`` on probe points of the reservoir, for the two held linearisations
+        farthest from ``theta``; and the RMS of those points' residuals at ``theta``."""
+        step = max(1, self._count // self.relinearization.probes)
+        held = sorted(self._held, key=lambda h: -float(np.max(np.abs(lin.theta - h.theta))))[:2]
         worst, squares = 0.0, []
-        for q, x, R in probes:
-            Y, x_net, _ = self._net(q, x, R, lin)
+        for k in range(0, self._count, step):
+            q, x, R = self._q[k], self._x[k], self._R[k]
+            Y, x_net = self._net(q, x, R, lin)
             exact = x_net - Y @ lin.theta  # residual at theta
             squares.append(float(exact @ exact) / exact.size)
-            for held in self._held:
-                Yh, x_net_h, _ = self._net(q, x, R, held)
-                linear = x_net_h - Yh @ lin.theta  # the held first-order model's residual
-                worst = max(worst, float(np.max(np.abs(exact - linear))))
+            for h in held:
+                Yh, x_net_h = self._net(q, x, R, h)
+                worst = max(worst, float(np.max(np.abs(exact - (x_net_h - Yh @ lin.theta)))))
         return worst, float(np.sqrt(np.mean(squares))) if squares else 0.0
 
+    def _net(
+        self, q: np.ndarray, x: np.ndarray, R: np.ndarray, lin: Linearization
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``(Y, x_net)`` of a measured sample at ``lin`` on the task rows (numpy)."""
+        m = lin.evaluate(q)
+        rows = list(self.task.rows)
+        Y = m.Y[rows].copy()
+        r = np.empty(len(rows))
+        rot = pin.log3(R @ m.R.T) if self._orientation else None
+        w = self.orientation_weight
+        for k, row in enumerate(rows):
+            if row < 3:
+                r[k] = x[row] - m.x[row]
+            else:
+                assert rot is not None
+                r[k] = w * rot[row - 3]
+                Y[k] *= w
+        return Y, r + Y @ lin.theta
+
     def relinearize(self) -> None:
-        """Rebuild the model at the current estimate; rebuild the information from the
-        reservoir if it holds points linearised farther than ``refresh`` from it, else keep
-        it (and empty the window ring, whose samples belong to the old linearisation)."""
-        theta = self.estimator.phi_hat
-        lin = self.geometry.linearize(theta)
-        error, residual = self._model_error(lin)
+        """Linearise the model at the current estimate (module docstring): keep the information
+        if its first-order models still hold there, else start rebuilding it from the reservoir
+        (:meth:`_rebuild_some` finishes the rebuild over the next steps)."""
+        lin = self.geometry.linearize(self.estimator.phi_hat)
+        error, residual = self._first_order_error(lin)
         relin = self.relinearization
-        if error > max(relin.refresh, relin.refresh_ratio * residual):
-            p = self.geometry.size
-            S, b = np.zeros((p, p)), np.zeros(p)
-            for q, x, R in self._reservoir:
-                Y, x_net, _ = self._net(q, x, R, lin)
-                S += Y.T @ Y
-                b += Y.T @ x_net
-            self.estimator.restart_information(S, b, len(self._reservoir))
-            self._held = []
-            self.refreshes += 1
-        else:
-            a = self.estimator.arrays
-            self.estimator.restart_information(a.S.copy(), a.b.copy(), int(a.stack_counts[0]))
-        self._held.append(lin)
-        self.linearization = lin
         self.relinearizations += 1
+        if error > max(relin.refresh, relin.refresh_ratio * residual):
+            self._start_rebuild(lin)
+            return
+        a = self.estimator.arrays
+        self.estimator.restart_information(a.S.copy(), a.b.copy(), int(a.stack_counts[0]))
+        self._install(self.arrays, lin)
+        self._held.append(lin)
+
+    def _start_rebuild(self, lin: Linearization) -> None:
+        p = self.geometry.size
+        arrays = GeometricArrays.allocate(
+            self.arrays.estimator, self.arrays.rows, self.arrays.vcols, p, lin.model.nv
+        )
+        arrays.config[:] = self.arrays.config
+        self._install(arrays, lin)
+        self._pending = (lin, arrays, np.zeros((p, p)), np.zeros(p))
+        self._pending_struct = geometric_struct(arrays)
+        self._pending_next = 0
+
+    def _rebuild_some(self) -> None:
+        """Re-linearise the next ``chunk`` reservoir points; switch when all are done."""
+        assert self._pending is not None
+        lin, _, S, b = self._pending
+        start, stop = (
+            self._pending_next,
+            min(self._count, self._pending_next + self.relinearization.chunk),
+        )
+        if stop > start:
+            passes = [lin.pinocchio_pass(self._q[k]) for k in range(start, stop)]
+            J6s = np.array([p[0] for p in passes])
+            Ks = np.array([p[1] for p in passes])
+            Hs = np.array([p[2] for p in passes])
+            accumulate_points(
+                self._pending_struct, J6s, Ks, Hs, self._x[start:stop], self._R[start:stop], S, b
+            )
+            self._pending_next = stop
+        if self._pending_next >= self._count:
+            self.estimator.restart_information(S, b, self._count)
+            self._install(self.arrays, lin)
+            self._held = [lin]
+            self._pending = None
+            self.refreshes += 1

@@ -64,6 +64,9 @@ class EstimatorSettings:
         min_excitation: Smallest ``||W_i||_F`` recorded.
         absolute_points: Also offer each accepted window's end sample as an absolute point.
         gate: The outlier gate's settings, or None (off).
+        update_interval: Least time between two steps of update law (11) [s]; 0: every
+            sample. Points still enter the information at every sample; a longer interval only
+            spares the ``p x p`` solve of the implicit step (the full geometric model, p ~ 60).
         bounds: ``(lower, upper)``, scalars or (p,), of the projection, or None for
             ``initial +- DEFAULT_BOUND_HALF_WIDTH``.
     """
@@ -78,6 +81,7 @@ class EstimatorSettings:
     min_excitation: float = 1e-3
     absolute_points: bool = False
     gate: GateSettings | None = None
+    update_interval: float = 0.0
     bounds: (
         tuple[float | Sequence[float] | np.ndarray, float | Sequence[float] | np.ndarray] | None
     ) = None
@@ -144,6 +148,7 @@ class Estimator:
         config["min_excitation2"] = s.min_excitation**2
         config["information_sum"] = int(sums)
         config["absolute_points"] = int(s.absolute_points)
+        config["update_interval"] = s.update_interval
         if gate is not None:
             config["gate_on"] = 1
             config["gate_ratio"] = gate.ratio

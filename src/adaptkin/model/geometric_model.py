@@ -39,6 +39,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -54,7 +55,7 @@ from adaptkin.model.geometry_parameters import (
 )
 from adaptkin.model.robot import Robot
 
-__all__ = ["GeometricModel", "Linearization", "Measurement", "skew"]
+__all__ = ["GeometricModel", "Linearization", "LinearizationMaps", "Measurement", "skew"]
 
 
 def skew(v: np.ndarray) -> np.ndarray:
@@ -82,6 +83,23 @@ class Measurement:
     R: np.ndarray
     Y: np.ndarray
     J: np.ndarray
+
+
+class LinearizationMaps(NamedTuple):
+    """The constants of :func:`adaptkin._kernels.geometry.measurement_eval` at one
+    linearisation (see :class:`Linearization`): ``xi = K A + C``, the base pose, the marker,
+    the ``[column, axis]`` tables of marker, base translation and base rotation parameters and
+    the base rotation's right Jacobian."""
+
+    A: np.ndarray
+    C: np.ndarray
+    base_R: np.ndarray
+    base_t: np.ndarray
+    marker: np.ndarray
+    marker_columns: np.ndarray
+    base_t_columns: np.ndarray
+    base_w_columns: np.ndarray
+    Jr_base: np.ndarray
 
 
 class GeometricModel:
@@ -337,6 +355,24 @@ class Linearization:
             else:  # offset about the axis
                 E[3:, c] = geometry._axes[joint.name]
         return E
+
+    @property
+    def maps(self) -> LinearizationMaps:
+        """The kernel's constants at this linearisation (arrays owned by this object)."""
+        return LinearizationMaps(
+            self._A, self._C, self.base.rotation.copy(), self.base.translation.copy(),
+            self.marker, self._marker_columns, self._base_t_columns, self._base_w_columns,
+            self._Jr_base,
+        )  # fmt: skip
+
+    def pinocchio_pass(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(J6, K, H)`` at the full configuration ``q``: the frame's Jacobian
+        (``LOCAL_WORLD_ALIGNED``), its kinematic regressor (``LOCAL``) and its pose (4, 4)."""
+        model, data, fid = self.model, self.data, self.frame_id
+        J6 = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
+        pose = pin.updateFramePlacement(model, data, fid)
+        K = pin.computeFrameKinematicRegressor(model, data, fid, pin.LOCAL)
+        return J6, K, pose.homogeneous
 
     def evaluate(self, q: np.ndarray) -> Measurement:
         """Prediction, ``theta``-Jacobian and ``q``-Jacobian at the full configuration ``q``

@@ -1,0 +1,145 @@
+r"""The full-model controller's step, compiled: :func:`geometric_step`, and the information of a
+batch of points at a linearisation, :func:`accumulate_points`.
+
+The equations are those of :mod:`adaptkin.control.geometric_controller` and
+:mod:`adaptkin.model.geometric_model`; the state is
+:class:`adaptkin._kernels.geometric_state.GeometricArrays`. In order, per sample:
+
+1. the model at ``theta_L``: ``x``, ``R``, ``Y``, ``J`` (:func:`measurement_eval`);
+2. measured samples: ``x_net = r + Y theta_L`` on the task rows (position residual [m],
+   weighted orientation residual ``w_R log3(R_measured R^T)``) and the estimator's step
+   (:func:`adaptkin._kernels.estimator.estimator_record`, ``estimator_update``);
+3. the tracking error (4) and control law (6) on the measured point's Jacobian, damped
+   (:func:`adaptkin._kernels.control.damped_command`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .control import damped_command
+from .estimator import NEED_GROW as ESTIMATOR_NEED_GROW
+from .estimator import estimator_record, estimator_update
+from .geometry import measurement_eval
+from .linalg import log3
+
+#: :func:`geometric_step` results.
+OK, NEED_GROW = 0, 8
+
+
+@njit(cache=True)
+def _rotation_error(A: np.ndarray, B: np.ndarray, M: np.ndarray, out: np.ndarray) -> None:
+    """``out = log3(A B^T)`` [rad] (``M`` scratch (3, 3))."""
+    for a in range(3):
+        for b in range(3):
+            value = 0.0
+            for k in range(3):
+                value += A[a, k] * B[b, k]
+            M[a, b] = value
+    log3(M, out)
+
+
+@njit(cache=True)
+def _task_rows(s, x_meas, R_meas, Y, x_net) -> None:  # type: ignore[no-untyped-def]
+    """``Y`` (m, p) and ``x_net`` (m,) of a measured sample on the task rows (step 2)."""
+    rows, w = s.rows, s.config[0].orientation_weight
+    p = Y.shape[1]
+    rot = s.scratch_rot
+    has_rotation = False
+    for k in range(rows.shape[0]):
+        if rows[k] >= 3:
+            has_rotation = True
+    if has_rotation:
+        _rotation_error(R_meas, s.R, s.scratch_R, rot)
+    theta = s.lin_theta
+    for k in range(rows.shape[0]):
+        row = rows[k]
+        scale = 1.0 if row < 3 else w
+        residual = x_meas[row] - s.x[row] if row < 3 else w * rot[row - 3]
+        value = residual
+        for c in range(p):
+            Y[k, c] = scale * s.Y6[row, c]
+            value += Y[k, c] * theta[c]
+        x_net[k] = value
+
+
+@njit(cache=True)
+def geometric_step(s, t, J6, K, H, x_meas, R_meas, measured, xd, xd_dot, R_d) -> int:  # type: ignore[no-untyped-def]  # noqa: E501
+    """One step (module docstring); ``tau`` into ``s.tau``, the error into ``s.error``.
+    Returns :data:`OK`, or :data:`NEED_GROW` (the window ring is full; nothing but outputs
+    changed: grow it and call again)."""
+    measurement_eval(
+        J6, K, H, s.A, s.C, s.base_R, s.base_t, s.marker, s.marker_columns, s.base_t_columns,
+        s.base_w_columns, s.Jr_base, s.x, s.R, s.Y6, s.Jq, s.scratch_xi,
+    )  # fmt: skip
+    rows, est = s.rows, s.estimator
+    m = rows.shape[0]
+    point, orientation = s.scratch_point, s.scratch_orientation
+    if measured:
+        _task_rows(s, x_meas, R_meas, s.Y, s.x_net)
+        if estimator_record(est, t, s.x_net, s.Y) == ESTIMATOR_NEED_GROW:
+            return NEED_GROW
+        estimator_update(est, t)
+        for a in range(3):
+            point[a] = x_meas[a]
+            for b in range(3):
+                orientation[a, b] = R_meas[a, b]
+    else:  # the estimated model's prediction, to first order about theta_L
+        phi, theta = est.phi, s.lin_theta
+        for a in range(3):
+            value = s.x[a]
+            for c in range(phi.shape[0]):
+                value += s.Y6[a, c] * (phi[c] - theta[c])
+            point[a] = value
+            for b in range(3):
+                orientation[a, b] = s.R[a, b]
+    e, rot = s.error, s.scratch_rot
+    has_rotation = False
+    for k in range(m):
+        if rows[k] >= 3:
+            has_rotation = True
+    if has_rotation:
+        _rotation_error(R_d, orientation, s.scratch_R, rot)
+    for k in range(m):
+        row = rows[k]
+        e[k] = xd[k] - point[row] if row < 3 else rot[row - 3]
+    vcols, Jt, rhs, ke = s.vcols, s.Jt, s.scratch_rhs, s.control_gain
+    for k in range(m):
+        for j in range(vcols.shape[0]):
+            Jt[k, j] = s.Jq[rows[k], vcols[j]]
+        rhs[k] = xd_dot[k] + ke[k] * e[k]
+    config = s.config[0]
+    sigma = damped_command(
+        Jt, rhs, config.singular_threshold, config.max_damping, s.scratch_lu, s.scratch_pivots,
+        s.scratch_svd, s.scratch_mm, s.scratch_mm2, s.scratch_y, s.tau,
+    )  # fmt: skip
+    s.clock[0].sigma_min = sigma
+    return OK
+
+
+@njit(cache=True)
+def accumulate_points(s, J6s, Ks, Hs, xs, Rs, S, b) -> None:  # type: ignore[no-untyped-def]
+    """Add the information of points ``k`` (their Pinocchio passes ``J6s[k]``, ``Ks[k]``,
+    ``Hs[k]`` at ``s.lin_theta``, measurements ``xs[k]``, ``Rs[k]``) to ``S += Y^T Y``,
+    ``b += Y^T x_net`` (the rebuild of a re-linearised information)."""
+    Y, x_net = s.scratch_Y, s.scratch_x_net
+    m, p = Y.shape
+    for k in range(xs.shape[0]):
+        measurement_eval(
+            J6s[k], Ks[k], Hs[k], s.A, s.C, s.base_R, s.base_t, s.marker, s.marker_columns,
+            s.base_t_columns, s.base_w_columns, s.Jr_base, s.x, s.R, s.Y6, s.Jq, s.scratch_xi,
+        )  # fmt: skip
+        _task_rows(s, xs[k], Rs[k], Y, x_net)
+        for a in range(p):
+            value = 0.0
+            for r in range(m):
+                value += Y[r, a] * x_net[r]
+            b[a] += value
+            for c in range(a, p):
+                value = 0.0
+                for r in range(m):
+                    value += Y[r, a] * Y[r, c]
+                S[a, c] += value
+                if c != a:
+                    S[c, a] += value

@@ -1,0 +1,71 @@
+"""Online calibration of the full geometric model (seeded UR5 runs, 6-D pose task)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from adaptkin.arms.geometric_setup import geometric_arm_experiment
+from adaptkin.arms.setup import load_robot
+from adaptkin.calibration.geometric_fit import fit_geometry, predict
+from adaptkin.calibration.geometric_validation import held_out_rms
+from adaptkin.calibration.urdf_export import write_calibrated_urdf
+from adaptkin.model.robot import Robot
+
+
+def held_out_configurations(experiment, count=200, seed=99):
+    rng = np.random.default_rng(seed)
+    n = experiment.task.n_joints
+    return np.array([experiment.task.configuration(rng.uniform(-np.pi, np.pi, n))
+                     for _ in range(count)])  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def ur5():
+    return load_robot("ur5")
+
+
+@pytest.mark.slow
+def test_noise_free_online_full_model_predicts_the_true_arm_and_exports_it(ur5, tmp_path):
+    experiment = geometric_arm_experiment(
+        ur5, axes="x,y,z,rx,ry,rz", model="full", duration=8.0, rate=500.0, seed=0
+    )
+    run = experiment.run()
+    geometry, theta = experiment.geometry, run.theta_final
+    Q = held_out_configurations(experiment)
+    x_est, R_est, _ = predict(geometry, theta, Q)
+    x_true, R_true, _ = predict(geometry, experiment.theta_true, Q)
+    # every identifiable combination: the predictions of all measured quantities agree
+    assert np.max(np.abs(x_est - x_true)) < 1e-6
+    ori = max(np.max(np.abs(pin.log3(a @ b.T))) for a, b in zip(R_est, R_true, strict=True))
+    assert ori < 1e-6
+    assert run.relinearizations > 0
+    # the exported URDF reproduces the estimate, and the true arm to < 0.001 mm held out
+    path = write_calibrated_urdf(
+        ur5.urdf_path, tmp_path / "calibrated.urdf",
+        {j: o.homogeneous for j, o in geometry.origins(theta).items()},
+    )  # fmt: skip
+    exported = Robot.from_urdf(path)
+    base, marker = geometry.base_pose(theta), geometry.marker_position(theta)
+    x_file = np.array([base.act(exported.frame_pose(q, geometry.frame).act(marker)) for q in Q])
+    np.testing.assert_allclose(x_file, x_est, atol=1e-9)
+    assert np.sqrt(np.mean(np.sum((x_file - x_true) ** 2, axis=1))) < 1e-6
+    # the tracking error converges (to the zero-order-hold floor of the loop)
+    assert np.max(np.abs(run.e[-250:, :3])) < 2e-3
+
+
+@pytest.mark.slow
+def test_online_full_model_with_noise_is_within_1_5x_of_the_batch_fit_on_the_same_run(ur5):
+    experiment = geometric_arm_experiment(
+        ur5, axes="x,y,z,rx,ry,rz", model="full", duration=8.0, rate=500.0, seed=1,
+        noise_std=1e-4,
+    )  # fmt: skip
+    run = experiment.run()
+    Q = held_out_configurations(experiment)
+    geometry = experiment.geometry
+    online = held_out_rms(geometry, run.theta_final, experiment.theta_true, Q)
+    fit = fit_geometry(geometry, run.q, run.x, run.R)
+    batch = held_out_rms(geometry, fit.theta, experiment.theta_true, Q)
+    assert batch < 1e-4
+    assert online <= 1.5 * batch
