@@ -97,6 +97,23 @@ def parse_bounds(text: str | None) -> tuple[float, float] | None:
     is_flag=True,
     help="window integrals only in the stack (the paper); default adds absolute positions",
 )
+@click.option(
+    "--model",
+    type=click.Choice(["translations", "offsets", "full"]),
+    default="translations",
+    show_default=True,
+    help="parameter preset: origin translations; + joint zero offsets; + origin rotations "
+    "(offsets and full run the re-linearised online estimator)",
+)
+@click.option("--base", is_flag=True, help="also identify the root's pose in the tracker frame")
+@click.option("--marker", is_flag=True, help="also identify the marker in the task frame")
+@click.option(
+    "--perturb-angle",
+    type=float,
+    default=0.005,
+    show_default=True,
+    help="std [rad] of the true arm's origin rotations (joint offsets: twice it)",
+)
 @with_common
 @library_errors
 def simulate(
@@ -114,6 +131,10 @@ def simulate(
     bounds: str | None,
     paper_stack: bool,
     information: str,
+    model: str,
+    base: bool,
+    marker: bool,
+    perturb_angle: float,
     duration: float,
     rate: float,
     noise: float,
@@ -134,6 +155,12 @@ def simulate(
     from adaptkin.arms.setup import load_robot
 
     nominal = load_robot(robot_name, urdf, package_dirs)
+    if model != "translations" or base or marker:
+        simulate_full_model(
+            nominal, frame, axes, joints, params, model, base, marker, perturb, perturb_angle,
+            duration, rate, noise, seed, out,
+        )  # fmt: skip
+        return
     true_robot = None if true_urdf is None else Robot.from_urdf(true_urdf, package_dirs)
     start = parse_floats(q0, "--q0")
     lo_hi = parse_bounds(bounds)
@@ -171,3 +198,39 @@ def simulate(
         console.print(line)
     urdfs = [name for name in written if name.endswith(".urdf")]
     console.print(f"wrote {out}/" + ", ".join(urdfs + ["identifiability.json", "validation.json"]))
+
+
+def simulate_full_model(
+    nominal: Robot,
+    frame: str | None,
+    axes: str,
+    joints: str | None,
+    params: str | None,
+    model: str,
+    base: bool,
+    marker: bool,
+    perturb: float,
+    perturb_angle: float,
+    duration: float,
+    rate: float,
+    noise: float,
+    seed: int,
+    out: Path,
+) -> None:
+    """``simulate --model offsets|full`` (:func:`adaptkin.arms.geometric_pipeline.
+    simulate_geometry`)."""
+    from adaptkin.arms.geometric_pipeline import simulate_geometry
+
+    console.print(f"full geometric model ({model}{', base' if base else ''}"
+                  f"{', marker' if marker else ''}): re-linearised online estimation")  # fmt: skip
+    simulation = with_progress(
+        lambda progress: simulate_geometry(
+            nominal, frame, axes, joints, model, base, marker,
+            None if params is None else params.split(","), perturb, perturb_angle, duration,
+            rate, noise, seed,
+        )
+    )  # fmt: skip
+    written = simulation.write(out)
+    for line in simulation.lines():
+        console.print(line)
+    console.print(f"wrote {out}/" + ", ".join(written))

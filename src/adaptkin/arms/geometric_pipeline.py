@@ -1,0 +1,147 @@
+r"""The full-model simulate pipeline: run, validate, export (what ``adaptkin simulate --model``
+writes), as a library function.
+
+:func:`simulate_geometry` builds the experiment (:func:`adaptkin.arms.geometric_setup.
+geometric_arm_experiment`), runs it, scores the nominal and the online estimate against the true
+arm on held-out configurations (:mod:`adaptkin.calibration.geometric_validation`: seeded uniform
+draws of the task's joints within ``[-pi, pi]`` and their limits) and returns a
+:class:`GeometricSimulation`, whose :meth:`~GeometricSimulation.write` writes ``run.npz``,
+``summary.json``, ``calibrated.urdf`` (origins ``xyz`` and ``rpy``, joint offsets folded in),
+``frames.json`` (base pose and marker) and ``true.urdf``.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from adaptkin.arms.geometric_setup import geometric_arm_experiment
+from adaptkin.calibration.frames_file import write_frames
+from adaptkin.calibration.geometric_validation import held_out_rms
+from adaptkin.calibration.urdf_export import write_calibrated_urdf
+from adaptkin.model.robot import Robot
+from adaptkin.sim.geometric_experiment import GeometricExperiment, GeometricRun
+
+__all__ = ["GeometricSimulation", "simulate_geometry"]
+
+#: Held-out configurations of the validation, and their seed offset.
+HELD_OUT, HELD_OUT_SEED = 200, 10_007
+
+
+@dataclass
+class GeometricSimulation:
+    """Everything ``simulate --model`` writes.
+
+    Attributes:
+        experiment: The experiment that ran.
+        run: Its record.
+        held_out: ``{"nominal": rms, "online": rms}`` [m] against the true arm.
+    """
+
+    experiment: GeometricExperiment
+    run: GeometricRun
+    held_out: dict[str, float]
+
+    @property
+    def summary(self) -> dict[str, Any]:
+        """JSON-ready figures (position [m] and orientation [rad] errors apart)."""
+        e, rows = self.run.e, list(self.experiment.task.rows)
+        position = [k for k, r in enumerate(rows) if r < 3]
+        orientation = [k for k, r in enumerate(rows) if r >= 3]
+        tail = max(1, len(e) // 20)
+        return {
+            "model": self.experiment.geometry.names,
+            "parameters": len(self.experiment.geometry.names),
+            "held_out_rms_m": self.held_out,
+            "held_out_configurations": HELD_OUT,
+            "relinearizations": self.run.relinearizations,
+            "tracking_error_position_final_m": float(np.max(np.abs(e[-tail:, position])))
+            if position
+            else None,
+            "tracking_error_orientation_final_rad": float(np.max(np.abs(e[-tail:, orientation])))
+            if orientation
+            else None,
+            "duration_s": self.experiment.duration,
+            "rate_hz": self.experiment.rate,
+            "noise_std_m": self.experiment.noise_std,
+        }
+
+    def lines(self) -> list[str]:
+        """The console summary."""
+        h = self.held_out
+        return [
+            f"{len(self.experiment.geometry.names)} parameters, "
+            f"{self.run.relinearizations} re-linearisations",
+            f"held-out RMS vs the true arm ({HELD_OUT} configurations): nominal "
+            f"{h['nominal'] * 1e3:.4f} mm, online {h['online'] * 1e3:.3g} mm",
+        ]
+
+    def write(self, out: str | Path) -> list[str]:
+        """Write the files (module docstring) into ``out``; returns their names."""
+        out = Path(out)
+        out.mkdir(parents=True, exist_ok=True)
+        geometry, run = self.experiment.geometry, self.run
+        np.savez_compressed(
+            out / "run.npz", t=run.t, q=run.q, x=run.x, R=run.R, e=run.e, tau=run.tau,
+            theta=run.theta, theta_true=run.theta_true, names=np.array(run.names, dtype=str),
+        )  # fmt: skip
+        (out / "summary.json").write_text(json.dumps(self.summary, indent=2))
+        source = geometry.robot.urdf_path
+        assert source is not None
+        for name, theta in (("calibrated.urdf", run.theta_final), ("true.urdf", run.theta_true)):
+            origins = {j: o.homogeneous for j, o in geometry.origins(theta).items()}
+            write_calibrated_urdf(source, out / name, origins)
+        theta = run.theta_final
+        base = geometry.base_pose(theta)
+        write_frames(
+            out / "frames.json", base.translation, pin.rpy.matrixToRpy(base.rotation),
+            geometry.frame, geometry.marker_position(theta),
+        )  # fmt: skip
+        return ["run.npz", "summary.json", "calibrated.urdf", "true.urdf", "frames.json"]
+
+
+def simulate_geometry(
+    nominal: Robot,
+    frame: str | None = None,
+    axes: str | Sequence[str] = "x,y,z,rx,ry,rz",
+    joints: str | Sequence[str] | None = None,
+    model: str = "full",
+    base: bool = False,
+    marker: bool = False,
+    params: Sequence[str] | None = None,
+    perturb: float = 0.005,
+    perturb_angle: float = 0.005,
+    duration: float = 10.0,
+    rate: float = 1000.0,
+    noise_std: float = 0.0,
+    seed: int = 0,
+) -> GeometricSimulation:
+    """Run the pipeline (module docstring); arguments as
+    :func:`adaptkin.arms.geometric_setup.geometric_arm_experiment`."""
+    experiment = geometric_arm_experiment(
+        nominal, frame, axes, joints, model, base, marker, params, perturb, perturb_angle, seed,
+        duration, rate, noise_std,
+    )  # fmt: skip
+    run = experiment.run()
+    rng = np.random.default_rng(seed + HELD_OUT_SEED)
+    task = experiment.task
+    model_ = nominal.model
+    lower, upper = [], []
+    for v in task.v_indices:
+        j = next(k for k, jm in enumerate(model_.joints) if jm.idx_v == v)
+        i = model_.joints[j].idx_q
+        lower.append(max(model_.lowerPositionLimit[i], -np.pi))
+        upper.append(min(model_.upperPositionLimit[i], np.pi))
+    Q = np.array([task.configuration(rng.uniform(lower, upper)) for _ in range(HELD_OUT)])
+    zero = np.zeros(experiment.geometry.size)
+    held_out = {
+        "nominal": held_out_rms(experiment.geometry, zero, experiment.theta_true, Q),
+        "online": held_out_rms(experiment.geometry, run.theta_final, experiment.theta_true, Q),
+    }
+    return GeometricSimulation(experiment, run, held_out)
