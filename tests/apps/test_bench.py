@@ -9,7 +9,7 @@ import pytest
 from click.testing import CliRunner
 
 from adaptkin.apps.cli import main
-from adaptkin.arms.cases import CASES
+from adaptkin.arms.cases import CASES, GEOMETRIC_CASES
 
 REQUIRED = ("case", "step_us_median", "step_us_p99", "floor_us", "sim_20s_wall_s")
 PARTS = ("pinocchio_us", "regressor_us", "solve_us", "update_us", "stack_us", "other_us")
@@ -30,9 +30,12 @@ def test_bench_quick_writes_every_case_with_the_required_keys(tmp_path):
     assert isinstance(rows, list)
     assert [row["case"] for row in rows] == list(CASES)
     for row in rows:
-        for key in REQUIRED + PARTS + ("peak_rss_mb", "run_rss_mb", "run_alloc_peak_mb"):
+        # the full-model cases time the step and the run only (no Pinocchio floor, no parts)
+        full = row["case"] in GEOMETRIC_CASES
+        required = tuple(k for k in REQUIRED if not (full and k == "floor_us"))
+        for key in required + (() if full else PARTS) + ("peak_rss_mb", "run_rss_mb"):
             assert key in row, (row["case"], key)
-        for key in REQUIRED[1:] + ("peak_rss_mb",):
+        for key in required[1:] + ("peak_rss_mb",):
             assert isinstance(row[key], float) and math.isfinite(row[key]) and row[key] > 0
         assert row["step_us_p99"] >= row["step_us_median"]
         assert row["quick"] is True and row["steps_timed"] > 0

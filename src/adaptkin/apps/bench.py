@@ -45,8 +45,9 @@ import pinocchio as pin
 
 from adaptkin.apps.bench_parts import replay_parts
 from adaptkin.apps.bench_timing import floor_in_run_ns, floor_ns, stats_us, time_steps
-from adaptkin.arms.cases import CASES, build_case
+from adaptkin.arms.cases import CASES, BenchCase, build_case
 from adaptkin.exceptions import InvalidArgument
+from adaptkin.sim.geometric_experiment import GeometricExperiment
 
 #: Timed runs per case (the one with the lowest median step is reported).
 REPEATS = 3
@@ -141,6 +142,8 @@ def bench_case(name: str, quick: bool = False, memory: bool = True) -> dict[str,
     medians = [stats_us(times)[0] for times, _ in trials]
     times, inputs = trials[int(np.argmin(medians))]
     median, p99 = stats_us(times)
+    if isinstance(experiment, GeometricExperiment):
+        return _geometric_row(case, times, medians, quick, memory)
     skip = int(round(warmup * experiment.rate))
     floor_samples = floor_ns(experiment, [args[1] for args in inputs[skip:]])
     floor = stats_us(floor_samples)[0]
@@ -177,6 +180,38 @@ def bench_case(name: str, quick: bool = False, memory: bool = True) -> dict[str,
     }
     if memory:
         row.update(measure_memory(name, 3.0 if quick else 60.0))
+    return row
+
+
+def _geometric_row(
+    case: BenchCase, times: np.ndarray, medians: list[float], quick: bool, memory: bool
+) -> dict[str, Any]:
+    """The figures of a full-model case: the step and the simulation (no Pinocchio floor or
+    parts: the step is one Pinocchio pass and one compiled call, plus the spread rebuilds)."""
+    median, p99 = stats_us(times)
+    experiment = case.experiment
+    assert isinstance(experiment, GeometricExperiment)
+    sim_duration = 2.0 if quick else 20.0
+    sim_case = build_case(case.name, duration=sim_duration)
+    start = time.perf_counter()
+    sim_case.experiment.run()
+    wall = time.perf_counter() - start
+    row: dict[str, Any] = {
+        "case": case.name,
+        "description": case.description,
+        "n_params": experiment.geometry.size,
+        "params": experiment.geometry.names,
+        "step_us_median": median,
+        "step_us_p99": p99,
+        "step_us_max": float(np.max(times) / 1e3),
+        "steps_timed": int(times.size),
+        "step_us_median_of_each_run": medians,
+        "sim_20s_wall_s": wall * (20.0 / sim_duration),
+        "sim_wall_extrapolated": quick,
+        "quick": quick,
+    }
+    if memory:
+        row.update(measure_memory(case.name, 3.0 if quick else 60.0))
     return row
 
 

@@ -20,7 +20,9 @@ import numpy as np
 import pinocchio as pin
 
 from adaptkin.control.controller import AdaptiveController
+from adaptkin.control.geometric_controller import GeometricController
 from adaptkin.sim.experiment import Experiment
+from adaptkin.sim.geometric_experiment import GeometricExperiment
 
 __all__ = ["floor_in_run_ns", "floor_ns", "stats_us", "time_steps"]
 
@@ -33,22 +35,24 @@ def stats_us(samples_ns: list[int] | np.ndarray) -> tuple[float, float]:
     return float(np.median(array)), float(np.percentile(array, 99))
 
 
-def _with_controller(experiment: Experiment, make: Callable[[], AdaptiveController]) -> Experiment:
+def _with_controller(experiment: Any, make: Callable[[], Any]) -> Any:
     """A copy of ``experiment`` whose ``run`` uses the controller ``make()`` returns."""
     twin = dataclasses.replace(experiment)
     twin.controller = make  # type: ignore[method-assign]
     return twin
 
 
-def time_steps(experiment: Experiment, warmup: float) -> tuple[np.ndarray, list[tuple[Any, ...]]]:
+def time_steps(
+    experiment: Experiment | GeometricExperiment, warmup: float
+) -> tuple[np.ndarray, list[tuple[Any, ...]]]:
     """Run ``experiment`` timing each ``controller.step``; return times [ns] after ``warmup`` [s]
     and the step arguments ``(t, q, x, x_desired, xd_dot, ...)`` of the whole run (copies, for
-    replays)."""
+    replays). Works for the translation-only and the full-model experiments alike."""
     times: list[int] = []
     inputs: list[tuple[Any, ...]] = []
     clock = time.perf_counter_ns
 
-    def make() -> AdaptiveController:
+    def make() -> AdaptiveController | GeometricController:
         controller = experiment.controller()
         step = controller.step
 
@@ -78,7 +82,7 @@ def floor_in_run_ns(experiment: Experiment, warmup: float) -> np.ndarray:
     clock = time.perf_counter_ns
     times: list[int] = []
 
-    def make() -> AdaptiveController:
+    def make() -> AdaptiveController | GeometricController:
         controller = experiment.controller()
         step = controller.step
         configuration = controller.configuration

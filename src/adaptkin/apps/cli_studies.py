@@ -21,7 +21,7 @@ from adaptkin.apps.cli_common import console, library_errors
 @click.option(
     "--cases",
     help="comma-separated subset of: paper_2link, ur5_pose6, panda_pos3, ur5_pose6_stack, "
-    "panda_pos3_stack",
+    "panda_pos3_stack, ur5_full",
 )
 @click.option("--no-memory", is_flag=True, help="skip the peak-memory subprocess")
 @click.option(

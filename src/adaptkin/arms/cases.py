@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from adaptkin.arms.geometric_setup import geometric_arm_experiment
 from adaptkin.arms.setup import (
     ARM_SETTINGS,
     ARM_STACK_SETTINGS,
@@ -22,9 +23,10 @@ from adaptkin.arms.setup import (
 from adaptkin.control.controller import ControllerSettings
 from adaptkin.exceptions import InvalidArgument
 from adaptkin.sim.experiment import Experiment
+from adaptkin.sim.geometric_experiment import GeometricExperiment
 from adaptkin.sim.presets import paper_experiment
 
-__all__ = ["CASES", "CASE_SETTINGS", "BenchCase", "arm_setup", "build_case"]
+__all__ = ["CASES", "CASE_SETTINGS", "GEOMETRIC_CASES", "BenchCase", "arm_setup", "build_case"]
 
 #: Cases: name -> (robot, frame, axes, active joints). ``paper_2link`` is the preset;
 #: the arms are built by :func:`adaptkin.arms.setup.arm_experiment` (its defaults otherwise).
@@ -40,7 +42,11 @@ CASES: dict[str, tuple[str, str, str, str | None]] = {
         "x,y,z",
         "panda_joint1,panda_joint2,panda_joint4",
     ),
+    # the full geometric model, online (adaptkin.arms.geometric_setup)
+    "ur5_full": ("ur5", "tool0", "x,y,z,rx,ry,rz", None),
 }
+#: Cases of the full geometric model: name -> preset.
+GEOMETRIC_CASES: dict[str, str] = {"ur5_full": "full"}
 
 #: Settings per arm case, by name: the default for arms (:data:`adaptkin.arms.setup.ARM_SETTINGS`,
 #: the information sum fed every sample, which reaches the batch accuracy, docs/performance.md),
@@ -63,7 +69,7 @@ class BenchCase:
 
     name: str
     description: str
-    experiment: Experiment
+    experiment: Experiment | GeometricExperiment
 
 
 def arm_setup(
@@ -125,6 +131,17 @@ def build_case(
     if name == "paper_2link":
         experiment = paper_experiment(duration=duration, rate=rate, noise_std=noise_std, seed=seed)
         return BenchCase(name, "paper Sec. V: planar 2-link, x,y, 2 lengths", experiment)
+    if name in GEOMETRIC_CASES:
+        robot_name, frame, axes, joints = CASES[name]
+        geometric = geometric_arm_experiment(
+            load_robot(robot_name), frame, axes, joints, GEOMETRIC_CASES[name], seed=seed,
+            duration=duration, rate=rate, noise_std=noise_std,
+        )  # fmt: skip
+        description = (
+            f"{robot_name}: {frame}, {axes}, {GEOMETRIC_CASES[name]} model "
+            f"({geometric.geometry.size} parameters), re-linearised online"
+        )
+        return BenchCase(name, description, geometric)
     setup = arm_setup(name, None, duration, rate, noise_std, seed)
     task, settings = setup.task, setup.experiment.settings
     description = (

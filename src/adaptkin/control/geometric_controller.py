@@ -86,7 +86,7 @@ class RelinearizationSettings:
     refresh: float = 1e-9
     refresh_ratio: float = 0.01
     probes: int = 16
-    min_interval: float = 0.1
+    min_interval: float = 0.25
     reservoir: int = 20000
     record_interval: float = 0.0
     chunk: int = 4
