@@ -43,6 +43,16 @@ from adaptkin.model.task import Task
     "--stack-size", type=int, default=100, show_default=True, help="with --information stack"
 )
 @click.option("--strict", is_flag=True, help="fail unless every parameter is determined alone")
+@click.option(
+    "--model",
+    type=click.Choice(["translations", "offsets", "full"]),
+    default="translations",
+    show_default=True,
+    help="translations: the streaming and batch translation fit; offsets / full: the batch "
+    "full-model fit (Levenberg-Marquardt, priors by cross-validation, model comparison)",
+)
+@click.option("--base", is_flag=True, help="fit the root's pose in the tracker frame too")
+@click.option("--marker", is_flag=True, help="fit the marker's position in --frame too")
 @click.option("--out", type=click.Path(path_type=Path), required=True, help="output folder")
 @library_errors
 def identify(
@@ -57,9 +67,12 @@ def identify(
     stack_size: int,
     information: str,
     strict: bool,
+    model: str,
+    base: bool,
+    marker: bool,
     out: Path,
 ) -> None:
-    """Identify joint-origin translations from a measurement log (no controller)."""
+    """Identify the geometry from a measurement log (no controller)."""
     from adaptkin.calibration.log_identification import (
         IdentifySettings,
         identify_from_log,
@@ -70,16 +83,16 @@ def identify(
 
     output_folder(out)
     nominal = Robot.from_urdf(urdf)
+    if model != "translations" or base or marker:
+        identify_full_model(
+            nominal, frame, log_path, model, base, marker, params, validate_path, out
+        )
+        return
     task = Task.create(nominal, frame, axes, joints, square=False)
     patterns = params.split(",") if params else chain_parameter_names(nominal, frame)
     parameters = ParameterSet(nominal, patterns)
     log = read_log(log_path, robot=nominal)
-    settings = IdentifySettings(
-        window=window,
-        record_interval=1.25 * window,
-        stack_size=stack_size,
-        information=information,
-    )
+    settings = IdentifySettings(window=window, stack_size=stack_size, information=information)
     ident = identify_from_log(nominal, parameters, task, log, settings, strict=strict)
     validation = None
     if validate_path is not None:
@@ -101,3 +114,42 @@ def identify(
         f"wrote {out}/calibrated.urdf, calibrated_streaming.urdf, results.json, "
         f"estimates.npz, report.md (streaming vs batch: max z = {summary['agreement_max_z']:.2f})"
     )
+
+
+def identify_full_model(
+    nominal: Robot,
+    frame: str,
+    log_path: Path,
+    model: str,
+    base: bool,
+    marker: bool,
+    params: str | None,
+    validate_path: Path | None,
+    out: Path,
+) -> None:
+    """``identify --model offsets|full`` (:func:`adaptkin.calibration.geometric_identification.
+    identify_geometry`); with ``--validate``, the held-out RMS of the calibrated model."""
+    import json
+
+    import numpy as np
+
+    from adaptkin.calibration.geometric_fit import predict
+    from adaptkin.calibration.geometric_identification import identify_geometry, log_arrays
+    from adaptkin.io.logs import read_log
+
+    log = read_log(log_path, robot=nominal)
+    ident = identify_geometry(
+        nominal, frame, log, model, base, marker, None if params is None else params.split(",")
+    )
+    written = ident.write(out)
+    for line in ident.lines():
+        click.echo(line)
+    if validate_path is not None:
+        q, x, _ = log_arrays(nominal, read_log(validate_path, robot=nominal))
+        x_model, _, _ = predict(ident.geometry, ident.fit.theta, q)
+        rms = float(np.sqrt(np.mean(np.sum((x_model - x) ** 2, axis=1))))
+        click.echo(f"held-out RMS on {validate_path.name}: {rms * 1e3:.4f} mm ({len(q)} samples)")
+        report = json.loads((out / "report.json").read_text())
+        report["held_out_rms_m"] = rms
+        (out / "report.json").write_text(json.dumps(report, indent=2))
+    click.echo(f"wrote {out}/" + ", ".join(written))

@@ -189,10 +189,17 @@ def stacked_positions(
 
 
 def full_configurations(task: Task, log: MeasurementLog) -> np.ndarray:
-    """Full configurations (K, nq) from the log's joints (others locked at ``task.q_locked``)."""
+    """Full configurations (K, nq) from the log's joints (others locked at ``task.q_locked``).
+
+    A continuous joint's logged angle [rad] goes into Pinocchio's ``(cos, sin)`` pair."""
     order = [log.joints.index(j) for j in task.joints]
     q = np.repeat(task.q_locked[None, :], len(log), axis=0)
-    q[:, list(task.q_indices)] = log.q[:, order]
+    angles = log.q[:, order]
+    for k, (index, size) in enumerate(zip(task.q_indices, task.q_sizes, strict=True)):
+        if size == 1:
+            q[:, index] = angles[:, k]
+        else:  # continuous joint: (cos, sin)
+            q[:, index], q[:, index + 1] = np.cos(angles[:, k]), np.sin(angles[:, k])
     return q
 
 

@@ -1,0 +1,255 @@
+r"""Full-model calibration from a measurement log: the batch fit, priors chosen by
+cross-validation, and the comparison of models a user needs to pick one.
+
+:func:`identify_geometry` takes a log (static postures, one row per pose, or samples of a
+motion; positions ``x, y, z`` [m] in the tracker frame and, for 6-D pose logs, the orientation
+``rx, ry, rz`` as a rotation vector [rad] in the same frame) and:
+
+1. fits the selected model (:func:`adaptkin.calibration.geometric_fit.fit_geometry`: base
+   registration, pivoted-QR identifiability, Levenberg-Marquardt, robust rejection);
+2. chooses the strength of Gaussian priors on the translation, rotation and offset parameters
+   (MAP) by ``folds``-fold cross-validation over the observations: ``sigma_kind = scale *
+   PRIOR_SIGMAS[kind]`` for each ``scale`` of ``prior_scales`` (None: no prior), the lowest
+   held-out position RMS wins, and the final fit uses it;
+3. compares the models ``translations``, ``offsets`` and ``full`` (with the same base and
+   marker choice) by the same cross-validation, so that the report says which model the data
+   support.
+
+Cross-validation uses at most ``max_cv`` observations (evenly decimated), so that long logs stay
+fast; the final fit uses all of them.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from adaptkin.calibration.frames_file import write_frames
+from adaptkin.calibration.geometric_fit import (
+    PRIOR_SIGMAS,
+    FitSettings,
+    GeometryFit,
+    fit_geometry,
+    predict,
+)
+from adaptkin.calibration.urdf_export import write_calibrated_urdf
+from adaptkin.exceptions import InvalidArgument
+from adaptkin.io.logs import MeasurementLog
+from adaptkin.model.geometric_model import GeometricModel
+from adaptkin.model.geometry_parameters import MODELS, preset_names
+from adaptkin.model.robot import Robot
+
+__all__ = ["GeometricIdentification", "cross_validated_rms", "identify_geometry", "log_arrays"]
+
+#: Prior scales tried by default (None: no prior), in units of :data:`PRIOR_SIGMAS`.
+PRIOR_SCALES: tuple[float | None, ...] = (None, 10.0, 3.0, 1.0, 0.3)
+
+
+def log_arrays(
+    robot: Robot, log: MeasurementLog, joints: Sequence[str] | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """``(q (K, nq), x (K, 3), R (K, 3, 3) or None)`` of the log's measured samples.
+
+    Joints not logged are locked at the neutral configuration; continuous joints' angles go
+    into Pinocchio's ``(cos, sin)``.
+
+    Raises:
+        InvalidArgument: The log lacks a position axis, or names a joint the robot lacks.
+    """
+    for axis in ("x", "y", "z"):
+        if axis not in log.axes:
+            raise InvalidArgument("log", f"needs columns x, y, z; has {', '.join(log.axes)}")
+    names = list(log.joints if joints is None else joints)
+    model = robot.model
+    measured = log.measured
+    x = log.x[measured][:, [log.axes.index(a) for a in ("x", "y", "z")]]
+    q_log = log.q[measured][:, [log.joints.index(j) for j in names]]
+    q = np.repeat(robot.neutral()[None, :], len(q_log), axis=0)
+    for k, name in enumerate(names):
+        joint = model.joints[robot.joint_id(name)]
+        if joint.nq == 1:
+            q[:, joint.idx_q] = q_log[:, k]
+        elif joint.nq == 2:  # continuous: (cos, sin)
+            q[:, joint.idx_q] = np.cos(q_log[:, k])
+            q[:, joint.idx_q + 1] = np.sin(q_log[:, k])
+        else:
+            raise InvalidArgument("log", f"joint {name!r} has {joint.nq} coordinates")
+    R = None
+    if all(a in log.axes for a in ("rx", "ry", "rz")):
+        vectors = log.x[measured][:, [log.axes.index(a) for a in ("rx", "ry", "rz")]]
+        R = np.array([pin.exp3(v) for v in vectors])
+    return q, x, R
+
+
+def _folds(K: int, folds: int) -> list[np.ndarray]:
+    order = np.arange(K)
+    return [order[k::folds] for k in range(folds)]
+
+
+def cross_validated_rms(
+    geometry: GeometricModel,
+    q: np.ndarray,
+    x: np.ndarray,
+    R: np.ndarray | None,
+    settings: FitSettings,
+    folds: int = 5,
+) -> float:
+    """Position RMS [m] on each fold's observations of the fit on the others, pooled."""
+    squares = []
+    for held in _folds(len(q), folds):
+        train = np.setdiff1d(np.arange(len(q)), held)
+        fit = fit_geometry(geometry, q[train], x[train], None if R is None else R[train], settings)
+        x_held, _, _ = predict(geometry, fit.theta, q[held])
+        squares.append(np.sum((x_held - x[held]) ** 2, axis=1))
+    return float(np.sqrt(np.mean(np.concatenate(squares))))
+
+
+def _priors(scale: float | None) -> dict[str, float] | None:
+    return None if scale is None else {k: scale * v for k, v in PRIOR_SIGMAS.items()}
+
+
+@dataclass
+class GeometricIdentification:
+    """Everything :func:`identify_geometry` produces.
+
+    Attributes:
+        geometry: The model fitted.
+        fit: The final fit, on every observation.
+        prior_scale: The chosen prior scale (None: no prior).
+        cv_by_scale: Cross-validated RMS [m] per prior scale tried.
+        comparison: Cross-validated RMS [m] per model preset (with the chosen priors).
+        observations: Measured samples used.
+    """
+
+    geometry: GeometricModel
+    fit: GeometryFit
+    prior_scale: float | None
+    cv_by_scale: dict[str, float]
+    comparison: dict[str, float]
+    observations: int
+
+    def summary(self) -> dict[str, Any]:
+        """JSON-ready results."""
+        fit, names = self.fit, self.geometry.names
+        return {
+            "parameters": names,
+            "theta": fit.theta.tolist(),
+            "std": fit.std.tolist(),
+            "identified": [names[k] for k in fit.identified],
+            "not_identified": [names[k] for k in fit.dependent],
+            "moves_with": {
+                names[k]: {names[j]: c for j, c in combo.items()}
+                for k, combo in fit.combinations.items()
+            },
+            "condition_number": fit.condition,
+            "residual_rms_m": fit.rms,
+            "sigma_m": fit.sigma,
+            "rejected": int((~fit.keep).sum()),
+            "observations": self.observations,
+            "prior_scale": self.prior_scale,
+            "cross_validated_rms_m_by_prior_scale": self.cv_by_scale,
+            "cross_validated_rms_m_by_model": self.comparison,
+        }
+
+    def lines(self) -> list[str]:
+        """The console summary."""
+        fit = self.fit
+        best = min(self.comparison, key=self.comparison.__getitem__) if self.comparison else ""
+        out = [
+            f"{len(fit.identified)} of {self.geometry.size} parameters identified "
+            f"(condition {fit.condition:.3g}); {len(fit.dependent)} kept by the data at the "
+            "nominal (see report.json: moves_with)",
+            f"fit RMS {fit.rms * 1e3:.4f} mm on {int(fit.keep.sum())} of {self.observations} "
+            f"observations; priors: "
+            + ("none" if self.prior_scale is None else f"{self.prior_scale} x default sigmas"),
+        ]
+        if self.comparison:
+            out.append(
+                "cross-validated RMS by model [mm]: "
+                + ", ".join(f"{k} {v * 1e3:.4f}" for k, v in self.comparison.items())
+                + f" (best: {best})"
+            )
+        return out
+
+    def write(self, out: str | Path) -> list[str]:
+        """Write ``calibrated.urdf``, ``frames.json`` and ``report.json`` into ``out``."""
+        out = Path(out)
+        out.mkdir(parents=True, exist_ok=True)
+        geometry, theta = self.geometry, self.fit.theta
+        assert geometry.robot.urdf_path is not None
+        origins = {j: o.homogeneous for j, o in geometry.origins(theta).items()}
+        write_calibrated_urdf(geometry.robot.urdf_path, out / "calibrated.urdf", origins)
+        base = geometry.base_pose(theta)
+        write_frames(
+            out / "frames.json", base.translation, pin.rpy.matrixToRpy(base.rotation),
+            geometry.frame, geometry.marker_position(theta),
+        )  # fmt: skip
+        (out / "report.json").write_text(json.dumps(self.summary(), indent=2))
+        return ["calibrated.urdf", "frames.json", "report.json"]
+
+
+def identify_geometry(
+    robot: Robot,
+    frame: str,
+    log: MeasurementLog,
+    model: str = "full",
+    base: bool = True,
+    marker: bool = True,
+    params: Sequence[str] | None = None,
+    settings: FitSettings | None = None,
+    prior_scales: Sequence[float | None] = PRIOR_SCALES,
+    compare: bool = True,
+    folds: int = 5,
+    max_cv: int = 1500,
+) -> GeometricIdentification:
+    """Calibrate the full model on a log (module docstring).
+
+    Args:
+        robot: The nominal robot (from a URDF file).
+        frame: The frame that carries the marker.
+        log: The measurements (positions, optionally orientations).
+        model: Preset of :data:`adaptkin.model.geometry_parameters.MODELS`.
+        base, marker: Also fit the base pose and the marker.
+        params: Explicit names or globs instead of the preset.
+        settings: Fit settings (their ``priors`` are replaced by the chosen ones).
+        prior_scales: Prior scales to cross-validate; one value fixes it.
+        compare: Also cross-validate the other presets.
+        folds: Cross-validation folds.
+        max_cv: Most observations used by the cross-validation.
+
+    Raises:
+        InvalidArgument: A log without positions or too few observations for the folds.
+        NotIdentifiable: The data determine none of the selected parameters.
+    """
+    settings = settings or FitSettings()
+    q, x, R = log_arrays(robot, log)
+    if len(q) < 2 * folds:
+        raise InvalidArgument("log", f"{len(q)} measured samples; need at least {2 * folds}")
+    names = list(params) if params else preset_names(robot, frame, model, base, marker)
+    geometry = GeometricModel(robot, frame, names)
+    stride = max(1, len(q) // max_cv)
+    qc, xc, Rc = q[::stride], x[::stride], None if R is None else R[::stride]
+    cv: dict[str, float] = {}
+    if len(prior_scales) == 1:
+        chosen = prior_scales[0]
+    else:
+        for scale in prior_scales:
+            fit_settings = replace(settings, priors=_priors(scale))
+            cv[str(scale)] = cross_validated_rms(geometry, qc, xc, Rc, fit_settings, folds)
+        chosen = min(prior_scales, key=lambda s: cv[str(s)])
+    final = replace(settings, priors=_priors(chosen))
+    fit = fit_geometry(geometry, q, x, R, final)
+    comparison: dict[str, float] = {}
+    if compare and not params:
+        for preset in MODELS:
+            candidate = GeometricModel(
+                robot, frame, preset_names(robot, frame, preset, base, marker)
+            )
+            comparison[preset] = cross_validated_rms(candidate, qc, xc, Rc, final, folds)
+    return GeometricIdentification(geometry, fit, chosen, cv, comparison, len(q))
