@@ -23,6 +23,7 @@ import pinocchio as pin
 
 from adaptkin.arms.geometric_setup import geometric_arm_experiment
 from adaptkin.calibration.frames_file import write_frames
+from adaptkin.calibration.geometric_fit import fit_geometry
 from adaptkin.calibration.geometric_validation import held_out_rms
 from adaptkin.calibration.urdf_export import write_calibrated_urdf
 from adaptkin.model.robot import Robot
@@ -79,7 +80,8 @@ class GeometricSimulation:
             f"{len(self.experiment.geometry.names)} parameters, "
             f"{self.run.relinearizations} re-linearisations",
             f"held-out RMS vs the true arm ({HELD_OUT} configurations): nominal "
-            f"{h['nominal'] * 1e3:.4f} mm, online {h['online'] * 1e3:.3g} mm",
+            f"{h['nominal'] * 1e3:.4f} mm, online {h['online'] * 1e3:.3g} mm"
+            + (f", batch on the same run {h['batch'] * 1e3:.3g} mm" if "batch" in h else ""),
         ]
 
     def write(self, out: str | Path) -> list[str]:
@@ -121,9 +123,12 @@ def simulate_geometry(
     rate: float = 1000.0,
     noise_std: float = 0.0,
     seed: int = 0,
+    batch: bool = True,
 ) -> GeometricSimulation:
     """Run the pipeline (module docstring); arguments as
-    :func:`adaptkin.arms.geometric_setup.geometric_arm_experiment`."""
+    :func:`adaptkin.arms.geometric_setup.geometric_arm_experiment`. With ``batch``, also the
+    batch fit (:func:`adaptkin.calibration.geometric_fit.fit_geometry`) on the run's own
+    samples, scored the same way (``held_out["batch"]``)."""
     experiment = geometric_arm_experiment(
         nominal, frame, axes, joints, model, base, marker, params, perturb, perturb_angle, seed,
         duration, rate, noise_std,
@@ -144,4 +149,8 @@ def simulate_geometry(
         "nominal": held_out_rms(experiment.geometry, zero, experiment.theta_true, Q),
         "online": held_out_rms(experiment.geometry, run.theta_final, experiment.theta_true, Q),
     }
+    if batch:
+        R = run.R if experiment.task.has_orientation else None
+        fit = fit_geometry(experiment.geometry, run.q, run.x, R)
+        held_out["batch"] = held_out_rms(experiment.geometry, fit.theta, experiment.theta_true, Q)
     return GeometricSimulation(experiment, run, held_out)
