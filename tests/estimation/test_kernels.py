@@ -21,7 +21,7 @@ from adaptkin.arms.cases import build_case
 from adaptkin.control.controller import AdaptiveController
 from adaptkin.control.law import damped_solve, orientation_error
 from adaptkin.estimation.history_stack import HistoryStack
-from adaptkin.estimation.laws import update_law_step
+from adaptkin.estimation.laws import project, update_law_step
 from adaptkin.estimation.robust import GateSettings, ResidualGate
 from adaptkin.estimation.windows import RING_ROWS, WindowBuffer
 from adaptkin.sim.experiment import Experiment
@@ -408,7 +408,7 @@ class Loop:
             assert before["t_last"] is not None
             # the sample's point is offered before the update: S and b after the step (on a
             # step without an offer, those before it)
-            expected_phi = np.clip(
+            expected_phi = project(
                 update_law_step(
                     before["phi"], t - before["t_last"], c.adaptation_gain, before["W"],
                     before["e"], s.learning_gain, c.stack.S, c.stack.b,

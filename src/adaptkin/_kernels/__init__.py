@@ -9,7 +9,10 @@
   :mod:`~adaptkin._kernels.control`, :mod:`~adaptkin._kernels.regressor`: one rule each (the
   window ring, the outlier gate, the stack and the sum, update law (11), law (6), the regressor
   products);
-* :mod:`~adaptkin._kernels.linalg`: small dense linear algebra without allocation.
+* :mod:`~adaptkin._kernels.geometry`, :mod:`~adaptkin._kernels.geometric_state`,
+  :mod:`~adaptkin._kernels.geometric_step`: the full geometric model's prediction and
+  Jacobians, the full-model controller's typed state and its step;
+* :mod:`~adaptkin._kernels.linalg`: small dense linear algebra on caller-provided arrays.
 
 Each equation's definition is a numpy function (:mod:`adaptkin.estimation.laws`,
 :mod:`adaptkin.control.law`, :class:`adaptkin.model.regressor.Kinematics`); the kernels

@@ -1,6 +1,7 @@
 r"""Small dense linear algebra for the kernels (sizes 1..~40), without allocation.
 
-Everything works on caller-provided scratch arrays so the control step allocates nothing:
+Everything works on caller-provided scratch arrays (no allocation here; the history stack's
+swap scoring and the gate's median, elsewhere, do allocate):
 
 * :func:`lu_factor` / :func:`lu_apply` / :func:`lu_solve` / :func:`lu_inverse`: ``A x = b`` by
   Gaussian elimination with partial pivoting (as LAPACK ``dgetrf``/``dgetrs``, unblocked), the

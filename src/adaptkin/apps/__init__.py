@@ -10,7 +10,7 @@ Modules:
 * ``cli_studies``: ``adaptkin bench`` and ``adaptkin accuracy``.
 * ``bench``: the benchmark driver, memory probe and tables.
 * ``bench_timing``: wall-clock timing of the step and of the Pinocchio floor.
-* ``bench_parts``: the step's parts from the kernel's cycle counters.
+* ``bench_parts``: the step's parts, its sub-kernels timed one by one from outside.
 * ``accuracy``: the online estimate against batch least squares on the same data.
 * ``peer``: FIGAROH's batch calibration beside adaptkin's.
 """

@@ -7,4 +7,6 @@ Modules:
 * ``excitation``: the default desired trajectory, a reachable joint excitation.
 * ``pipeline``: ``simulate_arm``, the ``adaptkin simulate`` pipeline as a function.
 * ``cases``: the named cases of the benchmark and the accuracy study.
+* ``geometric_setup``: ``geometric_arm_experiment``, a full-model online calibration.
+* ``geometric_pipeline``: ``simulate_geometry``, ``adaptkin simulate --model`` as a function.
 """

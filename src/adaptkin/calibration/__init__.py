@@ -9,5 +9,12 @@ Modules:
 * ``log_identification``: ``identify_from_log`` and the held-out check ``validate_on_log``.
 * ``report``: ``write_identification``, the files and markdown report of an identification.
 * ``validation``: ``validate_against_truth``, errors against the true arm of a simulation.
-* ``urdf_export``: calibrated URDFs that keep everything else of their source.
+* ``urdf_export``: calibrated URDFs that keep everything else of their source (origins
+  ``xyz`` and ``rpy``, folded joint offsets, a world link).
+* ``frames_file``: ``frames.json``, the base pose and the marker of a calibration.
+* ``geometric_fit``: the full model's batch fit (registration, pivoted-QR identifiability,
+  Levenberg-Marquardt, robust rejection, priors).
+* ``geometric_identification``: ``identify_geometry``, the full model from a log, priors by
+  cross-validation, the model comparison.
+* ``geometric_validation``: the full model against the true arm.
 """

@@ -43,7 +43,15 @@ from adaptkin.calibration.batch import MAD_TO_STD
 from adaptkin.exceptions import InvalidArgument, NotIdentifiable
 from adaptkin.model.geometric_model import GeometricModel
 
-__all__ = ["FitSettings", "GeometryFit", "fit_geometry", "identifiable_columns", "predict"]
+__all__ = [
+    "PRIOR_SIGMAS",
+    "FitSettings",
+    "GeometryFit",
+    "fit_geometry",
+    "identifiable_columns",
+    "predict",
+    "registration",
+]
 
 #: Default prior standard deviations per kind [m or rad], used when priors are on.
 PRIOR_SIGMAS: dict[str, float] = {

@@ -1,14 +1,9 @@
-r"""Control law (6) and update law (11) as plain functions of arrays.
+r"""Update law (11) and the projection as plain functions of arrays: their definitions.
 
-:class:`adaptkin.control.controller.AdaptiveController` runs these equations compiled, in one call
-per
-step (:mod:`adaptkin._kernels.step`); the functions here are the same equations in numpy and
-LAPACK, for a test to call directly and for estimators without a controller
-(:mod:`adaptkin.calibration.identify`):
+The estimator (:mod:`adaptkin.estimation.estimator`) runs these equations compiled
+(:mod:`adaptkin._kernels.update`, :mod:`adaptkin._kernels.estimator`); the functions here are
+the same equations in numpy, and a test holds the kernels to them:
 
-* :func:`damped_solve`: law (6)'s ``Jhat tau = xd_dot + K_e e``, damped near singularities;
-* :func:`orientation_error`: the orientation rows of the tracking error (4),
-  ``e_R = log3(R_d R^T)`` [rad];
 * :func:`update_law_step`: one implicit step of update law (11),
   ``(I + h k_cl Gamma S) phihat+ = phihat + h (-Gamma W^T e + k_cl Gamma b)``;
 * :class:`ImplicitUpdate`: the same step with its operator cached between changes of ``S``

@@ -7,4 +7,5 @@ Modules:
 * ``presets``: the paper's 2-link experiment (Sec. V).
 * ``run_result``: ``RunResult`` and the ``run.npz`` schema.
 * ``simulated_log``: tracker logs recorded on a simulated arm (noise, dropouts, glitches).
+* ``geometric_experiment``: ``GeometricExperiment``, a full-model online calibration run.
 """
