@@ -53,6 +53,8 @@ class LearningLawEstimator:
             regressor.task.position_rows,
         )
         self._min_excitation = self.settings.min_excitation
+        rows = np.asarray(regressor.task.rows)
+        self._orientation_rows = np.flatnonzero(rows >= 3)
         self._last_t: float | None = None
         #: Every candidate window with motion: (t_end, W, X, accepted by the gate).
         self.candidates: list[tuple[float, np.ndarray, np.ndarray, bool]] = []
@@ -100,7 +102,9 @@ class LearningLawEstimator:
         if not np.all(np.isfinite(x)):
             return  # missing: the next measured sample steps the law over the whole interval
         kin = self.regressor.evaluate(q_full)
-        self.estimator.observe(t, kin.Y, x - kin.c)
+        x_net = x - kin.c
+        x_net[self._orientation_rows] = 0.0  # Y and c are zero there: no information on phi
+        self.estimator.observe(t, kin.Y, x_net)
         window = self.estimator.last_window
         if window is not None:
             status, W, X = window

@@ -45,7 +45,7 @@ on those rows, in the measurement frame.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 import numpy as np
 import pinocchio as pin
@@ -53,55 +53,14 @@ import pinocchio as pin
 from adaptkin._kernels.geometric_state import GeometricArrays, geometric_struct
 from adaptkin._kernels.geometric_step import NEED_GROW, accumulate_points, geometric_step
 from adaptkin.checks import as_vector
+from adaptkin.control.relinearization import RelinearizationSettings
 from adaptkin.control.settings import ControllerSettings
 from adaptkin.estimation.estimator import Estimator
 from adaptkin.exceptions import InvalidArgument
 from adaptkin.model.geometric_model import GeometricModel, Linearization
 from adaptkin.model.task import Task
 
-__all__ = ["GeometricController", "RelinearizationSettings"]
-
-
-@dataclass(frozen=True)
-class RelinearizationSettings:
-    """When and on what the full model is re-linearised (module docstring).
-
-    Attributes:
-        threshold: Re-linearise when an estimate moved this far from ``theta_L`` [m or rad].
-        refresh, refresh_ratio: Rebuild the information from the reservoir when the first-order
-            models of the points it holds are off, at the new ``theta_L``, by more than
-            ``max(refresh, refresh_ratio * residual RMS)`` [m] (measured on ``probes``
-            reservoir points against each linearisation the information holds; the residual
-            RMS is that of the same points, the noise once converged); otherwise keep it.
-        probes: Reservoir points on which that error is measured.
-        chunk: Reservoir points re-linearised per control step while the information is
-            rebuilt (the rebuild is spread over steps; the old information drives the estimate
-            until the new one is complete).
-        min_interval: Least time between two re-linearisations [s].
-        reservoir: Most absolute points kept for re-linearisation.
-        record_interval: Least time between two kept points [s].
-    """
-
-    threshold: float = 1e-7
-    refresh: float = 1e-9
-    refresh_ratio: float = 0.01
-    probes: int = 16
-    min_interval: float = 0.25
-    reservoir: int = 20000
-    record_interval: float = 0.0
-    chunk: int = 4
-
-    def __post_init__(self) -> None:
-        for name in ("threshold", "refresh", "refresh_ratio", "min_interval", "record_interval"):
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value >= 0):
-                raise InvalidArgument(name, f"must be finite and >= 0, got {value}")
-        if self.chunk < 1:
-            raise InvalidArgument("chunk", f"must be >= 1, got {self.chunk}")
-        if self.probes < 1:
-            raise InvalidArgument("probes", f"must be >= 1, got {self.probes}")
-        if self.reservoir < 2:
-            raise InvalidArgument("reservoir", f"must be >= 2, got {self.reservoir}")
+__all__ = ["GeometricController", "RelinearizationSettings"]  # (the settings re-exported)
 
 
 class GeometricController:
@@ -152,6 +111,10 @@ class GeometricController:
         self._initial = geometry.check(initial, "theta_initial").copy()
         self._orientation = any(r >= 3 for r in task.rows)
         self.control_gain = as_vector(self.settings.control_gain, task.dim, "control_gain")
+        limit = self.settings.max_joint_velocity
+        self._velocity_limit = (
+            None if limit is None else as_vector(limit, task.n_joints, "max_joint_velocity")
+        )
         self._nq = geometry.robot.model.nq
         self._eye3 = np.eye(3)
         self.reset()
@@ -266,8 +229,10 @@ class GeometricController:
         xd = np.asarray(x_desired, dtype=float)
         xd_dot = np.asarray(xd_dot, dtype=float)
         m = self.task.dim
-        if xd.shape != (m,) or xd_dot.shape != (m,) or not np.all(np.isfinite(xd_dot)):
-            raise InvalidArgument("x_desired", f"need finite ({m},) desired position and velocity")
+        if xd.shape != (m,) or xd_dot.shape != (m,):
+            raise InvalidArgument("x_desired", f"need ({m},) desired position and velocity")
+        if not (np.all(np.isfinite(xd)) and np.all(np.isfinite(xd_dot))):
+            raise InvalidArgument("x_desired", "non-finite desired position or velocity")
         x_m = self._eye3[0] if x is None else np.asarray(x, dtype=float)
         measured = x is not None and x_m.shape == (3,) and bool(np.all(np.isfinite(x_m)))
         if x is not None and x_m.shape != (3,):
@@ -278,6 +243,8 @@ class GeometricController:
             raise InvalidArgument(
                 "rotation", "a pose task needs the measured and desired rotations"
             )
+        if R.shape != (3, 3) or R_d.shape != (3, 3) or not np.all(np.isfinite(R @ R_d)):
+            raise InvalidArgument("rotation", "need finite (3, 3) rotations")
         J6, K, H = self.linearization.pinocchio_pass(q_full)
         status = geometric_step(self._struct, t, J6, K, H, x_m, R, measured, xd, xd_dot, R_d)
         while status == NEED_GROW:
@@ -292,7 +259,10 @@ class GeometricController:
         elif t - self._last_checked >= self.relinearization.min_interval:
             self._last_checked = t
             self._maybe_relinearize()
-        return self.arrays.tau.copy()
+        tau = self.arrays.tau.copy()
+        if self._velocity_limit is not None:
+            np.clip(tau, -self._velocity_limit, self._velocity_limit, out=tau)
+        return tau
 
     # ------------------------------------------------------------ re-linearisation
     def _keep(self, t: float, q: np.ndarray, x: np.ndarray, R: np.ndarray) -> None:
