@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass, fields
 
 import numpy as np
+from numba import njit
 from numba.experimental import structref
 
 from .state import EstimatorArrays, _Struct, estimator_struct
@@ -127,4 +128,18 @@ def geometric_struct(arrays: GeometricArrays) -> GeometricState:
     """The kernel's view of ``arrays`` (shares their memory; the estimator's too)."""
     values = [getattr(arrays, name) for name in GEOMETRIC_FIELDS]
     values[0] = estimator_struct(arrays.estimator)
-    return GeometricState(*values)
+    return _new_geometric(*values)  # type: ignore[no-any-return]
+
+
+_arguments = ", ".join(GEOMETRIC_FIELDS)
+# a disk-cached constructor (structref's own is compiled afresh in every process), defined in
+# this module so that numba's cache can locate it
+exec(  # noqa: S102
+    compile(
+        f"def construct_GeometricState({_arguments}):\n    return GeometricState({_arguments})\n",
+        __file__,
+        "exec",
+    ),
+    globals(),
+)
+_new_geometric = njit(cache=True)(globals()["construct_GeometricState"])

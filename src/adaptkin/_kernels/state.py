@@ -22,7 +22,7 @@ from dataclasses import dataclass, fields, is_dataclass
 from typing import Any
 
 import numpy as np
-from numba import types
+from numba import njit, types
 from numba.experimental import structref
 
 #: Constants of the estimator (one record).
@@ -298,16 +298,31 @@ structref.define_proxy(EstimatorState, EstimatorStateType, list(ESTIMATOR_FIELDS
 structref.define_proxy(ControllerState, ControllerStateType, list(CONTROLLER_FIELDS))
 
 
+def _cached_constructor(proxy: type, fields_: tuple[str, ...]) -> Any:
+    """A compiled, disk-cached constructor of ``proxy`` from its fields in order.
+
+    ``structref.define_proxy``'s own constructor is compiled afresh in every process (about
+    1 s); this one is compiled once and cached (``cache=True``) like the kernels.
+    """
+    arguments = ", ".join(fields_)
+    name = f"construct_{proxy.__name__}"
+    source = f"def {name}({arguments}):\n    return {proxy.__name__}({arguments})\n"
+    # defined in this module (its globals, this file's name), so that numba's cache can locate
+    # and reload it like any function of the module
+    exec(compile(source, __file__, "exec"), globals())  # noqa: S102
+    return njit(cache=True)(globals()[name])
+
+
 def estimator_struct(arrays: EstimatorArrays) -> EstimatorState:
     """The kernel's view of ``arrays`` (shares their memory)."""
-    return EstimatorState(*(getattr(arrays, name) for name in ESTIMATOR_FIELDS))
+    return _new_estimator(*(getattr(arrays, name) for name in ESTIMATOR_FIELDS))  # type: ignore[no-any-return]
 
 
 def controller_struct(arrays: ControllerArrays) -> ControllerState:
     """The kernel's view of ``arrays`` (shares their memory; the estimator's too)."""
     values = [getattr(arrays, name) for name in CONTROLLER_FIELDS]
     values[0] = estimator_struct(arrays.estimator)
-    return ControllerState(*values)
+    return _new_controller(*values)  # type: ignore[no-any-return]
 
 
 # ------------------------------------------------------------------------ saving, restoring
@@ -389,3 +404,7 @@ def _plan(
             problems.append(f"{key} has shape {saved.shape}, expected {value.shape}")
         else:
             plan.append((arrays, f.name, saved))
+
+
+_new_estimator = _cached_constructor(EstimatorState, ESTIMATOR_FIELDS)
+_new_controller = _cached_constructor(ControllerState, CONTROLLER_FIELDS)

@@ -35,9 +35,11 @@ it and call again).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
-from numba import njit
+from numba import njit, types
 
 from .control import damped_command
 from .estimator import NEED_GROW as ESTIMATOR_NEED_GROW
@@ -262,3 +264,28 @@ def controller_step(s, t, q, J6, K, H, x, xd, xd_dot, R, R_d) -> int:  # type: i
         step_measured_error(s, xd)
     step_command(s, xd_dot)
     return step_tracking_term(s, t, missing)
+
+
+#: The inputs' types of the compiled entry point: any float64 array of the right dimension
+#: (layout ``A``), so that no caller's array layout triggers another compilation.
+_INPUTS = (
+    types.float64, types.float64[:], types.float64[:, :], types.float64[:, :],
+    types.float64[:, :], types.float64[:], types.float64[:], types.float64[:],
+    types.float64[:, :], types.float64[:, :],
+)  # fmt: skip
+_ENTRY_POINTS: dict[Any, Callable[..., int]] = {}
+
+
+def step_entry_point(state: Any) -> Callable[..., int]:
+    """:func:`controller_step` compiled for ``state``'s type and the inputs' types above, as its
+    direct entry point (numba's dispatcher resolves the argument types at every call, about
+    0.6 us; the entry point skips that). Call it with exactly those types: float64 arrays of
+    the right dimensions, a float time."""
+    key = state._numba_type_
+    entry = _ENTRY_POINTS.get(key)
+    if entry is None:
+        signature = (key, *_INPUTS)
+        controller_step.compile(signature)
+        entry = controller_step.overloads[signature].entry_point  # type: ignore[attr-defined]
+        _ENTRY_POINTS[key] = entry
+    return entry

@@ -41,7 +41,7 @@ import pinocchio as pin
 from adaptkin._kernels import step as K
 from adaptkin._kernels.linalg import smallest_singular_value
 from adaptkin._kernels.state import ControllerArrays, ControllerState, controller_struct
-from adaptkin._kernels.step import controller_step
+from adaptkin._kernels.step import step_entry_point
 from adaptkin.checks import as_vector
 from adaptkin.control.inputs import full_configuration, raise_for_status, rotations, task_vector
 from adaptkin.control.settings import ControllerSettings, settings_from_json
@@ -133,7 +133,7 @@ class AdaptiveController:
             config["has_velocity_limit"] = 1
         arrays.clock[0]["sigma_min"] = np.nan
         self.arrays = arrays
-        self._struct = controller_struct(arrays)
+        self.rebuild_kernel_state()
         self._pose: pin.SE3 | None = None
 
     # ------------------------------------------------------------- reading the state
@@ -247,6 +247,7 @@ class AdaptiveController:
         """Rebuild :attr:`kernel_state` after an array of the state was replaced (the window
         ring grows by replacement)."""
         self._struct = controller_struct(self.arrays)
+        self._step = step_entry_point(self._struct)
         return self._struct
 
     def configuration(self, q: object) -> np.ndarray:
@@ -336,12 +337,12 @@ class AdaptiveController:
             R = R_d = self._eye3
         pose, J6, Kr = self._pinocchio_pass(q_full)
         H = pose.homogeneous
-        status = controller_step(self._struct, t, q_full, J6, Kr, H, x_measured, x_desired,
-                                 xd_dot, R, R_d)  # fmt: skip
+        status = self._step(self._struct, t, q_full, J6, Kr, H, x_measured, x_desired, xd_dot,
+                            R, R_d)  # fmt: skip
         while status == K.NEED_GROW:  # more samples in a window than ring rows: grow, redo
             self.grow_window_ring()
-            status = controller_step(self._struct, t, q_full, J6, Kr, H, x_measured, x_desired,
-                                     xd_dot, R, R_d)  # fmt: skip
+            status = self._step(self._struct, t, q_full, J6, Kr, H, x_measured, x_desired,
+                                xd_dot, R, R_d)  # fmt: skip
         if status > K.OK_MISSING:
             raise_for_status(status, t, self.last_t, q_full, x_measured, x_desired, xd_dot)  # type: ignore[arg-type]
         self._pose = pose
