@@ -70,7 +70,7 @@ def test_identify_model_full_writes_a_report_with_the_comparison_and_held_out_er
     result = CliRunner().invoke(main, [
         "identify", "--urdf", str(entry.urdf_path), "--log", str(train_path), "--frame",
         "tool0", "--joints", ",".join(entry.joints), "--model", "full", "--base", "--marker",
-        "--validate", str(held_path), "--out", str(tmp_path / "out"),
+        "--validate", str(held_path), "--world-link", "tracker", "--out", str(tmp_path / "out"),
     ])  # fmt: skip
     assert result.exit_code == 0, result.output
     report = json.loads((tmp_path / "out" / "report.json").read_text())
@@ -78,3 +78,9 @@ def test_identify_model_full_writes_a_report_with_the_comparison_and_held_out_er
     assert report["held_out_rms_m"] < 3e-4  # 0.1 mm noise per axis on the held-out postures
     assert len(report["identified"]) == 26
     assert "cross-validated RMS by model" in result.output
+    # the calibrated URDF rooted at the tracker predicts the measurements, with the marker
+    exported = Robot.from_urdf(tmp_path / "out" / "calibrated.urdf")
+    marker = read_frames(tmp_path / "out" / "frames.json").marker_xyz
+    q, x, _ = log_arrays(robot, held)
+    x_file = np.array([exported.frame_pose(qk, "tool0").act(np.array(marker)) for qk in q])
+    assert np.sqrt(np.mean(np.sum((x_file - x) ** 2, axis=1))) < 3e-4

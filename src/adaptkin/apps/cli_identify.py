@@ -53,6 +53,11 @@ from adaptkin.model.task import Task
 )
 @click.option("--base", is_flag=True, help="fit the root's pose in the tracker frame too")
 @click.option("--marker", is_flag=True, help="fit the marker's position in --frame too")
+@click.option(
+    "--world-link",
+    help="with --model offsets|full: add this link (the tracker frame) as the calibrated URDF's "
+    "root, fixed at the calibrated base pose",
+)
 @click.option("--out", type=click.Path(path_type=Path), required=True, help="output folder")
 @library_errors
 def identify(
@@ -70,6 +75,7 @@ def identify(
     model: str,
     base: bool,
     marker: bool,
+    world_link: str | None,
     out: Path,
 ) -> None:
     """Identify the geometry from a measurement log (no controller)."""
@@ -85,7 +91,7 @@ def identify(
     nominal = Robot.from_urdf(urdf)
     if model != "translations" or base or marker:
         identify_full_model(
-            nominal, frame, log_path, model, base, marker, params, validate_path, out
+            nominal, frame, log_path, model, base, marker, params, validate_path, out, world_link
         )
         return
     task = Task.create(nominal, frame, axes, joints, square=False)
@@ -126,6 +132,7 @@ def identify_full_model(
     params: str | None,
     validate_path: Path | None,
     out: Path,
+    world_link: str | None = None,
 ) -> None:
     """``identify --model offsets|full`` (:func:`adaptkin.calibration.geometric_identification.
     identify_geometry`); with ``--validate``, the held-out RMS of the calibrated model."""
@@ -141,7 +148,7 @@ def identify_full_model(
     ident = identify_geometry(
         nominal, frame, log, model, base, marker, None if params is None else params.split(",")
     )
-    written = ident.write(out)
+    written = ident.write(out, world_link)
     for line in ident.lines():
         click.echo(line)
     if validate_path is not None:

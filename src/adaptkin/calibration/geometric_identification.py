@@ -177,15 +177,24 @@ class GeometricIdentification:
             )
         return out
 
-    def write(self, out: str | Path) -> list[str]:
-        """Write ``calibrated.urdf``, ``frames.json`` and ``report.json`` into ``out``."""
+    def write(self, out: str | Path, world_link: str | None = None) -> list[str]:
+        """Write ``calibrated.urdf``, ``frames.json`` and ``report.json`` into ``out``; with
+        ``world_link``, the URDF also gets that link as its new root, fixed at the calibrated
+        base pose (the tracker frame)."""
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
         geometry, theta = self.geometry, self.fit.theta
         assert geometry.robot.urdf_path is not None
         origins = {j: o.homogeneous for j, o in geometry.origins(theta).items()}
-        write_calibrated_urdf(geometry.robot.urdf_path, out / "calibrated.urdf", origins)
         base = geometry.base_pose(theta)
+        extra = {}
+        if world_link is not None:
+            extra = {
+                "world_link": world_link,
+                "base_xyz": base.translation,
+                "base_rpy": pin.rpy.matrixToRpy(base.rotation),
+            }
+        write_calibrated_urdf(geometry.robot.urdf_path, out / "calibrated.urdf", origins, **extra)
         write_frames(
             out / "frames.json", base.translation, pin.rpy.matrixToRpy(base.rotation),
             geometry.frame, geometry.marker_position(theta),
