@@ -37,7 +37,8 @@ class GeometricArrays:
         rows: Task rows (0-2 position, 3-5 orientation), int (m,).
         vcols: Velocity index of each active joint, int (n,).
         lin_theta: The linearisation point ``theta_L`` (p,).
-        A, C, base_R, base_t, marker, marker_columns, base_t_columns, base_w_columns, Jr_base:
+        A_host, A_block, C, base_R, base_t, marker, marker_columns, base_t_columns,
+            base_w_columns, Jr_base:
             The linearisation's maps (:class:`adaptkin.model.geometric_model.Linearization`).
         x, R, Y6, Jq: The model's prediction at the last ``q``: point (3,) [m], orientation,
             ``d(x, phi_R)/d theta`` (6, p), ``d(x, phi_R)/dq`` (6, nv).
@@ -54,7 +55,8 @@ class GeometricArrays:
     rows: np.ndarray
     vcols: np.ndarray
     lin_theta: np.ndarray
-    A: np.ndarray
+    A_host: np.ndarray
+    A_block: np.ndarray
     C: np.ndarray
     base_R: np.ndarray
     base_t: np.ndarray
@@ -99,7 +101,8 @@ class GeometricArrays:
             estimator=estimator, config=np.zeros(1, GEOMETRIC_CONFIG),
             clock=np.full(1, np.nan, GEOMETRIC_CLOCK), control_gain=f(m),
             rows=np.array(rows, dtype=np.int64), vcols=np.array(vcols, dtype=np.int64),
-            lin_theta=f(p), A=f((0, p)), C=f((6, p)), base_R=np.eye(3), base_t=f(3),
+            lin_theta=f(p), A_host=i(p), A_block=f((p, 6)), C=f((6, p)), base_R=np.eye(3),
+            base_t=f(3),
             marker=f(3), marker_columns=i(0, 2), base_t_columns=i(0, 2),
             base_w_columns=i(0, 2), Jr_base=np.eye(3),
             x=f(3), R=np.eye(3), Y6=f((6, p)), Jq=f((6, nv)), Y=f((m, p)), x_net=f(m),

@@ -70,8 +70,8 @@ def geometric_step(s, t, J6, K, H, x_meas, R_meas, measured, xd, xd_dot, R_d) ->
     Returns :data:`OK`, or :data:`NEED_GROW` (the window ring is full; nothing but outputs
     changed: grow it and call again)."""
     measurement_eval(
-        J6, K, H, s.A, s.C, s.base_R, s.base_t, s.marker, s.marker_columns, s.base_t_columns,
-        s.base_w_columns, s.Jr_base, s.x, s.R, s.Y6, s.Jq, s.scratch_xi,
+        J6, K, H, s.A_host, s.A_block, s.C, s.base_R, s.base_t, s.marker, s.marker_columns,
+        s.base_t_columns, s.base_w_columns, s.Jr_base, s.x, s.R, s.Y6, s.Jq, s.scratch_xi,
     )  # fmt: skip
     rows, est = s.rows, s.estimator
     m = rows.shape[0]
@@ -127,8 +127,9 @@ def accumulate_points(s, J6s, Ks, Hs, xs, Rs, S, b) -> None:  # type: ignore[no-
     m, p = Y.shape
     for k in range(xs.shape[0]):
         measurement_eval(
-            J6s[k], Ks[k], Hs[k], s.A, s.C, s.base_R, s.base_t, s.marker, s.marker_columns,
-            s.base_t_columns, s.base_w_columns, s.Jr_base, s.x, s.R, s.Y6, s.Jq, s.scratch_xi,
+            J6s[k], Ks[k], Hs[k], s.A_host, s.A_block, s.C, s.base_R, s.base_t, s.marker,
+            s.marker_columns, s.base_t_columns, s.base_w_columns, s.Jr_base, s.x, s.R, s.Y6, s.Jq,
+            s.scratch_xi,
         )  # fmt: skip
         _task_rows(s, xs[k], Rs[k], Y, x_net)
         for a in range(p):

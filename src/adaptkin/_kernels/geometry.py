@@ -17,7 +17,8 @@ def measurement_eval(
     J6: np.ndarray,
     K: np.ndarray,
     H: np.ndarray,
-    A: np.ndarray,
+    A_host: np.ndarray,
+    A_block: np.ndarray,
     C: np.ndarray,
     R_b: np.ndarray,
     t_b: np.ndarray,
@@ -38,7 +39,9 @@ def measurement_eval(
         J6: Frame Jacobian (6, nv), ``LOCAL_WORLD_ALIGNED``.
         K: Frame kinematic regressor (6, 6 (njoints - 1)), ``LOCAL``.
         H: Frame pose (4, 4) in the URDF root.
-        A, C: ``xi = K A + C`` (6, p), the frame's local twist per parameter.
+        A_host, A_block, C: ``xi = K A + C`` (6, p), the frame's local twist per parameter,
+            with ``A`` sparse: column ``c`` has one non-zero block, rows ``6 h .. 6 h + 5`` of
+            joint block ``h = A_host[c]`` (-1: none), holding ``A_block[c]`` (6,).
         R_b, t_b: Base pose (root -> measurement frame).
         marker: Marker in the frame (3,) [m].
         marker_columns: ``[column, axis]`` rows (k, 2) of the marker parameters.
@@ -47,13 +50,15 @@ def measurement_eval(
         Jr_base: Right Jacobian of SO(3) at the base rotation parameters (3, 3).
         x_out, R_out, Y_out, J_out: Outputs; ``xi`` (6, p) scratch.
     """
-    p = A.shape[1]
-    n6 = A.shape[0]
-    for r in range(6):
-        for c in range(p):
+    p = C.shape[1]
+    for c in range(p):
+        h = A_host[c]
+        for r in range(6):
             s = C[r, c]
-            for k in range(n6):
-                s += K[r, k] * A[k, c]
+            if h >= 0:
+                base = 6 * h
+                for k in range(6):
+                    s += K[r, base + k] * A_block[c, k]
             xi[r, c] = s
     # R_f m, the point in the root, and R_b R_f
     Rm = np.empty(3)

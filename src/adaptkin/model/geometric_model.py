@@ -55,12 +55,7 @@ from adaptkin.model.geometry_parameters import (
 )
 from adaptkin.model.robot import Robot
 
-__all__ = ["GeometricModel", "Linearization", "LinearizationMaps", "Measurement", "skew"]
-
-
-def skew(v: np.ndarray) -> np.ndarray:
-    """``[v]_x`` (3, 3), so that ``[v]_x u = v x u``."""
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+__all__ = ["GeometricModel", "Linearization", "LinearizationMaps", "Measurement"]
 
 
 def _adjoint(M: pin.SE3) -> np.ndarray:
@@ -87,11 +82,13 @@ class Measurement:
 
 class LinearizationMaps(NamedTuple):
     """The constants of :func:`adaptkin._kernels.geometry.measurement_eval` at one
-    linearisation (see :class:`Linearization`): ``xi = K A + C``, the base pose, the marker,
+    linearisation (see :class:`Linearization`): ``xi = K A + C`` with ``A`` in sparse form (one
+    6-row block per column: its index ``A_host`` and values ``A_block``), the base pose, the marker,
     the ``[column, axis]`` tables of marker, base translation and base rotation parameters and
     the base rotation's right Jacobian."""
 
-    A: np.ndarray
+    A_host: np.ndarray
+    A_block: np.ndarray
     C: np.ndarray
     base_R: np.ndarray
     base_t: np.ndarray
@@ -314,6 +311,14 @@ class Linearization:
         self._base_t_columns = table(self._base_t)
         self._base_w_columns = table(self._base_w)
         self._xi = np.zeros((6, p))
+        # A in the kernel's sparse form: each column has one non-zero 6-row block, its host's
+        self._A_host = np.full(p, -1, dtype=np.int64)
+        self._A_block = np.zeros((p, 6))
+        for c in range(p):
+            blocks = np.flatnonzero(np.any(self._A[:, c].reshape(-1, 6) != 0.0, axis=1))
+            if blocks.size:
+                self._A_host[c] = blocks[0]
+                self._A_block[c] = self._A[6 * blocks[0] : 6 * blocks[0] + 6, c]
 
     def _placement(self, joint: ChainJoint) -> pin.SE3:
         """Placement of ``joint``'s frame relative to its parent joint, in the rebuilt model."""
@@ -360,9 +365,9 @@ class Linearization:
     def maps(self) -> LinearizationMaps:
         """The kernel's constants at this linearisation (arrays owned by this object)."""
         return LinearizationMaps(
-            self._A, self._C, self.base.rotation.copy(), self.base.translation.copy(),
-            self.marker, self._marker_columns, self._base_t_columns, self._base_w_columns,
-            self._Jr_base,
+            self._A_host, self._A_block, self._C, self.base.rotation.copy(),
+            self.base.translation.copy(), self.marker, self._marker_columns, self._base_t_columns,
+            self._base_w_columns, self._Jr_base,
         )  # fmt: skip
 
     def pinocchio_pass(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -385,12 +390,8 @@ class Linearization:
         x, R = np.empty(3), np.empty((3, 3))
         Y, J = np.empty((6, self.geometry.size)), np.empty((6, model.nv))
         measurement_eval(
-            J6, K, pose.homogeneous, self._A, self._C, self.base.rotation, self.base.translation,
-            self.marker, self._marker_columns, self._base_t_columns, self._base_w_columns,
-            self._Jr_base, x, R, Y, J, self._xi,
+            J6, K, pose.homogeneous, self._A_host, self._A_block, self._C, self.base.rotation,
+            self.base.translation, self.marker, self._marker_columns, self._base_t_columns,
+            self._base_w_columns, self._Jr_base, x, R, Y, J, self._xi,
         )  # fmt: skip
         return Measurement(x, R, Y, J)
-
-    def rows(self, measurement: Measurement, rows: Sequence[int]) -> np.ndarray:
-        """``Y`` on the given task rows."""
-        return measurement.Y[list(rows)]
