@@ -12,7 +12,7 @@ import pytest
 import yourdfpy
 from lxml import etree
 
-import adaptkin.calibration.urdf_export as urdf_export
+import adaptkin.calibration.urdf_splice as urdf_splice
 from adaptkin.arms.catalogue import get_robot, robot_names
 from adaptkin.calibration.urdf_export import read_joint_origins, write_calibrated_urdf
 from adaptkin.exceptions import InvalidArgument, JointNotFound, URDFError
@@ -220,7 +220,7 @@ def test_crlf_line_endings_are_kept(tmp_path: Path) -> None:
 def test_fallback_serialisation_keeps_every_other_element(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    monkeypatch.setattr(urdf_export, "_splice", lambda *args: None)
+    monkeypatch.setattr(urdf_splice, "splice", lambda *args: None)
     path = export(tmp_path)
     assert path.read_bytes() != FIXTURE.read_bytes()  # lxml formatting, not the splice
     patched = set(NEW_ORIGINS)

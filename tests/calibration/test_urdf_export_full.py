@@ -17,7 +17,7 @@ import pytest
 import yourdfpy
 from lxml import etree
 
-import adaptkin.calibration.urdf_export as urdf_export
+import adaptkin.calibration.urdf_splice as urdf_splice
 from adaptkin.arms.catalogue import get_robot
 from adaptkin.calibration.urdf_export import (
     add_world_link,
@@ -625,7 +625,7 @@ def test_world_link_fallback_serialisation_is_the_same_document(
     origins = {"joint2": RIGID, "joint3": RIGID}
     arguments = {"world_link": "tracker", "base_xyz": BASE_XYZ, "base_rpy": BASE_RPY}
     spliced = write_calibrated_urdf(FIXTURE, tmp_path / "spliced.urdf", origins, **arguments)
-    monkeypatch.setattr(urdf_export, "_splice", lambda *args: None)
+    monkeypatch.setattr(urdf_splice, "splice", lambda *args: None)
     fallback = write_calibrated_urdf(FIXTURE, tmp_path / "fallback.urdf", origins, **arguments)
     assert fallback.read_bytes() != spliced.read_bytes()
     assert etree.tostring(etree.parse(str(fallback)), method="c14n") == etree.tostring(

@@ -10,7 +10,10 @@ Modules:
 * ``report``: ``write_identification``, the files and markdown report of an identification.
 * ``validation``: ``validate_against_truth``, errors against the true arm of a simulation.
 * ``urdf_export``: calibrated URDFs that keep everything else of their source (origins
-  ``xyz`` and ``rpy``, folded joint offsets, a world link).
+  ``xyz`` and ``rpy``, folded joint offsets, a world link): the public entry points.
+* ``urdf_origins``: the values of joint origins: checked, as URDF text, composed (folded
+  offsets, ``origin_matrix``).
+* ``urdf_splice``: the byte-for-byte edit of a URDF's text, checked against the lxml tree.
 * ``frames_file``: ``frames.json``, the base pose and the marker of a calibration.
 * ``geometric_fit``: the full model's batch fit (registration, pivoted-QR identifiability,
   Levenberg-Marquardt, robust rejection, priors).
