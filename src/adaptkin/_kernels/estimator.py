@@ -119,10 +119,11 @@ def estimator_record(s, t: float, x_net: np.ndarray, Y: np.ndarray) -> int:  # t
             if config.absolute_points == 1:
                 # the window's end sample, offered at the next sample (step 2)
                 k = 1 + m
+                pending_x, pending_Y = s.pending_x, s.pending_Y
                 for r in range(m):
-                    s.pending_x[r] = ring[end, 1 + r]
+                    pending_x[r] = ring[end, 1 + r]
                     for col in range(p):
-                        s.pending_Y[r, col] = ring[end, k]
+                        pending_Y[r, col] = ring[end, k]
                         k += 1
                 clock.pending_t = ring[end, 0]
                 clock.pending = 1

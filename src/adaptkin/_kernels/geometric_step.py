@@ -52,14 +52,14 @@ def _task_rows(s, x_meas, R_meas, Y, x_net) -> None:  # type: ignore[no-untyped-
             has_rotation = True
     if has_rotation:
         _rotation_error(R_meas, s.R, s.scratch_R, rot)
-    theta = s.lin_theta
+    theta, x_model, Y6 = s.lin_theta, s.x, s.Y6
     for k in range(rows.shape[0]):
         row = rows[k]
         scale = 1.0 if row < 3 else w
-        residual = x_meas[row] - s.x[row] if row < 3 else w * rot[row - 3]
+        residual = x_meas[row] - x_model[row] if row < 3 else w * rot[row - 3]
         value = residual
         for c in range(p):
-            Y[k, c] = scale * s.Y6[row, c]
+            Y[k, c] = scale * Y6[row, c]
             value += Y[k, c] * theta[c]
         x_net[k] = value
 
@@ -86,14 +86,14 @@ def geometric_step(s, t, J6, K, H, x_meas, R_meas, measured, xd, xd_dot, R_d) ->
             for b in range(3):
                 orientation[a, b] = R_meas[a, b]
     else:  # the estimated model's prediction, to first order about theta_L
-        phi, theta = est.phi, s.lin_theta
+        phi, theta, x_model, Y6, R_model = est.phi, s.lin_theta, s.x, s.Y6, s.R
         for a in range(3):
-            value = s.x[a]
+            value = x_model[a]
             for c in range(phi.shape[0]):
-                value += s.Y6[a, c] * (phi[c] - theta[c])
+                value += Y6[a, c] * (phi[c] - theta[c])
             point[a] = value
             for b in range(3):
-                orientation[a, b] = s.R[a, b]
+                orientation[a, b] = R_model[a, b]
     e, rot = s.error, s.scratch_rot
     has_rotation = False
     for k in range(m):
@@ -104,10 +104,10 @@ def geometric_step(s, t, J6, K, H, x_meas, R_meas, measured, xd, xd_dot, R_d) ->
     for k in range(m):
         row = rows[k]
         e[k] = xd[k] - point[row] if row < 3 else rot[row - 3]
-    vcols, Jt, rhs, ke = s.vcols, s.Jt, s.scratch_rhs, s.control_gain
+    vcols, Jt, rhs, ke, Jq = s.vcols, s.Jt, s.scratch_rhs, s.control_gain, s.Jq
     for k in range(m):
         for j in range(vcols.shape[0]):
-            Jt[k, j] = s.Jq[rows[k], vcols[j]]
+            Jt[k, j] = Jq[rows[k], vcols[j]]
         rhs[k] = xd_dot[k] + ke[k] * e[k]
     config = s.config[0]
     sigma = damped_command(

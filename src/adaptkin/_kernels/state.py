@@ -4,8 +4,8 @@ Two dataclasses of named numpy arrays hold everything a step reads and writes:
 :class:`EstimatorArrays` (window ring, outlier gate, information (stack or sum), cached operator
 of update law (11), the estimate) and :class:`ControllerArrays` (an ``EstimatorArrays`` plus the
 regressor maps, the outputs of one step and the scratch of control law (6)). The dataclass is
-the owner: saving and restoring walks its fields (:func:`arrays_to_dict`,
-:func:`arrays_from_dict`), with no per-field code.
+the owner: saving and restoring walks its fields
+(:mod:`adaptkin._kernels.state_dict`), with no per-field code.
 
 The kernels take the same state as a numba ``structref`` (:class:`EstimatorState`,
 :class:`ControllerState`) built over the *same* arrays (:func:`estimator_struct`,
@@ -18,7 +18,7 @@ Fields named ``scratch_*`` are work space: never saved, never read before writte
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields, is_dataclass
+from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
@@ -323,87 +323,6 @@ def controller_struct(arrays: ControllerArrays) -> ControllerState:
     values = [getattr(arrays, name) for name in CONTROLLER_FIELDS]
     values[0] = estimator_struct(arrays.estimator)
     return _new_controller(*values)  # type: ignore[no-any-return]
-
-
-# ------------------------------------------------------------------------ saving, restoring
-def arrays_to_dict(arrays: Any, prefix: str = "") -> dict[str, np.ndarray]:
-    """Every non-scratch field as ``{prefix + name: copy}``; nested dataclasses as
-    ``prefix + name + "."``.
-
-    The window ring is saved as its samples in order (``window_span = [0, length]``), so that
-    two estimators holding the same samples in rings of other sizes save the same state.
-    """
-    out: dict[str, np.ndarray] = {}
-    for f in fields(arrays):
-        value = getattr(arrays, f.name)
-        if is_dataclass(value):
-            out.update(arrays_to_dict(value, f"{prefix}{f.name}."))
-        elif not f.name.startswith("scratch_"):
-            out[prefix + f.name] = np.array(value, copy=True)
-    if isinstance(arrays, EstimatorArrays):
-        start, length = (int(v) for v in arrays.window_span)
-        ring = arrays.ring
-        order = (start + np.arange(length)) % max(ring.shape[0], 1)
-        out[prefix + "ring"] = ring[order].copy()
-        out[prefix + "window_span"] = np.array([0, length], dtype=np.int64)
-    return out
-
-
-def arrays_from_dict(arrays: Any, state: dict[str, np.ndarray], prefix: str = "") -> list[str]:
-    """Copy ``state`` into ``arrays`` field by field (the inverse of :func:`arrays_to_dict`).
-
-    A field whose saved shape differs is replaced when it is the window ``ring`` (its rows grow
-    with the sample rate) and reported otherwise.
-
-    Returns:
-        The problems found (missing keys, shapes or dtypes that differ); nothing is copied
-        unless the list is empty.
-    """
-    problems: list[str] = []
-    plan: list[tuple[Any, str, np.ndarray]] = []
-    _plan(arrays, state, prefix, problems, plan)
-    if not problems:
-        for owner, name, value in plan:
-            current = getattr(owner, name)
-            if name == "ring":  # the saved samples, first, in a ring of room for them
-                capacity = max(RING_ROWS, current.shape[0])
-                while capacity < value.shape[0]:
-                    capacity *= 2
-                ring = np.zeros((capacity, current.shape[1]))
-                ring[: value.shape[0]] = value
-                owner.ring = ring
-            else:
-                current[...] = value
-    return problems
-
-
-def _plan(
-    arrays: Any,
-    state: dict[str, np.ndarray],
-    prefix: str,
-    problems: list[str],
-    plan: list[tuple[Any, str, np.ndarray]],
-) -> None:
-    for f in fields(arrays):
-        value = getattr(arrays, f.name)
-        key = prefix + f.name
-        if is_dataclass(value):
-            _plan(value, state, key + ".", problems, plan)
-            continue
-        if f.name.startswith("scratch_"):
-            continue
-        if key not in state:
-            problems.append(f"lacks {key!r}")
-            continue
-        saved = np.asarray(state[key])
-        if saved.dtype != value.dtype:
-            problems.append(f"{key} has dtype {saved.dtype}, expected {value.dtype}")
-        elif saved.shape != value.shape and not (
-            f.name == "ring" and saved.ndim == 2 and saved.shape[1] == value.shape[1]
-        ):
-            problems.append(f"{key} has shape {saved.shape}, expected {value.shape}")
-        else:
-            plan.append((arrays, f.name, saved))
 
 
 _new_estimator = _cached_constructor(EstimatorState, ESTIMATOR_FIELDS)

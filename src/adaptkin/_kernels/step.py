@@ -172,8 +172,9 @@ def step_net_measurement(s, x) -> None:  # type: ignore[no-untyped-def]
     m = xv.shape[0]
     for r in range(m):
         xv[r] = x[r]
-    for k in range(s.orientation_rows.shape[0]):
-        xv[s.orientation_rows[k]] = 0.0
+    orientation_rows = s.orientation_rows
+    for k in range(orientation_rows.shape[0]):
+        xv[orientation_rows[k]] = 0.0
     for r in range(m):
         x_net[r] = xv[r] - c_vec[r]
 

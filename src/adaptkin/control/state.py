@@ -1,7 +1,7 @@
 """A controller's saved state: the typed state's fields, the settings and the names.
 
 The state is :class:`adaptkin._kernels.state.ControllerArrays` (the estimator's nested as
-``estimator.*``), written field by field (:func:`adaptkin._kernels.state.arrays_to_dict`); the
+``estimator.*``), written field by field (:func:`adaptkin._kernels.state_dict.arrays_to_dict`); the
 settings (JSON with exact floats) and the parameter, axis, joint and frame names identify the
 controller it may be loaded into.
 """
@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from adaptkin._kernels.state import arrays_from_dict, arrays_to_dict
+from adaptkin._kernels.state_dict import arrays_from_dict, arrays_to_dict
 from adaptkin.control.settings import settings_json
 from adaptkin.exceptions import InvalidArgument
 

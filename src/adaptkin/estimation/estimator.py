@@ -32,10 +32,9 @@ from adaptkin._kernels.state import (
     WINDOW_NONE,
     EstimatorArrays,
     EstimatorState,
-    arrays_from_dict,
-    arrays_to_dict,
     estimator_struct,
 )
+from adaptkin._kernels.state_dict import arrays_from_dict, arrays_to_dict
 from adaptkin.checks import as_vector
 from adaptkin.estimation.history_stack import HistoryStack, InformationSum
 from adaptkin.estimation.robust import GateSettings, ResidualGate
