@@ -8,8 +8,29 @@ difference test holds the result to the model.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numba import njit
+
+
+class LinearizationMaps(NamedTuple):
+    """The constants of :func:`measurement_eval` at one linearisation
+    (:class:`adaptkin.model.geometric_model.Linearization`): ``xi = K A + C`` with ``A`` in
+    sparse form (one 6-row block per column: its index ``A_host`` and values ``A_block``), the
+    base pose, the marker, the ``[column, axis]`` tables of marker, base translation and base
+    rotation parameters and the base rotation's right Jacobian."""
+
+    A_host: np.ndarray
+    A_block: np.ndarray
+    C: np.ndarray
+    base_R: np.ndarray
+    base_t: np.ndarray
+    marker: np.ndarray
+    marker_columns: np.ndarray
+    base_t_columns: np.ndarray
+    base_w_columns: np.ndarray
+    Jr_base: np.ndarray
 
 
 @njit(cache=True)
@@ -122,3 +143,35 @@ def measurement_eval(
         for a in range(3):
             J_out[a, j] = R_b[a, 0] * v0 + R_b[a, 1] * v1 + R_b[a, 2] * v2
             J_out[3 + a, j] = R_b[a, 0] * w0 + R_b[a, 1] * w1 + R_b[a, 2] * w2
+
+
+@njit(cache=True)
+def measurement_batch(
+    J6s: np.ndarray,
+    Ks: np.ndarray,
+    Hs: np.ndarray,
+    A_host: np.ndarray,
+    A_block: np.ndarray,
+    C: np.ndarray,
+    R_b: np.ndarray,
+    t_b: np.ndarray,
+    marker: np.ndarray,
+    marker_columns: np.ndarray,
+    base_t_columns: np.ndarray,
+    base_w_columns: np.ndarray,
+    Jr_base: np.ndarray,
+    x_out: np.ndarray,
+    R_out: np.ndarray,
+    Y_out: np.ndarray,
+) -> None:
+    """:func:`measurement_eval` for ``K`` configurations' Pinocchio passes (``J6s[k]``,
+    ``Ks[k]``, ``Hs[k]``): ``x_out`` (K, 3), ``R_out`` (K, 3, 3), ``Y_out`` (K, 6, p); the
+    ``q``-Jacobians are not kept."""
+    p = C.shape[1]
+    xi = np.empty((6, p))
+    J = np.empty((6, J6s.shape[2]))
+    for k in range(J6s.shape[0]):
+        measurement_eval(
+            J6s[k], Ks[k], Hs[k], A_host, A_block, C, R_b, t_b, marker, marker_columns,
+            base_t_columns, base_w_columns, Jr_base, x_out[k], R_out[k], Y_out[k], J, xi,
+        )  # fmt: skip

@@ -137,13 +137,7 @@ def predict(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(x (K, 3), R (K, 3, 3), Y (K, 6, p))`` of the model at ``theta`` on configurations
     ``q`` (K, nq)."""
-    lin = geometry.linearize(theta)
-    K = q.shape[0]
-    x, R, Y = np.empty((K, 3)), np.empty((K, 3, 3)), np.empty((K, 6, geometry.size))
-    for k in range(K):
-        m = lin.evaluate(q[k])
-        x[k], R[k], Y[k] = m.x, m.R, m.Y
-    return x, R, Y
+    return geometry.linearize(theta).evaluate_many(np.asarray(q, dtype=float))
 
 
 def _residuals(
@@ -287,6 +281,17 @@ def fit_geometry(
     )  # fmt: skip
 
 
+def _min_norm_solve(blocks: list[np.ndarray], rhs: list[np.ndarray], rcond: float) -> np.ndarray:
+    """The minimum-norm least-squares solution of the stacked ``blocks d = rhs`` (singular
+    values below ``rcond`` times the largest dropped), as ``numpy.linalg.lstsq`` on the stack
+    gives it, but through a QR factorisation of the stack first (``A = Q R``, then the SVD of
+    the small ``R``): the same solution (``Q`` keeps norms), several times faster for 10^4
+    samples x 60 parameters."""
+    A = np.vstack(blocks)
+    Q, R = np.linalg.qr(A, mode="reduced")
+    return np.linalg.lstsq(R, Q.T @ np.concatenate(rhs), rcond=rcond)[0]
+
+
 def _covariance(J: np.ndarray, sigma: float, sigmas: np.ndarray, rcond: float) -> np.ndarray:
     """``sigma^2 (J^T J + sigma^2 P)^+`` on the directions the data (and priors) determine."""
     prior = np.where(np.isfinite(sigmas), 1.0 / sigmas**2, 0.0)
@@ -375,7 +380,7 @@ def _levenberg_marquardt(
             if damping > 0:
                 blocks.append(np.sqrt(damping) * scale * np.eye(p))
                 rhs.append(np.zeros(p))
-            step = np.linalg.lstsq(np.vstack(blocks), np.concatenate(rhs), rcond=s.rcond)[0]
+            step = _min_norm_solve(blocks, rhs, s.rcond)
             candidate = theta + step
             r_new, J_new = _residuals(geometry, candidate, q, x, R, weight)
             if cost(r_new, candidate, noise) <= current:

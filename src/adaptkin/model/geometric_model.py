@@ -39,13 +39,12 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
 from lxml import etree
 
-from adaptkin._kernels.geometry import measurement_eval
+from adaptkin._kernels.geometry import LinearizationMaps, measurement_batch, measurement_eval
 from adaptkin.exceptions import InvalidArgument, URDFError
 from adaptkin.model.geometry_parameters import (
     ChainJoint,
@@ -78,25 +77,6 @@ class Measurement:
     R: np.ndarray
     Y: np.ndarray
     J: np.ndarray
-
-
-class LinearizationMaps(NamedTuple):
-    """The constants of :func:`adaptkin._kernels.geometry.measurement_eval` at one
-    linearisation (see :class:`Linearization`): ``xi = K A + C`` with ``A`` in sparse form (one
-    6-row block per column: its index ``A_host`` and values ``A_block``), the base pose, the marker,
-    the ``[column, axis]`` tables of marker, base translation and base rotation parameters and
-    the base rotation's right Jacobian."""
-
-    A_host: np.ndarray
-    A_block: np.ndarray
-    C: np.ndarray
-    base_R: np.ndarray
-    base_t: np.ndarray
-    marker: np.ndarray
-    marker_columns: np.ndarray
-    base_t_columns: np.ndarray
-    base_w_columns: np.ndarray
-    Jr_base: np.ndarray
 
 
 class GeometricModel:
@@ -378,6 +358,22 @@ class Linearization:
         pose = pin.updateFramePlacement(model, data, fid)
         K = pin.computeFrameKinematicRegressor(model, data, fid, pin.LOCAL)
         return J6, K, pose.homogeneous
+
+    def evaluate_many(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(x (K, 3), R (K, 3, 3), Y (K, 6, p))`` at configurations ``q`` (K, nq): the
+        Pinocchio passes, then one compiled call for all of them."""
+        K, p = len(q), self.geometry.size
+        nv, nj = self.model.nv, self.model.njoints - 1
+        J6s, Ks, Hs = np.empty((K, 6, nv)), np.empty((K, 6, 6 * nj)), np.empty((K, 4, 4))
+        for k in range(K):
+            J6s[k], Ks[k], Hs[k] = self.pinocchio_pass(q[k])
+        x, R, Y = np.empty((K, 3)), np.empty((K, 3, 3)), np.empty((K, 6, p))
+        m = self.maps
+        measurement_batch(
+            J6s, Ks, Hs, m.A_host, m.A_block, m.C, m.base_R, m.base_t, m.marker,
+            m.marker_columns, m.base_t_columns, m.base_w_columns, m.Jr_base, x, R, Y,
+        )  # fmt: skip
+        return x, R, Y
 
     def evaluate(self, q: np.ndarray) -> Measurement:
         """Prediction, ``theta``-Jacobian and ``q``-Jacobian at the full configuration ``q``
