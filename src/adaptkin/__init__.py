@@ -5,7 +5,10 @@ The adaptive kinematic controller with integral concurrent learning of Tabrizi e
 """
 
 from adaptkin.control.controller import AdaptiveController, ControllerSettings
+from adaptkin.control.geometric_controller import GeometricController
+from adaptkin.estimation.estimator import Estimator, EstimatorSettings
 from adaptkin.exceptions import AdaptkinError
+from adaptkin.model.geometric_model import GeometricModel
 from adaptkin.model.parameters import ParameterSet
 from adaptkin.model.regressor import KinematicRegressor
 from adaptkin.model.robot import Robot
@@ -20,7 +23,11 @@ __all__ = [
     "AdaptiveController",
     "AdaptkinError",
     "ControllerSettings",
+    "Estimator",
+    "EstimatorSettings",
     "Experiment",
+    "GeometricController",
+    "GeometricModel",
     "KinematicRegressor",
     "ParameterSet",
     "Robot",
