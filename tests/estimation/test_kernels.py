@@ -155,6 +155,15 @@ def test_log3_equals_pinocchio_near_zero_and_near_pi():
         assert np.linalg.norm(out) <= np.pi + 1e-12
 
 
+def test_the_compiled_rotation_error_is_the_orientation_error_of_tracking_error_4():
+    rng = np.random.default_rng(16)
+    out, M = np.empty(3), np.empty((3, 3))
+    for _ in range(50):
+        R, R_d = pin.exp3(rng.normal(0, 1.5, 3)), pin.exp3(rng.normal(0, 1.5, 3))
+        linalg.rotation_error(R_d, R, M, out)
+        np.testing.assert_allclose(out, orientation_error(R, R_d), atol=1e-12)
+
+
 # -------------------------------------------------------------------- window ring
 class OldSample:
     """The deque buffer's sample (commit 60a89c0)."""

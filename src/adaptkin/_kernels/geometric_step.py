@@ -15,29 +15,16 @@ The equations are those of :mod:`adaptkin.control.geometric_controller` and
 
 from __future__ import annotations
 
-import numpy as np
 from numba import njit
 
 from .control import damped_command
 from .estimator import NEED_GROW as ESTIMATOR_NEED_GROW
 from .estimator import estimator_record, estimator_update
 from .geometry import measurement_eval
-from .linalg import log3
+from .linalg import rotation_error
 
 #: :func:`geometric_step` results.
 OK, NEED_GROW = 0, 8
-
-
-@njit(cache=True)
-def _rotation_error(A: np.ndarray, B: np.ndarray, M: np.ndarray, out: np.ndarray) -> None:
-    """``out = log3(A B^T)`` [rad] (``M`` scratch (3, 3))."""
-    for a in range(3):
-        for b in range(3):
-            value = 0.0
-            for k in range(3):
-                value += A[a, k] * B[b, k]
-            M[a, b] = value
-    log3(M, out)
 
 
 @njit(cache=True)
@@ -51,7 +38,7 @@ def _task_rows(s, x_meas, R_meas, Y, x_net) -> None:  # type: ignore[no-untyped-
         if rows[k] >= 3:
             has_rotation = True
     if has_rotation:
-        _rotation_error(R_meas, s.R, s.scratch_R, rot)
+        rotation_error(R_meas, s.R, s.scratch_R, rot)
     theta, x_model, Y6 = s.lin_theta, s.x, s.Y6
     for k in range(rows.shape[0]):
         row = rows[k]
@@ -100,7 +87,7 @@ def geometric_step(s, t, J6, K, H, x_meas, R_meas, measured, xd, xd_dot, R_d) ->
         if rows[k] >= 3:
             has_rotation = True
     if has_rotation:
-        _rotation_error(R_d, orientation, s.scratch_R, rot)
+        rotation_error(R_d, orientation, s.scratch_R, rot)
     for k in range(m):
         row = rows[k]
         e[k] = xd[k] - point[row] if row < 3 else rot[row - 3]

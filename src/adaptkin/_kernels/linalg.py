@@ -11,7 +11,8 @@ swap scoring and the gate's median, elsewhere, do allocate):
   not numerically positive definite (the stack's slot test);
 * :func:`smallest_singular_value`: one-sided (Hestenes) Jacobi, singular values to high relative
   accuracy;
-* :func:`log3`: the rotation vector of a rotation matrix, as ``pinocchio.log3``.
+* :func:`log3`: the rotation vector of a rotation matrix, as ``pinocchio.log3``;
+  :func:`rotation_error`: ``log3(A B^T)``, the orientation error of the controllers.
 """
 
 from __future__ import annotations
@@ -257,3 +258,17 @@ def log3(M: np.ndarray, out: np.ndarray) -> None:
     sign = -1.0 if a0 * v0 + a1 * v1 + a2 * v2 < 0.0 else 1.0
     scale = sign * theta / norm
     out[0], out[1], out[2] = scale * a0, scale * a1, scale * a2
+
+
+@njit(cache=True)
+def rotation_error(A: np.ndarray, B: np.ndarray, M: np.ndarray, out: np.ndarray) -> None:
+    """``out = log3(A B^T)`` [rad], the rotation vector carrying ``B`` onto ``A`` in the frame
+    both are expressed in (``M`` scratch (3, 3)); the tracking error (4) is
+    ``rotation_error(R_d, R)``."""
+    for a in range(3):
+        for b in range(3):
+            value = 0.0
+            for k in range(3):
+                value += A[a, k] * B[b, k]
+            M[a, b] = value
+    log3(M, out)

@@ -44,7 +44,7 @@ from numba import njit, types
 from .control import damped_command
 from .estimator import NEED_GROW as ESTIMATOR_NEED_GROW
 from .estimator import estimator_record, estimator_update
-from .linalg import log3
+from .linalg import rotation_error
 from .regressor import regressor_eval
 
 OK, OK_MISSING = 0, 1
@@ -83,18 +83,6 @@ def step_validate(s, t, q, x, xd, xd_dot, R, R_d) -> int:  # type: ignore[no-unt
                 if not (math.isfinite(R[a, c]) and math.isfinite(R_d[a, c])):
                     return ERR_ROTATION
     return status
-
-
-@njit(cache=True)
-def _orientation_error(R: np.ndarray, R_d: np.ndarray, M: np.ndarray, rot: np.ndarray) -> None:
-    """Step 3: ``rot = log3(R_d R^T)`` [rad] (``M`` scratch (3, 3))."""
-    for a in range(3):
-        for b in range(3):
-            value = 0.0
-            for k in range(3):
-                value += R_d[a, k] * R[b, k]
-            M[a, b] = value
-    log3(M, rot)
 
 
 @njit(cache=True)
@@ -147,7 +135,7 @@ def step_regressor(s, J6, K, H) -> None:  # type: ignore[no-untyped-def]
 def step_orientation(s, R, R_d) -> None:  # type: ignore[no-untyped-def]
     """Step 3: ``e_R = log3(R_d R^T)`` [rad] into ``scratch_rot`` (pose tasks only)."""
     if s.orientation_rows.shape[0] > 0:
-        _orientation_error(R, R_d, s.scratch_R, s.scratch_rot)
+        rotation_error(R_d, R, s.scratch_R, s.scratch_rot)
 
 
 @njit(cache=True)
