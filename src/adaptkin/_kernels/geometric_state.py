@@ -11,10 +11,9 @@ from __future__ import annotations
 from dataclasses import dataclass, fields
 
 import numpy as np
-from numba import njit
 from numba.experimental import structref
 
-from .state import EstimatorArrays, _Struct, estimator_struct
+from .state import EstimatorArrays, _Struct, cached_constructor, estimator_struct
 
 __all__ = ["GEOMETRIC_CLOCK", "GEOMETRIC_CONFIG", "GeometricArrays", "geometric_struct"]
 
@@ -134,15 +133,4 @@ def geometric_struct(arrays: GeometricArrays) -> GeometricState:
     return _new_geometric(*values)  # type: ignore[no-any-return]
 
 
-_arguments = ", ".join(GEOMETRIC_FIELDS)
-# a disk-cached constructor (structref's own is compiled afresh in every process), defined in
-# this module so that numba's cache can locate it
-exec(  # noqa: S102
-    compile(
-        f"def construct_GeometricState({_arguments}):\n    return GeometricState({_arguments})\n",
-        __file__,
-        "exec",
-    ),
-    globals(),
-)
-_new_geometric = njit(cache=True)(globals()["construct_GeometricState"])
+_new_geometric = cached_constructor(GeometricState, GEOMETRIC_FIELDS, globals())

@@ -298,19 +298,20 @@ structref.define_proxy(EstimatorState, EstimatorStateType, list(ESTIMATOR_FIELDS
 structref.define_proxy(ControllerState, ControllerStateType, list(CONTROLLER_FIELDS))
 
 
-def _cached_constructor(proxy: type, fields_: tuple[str, ...]) -> Any:
+def cached_constructor(proxy: type, fields_: tuple[str, ...], namespace: dict[str, Any]) -> Any:
     """A compiled, disk-cached constructor of ``proxy`` from its fields in order.
 
     ``structref.define_proxy``'s own constructor is compiled afresh in every process (about
-    1 s); this one is compiled once and cached (``cache=True``) like the kernels.
+    1 s); this one is compiled once and cached (``cache=True``) like the kernels. It is
+    defined in the module whose ``globals()`` are ``namespace`` (the one that defines
+    ``proxy``), under that module's file name, so that numba's cache can locate and reload it
+    like any function of the module.
     """
     arguments = ", ".join(fields_)
     name = f"construct_{proxy.__name__}"
     source = f"def {name}({arguments}):\n    return {proxy.__name__}({arguments})\n"
-    # defined in this module (its globals, this file's name), so that numba's cache can locate
-    # and reload it like any function of the module
-    exec(compile(source, __file__, "exec"), globals())  # noqa: S102
-    return njit(cache=True)(globals()[name])
+    exec(compile(source, namespace["__file__"], "exec"), namespace)  # noqa: S102
+    return njit(cache=True)(namespace[name])
 
 
 def estimator_struct(arrays: EstimatorArrays) -> EstimatorState:
@@ -325,5 +326,5 @@ def controller_struct(arrays: ControllerArrays) -> ControllerState:
     return _new_controller(*values)  # type: ignore[no-any-return]
 
 
-_new_estimator = _cached_constructor(EstimatorState, ESTIMATOR_FIELDS)
-_new_controller = _cached_constructor(ControllerState, CONTROLLER_FIELDS)
+_new_estimator = cached_constructor(EstimatorState, ESTIMATOR_FIELDS, globals())
+_new_controller = cached_constructor(ControllerState, CONTROLLER_FIELDS, globals())
