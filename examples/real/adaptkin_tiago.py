@@ -111,10 +111,7 @@ def model_names(robot: Robot, frame: str, model: str) -> list[str]:
 
 def full_configurations(robot: Robot, log: MeasurementLog) -> np.ndarray:
     """The logged joints placed in full configurations (K, nq); the other joints neutral."""
-    idx = [int(robot.model.joints[robot.joint_id(j)].idx_q) for j in log.joints]
-    q = np.tile(robot.neutral(), (len(log), 1))
-    q[:, idx] = log.q
-    return q
+    return robot.configurations(log.joints, log.q)
 
 
 def settings_for(priors: Mapping[str, float | None] | None, outlier: float | None) -> FitSettings:

@@ -66,20 +66,9 @@ def log_arrays(
         if axis not in log.axes:
             raise InvalidArgument("log", f"needs columns x, y, z; has {', '.join(log.axes)}")
     names = list(log.joints if joints is None else joints)
-    model = robot.model
     measured = log.measured
     x = log.x[measured][:, [log.axes.index(a) for a in ("x", "y", "z")]]
-    q_log = log.q[measured][:, [log.joints.index(j) for j in names]]
-    q = np.repeat(robot.neutral()[None, :], len(q_log), axis=0)
-    for k, name in enumerate(names):
-        joint = model.joints[robot.joint_id(name)]
-        if joint.nq == 1:
-            q[:, joint.idx_q] = q_log[:, k]
-        elif joint.nq == 2:  # continuous: (cos, sin)
-            q[:, joint.idx_q] = np.cos(q_log[:, k])
-            q[:, joint.idx_q + 1] = np.sin(q_log[:, k])
-        else:
-            raise InvalidArgument("log", f"joint {name!r} has {joint.nq} coordinates")
+    q = robot.configurations(names, log.q[measured][:, [log.joints.index(j) for j in names]])
     R = None
     if all(a in log.axes for a in ("rx", "ry", "rz")):
         vectors = log.x[measured][:, [log.axes.index(a) for a in ("rx", "ry", "rz")]]

@@ -188,19 +188,11 @@ def stacked_positions(
     return Y, x_nom
 
 
-def full_configurations(task: Task, log: MeasurementLog) -> np.ndarray:
-    """Full configurations (K, nq) from the log's joints (others locked at ``task.q_locked``).
-
-    A continuous joint's logged angle [rad] goes into Pinocchio's ``(cos, sin)`` pair."""
+def full_configurations(task: Task, log: MeasurementLog, robot: Robot) -> np.ndarray:
+    """Full configurations (K, nq) from the log's joints (others locked at ``task.q_locked``;
+    :meth:`adaptkin.model.robot.Robot.configurations`)."""
     order = [log.joints.index(j) for j in task.joints]
-    q = np.repeat(task.q_locked[None, :], len(log), axis=0)
-    angles = log.q[:, order]
-    for k, (index, size) in enumerate(zip(task.q_indices, task.q_sizes, strict=True)):
-        if size == 1:
-            q[:, index] = angles[:, k]
-        else:  # continuous joint: (cos, sin)
-            q[:, index], q[:, index + 1] = np.cos(angles[:, k]), np.sin(angles[:, k])
-    return q
+    return robot.configurations(task.joints, log.q[:, order], task.q_locked)
 
 
 def identify_from_log(
@@ -237,7 +229,7 @@ def identify_from_log(
         raise InvalidArgument("log", f"has no measurement columns {missing_axes}: {log.axes}")
     x = log.x[:, [log.axes.index(a) for a in task.axes]]
     regressor = KinematicRegressor(robot, parameters, task)
-    q_full = full_configurations(task, log)
+    q_full = full_configurations(task, log, robot)
     phi0 = parameters.nominal.copy()
     p = len(parameters)
     pos = task.position_rows
@@ -354,7 +346,7 @@ def log_position_errors(
     model_robot = parameters.apply(robot, phi)
     twin = ParameterSet(model_robot, parameters.names)
     regressor = KinematicRegressor(model_robot, twin, task)
-    q_full = full_configurations(task, log)
+    q_full = full_configurations(task, log, robot)
     pos = task.position_rows
     x = log.x[:, [log.axes.index(a) for a in task.axes]]
     errors = []

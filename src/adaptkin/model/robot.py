@@ -175,6 +175,37 @@ class Robot:
             raise InvalidArgument(argument, f"non-finite entries: {array}")
         return array
 
+    def configurations(
+        self, joints: Sequence[str], positions: np.ndarray, locked: np.ndarray | None = None
+    ) -> np.ndarray:
+        """Full configurations (K, nq) from the positions (K, n) [rad, m] of the named joints.
+
+        The other joints keep ``locked`` (nq,) (default: neutral). A continuous joint's angle
+        goes into Pinocchio's ``(cos, sin)`` pair.
+
+        Raises:
+            JointNotFound: A name is not a joint of the model.
+            InvalidArgument: ``positions`` is not (K, len(joints)), or a joint has neither one
+                nor two coordinates.
+        """
+        positions = np.asarray(positions, dtype=float)
+        if positions.ndim != 2 or positions.shape[1] != len(joints):
+            raise InvalidArgument(
+                "positions", f"expected (K, {len(joints)}) values, got shape {positions.shape}"
+            )
+        base = self.neutral() if locked is None else np.asarray(locked, dtype=float)
+        q = np.repeat(base[None, :], len(positions), axis=0)
+        for k, name in enumerate(joints):
+            joint = self.model.joints[self.joint_id(name)]
+            i = joint.idx_q
+            if joint.nq == 1:
+                q[:, i] = positions[:, k]
+            elif joint.nq == 2:  # continuous: (cos, sin)
+                q[:, i], q[:, i + 1] = np.cos(positions[:, k]), np.sin(positions[:, k])
+            else:
+                raise InvalidArgument("joints", f"joint {name!r} has {joint.nq} coordinates")
+        return q
+
     def frame_position(self, q: np.ndarray, frame: str | int) -> np.ndarray:
         """World position [m] of a frame at configuration ``q``, shape (3,)."""
         fid = self.frame_id(frame) if isinstance(frame, str) else frame
