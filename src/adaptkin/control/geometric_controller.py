@@ -243,7 +243,11 @@ class GeometricController:
             raise InvalidArgument(
                 "rotation", "a pose task needs the measured and desired rotations"
             )
-        if R.shape != (3, 3) or R_d.shape != (3, 3) or not np.all(np.isfinite(R @ R_d)):
+        if (
+            R.shape != (3, 3)
+            or R_d.shape != (3, 3)
+            or not (np.all(np.isfinite(R)) and np.all(np.isfinite(R_d)))
+        ):
             raise InvalidArgument("rotation", "need finite (3, 3) rotations")
         J6, K, H = self.linearization.pinocchio_pass(q_full)
         status = geometric_step(self._struct, t, J6, K, H, x_m, R, measured, xd, xd_dot, R_d)
