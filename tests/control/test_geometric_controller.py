@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 import pytest
 
 from adaptkin.arms.geometric_setup import geometric_arm_experiment
 from adaptkin.arms.setup import load_robot
 from adaptkin.calibration.geometric_fit import fit_geometry, predict
-from adaptkin.calibration.geometric_validation import held_out_rms
+from adaptkin.calibration.geometric_validation import held_out_rms, prediction_errors
 from adaptkin.calibration.urdf_export import write_calibrated_urdf
 from adaptkin.model.robot import Robot
 
@@ -34,12 +33,11 @@ def test_noise_free_online_full_model_predicts_the_true_arm_and_exports_it(ur5, 
     run = experiment.run()
     geometry, theta = experiment.geometry, run.theta_final
     Q = held_out_configurations(experiment)
-    x_est, R_est, _ = predict(geometry, theta, Q)
-    x_true, R_true, _ = predict(geometry, experiment.theta_true, Q)
     # every identifiable combination: the predictions of all measured quantities agree
-    assert np.max(np.abs(x_est - x_true)) < 1e-6
-    ori = max(np.max(np.abs(pin.log3(a @ b.T))) for a, b in zip(R_est, R_true, strict=True))
-    assert ori < 1e-6
+    point, orientation = prediction_errors(geometry, theta, experiment.theta_true, Q)
+    assert point < 1e-6 and orientation < 1e-6
+    x_est, _, _ = predict(geometry, theta, Q)
+    x_true, _, _ = predict(geometry, experiment.theta_true, Q)
     assert run.relinearizations > 0
     # the exported URDF reproduces the estimate, and the true arm to < 0.001 mm held out
     path = write_calibrated_urdf(
