@@ -135,10 +135,12 @@ def test_reachable_excitation_stays_in_limits_and_well_conditioned() -> None:
     assert sigma_min_along(trajectory, 8.0).min() >= 0.3 * np.linalg.svd(J0)[1][-1]
 
 
-def test_default_joints_need_as_many_joints_as_axes() -> None:
-    robot = load_robot("panda")
-    with pytest.raises(InvalidTask, match="panda_joint7"):
-        default_joints(robot, "panda_hand", ("x", "y", "z"))
+def test_default_joints_take_a_subset_of_a_longer_chain_and_refuse_a_shorter_one() -> None:
+    panda = load_robot("panda")
+    joints = default_joints(panda, "panda_hand", ("x", "y", "z"))
+    assert len(joints) == 3 and all(j.startswith("panda_joint") for j in joints)
+    with pytest.raises(InvalidTask, match="use at most 2 axes"):
+        default_joints(load_robot("double_pendulum"), "link2", ("x", "y", "z"))
 
 
 def test_cli_simulate_robot_writes_calibrated_and_true_urdf(tmp_path: Path) -> None:

@@ -112,10 +112,14 @@ def robot_options(command: Callable[..., Any]) -> Callable[..., Any]:
         ),
         click.option("--frame", help="end-effector frame (default: the robot's first)"),
         click.option(
-            "--axes", default="x,y,z", show_default=True, help="task axes, e.g. x,y,z,rx,ry,rz"
+            "--axes",
+            help="task axes, e.g. x,y,z,rx,ry,rz (default: identifiability x,y,z; simulate the "
+            "pose on 6-joint chains, else x,y,z or the axes a shorter chain moves)",
         ),
         click.option(
-            "--joints", help="active joints, as many as axes (default: the chain, if as many)"
+            "--joints",
+            help="active joints (default: the chain; simulate: as many as axes, the best "
+            "conditioned of the chain)",
         ),
         click.option(
             "--params",

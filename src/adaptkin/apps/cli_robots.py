@@ -46,7 +46,7 @@ def identifiability(
     urdf: Path | None,
     package_dirs: tuple[Path, ...],
     frame: str | None,
-    axes: str,
+    axes: str | None,
     joints: str | None,
     params: str | None,
     samples: int,
@@ -64,7 +64,7 @@ def identifiability(
     frame = default_frame(robot) if frame is None else frame
     names = chain_parameter_names(robot, frame) if params is None else params.split(",")
     joint_names = chain_joints(robot, frame) if joints is None else joints
-    task = Task.create(robot, frame, axes, joint_names, square=False)
+    task = Task.create(robot, frame, "x,y,z" if axes is None else axes, joint_names, square=False)
     report = analyse(robot, ParameterSet(robot, names), task, samples=samples, seed=seed)
     if as_json:
         click.echo(json.dumps(report.to_dict(), indent=2))

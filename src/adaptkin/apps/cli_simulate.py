@@ -121,7 +121,7 @@ def simulate(
     urdf: Path | None,
     package_dirs: tuple[Path, ...],
     frame: str | None,
-    axes: str,
+    axes: str | None,
     joints: str | None,
     params: str | None,
     true_urdf: Path | None,
@@ -147,14 +147,23 @@ def simulate(
 ) -> None:
     """Simulate identification of any URDF arm (catalogue name or file).
 
+    Default task: the 6-D pose on a 6-joint chain, the 3-D position on the 3 best-conditioned
+    joints of other chains, the axes a 1- or 2-joint chain moves best (said in the output).
+
     Only the identifiable combinations are estimated; the others stay at nominal. Writes run.npz,
     summary.json, identifiability.json, validation.json, calibrated.urdf (and true.urdf when the
     truth is drawn with --perturb) into --out.
     """
+    from adaptkin.arms.default_task import default_task
     from adaptkin.arms.pipeline import prepare_simulation, run_simulation
-    from adaptkin.arms.setup import load_robot
+    from adaptkin.arms.setup import default_frame, load_robot
 
     nominal = load_robot(robot_name, urdf, package_dirs)
+    frame = default_frame(nominal) if frame is None else frame
+    chosen = default_task(nominal, frame, axes, joints)
+    if chosen.note:
+        console.print(chosen.note)
+    axes, joints = ",".join(chosen.axes), ",".join(chosen.joints)
     if model != "translations" or base or marker:
         simulate_full_model(
             nominal, frame, axes, joints, params, model, base, marker, perturb, perturb_angle,

@@ -116,9 +116,9 @@ class ArmSimulation:
 def prepare_simulation(
     nominal: Robot,
     frame: str | None = None,
-    axes: str | Sequence[str] = "x,y,z",
+    axes: str | Sequence[str] | None = None,
     joints: str | Sequence[str] | None = None,
-    params: Sequence[str] | None = None,
+    params: str | Sequence[str] | None = None,
     true_robot: Robot | None = None,
     perturb: float = 0.005,
     information: str = "sum",
@@ -136,8 +136,10 @@ def prepare_simulation(
     Args:
         nominal: Nominal robot (e.g. :func:`adaptkin.arms.setup.load_robot`).
         frame: Task frame; default: the robot's default end-effector frame.
-        axes: Task axes, e.g. ``"x,y,z"`` or ``"x,y,z,rx,ry,rz"``.
-        joints: Active joints, as many as axes; default: the chain if it has that many.
+        axes: Task axes, e.g. ``"x,y,z"`` or ``"x,y,z,rx,ry,rz"``; default: the chain's
+            (:func:`adaptkin.arms.default_task.default_task`).
+        joints: Active joints, as many as axes; default: the chain if it has that many, else
+            its best-conditioned subset.
         params: Parameter names or glob patterns; default: every origin translation on the chain.
         true_robot: The true arm; default: ``nominal`` with every selected parameter perturbed by
             ``perturb`` [m] (seeded).
@@ -215,9 +217,9 @@ def run_simulation(
 def simulate_arm(
     nominal: Robot,
     frame: str | None = None,
-    axes: str | Sequence[str] = "x,y,z",
+    axes: str | Sequence[str] | None = None,
     joints: str | Sequence[str] | None = None,
-    params: Sequence[str] | None = None,
+    params: str | Sequence[str] | None = None,
     true_robot: Robot | None = None,
     perturb: float = 0.005,
     information: str = "sum",
@@ -235,8 +237,8 @@ def simulate_arm(
     """Simulate the identification of an arm: ``adaptkin simulate`` as a function.
 
     The arguments are those of :func:`prepare_simulation` (defaults as the command's) and of
-    :func:`run_simulation`; ``simulate_arm(load_robot("ur5"), axes="x,y,z,rx,ry,rz")`` gives what
-    ``adaptkin simulate --robot ur5 --axes x,y,z,rx,ry,rz`` writes
+    :func:`run_simulation`; ``simulate_arm(load_robot("ur5"))`` gives what
+    ``adaptkin simulate --robot ur5`` writes (the default task of the 6-joint UR5: its pose)
     (:meth:`ArmSimulation.write`).
 
     Raises:

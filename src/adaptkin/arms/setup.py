@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from adaptkin.arms.default_task import default_task
 from adaptkin.arms.excitation import reachable_excitation
 from adaptkin.calibration.identifiability import (
     IdentifiabilityReport,
@@ -34,11 +35,11 @@ from adaptkin.calibration.identifiability import (
 from adaptkin.calibration.urdf_export import calibrated_urdf_bytes, write_calibrated_urdf
 from adaptkin.calibration.validation import ValidationReport, validate_against_truth
 from adaptkin.control.controller import ControllerSettings
-from adaptkin.exceptions import InvalidArgument, InvalidTask
+from adaptkin.exceptions import InvalidArgument
 from adaptkin.model.parameters import ParameterSet
 from adaptkin.model.robot import Robot
 from adaptkin.model.starts import choose_start
-from adaptkin.model.task import Task, parse_axes, parse_names
+from adaptkin.model.task import Task
 from adaptkin.sim.experiment import Experiment
 from adaptkin.sim.run_result import RunResult
 from adaptkin.sim.trajectories import Trajectory
@@ -116,18 +117,14 @@ def chain_joints(robot: Robot, frame: str) -> list[str]:
 
 
 def default_joints(robot: Robot, frame: str, axes: Sequence[str]) -> list[str]:
-    """The chain's joints when they are as many as the axes; else an error listing them.
+    """The chain's joints when they are as many as the axes, else the best-conditioned subset
+    of the chain (:func:`adaptkin.arms.default_task.default_task`).
 
     Raises:
-        InvalidTask: The chain has a different number of joints than the task has axes.
+        InvalidTask: The chain has fewer joints than the task has axes (the message names axes
+            that would work).
     """
-    chain = chain_joints(robot, frame)
-    if len(chain) != len(axes):
-        raise InvalidTask(
-            f"the chain to {frame!r} has {len(chain)} joints ({','.join(chain)}) but the task "
-            f"has {len(axes)} axes ({','.join(axes)}); name {len(axes)} active joints"
-        )
-    return chain
+    return list(default_task(robot, frame, axes).joints)
 
 
 def perturbed_robot(
@@ -164,6 +161,8 @@ class ArmSetup:
         trajectory: The desired trajectory.
         perturbed: Whether the true arm was drawn by perturbing the nominal one (then
             :meth:`write_true_urdf` reproduces it exactly); False when it was given.
+        task_note: What was chosen by default for the task's axes or joints (one line, empty
+            when both were given; :class:`adaptkin.arms.default_task.DefaultTask`).
     """
 
     nominal: Robot
@@ -175,6 +174,7 @@ class ArmSetup:
     experiment: Experiment
     trajectory: Trajectory
     perturbed: bool = True
+    task_note: str = ""
 
     @property
     def task(self) -> Task:
@@ -248,9 +248,9 @@ def export_urdf_bytes(nominal: Robot, parameters: ParameterSet, phi: np.ndarray)
 def arm_experiment(
     nominal: Robot,
     frame: str | None = None,
-    axes: str | Sequence[str] = "x,y,z",
+    axes: str | Sequence[str] | None = None,
     joints: str | Sequence[str] | None = None,
-    params: Sequence[str] | None = None,
+    params: str | Sequence[str] | None = None,
     true_robot: Robot | None = None,
     perturb: float = 0.005,
     seed: int = 0,
@@ -267,9 +267,13 @@ def arm_experiment(
     Args:
         nominal: Nominal robot (e.g. from :func:`load_robot`).
         frame: Task frame; default :func:`default_frame`.
-        axes: Task axes, e.g. ``"x,y,z"`` or ``"x,y,z,rx,ry,rz"``.
-        joints: Active joints, as many as axes; default: the chain if it has that many.
-        params: Parameter names or patterns; default: every origin translation on the chain.
+        axes: Task axes, e.g. ``"x,y,z"`` or ``"x,y,z,rx,ry,rz"``; default: the chain's
+            (:func:`adaptkin.arms.default_task.default_task`: the pose on 6-joint chains, the
+            position on 3 chosen joints of longer or shorter ones).
+        joints: Active joints, as many as axes; default: the chain if it has that many, else
+            its best-conditioned subset.
+        params: Parameter names or patterns (a list, or one comma-separated string); default:
+            every origin translation on the chain.
         true_robot: The true arm; default: ``nominal`` perturbed by ``perturb`` [m] (seeded).
         perturb: Standard deviation of the perturbation of every selected parameter [m].
         seed: Seed of the perturbation, the start and the excitation.
@@ -284,11 +288,9 @@ def arm_experiment(
         InvalidTask, FrameNotFound, JointNotFound, ParameterNotFound: Bad task or selection.
     """
     frame = default_frame(nominal) if frame is None else frame
-    parsed_axes = parse_axes(axes)
-    joint_names = (
-        default_joints(nominal, frame, parsed_axes) if joints is None else parse_names(joints)
-    )
-    names = chain_parameter_names(nominal, frame) if params is None else list(params)
+    chosen = default_task(nominal, frame, axes, joints)
+    parsed_axes, joint_names = chosen.axes, chosen.joints
+    names = chain_parameter_names(nominal, frame) if params is None else params
     selection = ParameterSet(nominal, names)
     task = Task.create(nominal, frame, parsed_axes, joint_names)
     report = analyse(nominal, selection, task, samples=samples, seed=seed)
@@ -331,6 +333,7 @@ def arm_experiment(
         experiment,
         trajectory,
         perturbed,
+        chosen.note,
     )
 
 

@@ -176,15 +176,18 @@ class ParameterSet:
     Args:
         robot: The nominal robot. Its placements give the nominal values and the write map.
         patterns: Exact names (``"joint2.x"``) or glob patterns (``"*.x"``,
-            ``"panda_joint[2-4].*"``). Each must match at least one parameter. Result order:
-            model order.
+            ``"panda_joint[2-4].*"``), as a list or as one comma-separated string
+            (``"joint1.x,joint2.*"``, as :meth:`adaptkin.model.task.Task.create` takes its axes).
+            Each must match at least one parameter. Result order: model order.
 
     Raises:
         ParameterNotFound: A pattern matches nothing; the error lists the valid names.
         InvalidArgument: No pattern given.
     """
 
-    def __init__(self, robot: Robot, patterns: Iterable[str]) -> None:
+    def __init__(self, robot: Robot, patterns: str | Iterable[str]) -> None:
+        if isinstance(patterns, str):  # "a.x,b.*" as Task.create takes "x,y,z"
+            patterns = patterns.split(",")
         patterns = [p.strip() for p in patterns if p.strip()]
         if not patterns:
             raise InvalidArgument("patterns", "select at least one parameter")
