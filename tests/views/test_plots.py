@@ -95,3 +95,72 @@ def test_core_does_not_import_matplotlib():
         [sys.executable, "-c", code], capture_output=True, text=True, env={"PYTHONPATH": str(src)}
     )
     assert done.returncode == 0, done.stderr
+
+
+def pose_result(information: str):  # type: ignore[no-untyped-def]
+    """A hand-made pose run: position error 1e-4 m, orientation error 2e-3 rad at the end."""
+    from adaptkin.sim.run_result import RunResult
+
+    K, t = 50, np.linspace(0.0, 1.0, 50)
+    decay = np.exp(-5 * t)[:, None]
+    e = np.hstack([1e-4 + 1e-2 * decay * np.ones((K, 3)), 2e-3 + 0 * decay * np.ones((K, 3))])
+    e[-1] = [1e-4, 0, 0, 2e-3, 0, 0]
+    p = 12
+    return RunResult(
+        t=t, x=np.zeros((K, 6)), x_desired=np.zeros((K, 6)), e=e, tau=np.zeros((K, 6)),
+        q=np.zeros((K, 6)), phi_hat=np.outer(decay[:, 0], np.arange(1.0, p + 1)) * 1e-3,
+        phi_true=np.zeros(p), phi_initial=np.arange(1.0, p + 1) * 1e-3,
+        param_names=[f"j{k}.x" for k in range(p)], lambda_min=np.linspace(0, 1, K),
+        sigma_min=np.ones(K), axes=["x", "y", "z", "rx", "ry", "rz"],
+        joints=[f"j{k}" for k in range(6)], frame="tool", information=information,
+    )  # fmt: skip
+
+
+def test_position_and_orientation_errors_stay_apart():
+    result = pose_result("sum")
+    assert result.position_error_norm[-1] == pytest.approx(1e-4)
+    assert result.orientation_error_norm[-1] == pytest.approx(2e-3)
+    summary = result.summary()
+    assert summary["tracking_error_final_position_m"] == pytest.approx(1e-4)
+    assert summary["tracking_error_final_orientation_rad"] == pytest.approx(2e-3)
+    assert "tracking_error_final" not in summary
+    assert "1.00e-04 m" in result.final_error_text() and "2.00e-03 rad" in result.final_error_text()
+
+
+def test_tracking_error_plots_metres_and_radians_on_two_log_axes():
+    import matplotlib.pyplot as plt
+
+    from adaptkin.views.plots import _figure
+
+    fig = _figure(pose_result("sum"), "tracking_error")
+    position, orientation = fig.axes[:2]
+    assert "[m]" in position.get_ylabel() and "[rad]" in orientation.get_ylabel()
+    assert position.get_yscale() == orientation.get_yscale() == "log"
+    assert position.get_ylim()[0] <= 1e-4  # the floor is in view
+    plt.close(fig)
+
+
+def test_stack_excitation_title_names_the_estimator_used():
+    import matplotlib.pyplot as plt
+
+    from adaptkin.views.plots import _figure
+
+    for information, word in (("sum", "information sum"), ("stack", "history stack")):
+        fig = _figure(pose_result(information), "stack_excitation")
+        assert word in fig.axes[0].get_title()
+        plt.close(fig)
+
+
+def test_many_parameters_get_a_legend_naming_the_largest_outside_the_data():
+    import matplotlib.pyplot as plt
+
+    from adaptkin.views.plots import MAX_LABELLED, _figure
+
+    fig = _figure(pose_result("sum"), "parameter_errors")
+    legend = fig.axes[0].get_legend()
+    names = [text.get_text() for text in legend.get_texts()]
+    assert len(names) == MAX_LABELLED + 1 and "j11.x" in names and "j0.x" not in names
+    fig.canvas.draw()
+    box = legend.get_window_extent()
+    assert box.x0 >= fig.axes[0].get_window_extent().x1  # right of the axes, not over the data
+    plt.close(fig)

@@ -168,7 +168,7 @@ def summary_table(result: RunResult) -> Table:
             f"{final[k] - result.phi_true[k]:+.2e}",
         )
     table.caption = (
-        f"final |e| = {result.error_norm[-1]:.2e} m at t = {result.t[-1]:.2f} s; "
+        f"{result.final_error_text()} at t = {result.t[-1]:.2f} s; "
         f"max |phi error| = {np.abs(result.phi_error[-1]).max():.2e} m"
     )
     return table

@@ -201,5 +201,6 @@ class Experiment:
             axes=list(task.axes),
             joints=list(task.joints),
             frame=task.frame,
+            information=self.settings.information,
             **rec,
         )

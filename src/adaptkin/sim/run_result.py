@@ -6,9 +6,10 @@ Schema (K samples, m task axes, n active joints, nq configuration size, p parame
 key                       shape         meaning [unit]
 ========================  ============  ======================================================
 ``t``                     (K,)          time [s]
-``x``                     (K, m)        measured task-frame position [m]
-``x_desired``             (K, m)        desired position [m]
-``e``                     (K, m)        tracking error ``x_desired - x`` [m]
+``x``                     (K, m)        measured task-frame position [m] (orientation axes
+                                        ``rx, ry, rz``: [rad])
+``x_desired``             (K, m)        desired position [m, rad]
+``e``                     (K, m)        tracking error ``x_desired - x`` [m, rad]
 ``tau``                   (K, n)        joint-velocity command [rad/s]
 ``q``                     (K, nq)       joint configuration [rad, m]
 ``phi_hat``               (K, p)        parameter estimate [m]
@@ -16,9 +17,12 @@ key                       shape         meaning [unit]
 ``phi_initial``           (p,)          initial estimate [m]
 ``param_names``           (p,)          parameter names ``<joint>.<axis>``
 ``lambda_min``            (K,)          ``lambda_min(sum_i W_i^T W_i)`` of the history stack
+                                        (or of the information sum)
 ``sigma_min``             (K,)          smallest singular value of ``Jhat`` [m/rad]
 ``axes``, ``joints``      (m,), (n,)    task axes and active joint names
 ``frame``                 ()            task frame name
+``information``           ()            the estimator's learning term: ``"stack"`` (history
+                                        stack) or ``"sum"`` (information sum); ``""`` unknown
 ========================  ============  ======================================================
 
 Keys are only ever added, never renamed or removed.
@@ -68,6 +72,7 @@ class RunResult:
     axes: list[str] = field(default_factory=list)
     joints: list[str] = field(default_factory=list)
     frame: str = ""
+    information: str = ""
 
     @property
     def phi_error(self) -> np.ndarray:
@@ -75,9 +80,44 @@ class RunResult:
         return self.phi_hat - self.phi_true[None, :]
 
     @property
+    def orientation_columns(self) -> np.ndarray:
+        """Indices of the orientation axes (``rx, ry, rz``, [rad]) in ``e``; a run without
+        ``axes`` counts as position only."""
+        return np.array([k for k, a in enumerate(self.axes) if a.startswith("r")], dtype=int)
+
+    @property
+    def position_columns(self) -> np.ndarray:
+        """Indices of the position axes (``x, y, z``, [m]) in ``e``."""
+        rotation = set(self.orientation_columns.tolist())
+        return np.array([k for k in range(self.e.shape[1]) if k not in rotation], dtype=int)
+
+    @property
+    def position_error_norm(self) -> np.ndarray | None:
+        """``|e|`` over the position axes (K,) [m]; None without position axes."""
+        columns = self.position_columns
+        return np.linalg.norm(self.e[:, columns], axis=1) if columns.size else None
+
+    @property
+    def orientation_error_norm(self) -> np.ndarray | None:
+        """``|e|`` over the orientation axes (K,) [rad]; None without orientation axes."""
+        columns = self.orientation_columns
+        return np.linalg.norm(self.e[:, columns], axis=1) if columns.size else None
+
+    @property
     def error_norm(self) -> np.ndarray:
-        """``|e|`` (K,) [m]."""
+        """``|e|`` (K,) over every axis: [m] on position tasks; on tasks with orientation axes
+        it adds metres and radians, so read :attr:`position_error_norm` [m] and
+        :attr:`orientation_error_norm` [rad] instead."""
         return np.linalg.norm(self.e, axis=1)
+
+    def final_error_text(self) -> str:
+        """``"|e| position 3.1e-04 m, orientation 2.5e-03 rad"`` at the last sample."""
+        parts = []
+        if self.position_error_norm is not None:
+            parts.append(f"position {self.position_error_norm[-1]:.2e} m")
+        if self.orientation_error_norm is not None:
+            parts.append(f"orientation {self.orientation_error_norm[-1]:.2e} rad")
+        return "final |e|: " + ", ".join(parts)
 
     @property
     def phi_final(self) -> np.ndarray:
@@ -86,14 +126,20 @@ class RunResult:
 
     def summary(self) -> dict[str, Any]:
         """Machine-readable summary (``summary.json``): names, true, initial and final
-        parameters [m], the final ``max |phi_hat - phi_true|`` [m] and ``|e|`` [m], duration [s]."""
+        parameters [m], the final ``max |phi_hat - phi_true|`` [m], the final tracking error over
+        the position axes [m] and over the orientation axes [rad] (null when the task has none),
+        duration [s]."""
+        position, orientation = self.position_error_norm, self.orientation_error_norm
         return {
             "param_names": self.param_names,
             "phi_true": self.phi_true.tolist(),
             "phi_initial": self.phi_initial.tolist(),
             "phi_final": self.phi_final.tolist(),
             "max_abs_phi_error_final": float(np.abs(self.phi_error[-1]).max()),
-            "tracking_error_final": float(self.error_norm[-1]),
+            "tracking_error_final_position_m": None if position is None else float(position[-1]),
+            "tracking_error_final_orientation_rad": (
+                None if orientation is None else float(orientation[-1])
+            ),
             "duration": float(self.t[-1]),
         }
 
@@ -110,7 +156,7 @@ class RunResult:
             value = getattr(self, f.name)
             arrays[f.name] = (
                 np.asarray(value, dtype=str)
-                if f.name in ("param_names", "axes", "joints", "frame")
+                if f.name in ("param_names", "axes", "joints", "frame", "information")
                 else value
             )
         np.savez_compressed(path, **arrays)  # type: ignore[arg-type]
@@ -130,7 +176,7 @@ class RunResult:
                 value = data[f.name]
                 if f.name in ("param_names", "axes", "joints"):
                     kwargs[f.name] = [str(v) for v in value]
-                elif f.name == "frame":
+                elif f.name in ("frame", "information"):
                     kwargs[f.name] = str(value)
                 else:
                     kwargs[f.name] = value
