@@ -87,6 +87,13 @@ class ArmSimulation:
         """The run's summary (``summary.json``, :meth:`RunResult.summary`)."""
         return self.result.summary()
 
+    def write_calibrated_urdf(self, destination: str | Path) -> Path:
+        """Write :attr:`calibrated_urdf` (the nominal URDF with the final estimate) to a file;
+        the same bytes as ``setup.write_calibrated_urdf(result, destination)``."""
+        path = Path(destination)
+        path.write_bytes(self.calibrated_urdf)
+        return path
+
     def write(self, out: str | Path) -> list[str]:
         """Write the command's files into the folder ``out`` (created if needed).
 

@@ -9,18 +9,23 @@ command, run and outputs included, is :func:`adaptkin.arms.pipeline.simulate_arm
 3. the identifiability analysis over the active joints' range; only the base parameters are
    estimated, the others stay at nominal (:mod:`adaptkin.calibration.identifiability`);
 4. the true arm: a given URDF, or the nominal one with every selected parameter perturbed,
-   ``phi_true = phi_0 + sigma * N(0, I)`` (seeded);
+   ``selection_true = phi_0 + sigma * N(0, I)`` (seeded);
 5. a reachable excitation (:func:`adaptkin.arms.excitation.reachable_excitation`) and the
    experiment, with absolute-position points in the stack.
 
 After :meth:`ArmSetup.run`, :meth:`ArmSetup.calibrated_robot` and
-:meth:`ArmSetup.write_calibrated_urdf` give the identified geometry.
+:meth:`ArmSetup.write_calibrated_urdf` (given the run) give the identified geometry. The one
+export of an estimate is :func:`export_urdf` (nominal robot, parameters, estimate): the methods of
+:class:`ArmSetup` and :class:`adaptkin.arms.pipeline.ArmSimulation` call it, and it calls
+:func:`adaptkin.calibration.urdf_export.write_calibrated_urdf`, the file-level writer (a URDF and
+joint origins), which every other export also goes through.
 """
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -62,12 +67,13 @@ __all__ = [
 #: The paper's estimator on arms: its gains and history stack (N = 30, a window and an absolute
 #: point offered every 10 ms, singular-value maximisation). It keeps N points chosen for
 #: conditioning, so with noise it stays well above the statistical limit (docs/performance.md).
-ARM_STACK_SETTINGS = ControllerSettings(stack_size=30, absolute_points=True)
+ARM_STACK_SETTINGS = ControllerSettings.for_arms("stack")
 
 #: Default settings for calibrating arms: the paper's gains and update law (11), with the
 #: information sum in place of the stack (every sample's window and absolute point summed into
 #: ``S`` and ``b``, none forgotten), which reaches the batch least-squares accuracy with noise.
-ARM_SETTINGS = replace(ARM_STACK_SETTINGS, information="sum", record_interval=0.0)
+#: ``ControllerSettings.for_arms()``.
+ARM_SETTINGS = ControllerSettings.for_arms()
 
 
 def load_robot(
@@ -89,13 +95,7 @@ def load_robot(
     if name is not None and urdf is not None:
         raise InvalidArgument("robot", "give either a catalogue name or a URDF path, not both")
     if name is not None:
-        from adaptkin.arms.catalogue import get_robot
-
-        entry = get_robot(name)
-        dirs = tuple(entry.package_dirs) + tuple(Path(d) for d in package_dirs)
-        robot = Robot.from_urdf(entry.urdf_path, dirs)
-        robot.name = entry.name
-        return robot
+        return Robot.from_catalogue(name, package_dirs)
     return Robot.from_urdf(urdf, package_dirs)  # type: ignore[arg-type]
 
 
@@ -155,7 +155,9 @@ class ArmSetup:
         selection: All selected parameters (on ``nominal``).
         report: Identifiability of ``selection`` for the task.
         parameters: The estimated base parameters (``report.base_parameters``).
-        phi_true: True values of the whole selection [m].
+        selection_true: True values of the whole selection (``len(selection)``,) [m]. Not what
+            the run's ``RunResult.phi_true`` holds: that is :attr:`beta_true`, the true values
+            of the estimated base parameters (their identifiable combinations).
         experiment: The experiment (estimates ``parameters``; ``phi_reference`` is the true
             identifiable combinations).
         trajectory: The desired trajectory.
@@ -170,7 +172,7 @@ class ArmSetup:
     selection: ParameterSet
     report: IdentifiabilityReport
     parameters: ParameterSet
-    phi_true: np.ndarray
+    selection_true: np.ndarray
     experiment: Experiment
     trajectory: Trajectory
     perturbed: bool = True
@@ -183,7 +185,19 @@ class ArmSetup:
     @property
     def beta_true(self) -> np.ndarray:
         """True identifiable combinations (rank,) [m]."""
-        return self.report.base_values(self.phi_true, self.selection.nominal)
+        return self.report.base_values(self.selection_true, self.selection.nominal)
+
+    @property
+    def phi_true(self) -> np.ndarray:
+        """Deprecated name of :attr:`selection_true` (the whole selection's true values, not
+        ``RunResult.phi_true``, which is :attr:`beta_true`)."""
+        warnings.warn(
+            "ArmSetup.phi_true is deprecated: use selection_true (every selected parameter) or "
+            "beta_true (the estimated base parameters, what RunResult.phi_true holds)",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return self.selection_true
 
     def run(self, progress=None) -> RunResult:  # type: ignore[no-untyped-def]
         """Run the experiment."""
@@ -193,14 +207,24 @@ class ArmSetup:
         """The nominal robot with the estimate ``beta`` on the base parameters."""
         return self.parameters.apply(self.nominal, beta)
 
-    def write_calibrated_urdf(self, beta: np.ndarray, destination: str | Path) -> Path:
+    def write_calibrated_urdf(self, beta: np.ndarray | RunResult, destination: str | Path) -> Path:
         """Write the calibrated URDF: the nominal file with the base parameters' origins
-        replaced (other components of those origins and everything else kept)."""
+        replaced (other components of those origins and everything else kept); :func:`export_urdf`
+        on this setup.
+
+        Args:
+            beta: The estimate of the base parameters (p,) [m], or the run itself
+                (``setup.write_calibrated_urdf(setup.run(), "calibrated.urdf")``: its final
+                estimate).
+            destination: The file to write.
+        """
+        if isinstance(beta, RunResult):
+            beta = beta.phi_final
         return export_urdf(self.nominal, self.parameters, beta, destination)
 
     def write_true_urdf(self, destination: str | Path) -> Path:
         """Write the true arm as a URDF (the nominal file with every selected origin changed)."""
-        return export_urdf(self.nominal, self.selection, self.phi_true, destination)
+        return export_urdf(self.nominal, self.selection, self.selection_true, destination)
 
     def calibrated_urdf(self, beta: np.ndarray) -> bytes:
         """The content :meth:`write_calibrated_urdf` writes."""
@@ -208,7 +232,7 @@ class ArmSetup:
 
     def true_urdf(self) -> bytes:
         """The content :meth:`write_true_urdf` writes."""
-        return export_urdf_bytes(self.nominal, self.selection, self.phi_true)
+        return export_urdf_bytes(self.nominal, self.selection, self.selection_true)
 
 
 def _patch(

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from collections.abc import Sequence
 from dataclasses import dataclass, fields
+from typing import Any
 
 import numpy as np
 
@@ -103,6 +104,33 @@ class ControllerSettings:
                 "outlier_ratio",
                 f"must be None (off) or a finite ratio > 1, got {self.outlier_ratio}",
             )
+
+    @classmethod
+    def for_arms(cls, information: str = "sum", **overrides: Any) -> ControllerSettings:
+        """The settings for calibrating an arm: the paper's gains and update law (11), a
+        window and an absolute-position point ``(Y(q_i), x_i - c(q_i))`` offered every sample,
+        and the information sum as learning term (``information="sum"``: every point summed,
+        none forgotten, which reaches the batch least-squares accuracy with noise,
+        docs/performance.md), what ``adaptkin simulate`` uses.
+        ``information="stack"``: the paper's history stack of 30 points instead, offered every
+        0.01 s (singular-value maximisation; it keeps the best-conditioned points, so with noise
+        it stays above the statistical limit).
+
+        Args:
+            information: ``"sum"`` (default) or ``"stack"``.
+            **overrides: Any other field, e.g. ``outlier_ratio=5.0`` (glitch gate) or
+                ``max_joint_velocity=0.5``.
+
+        Raises:
+            InvalidArgument: Unknown ``information`` or a bad field value; TypeError for an
+                unknown field name.
+        """
+        if information not in ("stack", "sum"):
+            raise InvalidArgument("information", f"must be 'sum' or 'stack', got {information!r}")
+        base: dict[str, Any] = {"stack_size": 30, "absolute_points": True}
+        if information == "sum":
+            base.update(information="sum", record_interval=0.0)
+        return cls(**{**base, **overrides})
 
     def estimator(self) -> EstimatorSettings:
         """The estimator's part of these settings."""

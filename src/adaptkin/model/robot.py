@@ -80,10 +80,18 @@ class Robot:
             names (fixed URDF joints become frames of type ``FIXED_JOINT``).
 
         Raises:
-            URDFError: The file does not exist or Pinocchio cannot parse it.
+            URDFError: The file does not exist (a catalogue name says to use
+                :meth:`from_catalogue`) or Pinocchio cannot parse it.
         """
         path = Path(urdf_path)
         if not path.is_file():
+            from adaptkin.model.catalogue import robot_names
+
+            if str(urdf_path) in robot_names():
+                raise URDFError(
+                    f"URDF file not found: {path}; {str(urdf_path)!r} is a catalogue arm: "
+                    f"Robot.from_catalogue({str(urdf_path)!r})"
+                )
             raise URDFError(f"URDF file not found: {path}")
         _check_urdf_xml(path)
         try:
@@ -91,6 +99,30 @@ class Robot:
         except (RuntimeError, ValueError) as error:
             raise URDFError(f"Pinocchio cannot parse {path}: {error}") from error
         return cls(model, path, tuple(Path(d) for d in package_dirs))
+
+    @classmethod
+    def from_catalogue(cls, name: str, package_dirs: Sequence[str | Path] = ()) -> Robot:
+        """Load an arm of the catalogue (example-robot-data) by name.
+
+        Args:
+            name: Catalogue name, e.g. ``"ur5"`` (``adaptkin robots`` lists them, with their
+                joints and end-effector frames; :func:`adaptkin.model.catalogue.robot_names`).
+            package_dirs: Extra folders for ``package://`` URIs (the catalogue's come first).
+
+        Returns:
+            The robot, named ``name``, its mesh folders set.
+
+        Raises:
+            RobotNotFound: Unknown name (the error lists the valid ones).
+            URDFError: example-robot-data is missing or its URDF cannot be read.
+        """
+        from adaptkin.model.catalogue import get_robot
+
+        entry = get_robot(name)
+        dirs = tuple(entry.package_dirs) + tuple(Path(d) for d in package_dirs)
+        robot = cls.from_urdf(entry.urdf_path, dirs)
+        robot.name = entry.name
+        return robot
 
     def copy(self) -> Robot:
         """Return an independent robot whose model can be edited without touching this one."""

@@ -21,7 +21,7 @@ import numpy as np
 import pinocchio as pin
 
 from adaptkin.control.controller import AdaptiveController, ControllerSettings
-from adaptkin.exceptions import InvalidArgument
+from adaptkin.exceptions import InvalidArgument, NotIdentifiable
 from adaptkin.model.parameters import ParameterSet
 from adaptkin.model.robot import Robot
 from adaptkin.model.task import Task
@@ -50,6 +50,16 @@ class Experiment:
             default: the selected parameters read from the true arm. When only base parameters
             are estimated, their identifiable combinations
             (:meth:`adaptkin.calibration.identifiability.IdentifiabilityReport.base_values`).
+        check_identifiable: Refuse a selection the task cannot identify (the rule of
+            :func:`adaptkin.arms.setup.arm_experiment`, which estimates only the base
+            parameters): the rank of the stacked position regressor over 64 seeded
+            configurations (:func:`adaptkin.calibration.identifiability.analyse`) must be ``p``.
+            False skips the check (the estimate then converges only to some point of the set
+            that explains the data, not to the true values).
+
+    Raises:
+        NotIdentifiable: With ``check_identifiable``, the selection is not identifiable; the
+            message names the base parameters to estimate instead.
     """
 
     nominal: Robot
@@ -65,6 +75,7 @@ class Experiment:
     noise_std: float = 0.0
     seed: int = 0
     phi_reference: np.ndarray | None = None
+    check_identifiable: bool = True
 
     def __post_init__(self) -> None:
         if self.true_robot.model.nq != self.nominal.model.nq:
@@ -88,12 +99,33 @@ class Experiment:
         self.q0 = np.asarray(q0, dtype=float)
         self.task.configuration(self.q0)  # validates the shape
         self.true_frame_id = self.true_robot.frame_id(self.task.frame)
+        if self.check_identifiable:
+            self._check_identifiable()
         if self.task.has_orientation and not hasattr(self.trajectory, "rotation"):
             raise InvalidArgument(
                 "trajectory",
                 f"task axes {','.join(self.task.axes)} include orientation; the trajectory must "
                 "provide rotation(t) (e.g. JointExcitation)",
             )
+
+    def _check_identifiable(self) -> None:
+        from adaptkin.calibration.identifiability import analyse
+
+        report = analyse(self.nominal, self.parameters, self.task, samples=64, seed=self.seed)
+        if report.rank == len(self.parameters):
+            return
+        raise NotIdentifiable(
+            f"the task (frame {self.task.frame!r}, axes {','.join(self.task.axes)}, joints "
+            f"{','.join(self.task.joints)}) identifies {report.rank} combinations of the "
+            f"{len(self.parameters)} selected parameters; base parameters: "
+            + ", ".join(report.base_parameters),
+            report.unidentifiable,
+            hint="estimate the base parameters instead, as adaptkin.arms.setup.arm_experiment "
+            "does: report = adaptkin.calibration.identifiability.analyse(nominal, parameters, "
+            "task), ParameterSet(nominal, report.base_parameters), phi_reference="
+            "report.base_values(phi_true, parameters.nominal) (check_identifiable=False runs "
+            "anyway)",
+        )
 
     @property
     def phi_true(self) -> np.ndarray:

@@ -13,7 +13,10 @@ key                       shape         meaning [unit]
 ``tau``                   (K, n)        joint-velocity command [rad/s]
 ``q``                     (K, nq)       joint configuration [rad, m]
 ``phi_hat``               (K, p)        parameter estimate [m]
-``phi_true``              (p,)          true parameters [m] (NaN where unknown)
+``phi_true``              (p,)          what the estimate should converge to [m]: the true
+                                        values of the estimated parameters (for arms, of the
+                                        base parameters' identifiable combinations,
+                                        ``ArmSetup.beta_true``); NaN where unknown
 ``phi_initial``           (p,)          initial estimate [m]
 ``param_names``           (p,)          parameter names ``<joint>.<axis>``
 ``lambda_min``            (K,)          ``lambda_min(sum_i W_i^T W_i)`` of the history stack
