@@ -23,6 +23,7 @@ after which its held-out RMS stays below :data:`WITHIN` (0.1 mm). The held-out e
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -212,17 +213,25 @@ def accuracy_study(
     duration: float = 10.0,
     rate: float = 1000.0,
     estimators: tuple[str, ...] = ("stack", "sum"),
+    progress: Callable[[str], None] | None = None,
 ) -> list[dict[str, Any]]:
-    """Every (case, estimator, noise, seed) run of :func:`accuracy_run`."""
+    """Every (case, estimator, noise, seed) run of :func:`accuracy_run`; ``progress`` is told
+    each run (``"3/24 ur5_pose6 sum noise 0.10 mm seed 0"``) before it starts."""
     for estimator in estimators:
         estimator_settings(estimator)  # fail before running anything
-    return [
-        accuracy_run(name, noise, seed, duration, rate, estimator)
+    runs = [
+        (name, estimator, noise, seed)
         for name in cases
         for estimator in estimators
         for noise in noise_levels
         for seed in seeds
     ]
+    rows = []
+    for k, (name, estimator, noise, seed) in enumerate(runs, start=1):
+        if progress is not None:
+            progress(f"{k}/{len(runs)} {name} {estimator} noise {noise * 1e3:.2f} mm seed {seed}")
+        rows.append(accuracy_run(name, noise, seed, duration, rate, estimator))
+    return rows
 
 
 def summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
@@ -260,6 +269,21 @@ def summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return out
 
 
+def _within(row: dict[str, Any]) -> str:
+    """Median time within 0.1 mm (and its maximum) when every seed gets there, else how many
+    seeds do, or "never"."""
+    within, seeds = row["seeds_within_0.1mm"], row["seeds"]
+    if within == seeds:
+        return f"{row['time_within_0.1mm_s']:.2f} (max {row['time_within_0.1mm_s_max']:.2f})"
+    return f"{within} of {seeds} seeds" if within else "never"
+
+
+def _ratio(row: dict[str, Any], which: str) -> str:
+    """Online / batch ratio, or "-" without noise (both errors are round-off) or if not finite."""
+    value = row["param_error_ratio" if which == "param" else "heldout_rms_ratio"]
+    return f"{value:.2f}" if row["noise_mm"] > 0 and np.isfinite(value) else "-"
+
+
 def accuracy_markdown(summary: list[dict[str, Any]]) -> str:
     """The :func:`summarise` rows as the markdown table of ``docs/performance.md``.
 
@@ -273,16 +297,7 @@ def accuracy_markdown(summary: list[dict[str, Any]]) -> str:
         "|---|---|---:|---:|---:|---:|---:|---:|---:|---|",
     ]
     for row in summary:
-        noisy = row["noise_mm"] > 0
-        within, seeds = row["seeds_within_0.1mm"], row["seeds"]
-        if within == seeds:
-            when = f"{row['time_within_0.1mm_s']:.2f} (max {row['time_within_0.1mm_s_max']:.2f})"
-        elif within:
-            when = f"{within} of {seeds} seeds"
-        else:
-            when = "never"
-        param_ratio = f"{row['param_error_ratio']:.2f}" if noisy else "-"
-        rms_ratio = f"{row['heldout_rms_ratio']:.2f}" if noisy else "-"
+        when, param_ratio, rms_ratio = _within(row), _ratio(row, "param"), _ratio(row, "heldout")
         lines.append(
             f"| `{row['case']}` | {row['estimator']} | {row['noise_mm']:.2f} "
             f"| {row['param_error_online_m'] * 1e3:.4f} | {row['param_error_batch_m'] * 1e3:.4f} "
@@ -299,20 +314,19 @@ def accuracy_table(summary: list[dict[str, Any]]) -> Any:
 
     table = Table(title="online vs batch least squares (medians over seeds)")
     columns = [
-        ("case", "case", "{}"),
-        ("estimator", "estimator", "{}"),
-        ("noise [mm]", "noise_mm", "{:.2f}"),
-        ("param err online [m]", "param_error_online_m", "{:.2e}"),
-        ("param err batch [m]", "param_error_batch_m", "{:.2e}"),
-        ("ratio", "param_error_ratio", "{:.2f}"),
-        ("held-out RMS online [mm]", "heldout_rms_online_mm", "{:.4f}"),
-        ("held-out RMS batch [mm]", "heldout_rms_batch_mm", "{:.4f}"),
-        ("ratio", "heldout_rms_ratio", "{:.2f}"),
-        ("within 0.1 mm [s]", "time_within_0.1mm_s", "{:.2f}"),
-        ("seeds within", "seeds_within_0.1mm", "{}"),
+        ("case", lambda r: r["case"]),
+        ("estimator", lambda r: r["estimator"]),
+        ("noise [mm]", lambda r: f"{r['noise_mm']:.2f}"),
+        ("param err online [m]", lambda r: f"{r['param_error_online_m']:.2e}"),
+        ("param err batch [m]", lambda r: f"{r['param_error_batch_m']:.2e}"),
+        ("ratio", lambda r: _ratio(r, "param")),
+        ("held-out RMS online [mm]", lambda r: f"{r['heldout_rms_online_mm']:.4f}"),
+        ("held-out RMS batch [mm]", lambda r: f"{r['heldout_rms_batch_mm']:.4f}"),
+        ("ratio", lambda r: _ratio(r, "heldout")),
+        ("within 0.1 mm [s]", _within),
     ]
-    for title, _, _ in columns:
-        table.add_column(title, justify="left" if title == "case" else "right")
+    for title, _ in columns:
+        table.add_column(title, justify="left" if title == "case" else "right", overflow="fold")
     for row in summary:
-        table.add_row(*(fmt.format(row[key]) for _, key, fmt in columns))
+        table.add_row(*(cell(row) for _, cell in columns))
     return table

@@ -37,6 +37,7 @@ import resource
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -216,16 +217,22 @@ def _geometric_row(
 
 
 def run_bench(
-    cases: list[str] | None = None, quick: bool = False, memory: bool = True
+    cases: list[str] | None = None,
+    quick: bool = False,
+    memory: bool = True,
+    progress: Callable[[str], None] | None = None,
 ) -> list[dict[str, Any]]:
-    """Benchmark ``cases`` (default: all of :data:`CASES`); one dict per case."""
+    """Benchmark ``cases`` (default: all of :data:`CASES`); one dict per case. ``progress`` is
+    told each case (``"2/6 ur5_pose6"``) before it starts."""
     names = list(CASES) if cases is None else cases
     for name in names:
         if name not in CASES:
             raise InvalidArgument("case", f"unknown case {name!r}; valid: {', '.join(CASES)}")
     info = machine()
     rows = []
-    for name in names:
+    for k, name in enumerate(names, start=1):
+        if progress is not None:
+            progress(f"{k}/{len(names)} {name}" + (" (and its memory probe)" if memory else ""))
         row = bench_case(name, quick=quick, memory=memory)
         row["machine"] = info
         rows.append(row)
@@ -274,9 +281,9 @@ def bench_table(rows: list[dict[str, Any]]) -> Any:
     from rich.table import Table
 
     table = Table(title="adaptkin bench (medians; p99 where marked)")
-    table.add_column("figure [us unless marked]")
+    table.add_column("figure [us unless marked]", overflow="fold")
     for row in rows:
-        table.add_column(row["case"], justify="right")
+        table.add_column(row["case"], justify="right", overflow="fold")
     for title, key, fmt in COLUMNS[1:]:
         table.add_row(title, *(fmt.format(row[key]) if key in row else "-" for row in rows))
     if rows:

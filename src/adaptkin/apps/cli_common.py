@@ -8,8 +8,11 @@ from __future__ import annotations
 
 import functools
 import json
+import os
 import sys
-from collections.abc import Callable
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -24,7 +27,19 @@ from adaptkin.exceptions import AdaptkinError, InvalidArgument
 from adaptkin.sim.experiment import Experiment
 from adaptkin.sim.run_result import RunResult
 
-console = Console()
+
+def _console(stderr: bool = False) -> Console:
+    """A rich console; not on a terminal (a pipe, a file), 200 columns wide unless ``COLUMNS``
+    says otherwise, so that tables keep every name whole."""
+    console = Console(stderr=stderr)
+    if not console.is_terminal and "COLUMNS" not in os.environ:
+        console = Console(stderr=stderr, width=200)
+    return console
+
+
+console = _console()
+#: Progress lines go to stderr, so that stdout stays the command's output.
+progress_console = _console(stderr=True)
 
 T = TypeVar("T")
 
@@ -140,7 +155,7 @@ def print_identifiability(report: IdentifiabilityReport) -> None:
         "differences (window integrals)"
     )
     table = Table(title="Identifiable combinations (estimated)")
-    table.add_column("base parameter = its value + deviations of others absorbed")
+    table.add_column("base parameter = its value + deviations of others absorbed", overflow="fold")
     for line in report.combination_texts():
         table.add_row(escape(line))
     console.print(table)
@@ -157,7 +172,9 @@ def summary_table(result: RunResult) -> Table:
     """True, initial and final estimate, and error, per parameter; final tracking error."""
     table = Table(title="Identification summary")
     for column in ("parameter", "true [m]", "initial [m]", "final [m]", "error [m]"):
-        table.add_column(escape(column), justify="left" if column == "parameter" else "right")
+        table.add_column(
+            escape(column), justify="left" if column == "parameter" else "right", overflow="fold"
+        )
     final = result.phi_final
     for k, name in enumerate(result.param_names):
         table.add_row(
@@ -191,11 +208,63 @@ def start_views(experiment: Experiment, out: Path, view: bool, html: Path | None
     return live
 
 
+def kernels_compiled() -> bool:
+    """Whether numba's on-disk cache seems to hold the control step (else the first run compiles
+    the kernels, ~30-60 s once). A guess from the cache's index files."""
+    import adaptkin._kernels as kernels
+
+    folders = [Path(kernels.__file__).parent / "__pycache__"]
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        folders.append(Path(os.environ["NUMBA_CACHE_DIR"]))
+    return any(next(f.rglob("step.controller_step-*.nbi"), None) for f in folders if f.is_dir())
+
+
+def say_compiling() -> None:
+    """One line before a first run that will compile the kernels."""
+    if not kernels_compiled():
+        progress_console.print(
+            "first run here: compiling the numba kernels (~30-60 s, cached on disk after)"
+        )
+
+
+@contextmanager
+def stages(title: str) -> Iterator[Callable[[str], None]]:
+    """Progress of a long command by stage: ``with stages("bench") as stage: stage("1/6 x")``.
+
+    On a terminal, a spinner line shows the current stage; otherwise one line per stage on
+    stderr, with the time since the start [s].
+    """
+    start = time.perf_counter()
+    say_compiling()
+    if progress_console.is_terminal:
+        with progress_console.status(title) as status:
+            yield lambda text: status.update(f"{title}: {escape(text)}")
+    else:
+
+        def line(text: str) -> None:
+            elapsed = time.perf_counter() - start
+            progress_console.print(f"[{elapsed:6.1f} s] {title}: {escape(text)}")
+
+        yield line
+    progress_console.print(f"{title}: done in {time.perf_counter() - start:.1f} s")
+
+
 def with_progress(run: Callable[[Callable[[float], None]], T]) -> T:
-    """``run(progress)`` under a transient progress bar; ``progress`` takes the fraction done."""
+    """``run(progress)`` under a transient progress bar; ``progress`` takes the fraction done.
+    Not on a terminal: a line at 0, 25, 50, 75 and 100 % on stderr instead."""
+    say_compiling()
+    if not progress_console.is_terminal:
+        start, marks = time.perf_counter(), [0.0, 0.25, 0.5, 0.75, 1.0]
+
+        def line(fraction: float) -> None:
+            while marks and fraction >= marks[0]:
+                elapsed = time.perf_counter() - start
+                progress_console.print(f"[{elapsed:6.1f} s] simulating: {marks.pop(0):.0%}")
+
+        return run(line)
     from rich.progress import Progress
 
-    with Progress(console=console, transient=True) as progress:
+    with Progress(console=progress_console, transient=True) as progress:
         bar = progress.add_task("simulating", total=1.0)
         return run(lambda f: progress.update(bar, completed=f))
 

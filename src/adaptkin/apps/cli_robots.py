@@ -17,14 +17,33 @@ from adaptkin.model.task import Task
 
 
 @click.command()
+@click.option("--json", "as_json", is_flag=True, help="print the catalogue as JSON")
 @library_errors
-def robots() -> None:
-    """List the catalogue's arms with their joints and end-effector frames."""
-    from adaptkin.arms.catalogue import available_robots
+def robots(as_json: bool) -> None:
+    """List the catalogue's arms with their joints and end-effector frames (the default first).
 
+    Load one in Python with ``Robot.from_catalogue(NAME)``.
+    """
+    from adaptkin.model.catalogue import available_robots
+
+    if as_json:
+        entries = [
+            {
+                "name": entry.name,
+                "joints": list(entry.joints),
+                "end_effector_frames": list(entry.end_effector_frames),
+                "default_frame": entry.default_frame,
+                "urdf": str(entry.urdf_path),
+                "package_dirs": [str(d) for d in entry.package_dirs],
+                "description": entry.description,
+            }
+            for entry in available_robots()
+        ]
+        click.echo(json.dumps(entries, indent=2))
+        return
     table = Table(title="Robots (example-robot-data)")
     for column in ("name", "joints", "end-effector frames", "description"):
-        table.add_column(column)
+        table.add_column(column, overflow="fold")
     for entry in available_robots():
         table.add_row(
             entry.name,

@@ -12,7 +12,12 @@ from typing import Any
 
 import click
 
-from adaptkin.apps.cli_common import console, library_errors
+from adaptkin.apps.cli_common import console, library_errors, stages
+
+
+def _write_json(path: Path, content: Any) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(content, indent=2))
 
 
 @click.command()
@@ -42,7 +47,8 @@ def bench(
     from adaptkin.apps.bench import bench_markdown, bench_table, run_bench
 
     names = None if cases is None else [c.strip() for c in cases.split(",") if c.strip()]
-    rows = run_bench(names, quick=quick, memory=not no_memory)
+    with stages("bench") as stage:
+        rows = run_bench(names, quick=quick, memory=not no_memory, progress=stage)
     console.print(bench_table(rows))
     if json_path is not None:
         json_path.parent.mkdir(parents=True, exist_ok=True)
@@ -86,19 +92,29 @@ def accuracy(
     from adaptkin.apps.accuracy import accuracy_markdown, accuracy_study, accuracy_table, summarise
 
     names = tuple(e.strip() for e in estimators.split(",") if e.strip())
-    if quick:
-        rows = accuracy_study(
-            noise_levels=(0.0, 1e-4), seeds=(0,), duration=2.0, rate=500.0, estimators=names
-        )
-    else:
-        rows = accuracy_study(seeds=tuple(range(seeds)), duration=duration, estimators=names)
+    if peer:  # the extras first: not three minutes of runs, then an ImportError
+        from adaptkin.apps.peer import require_peer
+
+        require_peer()
+    with stages("accuracy") as stage:
+        if quick:
+            rows = accuracy_study(noise_levels=(0.0, 1e-4), seeds=(0,), duration=2.0,
+                                  rate=500.0, estimators=names, progress=stage)  # fmt: skip
+        else:
+            rows = accuracy_study(seeds=tuple(range(seeds)), duration=duration,
+                                  estimators=names, progress=stage)  # fmt: skip
     summary = summarise(rows)
     console.print(accuracy_table(summary), width=max(console.width, 160))
     output: dict[str, Any] = {"runs": rows, "summary": summary}
     if peer:
         from adaptkin.apps.peer import peer_study
 
-        output["peer"] = peer_study(seeds=(0,) if quick else tuple(range(seeds)))
+        if json_path is not None:  # partial results, kept if the comparison fails
+            _write_json(json_path, output)
+            console.print(f"wrote {json_path} (without the FIGAROH comparison, which follows)")
+        with stages("accuracy --peer") as stage:
+            output["peer"] = peer_study(seeds=(0,) if quick else tuple(range(seeds)),
+                                        progress=stage)  # fmt: skip
         for row in output["peer"]:
             console.print(
                 f"UR5, {row['postures']} static postures, noise {row['noise_mm']:.2f} mm, seed "
@@ -107,8 +123,7 @@ def accuracy(
                 f"{row['heldout_rms_adaptkin_batch_mm']:.4f} mm in {row['adaptkin_batch_s']:.3f} s"
             )
     if json_path is not None:
-        json_path.parent.mkdir(parents=True, exist_ok=True)
-        json_path.write_text(json.dumps(output, indent=2))
+        _write_json(json_path, output)
         console.print(f"wrote {json_path}")
     if markdown_path is not None:
         markdown_path.parent.mkdir(parents=True, exist_ok=True)

@@ -28,6 +28,7 @@ import io
 import logging
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -46,11 +47,27 @@ POSTURE_SEED = 4241
 
 
 def _import_figaroh() -> Any:
-    try:
-        from figaroh.calibration import base_calibration, calibration_tools
-    except ImportError as error:  # pragma: no cover - depends on the environment
-        raise MissingExtra("The FIGAROH comparison", "bench", "figaroh") from error
+    require_peer()
+    from figaroh.calibration import base_calibration, calibration_tools
+
     return base_calibration, calibration_tools
+
+
+def require_peer() -> None:
+    """Check, before any run, that the FIGAROH comparison can run: figaroh, pandas and yaml
+    import (the ``bench`` extra).
+
+    Raises:
+        MissingExtra: One of them is missing (names the pip command).
+    """
+    try:
+        import pandas  # noqa: F401
+        import yaml  # noqa: F401
+        from figaroh.calibration import base_calibration, calibration_tools  # noqa: F401
+    except ImportError as error:  # depends on the environment
+        raise MissingExtra(
+            f"The FIGAROH comparison ({error.name or 'figaroh'} missing)", "bench", "figaroh"
+        ) from error
 
 
 def static_measurements(
@@ -79,10 +96,10 @@ def adaptkin_batch(setup: ArmSetup, Q: np.ndarray, X: np.ndarray) -> tuple[np.nd
 
 def figaroh_calibration(setup: ArmSetup, Q: np.ndarray, X: np.ndarray) -> tuple[Any, float]:
     """Run FIGAROH on the postures; ``(predict, seconds)`` with ``predict(Q) -> (K, 3)`` [m]."""
+    base_calibration, calibration_tools = _import_figaroh()
     import pandas as pd
     import yaml
 
-    base_calibration, calibration_tools = _import_figaroh()
     model = setup.nominal.model.copy()
     joints = [model.names[j] for j in range(1, model.njoints)]
     frame = setup.task.frame
@@ -189,6 +206,15 @@ def peer_study(
     noise_levels: tuple[float, ...] = (0.05e-3, 0.1e-3, 0.5e-3),
     seeds: tuple[int, ...] = (0, 1, 2),
     postures: int = 60,
+    progress: Callable[[str], None] | None = None,
 ) -> list[dict[str, Any]]:
-    """Every (noise, seed) run of :func:`peer_run`."""
-    return [peer_run(noise, seed, postures) for noise in noise_levels for seed in seeds]
+    """Every (noise, seed) run of :func:`peer_run`; ``progress`` is told each run's name before
+    it starts."""
+    require_peer()
+    rows = []
+    for noise in noise_levels:
+        for seed in seeds:
+            if progress is not None:
+                progress(f"FIGAROH comparison: noise {noise * 1e3:.2f} mm, seed {seed}")
+            rows.append(peer_run(noise, seed, postures))
+    return rows
