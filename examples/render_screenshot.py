@@ -1,6 +1,7 @@
-"""Render the paper's scene (true arm, orange ghost, paths) to docs/images/paper_scene.png.
+"""Render the paper's scene (true arm, orange ghost, paths, legend) to a PNG file.
 
-Run: ``python examples/render_screenshot.py [--out docs/images/paper_scene.png] [--time 0.05]``.
+Run: ``python examples/render_screenshot.py OUT.png [--time 0.05]`` (the README's image:
+``python examples/render_screenshot.py docs/images/paper_scene.png``).
 Simulates 5 s of the paper's case at 1 kHz, writes the static HTML (paused at ``--time`` [s], when
 the estimated link lengths are still visibly wrong) and screenshots it in headless Chromium
 (Debian: ``apt-get install chromium-headless-shell``).
@@ -15,12 +16,10 @@ from pathlib import Path
 from adaptkin.sim.presets import paper_experiment
 from adaptkin.views import screenshot, write_html
 
-DEFAULT_OUT = Path(__file__).resolve().parents[1] / "docs" / "images" / "paper_scene.png"
-
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
+    parser.add_argument("out", type=Path, help="the PNG to write")
     parser.add_argument("--time", type=float, default=0.05, help="pose shown [s]")
     parser.add_argument("--duration", type=float, default=5.0, help="[s]")
     args = parser.parse_args()

@@ -100,6 +100,20 @@ common = [
         type=click.Path(path_type=Path),
         help="write the run as a self-contained Meshcat HTML animation (viewer extra)",
     ),
+    click.option(
+        "--still",
+        "still",
+        type=float,
+        help="also write scene.png, the scene at time T [s] (viewer extra + headless Chromium)",
+    ),
+    click.option(
+        "--error-scale",
+        type=float,
+        default=1.0,
+        show_default=True,
+        help="draw the ghost's error (estimate - truth) this many times larger in --view, --html "
+        "and --still (said in the scene's legend)",
+    ),
 ]
 
 
@@ -191,20 +205,44 @@ def summary_table(result: RunResult) -> Table:
     return table
 
 
-def start_views(experiment: Experiment, out: Path, view: bool, html: Path | None) -> Any:
-    """Before simulating: create ``--out``, check the viewer extra for ``--html`` (fail before
-    the run, not after), open the live view for ``--view``; returns it (or None)."""
+def start_views(
+    experiment: Experiment,
+    out: Path,
+    view: bool,
+    html: Path | None,
+    still: float | None = None,
+    error_scale: float = 1.0,
+) -> Any:
+    """Before simulating: create ``--out``, check the viewer extra for ``--html`` and the
+    browser for ``--still`` (fail before the run, not after), open the live view for
+    ``--view``; returns it (or None)."""
     output_folder(out)
-    if html is not None:
+    if not (np.isfinite(error_scale) and error_scale > 0):
+        raise InvalidArgument("--error-scale", f"must be a factor > 0, got {error_scale}")
+    if html is not None or still is not None:
         from adaptkin.views import require_meshcat
 
         require_meshcat()
+    if still is not None:
+        from adaptkin.exceptions import MissingExtra
+        from adaptkin.views import find_browser
+
+        if not np.isfinite(still) or not 0 <= still <= experiment.duration:
+            raise InvalidArgument(
+                "--still", f"must be a time in [0, {experiment.duration}] s, got {still}"
+            )
+        if find_browser() is None:
+            raise MissingExtra("--still", "viewer", "chromium-headless-shell (a system package)")
     if not view:
         return None
     from adaptkin.views import LiveView
 
-    live = LiveView(experiment)
+    live = LiveView(experiment, error_scale=error_scale)
     console.print(f"Meshcat viewer: {live.url()}")
+    console.print(
+        "  " + "; ".join(label for _, label in live.scene.legend())
+        + ": grey, orange, green, blue"
+    )  # fmt: skip
     return live
 
 
@@ -277,23 +315,37 @@ def finish_views(
     plots: bool = True,
     html: Path | None = None,
     svg: bool = False,
+    still: float | None = None,
+    error_scale: float = 1.0,
 ) -> None:
     """After ``run.npz`` and ``summary.json`` are written: figures (PNG, and SVG with ``svg``),
-    the HTML scene, the live view's recording, the summary table."""
+    the HTML scene, the still image ``scene.png`` at ``still`` [s], the live view's recording,
+    the summary table."""
     if plots:
         from adaptkin.views.plots import plot_run
 
         plot_run(result, out, formats=("png", "svg") if svg else ("png",))
+    arms = (experiment.nominal, experiment.true_robot, experiment.parameters)
     if html is not None:
         from adaptkin.views import write_html
 
-        write_html(result, experiment.nominal, experiment.true_robot, experiment.parameters, html)
+        write_html(result, *arms, html, error_scale=error_scale)
         console.print(f"wrote {html}")
+    if still is not None:
+        import tempfile
+
+        from adaptkin.views import screenshot, write_html
+
+        with tempfile.TemporaryDirectory() as folder:
+            page = write_html(result, *arms, Path(folder) / "scene.html", play=False,
+                              still_time=still, error_scale=error_scale)  # fmt: skip
+            screenshot(page, out / "scene.png", wait_ms=5000)
+        console.print(f"wrote {out}/scene.png (t = {result.t[result.at(still)]:.3f} s)")
     if live is not None:
         live.finish(result)
-        if sys.stdin.isatty():
+        if sys.stdin.isatty():  # the address was printed when the viewer started
             click.prompt(
-                f"Run recorded in the viewer ({live.url()}, Animations menu); press Enter to quit",
+                "Run recorded in the viewer (Animations menu); press Enter to quit",
                 default="",
                 show_default=False,
             )
@@ -308,16 +360,19 @@ def run_and_write(
     view: bool = False,
     html: Path | None = None,
     svg: bool = False,
+    still: float | None = None,
+    error_scale: float = 1.0,
 ) -> RunResult:
     """Run with a progress bar, write run.npz, figures and summary.json, print the table.
 
-    ``view`` shows the run live in Meshcat, ``html`` writes the recorded scene, ``svg`` adds SVG
-    figures (both need the ``viewer`` extra for the scene).
+    ``view`` shows the run live in Meshcat, ``html`` writes the recorded scene, ``still`` the
+    scene at that time [s] as ``scene.png``, ``svg`` adds SVG figures (the scenes need the
+    ``viewer`` extra); ``error_scale`` exaggerates the ghost's error in the scenes.
     """
-    live = start_views(experiment, out, view, html)
+    live = start_views(experiment, out, view, html, still, error_scale)
     result = with_progress(lambda progress: experiment.run(progress=progress, callback=live))
     out.mkdir(parents=True, exist_ok=True)
     result.save(out / "run.npz")
     (out / "summary.json").write_text(json.dumps(result.summary(), indent=2))
-    finish_views(result, experiment, out, live, plots=plots, html=html, svg=svg)
+    finish_views(result, experiment, out, live, plots, html, svg, still, error_scale)
     return result

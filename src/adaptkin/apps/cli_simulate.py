@@ -44,10 +44,12 @@ def paper(
     svg: bool,
     view: bool,
     html: Path | None,
+    still: float | None,
+    error_scale: float,
 ) -> None:
     """Run the paper's 2-link experiment (Sec. V)."""
     experiment = paper_experiment(duration=duration, rate=rate, noise_std=noise, seed=seed)
-    run_and_write(experiment, out, plots=not no_plots, view=view, html=html, svg=svg)
+    run_and_write(experiment, out, not no_plots, view, html, svg, still, error_scale)
 
 
 def parse_bounds(text: str | None) -> tuple[float, float] | None:
@@ -144,6 +146,8 @@ def simulate(
     svg: bool,
     view: bool,
     html: Path | None,
+    still: float | None,
+    error_scale: float,
 ) -> None:
     """Simulate identification of any URDF arm (catalogue name or file).
 
@@ -194,11 +198,11 @@ def simulate(
     if trajectory == "paper" and setup.task.dim != 2:
         raise InvalidArgument("--trajectory", "the paper's circle needs two task axes")
     print_identifiability(setup.report)
-    live = start_views(setup.experiment, out, view, html)
+    live = start_views(setup.experiment, out, view, html, still, error_scale)
     simulation = with_progress(lambda progress: run_simulation(setup, progress, live))
     written = simulation.write(out)
     result = simulation.result
-    finish_views(result, setup.experiment, out, live, plots=not no_plots, html=html, svg=svg)
+    finish_views(result, setup.experiment, out, live, not no_plots, html, svg, still, error_scale)
     console.print(
         f"sigma_min(Jhat) along the run: min {np.nanmin(result.sigma_min):.3g}, "
         f"final {result.sigma_min[-1]:.3g}"

@@ -144,8 +144,8 @@ def _mesh_parts(robot: Robot, ghost: bool, color: int, opacity: float) -> list[_
             geometry, extra = shape
             offset = offset @ extra
             takes_color = True
-        if ghost:
-            material = _material(g, color, opacity)
+        if ghost:  # unlit: the collision meshes' shading turns a lit ghost black
+            material = g.MeshBasicMaterial(color=color, opacity=opacity, transparent=True)
         elif takes_color:
             material = _material(g, _rgb(np.asarray(go.meshColor)), 1.0)
         else:

@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from adaptkin.exceptions import InvalidArgument
 from adaptkin.model.parameters import ParameterSet
 from adaptkin.model.robot import Robot
 from adaptkin.views.arm_drawing import ArmDrawing, NodePose
@@ -76,6 +77,17 @@ class ComparisonScene:
         ghost_opacity: Ghost opacity, 0 (transparent) .. 1 (opaque).
         style: ``"auto"``, ``"meshes"`` or ``"skeleton"`` (see :class:`ArmDrawing`); the ghost is
             a skeleton whenever the true arm is.
+        error_scale: Draw the ghost with its error ``phi_hat - phi_ref`` multiplied by this
+            factor, ``phi_ref + s (phi_hat - phi_ref)`` [m], so that a millimetre error shows
+            (``phi_ref``: :attr:`reference`, the true values of the estimated parameters; 1 draws
+            the estimate itself). Said in the legend of the recorded page.
+
+    Attributes:
+        reference: ``phi_ref`` (p,) [m], set by :meth:`from_experiment` or by the run drawn
+            (``RunResult.phi_true``); None, or NaN entries, leave those estimates unscaled.
+
+    Raises:
+        InvalidArgument: ``error_scale`` is not a finite number > 0.
     """
 
     def __init__(
@@ -87,11 +99,17 @@ class ComparisonScene:
         ghost_color: int = GHOST_COLOR,
         ghost_opacity: float = GHOST_OPACITY,
         style: str = "auto",
+        error_scale: float = 1.0,
     ) -> None:
+        if not (np.isfinite(error_scale) and error_scale > 0):
+            raise InvalidArgument("error_scale", f"must be a finite factor > 0, got {error_scale}")
+        self.error_scale = float(error_scale)
+        self.reference: np.ndarray | None = None
         self.parameters = parameters
         self.true_robot = true_robot.copy()
         self.estimate = nominal.copy()
         self.true_frame = self.true_robot.frame_id(frame)
+        self.ghost_color = ghost_color
         self.true_arm = ArmDrawing(
             self.true_robot, self.true_frame, False, TRUE_COLOR, 1.0, style=style, radius=0.018
         )
@@ -113,13 +131,35 @@ class ComparisonScene:
             experiment: Gives the nominal and true robots, the parameters and the task frame.
             kwargs: Scene options (``ghost_color``, ``ghost_opacity``, ``style``).
         """
-        return cls(
+        scene = cls(
             experiment.nominal,
             experiment.true_robot,
             experiment.parameters,
             experiment.task.frame,
             **kwargs,
         )
+        scene.reference = np.asarray(experiment.phi_true, dtype=float)
+        return scene
+
+    def shown(self, phi_hat: np.ndarray) -> np.ndarray:
+        """The parameters the ghost is drawn with: ``phi_ref + s (phi_hat - phi_ref)`` [m]."""
+        phi_hat = np.asarray(phi_hat, dtype=float)
+        if self.error_scale == 1.0 or self.reference is None:
+            return phi_hat
+        reference = np.where(np.isfinite(self.reference), self.reference, phi_hat)
+        return reference + self.error_scale * (phi_hat - reference)
+
+    def legend(self) -> list[tuple[int, str]]:
+        """``(0xRRGGBB, label)`` of each kind of object in the scene."""
+        ghost = "estimate (ghost)" + (
+            f", error x {self.error_scale:g}" if self.error_scale != 1.0 else ""
+        )
+        return [
+            (TRUE_COLOR, "true arm"),
+            (self.ghost_color, ghost),
+            (DESIRED_COLOR, "desired path"),
+            (MEASURED_COLOR, "measured path"),
+        ]
 
     def add_to(self, vis: Any) -> None:
         """Create both arms and the two markers under ``vis[ROOT]`` (a meshcat visualizer)."""
@@ -155,14 +195,14 @@ class ComparisonScene:
 
         Args:
             q: Measured configuration (nq,) [rad, m], shared by both arms.
-            phi_hat: Estimated parameters [m].
+            phi_hat: Estimated parameters [m] (the ghost is drawn with :meth:`shown`).
             desired: Desired end-effector position (3,) [m], world frame; None leaves the desired
                 marker out.
 
         Returns:
             (node path under :data:`ROOT`, 4x4 world pose [m], scale (3,) or None) per node.
         """
-        self.parameters.write(self.estimate.model, phi_hat)
+        self.parameters.write(self.estimate.model, self.shown(phi_hat))
         out = [(f"true/{n}", T, s) for n, T, s in self.true_arm.poses(q)]
         out += [(f"estimate/{n}", T, s) for n, T, s in self.ghost.poses(q)]
         tip = np.eye(4)
@@ -188,19 +228,20 @@ class ComparisonScene:
         """Frame the points (N, 3) [m]: from above for a flat scene, obliquely otherwise.
 
         Meshcat 0.3.2's orbit controls always look at the world origin, so the scene (the
-        ``adaptkin`` node; the grid stays) is shifted by ``-center`` instead of moving the
-        camera's target, and the world axes are hidden.
+        ``adaptkin`` node) is shifted by ``-center`` instead of moving the camera's target, and
+        the world axes and the grid (which would cut through the shifted arm) are hidden.
         """
         center, extent = _bounds(points)
-        distance = max(1.1 * extent, 0.6)
+        distance = max(0.9 * extent, 0.5)
         flat = np.ptp(points[:, 2]) < 0.05 * max(extent, 1e-3)
         if flat:  # planar arm in the xy plane: look down, slightly tilted
             offset = distance * np.array([0.0, -0.01, 1.0])
         else:
-            offset = distance * np.array([1.0, 0.75, 0.45])
+            offset = distance * np.array([1.0, 0.75, 0.6])
         shift = pin.SE3(np.eye(3), -center).homogeneous
         vis[ROOT].set_transform(shift)
         vis["/Axes"].set_property("visible", False)
+        vis["/Grid"].set_property("visible", False)  # the grid stays at z = 0, the arm moved
         # the camera object lives in three.js axes (y up): world (x, y, z) -> (x, z, -y)
         position = [float(offset[0]), float(offset[2]), float(-offset[1])]
         vis["/Cameras/default/rotated/<object>"].set_property("position", position)

@@ -5,7 +5,8 @@ it keeps the scene tree in memory, and :func:`static_html` writes the same page 
 ``Visualizer.static_html()`` would from a server, with meshcat's viewer JavaScript and every
 command inlined. The page holds the run as a meshcat animation
 (:func:`~adaptkin.views.run_animation.draw_run`); the viewer's Animations menu replays, pauses and
-scrubs it.
+scrubs it. Over the canvas: the legend, the ghost's error scale and the simulated time
+(:mod:`adaptkin.views.scene_overlay`).
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from adaptkin.sim.run_result import RunResult
 from adaptkin.views.comparison_scene import ComparisonScene
 from adaptkin.views.meshcat_extra import require_meshcat
 from adaptkin.views.run_animation import draw_run
+from adaptkin.views.scene_overlay import overlay_html
 
 __all__ = ["RecordingWindow", "static_html", "write_html"]
 
@@ -36,10 +38,11 @@ class RecordingWindow:
             :func:`~adaptkin.views.meshcat_extra.require_meshcat` first).
     """
 
-    def __init__(self) -> None:
+    def __init__(self, overlay: str = "") -> None:
         from meshcat.servers.tree import SceneTree
 
         self.tree = SceneTree()
+        self.overlay = overlay
 
     def send(self, command: Any) -> None:
         """Store one meshcat command (``set_object``, ``set_transform``, ...) in the tree."""
@@ -81,8 +84,9 @@ class RecordingWindow:
             'overflow: hidden;}</style></head><body><div id="meshcat-pane"></div>\n<script>'
             + js.read_text(encoding="utf-8")
             + '</script>\n<script>\nvar viewer = new MeshCat.Viewer(document.getElementById("'
-            'meshcat-pane"));\n' + "".join(chunks) + "</script></body></html>\n"
-        )
+            'meshcat-pane"));\n' + "".join(chunks) + "</script>\n" + self.overlay
+            + "</body></html>\n"
+        )  # fmt: skip
 
 
 def static_html(
@@ -106,7 +110,8 @@ def static_html(
         play: Start the animation when the page opens (else show the pose at ``still_time``;
             the viewer's Animations menu plays it).
         still_time: Time [s] of the pose shown before the animation plays.
-        scene_options: Passed to :class:`ComparisonScene` (``ghost_color``, ``style``, ...).
+        scene_options: Passed to :class:`ComparisonScene` (``ghost_color``, ``style``,
+            ``error_scale``, ...).
 
     Returns:
         The HTML text (meshcat's viewer JavaScript and every command inlined).
@@ -116,8 +121,12 @@ def static_html(
     """
     meshcat = require_meshcat()
     scene = ComparisonScene(nominal, true_robot, parameters, result.frame, **scene_options)
-    vis = meshcat.Visualizer(window=RecordingWindow())
+    window = RecordingWindow()
+    vis = meshcat.Visualizer(window=window)
     draw_run(vis, scene, result, fps, play, still_time)
+    window.overlay = overlay_html(
+        scene.legend(), float(result.t[0]), still_time, play, scene.error_scale
+    )
     return vis.static_html()
 
 

@@ -137,6 +137,8 @@ def draw_run(
         still_time: Time [s] of the pose shown before the animation plays.
     """
     idx = frame_indices(result, fps)
+    if scene.reference is None:
+        scene.reference = np.asarray(result.phi_true, dtype=float)
     scene.add_to(vis)
     dense = frame_indices(result, max(fps, 100.0))
     desired, measured = end_effector_paths(scene, result, dense)
