@@ -105,3 +105,33 @@ def test_a_piped_simulation_prints_its_progress_lines(tmp_path) -> None:  # type
     )
     assert done.exit_code == 0, done.output
     assert "simulating: 0%" in done.stderr and "simulating: 100%" in done.stderr
+
+
+def test_help_lists_the_paper_command_with_a_whole_sentence() -> None:
+    done = CliRunner().invoke(main, ["--help"])
+    line = next(x for x in done.output.splitlines() if x.strip().startswith("paper "))
+    assert line.rstrip().endswith("(its Section V).")
+
+
+def test_what_the_docs_commands_write_is_ignored_by_git() -> None:
+    import re
+    import shutil
+    import subprocess
+    from pathlib import Path
+
+    import pytest
+
+    root = Path(__file__).resolve().parents[2]
+    if shutil.which("git") is None or not (root / ".git").exists():
+        pytest.skip("not a git checkout")
+    pages = [root / "README.md", *sorted((root / "docs").glob("*.md"))]
+    written = set()
+    for page in pages:
+        for match in re.finditer(r"--(?:out|json|markdown) ([\w./$-]+)", page.read_text()):
+            path = match.group(1).replace("$i", "0")  # a loop's files: new-$i.json
+            if not path.startswith(("docs/", "DIR", "D", "$")):
+                written.add(path.rstrip("/."))
+    assert written
+    for path in sorted(written):
+        done = subprocess.run(["git", "check-ignore", "-q", path], cwd=root)
+        assert done.returncode == 0, f"{path} (written by a command in the docs) is not ignored"

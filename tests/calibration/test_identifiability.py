@@ -27,9 +27,9 @@ def full_task(robot, frame="panda_hand", joints=None):
     return Task.create(robot, frame, "x,y,z", joints, square=False)
 
 
-def test_panda_ranks_match_the_independent_check_in_notes(panda) -> None:
-    # NOTES.md (checked with a separate script): 24 moving-joint translations of panda_hand,
-    # all 7 joints moving: rank 17 from positions, 14 from position differences.
+def test_panda_ranks_match_the_ranks_docs_arms_states(panda) -> None:
+    # docs/arms.md ("What is identified"): the 24 moving-joint translations of panda_hand, all 7
+    # joints moving: rank 17 from positions, 14 from position differences.
     names = [f"panda_joint{k}.*" for k in range(1, 8)] + ["panda_joint8.*"]
     report = analyse(panda, ParameterSet(panda, names), full_task(panda))
     assert len(report.parameter_names) == 24

@@ -21,7 +21,7 @@ from adaptkin.apps.cli_simulate import paper, simulate
 from adaptkin.apps.cli_studies import accuracy, bench
 
 
-@click.group()
+@click.group(context_settings={"max_content_width": 120})
 @click.version_option(package_name="adaptkin")
 def main() -> None:
     """adaptkin: online identification of robot-arm geometry from URDF."""

@@ -47,7 +47,7 @@ def paper(
     still: float | None,
     error_scale: float,
 ) -> None:
-    """Run the paper's 2-link experiment (Sec. V)."""
+    """Run the paper's 2-link experiment (its Section V)."""
     experiment = paper_experiment(duration=duration, rate=rate, noise_std=noise, seed=seed)
     run_and_write(experiment, out, not no_plots, view, html, svg, still, error_scale)
 
@@ -78,7 +78,7 @@ def parse_bounds(text: str | None) -> tuple[float, float] | None:
 )
 @click.option(
     "--information",
-    type=click.Choice(["stack", "sum"]),
+    type=click.Choice(["sum", "stack"]),
     default="sum",
     show_default=True,
     help="sum: every sample's window and absolute point summed into the learning term (reaches "

@@ -7,7 +7,7 @@ task's axes. Two are provided:
   ``x_d = [0.45 + 0.1 (1 - exp(-0.5 t)) cos(pi t), 0.45 + 0.1 (1 - exp(-0.5 t)) sin(pi t)]``.
 * :class:`JointExcitation`, the default for any arm: a smooth multi-sine of the active joints
   around ``q0``, mapped through the *nominal* model, ``x_d(t) = f_nominal(q_exc(t))``, so that it is
-  reachable and exciting whatever the arm (NOTES, identifiability).
+  reachable and exciting whatever the arm (docs/arms.md, "Reachable excitation").
 """
 
 from __future__ import annotations
