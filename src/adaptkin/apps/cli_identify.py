@@ -116,10 +116,26 @@ def identify(
         )
     summary = write_identification(ident, nominal, task, out, urdf, validation)
     click.echo((out / "report.md").read_text())
+    write_identify_report(ident, nominal, task, log, validation,
+                          None if validate_path is None else held_out, out)  # fmt: skip
     click.echo(
         f"wrote {out}/calibrated.urdf, calibrated_streaming.urdf, results.json, "
-        f"estimates.npz, report.md (streaming vs batch: max z = {summary['agreement_max_z']:.2f})"
+        f"estimates.npz, report.md, report.html (streaming vs batch: max z = "
+        f"{summary['agreement_max_z']:.2f})"
     )
+
+
+def write_identify_report(ident, nominal, task, log, validation, held_out, out):  # type: ignore[no-untyped-def]
+    """``report.html`` (:mod:`adaptkin.views.report_html`) and, with a held-out log, a warning
+    per joint it moves outside the training log's range."""
+    from adaptkin.calibration.report_data import identification_report
+    from adaptkin.views.report_html import write_report
+
+    report = identification_report(ident, nominal, task, log, validation, held_out,
+                                   title=f"adaptkin identify: {log.path}")  # fmt: skip
+    write_report(report, out / "report.html")
+    for line in report.range_warnings:
+        click.echo(f"WARNING: the held-out log moves outside the learned joint range: {line}")
 
 
 def identify_full_model(

@@ -209,8 +209,23 @@ def simulate(
     )
     for line in simulation.validation.lines():
         console.print(line)
+    write_report_html(simulation, out)
     urdfs = [name for name in written if name.endswith(".urdf")]
-    console.print(f"wrote {out}/" + ", ".join(urdfs + ["identifiability.json", "validation.json"]))
+    console.print(
+        f"wrote {out}/"
+        + ", ".join(urdfs + ["identifiability.json", "validation.json", "report.html"])
+    )
+
+
+def write_report_html(simulation: object, out: Path) -> None:
+    """``report.html`` of a simulation, and its joint-range warnings on the console."""
+    from adaptkin.arms.simulation_report import simulation_report
+    from adaptkin.views.report_html import write_report
+
+    report = simulation_report(simulation)  # type: ignore[arg-type]
+    write_report(report, out / "report.html")
+    for line in report.range_warnings:
+        console.print(f"held-out configurations outside the run's joint ranges: {line}")
 
 
 def simulate_full_model(

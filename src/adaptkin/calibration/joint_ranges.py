@@ -1,0 +1,62 @@
+"""The joint ranges a calibration was learned on, and where it is used beyond them.
+
+A calibration determines what the training motion excites: a URDF calibrated while only 3 of 6
+joints moved predicts nothing about the others' origins, and a validation (or use) that moves
+them may err by millimetres without any warning from the fit. :func:`joint_ranges` records each
+joint's range over a set of configurations; :func:`range_warnings` names the joints a later set
+moves beyond the learned range, by more than ``max(margin, 10 % of the learned span)`` [rad or m],
+and those the training never moved (span below ``still``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+__all__ = ["joint_ranges", "range_warnings"]
+
+
+def joint_ranges(names: Sequence[str], values: np.ndarray) -> dict[str, tuple[float, float]]:
+    """``{joint: (min, max)}`` over the rows of ``values`` (K, len(names)) [rad or m]; NaN
+    entries (missing samples) are ignored, a column without a finite value is left out."""
+    values = np.asarray(values, dtype=float)
+    out = {}
+    for k, name in enumerate(names):
+        column = values[:, k][np.isfinite(values[:, k])]
+        if column.size:
+            out[name] = (float(column.min()), float(column.max()))
+    return out
+
+
+def range_warnings(
+    learned: dict[str, tuple[float, float]],
+    used: dict[str, tuple[float, float]],
+    margin: float = 0.05,
+    still: float = 0.01,
+) -> list[str]:
+    """One line per joint that ``used`` moves outside ``learned`` (beyond its tolerance).
+
+    Args:
+        learned: Ranges of the training data, from :func:`joint_ranges`.
+        used: Ranges of the validation data or of the intended use.
+        margin: Smallest tolerance [rad or m]; a joint's is ``max(margin, 0.1 * span)``.
+        still: A learned span below this counts as a joint that did not move [rad or m].
+
+    Returns:
+        Lines like ``"wrist_1_joint: used over [-1.20, 0.80], learned over [-0.30, 0.40]"``,
+        ``" (it did not move during calibration)"`` appended when it did not; empty if none.
+    """
+    lines = []
+    for name, (lo, hi) in used.items():
+        if name not in learned:
+            lines.append(f"{name}: used over [{lo:.2f}, {hi:.2f}], not in the training data")
+            continue
+        a, b = learned[name]
+        tolerance = max(margin, 0.1 * (b - a))
+        if lo < a - tolerance or hi > b + tolerance:
+            line = f"{name}: used over [{lo:.2f}, {hi:.2f}], learned over [{a:.2f}, {b:.2f}]"
+            if b - a < still:
+                line += " (it did not move during calibration)"
+            lines.append(line)
+    return lines
