@@ -8,8 +8,11 @@ from __future__ import annotations
 
 import functools
 import json
+import os
 import sys
-from collections.abc import Callable
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -24,7 +27,19 @@ from adaptkin.exceptions import AdaptkinError, InvalidArgument
 from adaptkin.sim.experiment import Experiment
 from adaptkin.sim.run_result import RunResult
 
-console = Console()
+
+def _console(stderr: bool = False) -> Console:
+    """A rich console; not on a terminal (a pipe, a file), 200 columns wide unless ``COLUMNS``
+    says otherwise, so that tables keep every name whole."""
+    console = Console(stderr=stderr)
+    if not console.is_terminal and "COLUMNS" not in os.environ:
+        console = Console(stderr=stderr, width=200)
+    return console
+
+
+console = _console()
+#: Progress lines go to stderr, so that stdout stays the command's output.
+progress_console = _console(stderr=True)
 
 T = TypeVar("T")
 
@@ -85,6 +100,20 @@ common = [
         type=click.Path(path_type=Path),
         help="write the run as a self-contained Meshcat HTML animation (viewer extra)",
     ),
+    click.option(
+        "--still",
+        "still",
+        type=float,
+        help="also write scene.png, the scene at time T [s] (viewer extra + headless Chromium)",
+    ),
+    click.option(
+        "--error-scale",
+        type=float,
+        default=1.0,
+        show_default=True,
+        help="draw the ghost's error (estimate - truth) this many times larger in --view, --html "
+        "and --still (said in the scene's legend)",
+    ),
 ]
 
 
@@ -112,10 +141,14 @@ def robot_options(command: Callable[..., Any]) -> Callable[..., Any]:
         ),
         click.option("--frame", help="end-effector frame (default: the robot's first)"),
         click.option(
-            "--axes", default="x,y,z", show_default=True, help="task axes, e.g. x,y,z,rx,ry,rz"
+            "--axes",
+            help="task axes, e.g. x,y,z,rx,ry,rz (default: identifiability x,y,z; simulate the "
+            "pose on 6-joint chains, else x,y,z or the axes a shorter chain moves)",
         ),
         click.option(
-            "--joints", help="active joints, as many as axes (default: the chain, if as many)"
+            "--joints",
+            help="active joints (default: the chain; simulate: as many as axes, the best "
+            "conditioned of the chain)",
         ),
         click.option(
             "--params",
@@ -136,7 +169,7 @@ def print_identifiability(report: IdentifiabilityReport) -> None:
         "differences (window integrals)"
     )
     table = Table(title="Identifiable combinations (estimated)")
-    table.add_column("base parameter = its value + deviations of others absorbed")
+    table.add_column("base parameter = its value + deviations of others absorbed", overflow="fold")
     for line in report.combination_texts():
         table.add_row(escape(line))
     console.print(table)
@@ -153,7 +186,9 @@ def summary_table(result: RunResult) -> Table:
     """True, initial and final estimate, and error, per parameter; final tracking error."""
     table = Table(title="Identification summary")
     for column in ("parameter", "true [m]", "initial [m]", "final [m]", "error [m]"):
-        table.add_column(escape(column), justify="left" if column == "parameter" else "right")
+        table.add_column(
+            escape(column), justify="left" if column == "parameter" else "right", overflow="fold"
+        )
     final = result.phi_final
     for k, name in enumerate(result.param_names):
         table.add_row(
@@ -164,34 +199,110 @@ def summary_table(result: RunResult) -> Table:
             f"{final[k] - result.phi_true[k]:+.2e}",
         )
     table.caption = (
-        f"final |e| = {result.error_norm[-1]:.2e} m at t = {result.t[-1]:.2f} s; "
+        f"{result.final_error_text()} at t = {result.t[-1]:.2f} s; "
         f"max |phi error| = {np.abs(result.phi_error[-1]).max():.2e} m"
     )
     return table
 
 
-def start_views(experiment: Experiment, out: Path, view: bool, html: Path | None) -> Any:
-    """Before simulating: create ``--out``, check the viewer extra for ``--html`` (fail before
-    the run, not after), open the live view for ``--view``; returns it (or None)."""
+def start_views(
+    experiment: Experiment,
+    out: Path,
+    view: bool,
+    html: Path | None,
+    still: float | None = None,
+    error_scale: float = 1.0,
+) -> Any:
+    """Before simulating: create ``--out``, check the viewer extra for ``--html`` and the
+    browser for ``--still`` (fail before the run, not after), open the live view for
+    ``--view``; returns it (or None)."""
     output_folder(out)
-    if html is not None:
+    if not (np.isfinite(error_scale) and error_scale > 0):
+        raise InvalidArgument("--error-scale", f"must be a factor > 0, got {error_scale}")
+    if html is not None or still is not None:
         from adaptkin.views import require_meshcat
 
         require_meshcat()
+    if still is not None:
+        from adaptkin.exceptions import MissingExtra
+        from adaptkin.views import find_browser
+
+        if not np.isfinite(still) or not 0 <= still <= experiment.duration:
+            raise InvalidArgument(
+                "--still", f"must be a time in [0, {experiment.duration}] s, got {still}"
+            )
+        if find_browser() is None:
+            raise MissingExtra("--still", "viewer", "chromium-headless-shell (a system package)")
     if not view:
         return None
     from adaptkin.views import LiveView
 
-    live = LiveView(experiment)
+    live = LiveView(experiment, error_scale=error_scale)
     console.print(f"Meshcat viewer: {live.url()}")
+    console.print(
+        "  " + "; ".join(label for _, label in live.scene.legend())
+        + ": grey, orange, green, blue"
+    )  # fmt: skip
     return live
 
 
+def kernels_compiled() -> bool:
+    """Whether numba's on-disk cache seems to hold the control step (else the first run compiles
+    the kernels, ~30-60 s once). A guess from the cache's index files."""
+    import adaptkin._kernels as kernels
+
+    folders = [Path(kernels.__file__).parent / "__pycache__"]
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        folders.append(Path(os.environ["NUMBA_CACHE_DIR"]))
+    return any(next(f.rglob("step.controller_step-*.nbi"), None) for f in folders if f.is_dir())
+
+
+def say_compiling() -> None:
+    """One line before a first run that will compile the kernels."""
+    if not kernels_compiled():
+        progress_console.print(
+            "first run here: compiling the numba kernels (~30-60 s, cached on disk after)"
+        )
+
+
+@contextmanager
+def stages(title: str) -> Iterator[Callable[[str], None]]:
+    """Progress of a long command by stage: ``with stages("bench") as stage: stage("1/6 x")``.
+
+    On a terminal, a spinner line shows the current stage; otherwise one line per stage on
+    stderr, with the time since the start [s].
+    """
+    start = time.perf_counter()
+    say_compiling()
+    if progress_console.is_terminal:
+        with progress_console.status(title) as status:
+            yield lambda text: status.update(f"{title}: {escape(text)}")
+    else:
+
+        def line(text: str) -> None:
+            elapsed = time.perf_counter() - start
+            progress_console.print(f"[{elapsed:6.1f} s] {title}: {escape(text)}")
+
+        yield line
+    progress_console.print(f"{title}: done in {time.perf_counter() - start:.1f} s")
+
+
 def with_progress(run: Callable[[Callable[[float], None]], T]) -> T:
-    """``run(progress)`` under a transient progress bar; ``progress`` takes the fraction done."""
+    """``run(progress)`` under a transient progress bar; ``progress`` takes the fraction done.
+    Not on a terminal: a line at 0, 25, 50, 75 and 100 % on stderr instead."""
+    say_compiling()
+    if not progress_console.is_terminal:
+        start, marks = time.perf_counter(), [0.0, 0.25, 0.5, 0.75, 1.0]
+
+        def line(fraction: float) -> None:
+            while marks and fraction >= marks[0]:
+                elapsed = time.perf_counter() - start
+                progress_console.print(f"[{elapsed:6.1f} s] simulating: {marks.pop(0):.0%}")
+
+        return run(line)
     from rich.progress import Progress
 
-    with Progress(console=console, transient=True) as progress:
+    with Progress(console=progress_console, transient=True) as progress:
         bar = progress.add_task("simulating", total=1.0)
         return run(lambda f: progress.update(bar, completed=f))
 
@@ -204,23 +315,37 @@ def finish_views(
     plots: bool = True,
     html: Path | None = None,
     svg: bool = False,
+    still: float | None = None,
+    error_scale: float = 1.0,
 ) -> None:
     """After ``run.npz`` and ``summary.json`` are written: figures (PNG, and SVG with ``svg``),
-    the HTML scene, the live view's recording, the summary table."""
+    the HTML scene, the still image ``scene.png`` at ``still`` [s], the live view's recording,
+    the summary table."""
     if plots:
         from adaptkin.views.plots import plot_run
 
         plot_run(result, out, formats=("png", "svg") if svg else ("png",))
+    arms = (experiment.nominal, experiment.true_robot, experiment.parameters)
     if html is not None:
         from adaptkin.views import write_html
 
-        write_html(result, experiment.nominal, experiment.true_robot, experiment.parameters, html)
+        write_html(result, *arms, html, error_scale=error_scale)
         console.print(f"wrote {html}")
+    if still is not None:
+        import tempfile
+
+        from adaptkin.views import screenshot, write_html
+
+        with tempfile.TemporaryDirectory() as folder:
+            page = write_html(result, *arms, Path(folder) / "scene.html", play=False,
+                              still_time=still, error_scale=error_scale)  # fmt: skip
+            screenshot(page, out / "scene.png", wait_ms=5000)
+        console.print(f"wrote {out}/scene.png (t = {result.t[result.at(still)]:.3f} s)")
     if live is not None:
         live.finish(result)
-        if sys.stdin.isatty():
+        if sys.stdin.isatty():  # the address was printed when the viewer started
             click.prompt(
-                f"Run recorded in the viewer ({live.url()}, Animations menu); press Enter to quit",
+                "Run recorded in the viewer (Animations menu); press Enter to quit",
                 default="",
                 show_default=False,
             )
@@ -235,16 +360,19 @@ def run_and_write(
     view: bool = False,
     html: Path | None = None,
     svg: bool = False,
+    still: float | None = None,
+    error_scale: float = 1.0,
 ) -> RunResult:
     """Run with a progress bar, write run.npz, figures and summary.json, print the table.
 
-    ``view`` shows the run live in Meshcat, ``html`` writes the recorded scene, ``svg`` adds SVG
-    figures (both need the ``viewer`` extra for the scene).
+    ``view`` shows the run live in Meshcat, ``html`` writes the recorded scene, ``still`` the
+    scene at that time [s] as ``scene.png``, ``svg`` adds SVG figures (the scenes need the
+    ``viewer`` extra); ``error_scale`` exaggerates the ghost's error in the scenes.
     """
-    live = start_views(experiment, out, view, html)
+    live = start_views(experiment, out, view, html, still, error_scale)
     result = with_progress(lambda progress: experiment.run(progress=progress, callback=live))
     out.mkdir(parents=True, exist_ok=True)
     result.save(out / "run.npz")
     (out / "summary.json").write_text(json.dumps(result.summary(), indent=2))
-    finish_views(result, experiment, out, live, plots=plots, html=html, svg=svg)
+    finish_views(result, experiment, out, live, plots, html, svg, still, error_scale)
     return result

@@ -44,10 +44,12 @@ def paper(
     svg: bool,
     view: bool,
     html: Path | None,
+    still: float | None,
+    error_scale: float,
 ) -> None:
-    """Run the paper's 2-link experiment (Sec. V)."""
+    """Run the paper's 2-link experiment (its Section V)."""
     experiment = paper_experiment(duration=duration, rate=rate, noise_std=noise, seed=seed)
-    run_and_write(experiment, out, plots=not no_plots, view=view, html=html, svg=svg)
+    run_and_write(experiment, out, not no_plots, view, html, svg, still, error_scale)
 
 
 def parse_bounds(text: str | None) -> tuple[float, float] | None:
@@ -76,7 +78,7 @@ def parse_bounds(text: str | None) -> tuple[float, float] | None:
 )
 @click.option(
     "--information",
-    type=click.Choice(["stack", "sum"]),
+    type=click.Choice(["sum", "stack"]),
     default="sum",
     show_default=True,
     help="sum: every sample's window and absolute point summed into the learning term (reaches "
@@ -121,7 +123,7 @@ def simulate(
     urdf: Path | None,
     package_dirs: tuple[Path, ...],
     frame: str | None,
-    axes: str,
+    axes: str | None,
     joints: str | None,
     params: str | None,
     true_urdf: Path | None,
@@ -144,17 +146,28 @@ def simulate(
     svg: bool,
     view: bool,
     html: Path | None,
+    still: float | None,
+    error_scale: float,
 ) -> None:
     """Simulate identification of any URDF arm (catalogue name or file).
+
+    Default task: the 6-D pose on a 6-joint chain, the 3-D position on the 3 best-conditioned
+    joints of other chains, the axes a 1- or 2-joint chain moves best (said in the output).
 
     Only the identifiable combinations are estimated; the others stay at nominal. Writes run.npz,
     summary.json, identifiability.json, validation.json, calibrated.urdf (and true.urdf when the
     truth is drawn with --perturb) into --out.
     """
+    from adaptkin.arms.default_task import default_task
     from adaptkin.arms.pipeline import prepare_simulation, run_simulation
-    from adaptkin.arms.setup import load_robot
+    from adaptkin.arms.setup import default_frame, load_robot
 
     nominal = load_robot(robot_name, urdf, package_dirs)
+    frame = default_frame(nominal) if frame is None else frame
+    chosen = default_task(nominal, frame, axes, joints)
+    if chosen.note:
+        console.print(chosen.note)
+    axes, joints = ",".join(chosen.axes), ",".join(chosen.joints)
     if model != "translations" or base or marker:
         simulate_full_model(
             nominal, frame, axes, joints, params, model, base, marker, perturb, perturb_angle,
@@ -185,19 +198,34 @@ def simulate(
     if trajectory == "paper" and setup.task.dim != 2:
         raise InvalidArgument("--trajectory", "the paper's circle needs two task axes")
     print_identifiability(setup.report)
-    live = start_views(setup.experiment, out, view, html)
+    live = start_views(setup.experiment, out, view, html, still, error_scale)
     simulation = with_progress(lambda progress: run_simulation(setup, progress, live))
     written = simulation.write(out)
     result = simulation.result
-    finish_views(result, setup.experiment, out, live, plots=not no_plots, html=html, svg=svg)
+    finish_views(result, setup.experiment, out, live, not no_plots, html, svg, still, error_scale)
     console.print(
         f"sigma_min(Jhat) along the run: min {np.nanmin(result.sigma_min):.3g}, "
         f"final {result.sigma_min[-1]:.3g}"
     )
     for line in simulation.validation.lines():
         console.print(line)
+    write_report_html(simulation, out)
     urdfs = [name for name in written if name.endswith(".urdf")]
-    console.print(f"wrote {out}/" + ", ".join(urdfs + ["identifiability.json", "validation.json"]))
+    console.print(
+        f"wrote {out}/"
+        + ", ".join(urdfs + ["identifiability.json", "validation.json", "report.html"])
+    )
+
+
+def write_report_html(simulation: object, out: Path) -> None:
+    """``report.html`` of a simulation, and its joint-range warnings on the console."""
+    from adaptkin.arms.simulation_report import simulation_report
+    from adaptkin.views.report_html import write_report
+
+    report = simulation_report(simulation)  # type: ignore[arg-type]
+    write_report(report, out / "report.html")
+    for line in report.range_warnings:
+        console.print(f"held-out configurations outside the run's joint ranges: {line}")
 
 
 def simulate_full_model(

@@ -9,22 +9,28 @@ command, run and outputs included, is :func:`adaptkin.arms.pipeline.simulate_arm
 3. the identifiability analysis over the active joints' range; only the base parameters are
    estimated, the others stay at nominal (:mod:`adaptkin.calibration.identifiability`);
 4. the true arm: a given URDF, or the nominal one with every selected parameter perturbed,
-   ``phi_true = phi_0 + sigma * N(0, I)`` (seeded);
+   ``selection_true = phi_0 + sigma * N(0, I)`` (seeded);
 5. a reachable excitation (:func:`adaptkin.arms.excitation.reachable_excitation`) and the
    experiment, with absolute-position points in the stack.
 
 After :meth:`ArmSetup.run`, :meth:`ArmSetup.calibrated_robot` and
-:meth:`ArmSetup.write_calibrated_urdf` give the identified geometry.
+:meth:`ArmSetup.write_calibrated_urdf` (given the run) give the identified geometry. The one
+export of an estimate is :func:`export_urdf` (nominal robot, parameters, estimate): the methods of
+:class:`ArmSetup` and :class:`adaptkin.arms.pipeline.ArmSimulation` call it, and it calls
+:func:`adaptkin.calibration.urdf_export.write_calibrated_urdf`, the file-level writer (a URDF and
+joint origins), which every other export also goes through.
 """
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from adaptkin.arms.default_task import default_task
 from adaptkin.arms.excitation import reachable_excitation
 from adaptkin.calibration.identifiability import (
     IdentifiabilityReport,
@@ -34,11 +40,11 @@ from adaptkin.calibration.identifiability import (
 from adaptkin.calibration.urdf_export import calibrated_urdf_bytes, write_calibrated_urdf
 from adaptkin.calibration.validation import ValidationReport, validate_against_truth
 from adaptkin.control.controller import ControllerSettings
-from adaptkin.exceptions import InvalidArgument, InvalidTask
+from adaptkin.exceptions import InvalidArgument
 from adaptkin.model.parameters import ParameterSet
 from adaptkin.model.robot import Robot
 from adaptkin.model.starts import choose_start
-from adaptkin.model.task import Task, parse_axes, parse_names
+from adaptkin.model.task import Task
 from adaptkin.sim.experiment import Experiment
 from adaptkin.sim.run_result import RunResult
 from adaptkin.sim.trajectories import Trajectory
@@ -61,12 +67,13 @@ __all__ = [
 #: The paper's estimator on arms: its gains and history stack (N = 30, a window and an absolute
 #: point offered every 10 ms, singular-value maximisation). It keeps N points chosen for
 #: conditioning, so with noise it stays well above the statistical limit (docs/performance.md).
-ARM_STACK_SETTINGS = ControllerSettings(stack_size=30, absolute_points=True)
+ARM_STACK_SETTINGS = ControllerSettings.for_arms("stack")
 
 #: Default settings for calibrating arms: the paper's gains and update law (11), with the
 #: information sum in place of the stack (every sample's window and absolute point summed into
 #: ``S`` and ``b``, none forgotten), which reaches the batch least-squares accuracy with noise.
-ARM_SETTINGS = replace(ARM_STACK_SETTINGS, information="sum", record_interval=0.0)
+#: ``ControllerSettings.for_arms()``.
+ARM_SETTINGS = ControllerSettings.for_arms()
 
 
 def load_robot(
@@ -88,13 +95,7 @@ def load_robot(
     if name is not None and urdf is not None:
         raise InvalidArgument("robot", "give either a catalogue name or a URDF path, not both")
     if name is not None:
-        from adaptkin.arms.catalogue import get_robot
-
-        entry = get_robot(name)
-        dirs = tuple(entry.package_dirs) + tuple(Path(d) for d in package_dirs)
-        robot = Robot.from_urdf(entry.urdf_path, dirs)
-        robot.name = entry.name
-        return robot
+        return Robot.from_catalogue(name, package_dirs)
     return Robot.from_urdf(urdf, package_dirs)  # type: ignore[arg-type]
 
 
@@ -116,18 +117,14 @@ def chain_joints(robot: Robot, frame: str) -> list[str]:
 
 
 def default_joints(robot: Robot, frame: str, axes: Sequence[str]) -> list[str]:
-    """The chain's joints when they are as many as the axes; else an error listing them.
+    """The chain's joints when they are as many as the axes, else the best-conditioned subset
+    of the chain (:func:`adaptkin.arms.default_task.default_task`).
 
     Raises:
-        InvalidTask: The chain has a different number of joints than the task has axes.
+        InvalidTask: The chain has fewer joints than the task has axes (the message names axes
+            that would work).
     """
-    chain = chain_joints(robot, frame)
-    if len(chain) != len(axes):
-        raise InvalidTask(
-            f"the chain to {frame!r} has {len(chain)} joints ({','.join(chain)}) but the task "
-            f"has {len(axes)} axes ({','.join(axes)}); name {len(axes)} active joints"
-        )
-    return chain
+    return list(default_task(robot, frame, axes).joints)
 
 
 def perturbed_robot(
@@ -158,12 +155,16 @@ class ArmSetup:
         selection: All selected parameters (on ``nominal``).
         report: Identifiability of ``selection`` for the task.
         parameters: The estimated base parameters (``report.base_parameters``).
-        phi_true: True values of the whole selection [m].
+        selection_true: True values of the whole selection (``len(selection)``,) [m]. Not what
+            the run's ``RunResult.phi_true`` holds: that is :attr:`beta_true`, the true values
+            of the estimated base parameters (their identifiable combinations).
         experiment: The experiment (estimates ``parameters``; ``phi_reference`` is the true
             identifiable combinations).
         trajectory: The desired trajectory.
         perturbed: Whether the true arm was drawn by perturbing the nominal one (then
             :meth:`write_true_urdf` reproduces it exactly); False when it was given.
+        task_note: What was chosen by default for the task's axes or joints (one line, empty
+            when both were given; :class:`adaptkin.arms.default_task.DefaultTask`).
     """
 
     nominal: Robot
@@ -171,10 +172,11 @@ class ArmSetup:
     selection: ParameterSet
     report: IdentifiabilityReport
     parameters: ParameterSet
-    phi_true: np.ndarray
+    selection_true: np.ndarray
     experiment: Experiment
     trajectory: Trajectory
     perturbed: bool = True
+    task_note: str = ""
 
     @property
     def task(self) -> Task:
@@ -183,7 +185,19 @@ class ArmSetup:
     @property
     def beta_true(self) -> np.ndarray:
         """True identifiable combinations (rank,) [m]."""
-        return self.report.base_values(self.phi_true, self.selection.nominal)
+        return self.report.base_values(self.selection_true, self.selection.nominal)
+
+    @property
+    def phi_true(self) -> np.ndarray:
+        """Deprecated name of :attr:`selection_true` (the whole selection's true values, not
+        ``RunResult.phi_true``, which is :attr:`beta_true`)."""
+        warnings.warn(
+            "ArmSetup.phi_true is deprecated: use selection_true (every selected parameter) or "
+            "beta_true (the estimated base parameters, what RunResult.phi_true holds)",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return self.selection_true
 
     def run(self, progress=None) -> RunResult:  # type: ignore[no-untyped-def]
         """Run the experiment."""
@@ -193,14 +207,24 @@ class ArmSetup:
         """The nominal robot with the estimate ``beta`` on the base parameters."""
         return self.parameters.apply(self.nominal, beta)
 
-    def write_calibrated_urdf(self, beta: np.ndarray, destination: str | Path) -> Path:
+    def write_calibrated_urdf(self, beta: np.ndarray | RunResult, destination: str | Path) -> Path:
         """Write the calibrated URDF: the nominal file with the base parameters' origins
-        replaced (other components of those origins and everything else kept)."""
+        replaced (other components of those origins and everything else kept); :func:`export_urdf`
+        on this setup.
+
+        Args:
+            beta: The estimate of the base parameters (p,) [m], or the run itself
+                (``setup.write_calibrated_urdf(setup.run(), "calibrated.urdf")``: its final
+                estimate).
+            destination: The file to write.
+        """
+        if isinstance(beta, RunResult):
+            beta = beta.phi_final
         return export_urdf(self.nominal, self.parameters, beta, destination)
 
     def write_true_urdf(self, destination: str | Path) -> Path:
         """Write the true arm as a URDF (the nominal file with every selected origin changed)."""
-        return export_urdf(self.nominal, self.selection, self.phi_true, destination)
+        return export_urdf(self.nominal, self.selection, self.selection_true, destination)
 
     def calibrated_urdf(self, beta: np.ndarray) -> bytes:
         """The content :meth:`write_calibrated_urdf` writes."""
@@ -208,7 +232,7 @@ class ArmSetup:
 
     def true_urdf(self) -> bytes:
         """The content :meth:`write_true_urdf` writes."""
-        return export_urdf_bytes(self.nominal, self.selection, self.phi_true)
+        return export_urdf_bytes(self.nominal, self.selection, self.selection_true)
 
 
 def _patch(
@@ -248,9 +272,9 @@ def export_urdf_bytes(nominal: Robot, parameters: ParameterSet, phi: np.ndarray)
 def arm_experiment(
     nominal: Robot,
     frame: str | None = None,
-    axes: str | Sequence[str] = "x,y,z",
+    axes: str | Sequence[str] | None = None,
     joints: str | Sequence[str] | None = None,
-    params: Sequence[str] | None = None,
+    params: str | Sequence[str] | None = None,
     true_robot: Robot | None = None,
     perturb: float = 0.005,
     seed: int = 0,
@@ -267,9 +291,13 @@ def arm_experiment(
     Args:
         nominal: Nominal robot (e.g. from :func:`load_robot`).
         frame: Task frame; default :func:`default_frame`.
-        axes: Task axes, e.g. ``"x,y,z"`` or ``"x,y,z,rx,ry,rz"``.
-        joints: Active joints, as many as axes; default: the chain if it has that many.
-        params: Parameter names or patterns; default: every origin translation on the chain.
+        axes: Task axes, e.g. ``"x,y,z"`` or ``"x,y,z,rx,ry,rz"``; default: the chain's
+            (:func:`adaptkin.arms.default_task.default_task`: the pose on 6-joint chains, the
+            position on 3 chosen joints of longer or shorter ones).
+        joints: Active joints, as many as axes; default: the chain if it has that many, else
+            its best-conditioned subset.
+        params: Parameter names or patterns (a list, or one comma-separated string); default:
+            every origin translation on the chain.
         true_robot: The true arm; default: ``nominal`` perturbed by ``perturb`` [m] (seeded).
         perturb: Standard deviation of the perturbation of every selected parameter [m].
         seed: Seed of the perturbation, the start and the excitation.
@@ -284,11 +312,9 @@ def arm_experiment(
         InvalidTask, FrameNotFound, JointNotFound, ParameterNotFound: Bad task or selection.
     """
     frame = default_frame(nominal) if frame is None else frame
-    parsed_axes = parse_axes(axes)
-    joint_names = (
-        default_joints(nominal, frame, parsed_axes) if joints is None else parse_names(joints)
-    )
-    names = chain_parameter_names(nominal, frame) if params is None else list(params)
+    chosen = default_task(nominal, frame, axes, joints)
+    parsed_axes, joint_names = chosen.axes, chosen.joints
+    names = chain_parameter_names(nominal, frame) if params is None else params
     selection = ParameterSet(nominal, names)
     task = Task.create(nominal, frame, parsed_axes, joint_names)
     report = analyse(nominal, selection, task, samples=samples, seed=seed)
@@ -331,6 +357,7 @@ def arm_experiment(
         experiment,
         trajectory,
         perturbed,
+        chosen.note,
     )
 
 
