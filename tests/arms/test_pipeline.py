@@ -60,9 +60,10 @@ def test_written_files_are_the_commands(simulation, tmp_path: Path) -> None:
     np.testing.assert_allclose(
         simulation.setup.parameters.read(back.model), simulation.result.phi_final, atol=1e-12
     )
-    assert json.loads((tmp_path / "function" / "validation.json").read_text()) == (
-        simulation.validation.to_dict()
-    )
+    assert json.loads((tmp_path / "function" / "validation.json").read_text()) == {
+        **simulation.validation.to_dict(),
+        "off_branch": [],  # a chain: the calibration moves nothing off it
+    }
 
 
 def test_a_given_true_arm_writes_no_true_urdf_and_bounds_apply() -> None:

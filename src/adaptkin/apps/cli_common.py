@@ -147,6 +147,10 @@ def print_identifiability(report: IdentifiabilityReport) -> None:
         )
     if report.invisible:
         console.print("never move the frame: " + ", ".join(report.invisible))
+    for name, links in report.shared.items():
+        console.print(
+            f"estimated {name} is shared with other branches: a change moves {', '.join(links)}"
+        )
 
 
 def summary_table(result: RunResult) -> Table:

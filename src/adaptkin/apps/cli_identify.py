@@ -116,6 +116,8 @@ def identify(
         )
     summary = write_identification(ident, nominal, task, out, urdf, validation)
     click.echo((out / "report.md").read_text())
+    for warning in ident.warnings:
+        click.echo(f"warning: {warning}", err=True)
     click.echo(
         f"wrote {out}/calibrated.urdf, calibrated_streaming.urdf, results.json, "
         f"estimates.npz, report.md (streaming vs batch: max z = {summary['agreement_max_z']:.2f})"

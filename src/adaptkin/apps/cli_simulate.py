@@ -196,6 +196,8 @@ def simulate(
     )
     for line in simulation.validation.lines():
         console.print(line)
+    for motion in simulation.off_branch:
+        console.print(f"the calibration moves {motion.line()} (off the measured chain)")
     urdfs = [name for name in written if name.endswith(".urdf")]
     console.print(f"wrote {out}/" + ", ".join(urdfs + ["identifiability.json", "validation.json"]))
 

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -38,6 +38,7 @@ from adaptkin.arms.setup import (
 from adaptkin.calibration.identifiability import IdentifiabilityReport
 from adaptkin.calibration.validation import ValidationReport
 from adaptkin.exceptions import InvalidArgument
+from adaptkin.model.branches import BranchMotion, off_branch_motion
 from adaptkin.model.robot import Robot
 from adaptkin.sim.run_result import RunResult
 from adaptkin.sim.trajectories import Trajectory
@@ -69,6 +70,10 @@ class ArmSimulation:
             on the base parameters' origins (bytes, in the nominal file's encoding).
         true_urdf: Content of ``true.urdf`` when the true arm was drawn by perturbing the nominal
             one; None when it was given.
+        off_branch: End links off the measured branch that the calibrated model moves
+            (:func:`adaptkin.model.branches.off_branch_motion`; ``validation.json``,
+            ``"off_branch"``): empty unless a parameter shared with other branches of a tree is
+            estimated.
     """
 
     setup: ArmSetup
@@ -76,6 +81,7 @@ class ArmSimulation:
     validation: ValidationReport
     calibrated_urdf: bytes
     true_urdf: bytes | None
+    off_branch: list[BranchMotion] = field(default_factory=list)
 
     @property
     def identifiability(self) -> IdentifiabilityReport:
@@ -104,7 +110,9 @@ class ArmSimulation:
         }
         if self.true_urdf is not None:
             files["true.urdf"] = self.true_urdf
-        files["validation.json"] = json.dumps(self.validation.to_dict(), indent=2)
+        validation = self.validation.to_dict()
+        validation["off_branch"] = [m.to_dict() for m in self.off_branch]
+        files["validation.json"] = json.dumps(validation, indent=2)
         for name, content in files.items():
             if isinstance(content, bytes):
                 (out / name).write_bytes(content)
@@ -209,6 +217,12 @@ def run_simulation(
         validation=validate_setup(setup, beta, seed=setup.experiment.seed),
         calibrated_urdf=setup.calibrated_urdf(beta),
         true_urdf=setup.true_urdf() if setup.perturbed else None,
+        off_branch=off_branch_motion(
+            setup.nominal,
+            setup.calibrated_robot(beta),
+            setup.task.frame,
+            seed=setup.experiment.seed,
+        ),
     )
 
 

@@ -16,18 +16,31 @@ or window), e.g. ``x_k - x_nominal(q_k) = Y(q_k) dphi`` [m] on absolute position
   The *support* of parameter ``k`` is ``||V_r[k, :]||``: 1 when it is determined on its own, 0
   when the data say nothing about it, in between when only a combination with others is
   determined.
+* :func:`priority_map`: the estimate's freedom along the undetermined directions, used to keep
+  parameters shared with other branches of a tree at nominal where the data allow
+  (:mod:`adaptkin.model.branches`): ``phi = phi_0 + P dphi`` with ``P`` the linear map of
+  :func:`priority_map`; :func:`prefer` applies it to a :class:`SubspaceFit` (covariance
+  ``P cov P^T``).
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from adaptkin.exceptions import NotIdentifiable
 
-__all__ = ["MAD_TO_STD", "RobustFit", "SubspaceFit", "robust_lstsq", "subspace_fit"]
+__all__ = [
+    "MAD_TO_STD",
+    "RobustFit",
+    "SubspaceFit",
+    "prefer",
+    "priority_map",
+    "robust_lstsq",
+    "subspace_fit",
+]
 
 #: ``1.4826 MAD`` estimates the standard deviation of Gaussian data.
 MAD_TO_STD = 1.4826
@@ -183,4 +196,53 @@ def subspace_fit(
         support=np.linalg.norm(basis, axis=1) if p else np.zeros(0),
         sigma=fit.sigma,
         keep=fit.keep,
+    )
+
+
+def priority_map(basis: np.ndarray, keys: np.ndarray) -> np.ndarray:
+    r"""The map ``P`` (p, p) that moves a change ``dphi`` in ``span(basis)`` along the undetermined
+    directions ``N`` (``basis``'s orthogonal complement) to keep high-key parameters unchanged.
+
+    Lexicographic least change: in decreasing ``keys`` (int (p,); e.g.
+    :func:`adaptkin.model.branches.branch_keys`), the norm of the change of that class's
+    parameters is minimised over what the previous classes left free, ``dphi + N c``, which
+    predicts the same data as ``dphi``. With one class, ``P`` is the projection on
+    ``span(basis)`` (the minimum-norm change, unchanged).
+    """
+    p, r = basis.shape
+    if r == p:
+        return np.eye(p)
+    N = _null_space(basis.T)  # (p, p - r)
+    C = np.zeros((N.shape[1], p))  # dphi' = (I + N C) dphi
+    Z = np.eye(N.shape[1])  # the freedom left in c
+    for key in sorted(set(int(k) for k in keys), reverse=True):
+        if Z.shape[1] == 0:
+            break
+        S = np.flatnonzero(keys == key)
+        M = N[S] @ Z
+        current = (np.eye(p) + N @ C)[S]
+        C = C - Z @ (np.linalg.pinv(M, rcond=1e-10) @ current)
+        Z = Z @ _null_space(M)
+    return (np.eye(p) + N @ C) @ (basis @ basis.T)
+
+
+def _null_space(matrix: np.ndarray, rcond: float = 1e-10) -> np.ndarray:
+    """Orthonormal basis of the null space of ``matrix`` (columns)."""
+    if matrix.shape[0] == 0:
+        return np.eye(matrix.shape[1])
+    _, s, Vt = np.linalg.svd(matrix, full_matrices=True)
+    rank = int(np.sum(s > rcond * s[0])) if s.size and s[0] > 0 else 0
+    return Vt[rank:].T
+
+
+def prefer(fit: SubspaceFit, phi0: np.ndarray, keys: np.ndarray) -> SubspaceFit:
+    """``fit`` with its change moved by :func:`priority_map` (same predictions of the data;
+    covariance ``P cov P^T``; basis, support, residuals unchanged)."""
+    P = priority_map(fit.basis, keys)
+    cov = P @ fit.cov @ P.T
+    return replace(
+        fit,
+        phi=phi0 + P @ (fit.phi - phi0),
+        cov=cov,
+        std=np.sqrt(np.maximum(np.diag(cov), 0.0)),
     )

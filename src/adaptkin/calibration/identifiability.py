@@ -39,17 +39,28 @@ the *identifiable combination* ``beta = phi_b + K (phi_r - phi_r0)``
 (:meth:`IdentifiabilityReport.base_values`), and the model with ``(beta, phi_r0)`` predicts the
 same positions as the truth at every reachable configuration. A stack built on ``phi_b`` can reach
 ``lambda_min > 0``; one built on all of ``phi`` never does while ``rank(A) < p``.
+
+**Trees: representatives on the measured branch.** On a tree, a parameter can be shared with
+other branches (the waist's origin moves both arms, :mod:`adaptkin.model.branches`). The pivoting
+runs class by class in increasing :func:`~adaptkin.model.branches.branch_keys` (the number of
+end links off the measured branch a parameter moves): first among the parameters local to the
+branch, then, on what they leave undetermined (the columns projected off the span of those chosen),
+among the shared ones. A shared parameter thus becomes a base parameter only when no local one can
+carry its combination (it was selected and is needed: the waist moving in the task, or only the
+waist selected); :attr:`IdentifiabilityReport.shared` names those and the end links they move. On a
+chain every key is 0 and the pivoting is the plain one.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg
 
 from adaptkin.exceptions import InvalidArgument, NotIdentifiable
+from adaptkin.model.branches import branch_keys, off_branch_links
 from adaptkin.model.parameters import ParameterSet, all_parameters, moves_frame
 from adaptkin.model.regressor import KinematicRegressor
 from adaptkin.model.robot import Robot
@@ -103,6 +114,8 @@ class IdentifiabilityReport:
             position on the task's reachable set (a subset of ``unidentifiable``).
         combination: ``K`` (rank, p - rank): ``beta = phi_b + K (phi_r - phi_r0)``.
         base_index, other_index: Indices of ``base_parameters`` / ``unidentifiable`` in ``phi``.
+        shared: Base parameters shared with other branches of the tree -> the end links off the
+            measured branch that their change moves (empty on a chain).
     """
 
     parameter_names: list[str]
@@ -119,6 +132,7 @@ class IdentifiabilityReport:
     combination: np.ndarray
     base_index: np.ndarray
     other_index: np.ndarray
+    shared: dict[str, list[str]] = field(default_factory=dict)
 
     @property
     def identifiable(self) -> bool:
@@ -148,6 +162,10 @@ class IdentifiabilityReport:
             f"rank {self.rank} of {len(self.parameter_names)} parameters; estimated:",
             *(f"  {text}" for text in self.combination_texts()),
             "kept at nominal: " + (", ".join(self.unidentifiable) or "none"),
+            *(
+                f"shared with other branches: {name} (a change moves {', '.join(links)})"
+                for name, links in self.shared.items()
+            ),
         ]
 
     def combination_texts(self, threshold: float = 1e-9) -> list[str]:
@@ -176,6 +194,7 @@ class IdentifiabilityReport:
             "unidentifiable": self.unidentifiable,
             "invisible": self.invisible,
             "combinations": self.combination_texts(),
+            "shared": self.shared,
         }
 
 
@@ -183,6 +202,37 @@ def _rank(singular_values: np.ndarray) -> int:
     if singular_values.size == 0 or singular_values[0] <= 0:
         return 0
     return int(np.sum(singular_values > RANK_TOLERANCE * singular_values[0]))
+
+
+def preferred_pivots(A: np.ndarray, rank: int, keys: np.ndarray, tolerance: float) -> np.ndarray:
+    """``rank`` independent columns of ``A``, chosen by QR with column pivoting class by class.
+
+    Classes in increasing ``keys`` (int (p,)): the pivoting runs on the class's columns projected
+    off the span of the columns already chosen, and keeps as many as that projection's rank
+    (singular values above ``tolerance``). One class: the plain pivoted QR.
+
+    Returns:
+        The chosen column indices, sorted (rank,).
+    """
+    chosen: list[int] = []
+    basis = np.zeros((A.shape[0], 0))
+    for key in np.unique(keys):
+        if len(chosen) >= rank:
+            break
+        columns = np.flatnonzero(keys == key)
+        residual = A[:, columns] - basis @ (basis.T @ A[:, columns])
+        singular = np.linalg.svd(residual, compute_uv=False)
+        count = min(int(np.sum(singular > tolerance)), rank - len(chosen))
+        if count == 0:
+            continue
+        _, _, pivots = scipy.linalg.qr(residual, mode="economic", pivoting=True)
+        chosen.extend(int(columns[k]) for k in pivots[:count])
+        basis = np.linalg.qr(A[:, chosen])[0]
+    if len(chosen) < rank:  # round-off at the class boundaries: complete by plain pivoting
+        _, _, pivots = scipy.linalg.qr(A, mode="economic", pivoting=True)
+        chosen.extend(int(k) for k in pivots if int(k) not in chosen)
+        chosen = chosen[:rank]
+    return np.sort(np.array(chosen, dtype=int))
 
 
 def stacked_regressor(
@@ -245,8 +295,8 @@ def analyse(
             hint="select parameters of joint origins between the active joints and the frame, "
             "or move more joints",
         )
-    _, _, pivots = scipy.linalg.qr(A, mode="economic", pivoting=True)
-    base_index = np.sort(pivots[:rank])
+    keys = branch_keys(robot, parameters.parameters, task.frame)
+    base_index = preferred_pivots(A, rank, keys, RANK_TOLERANCE * singular_values[0])
     other_index = np.array([k for k in range(p) if k not in set(base_index)], dtype=int)
     A_b, A_r = A[:, base_index], A[:, other_index]
     if other_index.size:
@@ -268,4 +318,9 @@ def analyse(
         combination=combination,
         base_index=base_index,
         other_index=other_index,
+        shared={
+            names[k]: off_branch_links(robot, parameters.parameters[k], task.frame)
+            for k in base_index
+            if keys[k] > 0
+        },
     )

@@ -26,16 +26,17 @@ random configurations: :func:`adaptkin.calibration.validation.validate_against_t
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from adaptkin.calibration.batch import SubspaceFit, subspace_fit
+from adaptkin.calibration.batch import SubspaceFit, prefer, priority_map, subspace_fit
 from adaptkin.calibration.identify_settings import IdentifySettings
 from adaptkin.calibration.streaming import LearningLawEstimator
 from adaptkin.exceptions import InvalidArgument, LogFormatError, NotIdentifiable
 from adaptkin.io.logs import MeasurementLog
+from adaptkin.model.branches import BranchMotion, branch_keys, off_branch_motion
 from adaptkin.model.parameters import ParameterSet
 from adaptkin.model.regressor import KinematicRegressor
 from adaptkin.model.robot import Robot
@@ -100,7 +101,13 @@ def joint_hints(
 
 @dataclass
 class Identification:
-    """Everything identification from a log produces (see :func:`identify_from_log`)."""
+    """Everything identification from a log produces (see :func:`identify_from_log`).
+
+    ``off_branch`` lists the end links off the measured branch that the calibrated model moves
+    (:func:`adaptkin.model.branches.off_branch_motion`; empty unless a parameter shared with
+    other branches of a tree had to carry a combination); ``warnings`` what the user should know
+    before using the result (:func:`result_warnings`).
+    """
 
     parameters: ParameterSet
     times: np.ndarray
@@ -117,6 +124,8 @@ class Identification:
     missing: int
     hints: dict[str, str]
     agreement: np.ndarray
+    off_branch: list[BranchMotion] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
 
     @property
     def calibrated(self) -> np.ndarray:
@@ -171,6 +180,8 @@ class Identification:
             "agreement_z": self.agreement.tolist(),
             "agreement_max_z": float(np.max(self.agreement)) if self.agreement.size else 0.0,
             "hints": self.hints,
+            "off_branch": [m.to_dict() for m in self.off_branch],
+            "warnings": self.warnings,
         }
 
 
@@ -290,15 +301,21 @@ def identify_from_log(
         names=parameters.names,
         hint="; ".join(f"{n}: {h}" for n, h in hints.items() if h),
     )
+    # on a tree, what the data leave free is used to keep shared parameters at nominal
+    keys = branch_keys(robot, parameters.parameters, task.frame)
+    absolute_fit = prefer(absolute_fit, phi0, keys)
+    if windows_fit.rank:
+        windows_fit = prefer(windows_fit, phi0, keys)
 
     # the streaming estimate (windows and absolute points, the one estimator) on the
     # directions the absolute positions determine, with its uncertainty
     Va = absolute_fit.basis
     streaming = estimator.phi_hat.copy()
-    projected = phi0 + Va @ (Va.T @ (streaming - phi0))
+    P = priority_map(Va, keys)
+    projected = phi0 + P @ (streaming - phi0)
     S_r = Va.T @ estimator.stack.S @ Va
     if Va.shape[1] and np.linalg.matrix_rank(S_r) == Va.shape[1]:
-        cov_s = Va @ (absolute_fit.sigma**2 * np.linalg.inv(S_r)) @ Va.T
+        cov_s = P @ Va @ (absolute_fit.sigma**2 * np.linalg.inv(S_r)) @ Va.T @ P.T
         streaming_std = np.sqrt(np.maximum(np.diag(cov_s), 0.0))
     else:
         streaming_std = np.full(p, np.inf)
@@ -336,6 +353,7 @@ def identify_from_log(
         missing=int((~measured).sum()),
         hints=hints,
         agreement=agreement,
+        off_branch=off_branch_motion(robot, parameters.apply(robot, absolute_fit.phi), task.frame),
     )
 
 

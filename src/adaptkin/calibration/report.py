@@ -111,6 +111,20 @@ def report_text(ident: Identification, summary: dict[str, Any]) -> str:
         f"Streaming vs batch (windows), determined parameters: max |difference| / combined std "
         f"= {summary['agreement_max_z']:.2f}.",
     ]
+    if ident.warnings:
+        lines += ["", "## Warnings", ""]
+        lines += [f"- {w}" for w in ident.warnings]
+    if ident.off_branch:
+        lines += [
+            "",
+            "## Other branches moved",
+            "",
+            "The calibrated model moves these end links off the measured chain (parameters "
+            "shared with other branches of the tree carry identified combinations; every joint "
+            "at random configurations):",
+            "",
+        ]
+        lines += [f"- {m.line()}" for m in ident.off_branch]
     if ident.hints:
         lines += ["", "## Not determined on their own", ""]
         lines += [f"- `{n}`: {h}" for n, h in ident.hints.items()]
