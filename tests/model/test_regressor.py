@@ -6,6 +6,8 @@ W(q, tau) phi + dc/dt``; ``J(q; phihat)`` equals Pinocchio's Jacobian of the est
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -27,7 +29,11 @@ CASES = [
     ("ur5", "tool0", "x,y,z,rx,ry,rz", ["*"]),
     ("kinova", None, "x,y,z", ["*"]),
     ("so_arm100", None, "x,y,z", ["*"]),
+    # a point on a finger that mimics an active joint (q_b = -1.5 q_a + 0.1)
+    ("mimic_fingers", "tip_b", "x,y,z,rx,ry,rz", ["*"]),
 ]
+
+MIMIC_FINGERS = Path(__file__).parents[1] / "data" / "test_mimic_fingers.urdf"
 
 
 def build(name: str, frame: str | None, axes: str, patterns: list[str]):
@@ -36,6 +42,9 @@ def build(name: str, frame: str | None, axes: str, patterns: list[str]):
 
         robot = Robot.from_urdf(robot_path("planar_2link"))
         joints = robot.one_dof_joint_names
+    elif name == "mimic_fingers":
+        robot = Robot.from_urdf(MIMIC_FINGERS)
+        joints = ["joint1", "joint2", "joint3", "finger_a_joint"]
     else:
         robot = catalogue_robot(name)
         entry = get_robot(name)

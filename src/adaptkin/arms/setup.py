@@ -108,11 +108,19 @@ def default_frame(robot: Robot) -> str:
 
 
 def chain_joints(robot: Robot, frame: str) -> list[str]:
-    """Moving one-DoF joints from the root to ``frame``, base first."""
+    """Moving one-DoF joints from the root to ``frame``, base first; a joint of the chain that
+    mimics another (URDF ``<mimic>``) stands for its master."""
     model = robot.model
     parent = int(model.frames[robot.frame_id(frame)].parentJoint)
     valid = set(robot.one_dof_joint_names)
-    return [model.names[int(j)] for j in model.supports[parent][1:] if model.names[int(j)] in valid]
+    mimic = robot.mimic
+    names: list[str] = []
+    for j in model.supports[parent][1:]:
+        name = model.names[int(j)]
+        name = mimic[name].master if name in mimic else name
+        if name in valid and name not in names:
+            names.append(name)
+    return names
 
 
 def default_joints(robot: Robot, frame: str, axes: Sequence[str]) -> list[str]:

@@ -52,6 +52,7 @@ from adaptkin.model.geometry_parameters import (
     chain_joints,
     select_parameters,
 )
+from adaptkin.model.mimic import frame_kinematic_regressor
 from adaptkin.model.robot import Robot
 
 __all__ = ["GeometricModel", "Linearization", "LinearizationMaps", "Measurement"]
@@ -216,7 +217,7 @@ class GeometricModel:
 
     def robot_at(self, theta: object) -> Robot:
         """The robot whose URDF origins carry ``theta`` (base and marker are not in it)."""
-        model = pin.buildModelFromXML(self.urdf_text(theta))
+        model = pin.buildModelFromXML(self.urdf_text(theta), mimic=True)
         return Robot(model, None, self.robot.package_dirs, self.robot.name)
 
     def linearize(self, theta: object) -> Linearization:
@@ -356,7 +357,7 @@ class Linearization:
         model, data, fid = self.model, self.data, self.frame_id
         J6 = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
         pose = pin.updateFramePlacement(model, data, fid)
-        K = pin.computeFrameKinematicRegressor(model, data, fid, pin.LOCAL)
+        K = frame_kinematic_regressor(model, data, fid, pin.LOCAL)
         return J6, K, pose.homogeneous
 
     def evaluate_many(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -382,7 +383,7 @@ class Linearization:
         model, data, fid = self.model, self.data, self.frame_id
         J6 = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
         pose = pin.updateFramePlacement(model, data, fid)
-        K = pin.computeFrameKinematicRegressor(model, data, fid, pin.LOCAL)
+        K = frame_kinematic_regressor(model, data, fid, pin.LOCAL)
         x, R = np.empty(3), np.empty((3, 3))
         Y, J = np.empty((6, self.geometry.size)), np.empty((6, model.nv))
         measurement_eval(

@@ -95,7 +95,10 @@ class GeometryParameter:
 def _joint_kind(model: pin.Model, frame: pin.Frame) -> str:
     if frame.type != pin.FrameType.JOINT:
         return "fixed"
-    shortname = model.joints[int(frame.parentJoint)].shortname()
+    jid = int(frame.parentJoint)
+    if model.joints[jid].shortname() == "JointModelMimic":  # the master's type
+        jid = int(dict(zip(model.mimicking_joints, model.mimicked_joints, strict=True))[jid])
+    shortname = model.joints[jid].shortname()
     return "prismatic" if "P" in shortname.replace("JointModel", "")[:2] else "revolute"
 
 

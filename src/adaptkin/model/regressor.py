@@ -19,7 +19,9 @@ velocity of joint ``P``:
     W(q, \tau)_{:, p} = \dot Y_{:, p} = \omega_{P_p} \times (R_{P_p} u_p),
     \qquad \omega_P = \sum_{j \in \mathrm{supp}(P)} a_j \tau_j ,
 
-with ``a_j`` the world axis of revolute joint ``j`` (zero for prismatic). ``W`` is linear in
+with ``a_j`` the world axis of revolute joint ``j`` (zero for prismatic); a joint that mimics an
+active joint ``j`` (:mod:`adaptkin.model.mimic`) adds ``multiplier * a_mimic`` to ``j``'s axis
+(Pinocchio's Jacobian column of ``j``). ``W`` is linear in
 ``tau``: ``W(q, tau) = sum_j tau_j B_j(q)``, and the Jacobian for any parameter vector is
 ``J(q; phi) = J(q; phi_0) + sum_p (phi - phi_0)_p B_{:, p, :}``. Rotations do not depend on
 translation parameters, so ``Y``, ``W`` and ``B`` are known exactly from the nominal model; the
@@ -38,7 +40,8 @@ import numpy as np
 import pinocchio as pin
 
 from adaptkin._kernels.regressor import regressor_eval
-from adaptkin.exceptions import NotIdentifiable
+from adaptkin.exceptions import InvalidTask, NotIdentifiable
+from adaptkin.model.mimic import frame_kinematic_regressor
 from adaptkin.model.parameters import ParameterSet, moves_frame
 from adaptkin.model.robot import Robot
 from adaptkin.model.task import Task
@@ -107,6 +110,8 @@ class KinematicRegressor:
 
     Raises:
         NotIdentifiable: A selected parameter does not move the task frame at all.
+        InvalidTask: A selected parameter lies between an active joint and a joint that mimics
+            it on the frame's chain (its ``W`` would need that joint's own axis; not supported).
     """
 
     def __init__(self, robot: Robot, parameters: ParameterSet, task: Task) -> None:
@@ -129,16 +134,35 @@ class KinematicRegressor:
         self._parent = np.array([p.parent_joint for p in parameters.parameters], dtype=int)
         self._u = np.array([p.direction for p in parameters.parameters]).reshape(-1, 3)
         active_ids = [robot.joint_id(n) for n in task.joints]
-        # moves[p, j]: active joint j is in the support of parameter p's parent joint
-        self._moves = np.array(
-            [[jid in set(model.supports[int(P)]) for jid in active_ids] for P in self._parent],
-            dtype=float,
-        ).reshape(len(parameters), len(active_ids))
+        # moves[p, j]: active joint j (or a joint that mimics it) supports parameter p's parent
+        self._moves = self._moving_joints(robot, active_ids, task)
         self._v = np.array(task.v_indices, dtype=np.int64)  # (int64: the kernel's index type)
         self._rows = np.array(task.rows, dtype=np.int64)
         self._phi0 = parameters.nominal.copy()
         frame_joint = int(model.frames[task.frame_id].parentJoint)
         self._build_maps(frame_joint, [int(j) for j in model.supports[frame_joint]])
+
+    def _moving_joints(self, robot: Robot, active_ids: list[int], task: Task) -> np.ndarray:
+        """``moves`` (p, n): 1 when active joint ``j``, or a joint that mimics it, supports the
+        parameter's parent joint (it then rotates the parameter's direction)."""
+        model = self._model
+        source = {m.joint_id: m.master_id for m in robot.mimic.values()}
+        frame_chain = [int(i) for i in model.supports[int(model.frames[task.frame_id].parentJoint)]]
+        moves = np.zeros((len(self.parameters), len(active_ids)))
+        for k, P in enumerate(self._parent):
+            chain = [int(i) for i in model.supports[int(P)]]
+            for j, jid in enumerate(active_ids):
+                driven = [i for i in chain if source.get(i, i) == jid]
+                moves[k, j] = float(bool(driven))
+                below = [i for i in frame_chain if i not in chain and source.get(i, i) == jid]
+                if driven and below:
+                    raise InvalidTask(
+                        f"parameter {self.parameters.names[k]!r} lies between joint "
+                        f"{model.names[driven[0]]!r} and {model.names[below[0]]!r}, which both "
+                        f"follow {task.joints[j]!r} (URDF <mimic>) on the chain to "
+                        f"{task.frame!r}; deselect it"
+                    )
+        return moves
 
     def _build_maps(self, frame_joint: int, chain: list[int]) -> None:
         r"""Constants that turn one Pinocchio pass into ``Y`` and ``B``.
@@ -173,7 +197,8 @@ class KinematicRegressor:
         """The Pinocchio calls of one evaluation at the full configuration ``q`` (nq,):
         ``computeFrameJacobian`` (forward kinematics and the frame's Jacobian in one pass),
         ``updateFramePlacement`` and, when a parameter sits before the frame's own joint,
-        ``computeFrameKinematicRegressor``.
+        ``computeFrameKinematicRegressor`` (or its formula on models with mimic joints,
+        :func:`adaptkin.model.mimic.frame_kinematic_regressor`).
 
         Returns:
             ``(pose, J6, K)``: the frame's world pose, its Jacobian (6, nv)
@@ -183,7 +208,7 @@ class KinematicRegressor:
         J6 = pin.computeFrameJacobian(model, data, q, frame, pin.LOCAL_WORLD_ALIGNED)
         pose = pin.updateFramePlacement(model, data, frame)
         K = (
-            pin.computeFrameKinematicRegressor(model, data, frame, pin.LOCAL_WORLD_ALIGNED)
+            frame_kinematic_regressor(model, data, frame, pin.LOCAL_WORLD_ALIGNED)
             if self._use_k
             else self._no_K
         )

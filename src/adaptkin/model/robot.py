@@ -17,6 +17,7 @@ import numpy as np
 import pinocchio as pin
 
 from adaptkin.exceptions import FrameNotFound, InvalidArgument, JointNotFound, URDFError
+from adaptkin.model.mimic import Mimic, mimic_joints
 
 #: Pinocchio joint types that adaptkin can drive as one active joint of a task.
 ONE_DOF_JOINT_PREFIXES = ("JointModelR", "JointModelP")
@@ -77,7 +78,9 @@ class Robot:
 
         Returns:
             The robot, with Pinocchio joint and frame names equal to the URDF's joint and link
-            names (fixed URDF joints become frames of type ``FIXED_JOINT``).
+            names (fixed URDF joints become frames of type ``FIXED_JOINT``). Joints with a
+            ``<mimic>`` element follow their master (Pinocchio's mimic joints, no coordinate of
+            their own; :mod:`adaptkin.model.mimic`).
 
         Raises:
             URDFError: The file does not exist or Pinocchio cannot parse it.
@@ -87,7 +90,7 @@ class Robot:
             raise URDFError(f"URDF file not found: {path}")
         _check_urdf_xml(path)
         try:
-            model = pin.buildModelFromUrdf(str(path))
+            model = pin.buildModelFromUrdf(str(path), mimic=True)
         except (RuntimeError, ValueError) as error:
             raise URDFError(f"Pinocchio cannot parse {path}: {error}") from error
         return cls(model, path, tuple(Path(d) for d in package_dirs))
@@ -120,6 +123,12 @@ class Robot:
             for f in self.model.frames
             if f.type == pin.FrameType.FIXED_JOINT and f.name != "universe"
         ]
+
+    @property
+    def mimic(self) -> dict[str, Mimic]:
+        """Mimic joint name -> its relation ``q = multiplier * q_master + offset`` (URDF
+        ``<mimic>``); these joints have no coordinate in ``q`` and follow their master."""
+        return mimic_joints(self.model)
 
     @property
     def one_dof_joint_names(self) -> list[str]:
@@ -181,7 +190,8 @@ class Robot:
         """Full configurations (K, nq) from the positions (K, n) [rad, m] of the named joints.
 
         The other joints keep ``locked`` (nq,) (default: neutral). A continuous joint's angle
-        goes into Pinocchio's ``(cos, sin)`` pair.
+        goes into Pinocchio's ``(cos, sin)`` pair. Mimic joints have no coordinate: they follow
+        their masters, and their columns, if given (a log may hold them), are ignored.
 
         Raises:
             JointNotFound: A name is not a joint of the model.
@@ -195,9 +205,12 @@ class Robot:
             )
         base = self.neutral() if locked is None else np.asarray(locked, dtype=float)
         q = np.repeat(base[None, :], len(positions), axis=0)
+        mimic = self.mimic
         for k, name in enumerate(joints):
             joint = self.model.joints[self.joint_id(name)]
             i = joint.idx_q
+            if name in mimic:
+                continue
             if joint.nq == 1:
                 q[:, i] = positions[:, k]
             elif joint.nq == 2:  # continuous: (cos, sin)

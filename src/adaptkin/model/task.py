@@ -108,7 +108,13 @@ class Task:
         if len(set(names)) != len(names):
             raise InvalidTask(f"active joints repeat: {','.join(names)}")
         valid = robot.one_dof_joint_names
+        mimic = robot.mimic
         for name in names:
+            if name in mimic:
+                raise InvalidTask(
+                    f"joint {name!r} mimics {mimic[name].master!r} (URDF <mimic>): it follows "
+                    f"its master and cannot be an active joint; name {mimic[name].master!r}"
+                )
             if name not in valid:
                 kind = (
                     "active joint (fixed joints cannot move)"
@@ -126,6 +132,8 @@ class Task:
         joint_ids = [robot.joint_id(n) for n in names]
         parent_joint = int(model.frames[frame_id].parentJoint)
         support = set(model.supports[parent_joint])
+        # a master moves the frame through a joint on the chain that mimics it
+        support.update(m.master_id for m in mimic.values() if m.joint_id in support)
         for name, jid in zip(names, joint_ids, strict=True):
             if jid not in support:
                 raise InvalidTask(
