@@ -14,7 +14,8 @@ kinematics: for each joint ``i`` supporting the frame ``f``, with ``M_i`` the pl
 in its parent joint ``P`` (``jointPlacements[i]``) and ``p_i = oMi[P] M_i``,
 
 .. math::  K_{:, 6(i-1):6i} = \mathrm{Ad}({}^oM_f^{-1} p_i) \quad (\text{LOCAL}), \qquad
-    \mathrm{diag}(R_f, R_f)\, \mathrm{Ad}({}^oM_f^{-1} p_i) \quad (\text{LOCAL\_WORLD\_ALIGNED}),
+    \begin{bmatrix} R_{p_i} & -[t_f - t_{p_i}]_\times R_{p_i} \\ 0 & R_{p_i} \end{bmatrix}
+    \quad (\text{LOCAL\_WORLD\_ALIGNED}),
 
 the map from a right perturbation ``M_i Exp6(eps_i)`` to the frame's twist (zero for the joints
 that do not support the frame).
@@ -109,11 +110,15 @@ def _kinematic_regressor_formula(
     K = np.zeros((6, 6 * (model.njoints - 1)))
     oMf = data.oMf[frame_id]
     f_inverse = oMf.inverse()
-    rotate = np.zeros((6, 6))
-    rotate[:3, :3] = rotate[3:, 3:] = oMf.rotation
     for i in model.supports[int(model.frames[frame_id].parentJoint)][1:]:
         i = int(i)
         placement = data.oMi[int(model.parents[i])] * model.jointPlacements[i]
-        block = _adjoint(f_inverse * placement)
-        K[:, 6 * (i - 1) : 6 * i] = block if reference == pin.LOCAL else rotate @ block
+        columns = slice(6 * (i - 1), 6 * i)
+        if reference == pin.LOCAL:
+            K[:, columns] = _adjoint(f_inverse * placement)
+        else:  # world-aligned at the frame: [[R_p, -[t_f - t_p]x R_p], [0, R_p]]
+            R = placement.rotation
+            K[:3, columns][:, :3] = R
+            K[:3, columns][:, 3:] = -pin.skew(oMf.translation - placement.translation) @ R
+            K[3:, columns][:, 3:] = R
     return K
