@@ -185,6 +185,8 @@ def simulate(
     if trajectory == "paper" and setup.task.dim != 2:
         raise InvalidArgument("--trajectory", "the paper's circle needs two task axes")
     print_identifiability(setup.report)
+    for warning in setup.warnings:
+        console.print(f"[bold yellow]warning:[/] {warning}")
     live = start_views(setup.experiment, out, view, html)
     simulation = with_progress(lambda progress: run_simulation(setup, progress, live))
     written = simulation.write(out)

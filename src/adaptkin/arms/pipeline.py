@@ -37,7 +37,7 @@ from adaptkin.arms.setup import (
 )
 from adaptkin.calibration.identifiability import IdentifiabilityReport
 from adaptkin.calibration.validation import ValidationReport
-from adaptkin.exceptions import InvalidArgument
+from adaptkin.exceptions import InvalidArgument, NotIdentifiable
 from adaptkin.model.branches import BranchMotion, off_branch_motion
 from adaptkin.model.robot import Robot
 from adaptkin.sim.run_result import RunResult
@@ -105,7 +105,9 @@ class ArmSimulation:
         self.result.save(out / "run.npz")
         files: dict[str, str | bytes] = {
             "summary.json": json.dumps(self.summary, indent=2),
-            "identifiability.json": json.dumps(self.identifiability.to_dict(), indent=2),
+            "identifiability.json": json.dumps(
+                {**self.identifiability.to_dict(), "warnings": self.setup.warnings}, indent=2
+            ),
             "calibrated.urdf": self.calibrated_urdf,
         }
         if self.true_urdf is not None:
@@ -165,7 +167,8 @@ def prepare_simulation(
 
     Raises:
         InvalidArgument: Unknown ``information``.
-        NotIdentifiable: Nothing selected can be identified with this task.
+        NotIdentifiable: Nothing selected can be identified with this task, or (``paper_stack``)
+            nothing that window integrals see.
         InvalidTask, FrameNotFound, JointNotFound, ParameterNotFound: Bad task or selection.
     """
     if information not in INFORMATION_SETTINGS:
@@ -189,12 +192,41 @@ def prepare_simulation(
         q0=q0,
         trajectory=trajectory,
     )
+    if paper_stack:
+        _check_window_information(setup)
     if bounds is not None:
         p = len(setup.parameters)
         setup.experiment.settings = replace(
             settings, bounds=(np.full(p, bounds[0]), np.full(p, bounds[1]))
         )
     return setup
+
+
+def _check_window_information(setup: ArmSetup) -> None:
+    """With window integrals only (``paper_stack``), what the windows see is all that is learned:
+    refuse a selection they see nothing of, warn when they see only part of it.
+
+    Raises:
+        NotIdentifiable: Window differences determine none of the estimated combinations
+            (constant offsets, e.g. the first joint's origin: seen only in absolute positions).
+    """
+    report = setup.report
+    if report.rank_differences == 0:
+        raise NotIdentifiable(
+            f"with --paper-stack (window integrals only) nothing can be learned: the "
+            f"{report.rank} identifiable combinations are constant offsets of {report.frame!r} "
+            "that position differences do not see",
+            report.base_parameters,
+            hint="drop --paper-stack (absolute-position points see offsets), or select "
+            "parameters that the active joints rotate",
+        )
+    if report.rank_differences < report.rank:
+        setup.warnings.append(
+            f"with --paper-stack (window integrals only) only {report.rank_differences} of the "
+            f"{report.rank} identifiable combinations can be learned; the other "
+            f"{report.rank - report.rank_differences} (constant offsets) stay at their initial "
+            "values: drop --paper-stack to learn them from absolute positions"
+        )
 
 
 def run_simulation(

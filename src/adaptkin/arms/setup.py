@@ -20,7 +20,7 @@ After :meth:`ArmSetup.run`, :meth:`ArmSetup.calibrated_robot` and
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -37,7 +37,7 @@ from adaptkin.control.controller import ControllerSettings
 from adaptkin.exceptions import InvalidArgument, InvalidTask
 from adaptkin.model.parameters import ParameterSet
 from adaptkin.model.robot import Robot
-from adaptkin.model.starts import choose_start
+from adaptkin.model.starts import check_task_rank, choose_start
 from adaptkin.model.task import Task, parse_axes, parse_names
 from adaptkin.sim.experiment import Experiment
 from adaptkin.sim.run_result import RunResult
@@ -172,6 +172,9 @@ class ArmSetup:
         trajectory: The desired trajectory.
         perturbed: Whether the true arm was drawn by perturbing the nominal one (then
             :meth:`write_true_urdf` reproduces it exactly); False when it was given.
+        warnings: What the user should know before trusting the run (e.g. combinations that
+            the estimator cannot learn with window integrals only); printed by ``simulate`` and
+            written into ``identifiability.json``.
     """
 
     nominal: Robot
@@ -183,6 +186,7 @@ class ArmSetup:
     experiment: Experiment
     trajectory: Trajectory
     perturbed: bool = True
+    warnings: list[str] = field(default_factory=list)
 
     @property
     def task(self) -> Task:
@@ -289,6 +293,8 @@ def arm_experiment(
 
     Raises:
         NotIdentifiable: Nothing selected can be identified with this task.
+        InvalidTask: The task's Jacobian is singular at every configuration
+            (:func:`adaptkin.model.starts.check_task_rank`).
         InvalidTask, FrameNotFound, JointNotFound, ParameterNotFound: Bad task or selection.
     """
     frame = default_frame(nominal) if frame is None else frame
@@ -301,6 +307,7 @@ def arm_experiment(
     task = Task.create(nominal, frame, parsed_axes, joint_names)
     report = analyse(nominal, selection, task, samples=samples, seed=seed)
     parameters = ParameterSet(nominal, report.base_parameters)
+    check_task_rank(nominal, parameters, task, seed=seed)
     start = (
         choose_start(nominal, parameters, task, seed=seed)
         if q0 is None

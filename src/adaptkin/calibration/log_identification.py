@@ -33,6 +33,7 @@ import numpy as np
 
 from adaptkin.calibration.batch import SubspaceFit, prefer, priority_map, subspace_fit
 from adaptkin.calibration.identify_settings import IdentifySettings
+from adaptkin.calibration.result_checks import check_sample_count, result_warnings
 from adaptkin.calibration.streaming import LearningLawEstimator
 from adaptkin.exceptions import InvalidArgument, LogFormatError, NotIdentifiable
 from adaptkin.io.logs import MeasurementLog
@@ -101,12 +102,9 @@ def joint_hints(
 
 @dataclass
 class Identification:
-    """Everything identification from a log produces (see :func:`identify_from_log`).
-
-    ``off_branch`` lists the end links off the measured branch that the calibrated model moves
-    (:func:`adaptkin.model.branches.off_branch_motion`; empty unless a parameter shared with
-    other branches of a tree had to carry a combination); ``warnings`` what the user should know
-    before using the result (:func:`result_warnings`).
+    """Everything identification from a log produces (see :func:`identify_from_log`); also
+    ``off_branch``, the end links off the measured branch that the calibration moves
+    (:mod:`adaptkin.model.branches`), and ``warnings`` (:mod:`adaptkin.calibration.result_checks`).
     """
 
     parameters: ParameterSet
@@ -228,7 +226,8 @@ def identify_from_log(
             the rest at nominal, and report it).
 
     Raises:
-        NotIdentifiable: Nothing is determined, or (``strict``) some parameter is not.
+        NotIdentifiable: Nothing is determined, too few samples for what is
+            (:mod:`adaptkin.calibration.result_checks`), or (``strict``) some parameter is not.
         InvalidArgument: The log lacks the task's joints or axes.
     """
     settings = settings or IdentifySettings()
@@ -301,12 +300,11 @@ def identify_from_log(
         names=parameters.names,
         hint="; ".join(f"{n}: {h}" for n, h in hints.items() if h),
     )
+    check_sample_count(int(measured.sum()), len(pos), absolute_fit.rank)
     # on a tree, what the data leave free is used to keep shared parameters at nominal
     keys = branch_keys(robot, parameters.parameters, task.frame)
     absolute_fit = prefer(absolute_fit, phi0, keys)
-    if windows_fit.rank:
-        windows_fit = prefer(windows_fit, phi0, keys)
-
+    windows_fit = prefer(windows_fit, phi0, keys) if windows_fit.rank else windows_fit
     # the streaming estimate (windows and absolute points, the one estimator) on the
     # directions the absolute positions determine, with its uncertainty
     Va = absolute_fit.basis
@@ -354,6 +352,9 @@ def identify_from_log(
         hints=hints,
         agreement=agreement,
         off_branch=off_branch_motion(robot, parameters.apply(robot, absolute_fit.phi), task.frame),
+        warnings=result_warnings(
+            absolute_fit, ya.ravel() - Ya.reshape(-1, p) @ (absolute_fit.phi - phi0), log, task
+        ),
     )
 
 

@@ -1,0 +1,136 @@
+r"""Checks that a calibration from a log learned something worth writing.
+
+:func:`adaptkin.calibration.log_identification.identify_from_log` refuses or warns, rather than
+writing a calibration silently:
+
+* **Too few samples** (:func:`check_sample_count`, an error): the absolute fit determines ``r``
+  combinations from ``K`` measured samples of ``m_p`` position axes; with fewer than
+  :data:`MIN_ROWS_PER_COMBINATION` ``* r`` rows (``K m_p``) the residual has too few degrees of
+  freedom to estimate the noise, to reject outliers or to check the fit (3 samples of a UR5 fit
+  6 combinations exactly, with a residual that says nothing).
+* **A residual far above the noise** (:func:`result_warnings`, a warning): the residual standard
+  deviation per axis ``sigma`` [m] of the absolute fit, the larger of the robust fit's (kept
+  samples) and the RMS over every measured sample, is compared with
+
+  - :data:`RESIDUAL_LIMIT` (5 mm): a tracker is 0.01-1 mm class; more is a model that cannot
+    describe the data;
+  - :data:`NOISE_RATIO` (10) times the noise measured on the log itself, when ``sigma`` is above
+    :data:`RESIDUAL_FLOOR` (1 mm): the noise estimate is ``1.4826 MAD(d2) / sqrt(6)`` of the
+    second differences ``d2_k = x_{k+1} - 2 x_k + x_{k-1}`` of successive measured samples (white
+    noise of std ``s`` gives ``std(d2) = sqrt(6) s``; the motion's curvature only raises it, so
+    the estimate errs towards fewer warnings).
+
+  The usual causes: a joint that moves but is not in ``--joints`` (named when the log has its
+  column), the wrong frame, axes or nominal URDF.
+* **Many samples rejected** (a warning): more than :data:`REJECTED_FRACTION` of the samples
+  rejected by the robust rule means the model, not the tracker, is wrong.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from adaptkin.calibration.batch import MAD_TO_STD, SubspaceFit
+from adaptkin.exceptions import NotIdentifiable
+from adaptkin.io.logs import MeasurementLog
+from adaptkin.model.task import Task
+
+__all__ = [
+    "MIN_ROWS_PER_COMBINATION",
+    "NOISE_RATIO",
+    "REJECTED_FRACTION",
+    "RESIDUAL_FLOOR",
+    "RESIDUAL_LIMIT",
+    "check_sample_count",
+    "measurement_noise",
+    "result_warnings",
+]
+
+#: Measured position rows needed per identified combination.
+MIN_ROWS_PER_COMBINATION = 5
+#: Residual std [m] above which a calibration is flagged whatever the noise.
+RESIDUAL_LIMIT = 5e-3
+#: Residual std over the log's own noise estimate above which a calibration is flagged...
+NOISE_RATIO = 10.0
+#: ... when the residual std [m] is also above this.
+RESIDUAL_FLOOR = 1e-3
+#: Fraction of samples rejected by the robust rule above which a calibration is flagged.
+REJECTED_FRACTION = 0.2
+#: A logged joint whose range [rad or m] exceeds this counts as moving.
+MOVING_RANGE = 1e-3
+
+
+def check_sample_count(samples: int, rows_per_sample: int, combinations: int) -> None:
+    """Refuse a fit of ``combinations`` from ``samples`` measured samples of ``rows_per_sample``
+    position axes when ``samples * rows_per_sample < MIN_ROWS_PER_COMBINATION * combinations``.
+
+    Raises:
+        NotIdentifiable: Too few samples; says how many are needed.
+    """
+    needed = MIN_ROWS_PER_COMBINATION * combinations
+    if samples * rows_per_sample < needed:
+        at_least = -(-needed // max(rows_per_sample, 1))
+        raise NotIdentifiable(
+            f"{samples} measured samples ({samples * rows_per_sample} position values) are too "
+            f"few to identify {combinations} combinations: at least {at_least} samples are "
+            f"needed ({MIN_ROWS_PER_COMBINATION} values per combination)",
+            hint="record a longer log, or select fewer parameters",
+        )
+
+
+def measurement_noise(x: np.ndarray) -> float:
+    """Noise std per axis [m] estimated from the second differences of successive measured
+    samples ``x`` (K, m) (module docstring); NaN with fewer than 3 samples."""
+    x = np.asarray(x, dtype=float)
+    x = x[np.all(np.isfinite(x), axis=1)]
+    if len(x) < 3:
+        return float("nan")
+    d2 = (x[2:] - 2 * x[1:-1] + x[:-2]).ravel()
+    return float(MAD_TO_STD * np.median(np.abs(d2 - np.median(d2))) / np.sqrt(6.0))
+
+
+def result_warnings(
+    fit: SubspaceFit, residuals: np.ndarray, log: MeasurementLog, task: Task
+) -> list[str]:
+    """Warnings about the absolute fit of ``log`` (module docstring); empty when it looks sane.
+
+    Args:
+        fit: The absolute fit.
+        residuals: Its residuals on every measured sample and position axis [m].
+        log: The log fitted.
+        task: Its task (frame, axes, joints).
+    """
+    warnings = []
+    x = log.x[:, [log.axes.index(a) for a in task.axes]][:, task.position_rows]
+    noise = measurement_noise(x)
+    spread = float(np.sqrt(np.mean(np.square(residuals)))) if residuals.size else 0.0
+    sigma = max(fit.sigma, spread)
+    high = sigma > RESIDUAL_LIMIT or (
+        sigma > RESIDUAL_FLOOR and np.isfinite(noise) and sigma > NOISE_RATIO * noise
+    )
+    if high:
+        unlisted = [
+            j
+            for k, j in enumerate(log.joints)
+            if j not in task.joints and np.ptp(log.q[:, k]) > MOVING_RANGE
+        ]
+        cause = (
+            f"logged joints not in --joints move: {', '.join(unlisted)}"
+            if unlisted
+            else "a joint that moved is missing from the log or from --joints, or the frame, "
+            "axes or nominal URDF are not those of the measurements"
+        )
+        warnings.append(
+            f"the residual of the calibration is {fit.sigma * 1e3:.3g} mm std on the samples "
+            f"kept, {spread * 1e3:.3g} mm RMS on all, far above the "
+            f"measurement noise ({noise * 1e3:.3g} mm estimated on the log; limit "
+            f"{RESIDUAL_LIMIT * 1e3:g} mm, or {NOISE_RATIO:g}x the noise above "
+            f"{RESIDUAL_FLOOR * 1e3:g} mm): the model does not describe the data. Likely: {cause}"
+        )
+    rejected = int((~fit.keep).sum())
+    if fit.keep.size and rejected > REJECTED_FRACTION * fit.keep.size:
+        warnings.append(
+            f"the robust fit rejected {rejected} of {fit.keep.size} samples "
+            f"(> {REJECTED_FRACTION:.0%}): the model, not the tracker, is probably wrong"
+        )
+    return warnings
