@@ -18,6 +18,7 @@ from adaptkin.arms.pipeline import simulate_arm
 from adaptkin.calibration.batch import priority_map
 from adaptkin.calibration.identifiability import analyse, chain_parameter_names
 from adaptkin.calibration.log_identification import identify_from_log
+from adaptkin.calibration.report import write_identification
 from adaptkin.model.branches import (
     branch_keys,
     end_links,
@@ -112,7 +113,7 @@ def test_identified_left_arm_leaves_the_right_arm_alone(torso) -> None:
     assert ident.summary()["off_branch"] == []
 
 
-def test_a_knowingly_selected_shared_parameter_reports_what_else_moves(torso) -> None:
+def test_a_knowingly_selected_shared_parameter_reports_what_else_moves(torso, tmp_path) -> None:
     nominal, true, task, log = torso
     parameters = ParameterSet(nominal, ["waist.*", "left_j2.*", "left_j3.*", "left_tool_joint.*"])
     ident = identify_from_log(nominal, parameters, task, log)
@@ -126,6 +127,10 @@ def test_a_knowingly_selected_shared_parameter_reports_what_else_moves(torso) ->
     assert moved["right_tool"].max == pytest.approx(offset, rel=1e-6)
     expected = off_branch_motion(nominal, calibrated, "left_tool")
     assert [m.line() for m in expected] == [m.line() for m in ident.off_branch]
+    summary = write_identification(ident, nominal, task, tmp_path, TORSO)
+    assert [m["link"] for m in summary["off_branch"]] == [m.link for m in ident.off_branch]
+    report = (tmp_path / "report.md").read_text()
+    assert "## Other branches moved" in report and moved["right_tool"].line() in report
 
 
 def test_priority_map_keeps_high_keys_unchanged_and_predictions_equal() -> None:
