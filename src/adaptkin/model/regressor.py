@@ -41,10 +41,12 @@ import pinocchio as pin
 
 from adaptkin._kernels.regressor import regressor_eval
 from adaptkin.exceptions import InvalidTask, NotIdentifiable
-from adaptkin.model.mimic import frame_kinematic_regressor
+from adaptkin.model.mimic import has_mimic
 from adaptkin.model.parameters import ParameterSet, moves_frame
 from adaptkin.model.robot import Robot
 from adaptkin.model.task import Task
+
+LWA = pin.LOCAL_WORLD_ALIGNED
 
 
 class RegressorMaps(NamedTuple):
@@ -192,13 +194,21 @@ class KinematicRegressor:
         self._kcol, self._u_local = kcol, u
         self._use_k = bool(np.any(kcol >= 0))
         self._no_K = np.zeros((6, 6))
+        # with mimic joints Pinocchio refuses the kinematic regressor: the kernel reads only the
+        # translation blocks R_P M_c.rotation of the children c above, so only those are built
+        self._mimic_blocks = [
+            (int(model.parents[c]), model.jointPlacements[c].rotation.copy(), 6 * (c - 1))
+            for c in sorted({int(col) // 6 + 1 for col in kcol if col >= 0})
+        ]
+        self._mimic_K = np.zeros((6, 6 * (model.njoints - 1))) if has_mimic(model) else None
 
     def pinocchio_pass(self, q: np.ndarray) -> tuple[pin.SE3, np.ndarray, np.ndarray]:
         """The Pinocchio calls of one evaluation at the full configuration ``q`` (nq,):
         ``computeFrameJacobian`` (forward kinematics and the frame's Jacobian in one pass),
         ``updateFramePlacement`` and, when a parameter sits before the frame's own joint,
-        ``computeFrameKinematicRegressor`` (or its formula on models with mimic joints,
-        :func:`adaptkin.model.mimic.frame_kinematic_regressor`).
+        ``computeFrameKinematicRegressor`` (on models with mimic joints, which Pinocchio refuses,
+        only the blocks the kernel reads, ``R_P M_c.rotation``, from ``data.oMi``; the formula
+        of :func:`adaptkin.model.mimic.frame_kinematic_regressor`).
 
         Returns:
             ``(pose, J6, K)``: the frame's world pose, its Jacobian (6, nv)
@@ -207,11 +217,13 @@ class KinematicRegressor:
         model, data, frame = self._model, self._data, self.task.frame_id
         J6 = pin.computeFrameJacobian(model, data, q, frame, pin.LOCAL_WORLD_ALIGNED)
         pose = pin.updateFramePlacement(model, data, frame)
-        K = (
-            frame_kinematic_regressor(model, data, frame, pin.LOCAL_WORLD_ALIGNED)
-            if self._use_k
-            else self._no_K
-        )
+        if not self._use_k:
+            return pose, J6, self._no_K
+        K = self._mimic_K
+        if K is None:
+            return pose, J6, pin.computeFrameKinematicRegressor(model, data, frame, LWA)
+        for parent, rotation, col in self._mimic_blocks:
+            K[:3, col : col + 3] = np.dot(data.oMi[parent].rotation, rotation)
         return pose, J6, K
 
     @property
