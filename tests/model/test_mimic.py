@@ -14,7 +14,7 @@ import pinocchio as pin
 import pytest
 
 from adaptkin.arms.setup import chain_joints
-from adaptkin.exceptions import InvalidTask
+from adaptkin.exceptions import InvalidArgument, InvalidTask
 from adaptkin.model.mimic import frame_kinematic_regressor
 from adaptkin.model.robot import Robot
 from adaptkin.model.task import Task
@@ -59,6 +59,9 @@ def test_configurations_fill_the_mimic_joint_from_its_master(fingers) -> None:
         [*JOINTS, "finger_b_joint"], np.c_[q_active, q_active[:, :1]]
     )
     np.testing.assert_array_equal(with_mimic, q)
+    # but a mimic column without its master cannot be followed: an error names the master
+    with pytest.raises(InvalidArgument, match="give finger_a_joint"):
+        fingers.configurations(["joint1", "finger_b_joint"], q_active[:, :2])
 
 
 def test_a_task_names_the_master_not_the_mimic_joint(fingers) -> None:

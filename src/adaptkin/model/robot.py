@@ -195,8 +195,8 @@ class Robot:
 
         Raises:
             JointNotFound: A name is not a joint of the model.
-            InvalidArgument: ``positions`` is not (K, len(joints)), or a joint has neither one
-                nor two coordinates.
+            InvalidArgument: ``positions`` is not (K, len(joints)), a joint has neither one
+                nor two coordinates, or a mimic joint is given without its master.
         """
         positions = np.asarray(positions, dtype=float)
         if positions.ndim != 2 or positions.shape[1] != len(joints):
@@ -206,6 +206,14 @@ class Robot:
         base = self.neutral() if locked is None else np.asarray(locked, dtype=float)
         q = np.repeat(base[None, :], len(positions), axis=0)
         mimic = self.mimic
+        orphans = [n for n in joints if n in mimic and mimic[n].master not in joints]
+        if orphans:
+            masters = ", ".join(sorted({mimic[n].master for n in orphans}))
+            raise InvalidArgument(
+                "joints",
+                f"{', '.join(orphans)} mimic {masters} (URDF <mimic>), which is not given: their "
+                f"positions follow from {masters}; give {masters} instead",
+            )
         for k, name in enumerate(joints):
             joint = self.model.joints[self.joint_id(name)]
             i = joint.idx_q
