@@ -33,9 +33,11 @@ def ur5_log():
     nominal = Robot.from_urdf(entry.urdf_path)
     parameters = ParameterSet(nominal, chain_parameter_names(nominal, "tool0"))
     rng = np.random.default_rng(2)
-    true = parameters.apply(nominal, parameters.nominal + 1e-3 * rng.standard_normal(30)[:24])
+    true = parameters.apply(
+        nominal, parameters.nominal + 1e-3 * rng.standard_normal(len(parameters))
+    )
     task = Task.create(nominal, "tool0", "x,y,z", entry.joints, square=False)
-    times = jittered_times(20.0, 100.0, seed=3)
+    times = jittered_times(10.0, 100.0, seed=3)
     q = excitation(times, np.array([0.0, -1.2, 1.2, -1.5, -1.5, 0.0]), 1.0, seed=4)
     log = simulate_log(true, task, times, q, SensorModel(outliers=0), seed=5)
     return nominal, parameters, task, log
