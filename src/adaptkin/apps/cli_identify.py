@@ -118,6 +118,8 @@ def identify(
     click.echo((out / "report.md").read_text())
     write_identify_report(ident, nominal, task, log, validation,
                           None if validate_path is None else held_out, out)  # fmt: skip
+    for warning in ident.warnings:
+        click.echo(f"warning: {warning}", err=True)
     click.echo(
         f"wrote {out}/calibrated.urdf, calibrated_streaming.urdf, results.json, "
         f"estimates.npz, report.md, report.html (streaming vs batch: max z = "

@@ -198,6 +198,8 @@ def simulate(
     if trajectory == "paper" and setup.task.dim != 2:
         raise InvalidArgument("--trajectory", "the paper's circle needs two task axes")
     print_identifiability(setup.report)
+    for warning in setup.warnings:
+        console.print(f"[bold yellow]warning:[/] {warning}")
     live = start_views(setup.experiment, out, view, html, still, error_scale)
     simulation = with_progress(lambda progress: run_simulation(setup, progress, live))
     written = simulation.write(out)
@@ -210,6 +212,8 @@ def simulate(
     for line in simulation.validation.lines():
         console.print(line)
     write_report_html(simulation, out)
+    for motion in simulation.off_branch:
+        console.print(f"the calibration moves {motion.line()} (off the measured chain)")
     urdfs = [name for name in written if name.endswith(".urdf")]
     console.print(
         f"wrote {out}/"

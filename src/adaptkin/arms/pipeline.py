@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -37,7 +37,8 @@ from adaptkin.arms.setup import (
 )
 from adaptkin.calibration.identifiability import IdentifiabilityReport
 from adaptkin.calibration.validation import ValidationReport
-from adaptkin.exceptions import InvalidArgument
+from adaptkin.exceptions import InvalidArgument, NotIdentifiable
+from adaptkin.model.branches import BranchMotion, off_branch_motion
 from adaptkin.model.robot import Robot
 from adaptkin.sim.run_result import RunResult
 from adaptkin.sim.trajectories import Trajectory
@@ -69,6 +70,10 @@ class ArmSimulation:
             on the base parameters' origins (bytes, in the nominal file's encoding).
         true_urdf: Content of ``true.urdf`` when the true arm was drawn by perturbing the nominal
             one; None when it was given.
+        off_branch: End links off the measured branch that the calibrated model moves
+            (:func:`adaptkin.model.branches.off_branch_motion`; ``validation.json``,
+            ``"off_branch"``): empty unless a parameter shared with other branches of a tree is
+            estimated.
     """
 
     setup: ArmSetup
@@ -76,6 +81,7 @@ class ArmSimulation:
     validation: ValidationReport
     calibrated_urdf: bytes
     true_urdf: bytes | None
+    off_branch: list[BranchMotion] = field(default_factory=list)
 
     @property
     def identifiability(self) -> IdentifiabilityReport:
@@ -106,12 +112,16 @@ class ArmSimulation:
         self.result.save(out / "run.npz")
         files: dict[str, str | bytes] = {
             "summary.json": json.dumps(self.summary, indent=2),
-            "identifiability.json": json.dumps(self.identifiability.to_dict(), indent=2),
+            "identifiability.json": json.dumps(
+                {**self.identifiability.to_dict(), "warnings": self.setup.warnings}, indent=2
+            ),
             "calibrated.urdf": self.calibrated_urdf,
         }
         if self.true_urdf is not None:
             files["true.urdf"] = self.true_urdf
-        files["validation.json"] = json.dumps(self.validation.to_dict(), indent=2)
+        validation = self.validation.to_dict()
+        validation["off_branch"] = [m.to_dict() for m in self.off_branch]
+        files["validation.json"] = json.dumps(validation, indent=2)
         for name, content in files.items():
             if isinstance(content, bytes):
                 (out / name).write_bytes(content)
@@ -166,7 +176,8 @@ def prepare_simulation(
 
     Raises:
         InvalidArgument: Unknown ``information``.
-        NotIdentifiable: Nothing selected can be identified with this task.
+        NotIdentifiable: Nothing selected can be identified with this task, or (``paper_stack``)
+            nothing that window integrals see.
         InvalidTask, FrameNotFound, JointNotFound, ParameterNotFound: Bad task or selection.
     """
     if information not in INFORMATION_SETTINGS:
@@ -190,12 +201,41 @@ def prepare_simulation(
         q0=q0,
         trajectory=trajectory,
     )
+    if paper_stack:
+        _check_window_information(setup)
     if bounds is not None:
         p = len(setup.parameters)
         setup.experiment.settings = replace(
             settings, bounds=(np.full(p, bounds[0]), np.full(p, bounds[1]))
         )
     return setup
+
+
+def _check_window_information(setup: ArmSetup) -> None:
+    """With window integrals only (``paper_stack``), what the windows see is all that is learned:
+    refuse a selection they see nothing of, warn when they see only part of it.
+
+    Raises:
+        NotIdentifiable: Window differences determine none of the estimated combinations
+            (constant offsets, e.g. the first joint's origin: seen only in absolute positions).
+    """
+    report = setup.report
+    if report.rank_differences == 0:
+        raise NotIdentifiable(
+            f"with --paper-stack (window integrals only) nothing can be learned: the "
+            f"{report.rank} identifiable combinations are constant offsets of {report.frame!r} "
+            "that position differences do not see",
+            report.base_parameters,
+            hint="drop --paper-stack (absolute-position points see offsets), or select "
+            "parameters that the active joints rotate",
+        )
+    if report.rank_differences < report.rank:
+        setup.warnings.append(
+            f"with --paper-stack (window integrals only) only {report.rank_differences} of the "
+            f"{report.rank} identifiable combinations can be learned; the other "
+            f"{report.rank - report.rank_differences} (constant offsets) stay at their initial "
+            "values: drop --paper-stack to learn them from absolute positions"
+        )
 
 
 def run_simulation(
@@ -218,6 +258,12 @@ def run_simulation(
         validation=validate_setup(setup, beta, seed=setup.experiment.seed),
         calibrated_urdf=setup.calibrated_urdf(beta),
         true_urdf=setup.true_urdf() if setup.perturbed else None,
+        off_branch=off_branch_motion(
+            setup.nominal,
+            setup.calibrated_robot(beta),
+            setup.task.frame,
+            seed=setup.experiment.seed,
+        ),
     )
 
 

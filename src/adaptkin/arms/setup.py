@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -43,7 +43,7 @@ from adaptkin.control.controller import ControllerSettings
 from adaptkin.exceptions import InvalidArgument
 from adaptkin.model.parameters import ParameterSet
 from adaptkin.model.robot import Robot
-from adaptkin.model.starts import choose_start
+from adaptkin.model.starts import check_task_rank, choose_start
 from adaptkin.model.task import Task
 from adaptkin.sim.experiment import Experiment
 from adaptkin.sim.run_result import RunResult
@@ -109,11 +109,19 @@ def default_frame(robot: Robot) -> str:
 
 
 def chain_joints(robot: Robot, frame: str) -> list[str]:
-    """Moving one-DoF joints from the root to ``frame``, base first."""
+    """Moving one-DoF joints from the root to ``frame``, base first; a joint of the chain that
+    mimics another (URDF ``<mimic>``) stands for its master."""
     model = robot.model
     parent = int(model.frames[robot.frame_id(frame)].parentJoint)
     valid = set(robot.one_dof_joint_names)
-    return [model.names[int(j)] for j in model.supports[parent][1:] if model.names[int(j)] in valid]
+    mimic = robot.mimic
+    names: list[str] = []
+    for j in model.supports[parent][1:]:
+        name = model.names[int(j)]
+        name = mimic[name].master if name in mimic else name
+        if name in valid and name not in names:
+            names.append(name)
+    return names
 
 
 def default_joints(robot: Robot, frame: str, axes: Sequence[str]) -> list[str]:
@@ -165,6 +173,9 @@ class ArmSetup:
             :meth:`write_true_urdf` reproduces it exactly); False when it was given.
         task_note: What was chosen by default for the task's axes or joints (one line, empty
             when both were given; :class:`adaptkin.arms.default_task.DefaultTask`).
+        warnings: What the user should know before trusting the run (e.g. combinations that
+            the estimator cannot learn with window integrals only); printed by ``simulate`` and
+            written into ``identifiability.json``.
     """
 
     nominal: Robot
@@ -177,6 +188,7 @@ class ArmSetup:
     trajectory: Trajectory
     perturbed: bool = True
     task_note: str = ""
+    warnings: list[str] = field(default_factory=list)
 
     @property
     def task(self) -> Task:
@@ -309,6 +321,8 @@ def arm_experiment(
 
     Raises:
         NotIdentifiable: Nothing selected can be identified with this task.
+        InvalidTask: The task's Jacobian is singular at every configuration
+            (:func:`adaptkin.model.starts.check_task_rank`).
         InvalidTask, FrameNotFound, JointNotFound, ParameterNotFound: Bad task or selection.
     """
     frame = default_frame(nominal) if frame is None else frame
@@ -319,6 +333,7 @@ def arm_experiment(
     task = Task.create(nominal, frame, parsed_axes, joint_names)
     report = analyse(nominal, selection, task, samples=samples, seed=seed)
     parameters = ParameterSet(nominal, report.base_parameters)
+    check_task_rank(nominal, parameters, task, seed=seed)
     start = (
         choose_start(nominal, parameters, task, seed=seed)
         if q0 is None

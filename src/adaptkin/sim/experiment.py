@@ -52,8 +52,9 @@ class Experiment:
             (:meth:`adaptkin.calibration.identifiability.IdentifiabilityReport.base_values`).
         check_identifiable: Refuse a selection the task cannot identify (the rule of
             :func:`adaptkin.arms.setup.arm_experiment`, which estimates only the base
-            parameters): the rank of the stacked position regressor over 64 seeded
-            configurations (:func:`adaptkin.calibration.identifiability.analyse`) must be ``p``.
+            parameters): the rank of the stacked position regressor over the same 200 seeded
+            configurations as ``arm_experiment``
+            (:func:`adaptkin.calibration.identifiability.analyse`) must be ``p``.
             False skips the check (the estimate then converges only to some point of the set
             that explains the data, not to the true values).
 
@@ -111,7 +112,7 @@ class Experiment:
     def _check_identifiable(self) -> None:
         from adaptkin.calibration.identifiability import analyse
 
-        report = analyse(self.nominal, self.parameters, self.task, samples=64, seed=self.seed)
+        report = analyse(self.nominal, self.parameters, self.task, seed=self.seed)
         if report.rank == len(self.parameters):
             return
         raise NotIdentifiable(
