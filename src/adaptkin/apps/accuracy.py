@@ -23,17 +23,15 @@ after which its held-out RMS stays below :data:`WITHIN` (0.1 mm). The held-out e
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import pinocchio as pin
 
 from adaptkin.arms.cases import arm_setup
+from adaptkin.arms.held_out import HeldOut, held_out  # noqa: F401 (HeldOut: re-exported)
+from adaptkin.arms.held_out import time_within as _time_within
 from adaptkin.arms.setup import ArmSetup
 from adaptkin.calibration.batch import subspace_fit
-from adaptkin.calibration.identifiability import random_configurations
-from adaptkin.calibration.validation import HELD_OUT_SEED
 from adaptkin.control.controller import ControllerSettings
 from adaptkin.exceptions import InvalidArgument
 from adaptkin.model.regressor import KinematicRegressor
@@ -56,47 +54,6 @@ ESTIMATORS: dict[str, dict[str, Any]] = {
     "stack200": {"stack_size": 200},
     "sum": {"information": "sum", "record_interval": 0.0},
 }
-
-
-@dataclass(frozen=True)
-class HeldOut:
-    """Held-out configurations with what is needed to score any estimate.
-
-    Attributes:
-        Y: Position rows of the regressor at each configuration (K, 3, p).
-        c: Position rows of ``c(q)`` (K, 3) [m].
-        x_true: True frame positions (K, 3) [m].
-    """
-
-    Y: np.ndarray
-    c: np.ndarray
-    x_true: np.ndarray
-
-    def rms(self, beta: np.ndarray) -> np.ndarray:
-        """Held-out position RMS [m] of the estimate(s) ``beta`` (p,) or (T, p)."""
-        beta = np.asarray(beta, dtype=float)
-        predicted = np.einsum("kmp,...p->...km", self.Y, beta) + self.c
-        return np.sqrt(((predicted - self.x_true) ** 2).sum(axis=-1).mean(axis=-1))
-
-
-def held_out(setup: ArmSetup, samples: int = 200, seed: int = 0) -> HeldOut:
-    """Seeded held-out configurations of the active joints of an arm setup
-    (:class:`~adaptkin.arms.setup.ArmSetup`)."""
-    task = setup.task
-    regressor = KinematicRegressor(setup.nominal, setup.parameters, task)
-    true_model = setup.true_robot.model
-    true_data = true_model.createData()
-    frame = setup.true_robot.frame_id(task.frame)
-    rows = [k for k, r in enumerate(task.rows) if r < 3]
-    axes = [task.rows[k] for k in rows]
-    Y, c, x_true = [], [], []
-    for q in random_configurations(setup.nominal, task, samples, seed + HELD_OUT_SEED):
-        kin = regressor.evaluate(q)
-        Y.append(kin.Y[rows])
-        c.append(kin.c[rows])
-        pin.forwardKinematics(true_model, true_data, q)
-        x_true.append(pin.updateFramePlacement(true_model, true_data, frame).translation[axes])
-    return HeldOut(np.array(Y), np.array(c), np.array(x_true))
 
 
 def position_fit(setup: ArmSetup, Q: np.ndarray, X: np.ndarray) -> np.ndarray:
@@ -140,13 +97,9 @@ def batch_estimate(setup: ArmSetup, result: RunResult) -> tuple[np.ndarray, floa
 
 
 def time_within(t: np.ndarray, rms: np.ndarray, level: float = WITHIN) -> float:
-    """First time [s] after which ``rms`` stays at or below ``level`` (NaN if it never does)."""
-    above = np.flatnonzero(rms > level)
-    if above.size == 0:
-        return float(t[0])
-    if above[-1] == rms.size - 1:
-        return float("nan")
-    return float(t[above[-1] + 1])
+    """First time [s] after which ``rms`` stays at or below ``level`` (NaN if it never does);
+    :func:`adaptkin.arms.held_out.time_within` with the default level :data:`WITHIN`."""
+    return _time_within(t, rms, level)
 
 
 def estimator_settings(estimator: str) -> ControllerSettings:

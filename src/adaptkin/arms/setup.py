@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from adaptkin.arms.excitation import reachable_excitation
+from adaptkin.arms.excitation import ARM_FREQUENCIES, reachable_excitation
 from adaptkin.calibration.identifiability import (
     IdentifiabilityReport,
     analyse,
@@ -261,6 +261,8 @@ def arm_experiment(
     q0: Sequence[float] | np.ndarray | None = None,
     trajectory: Trajectory | None = None,
     samples: int = 200,
+    amplitude: float = 0.6,
+    frequencies: Sequence[float] = ARM_FREQUENCIES,
 ) -> ArmSetup:
     """Build an identification experiment on any arm.
 
@@ -278,6 +280,9 @@ def arm_experiment(
         q0: Start of the active joints (n,) [rad]; default :func:`choose_start`.
         trajectory: Desired trajectory; default :func:`reachable_excitation`.
         samples: Configurations of the identifiability analysis.
+        amplitude: Peak joint excursion [rad] of the default excitation
+            (:func:`~adaptkin.arms.excitation.reachable_excitation`).
+        frequencies: Its base frequencies [Hz].
 
     Raises:
         NotIdentifiable: Nothing selected can be identified with this task.
@@ -305,7 +310,9 @@ def arm_experiment(
     else:
         phi_true = selection.read(true_robot.model)
     if trajectory is None:
-        trajectory = reachable_excitation(nominal, parameters, task, start, duration, seed=seed)
+        trajectory = reachable_excitation(
+            nominal, parameters, task, start, duration, seed, amplitude, frequencies
+        )
     beta_true = report.base_values(phi_true, selection.nominal)
     experiment = Experiment(
         nominal,

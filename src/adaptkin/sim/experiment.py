@@ -45,7 +45,12 @@ class Experiment:
         duration: Simulated time [s].
         rate: Control rate [Hz].
         noise_std: Standard deviation of the position measurement noise [m].
-        seed: Seed of the noise.
+        seed: Seed of the noise (and of the glitches, from a stream of their own).
+        glitch_rate: Fraction of the samples whose measured position is a tracker glitch, in
+            ``[0, 1)``; 0 (default) draws nothing, so the noise is that of a run without.
+        glitch_size: Glitch magnitude [m]: each glitch adds ``glitch_size * U(1, 3)`` in a random
+            direction to the position rows of one sample (as
+            :class:`adaptkin.sim.simulated_log.SensorModel` outliers).
         phi_reference: What the estimate should converge to (p,) [m], recorded as ``phi_true``;
             default: the selected parameters read from the true arm. When only base parameters
             are estimated, their identifiable combinations
@@ -65,6 +70,8 @@ class Experiment:
     noise_std: float = 0.0
     seed: int = 0
     phi_reference: np.ndarray | None = None
+    glitch_rate: float = 0.0
+    glitch_size: float = 0.01
 
     def __post_init__(self) -> None:
         if self.true_robot.model.nq != self.nominal.model.nq:
@@ -84,6 +91,10 @@ class Experiment:
             )
         if not np.isfinite(self.noise_std) or self.noise_std < 0:
             raise InvalidArgument("noise_std", f"must be >= 0 m, got {self.noise_std}")
+        if not 0 <= self.glitch_rate < 1:
+            raise InvalidArgument("glitch_rate", f"must be in [0, 1), got {self.glitch_rate}")
+        if not np.isfinite(self.glitch_size) or self.glitch_size < 0:
+            raise InvalidArgument("glitch_size", f"must be >= 0 m, got {self.glitch_size}")
         q0 = self.task.active(self.task.q_locked) if self.q0 is None else self.q0
         self.q0 = np.asarray(q0, dtype=float)
         self.task.configuration(self.q0)  # validates the shape
@@ -107,6 +118,18 @@ class Experiment:
         return AdaptiveController(
             self.nominal, self.parameters, self.task, self.settings, self.phi_initial
         )
+
+    def glitches(self, steps: int, n_position: int) -> np.ndarray | None:
+        """The glitch added to each sample's position rows (steps, n_position) [m], or None
+        without glitches; seeded by ``seed`` on a stream apart from the noise's."""
+        if self.glitch_rate == 0 or n_position == 0:
+            return None
+        rng = np.random.default_rng([self.seed, 1])
+        hit = rng.uniform(size=steps) < self.glitch_rate
+        direction = rng.normal(size=(steps, n_position))
+        direction /= np.linalg.norm(direction, axis=1, keepdims=True)
+        size = self.glitch_size * rng.uniform(1.0, 3.0, size=steps)
+        return np.where(hit[:, None], size[:, None] * direction, 0.0)
 
     def run(
         self,
@@ -153,6 +176,7 @@ class Experiment:
         has_orientation = bool(orientation.any())
         n_position = int(position.sum())
         frame_id, noise_std, trajectory = self.true_frame_id, self.noise_std, self.trajectory
+        glitches = self.glitches(steps, n_position)
         times = rec["t"].tolist()
         r_e, r_x, r_xd, r_tau = rec["e"], rec["x"], rec["x_desired"], rec["tau"]
         r_q, r_phi, r_lambda, r_sigma = (
@@ -169,6 +193,8 @@ class Experiment:
             x[position_rows] = pose.translation[position_axes]
             if noise_std > 0:
                 x[position_rows] += rng.normal(0.0, noise_std, size=n_position)
+            if glitches is not None:
+                x[position_rows] += glitches[k]
             xd, xd_dot = trajectory.sample(t)
             if has_orientation:
                 R_d = trajectory.rotation(t)  # type: ignore[attr-defined]
