@@ -1,5 +1,5 @@
 """Command line: ``adaptkin paper``, ``simulate``, ``robots``, ``identifiability``,
-``identify`` (and ``bench``, ``accuracy``).
+``identify`` (and ``bench``, ``accuracy``, ``study``).
 
 ``paper`` and ``simulate`` write into ``--out DIR``: ``run.npz`` (schema in
 :mod:`adaptkin.sim.run_result`), the paper's figures as PNG and a summary; ``identify`` writes its
@@ -7,8 +7,8 @@ report, results and calibrated URDFs there. Library errors are printed as one li
 status 2.
 
 The commands live in ``cli_simulate`` (paper, simulate), ``cli_robots`` (robots,
-identifiability), ``cli_identify`` (identify) and ``cli_studies`` (bench, accuracy); what they
-share (options, error handling) in ``cli_common``.
+identifiability), ``cli_identify`` (identify), ``cli_studies`` (bench, accuracy) and
+``cli_study`` (study); what they share (options, error handling) in ``cli_common``.
 """
 
 from __future__ import annotations
@@ -19,6 +19,7 @@ from adaptkin.apps.cli_identify import identify
 from adaptkin.apps.cli_robots import identifiability, robots
 from adaptkin.apps.cli_simulate import paper, simulate
 from adaptkin.apps.cli_studies import accuracy, bench
+from adaptkin.apps.cli_study import study
 
 
 @click.group()
@@ -27,7 +28,7 @@ def main() -> None:
     """adaptkin: online identification of robot-arm geometry from URDF."""
 
 
-for command in (paper, robots, identifiability, simulate, identify, bench, accuracy):
+for command in (paper, robots, identifiability, simulate, identify, bench, accuracy, study):
     main.add_command(command)
 
 __all__ = ["main"]

@@ -42,6 +42,7 @@ __all__ = [
     "WORKER_ENV",
     "StudyOutcome",
     "StudyProgress",
+    "connect",
     "pending_runs",
     "prepare_folder",
     "run_study",
@@ -166,7 +167,17 @@ def warm_up() -> None:
     paper_experiment(duration=0.02, rate=500.0).run()
 
 
-def _client(scheduler: str | None, workers: int | None) -> tuple[Any, Any]:
+def connect(scheduler: str | None = None, workers: int | None = None) -> tuple[Any, Any]:
+    """A Dask client: to ``scheduler`` (or ``DASK_SCHEDULER_ADDRESS``), else to a new
+    LocalCluster of ``workers`` processes (default: the cores) of one thread, with
+    :data:`WORKER_ENV`, its dashboard on a free port.
+
+    Returns:
+        ``(client, cluster)``; ``cluster`` is None for a given scheduler.
+
+    Raises:
+        MissingExtra: dask[distributed] is not installed.
+    """
     distributed = require_distributed()
     address = scheduler or os.environ.get("DASK_SCHEDULER_ADDRESS")
     if address:
@@ -220,7 +231,7 @@ def run_study(
     writer = TableWriter(out, flush_seconds=flush_seconds)
     if serial:
         return _serial(todo, skipped, writer, progress, on_start)
-    own_client, cluster = (client, None) if client is not None else _client(scheduler, workers)
+    own_client, cluster = (client, None) if client is not None else connect(scheduler, workers)
     try:
         threads = sum(own_client.nthreads().values())
         dashboard = str(getattr(own_client, "dashboard_link", "") or "")
