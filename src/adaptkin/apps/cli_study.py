@@ -59,6 +59,7 @@ def _only(spec_path: Path, run_id: str, out: Path | None) -> None:
 @click.option("--serial", is_flag=True, help="run in this process, without Dask")
 @click.option("--retry-failed", is_flag=True, help="run again the runs that have an error")
 @click.option("--only", "only", metavar="RUN_ID", help="run this one run alone, print its row")
+@click.option("--limit", type=int, help="run at most this many of the missing runs")
 @click.option("--list", "list_runs", is_flag=True, help="print the runs' count and factors only")
 @click.option("--summary", "summary_dir", type=click.Path(path_type=Path), help="summarise DIR")
 @click.option("--no-plot", is_flag=True, help="with --summary: no summary.png")
@@ -72,6 +73,7 @@ def study(
     serial: bool,
     retry_failed: bool,
     only: str | None,
+    limit: int | None,
     list_runs: bool,
     summary_dir: Path | None,
     no_plot: bool,
@@ -129,6 +131,7 @@ def study(
         progress=progress,
         on_start=started,
         serial=serial,
+        limit=limit,
     )
     if outcome.skipped:
         console.print(f"skipped {outcome.skipped} runs already in the table")
@@ -140,5 +143,6 @@ def study(
             f"{outcome.overhead_per_run * 1e3:.1f} ms per run "
             f"({outcome.overhead_fraction:.1%} of a run)",
             highlight=False,
+            soft_wrap=True,
         )
     console.print(f"table: {out / 'table'}; summary: adaptkin study --summary {out}")

@@ -138,13 +138,18 @@ def prepare_folder(spec: StudySpec, out: str | Path) -> Path:
 
 
 def pending_runs(
-    spec: StudySpec, out: str | Path, retry_failed: bool = False, only: str | None = None
+    spec: StudySpec,
+    out: str | Path,
+    retry_failed: bool = False,
+    only: str | None = None,
+    limit: int | None = None,
 ) -> tuple[list[RunSpec], int]:
     """The spec's distinct runs not yet in the table of ``out``, and how many were skipped.
 
     Args:
         retry_failed: Run again the runs whose row has an error.
         only: Just the run with this ``run_id`` (whether or not it is in the table).
+        limit: At most this many runs (the first pending ones), e.g. for a short benchmark.
 
     Raises:
         InvalidArgument: ``only`` is not a run of the spec.
@@ -157,7 +162,8 @@ def pending_runs(
         return chosen, 0
     done = done_ids(out, include_failed=not retry_failed) if Path(out).exists() else set()
     todo = [run for run in runs if run.run_id not in done]
-    return todo, len(runs) - len(todo)
+    skipped = len(runs) - len(todo)
+    return (todo if limit is None else todo[:limit]), skipped
 
 
 def warm_up() -> None:
@@ -206,6 +212,7 @@ def run_study(
     flush_seconds: float = 5.0,
     client: Any = None,
     serial: bool = False,
+    limit: int | None = None,
 ) -> StudyOutcome:
     """Run every missing run of ``spec`` and append the rows to the table of ``out``.
 
@@ -221,13 +228,14 @@ def run_study(
         flush_seconds: Longest time a finished row waits before it is written [s].
         client: A ``dask.distributed.Client`` to use instead (not closed here).
         serial: Run in this process, one run after the other, without Dask.
+        limit: Run at most this many of the missing runs.
 
     Raises:
         InvalidArgument: ``out`` holds another study.
         MissingExtra: dask[distributed] or pyarrow is not installed.
     """
     prepare_folder(spec, out)
-    todo, skipped = pending_runs(spec, out, retry_failed)
+    todo, skipped = pending_runs(spec, out, retry_failed, limit=limit)
     writer = TableWriter(out, flush_seconds=flush_seconds)
     if serial:
         return _serial(todo, skipped, writer, progress, on_start)

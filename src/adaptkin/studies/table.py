@@ -86,8 +86,13 @@ def read_rows(out: str | Path) -> list[dict[str, Any]]:
 
 def done_ids(out: str | Path, include_failed: bool = True) -> set[str]:
     """The ``run_id`` of every run in the table (without the failed ones if not
-    ``include_failed``)."""
-    return {r["run_id"] for r in read_rows(out) if include_failed or not r["error"]}
+    ``include_failed``; a run's last row counts). Reads two columns of each part."""
+    _, pq = require_pyarrow()
+    errors: dict[str, str] = {}
+    for part in sorted(table_dir(out).glob("part-*.parquet")):
+        columns = pq.read_table(part, columns=["run_id", "error"]).to_pydict()
+        errors.update(zip(columns["run_id"], columns["error"], strict=True))
+    return {run_id for run_id, error in errors.items() if include_failed or not error}
 
 
 class TableWriter:
