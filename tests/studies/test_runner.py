@@ -185,3 +185,23 @@ def test_a_bad_spec_on_the_command_line_is_one_line_naming_the_key(tmp_path: Pat
     result = CliRunner().invoke(main, ["study", str(path), "--out", str(tmp_path / "o")])
     assert result.exit_code == 2
     assert "InvalidArgument: grid.noise: unknown key" in result.output
+
+
+def test_a_finished_row_reaches_the_disk_without_waiting_for_the_next(tmp_path: Path) -> None:
+    import time
+
+    from adaptkin.studies.run_one import empty_row
+    from adaptkin.studies.table import TableWriter
+
+    writer = TableWriter(tmp_path, flush_seconds=0.2)
+    try:
+        writer.add(empty_row(RunSpec(robot="ur5"), "an error"))
+        for _ in range(200):  # the background thread writes it; polled for up to 20 s
+            if writer.parts:
+                break
+            time.sleep(0.1)
+        assert len(writer.parts) == 1
+        assert [r["error"] for r in read_rows(tmp_path)] == ["an error"]
+    finally:
+        writer.close()
+    assert len(writer.parts) == 1  # nothing left to write at close

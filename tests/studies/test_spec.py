@@ -86,6 +86,8 @@ def test_run_id_depends_on_every_input_but_the_timeout() -> None:
         ({"arms": []}, "arms"),
         ({"arms": [{"robot": "ur5", "urdf": "x.urdf"}]}, "arms[0].robot"),
         ({"arms": [{"robot": "ur5", "gripper": "x"}]}, "arms[0].gripper"),
+        ({"arms": [{"robot": "ur6"}]}, "arms[0].robot"),
+        ({"arms": [{"urdf": "/no/such/arm.urdf"}]}, "arms[0].urdf"),
     ],
 )
 def test_a_bad_spec_is_a_library_error_naming_the_key(tables: dict[str, object], key: str) -> None:

@@ -24,6 +24,7 @@ Dask is imported in the functions that need it
 from __future__ import annotations
 
 import itertools
+import math
 import os
 import time
 from collections.abc import Callable
@@ -236,10 +237,12 @@ def run_study(
     """
     prepare_folder(spec, out)
     todo, skipped = pending_runs(spec, out, retry_failed, limit=limit)
-    writer = TableWriter(out, flush_seconds=flush_seconds)
     if serial:
-        return _serial(todo, skipped, writer, progress, on_start)
+        return _serial(
+            todo, skipped, TableWriter(out, flush_seconds=flush_seconds), progress, on_start
+        )
     own_client, cluster = (client, None) if client is not None else connect(scheduler, workers)
+    writer = TableWriter(out, flush_seconds=flush_seconds)
     try:
         threads = sum(own_client.nthreads().values())
         dashboard = str(getattr(own_client, "dashboard_link", "") or "")
@@ -310,7 +313,7 @@ def _distributed(
         writer.add(row)
         done += 1
         failed += bool(row["error"])
-        seconds += row["wall_s"] if row["wall_s"] == row["wall_s"] else 0.0
+        seconds += 0.0 if math.isnan(row["wall_s"]) else row["wall_s"]
         following = next(queue, None)
         if following is not None:
             pending.add(

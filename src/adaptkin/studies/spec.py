@@ -42,6 +42,7 @@ from typing import Any
 
 import numpy as np
 
+from adaptkin.arms.catalogue import robot_names
 from adaptkin.exceptions import AdaptkinError, InvalidArgument
 from adaptkin.studies.run_spec import ARM_FIELDS, FACTORS, RunSpec
 
@@ -124,8 +125,15 @@ def _arm(index: int, entry: Any, base_dir: Path | None) -> tuple[tuple[str, str]
         arm["arm" if key == "name" else key] = value
     if bool(arm.get("robot")) == bool(arm.get("urdf")):
         raise InvalidArgument(f"{where}.robot", "give exactly one of robot = NAME or urdf = PATH")
+    if arm.get("robot") and arm["robot"] not in robot_names():
+        raise InvalidArgument(
+            f"{where}.robot",
+            f"{arm['robot']!r} is not in the catalogue; valid: {', '.join(robot_names())}",
+        )
     if arm.get("urdf") and base_dir is not None:
         arm["urdf"] = str((base_dir / arm["urdf"]).resolve())
+    if arm.get("urdf") and not Path(arm["urdf"]).is_file():
+        raise InvalidArgument(f"{where}.urdf", f"no such file: {arm['urdf']}")
     if arm.get("package_dirs") and base_dir is not None:
         dirs = arm["package_dirs"].split(",")
         arm["package_dirs"] = ",".join(str((base_dir / d).resolve()) for d in dirs)

@@ -18,6 +18,7 @@ killed runner loses the runs in flight and at most ``flush_seconds`` of finished
 from __future__ import annotations
 
 import os
+import threading
 import time
 from dataclasses import fields
 from pathlib import Path
@@ -98,6 +99,9 @@ def done_ids(out: str | Path, include_failed: bool = True) -> set[str]:
 class TableWriter:
     """Rows buffered and written as parts of the table of ``out``.
 
+    A background thread writes the buffer once its oldest row is ``flush_seconds`` old, so that
+    a finished row reaches the disk within about that time even when no other row follows.
+
     Args:
         out: The study folder.
         flush_rows: Write a part when this many rows are buffered.
@@ -111,30 +115,47 @@ class TableWriter:
         self.parts: list[Path] = []
         self._rows: list[dict[str, Any]] = []
         self._since = 0.0
+        self._lock = threading.Lock()
+        self._closed = threading.Event()
+        self._thread = threading.Thread(target=self._flusher, name="study-table", daemon=True)
+        self._thread.start()
+
+    def _flusher(self) -> None:
+        while not self._closed.wait(self.flush_seconds / 4):
+            self.flush_if_due()
 
     def add(self, row: dict[str, Any]) -> None:
         """Buffer a row; write a part if the buffer is full or old."""
-        if not self._rows:
-            self._since = time.monotonic()
-        self._rows.append(row)
+        with self._lock:
+            if not self._rows:
+                self._since = time.monotonic()
+            self._rows.append(row)
         self.flush_if_due()
 
     def flush_if_due(self) -> None:
         """Write the buffered rows if there are ``flush_rows`` or they are ``flush_seconds``
         old."""
-        if self._rows and (
-            len(self._rows) >= self.flush_rows
-            or time.monotonic() - self._since >= self.flush_seconds
-        ):
-            self.flush()
+        with self._lock:
+            due = bool(self._rows) and (
+                len(self._rows) >= self.flush_rows
+                or time.monotonic() - self._since >= self.flush_seconds
+            )
+            if due:
+                self._flush_locked()
 
     def flush(self) -> None:
         """Write the buffered rows as a part now."""
+        with self._lock:
+            self._flush_locked()
+
+    def _flush_locked(self) -> None:
         path = write_part(self.out, self._rows)
         if path is not None:
             self.parts.append(path)
         self._rows = []
 
     def close(self) -> None:
-        """Write what is buffered."""
+        """Stop the background thread and write what is buffered."""
+        self._closed.set()
+        self._thread.join()
         self.flush()
