@@ -17,7 +17,7 @@ from adaptkin.sim.presets import robot_path
 from adaptkin.studies.run_one import RESULT_COLUMNS, run_one
 from adaptkin.studies.run_spec import RunSpec
 from adaptkin.studies.runner import StudyProgress, connect, run_study
-from adaptkin.studies.spec import StudySpec
+from adaptkin.studies.spec import StudySpec, load_spec
 from adaptkin.studies.summary import study_summary
 from adaptkin.studies.table import read_rows, table_dir
 
@@ -205,3 +205,34 @@ def test_a_finished_row_reaches_the_disk_without_waiting_for_the_next(tmp_path: 
     finally:
         writer.close()
     assert len(writer.parts) == 1  # nothing left to write at close
+
+
+def test_a_runner_killed_mid_study_resumes_where_its_table_stops(tmp_path: Path) -> None:
+    import subprocess
+    import sys
+    import time
+
+    spec_path = tmp_path / "spec.toml"
+    spec_path.write_text(small_study(seeds=10).toml_text())
+    out = tmp_path / "out"
+    command = [sys.executable, "-m", "adaptkin.apps.cli", "study", str(spec_path), "--out"]
+    src = str(Path(__file__).resolve().parents[2] / "src")
+    env = {**os.environ, "PYTHONPATH": src}
+    runner = subprocess.Popen([*command, str(out), "--serial"], env=env, stdout=subprocess.DEVNULL)
+    try:
+        for _ in range(1200):  # until the first part is written (polled for up to 120 s)
+            if list(table_dir(out).glob("part-*.parquet")) or runner.poll() is not None:
+                break
+            time.sleep(0.1)
+        assert runner.poll() is None, "the study ended before it could be killed"
+        runner.send_signal(signal.SIGKILL)
+    finally:
+        runner.wait()
+    before = {r["run_id"] for r in read_rows(out)}
+    assert 0 < len(before) < 30
+    outcome = run_study(load_spec(spec_path), out, serial=True)
+    assert (outcome.skipped, outcome.done) == (len(before), 30 - len(before))
+    rows = read_rows(out)
+    assert len(rows) == 30 and {r["run_id"] for r in rows} == {
+        r.run_id for r in small_study(10).runs()
+    }

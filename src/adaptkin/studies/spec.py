@@ -35,6 +35,7 @@ Distributions: ``uniform = [lo, hi]``, ``log_uniform = [lo, hi]`` (``lo > 0``),
 from __future__ import annotations
 
 import itertools
+import os
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -131,12 +132,12 @@ def _arm(index: int, entry: Any, base_dir: Path | None) -> tuple[tuple[str, str]
             f"{arm['robot']!r} is not in the catalogue; valid: {', '.join(robot_names())}",
         )
     if arm.get("urdf") and base_dir is not None:
-        arm["urdf"] = str((base_dir / arm["urdf"]).resolve())
+        arm["urdf"] = os.path.abspath(base_dir / arm["urdf"])  # symbolic links kept
     if arm.get("urdf") and not Path(arm["urdf"]).is_file():
         raise InvalidArgument(f"{where}.urdf", f"no such file: {arm['urdf']}")
     if arm.get("package_dirs") and base_dir is not None:
         dirs = arm["package_dirs"].split(",")
-        arm["package_dirs"] = ",".join(str((base_dir / d).resolve()) for d in dirs)
+        arm["package_dirs"] = ",".join(os.path.abspath(base_dir / d) for d in dirs)
     arm.setdefault("arm", arm.get("robot") or Path(arm["urdf"]).stem)
     return tuple(arm.items())
 
