@@ -139,7 +139,8 @@ def study(
         console.print(
             f"{outcome.done} runs ({outcome.failed} failed) in {outcome.elapsed:.1f} s on "
             f"{outcome.threads} thread(s): {outcome.runs_per_second:.3f} runs/s; mean run "
-            f"{outcome.run_seconds / outcome.done:.3f} s; scheduler overhead "
+            f"{outcome.run_seconds / outcome.done:.3f} s; "
+            f"{'scheduler' if outcome.dashboard or not serial else 'runner'} overhead "
             f"{outcome.overhead_per_run * 1e3:.1f} ms per run "
             f"({outcome.overhead_fraction:.1%} of a run)",
             highlight=False,

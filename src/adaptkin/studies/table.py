@@ -116,6 +116,8 @@ class TableWriter:
         self._rows: list[dict[str, Any]] = []
         self._since = 0.0
         self._lock = threading.Lock()
+        pa, pq = require_pyarrow()  # the first write loads more of pyarrow: not during the study
+        pq.write_table(schema().empty_table(), pa.BufferOutputStream())
         self._closed = threading.Event()
         self._thread = threading.Thread(target=self._flusher, name="study-table", daemon=True)
         self._thread.start()
