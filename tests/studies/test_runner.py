@@ -212,8 +212,16 @@ def test_a_runner_killed_mid_study_resumes_where_its_table_stops(tmp_path: Path)
     import sys
     import time
 
+    # 16 UR5 runs of 1 s: the study outlasts the first part, written 5 s after the first row
+    spec = StudySpec.from_dict(
+        {
+            "defaults": {"duration": 1.0, "rate": 250.0},
+            "arms": [{"name": "ur5", "robot": "ur5", "axes": "x,y,z,rx,ry,rz"}],
+            "grid": {"seed": list(range(16))},
+        }
+    )
     spec_path = tmp_path / "spec.toml"
-    spec_path.write_text(small_study(seeds=10).toml_text())
+    spec_path.write_text(spec.toml_text())
     out = tmp_path / "out"
     command = [sys.executable, "-m", "adaptkin.apps.cli", "study", str(spec_path), "--out"]
     src = str(Path(__file__).resolve().parents[2] / "src")
@@ -229,10 +237,8 @@ def test_a_runner_killed_mid_study_resumes_where_its_table_stops(tmp_path: Path)
     finally:
         runner.wait()
     before = {r["run_id"] for r in read_rows(out)}
-    assert 0 < len(before) < 30
+    assert 0 < len(before) < 16
     outcome = run_study(load_spec(spec_path), out, serial=True)
-    assert (outcome.skipped, outcome.done) == (len(before), 30 - len(before))
+    assert (outcome.skipped, outcome.done) == (len(before), 16 - len(before))
     rows = read_rows(out)
-    assert len(rows) == 30 and {r["run_id"] for r in rows} == {
-        r.run_id for r in small_study(10).runs()
-    }
+    assert len(rows) == 16 and {r["run_id"] for r in rows} == {r.run_id for r in spec.runs()}
