@@ -212,7 +212,7 @@ def test_a_runner_killed_mid_study_resumes_where_its_table_stops(tmp_path: Path)
     import sys
     import time
 
-    # 16 UR5 runs of 1 s: the study outlasts the first part, written 5 s after the first row
+    # 16 UR5 runs of 1 s: the study outlasts the first part, written 0.3 s after the first row
     spec = StudySpec.from_dict(
         {
             "defaults": {"duration": 1.0, "rate": 250.0},
@@ -226,7 +226,8 @@ def test_a_runner_killed_mid_study_resumes_where_its_table_stops(tmp_path: Path)
     command = [sys.executable, "-m", "adaptkin.apps.cli", "study", str(spec_path), "--out"]
     src = str(Path(__file__).resolve().parents[2] / "src")
     env = {**os.environ, "PYTHONPATH": src}
-    runner = subprocess.Popen([*command, str(out), "--serial"], env=env, stdout=subprocess.DEVNULL)
+    arguments = [*command, str(out), "--serial", "--flush-seconds", "0.3"]
+    runner = subprocess.Popen(arguments, env=env, stdout=subprocess.DEVNULL)
     try:
         for _ in range(1200):  # until the first part is written (polled for up to 120 s)
             if list(table_dir(out).glob("part-*.parquet")) or runner.poll() is not None:

@@ -60,6 +60,13 @@ def _only(spec_path: Path, run_id: str, out: Path | None) -> None:
 @click.option("--retry-failed", is_flag=True, help="run again the runs that have an error")
 @click.option("--only", "only", metavar="RUN_ID", help="run this one run alone, print its row")
 @click.option("--limit", type=int, help="run at most this many of the missing runs")
+@click.option(
+    "--flush-seconds",
+    type=float,
+    default=5.0,
+    show_default=True,
+    help="longest wait of a finished run's row before it is written to the table [s]",
+)
 @click.option("--list", "list_runs", is_flag=True, help="print the runs' count and factors only")
 @click.option("--summary", "summary_dir", type=click.Path(path_type=Path), help="summarise DIR")
 @click.option("--no-plot", is_flag=True, help="with --summary: no summary.png")
@@ -74,6 +81,7 @@ def study(
     retry_failed: bool,
     only: str | None,
     limit: int | None,
+    flush_seconds: float,
     list_runs: bool,
     summary_dir: Path | None,
     no_plot: bool,
@@ -101,6 +109,8 @@ def study(
         return
     if out is None:
         raise InvalidArgument("--out", "give the study folder (--out DIR)")
+    if not flush_seconds > 0:
+        raise InvalidArgument("--flush-seconds", f"must be > 0, got {flush_seconds}")
     if workers is not None and workers < 1:
         raise InvalidArgument("--workers", f"must be >= 1, got {workers}")
     from adaptkin.studies.runner import StudyProgress, run_study
@@ -132,6 +142,7 @@ def study(
         on_start=started,
         serial=serial,
         limit=limit,
+        flush_seconds=flush_seconds,
     )
     if outcome.skipped:
         console.print(f"skipped {outcome.skipped} runs already in the table")
