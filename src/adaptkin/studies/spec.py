@@ -76,7 +76,7 @@ def _checked(where: str, key: str, value: Any) -> Any:
     return value
 
 
-def _draw(key: str, form: tuple[str, tuple[Any, ...]], rng: np.random.Generator) -> Any:
+def _draw(form: tuple[str, tuple[Any, ...]], rng: np.random.Generator) -> Any:
     kind, args = form
     if kind == "uniform":
         return float(rng.uniform(args[0], args[1]))
@@ -225,7 +225,7 @@ class StudySpec:
             InvalidArgument: A combination is not a valid run (the error names the field).
         """
         rng = np.random.default_rng(self.seed)
-        draws = [{k: _draw(k, form, rng) for k, form in self.random} for _ in range(self.draws)]
+        draws = [{k: _draw(form, rng) for k, form in self.random} for _ in range(self.draws)]
         keys = [k for k, _ in self.grid]
         points = [
             dict(zip(keys, p, strict=True)) for p in itertools.product(*(v for _, v in self.grid))
