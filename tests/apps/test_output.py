@@ -129,7 +129,8 @@ def test_what_the_docs_commands_write_is_ignored_by_git() -> None:
     for page in pages:
         for match in re.finditer(r"--(?:out|json|markdown) ([\w./$-]+)", page.read_text()):
             path = match.group(1).replace("$i", "0")  # a loop's files: new-$i.json
-            if not path.startswith(("docs/", "DIR", "D", "$")):
+            # absolute paths (/tmp/...) write outside the checkout
+            if not path.startswith(("docs/", "DIR", "D", "$", "/")):
                 written.add(path.rstrip("/."))
     assert written
     for path in sorted(written):
