@@ -323,7 +323,9 @@ def _read_run(
     robot: Robot | None,
     min_samples: int,
 ) -> MeasurementLog:
-    """A run.npz as a log: the measured ``x`` and the active joints of ``q``."""
+    """A run.npz as a log: the measured ``x`` and the active joints of ``q`` (full
+    configurations are turned into joint positions, a continuous joint's ``(cos, sin)`` into its
+    angle, by :meth:`adaptkin.model.robot.Robot.joint_positions`)."""
     from adaptkin.sim.run_result import RunResult
 
     try:
@@ -349,8 +351,7 @@ def _read_run(
     if run.q.shape[1] == len(run_joints):
         q = run.q[:, [run_joints.index(j) for j in want_joints]]
     elif robot is not None:
-        q_idx = [int(robot.model.joints[robot.joint_id(j)].idx_q) for j in want_joints]
-        q = run.q[:, q_idx]
+        q = robot.joint_positions(want_joints, run.q)
     x = run.x[:, [run_axes.index(a) for a in want_axes]]
     bad = np.flatnonzero(np.diff(run.t) <= 0)
     if bad.size:

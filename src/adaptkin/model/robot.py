@@ -206,6 +206,33 @@ class Robot:
                 raise InvalidArgument("joints", f"joint {name!r} has {joint.nq} coordinates")
         return q
 
+    def joint_positions(self, joints: Sequence[str], configurations: np.ndarray) -> np.ndarray:
+        """Positions (K, n) [rad, m] of the named joints in full configurations (K, nq): the
+        inverse of :meth:`configurations`; a continuous joint's angle is
+        ``atan2(sin, cos)`` in ``(-pi, pi]``.
+
+        Raises:
+            JointNotFound: A name is not a joint of the model.
+            InvalidArgument: ``configurations`` is not (K, nq), or a joint has neither one nor
+                two coordinates.
+        """
+        q = np.asarray(configurations, dtype=float)
+        if q.ndim != 2 or q.shape[1] != self.model.nq:
+            raise InvalidArgument(
+                "configurations", f"expected (K, {self.model.nq}) values, got shape {q.shape}"
+            )
+        out = np.empty((len(q), len(joints)))
+        for k, name in enumerate(joints):
+            joint = self.model.joints[self.joint_id(name)]
+            i = joint.idx_q
+            if joint.nq == 1:
+                out[:, k] = q[:, i]
+            elif joint.nq == 2:  # continuous: (cos, sin)
+                out[:, k] = np.arctan2(q[:, i + 1], q[:, i])
+            else:
+                raise InvalidArgument("joints", f"joint {name!r} has {joint.nq} coordinates")
+        return out
+
     def frame_position(self, q: np.ndarray, frame: str | int) -> np.ndarray:
         """World position [m] of a frame at configuration ``q``, shape (3,)."""
         fid = self.frame_id(frame) if isinstance(frame, str) else frame
