@@ -1,7 +1,9 @@
 """Saving and restoring the typed state field by field: :func:`arrays_to_dict` and
 :func:`arrays_from_dict` walk the fields of :class:`adaptkin._kernels.state.EstimatorArrays`,
 :class:`~adaptkin._kernels.state.ControllerArrays` (and any such dataclass), with no per-field
-code. Fields named ``scratch_*`` are not saved."""
+code. Fields named ``scratch_*`` are not saved. Restoring refuses NaN in any float field but
+those where it means "empty" or "unknown" (:data:`NAN_FIELDS`) and infinities but where they are
+valid values (:data:`INF_FIELDS`: unbounded projections, "no window yet")."""
 
 from __future__ import annotations
 
@@ -12,7 +14,14 @@ import numpy as np
 
 from .state import RING_ROWS, EstimatorArrays
 
-__all__ = ["arrays_from_dict", "arrays_to_dict"]
+__all__ = ["INF_FIELDS", "NAN_FIELDS", "arrays_from_dict", "arrays_to_dict"]
+
+#: Float fields (or record fields) that may hold NaN: an empty stack slot's time, an unknown
+#: ``sigma_min``.
+NAN_FIELDS = frozenset({"stack_t", "sigma_min"})
+#: Float fields that may hold infinities: bounds of the projection, the time of the last window
+#: (``-inf`` before the first).
+INF_FIELDS = frozenset({"lower", "upper", "window_last_t"})
 
 
 def arrays_to_dict(arrays: Any, prefix: str = "") -> dict[str, np.ndarray]:
@@ -92,4 +101,24 @@ def _plan(
         ):
             problems.append(f"{key} has shape {saved.shape}, expected {value.shape}")
         else:
-            plan.append((arrays, f.name, saved))
+            problem = _value_problem(key, f.name, saved)
+            if problem:
+                problems.append(problem)
+            else:
+                plan.append((arrays, f.name, saved))
+
+
+def _value_problem(key: str, name: str, saved: np.ndarray) -> str:
+    """Why the values of a field cannot be restored (NaN or infinity where none is valid)."""
+    if saved.dtype.names:
+        parts = [(f"{key}.{n}", n, saved[n]) for n in saved.dtype.names]
+    else:
+        parts = [(key, name, saved)]
+    for label, field, values in parts:
+        if values.dtype.kind != "f":
+            continue
+        if field not in NAN_FIELDS and np.isnan(values).any():
+            return f"{label} holds NaN ({int(np.isnan(values).sum())} of {values.size} values)"
+        if field not in INF_FIELDS and np.isinf(values).any():
+            return f"{label} holds infinite values"
+    return ""

@@ -3,8 +3,9 @@ r"""The controller's step: validation, regressor, the estimator's step, control 
 :func:`controller_step` takes the controller's state
 (:class:`adaptkin._kernels.state.ControllerState`) and one sample, in order:
 
-1. **Validation**: time increasing, finite ``q``, desired sample and rotations; ``x`` finite or
-   NaN (missing). Nothing changes before every check has passed.
+1. **Validation**: time increasing, finite ``q``, desired sample; rotations finite, orthonormal
+   and proper (:func:`is_rotation`); ``x`` finite or NaN (missing). Nothing changes before
+   every check has passed.
 2. **Regressor** at ``q`` from one Pinocchio pass: ``x_nominal``, ``Y``, ``c``, ``J``, ``B``
    (:func:`adaptkin._kernels.regressor.regressor_eval`, :mod:`adaptkin.model.regressor`).
 3. **Orientation error** ``e_R = log3(R_d R^T)`` on the orientation rows (eq. (4)).
@@ -50,6 +51,9 @@ from .regressor import regressor_eval
 OK, OK_MISSING = 0, 1
 ERR_TIME, ERR_Q, ERR_X_INFINITE, ERR_XD, ERR_XD_DOT, ERR_ROTATION, NEED_GROW = 2, 3, 4, 5, 6, 7, 8
 
+#: Largest ``|(R^T R - I)_ij|`` of a rotation given to the step (float32 sensors: ~1e-7).
+ROTATION_TOLERANCE = 1e-6
+
 
 @njit(cache=True)
 def _finite(a: np.ndarray) -> bool:
@@ -57,6 +61,27 @@ def _finite(a: np.ndarray) -> bool:
         if not math.isfinite(a[k]):
             return False
     return True
+
+
+@njit(cache=True)
+def is_rotation(R: np.ndarray) -> bool:
+    """``R`` (3, 3) finite, orthonormal (``|R^T R - I| <= ROTATION_TOLERANCE`` entrywise) and
+    proper (``det R > 0``)."""
+    for a in range(3):
+        for c in range(3):
+            if not math.isfinite(R[a, c]):
+                return False
+    for a in range(3):
+        for c in range(3):
+            dot = R[0, a] * R[0, c] + R[1, a] * R[1, c] + R[2, a] * R[2, c]
+            if abs(dot - (1.0 if a == c else 0.0)) > ROTATION_TOLERANCE:
+                return False
+    det = (
+        R[0, 0] * (R[1, 1] * R[2, 2] - R[1, 2] * R[2, 1])
+        - R[0, 1] * (R[1, 0] * R[2, 2] - R[1, 2] * R[2, 0])
+        + R[0, 2] * (R[1, 0] * R[2, 1] - R[1, 1] * R[2, 0])
+    )
+    return det > 0.0
 
 
 @njit(cache=True)
@@ -77,11 +102,8 @@ def step_validate(s, t, q, x, xd, xd_dot, R, R_d) -> int:  # type: ignore[no-unt
         return ERR_XD
     if not _finite(xd_dot):
         return ERR_XD_DOT
-    if s.orientation_rows.shape[0] > 0:
-        for a in range(3):
-            for c in range(3):
-                if not (math.isfinite(R[a, c]) and math.isfinite(R_d[a, c])):
-                    return ERR_ROTATION
+    if s.orientation_rows.shape[0] > 0 and not (is_rotation(R) and is_rotation(R_d)):
+        return ERR_ROTATION
     return status
 
 

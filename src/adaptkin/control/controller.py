@@ -43,13 +43,19 @@ from adaptkin._kernels.linalg import smallest_singular_value
 from adaptkin._kernels.state import ControllerArrays, ControllerState, controller_struct
 from adaptkin._kernels.step import step_entry_point
 from adaptkin.checks import as_vector
-from adaptkin.control.inputs import full_configuration, raise_for_status, rotations, task_vector
+from adaptkin.control.inputs import (
+    as_floats,
+    full_configuration,
+    raise_for_status,
+    rotations,
+    task_vector,
+)
 from adaptkin.control.settings import ControllerSettings, settings_from_json
 from adaptkin.control.state import controller_state, restore_controller
 from adaptkin.estimation.estimator import Estimator
 from adaptkin.estimation.history_stack import HistoryStack, InformationSum
 from adaptkin.estimation.robust import ResidualGate
-from adaptkin.exceptions import InvalidArgument
+from adaptkin.exceptions import InvalidArgument, StateFileError
 from adaptkin.io.state_file import read_state_file, write_state_file
 from adaptkin.model.parameters import ParameterSet
 from adaptkin.model.regressor import KinematicRegressor, Kinematics
@@ -295,7 +301,9 @@ class AdaptiveController:
 
         Raises:
             InvalidArgument: Non-finite or non-increasing ``t``, non-finite ``q``, infinite ``x``,
-                non-finite desired sample or rotation, or a wrong shape.
+                non-finite desired sample, a rotation that is not one (non-finite, not
+                orthonormal within :data:`adaptkin._kernels.step.ROTATION_TOLERANCE`, or a
+                reflection), or a wrong shape.
         """
         try:
             t = float(t)  # type: ignore[arg-type]
@@ -305,21 +313,21 @@ class AdaptiveController:
             raise InvalidArgument("t", f"time must be finite, got {t}")
         # shapes here (inline: the hot path), values in the kernel; float64 arrays as they are
         if not (type(q) is _ndarray and q.dtype is _float64):
-            q = np.asarray(q, dtype=float)
+            q = as_floats(q, "q")
         q_full = q if q.shape == self._q_shape else self.configuration(q)  # type: ignore[union-attr]
         shape = self._task_shape
         if x is None:
             x_measured = self._nan_x
         else:
-            x_measured = x if type(x) is _ndarray and x.dtype is _float64 else np.asarray(x, float)
+            x_measured = x if type(x) is _ndarray and x.dtype is _float64 else as_floats(x, "x")
             if x_measured.shape != shape:
                 task_vector(self.task, x, "x")
         if not (type(x_desired) is _ndarray and x_desired.dtype is _float64):
-            x_desired = np.asarray(x_desired, dtype=float)
+            x_desired = as_floats(x_desired, "x_desired")
         if x_desired.shape != shape:  # type: ignore[union-attr]
             task_vector(self.task, x_desired, "x_desired")
         if not (type(xd_dot) is _ndarray and xd_dot.dtype is _float64):
-            xd_dot = np.asarray(xd_dot, dtype=float)
+            xd_dot = as_floats(xd_dot, "xd_dot")
         if xd_dot.shape != shape:  # type: ignore[union-attr]
             task_vector(self.task, xd_dot, "xd_dot")
         if self._has_orientation:
@@ -344,7 +352,7 @@ class AdaptiveController:
             status = self._step(self._struct, t, q_full, J6, Kr, H, x_measured, x_desired,
                                 xd_dot, R, R_d)  # fmt: skip
         if status > K.OK_MISSING:
-            raise_for_status(status, t, self.last_t, q_full, x_measured, x_desired, xd_dot)  # type: ignore[arg-type]
+            raise_for_status(status, t, self.last_t, q_full, x_measured, x_desired, xd_dot, R, R_d)  # type: ignore[arg-type]  # noqa: E501
         self._pose = pose
         return self.arrays.tau.copy()
 
@@ -388,7 +396,10 @@ class AdaptiveController:
             InvalidArgument: It belongs to another robot, task, selection or settings.
         """
         state = read_state_file(path, required=("format", "settings"))
-        settings = settings_from_json(str(state["settings"]))
+        try:
+            settings = settings_from_json(str(state["settings"]))
+        except (ValueError, TypeError) as error:  # InvalidArgument is a ValueError
+            raise StateFileError(str(path), f"unreadable settings ({error})") from None
         initial = np.asarray(state.get("estimator.phi_initial", parameters.nominal), dtype=float)
         controller = cls(robot, parameters, task, settings, initial)
         controller.load_state_dict(state)

@@ -53,6 +53,7 @@ import pinocchio as pin
 from adaptkin._kernels.geometric_state import GeometricArrays, geometric_struct
 from adaptkin._kernels.geometric_step import NEED_GROW, accumulate_points, geometric_step
 from adaptkin.checks import as_vector
+from adaptkin.control.inputs import as_floats, check_rotations
 from adaptkin.control.relinearization import RelinearizationSettings
 from adaptkin.control.settings import ControllerSettings
 from adaptkin.estimation.estimator import Estimator
@@ -222,23 +223,27 @@ class GeometricController:
             raise InvalidArgument(
                 "t", f"time must be finite and increase: {t} after {self._last_t}"
             )
-        q_arr = np.asarray(q, dtype=float)
+        q_arr = as_floats(q, "q")
         q_full = q_arr if q_arr.shape == (self._nq,) else self.task.configuration(q_arr)
         if not np.all(np.isfinite(q_full)):
             raise InvalidArgument("q", f"non-finite joint positions: {q_full}")
-        xd = np.asarray(x_desired, dtype=float)
-        xd_dot = np.asarray(xd_dot, dtype=float)
+        xd = as_floats(x_desired, "x_desired")
+        xd_dot = as_floats(xd_dot, "xd_dot")
         m = self.task.dim
         if xd.shape != (m,) or xd_dot.shape != (m,):
             raise InvalidArgument("x_desired", f"need ({m},) desired position and velocity")
         if not (np.all(np.isfinite(xd)) and np.all(np.isfinite(xd_dot))):
             raise InvalidArgument("x_desired", "non-finite desired position or velocity")
-        x_m = self._eye3[0] if x is None else np.asarray(x, dtype=float)
+        x_m = self._eye3[0] if x is None else as_floats(x, "x")
         measured = x is not None and x_m.shape == (3,) and bool(np.all(np.isfinite(x_m)))
         if x is not None and x_m.shape != (3,):
             raise InvalidArgument("x", f"the measured point has 3 components, got {x_m.shape}")
-        R = self._eye3 if rotation is None else np.asarray(rotation, dtype=float)
-        R_d = self._eye3 if rotation_desired is None else np.asarray(rotation_desired, dtype=float)
+        R = self._eye3 if rotation is None else as_floats(rotation, "rotation")
+        R_d = (
+            self._eye3
+            if rotation_desired is None
+            else as_floats(rotation_desired, "rotation_desired")
+        )
         if self._orientation and (rotation is None or rotation_desired is None):
             raise InvalidArgument(
                 "rotation", "a pose task needs the measured and desired rotations"
@@ -249,6 +254,8 @@ class GeometricController:
             or not (np.all(np.isfinite(R)) and np.all(np.isfinite(R_d)))
         ):
             raise InvalidArgument("rotation", "need finite (3, 3) rotations")
+        if self._orientation:
+            check_rotations(R, R_d)
         J6, K, H = self.linearization.pinocchio_pass(q_full)
         status = geometric_step(self._struct, t, J6, K, H, x_m, R, measured, xd, xd_dot, R_d)
         while status == NEED_GROW:

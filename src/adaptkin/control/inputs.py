@@ -13,9 +13,18 @@ from adaptkin.exceptions import InvalidArgument
 from adaptkin.model.task import Task
 
 
+def as_floats(value: object, name: str) -> np.ndarray:
+    """``value`` as a float array, or :class:`InvalidArgument` naming ``name`` (strings, ragged
+    lists and other non-numbers)."""
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as error:
+        raise InvalidArgument(name, f"expected numbers, got {value!r} ({error})") from None
+
+
 def full_configuration(task: Task, nq: int, q: object) -> np.ndarray:
     """Full configuration (nq,) from active-joint (n,) or full (nq,) positions [rad, m]."""
-    array = np.asarray(q, dtype=float)
+    array = as_floats(q, "q")
     if array.shape == (nq,):
         return array
     if array.shape == (task.n_joints,):
@@ -27,7 +36,7 @@ def full_configuration(task: Task, nq: int, q: object) -> np.ndarray:
 
 def task_vector(task: Task, value: object, name: str) -> np.ndarray:
     """``value`` as a float array (m,) on the task axes, or :class:`InvalidArgument`."""
-    array = np.asarray(value, dtype=float)
+    array = as_floats(value, name)
     if array.shape != (task.dim,):
         raise InvalidArgument(
             name, f"expected {task.dim} values ({','.join(task.axes)}), got shape {array.shape}"
@@ -43,12 +52,36 @@ def rotations(task: Task, rotation: object, rotation_desired: object) -> tuple[n
             f"task axes {','.join(task.axes)} include orientation: pass the measured and "
             "desired rotations (3, 3)",
         )
-    R, R_d = np.asarray(rotation, dtype=float), np.asarray(rotation_desired, dtype=float)
+    R, R_d = as_floats(rotation, "rotation"), as_floats(rotation_desired, "rotation_desired")
     if R.shape != (3, 3) or R_d.shape != (3, 3):
         raise InvalidArgument(
             "rotation", f"expected (3, 3) matrices, got {R.shape} and {R_d.shape}"
         )
     return R, R_d
+
+
+def rotation_problem(R: np.ndarray) -> str | None:
+    """Why ``R`` (3, 3) is not a rotation, or None: non-finite, not orthonormal
+    (``max |R^T R - I|`` above :data:`adaptkin._kernels.step.ROTATION_TOLERANCE`) or improper."""
+    if not np.all(np.isfinite(R)):
+        return "has non-finite entries"
+    deviation = float(np.abs(R.T @ R - np.eye(3)).max())
+    if deviation > K.ROTATION_TOLERANCE:
+        return (
+            f"is not orthonormal: max |R^T R - I| = {deviation:.3g} > {K.ROTATION_TOLERANCE:g} "
+            "(re-orthonormalise it, e.g. from a unit quaternion)"
+        )
+    if np.linalg.det(R) <= 0:
+        return "is a reflection (det R < 0), not a rotation"
+    return None
+
+
+def check_rotations(R: np.ndarray, R_d: np.ndarray) -> None:
+    """:class:`InvalidArgument` naming the first of ``R``, ``R_d`` that is not a rotation."""
+    for name, matrix in (("rotation", R), ("rotation_desired", R_d)):
+        problem = rotation_problem(matrix)
+        if problem is not None:
+            raise InvalidArgument(name, f"{problem}: {matrix.tolist()}")
 
 
 def raise_for_status(
@@ -59,6 +92,8 @@ def raise_for_status(
     x: np.ndarray,
     xd: np.ndarray,
     xd_dot: np.ndarray,
+    R: np.ndarray | None = None,
+    R_d: np.ndarray | None = None,
 ) -> None:
     """The :class:`InvalidArgument` for an error status of the step kernel (nothing changed)."""
     if status == K.ERR_TIME:
@@ -72,5 +107,7 @@ def raise_for_status(
     if status == K.ERR_XD_DOT:
         raise InvalidArgument("xd_dot", f"non-finite entries: {xd_dot}")
     if status == K.ERR_ROTATION:
-        raise InvalidArgument("rotation", "non-finite rotation matrix")
+        if R is not None and R_d is not None:
+            check_rotations(R, R_d)
+        raise InvalidArgument("rotation", "non-finite or non-orthonormal rotation matrix")
     raise AssertionError(f"unknown step status {status}")  # pragma: no cover

@@ -166,9 +166,12 @@ class Robot:
         """Convert a configuration to a float array of shape (nq,), or raise.
 
         Raises:
-            InvalidArgument: Wrong shape or non-finite entries.
+            InvalidArgument: Not numbers, wrong shape or non-finite entries.
         """
-        array = np.asarray(q, dtype=float)
+        try:
+            array = np.asarray(q, dtype=float)
+        except (TypeError, ValueError) as error:
+            raise InvalidArgument(argument, f"expected numbers, got {q!r} ({error})") from None
         if array.shape != (self.model.nq,):
             raise InvalidArgument(argument, f"expected shape ({self.model.nq},), got {array.shape}")
         if not np.all(np.isfinite(array)):

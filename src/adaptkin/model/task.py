@@ -171,7 +171,12 @@ class Task:
 
     def configuration(self, q_active: object) -> np.ndarray:
         """Full configuration (nq,) from the active joints' positions (n,) [rad or m]."""
-        values = np.asarray(q_active, dtype=float)
+        try:
+            values = np.asarray(q_active, dtype=float)
+        except (TypeError, ValueError) as error:
+            raise InvalidArgument(
+                "q_active", f"expected numbers, got {q_active!r} ({error})"
+            ) from None
         if values.shape != (self.n_joints,):
             raise InvalidArgument(
                 "q_active",

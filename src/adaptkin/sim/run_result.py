@@ -26,6 +26,8 @@ Keys are only ever added, never renamed or removed.
 
 from __future__ import annotations
 
+import zipfile
+import zlib
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
@@ -118,7 +120,23 @@ class RunResult:
 
     @classmethod
     def load(cls, path: str | Path) -> RunResult:
-        """Read a ``run.npz`` written by :meth:`save` (or by another tool using the schema)."""
+        """Read a ``run.npz`` written by :meth:`save` (or by another tool using the schema).
+
+        Raises:
+            InvalidArgument: The file is missing, truncated, not an ``.npz`` of arrays, or lacks
+                keys of the schema.
+        """
+        try:
+            return cls._load(path)
+        except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile, zlib.error) as error:
+            if isinstance(error, InvalidArgument):
+                raise
+            raise InvalidArgument(
+                "path", f"{path} is not a readable run.npz ({type(error).__name__}: {error})"
+            ) from None
+
+    @classmethod
+    def _load(cls, path: str | Path) -> RunResult:
         with np.load(path, allow_pickle=False) as data:
             missing = [k for k in REQUIRED_KEYS if k not in data]
             if missing:
