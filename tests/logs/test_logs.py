@@ -110,3 +110,43 @@ def test_run_npz_reads_as_a_log(tmp_path):
     assert np.array_equal(log.q, result.q)
     with pytest.raises(LogFormatError, match="missing"):
         read_log(path, robot=robot, joints=("joint3",))
+
+
+def test_a_last_row_cut_mid_number_is_dropped_with_a_warning(tmp_path):
+    from adaptkin.io.logs import LogWarning
+
+    rows = [HEADER] + [f"{0.01 * k!r},0.1,{0.2 + k * 1e-3!r},0.5,0.6" for k in range(5)]
+    whole = "\n".join(rows) + "\n"
+    cut = whole + "0.05,0.1,0.2,0.5,0.6123"  # the recorder was killed in the middle of a number
+    with pytest.warns(LogWarning, match=r"line 7 has no final newline.*0\.6123"):
+        log = read_log(write(tmp_path, cut))
+    assert len(log) == 5
+    assert np.array_equal(log.x, read_log(write(tmp_path, whole, "whole.csv")).x)
+    # cut so early that the row has fewer cells: dropped too, not an error
+    with pytest.warns(LogWarning, match="line 7"):
+        assert len(read_log(write(tmp_path, whole + "0.05,0.1", "short.csv"))) == 5
+    # a file the fast parser cannot read (quoted cells) takes the careful reader: same rule
+    quoted = whole.replace("0.1,", '"0.1",') + '0.05,"0.1",0.2'
+    with pytest.warns(LogWarning, match="line 7"):
+        assert np.array_equal(read_log(write(tmp_path, quoted, "quoted.csv")).x, log.x)
+
+
+def test_the_fast_reader_and_the_cell_by_cell_reader_read_the_same_numbers(tmp_path):
+    from adaptkin.io.csv_table import read_numeric_table
+
+    rng = np.random.default_rng(3)
+    K = 2000
+    t = np.cumsum(rng.uniform(1e-4, 2e-3, K))
+    x = rng.normal(size=(K, 3)) * 10.0 ** rng.integers(-9, 3, size=(K, 3))
+    x[rng.uniform(size=K) < 0.1] = np.nan
+    x[rng.uniform(size=(K, 3)) < 0.02] = np.nan  # single empty cells, also the last column
+    log = MeasurementLog(t, ("a", "b"), rng.normal(size=(K, 2)), ("x", "y", "z"), x)
+    path = log.write(tmp_path / "l.csv")
+    table = read_numeric_table(path)
+    assert table is not None and table.unterminated is None  # the fast path takes it
+    fast = read_log(path)
+    spaced = path.read_text().replace(",", " ,")  # the fast parser refuses: cell by cell
+    assert read_numeric_table(write(tmp_path, spaced, "spaced.csv")) is None
+    careful = read_log(tmp_path / "spaced.csv")
+    for a, b in ((fast.t, careful.t), (fast.q, careful.q), (fast.x, careful.x), (fast.x, x)):
+        assert np.array_equal(a, b, equal_nan=True)

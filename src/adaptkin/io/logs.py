@@ -18,7 +18,11 @@ always be present and finite. Reading also accepts the ``run.npz`` schema of
 :mod:`adaptkin.sim.run_result` (a simulated run).
 
 Every problem found while reading is collected, with its line number in the file (the header is
-line 1), and raised together as one :class:`~adaptkin.exceptions.LogFormatError`.
+line 1), and raised together as one :class:`~adaptkin.exceptions.LogFormatError`. A last row
+without a final newline (a recorder killed mid-row) is dropped with a :class:`LogWarning`.
+
+Reading is fast for well-formed files (:mod:`adaptkin.io.csv_table`: blocks of rows parsed by
+numpy into one array); a file it cannot parse is read again cell by cell for the problems.
 """
 
 from __future__ import annotations
@@ -26,14 +30,16 @@ from __future__ import annotations
 import csv
 import io
 import math
-import os
-from collections.abc import Iterable, Sequence
+import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from adaptkin.exceptions import InvalidArgument, LogFormatError
+from adaptkin.io.csv_table import NumericTable, read_numeric_table, split_unterminated
+from adaptkin.io.log_writer import LogWriter as LogWriter  # re-exported: its home before
 from adaptkin.model.robot import Robot
 from adaptkin.model.task import TASK_AXES
 
@@ -88,89 +94,6 @@ def _line_of(problem: str) -> int:
     """Line number a problem message starts with (0 for file-wide problems)."""
     head = problem.split(":", 1)[0]
     return int(head[5:]) if head.startswith("line ") and head[5:].isdigit() else 0
-
-
-def _cell(value: float) -> str:
-    value = float(value)
-    return "" if math.isnan(value) else repr(value)
-
-
-class LogWriter:
-    """Append samples to a CSV log as they come, flushed after every row.
-
-    After :meth:`append` returns, the row is in the operating system's buffers, so a crash of the
-    calling process (even ``SIGKILL``) loses at most the sample being written. With
-    ``fsync=True`` every row is also forced to disk (survives a power cut; slower).
-
-    Args:
-        path: File to create (overwritten if it exists).
-        joints: Joint column names (URDF joint names).
-        axes: Measurement columns, e.g. ``("x", "y", "z")``.
-        flush: Flush after every row.
-        fsync: Also ``os.fsync`` after every row.
-    """
-
-    def __init__(
-        self,
-        path: str | Path,
-        joints: Sequence[str],
-        axes: Sequence[str] = ("x", "y", "z"),
-        flush: bool = True,
-        fsync: bool = False,
-    ) -> None:
-        self.path = Path(path)
-        self.joints = tuple(joints)
-        self.axes = tuple(axes)
-        if not self.joints:
-            raise InvalidArgument("joints", "a log needs at least one joint column")
-        for axis in self.axes:
-            if axis not in TASK_AXES:
-                raise InvalidArgument("axes", f"unknown axis {axis!r}; valid: {TASK_AXES}")
-        clash = set(self.joints) & ({"t"} | set(TASK_AXES))
-        if clash or len(set(self.joints)) != len(self.joints):
-            raise InvalidArgument("joints", f"joint names repeat or clash with columns: {clash}")
-        self.flush, self.fsync = flush, fsync
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._file: io.TextIOWrapper | None = open(self.path, "w", newline="")  # noqa: SIM115
-        self._file.write(",".join(["t", *self.joints, *self.axes]) + "\n")
-        self._sync()
-        self.rows = 0
-
-    def _sync(self) -> None:
-        if self._file is None:
-            return
-        if self.flush or self.fsync:
-            self._file.flush()
-        if self.fsync:
-            os.fsync(self._file.fileno())
-
-    def append(self, t: float, q: Iterable[float], x: Iterable[float] | None) -> None:
-        """Write one row: time [s], joint positions (n,), measurement (m,) or None if missing."""
-        if self._file is None:
-            raise InvalidArgument("LogWriter", f"{self.path} is closed")
-        q = np.asarray(q, dtype=float).reshape(-1)
-        if q.size != len(self.joints):
-            raise InvalidArgument("q", f"expected {len(self.joints)} values, got {q.size}")
-        values = np.full(len(self.axes), np.nan) if x is None else np.asarray(x, dtype=float)
-        if values.shape != (len(self.axes),):
-            raise InvalidArgument("x", f"expected {len(self.axes)} values, got {values.shape}")
-        cells = [repr(float(t)), *(repr(float(v)) for v in q), *(_cell(v) for v in values)]
-        self._file.write(",".join(cells) + "\n")
-        self.rows += 1
-        self._sync()
-
-    def close(self) -> None:
-        """Flush and close the file (idempotent)."""
-        if self._file is not None:
-            self._file.flush()
-            self._file.close()
-            self._file = None
-
-    def __enter__(self) -> LogWriter:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
 
 
 def _check_header(
@@ -247,8 +170,74 @@ def read_log(
     if path.suffix == ".npz":
         return _read_run(path, joints, axes, robot, min_samples)
     try:
+        table = read_numeric_table(path)
+    except OSError as error:
+        raise LogFormatError(str(path), [f"cannot read the file ({error})"]) from None
+    if table is not None:
+        log = _from_table(table, path, joints, axes, robot, min_samples)
+        if log is not None:
+            if table.unterminated is not None:
+                _warn_unterminated(path, len(table.values) + 2, table.unterminated)
+            return log
+    return _read_cells(path, joints, axes, robot, min_samples)
+
+
+class LogWarning(UserWarning):
+    """Something in a log was read with a repair (e.g. a cut last row dropped)."""
+
+
+def _warn_unterminated(path: Path, line: int, text: str) -> None:
+    shown = text if len(text) <= 60 else text[:57] + "..."
+    warnings.warn(
+        f"{path}: line {line} has no final newline (the file was cut while it was written?); "
+        f"dropped that row: {shown!r}",
+        LogWarning,
+        stacklevel=3,
+    )
+
+
+def _from_table(
+    table: NumericTable,
+    path: Path,
+    joints: Sequence[str] | None,
+    axes: Sequence[str] | None,
+    robot: Robot | None,
+    min_samples: int,
+) -> MeasurementLog | None:
+    """The log from the fast parser's table, or None when anything is wrong (the cell-by-cell
+    reader then reports it with line numbers)."""
+    header = table.header
+    found_joints, found_axes, problems = _check_header(header, joints, axes, robot)
+    if problems:
+        raise LogFormatError(str(path), problems)
+    values = table.values
+    if len(values) < min_samples:
+        return None
+    col = {name: k for k, name in enumerate(header)}
+    order_joints = list(joints) if joints is not None else found_joints
+    order_axes = list(axes) if axes is not None else found_axes
+    t = values[:, 0]
+    q = values[:, [col[j] for j in order_joints]]
+    x = values[:, [col[a] for a in order_axes]]
+    if not (np.isfinite(t).all() and np.isfinite(q).all() and not np.isinf(x).any()):
+        return None
+    if len(t) > 1 and not bool(np.all(t[1:] > t[:-1])):
+        return None
+    return MeasurementLog(t.copy(), tuple(order_joints), q, tuple(order_axes), x, path)
+
+
+def _read_cells(
+    path: Path,
+    joints: Sequence[str] | None,
+    axes: Sequence[str] | None,
+    robot: Robot | None,
+    min_samples: int,
+) -> MeasurementLog:
+    """:func:`read_log` cell by cell, every problem collected with its line number."""
+    try:
         with open(path, newline="", encoding="utf-8") as handle:
-            rows = list(csv.reader(handle))
+            text, unterminated = split_unterminated(handle.read())
+        rows = list(csv.reader(io.StringIO(text, newline="")))
     except (UnicodeDecodeError, csv.Error, OSError) as error:
         raise LogFormatError(
             str(path),
@@ -313,6 +302,8 @@ def read_log(
         if len(problems) > MAX_PROBLEMS:
             shown.append(f"... and {len(problems) - MAX_PROBLEMS} more problems")
         raise LogFormatError(str(path), shown)
+    if unterminated is not None:
+        _warn_unterminated(path, K + 2, unterminated)
     return MeasurementLog(t, tuple(order_joints), q, tuple(order_axes), x, path)
 
 
