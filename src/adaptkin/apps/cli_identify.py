@@ -7,6 +7,7 @@ Writes the report, results and calibrated URDFs of
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import click
 
@@ -15,6 +16,9 @@ from adaptkin.calibration.identifiability import chain_parameter_names
 from adaptkin.model.parameters import ParameterSet
 from adaptkin.model.robot import Robot
 from adaptkin.model.task import Task
+
+if TYPE_CHECKING:
+    from adaptkin.calibration.log_identification import Identification
 
 
 @click.command()
@@ -31,7 +35,13 @@ from adaptkin.model.task import Task
 @click.option(
     "--validate", "validate_path", type=click.Path(path_type=Path), help="held-out CSV log"
 )
-@click.option("--window", type=float, default=0.2, show_default=True, help="window dt_w [s]")
+@click.option(
+    "--window",
+    type=click.FloatRange(min=0.0, min_open=True),
+    default=0.2,
+    show_default=True,
+    help="window dt_w [s] (> 0; lengthened to 2 sample periods of a slower log)",
+)
 @click.option(
     "--information",
     type=click.Choice(["sum", "stack"]),
@@ -99,7 +109,7 @@ def identify(
     parameters = ParameterSet(nominal, patterns)
     log = read_log(log_path, robot=nominal)
     settings = IdentifySettings(window=window, stack_size=stack_size, information=information)
-    ident = identify_from_log(nominal, parameters, task, log, settings, strict=strict)
+    ident = identify_from_log(nominal, parameters, task, log, settings)
     validation = None
     if validate_path is not None:
         held_out = read_log(validate_path, robot=nominal)
@@ -115,10 +125,33 @@ def identify(
             held_out,
         )
     summary = write_identification(ident, nominal, task, out, urdf, validation)
+    if strict:
+        refuse_undetermined(ident, out)
     click.echo((out / "report.md").read_text())
     click.echo(
         f"wrote {out}/calibrated.urdf, calibrated_streaming.urdf, results.json, "
         f"estimates.npz, report.md (streaming vs batch: max z = {summary['agreement_max_z']:.2f})"
+    )
+
+
+def refuse_undetermined(ident: Identification, out: Path, shown: int = 5) -> None:
+    """``--strict``: fail when some parameter is not determined on its own. The message names
+    the count and the first ``shown``; the report (written, the calibrated URDFs removed)
+    lists every one with its hint."""
+    from adaptkin.calibration.log_identification import DETERMINED
+    from adaptkin.exceptions import NotIdentifiable
+
+    support = ident.absolute_fit.support
+    names = [n for n, s in zip(ident.parameters.names, support, strict=True) if s < DETERMINED]
+    if not names:
+        return
+    for name in ("calibrated.urdf", "calibrated_streaming.urdf"):
+        (out / name).unlink(missing_ok=True)
+    more = f", ... ({len(names) - shown} more)" if len(names) > shown else ""
+    raise NotIdentifiable(
+        f"--strict: {len(names)} of {len(support)} parameters are not determined on their own "
+        f"by the log ({', '.join(names[:shown])}{more}); each with what would determine it in "
+        f"{out / 'report.md'} (no calibrated URDF written)"
     )
 
 

@@ -9,6 +9,7 @@ validation).
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import click
 import numpy as np
@@ -17,6 +18,7 @@ from adaptkin.apps.cli_common import (
     console,
     finish_views,
     library_errors,
+    output_folder,
     parse_floats,
     print_identifiability,
     robot_options,
@@ -29,6 +31,9 @@ from adaptkin.exceptions import InvalidArgument
 from adaptkin.model.robot import Robot
 from adaptkin.sim.presets import paper_experiment
 from adaptkin.sim.trajectories import PaperCircle
+
+if TYPE_CHECKING:
+    from adaptkin.arms.setup import ArmSetup
 
 
 @click.command()
@@ -57,7 +62,10 @@ def parse_bounds(text: str | None) -> tuple[float, float] | None:
     lo_hi = parse_floats(text.replace(":", ","), "--bounds")
     if lo_hi is None or lo_hi.size != 2:
         raise InvalidArgument("--bounds", f"expected LO:HI, got {text!r}")
-    return float(lo_hi[0]), float(lo_hi[1])
+    lo, hi = float(lo_hi[0]), float(lo_hi[1])
+    if not lo < hi:
+        raise InvalidArgument("--bounds", f"LO must be below HI, got {text!r}")
+    return lo, hi
 
 
 @click.command()
@@ -154,6 +162,9 @@ def simulate(
     from adaptkin.arms.pipeline import prepare_simulation, run_simulation
     from adaptkin.arms.setup import load_robot
 
+    lo_hi = parse_bounds(bounds)  # options first: nothing prints before they are checked
+    start = parse_floats(q0, "--q0")
+    output_folder(out)
     nominal = load_robot(robot_name, urdf, package_dirs)
     if model != "translations" or base or marker:
         simulate_full_model(
@@ -162,8 +173,6 @@ def simulate(
         )  # fmt: skip
         return
     true_robot = None if true_urdf is None else Robot.from_urdf(true_urdf, package_dirs)
-    start = parse_floats(q0, "--q0")
-    lo_hi = parse_bounds(bounds)
     setup = prepare_simulation(
         nominal,
         frame=frame,
@@ -184,6 +193,7 @@ def simulate(
     )
     if trajectory == "paper" and setup.task.dim != 2:
         raise InvalidArgument("--trajectory", "the paper's circle needs two task axes")
+    check_bounds(setup, bounds)
     print_identifiability(setup.report)
     live = start_views(setup.experiment, out, view, html)
     simulation = with_progress(lambda progress: run_simulation(setup, progress, live))
@@ -198,6 +208,18 @@ def simulate(
         console.print(line)
     urdfs = [name for name in written if name.endswith(".urdf")]
     console.print(f"wrote {out}/" + ", ".join(urdfs + ["identifiability.json", "validation.json"]))
+
+
+def check_bounds(setup: ArmSetup, text: str | None) -> None:
+    """``--bounds`` must hold the initial estimate (checked before anything prints)."""
+    try:
+        setup.experiment.controller()
+    except InvalidArgument as error:
+        if text is None or error.argument not in ("phi_initial", "bounds"):
+            raise
+        raise InvalidArgument(
+            "--bounds", f"{text!r} does not hold the initial estimate ({error})"
+        ) from None
 
 
 def simulate_full_model(

@@ -65,8 +65,16 @@ class IdentifySettings:
     rcond: float = 1e-3
 
     def __post_init__(self) -> None:
-        if not (self.window > 0 and self.record_interval >= 0 and self.max_window_ratio >= 1):
-            raise InvalidArgument("settings", "need window > 0, record_interval >= 0, ratio >= 1")
+        if not (np.isfinite(self.window) and self.window > 0):
+            raise InvalidArgument("window", f"must be a finite time > 0 s, got {self.window!r}")
+        if not (np.isfinite(self.record_interval) and self.record_interval >= 0):
+            raise InvalidArgument(
+                "record_interval", f"must be finite and >= 0 s, got {self.record_interval!r}"
+            )
+        if not self.max_window_ratio >= 1:
+            raise InvalidArgument(
+                "max_window_ratio", f"must be >= 1, got {self.max_window_ratio!r}"
+            )
         if not 0 < self.rcond < 1:
             raise InvalidArgument("rcond", f"must be in (0, 1), got {self.rcond}")
         if self.information not in ("sum", "stack"):

@@ -315,10 +315,14 @@ def identify_from_log(
         regressor, log.q[:, [log.joints.index(j) for j in task.joints]], not_determined
     )
     if strict and not_determined:
+        shown = list(hints.items())[:3]
+        more = len(hints) - len(shown)
         raise NotIdentifiable(
-            "the log does not determine every selected parameter on its own",
+            f"the log does not determine {len(not_determined)} of {p} selected parameters on "
+            "their own",
             not_determined,
-            hint="; ".join(f"{n}: {h}" for n, h in hints.items()),
+            hint="; ".join(f"{n}: {h}" for n, h in shown)
+            + (f"; ... ({more} more: run without strict, Identification.hints)" if more else ""),
         )
     return Identification(
         parameters=parameters,
