@@ -14,8 +14,9 @@ from adaptkin.model.robot import Robot
 from adaptkin.model.task import Task
 from adaptkin.sim.simulated_log import SensorModel, excitation, jittered_times, simulate_log
 
-SIMULATE = ["simulate", "--robot", "ur5", "--axes", "x,y,z", "--joints",
-            "shoulder_lift_joint,elbow_joint,wrist_1_joint", "--duration", "0.05", "--no-plots"]  # fmt: skip
+JOINTS = "shoulder_lift_joint,elbow_joint,wrist_1_joint"
+SIMULATE = ["simulate", "--robot", "ur5", "--axes", "x,y,z", "--joints", JOINTS, "--duration",
+            "0.05", "--no-plots"]  # fmt: skip
 
 
 def one_error_line(args: list[str]) -> str:
