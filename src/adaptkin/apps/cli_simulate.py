@@ -122,6 +122,18 @@ def parse_bounds(text: str | None) -> tuple[float, float] | None:
     show_default=True,
     help="std [rad] of the true arm's origin rotations (joint offsets: twice it)",
 )
+@click.option(
+    "--window",
+    type=click.FloatRange(min=0.0, min_open=True),
+    help="window dt_w [s] of the integrals (12)-(13) (default 0.01); lengthened to 2 control "
+    "periods at low --rate",
+)
+@click.option(
+    "--record-rate",
+    type=click.FloatRange(min=0.0, min_open=True),
+    help="rate [Hz] of the samples written to run.npz (default: every control step up to "
+    "100 001 samples, fewer for longer runs); the controller runs at --rate",
+)
 @with_common
 @library_errors
 def simulate(
@@ -143,6 +155,8 @@ def simulate(
     base: bool,
     marker: bool,
     perturb_angle: float,
+    window: float | None,
+    record_rate: float | None,
     duration: float,
     rate: float,
     noise: float,
@@ -190,11 +204,19 @@ def simulate(
         rate=rate,
         noise_std=noise,
         seed=seed,
+        window=window,
+        record_rate=record_rate,
     )
     if trajectory == "paper" and setup.task.dim != 2:
         raise InvalidArgument("--trajectory", "the paper's circle needs two task axes")
     check_bounds(setup, bounds)
     print_identifiability(setup.report)
+    used = setup.experiment.effective_settings.window
+    if used != setup.experiment.settings.window:
+        console.print(
+            f"window {used:g} s: at least two control periods at {rate:g} Hz (asked "
+            f"{setup.experiment.settings.window:g} s)"
+        )
     live = start_views(setup.experiment, out, view, html)
     simulation = with_progress(lambda progress: run_simulation(setup, progress, live))
     written = simulation.write(out)

@@ -130,6 +130,8 @@ def prepare_simulation(
     rate: float = 1000.0,
     noise_std: float = 0.0,
     seed: int = 0,
+    window: float | None = None,
+    record_rate: float | None = None,
 ) -> ArmSetup:
     """Build the experiment of :func:`simulate_arm` without running it.
 
@@ -154,6 +156,11 @@ def prepare_simulation(
         rate: Control rate [Hz].
         noise_std: Position measurement noise, standard deviation per axis [m].
         seed: Seed of the perturbation, start, excitation, noise and held-out configurations.
+        window: Window ``dt_w`` [s] of eqs. (12)-(13); default the settings' (0.01 s). Either
+            is lengthened to two control periods at low rates
+            (:attr:`adaptkin.sim.experiment.Experiment.effective_settings`).
+        record_rate: Rate [Hz] of the recorded samples; default: every step up to 100 001
+            samples (:attr:`adaptkin.sim.experiment.Experiment.record_stride`).
 
     Raises:
         InvalidArgument: Unknown ``information``.
@@ -165,6 +172,8 @@ def prepare_simulation(
     settings = INFORMATION_SETTINGS[information]
     if paper_stack:
         settings = replace(settings, absolute_points=False)
+    if window is not None:
+        settings = replace(settings, window=window)
     setup = arm_experiment(
         nominal,
         frame=frame,
@@ -186,6 +195,8 @@ def prepare_simulation(
         setup.experiment.settings = replace(
             settings, bounds=(np.full(p, bounds[0]), np.full(p, bounds[1]))
         )
+    if record_rate is not None:
+        setup.experiment = replace(setup.experiment, record_rate=record_rate)
     return setup
 
 
@@ -231,6 +242,8 @@ def simulate_arm(
     seed: int = 0,
     progress: Callable[[float], None] | None = None,
     callback: Callable[[float, np.ndarray, np.ndarray], None] | None = None,
+    window: float | None = None,
+    record_rate: float | None = None,
 ) -> ArmSimulation:
     """Simulate the identification of an arm: ``adaptkin simulate`` as a function.
 
@@ -261,5 +274,7 @@ def simulate_arm(
         rate=rate,
         noise_std=noise_std,
         seed=seed,
+        window=window,
+        record_rate=record_rate,
     )
     return run_simulation(setup, progress, callback)

@@ -26,7 +26,7 @@ random configurations: :func:`adaptkin.calibration.validation.validate_against_t
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -34,6 +34,7 @@ import numpy as np
 from adaptkin.calibration.batch import SubspaceFit, subspace_fit
 from adaptkin.calibration.identify_settings import IdentifySettings
 from adaptkin.calibration.streaming import LearningLawEstimator
+from adaptkin.estimation.windows import window_for_period
 from adaptkin.exceptions import InvalidArgument, LogFormatError, NotIdentifiable
 from adaptkin.io.logs import MeasurementLog
 from adaptkin.model.parameters import ParameterSet
@@ -53,6 +54,7 @@ __all__ = [
     "rms",
     "stacked_positions",
     "validate_on_log",
+    "with_log_window",
 ]
 
 #: Support above which a parameter counts as determined on its own.
@@ -195,6 +197,15 @@ def full_configurations(task: Task, log: MeasurementLog, robot: Robot) -> np.nda
     return robot.configurations(task.joints, log.q[:, order], task.q_locked)
 
 
+def with_log_window(settings: IdentifySettings, log: MeasurementLog) -> IdentifySettings:
+    """``settings`` with the window lengthened to two median sample periods of ``log`` when it
+    is shorter (:func:`adaptkin.estimation.windows.window_for_period`): a slow log forms
+    windows."""
+    period = float(np.median(np.diff(log.t))) if len(log) > 1 else float("nan")
+    window = window_for_period(settings.window, period)
+    return settings if window == settings.window else replace(settings, window=window)
+
+
 def identify_from_log(
     robot: Robot,
     parameters: ParameterSet,
@@ -211,7 +222,8 @@ def identify_from_log(
         task: Frame, measured axes (position rows carry the information) and logged joints;
             build it with ``Task.create(..., square=False)``.
         log: The measurements; must contain the task's joints and axes.
-        settings: Windows, stack, robust rules.
+        settings: Windows, stack, robust rules; the window is lengthened to two median sample
+            periods of a slower log (:func:`with_log_window`).
         strict: Raise :class:`NotIdentifiable` when any parameter is not determined on its own
             by the absolute-position data (default: estimate the determined combinations, keep
             the rest at nominal, and report it).
@@ -220,7 +232,7 @@ def identify_from_log(
         NotIdentifiable: Nothing is determined, or (``strict``) some parameter is not.
         InvalidArgument: The log lacks the task's joints or axes.
     """
-    settings = settings or IdentifySettings()
+    settings = with_log_window(settings or IdentifySettings(), log)
     for joint in task.joints:
         if joint not in log.joints:
             raise InvalidArgument("log", f"has no column for joint {joint!r}: {log.joints}")

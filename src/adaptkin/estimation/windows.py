@@ -12,6 +12,16 @@ and ``X_i = W_i phi`` for the true arm: no velocity sensing, no quadrature, no d
 irregular sample times the window runs from the newest sample at or before ``t_i - dt_w`` to
 ``t_i``; a window longer than ``max_window_ratio * dt_w`` (it spans a gap in the data) is not
 formed. Units: ``x_net`` [m], ``Y`` [m/m], times [s].
+
+**Slow samples.** A window needs a sample at least ``dt_w`` and at most
+``max_window_ratio * dt_w`` before its end, so no window forms when the sample period exceeds
+``max_window_ratio * dt_w`` (0.03 s for the controller's 0.01 s: below ~33 Hz), and nothing is
+learnt. :func:`window_for_period` lengthens the window to :data:`WINDOW_PERIODS` sample periods
+when it is shorter, ``dt_w = max(dt_w, 2 dt)``; the simulations
+(:class:`adaptkin.sim.experiment.Experiment`) and identification from logs
+(:func:`adaptkin.calibration.log_identification.identify_from_log`, with the log's median
+period) use it. Two periods, not one, so that a jittered log still finds a sample in
+``[t - 3 dt_w, t - dt_w]``.
 """
 
 from __future__ import annotations
@@ -24,7 +34,28 @@ import numpy as np
 from adaptkin._kernels.state import RING_ROWS
 from adaptkin._kernels.windows import DUE, GROW, TIME_TOLERANCE, window_push
 
-__all__ = ["DUE", "GROW", "RING_ROWS", "TIME_TOLERANCE", "Sample", "WindowBuffer", "grown_ring"]
+__all__ = [
+    "DUE",
+    "GROW",
+    "RING_ROWS",
+    "TIME_TOLERANCE",
+    "WINDOW_PERIODS",
+    "Sample",
+    "WindowBuffer",
+    "grown_ring",
+    "window_for_period",
+]
+
+#: Fewest sample periods in a window (:func:`window_for_period`).
+WINDOW_PERIODS = 2
+
+
+def window_for_period(window: float, period: float) -> float:
+    """The window [s] used with samples every ``period`` [s]: ``max(window, WINDOW_PERIODS *
+    period)`` (module docstring); ``window`` itself when the period is unknown (not > 0)."""
+    if not (np.isfinite(period) and period > 0):
+        return window
+    return max(window, WINDOW_PERIODS * period)
 
 
 def grown_ring(ring: np.ndarray, span: np.ndarray) -> np.ndarray:

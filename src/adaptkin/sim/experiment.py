@@ -14,19 +14,25 @@ trajectory's ``rotation(t)``; ``run.npz`` stores, on those rows, the world rotat
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import pinocchio as pin
 
 from adaptkin.control.controller import AdaptiveController, ControllerSettings
+from adaptkin.estimation.windows import window_for_period
 from adaptkin.exceptions import InvalidArgument
 from adaptkin.model.parameters import ParameterSet
 from adaptkin.model.robot import Robot
 from adaptkin.model.task import Task
 from adaptkin.sim.run_result import RunResult
 from adaptkin.sim.trajectories import Trajectory
+
+#: Most samples a run records by default (:attr:`Experiment.record_stride`): 100 s at 1 kHz;
+#: a 600 s run records every 6th step.
+MAX_RECORDED = 100_001
 
 
 @dataclass
@@ -50,6 +56,10 @@ class Experiment:
             default: the selected parameters read from the true arm. When only base parameters
             are estimated, their identifiable combinations
             (:meth:`adaptkin.calibration.identifiability.IdentifiabilityReport.base_values`).
+        record_rate: Rate [Hz] of the recorded samples (every ``round(rate / record_rate)``-th
+            control step, and the last); default: every step up to :data:`MAX_RECORDED`
+            samples, fewer for longer runs (:attr:`record_stride`). The controller runs at
+            ``rate`` whatever is recorded.
     """
 
     nominal: Robot
@@ -65,6 +75,7 @@ class Experiment:
     noise_std: float = 0.0
     seed: int = 0
     phi_reference: np.ndarray | None = None
+    record_rate: float | None = None
 
     def __post_init__(self) -> None:
         if self.true_robot.model.nq != self.nominal.model.nq:
@@ -81,6 +92,12 @@ class Experiment:
                 "duration",
                 f"{self.duration} s is shorter than one control period (1/rate = "
                 f"{1 / self.rate} s)",
+            )
+        if self.record_rate is not None and not (
+            np.isfinite(self.record_rate) and 0 < self.record_rate <= self.rate
+        ):
+            raise InvalidArgument(
+                "record_rate", f"must be in (0, rate = {self.rate}] Hz, got {self.record_rate}"
             )
         if not np.isfinite(self.noise_std) or self.noise_std < 0:
             raise InvalidArgument("noise_std", f"must be >= 0 m, got {self.noise_std}")
@@ -102,10 +119,30 @@ class Experiment:
             return self.parameters.check(self.phi_reference, "phi_reference").copy()
         return self.parameters.read(self.true_robot.model)
 
+    @property
+    def effective_settings(self) -> ControllerSettings:
+        """The settings the run uses: ``settings`` with the window lengthened to
+        :data:`~adaptkin.estimation.windows.WINDOW_PERIODS` control periods when it is shorter
+        (:func:`~adaptkin.estimation.windows.window_for_period`), so that windows, and the
+        absolute points offered at their ends, form at any rate."""
+        window = window_for_period(self.settings.window, 1.0 / self.rate)
+        if window == self.settings.window:
+            return self.settings
+        return replace(self.settings, window=window)
+
+    @property
+    def record_stride(self) -> int:
+        """Control steps per recorded sample: ``rate / record_rate`` rounded, or by default 1,
+        raised so that at most :data:`MAX_RECORDED` samples are recorded."""
+        steps = int(round(self.duration * self.rate)) + 1
+        if self.record_rate is None:
+            return max(1, math.ceil(steps / MAX_RECORDED))
+        return max(1, int(round(self.rate / self.record_rate)))
+
     def controller(self) -> AdaptiveController:
-        """A fresh controller for this experiment."""
+        """A fresh controller for this experiment (with :attr:`effective_settings`)."""
         return AdaptiveController(
-            self.nominal, self.parameters, self.task, self.settings, self.phi_initial
+            self.nominal, self.parameters, self.task, self.effective_settings, self.phi_initial
         )
 
     def run(
@@ -125,21 +162,24 @@ class Experiment:
         data = model.createData()
         dt = 1.0 / self.rate
         steps = int(round(self.duration * self.rate)) + 1
+        stride = self.record_stride
+        recorded = np.unique(np.append(np.arange(0, steps, stride), steps - 1))
+        K = len(recorded)
         m, n, p = task.dim, task.n_joints, len(self.parameters)
         rows = np.array(task.rows)
         position = rows < 3
         orientation = ~position
         rng = np.random.default_rng(self.seed)
         rec = {
-            "t": np.arange(steps) * dt,
-            "x": np.empty((steps, m)),
-            "x_desired": np.empty((steps, m)),
-            "e": np.empty((steps, m)),
-            "tau": np.empty((steps, n)),
-            "q": np.empty((steps, model.nq)),
-            "phi_hat": np.empty((steps, p)),
-            "lambda_min": np.empty(steps),
-            "sigma_min": np.empty(steps),
+            "t": recorded * dt,
+            "x": np.empty((K, m)),
+            "x_desired": np.empty((K, m)),
+            "e": np.empty((K, m)),
+            "tau": np.empty((K, n)),
+            "q": np.empty((K, model.nq)),
+            "phi_hat": np.empty((K, p)),
+            "lambda_min": np.empty(K),
+            "sigma_min": np.empty(K),
         }
         q = task.configuration(self.q0)
         v = np.zeros(model.nv)
@@ -153,7 +193,10 @@ class Experiment:
         has_orientation = bool(orientation.any())
         n_position = int(position.sum())
         frame_id, noise_std, trajectory = self.true_frame_id, self.noise_std, self.trajectory
-        times = rec["t"].tolist()
+        times = (np.arange(steps) * dt).tolist()
+        slot = np.full(steps, -1, dtype=np.int64)
+        slot[recorded] = np.arange(K)
+        slots = slot.tolist()
         r_e, r_x, r_xd, r_tau = rec["e"], rec["x"], rec["x_desired"], rec["tau"]
         r_q, r_phi, r_lambda, r_sigma = (
             rec["q"],
@@ -178,16 +221,18 @@ class Experiment:
                 xd[orientation_rows] = pin.log3(R_d)[orientation_axes]
             else:
                 tau = controller.step(t, q, x, xd, xd_dot)
-            r_e[k] = controller.last_error
-            r_x[k] = x
-            r_xd[k] = xd
-            r_tau[k] = tau
-            r_q[k] = q
-            r_phi[k] = controller.phi_hat
-            r_lambda[k] = controller.stack.lambda_min
-            r_sigma[k] = controller.last_sigma_min
+            j = slots[k]
+            if j >= 0:
+                r_e[j] = controller.last_error
+                r_x[j] = x
+                r_xd[j] = xd
+                r_tau[j] = tau
+                r_q[j] = q
+                r_phi[j] = controller.phi_hat
+                r_lambda[j] = controller.stack.lambda_min
+                r_sigma[j] = controller.last_sigma_min
             if callback is not None:
-                callback(t, q, r_phi[k])
+                callback(t, q, controller.phi_hat)
             v[v_idx] = tau
             q = pin.integrate(model, q, v * dt)
             if progress is not None and k % every == 0:
