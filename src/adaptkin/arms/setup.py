@@ -66,7 +66,14 @@ ARM_STACK_SETTINGS = ControllerSettings(stack_size=30, absolute_points=True)
 #: Default settings for calibrating arms: the paper's gains and update law (11), with the
 #: information sum in place of the stack (every sample's window and absolute point summed into
 #: ``S`` and ``b``, none forgotten), which reaches the batch least-squares accuracy with noise.
-ARM_SETTINGS = replace(ARM_STACK_SETTINGS, information="sum", record_interval=0.0)
+#: The sum never forgets, so one bad sample would stay in it for good: the outlier gate is on
+#: (ratio 5, :class:`adaptkin.estimation.robust.ResidualGate`). It screens tracker glitches and
+#: encoder glitches alike: a window holding a sample whose ``q`` or ``x`` is off has a residual
+#: ``||X_i - W_i phihat||`` far beyond the running median, and an absolute point is only taken at
+#: the end of an accepted window.
+ARM_SETTINGS = replace(
+    ARM_STACK_SETTINGS, information="sum", record_interval=0.0, outlier_ratio=5.0
+)
 
 
 def load_robot(

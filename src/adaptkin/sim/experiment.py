@@ -15,7 +15,7 @@ trajectory's ``rotation(t)``; ``run.npz`` stores, on those rows, the world rotat
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -60,6 +60,9 @@ class Experiment:
             control step, and the last); default: every step up to :data:`MAX_RECORDED`
             samples, fewer for longer runs (:attr:`record_stride`). The controller runs at
             ``rate`` whatever is recorded.
+        joint_glitches: Encoder glitches ``(time [s], active joint index, offset [rad or m])``:
+            at the control step nearest ``time`` the controller is given that joint's position
+            plus the offset (the arm and the tracker are not affected).
     """
 
     nominal: Robot
@@ -76,6 +79,7 @@ class Experiment:
     seed: int = 0
     phi_reference: np.ndarray | None = None
     record_rate: float | None = None
+    joint_glitches: Sequence[tuple[float, int, float]] = ()
 
     def __post_init__(self) -> None:
         if self.true_robot.model.nq != self.nominal.model.nq:
@@ -204,8 +208,14 @@ class Experiment:
             rec["lambda_min"],
             rec["sigma_min"],
         )
+        glitches: dict[int, np.ndarray] = {}
+        for time, joint, offset in self.joint_glitches:
+            step = int(round(time * self.rate))
+            delta = glitches.setdefault(step, np.zeros(model.nq))
+            delta[task.q_indices[joint]] += offset  # a continuous joint: its cos slot (garbage)
         for k in range(steps):
             t = times[k]
+            q_measured = q + glitches[k] if k in glitches else q
             pin.forwardKinematics(model, data, q)
             pose = pin.updateFramePlacement(model, data, frame_id)
             x = np.zeros(m)
@@ -215,12 +225,12 @@ class Experiment:
             xd, xd_dot = trajectory.sample(t)
             if has_orientation:
                 R_d = trajectory.rotation(t)  # type: ignore[attr-defined]
-                tau = controller.step(t, q, x, xd, xd_dot, pose.rotation, R_d)
+                tau = controller.step(t, q_measured, x, xd, xd_dot, pose.rotation, R_d)
                 x[orientation_rows] = pin.log3(pose.rotation)[orientation_axes]
                 xd = xd.copy()
                 xd[orientation_rows] = pin.log3(R_d)[orientation_axes]
             else:
-                tau = controller.step(t, q, x, xd, xd_dot)
+                tau = controller.step(t, q_measured, x, xd, xd_dot)
             j = slots[k]
             if j >= 0:
                 r_e[j] = controller.last_error
