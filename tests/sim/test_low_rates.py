@@ -70,7 +70,7 @@ def test_a_1_hz_log_feeds_the_streaming_estimate():
     ident = identify_from_log(nominal, parameters, task, simulate_log(true_robot, task, times, q,
                                                                       clean, seed=8))  # fmt: skip
     assert ident.estimator.settings.window >= 2.0 * 0.8  # two (jittered) periods
-    assert len(ident.estimator.candidates) > 100
+    assert ident.estimator.candidate_count > 100
     gap = np.abs(ident.streaming_completed - ident.calibrated).max()
     assert np.abs(ident.calibrated - parameters.nominal).max() > 1e-3
     assert gap < 1e-6, gap

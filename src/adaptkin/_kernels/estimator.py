@@ -154,3 +154,42 @@ def estimator_update(s, t: float) -> None:  # type: ignore[no-untyped-def]
             phi[k] = min(max(out[k], lower[k]), upper[k])
     clock.last_update_t = t
     clock.has_update = 1
+
+
+@njit(cache=True)
+def estimator_observe_many(  # type: ignore[no-untyped-def]
+    s,
+    t: np.ndarray,
+    x_net: np.ndarray,
+    Y: np.ndarray,
+    measured: np.ndarray,
+    first: int,
+    last: int,
+    window_status: np.ndarray,
+    window_start_t: np.ndarray,
+    window_norm: np.ndarray,
+) -> int:
+    """:func:`estimator_observe` on samples ``first`` to ``last - 1`` of a log (those with
+    ``measured`` set; the others are skipped, as missing measurements are). Per sample it writes
+    the window's ``window_status`` (``WINDOW_*``), start time [s] and ``||W_i||_F`` (when one
+    formed). Returns ``last``, or the index of a sample that needs a grown ring (nothing
+    changed for it: grow ``ring``, call again from there)."""
+    m, p = Y.shape[1], Y.shape[2]
+    for k in range(first, last):
+        window_status[k] = WINDOW_NONE
+        if not measured[k]:
+            continue
+        if estimator_record(s, t[k], x_net[k], Y[k]) == NEED_GROW:
+            return k
+        estimator_update(s, t[k])
+        status = s.clock[0].window_status
+        window_status[k] = status
+        if status != WINDOW_NONE:
+            window_start_t[k] = s.ring[s.window_span[0], 0]
+            total = 0.0
+            W = s.scratch_window_W
+            for r in range(m):
+                for c in range(p):
+                    total += W[r, c] * W[r, c]
+            window_norm[k] = math.sqrt(total)
+    return last

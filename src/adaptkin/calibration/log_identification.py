@@ -37,6 +37,7 @@ from adaptkin.calibration.streaming import LearningLawEstimator
 from adaptkin.estimation.windows import window_for_period
 from adaptkin.exceptions import InvalidArgument, LogFormatError, NotIdentifiable
 from adaptkin.io.logs import MeasurementLog
+from adaptkin.model.batch_regressor import BatchRegressor
 from adaptkin.model.parameters import ParameterSet
 from adaptkin.model.regressor import KinematicRegressor
 from adaptkin.model.robot import Robot
@@ -102,7 +103,11 @@ def joint_hints(
 
 @dataclass
 class Identification:
-    """Everything identification from a log produces (see :func:`identify_from_log`)."""
+    """Everything identification from a log produces (see :func:`identify_from_log`).
+
+    ``times``, ``phi_history`` and ``lambda_history`` follow the streaming estimate at up to
+    10 000 samples spread evenly over the log (every sample of a shorter log), and the last.
+    """
 
     parameters: ParameterSet
     times: np.ndarray
@@ -167,7 +172,7 @@ class Identification:
                 "phi_completed": self.streaming_completed.tolist(),
                 "stack_points": len(self.estimator.stack),
                 "lambda_min": self.estimator.stack.lambda_min,
-                "candidate_windows": len(self.estimator.candidates),
+                "candidate_windows": self.estimator.candidate_count,
                 "gate_rejected": self.estimator.gate.rejected,
             },
             "agreement_z": self.agreement.tolist(),
@@ -246,27 +251,31 @@ def identify_from_log(
     p = len(parameters)
     pos = task.position_rows
 
-    # streaming: learning law alone
-    estimator = LearningLawEstimator(regressor, settings)
+    # the regressor at every sample, in numpy chunks (model/batch_regressor.py)
     K = len(log)
-    history = np.zeros((K, p))
-    lambdas = np.zeros(K)
-    for k in range(K):
-        estimator.observe(float(log.t[k]), q_full[k], x[k])
-        history[k] = estimator.phi_hat
-        lambdas[k] = estimator.stack.lambda_min
+    m = task.dim
+    Y = np.empty((K, m, p))
+    x_nom = np.empty((K, m))
+    x_net = np.empty((K, m))
+    for rows, x_chunk, Y_chunk, c_chunk in BatchRegressor(regressor).chunks(q_full):
+        Y[rows], x_nom[rows], x_net[rows] = Y_chunk, x_chunk, x[rows] - c_chunk
 
+    # streaming: learning law alone, compiled over the whole log
+    estimator = LearningLawEstimator(regressor, settings)
+    history_at, history, lambdas = estimator.observe_log(log.t, Y, x_net)
     # batch on the same candidate windows
     logged = log.q[:, [log.joints.index(j) for j in task.joints]]
-    if not estimator.candidates and (not len(logged) or np.ptp(logged, axis=0).max() < 1e-9):
+    assert estimator.window_rows is not None  # set by observe_log
+    ends, starts, _ = estimator.window_rows
+    if not len(ends) and (not len(logged) or np.ptp(logged, axis=0).max() < 1e-9):
         raise NotIdentifiable(
             f"no window of {settings.window} s shows motion in the log",
             parameters.names,
             hint=f"move the joints {', '.join(task.joints)}",
         )
-    if estimator.candidates:
-        Wc = np.array([c[1][pos] for c in estimator.candidates])  # (G, mp, p)
-        Xc = np.array([c[2][pos] for c in estimator.candidates])
+    if len(ends):
+        Wc = Y[ends][:, pos] - Y[starts][:, pos]  # (G, mp, p)
+        Xc = x_net[ends][:, pos] - x_net[starts][:, pos]
         windows_fit = subspace_fit(
             Wc.reshape(-1, p),
             (Xc - Wc @ phi0).ravel(),
@@ -275,6 +284,7 @@ def identify_from_log(
             settings.rcond,
             settings.outlier_threshold,
         )
+        del Wc, Xc
     else:  # the joints move, but the selection does not change the windows (constant offsets)
         windows_fit = SubspaceFit(
             phi=phi0.copy(),
@@ -289,8 +299,8 @@ def identify_from_log(
 
     # batch on absolute positions
     measured = np.all(np.isfinite(x), axis=1)
-    Y, x_nom = stacked_positions(regressor, log, q_full)
     Ya, ya = Y[measured][:, pos], (x - x_nom)[measured][:, pos]
+    del Y, x_net
     hints = joint_hints(regressor, logged, parameters.names)
     absolute_fit = subspace_fit(
         Ya.reshape(-1, p),
@@ -327,18 +337,21 @@ def identify_from_log(
         regressor, log.q[:, [log.joints.index(j) for j in task.joints]], not_determined
     )
     if strict and not_determined:
-        shown = list(hints.items())[:3]
-        more = len(hints) - len(shown)
+        grouped: dict[str, list[str]] = {}
+        for name, text in hints.items():  # one line per distinct hint, not per parameter
+            grouped.setdefault(text, []).append(name)
         raise NotIdentifiable(
             f"the log does not determine {len(not_determined)} of {p} selected parameters on "
             "their own",
             not_determined,
-            hint="; ".join(f"{n}: {h}" for n, h in shown)
-            + (f"; ... ({more} more: run without strict, Identification.hints)" if more else ""),
+            hint="; ".join(
+                f"{', '.join(names[:4])}{f' (+{len(names) - 4})' if len(names) > 4 else ''}: {text}"
+                for text, names in grouped.items()
+            ),
         )
     return Identification(
         parameters=parameters,
-        times=log.t.copy(),
+        times=log.t[history_at].copy(),
         phi_history=history,
         lambda_history=lambdas,
         streaming=streaming,

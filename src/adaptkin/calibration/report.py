@@ -81,7 +81,7 @@ def report_text(ident: Identification, summary: dict[str, Any]) -> str:
         f"{', '.join(summary['joints'])}.",
         f"{ident.samples} samples, {ident.missing} without measurement; "
         f"{int((~a.keep).sum())} rejected as outliers by the absolute fit (> 5 MAD).",
-        f"Windows: {len(ident.estimator.candidates)} candidates, "
+        f"Windows: {ident.estimator.candidate_count} candidates, "
         f"{ident.estimator.gate.rejected} rejected by the stack's gate, "
         f"{int((~w.keep).sum())} by the batch window fit; stack holds "
         f"{len(ident.estimator.stack)} points.",

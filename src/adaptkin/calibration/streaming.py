@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from adaptkin._kernels.state import WINDOW_ACCEPTED
+from adaptkin._kernels.state import WINDOW_ACCEPTED, WINDOW_NONE
 from adaptkin.calibration.identify_settings import IdentifySettings
 from adaptkin.estimation.estimator import Estimator
 from adaptkin.estimation.history_stack import HistoryStack, InformationSum
@@ -58,6 +58,16 @@ class LearningLawEstimator:
         self._last_t: float | None = None
         #: Every candidate window with motion: (t_end, W, X, accepted by the gate).
         self.candidates: list[tuple[float, np.ndarray, np.ndarray, bool]] = []
+        #: After :meth:`observe_log`: the candidate windows as sample indices ``(end, start,
+        #: accepted)`` (``W_i = Y[end] - Y[start]``, ``X_i = x_net[end] - x_net[start]``).
+        self.window_rows: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+
+    @property
+    def candidate_count(self) -> int:
+        """Candidate windows (with motion) so far."""
+        if self.window_rows is not None:
+            return len(self.window_rows[0])
+        return len(self.candidates)
 
     @property
     def phi_hat(self) -> np.ndarray:
@@ -110,3 +120,48 @@ class LearningLawEstimator:
             status, W, X = window
             if np.linalg.norm(W) >= self._min_excitation:
                 self.candidates.append((t, W, X, status == WINDOW_ACCEPTED))
+
+    def observe_log(
+        self, t: np.ndarray, Y: np.ndarray, x_net: np.ndarray, history_points: int = 10_000
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Take a whole log at once: times (K,) [s] strictly increasing, ``Y`` (K, m, p) and
+        ``x_net = x - c`` (K, m) (NaN rows: missing) from
+        :class:`adaptkin.model.batch_regressor.BatchRegressor`; the same estimate as
+        :meth:`observe` sample by sample, in compiled blocks.
+
+        Returns:
+            ``(indices, phi, lambda_min)``: the estimate (H, p) [m] and ``lambda_min(S)`` (H,)
+            after the samples ``indices`` (H,), at most ``history_points`` of them evenly spread
+            (and the last).
+
+        Raises:
+            InvalidArgument: Shapes that differ, or samples already taken.
+        """
+        K = len(t)
+        m, p = self.regressor.task.dim, len(self.regressor.parameters)
+        if Y.shape != (K, m, p) or x_net.shape != (K, m):
+            raise InvalidArgument("Y", f"expected ({K}, {m}, {p}) and ({K}, {m})")
+        if self._last_t is not None:
+            raise InvalidArgument("observe_log", "the estimator has taken samples already")
+        measured = np.all(np.isfinite(x_net), axis=1)
+        net = np.where(measured[:, None], x_net, 0.0)
+        net[:, self._orientation_rows] = 0.0
+        status = np.zeros(K, dtype=np.int64)
+        start_t = np.full(K, np.nan)
+        norm = np.zeros(K)
+        stride = max(1, -(-K // max(1, history_points)))
+        ends = list(range(stride, K, stride)) + [K]
+        phi = np.empty((len(ends), p))
+        lambdas = np.empty(len(ends))
+        t = np.ascontiguousarray(t, dtype=float)
+        first = 0
+        for h, last in enumerate(ends):
+            self.estimator.observe_many(t, Y, net, measured, first, last, (status, start_t, norm))
+            phi[h], lambdas[h] = self.estimator.phi_hat, self.stack.lambda_min
+            first = last
+        if K:
+            self._last_t = float(t[-1])
+        formed = np.flatnonzero((status != WINDOW_NONE) & (norm >= self._min_excitation))
+        start = np.searchsorted(t, start_t[formed])
+        self.window_rows = (formed, start, status[formed] == WINDOW_ACCEPTED)
+        return np.array(ends) - 1, phi, lambdas

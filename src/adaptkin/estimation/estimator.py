@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from adaptkin._kernels.estimator import NEED_GROW, estimator_observe
+from adaptkin._kernels.estimator import NEED_GROW, estimator_observe, estimator_observe_many
 from adaptkin._kernels.state import (
     WINDOW_NONE,
     EstimatorArrays,
@@ -315,6 +315,31 @@ class Estimator:
             raise InvalidArgument("x_net", "non-finite sample (skip missing measurements)")
         while estimator_observe(self.struct, t, x_net, Y) == NEED_GROW:
             self.grow_ring()
+
+    def observe_many(
+        self,
+        t: np.ndarray,
+        Y: np.ndarray,
+        x_net: np.ndarray,
+        measured: np.ndarray,
+        first: int,
+        last: int,
+        windows: tuple[np.ndarray, np.ndarray, np.ndarray],
+    ) -> None:
+        """:meth:`observe` on samples ``first`` to ``last - 1`` of arrays ``t`` (K,), ``Y``
+        (K, m, p), ``x_net`` (K, m), in one compiled loop
+        (:func:`adaptkin._kernels.estimator.estimator_observe_many`); samples whose
+        ``measured`` is False are skipped. The caller has checked the values (finite, times
+        increasing). ``windows = (status, start_t, norm)`` (K,) receive, per sample, the
+        window formed there: ``WINDOW_*`` status, start time [s] and ``||W_i||_F``."""
+        status, start_t, norm = windows
+        k = first
+        while k < last:
+            k = estimator_observe_many(
+                self.struct, t, x_net, Y, measured, k, last, status, start_t, norm
+            )
+            if k < last:
+                self.grow_ring()
 
 
 def _stack_arrays(a: EstimatorArrays) -> dict[str, np.ndarray]:

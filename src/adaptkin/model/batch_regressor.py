@@ -1,0 +1,186 @@
+r"""The translation model at many configurations at once: ``x_nominal``, ``Y``, ``c`` for a log.
+
+:class:`BatchRegressor` evaluates what :meth:`adaptkin.model.regressor.KinematicRegressor.evaluate`
+gives at one configuration (``x = Y(q) phi + c(q)``, the task rows of the frame's world
+position) for K configurations in numpy, chunk by chunk, without a Pinocchio call per sample:
+forward kinematics along the chain from the root to the task frame,
+
+.. math::  {}^oR_j = {}^oR_{P(j)}\, R^0_j\, R_j(\theta_j),\qquad
+    {}^op_j = {}^op_{P(j)} + {}^oR_{P(j)} (t^0_j + R^0_j\, a_j d_j),
+
+with ``(R^0_j, t^0_j)`` the joint's placement in its parent (``model.jointPlacements``),
+``R_j(theta) = exp([a_j] theta)`` for a revolute or continuous joint (``theta = atan2(sin, cos)``
+of its two coordinates) and ``d_j`` the displacement of a prismatic one along its axis ``a_j``
+(both in the joint's frame). Then ``Y[:, r, k] = ({}^oR_{P_k} u_k)_{a_r}`` for parameter ``k``
+of parent joint ``P_k`` and direction ``u_k`` (:class:`~adaptkin.model.parameters.
+GeometricParameter`), ``x = {}^op_f + {}^oR_f t_F`` for the frame's placement ``F`` in its joint,
+and ``c = x - Y phi_0``. Orientation rows are zero, as in the single evaluation.
+
+The joint axes are read from Pinocchio (each chain joint's transform at probe values), and the
+result is checked against :class:`~adaptkin.model.regressor.KinematicRegressor` at construction;
+a chain joint of another kind (spherical, planar, mimic, ...) makes :attr:`BatchRegressor.exact`
+False, and :meth:`BatchRegressor.evaluate_many` then loops over the single evaluation.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import numpy as np
+import pinocchio as pin
+
+from adaptkin.model.regressor import KinematicRegressor
+
+__all__ = ["CHUNK", "BatchRegressor"]
+
+#: Configurations evaluated together (bounds the temporary arrays: ~100 MB for 18 parameters).
+CHUNK = 1 << 16
+
+_PROBES = (0.7, -1.9)
+_TOLERANCE = 1e-9
+
+
+def _skew(a: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+
+
+class BatchRegressor:
+    """``x_nominal``, ``Y`` and ``c`` of a regressor at many configurations (module docstring).
+
+    Args:
+        regressor: The single-configuration regressor (robot, parameters, task).
+    """
+
+    def __init__(self, regressor: KinematicRegressor) -> None:
+        self.regressor = regressor
+        model = regressor.robot.model
+        task = regressor.task
+        frame = model.frames[task.frame_id]
+        frame_joint = int(frame.parentJoint)
+        self._chain = [int(j) for j in model.supports[frame_joint]][1:]
+        self._frame = (frame.placement.rotation.copy(), frame.placement.translation.copy())
+        self._joints: list[tuple[int, int, str, np.ndarray, np.ndarray, np.ndarray]] = []
+        self.exact = True
+        for j in self._chain:
+            kind = self._joint(model, j)
+            if kind is None:
+                self.exact = False
+                break
+            self._joints.append(kind)
+        parameters = regressor.parameters.parameters
+        self._parents = [int(p.parent_joint) for p in parameters]
+        self._u = np.array([p.direction for p in parameters], dtype=float).reshape(-1, 3)
+        self._phi0 = regressor.parameters.nominal.copy()
+        rows = np.asarray(task.rows)
+        self._rows = np.flatnonzero(rows < 3)
+        self._axes = rows[rows < 3]
+        self._m = task.dim
+        if self.exact:
+            self.exact = self._agrees()
+
+    @staticmethod
+    def _joint(
+        model: pin.Model, j: int
+    ) -> tuple[int, int, str, np.ndarray, np.ndarray, np.ndarray] | None:
+        """``(idx_q, nq, kind, axis, R0, t0)`` of a revolute, continuous or prismatic joint, or
+        None for another kind."""
+        jm = model.joints[j]
+        if jm.nq not in (1, 2) or jm.nv != 1 or "Mimic" in jm.shortname():
+            return None
+        jd = jm.createData()
+        q = pin.neutral(model)
+        placement = model.jointPlacements[j]
+        motions = []
+        for value in _PROBES:
+            if jm.nq == 1:
+                q[jm.idx_q] = value
+            else:
+                q[jm.idx_q : jm.idx_q + 2] = np.cos(value), np.sin(value)
+            jm.calc(jd, q)
+            motions.append((jd.M.rotation.copy(), jd.M.translation.copy()))
+        R, t = motions[0]
+        if np.allclose(R, np.eye(3), atol=1e-12):
+            kind, axis = "prismatic", t / _PROBES[0]
+        else:
+            kind, axis = "revolute", pin.log3(R) / _PROBES[0]
+        if abs(np.linalg.norm(axis) - 1.0) > 1e-9:
+            return None
+        for value, (R_v, t_v) in zip(_PROBES, motions, strict=True):
+            R_model = pin.exp3(axis * value) if kind == "revolute" else np.eye(3)
+            t_model = axis * value if kind == "prismatic" else np.zeros(3)
+            if not (
+                np.allclose(R_v, R_model, atol=1e-12) and np.allclose(t_v, t_model, atol=1e-12)
+            ):
+                return None
+        return (int(jm.idx_q), int(jm.nq), kind, axis, placement.rotation.copy(),
+                placement.translation.copy())  # fmt: skip
+
+    def _agrees(self) -> bool:
+        """The batch evaluation equals the single one at a few seeded configurations."""
+        model = self.regressor.robot.model
+        rng = np.random.default_rng(0)
+        q = np.repeat(pin.neutral(model)[None], 3, axis=0)
+        for iq, nq, *_ in self._joints:
+            value = rng.uniform(-np.pi, np.pi, size=3)
+            if nq == 1:
+                q[:, iq] = value
+            else:
+                q[:, iq], q[:, iq + 1] = np.cos(value), np.sin(value)
+        x, Y, c = self._evaluate(q)
+        for k in range(len(q)):
+            kin = self.regressor.evaluate(q[k])
+            for a, b in ((x[k], kin.x_nominal), (Y[k], kin.Y), (c[k], kin.c)):
+                if not np.allclose(a, b, rtol=0.0, atol=_TOLERANCE):
+                    return False
+        return True
+
+    def _evaluate(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        K = len(q)
+        R = {0: np.broadcast_to(np.eye(3), (K, 3, 3))}
+        p = {0: np.zeros((K, 3))}
+        model = self.regressor.robot.model
+        for j, (iq, nq, kind, axis, R0, t0) in zip(self._chain, self._joints, strict=True):
+            parent = int(model.parents[j])
+            R_parent, p_parent = R[parent], p[parent]
+            value = q[:, iq] if nq == 1 else np.arctan2(q[:, iq + 1], q[:, iq])
+            offset = t0[None, :].repeat(K, axis=0)
+            if kind == "revolute":
+                A = _skew(axis)
+                s, c = np.sin(value)[:, None, None], np.cos(value)[:, None, None]
+                Rj = np.eye(3)[None] + s * A[None] + (1.0 - c) * (A @ A)[None]
+                R_local = R0[None] @ Rj
+            else:
+                R_local = np.broadcast_to(R0, (K, 3, 3))
+                offset = offset + value[:, None] * (R0 @ axis)[None, :]
+            R[j] = R_parent @ R_local
+            p[j] = p_parent + np.einsum("kab,kb->ka", R_parent, offset)
+        last = self._chain[-1] if self._chain else 0
+        F_R, F_t = self._frame
+        world = p[last] + np.einsum("kab,b->ka", R[last], F_t)
+        x = np.zeros((K, self._m))
+        x[:, self._rows] = world[:, self._axes]
+        Y = np.zeros((K, self._m, len(self._parents)))
+        for k, (P, u) in enumerate(zip(self._parents, self._u, strict=True)):
+            Y[:, self._rows, k] = (R[P] @ u)[:, self._axes]
+        c = x - Y @ self._phi0
+        return x, Y, c
+
+    def chunks(self, q: np.ndarray) -> Iterator[tuple[slice, np.ndarray, np.ndarray, np.ndarray]]:
+        """``(rows, x_nominal, Y, c)`` for consecutive chunks of :data:`CHUNK` configurations of
+        ``q`` (K, nq)."""
+        q = np.asarray(q, dtype=float)
+        for start in range(0, len(q), CHUNK):
+            rows = slice(start, min(start + CHUNK, len(q)))
+            yield (rows, *self.evaluate_many(q[rows]))
+
+    def evaluate_many(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``x_nominal`` (K, m), ``Y`` (K, m, p), ``c`` (K, m) at configurations ``q`` (K, nq)."""
+        q = np.asarray(q, dtype=float)
+        if self.exact:
+            return self._evaluate(q)
+        K, m, p = len(q), self._m, len(self._parents)
+        x, Y, c = np.empty((K, m)), np.empty((K, m, p)), np.empty((K, m))
+        for k in range(K):
+            kin = self.regressor.evaluate(q[k])
+            x[k], Y[k], c[k] = kin.x_nominal, kin.Y, kin.c
+        return x, Y, c
