@@ -31,3 +31,30 @@ def test_too_few_samples_left_is_not_identifiable_rather_than_a_linear_algebra_e
     with pytest.raises(NotIdentifiable, match="samples are left") as caught:
         subspace_fit(A, y, np.zeros(3), 1, 1e-3, 5.0, names=["a", "b", "c"])
     assert "a, b, c" in str(caught.value)
+
+
+def test_the_blocked_normal_equations_agree_with_the_decomposition(monkeypatch):
+    import adaptkin.calibration.batch as batch
+
+    rng = np.random.default_rng(4)
+    G, group, p = 3000, 3, 8
+    A = rng.normal(size=(G * group, p))
+    A[:, 7] = A[:, 6]  # one direction the data cannot see
+    truth = rng.normal(size=p) * 1e-3
+    y = A @ truth + rng.normal(0.0, 1e-4, size=G * group)
+    y[30:36] += 0.05  # two glitched observations
+    exact = batch.subspace_fit(A, y, np.zeros(p), group, 1e-3, 5.0)
+    monkeypatch.setattr(batch, "LARGE_ROWS", 100)
+    monkeypatch.setattr(batch, "BLOCK_ROWS", 1000)
+    blocked = batch.subspace_fit(A, y, np.zeros(p), group, 1e-3, 5.0)
+    assert blocked.rank == exact.rank == 7
+    np.testing.assert_allclose(blocked.phi, exact.phi, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(blocked.support, exact.support, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(blocked.std, exact.std, rtol=1e-9)
+    np.testing.assert_allclose(blocked.singular_values[:7], exact.singular_values[:7], rtol=1e-9)
+    # below sqrt(eps) s_1 the squared form only gives round-off: both say "zero"
+    assert (
+        max(blocked.singular_values[7], exact.singular_values[7]) < 1e-6 * exact.singular_values[0]
+    )
+    assert np.array_equal(blocked.keep, exact.keep) and (~exact.keep).sum() == 2
+    assert abs(blocked.sigma - exact.sigma) < 1e-12

@@ -16,6 +16,14 @@ or window), e.g. ``x_k - x_nominal(q_k) = Y(q_k) dphi`` [m] on absolute position
   The *support* of parameter ``k`` is ``||V_r[k, :]||``: 1 when it is determined on its own, 0
   when the data say nothing about it, in between when only a combination with others is
   determined.
+
+A regressor of more than :data:`LARGE_ROWS` rows (a long log at a high rate) is not decomposed:
+:func:`subspace_fit` then takes ``V_r`` and the singular values from the eigenvalues of
+``A^T A`` and solves the robust fit on the normal equations, both accumulated over blocks of
+:data:`BLOCK_ROWS` rows, so that its memory is that of ``A`` and a block. With
+``rcond = 1e-3`` the squared condition number (1e6 at the cut) is far from round-off; the
+estimate agrees with the decomposition's to about ``1e-10`` relative (singular values below
+``sqrt(eps) s_1 ~ 1e-8 s_1`` are then round-off, not the decomposition's).
 """
 
 from __future__ import annotations
@@ -27,7 +35,20 @@ import numpy as np
 
 from adaptkin.exceptions import NotIdentifiable
 
-__all__ = ["MAD_TO_STD", "RobustFit", "SubspaceFit", "robust_lstsq", "subspace_fit"]
+__all__ = [
+    "BLOCK_ROWS",
+    "LARGE_ROWS",
+    "MAD_TO_STD",
+    "RobustFit",
+    "SubspaceFit",
+    "robust_lstsq",
+    "subspace_fit",
+]
+
+#: Rows of ``A`` above which :func:`subspace_fit` works on blocked normal equations.
+LARGE_ROWS = 600_000
+#: Rows per block of the normal equations.
+BLOCK_ROWS = 1 << 17
 
 #: ``1.4826 MAD`` estimates the standard deviation of Gaussian data.
 MAD_TO_STD = 1.4826
@@ -151,6 +172,8 @@ def subspace_fit(
         NotIdentifiable: No direction is determined, or too few samples are left after the
             robust rejection to determine the kept directions.
     """
+    if A.shape[0] > LARGE_ROWS:
+        return _blocked_subspace_fit(A, y, phi0, group, rcond, threshold, basis, names, hint)
     singular = np.linalg.svd(A, compute_uv=False)
     if basis is None:
         _, s, Vt = np.linalg.svd(A, full_matrices=False)
@@ -183,4 +206,86 @@ def subspace_fit(
         support=np.linalg.norm(basis, axis=1) if p else np.zeros(0),
         sigma=fit.sigma,
         keep=fit.keep,
+    )
+
+
+def _blocks(rows: int) -> list[slice]:
+    return [slice(k, min(k + BLOCK_ROWS, rows)) for k in range(0, rows, BLOCK_ROWS)]
+
+
+def _blocked_subspace_fit(
+    A: np.ndarray,
+    y: np.ndarray,
+    phi0: np.ndarray,
+    group: int,
+    rcond: float,
+    threshold: float,
+    basis: np.ndarray | None,
+    names: Sequence[str],
+    hint: str,
+    max_iterations: int = 10,
+    floor: float = 1e-9,
+) -> SubspaceFit:
+    """:func:`subspace_fit` on normal equations accumulated over blocks (module docstring)."""
+    rows, p = A.shape
+    blocks = _blocks(rows)
+    gram = np.zeros((p, p))
+    for b in blocks:
+        gram += A[b].T @ A[b]
+    values, vectors = np.linalg.eigh(gram)
+    order = np.argsort(values)[::-1]
+    singular = np.sqrt(np.maximum(values[order], 0.0))
+    if basis is None:
+        r = int(np.sum(singular > rcond * singular[0])) if singular.size and singular[0] > 0 else 0
+        basis = vectors[:, order[:r]]
+    if basis.shape[1] == 0:
+        raise NotIdentifiable(
+            "the data determine no combination of the selected parameters", names, hint
+        )
+    G = rows // group
+    keep = np.ones(G, dtype=bool)
+    residual = np.empty(rows)
+    z = np.zeros(basis.shape[1])
+    information = np.zeros((basis.shape[1],) * 2)
+    for _ in range(max_iterations):
+        information[:] = 0.0
+        moment = np.zeros(basis.shape[1])
+        kept_rows = np.repeat(keep, group)
+        for b in blocks:
+            Ar = A[b] @ basis
+            w = kept_rows[b]
+            information += Ar[w].T @ Ar[w]
+            moment += Ar[w].T @ y[b][w]
+        if np.linalg.matrix_rank(information) < basis.shape[1]:
+            break
+        z = np.linalg.solve(information, moment)
+        for b in blocks:
+            residual[b] = y[b] - (A[b] @ basis) @ z
+        r = residual.reshape(G, group)
+        kept = r[keep].ravel()
+        scale = max(MAD_TO_STD * float(np.median(np.abs(kept - np.median(kept)))), floor)
+        new_keep = np.all(np.abs(r) <= threshold * scale, axis=1)
+        if np.array_equal(new_keep, keep):
+            break
+        keep = new_keep
+    kept_rows = np.repeat(keep, group)
+    if np.linalg.matrix_rank(information) < basis.shape[1]:
+        raise NotIdentifiable(
+            f"only {int(keep.sum())} samples are left after rejecting outliers, too few to "
+            f"determine {basis.shape[1]} directions",
+            names,
+            "record a longer, richer motion",
+        )
+    dof = max(int(kept_rows.sum()) - basis.shape[1], 1)
+    sigma = float(np.sqrt(np.sum(residual[kept_rows] ** 2) / dof))
+    cov = basis @ (sigma**2 * np.linalg.inv(information)) @ basis.T
+    return SubspaceFit(
+        phi=phi0 + basis @ z,
+        cov=cov,
+        std=np.sqrt(np.maximum(np.diag(cov), 0.0)),
+        basis=basis,
+        singular_values=singular,
+        support=np.linalg.norm(basis, axis=1) if p else np.zeros(0),
+        sigma=sigma,
+        keep=keep,
     )
