@@ -46,7 +46,7 @@ __all__ = [
 ]
 
 #: Rows of ``A`` above which :func:`subspace_fit` works on blocked normal equations.
-LARGE_ROWS = 600_000
+LARGE_ROWS = 200_000
 #: Rows per block of the normal equations.
 BLOCK_ROWS = 1 << 17
 
