@@ -49,3 +49,15 @@ def test_the_batch_regressor_equals_the_single_evaluation(name, frame):
         np.testing.assert_allclose(x[k], kin.x_nominal, rtol=0, atol=1e-12)
         np.testing.assert_allclose(Y[k], kin.Y, rtol=0, atol=1e-12)
         np.testing.assert_allclose(c[k], kin.c, rtol=0, atol=1e-12)
+
+
+def test_the_compiled_twin_equals_the_numpy_definition():
+    robot = load_robot("kinova")
+    frame = "j2s6s200_end_effector"
+    joints = list(robot.one_dof_joint_names[:6])
+    parameters = ParameterSet(robot, chain_parameter_names(robot, frame))
+    task = Task.create(robot, frame, "x,y,z", joints, square=False)
+    batch = BatchRegressor(KinematicRegressor(robot, parameters, task))
+    q = robot.configurations(joints, np.random.default_rng(2).uniform(-3, 3, size=(200, 6)))
+    for a, b in zip(batch.evaluate_compiled(q), batch.evaluate_reference(q), strict=True):
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-13)

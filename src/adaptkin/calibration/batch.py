@@ -28,7 +28,7 @@ estimate agrees with the decomposition's to about ``1e-10`` relative (singular v
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -40,7 +40,9 @@ __all__ = [
     "LARGE_ROWS",
     "MAD_TO_STD",
     "RobustFit",
+    "StackedRows",
     "SubspaceFit",
+    "fit_rows",
     "robust_lstsq",
     "subspace_fit",
 ]
@@ -144,6 +146,55 @@ class SubspaceFit:
         return int(self.basis.shape[1])
 
 
+@dataclass(frozen=True)
+class StackedRows:
+    """The rows of ``A``, ``y`` made on demand, a block of observations at a time (a long log:
+    no ``(rows, p)`` array is ever held).
+
+    Attributes:
+        observations: Number of observations G (groups of ``group`` rows).
+        group: Rows per observation.
+        columns: p.
+        block: ``block(observation_slice) -> (A_b (len * group, p), y_b (len * group,))``.
+    """
+
+    observations: int
+    group: int
+    columns: int
+    block: Callable[[slice], tuple[np.ndarray, np.ndarray]]
+
+    def slices(self) -> list[slice]:
+        """Observation slices of about :data:`BLOCK_ROWS` rows."""
+        size = max(1, BLOCK_ROWS // self.group)
+        return [
+            slice(k, min(k + size, self.observations)) for k in range(0, self.observations, size)
+        ]
+
+    @property
+    def rows(self) -> int:
+        """Rows of ``A``."""
+        return self.observations * self.group
+
+
+def fit_rows(
+    source: StackedRows,
+    phi0: np.ndarray,
+    rcond: float,
+    threshold: float,
+    names: Sequence[str] = (),
+    hint: str = "",
+) -> SubspaceFit:
+    """:func:`subspace_fit` on rows made block by block: the decomposition of the stacked arrays
+    up to :data:`LARGE_ROWS` rows (the same result as :func:`subspace_fit` on them), the blocked
+    normal equations above."""
+    if source.rows <= LARGE_ROWS:
+        parts = [source.block(b) for b in source.slices()]
+        A = np.concatenate([a for a, _ in parts]) if parts else np.zeros((0, source.columns))
+        y = np.concatenate([v for _, v in parts]) if parts else np.zeros(0)
+        return subspace_fit(A, y, phi0, source.group, rcond, threshold, names=names, hint=hint)
+    return _blocked_subspace_fit(source, phi0, rcond, threshold, None, names, hint)
+
+
 def subspace_fit(
     A: np.ndarray,
     y: np.ndarray,
@@ -173,7 +224,11 @@ def subspace_fit(
             robust rejection to determine the kept directions.
     """
     if A.shape[0] > LARGE_ROWS:
-        return _blocked_subspace_fit(A, y, phi0, group, rcond, threshold, basis, names, hint)
+        source = StackedRows(
+            A.shape[0] // group, group, A.shape[1],
+            lambda b: (A[b.start * group : b.stop * group], y[b.start * group : b.stop * group]),
+        )  # fmt: skip
+        return _blocked_subspace_fit(source, phi0, rcond, threshold, basis, names, hint)
     singular = np.linalg.svd(A, compute_uv=False)
     if basis is None:
         _, s, Vt = np.linalg.svd(A, full_matrices=False)
@@ -209,15 +264,9 @@ def subspace_fit(
     )
 
 
-def _blocks(rows: int) -> list[slice]:
-    return [slice(k, min(k + BLOCK_ROWS, rows)) for k in range(0, rows, BLOCK_ROWS)]
-
-
 def _blocked_subspace_fit(
-    A: np.ndarray,
-    y: np.ndarray,
+    source: StackedRows,
     phi0: np.ndarray,
-    group: int,
     rcond: float,
     threshold: float,
     basis: np.ndarray | None,
@@ -227,11 +276,12 @@ def _blocked_subspace_fit(
     floor: float = 1e-9,
 ) -> SubspaceFit:
     """:func:`subspace_fit` on normal equations accumulated over blocks (module docstring)."""
-    rows, p = A.shape
-    blocks = _blocks(rows)
+    p, group, G = source.columns, source.group, source.observations
+    slices = source.slices()
     gram = np.zeros((p, p))
-    for b in blocks:
-        gram += A[b].T @ A[b]
+    for b in slices:
+        A_b, _ = source.block(b)
+        gram += A_b.T @ A_b
     values, vectors = np.linalg.eigh(gram)
     order = np.argsort(values)[::-1]
     singular = np.sqrt(np.maximum(values[order], 0.0))
@@ -242,33 +292,31 @@ def _blocked_subspace_fit(
         raise NotIdentifiable(
             "the data determine no combination of the selected parameters", names, hint
         )
-    G = rows // group
     keep = np.ones(G, dtype=bool)
-    residual = np.empty(rows)
-    z = np.zeros(basis.shape[1])
+    residual = np.empty((G, group))
+    z: np.ndarray = np.zeros(basis.shape[1])
     information = np.zeros((basis.shape[1],) * 2)
     for _ in range(max_iterations):
         information[:] = 0.0
         moment = np.zeros(basis.shape[1])
-        kept_rows = np.repeat(keep, group)
-        for b in blocks:
-            Ar = A[b] @ basis
-            w = kept_rows[b]
+        for b in slices:
+            A_b, y_b = source.block(b)
+            Ar = A_b @ basis
+            w = np.repeat(keep[b], group)
             information += Ar[w].T @ Ar[w]
-            moment += Ar[w].T @ y[b][w]
+            moment += Ar[w].T @ y_b[w]
         if np.linalg.matrix_rank(information) < basis.shape[1]:
             break
         z = np.linalg.solve(information, moment)
-        for b in blocks:
-            residual[b] = y[b] - (A[b] @ basis) @ z
-        r = residual.reshape(G, group)
-        kept = r[keep].ravel()
+        for b in slices:
+            A_b, y_b = source.block(b)
+            residual[b] = (y_b - (A_b @ basis) @ z).reshape(-1, group)
+        kept = residual[keep].ravel()
         scale = max(MAD_TO_STD * float(np.median(np.abs(kept - np.median(kept)))), floor)
-        new_keep = np.all(np.abs(r) <= threshold * scale, axis=1)
+        new_keep = np.all(np.abs(residual) <= threshold * scale, axis=1)
         if np.array_equal(new_keep, keep):
             break
         keep = new_keep
-    kept_rows = np.repeat(keep, group)
     if np.linalg.matrix_rank(information) < basis.shape[1]:
         raise NotIdentifiable(
             f"only {int(keep.sum())} samples are left after rejecting outliers, too few to "
@@ -276,8 +324,8 @@ def _blocked_subspace_fit(
             names,
             "record a longer, richer motion",
         )
-    dof = max(int(kept_rows.sum()) - basis.shape[1], 1)
-    sigma = float(np.sqrt(np.sum(residual[kept_rows] ** 2) / dof))
+    dof = max(int(keep.sum()) * group - basis.shape[1], 1)
+    sigma = float(np.sqrt(np.sum(residual[keep] ** 2) / dof))
     cov = basis @ (sigma**2 * np.linalg.inv(information)) @ basis.T
     return SubspaceFit(
         phi=phi0 + basis @ z,

@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from adaptkin.calibration.batch import SubspaceFit, subspace_fit
+from adaptkin.calibration.batch import StackedRows, SubspaceFit, fit_rows
 from adaptkin.calibration.identify_settings import IdentifySettings
 from adaptkin.calibration.streaming import LearningLawEstimator
 from adaptkin.estimation.windows import window_for_period
@@ -274,17 +274,18 @@ def identify_from_log(
             hint=f"move the joints {', '.join(task.joints)}",
         )
     if len(ends):
-        Wc = Y[ends][:, pos] - Y[starts][:, pos]  # (G, mp, p)
-        Xc = x_net[ends][:, pos] - x_net[starts][:, pos]
-        windows_fit = subspace_fit(
-            Wc.reshape(-1, p),
-            (Xc - Wc @ phi0).ravel(),
+
+        def window_rows(b: slice) -> tuple[np.ndarray, np.ndarray]:
+            W = Y[ends[b]][:, pos] - Y[starts[b]][:, pos]  # (G_b, mp, p)
+            X = x_net[ends[b]][:, pos] - x_net[starts[b]][:, pos]
+            return W.reshape(-1, p), (X - W @ phi0).ravel()
+
+        windows_fit = fit_rows(
+            StackedRows(len(ends), len(pos), p, window_rows),
             phi0,
-            len(pos),
             settings.rcond,
             settings.outlier_threshold,
         )
-        del Wc, Xc
     else:  # the joints move, but the selection does not change the windows (constant offsets)
         windows_fit = SubspaceFit(
             phi=phi0.copy(),
@@ -298,15 +299,17 @@ def identify_from_log(
         )
 
     # batch on absolute positions
-    measured = np.all(np.isfinite(x), axis=1)
-    Ya, ya = Y[measured][:, pos], (x - x_nom)[measured][:, pos]
-    del Y, x_net
+    measured = np.flatnonzero(np.all(np.isfinite(x), axis=1))
+    x_offset = x - x_nom
+
+    def absolute_rows(b: slice) -> tuple[np.ndarray, np.ndarray]:
+        rows = measured[b]
+        return Y[rows][:, pos].reshape(-1, p), x_offset[rows][:, pos].ravel()
+
     hints = joint_hints(regressor, logged, parameters.names)
-    absolute_fit = subspace_fit(
-        Ya.reshape(-1, p),
-        ya.ravel(),
+    absolute_fit = fit_rows(
+        StackedRows(len(measured), len(pos), p, absolute_rows),
         phi0,
-        len(pos),
         settings.rcond,
         settings.outlier_threshold,
         names=parameters.names,
@@ -362,7 +365,7 @@ def identify_from_log(
         absolute_fit=absolute_fit,
         estimator=estimator,
         samples=K,
-        missing=int((~measured).sum()),
+        missing=K - len(measured),
         hints=hints,
         agreement=agreement,
     )

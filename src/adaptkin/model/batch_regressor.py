@@ -19,7 +19,10 @@ and ``c = x - Y phi_0``. Orientation rows are zero, as in the single evaluation.
 The joint axes are read from Pinocchio (each chain joint's transform at probe values), and the
 result is checked against :class:`~adaptkin.model.regressor.KinematicRegressor` at construction;
 a chain joint of another kind (spherical, planar, mimic, ...) makes :attr:`BatchRegressor.exact`
-False, and :meth:`BatchRegressor.evaluate_many` then loops over the single evaluation.
+False, and :meth:`BatchRegressor.evaluate_many` then loops over the single evaluation. The numpy
+form (``evaluate_reference``) is the definition; :meth:`BatchRegressor.evaluate_many` runs its compiled
+twin, :func:`adaptkin._kernels.batch_kinematics.chain_regressor_batch` (one pass per sample, no
+``(K, 3, 3)`` temporaries), which a test holds to it.
 """
 
 from __future__ import annotations
@@ -29,6 +32,7 @@ from collections.abc import Iterator
 import numpy as np
 import pinocchio as pin
 
+from adaptkin._kernels.batch_kinematics import chain_regressor_batch
 from adaptkin.model.regressor import KinematicRegressor
 
 __all__ = ["CHUNK", "BatchRegressor"]
@@ -76,6 +80,7 @@ class BatchRegressor:
         self._axes = rows[rows < 3]
         self._m = task.dim
         if self.exact:
+            self._kernel_maps()
             self.exact = self._agrees()
 
     @staticmethod
@@ -115,6 +120,36 @@ class BatchRegressor:
         return (int(jm.idx_q), int(jm.nq), kind, axis, placement.rotation.copy(),
                 placement.translation.copy())  # fmt: skip
 
+    def _kernel_maps(self) -> None:
+        """The constants of :func:`adaptkin._kernels.batch_kinematics.chain_regressor_batch`."""
+        model = self.regressor.robot.model
+        position = {j: k for k, j in enumerate(self._chain)}
+        position[0] = -1
+        joints = self._joints
+        self._maps = (
+            np.array([j[0] for j in joints], dtype=np.int64),
+            np.array([j[1] for j in joints], dtype=np.int64),
+            np.array([0 if j[2] == "revolute" else 1 for j in joints], dtype=np.int64),
+            np.array([position[int(model.parents[j])] for j in self._chain], dtype=np.int64),
+            np.array([j[3] for j in joints], dtype=float).reshape(-1, 3),
+            np.array([j[4] for j in joints], dtype=float).reshape(-1, 3, 3),
+            np.array([j[5] for j in joints], dtype=float).reshape(-1, 3),
+            self._frame[1].copy(),
+            np.array([position[P] for P in self._parents], dtype=np.int64),
+            np.ascontiguousarray(self._u),
+            self._rows.astype(np.int64),
+            self._axes.astype(np.int64),
+            self._phi0,
+        )
+
+    def evaluate_compiled(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The numpy evaluation's compiled twin (one pass over the samples, no temporaries)."""
+        q = np.ascontiguousarray(q, dtype=float)
+        K, m, p = len(q), self._m, len(self._parents)
+        x, Y, c = np.empty((K, m)), np.empty((K, m, p)), np.empty((K, m))
+        chain_regressor_batch(q, *self._maps, x, Y, c)
+        return x, Y, c
+
     def _agrees(self) -> bool:
         """The batch evaluation equals the single one at a few seeded configurations."""
         model = self.regressor.robot.model
@@ -126,7 +161,10 @@ class BatchRegressor:
                 q[:, iq] = value
             else:
                 q[:, iq], q[:, iq + 1] = np.cos(value), np.sin(value)
-        x, Y, c = self._evaluate(q)
+        x, Y, c = self.evaluate_reference(q)
+        x2, Y2, c2 = self.evaluate_compiled(q)
+        if not (np.allclose(x, x2, atol=_TOLERANCE) and np.allclose(Y, Y2, atol=_TOLERANCE)):
+            return False
         for k in range(len(q)):
             kin = self.regressor.evaluate(q[k])
             for a, b in ((x[k], kin.x_nominal), (Y[k], kin.Y), (c[k], kin.c)):
@@ -134,7 +172,7 @@ class BatchRegressor:
                     return False
         return True
 
-    def _evaluate(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def evaluate_reference(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         K = len(q)
         R = {0: np.broadcast_to(np.eye(3), (K, 3, 3))}
         p = {0: np.zeros((K, 3))}
@@ -177,7 +215,7 @@ class BatchRegressor:
         """``x_nominal`` (K, m), ``Y`` (K, m, p), ``c`` (K, m) at configurations ``q`` (K, nq)."""
         q = np.asarray(q, dtype=float)
         if self.exact:
-            return self._evaluate(q)
+            return self.evaluate_compiled(q)
         K, m, p = len(q), self._m, len(self._parents)
         x, Y, c = np.empty((K, m)), np.empty((K, m, p)), np.empty((K, m))
         for k in range(K):
