@@ -19,9 +19,10 @@ and ``c = x - Y phi_0``. Orientation rows are zero, as in the single evaluation.
 The joint axes are read from Pinocchio (each chain joint's transform at probe values), and the
 result is checked against :class:`~adaptkin.model.regressor.KinematicRegressor` at construction;
 a chain joint of another kind (spherical, planar, mimic, ...) makes :attr:`BatchRegressor.exact`
-False, and :meth:`BatchRegressor.evaluate_many` then loops over the single evaluation. The numpy
-form (``evaluate_reference``) is the definition; :meth:`BatchRegressor.evaluate_many` runs its compiled
-twin, :func:`adaptkin._kernels.batch_kinematics.chain_regressor_batch` (one pass per sample, no
+False, and :meth:`BatchRegressor.evaluate_many` then loops over the single evaluation. The
+numpy form (:meth:`BatchRegressor.evaluate_reference`) is the definition;
+:meth:`BatchRegressor.evaluate_many` runs its compiled twin,
+:func:`adaptkin._kernels.batch_kinematics.chain_regressor_batch` (one pass per sample, no
 ``(K, 3, 3)`` temporaries), which a test holds to it.
 """
 
