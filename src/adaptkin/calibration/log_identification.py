@@ -251,18 +251,12 @@ def identify_from_log(
     p = len(parameters)
     pos = task.position_rows
 
-    # the regressor at every sample, in numpy chunks (model/batch_regressor.py)
+    # streaming: learning law alone, compiled over the whole log (Y, c chunk by chunk)
     K = len(log)
-    m = task.dim
-    Y = np.empty((K, m, p))
-    x_nom = np.empty((K, m))
-    x_net = np.empty((K, m))
-    for rows, x_chunk, Y_chunk, c_chunk in BatchRegressor(regressor).chunks(q_full):
-        Y[rows], x_nom[rows], x_net[rows] = Y_chunk, x_chunk, x[rows] - c_chunk
-
-    # streaming: learning law alone, compiled over the whole log
     estimator = LearningLawEstimator(regressor, settings)
-    history_at, history, lambdas = estimator.observe_log(log.t, Y, x_net)
+    history_at, history, lambdas = estimator.observe_log(log.t, x, q_full)
+    batch = BatchRegressor(regressor)  # Y, c again where the batch fits need them
+
     # batch on the same candidate windows
     logged = log.q[:, [log.joints.index(j) for j in task.joints]]
     assert estimator.window_rows is not None  # set by observe_log
@@ -276,8 +270,10 @@ def identify_from_log(
     if len(ends):
 
         def window_rows(b: slice) -> tuple[np.ndarray, np.ndarray]:
-            W = Y[ends[b]][:, pos] - Y[starts[b]][:, pos]  # (G_b, mp, p)
-            X = x_net[ends[b]][:, pos] - x_net[starts[b]][:, pos]
+            _, Y_end, c_end = batch.evaluate_many(q_full[ends[b]])
+            _, Y_start, c_start = batch.evaluate_many(q_full[starts[b]])
+            W = Y_end[:, pos] - Y_start[:, pos]  # (G_b, mp, p)
+            X = (x[ends[b]] - c_end)[:, pos] - (x[starts[b]] - c_start)[:, pos]
             return W.reshape(-1, p), (X - W @ phi0).ravel()
 
         windows_fit = fit_rows(
@@ -300,11 +296,11 @@ def identify_from_log(
 
     # batch on absolute positions
     measured = np.flatnonzero(np.all(np.isfinite(x), axis=1))
-    x_offset = x - x_nom
 
     def absolute_rows(b: slice) -> tuple[np.ndarray, np.ndarray]:
         rows = measured[b]
-        return Y[rows][:, pos].reshape(-1, p), x_offset[rows][:, pos].ravel()
+        x_nom, Y_rows, _ = batch.evaluate_many(q_full[rows])
+        return Y_rows[:, pos].reshape(-1, p), (x[rows] - x_nom)[:, pos].ravel()
 
     hints = joint_hints(regressor, logged, parameters.names)
     absolute_fit = fit_rows(

@@ -20,6 +20,7 @@ from adaptkin.estimation.estimator import Estimator
 from adaptkin.estimation.history_stack import HistoryStack, InformationSum
 from adaptkin.estimation.robust import ResidualGate
 from adaptkin.exceptions import InvalidArgument
+from adaptkin.model.batch_regressor import BatchRegressor
 from adaptkin.model.regressor import KinematicRegressor
 
 __all__ = ["LearningLawEstimator"]
@@ -122,12 +123,13 @@ class LearningLawEstimator:
                 self.candidates.append((t, W, X, status == WINDOW_ACCEPTED))
 
     def observe_log(
-        self, t: np.ndarray, Y: np.ndarray, x_net: np.ndarray, history_points: int = 10_000
+        self, t: np.ndarray, x: np.ndarray, q_full: np.ndarray, history_points: int = 10_000
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Take a whole log at once: times (K,) [s] strictly increasing, ``Y`` (K, m, p) and
-        ``x_net = x - c`` (K, m) (NaN rows: missing) from
-        :class:`adaptkin.model.batch_regressor.BatchRegressor`; the same estimate as
-        :meth:`observe` sample by sample, in compiled blocks.
+        """Take a whole log at once: times (K,) [s] strictly increasing, measurements ``x``
+        (K, m) (NaN rows: missing) and full configurations ``q_full`` (K, nq). The same
+        estimate as :meth:`observe` sample by sample: ``Y`` and ``c`` come chunk by chunk from
+        :class:`adaptkin.model.batch_regressor.BatchRegressor` (never all at once) and the
+        estimator runs over each chunk in compiled blocks.
 
         Returns:
             ``(indices, phi, lambda_min)``: the estimate (H, p) [m] and ``lambda_min(S)`` (H,)
@@ -139,29 +141,37 @@ class LearningLawEstimator:
         """
         K = len(t)
         m, p = self.regressor.task.dim, len(self.regressor.parameters)
-        if Y.shape != (K, m, p) or x_net.shape != (K, m):
-            raise InvalidArgument("Y", f"expected ({K}, {m}, {p}) and ({K}, {m})")
+        if x.shape != (K, m) or len(q_full) != K:
+            raise InvalidArgument("x", f"expected ({K}, {m}) measurements and {K} configurations")
         if self._last_t is not None:
             raise InvalidArgument("observe_log", "the estimator has taken samples already")
-        measured = np.all(np.isfinite(x_net), axis=1)
-        net = np.where(measured[:, None], x_net, 0.0)
-        net[:, self._orientation_rows] = 0.0
+        t = np.ascontiguousarray(t, dtype=float)
+        measured = np.all(np.isfinite(x), axis=1)
         status = np.zeros(K, dtype=np.int64)
         start_t = np.full(K, np.nan)
         norm = np.zeros(K)
         stride = max(1, -(-K // max(1, history_points)))
-        ends = list(range(stride, K, stride)) + [K]
+        ends = [*range(stride, K, stride), K] if K else []
         phi = np.empty((len(ends), p))
         lambdas = np.empty(len(ends))
-        t = np.ascontiguousarray(t, dtype=float)
-        first = 0
-        for h, last in enumerate(ends):
-            self.estimator.observe_many(t, Y, net, measured, first, last, (status, start_t, norm))
-            phi[h], lambdas[h] = self.estimator.phi_hat, self.stack.lambda_min
-            first = last
+        h = 0
+        for rows, _, Y, c in BatchRegressor(self.regressor).chunks(q_full):
+            net = np.where(measured[rows, None], x[rows] - c, 0.0)
+            net[:, self._orientation_rows] = 0.0
+            views = (status[rows], start_t[rows], norm[rows])
+            first = rows.start
+            while first < rows.stop:
+                last = min(ends[h], rows.stop)
+                self.estimator.observe_many(
+                    t[rows], Y, net, measured[rows], first - rows.start, last - rows.start, views
+                )
+                if last == ends[h]:
+                    phi[h], lambdas[h] = self.estimator.phi_hat, self.stack.lambda_min
+                    h += 1
+                first = last
         if K:
             self._last_t = float(t[-1])
         formed = np.flatnonzero((status != WINDOW_NONE) & (norm >= self._min_excitation))
         start = np.searchsorted(t, start_t[formed])
         self.window_rows = (formed, start, status[formed] == WINDOW_ACCEPTED)
-        return np.array(ends) - 1, phi, lambdas
+        return np.array(ends, dtype=np.int64) - 1, phi, lambdas
