@@ -106,7 +106,7 @@ class Identification:
     """Everything identification from a log produces (see :func:`identify_from_log`).
 
     ``times``, ``phi_history`` and ``lambda_history`` follow the streaming estimate at up to
-    10 000 samples spread evenly over the log (every sample of a shorter log), and the last.
+    2 000 samples spread evenly over the log (every sample of a shorter log), and the last.
     """
 
     parameters: ParameterSet

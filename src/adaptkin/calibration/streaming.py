@@ -123,7 +123,7 @@ class LearningLawEstimator:
                 self.candidates.append((t, W, X, status == WINDOW_ACCEPTED))
 
     def observe_log(
-        self, t: np.ndarray, x: np.ndarray, q_full: np.ndarray, history_points: int = 10_000
+        self, t: np.ndarray, x: np.ndarray, q_full: np.ndarray, history_points: int = 2_000
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Take a whole log at once: times (K,) [s] strictly increasing, measurements ``x``
         (K, m) (NaN rows: missing) and full configurations ``q_full`` (K, nq). The same
