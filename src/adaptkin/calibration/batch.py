@@ -155,13 +155,14 @@ class StackedRows:
         observations: Number of observations G (groups of ``group`` rows).
         group: Rows per observation.
         columns: p.
-        block: ``block(observation_slice) -> (A_b (len * group, p), y_b (len * group,))``.
+        block: ``block(observations) -> (A_b (len * group, p), y_b (len * group,))`` for a
+            slice or an integer array of observations.
     """
 
     observations: int
     group: int
     columns: int
-    block: Callable[[slice], tuple[np.ndarray, np.ndarray]]
+    block: Callable[[slice | np.ndarray], tuple[np.ndarray, np.ndarray]]
 
     def slices(self) -> list[slice]:
         """Observation slices of about :data:`BLOCK_ROWS` rows."""
@@ -224,10 +225,14 @@ def subspace_fit(
             robust rejection to determine the kept directions.
     """
     if A.shape[0] > LARGE_ROWS:
-        source = StackedRows(
-            A.shape[0] // group, group, A.shape[1],
-            lambda b: (A[b.start * group : b.stop * group], y[b.start * group : b.stop * group]),
-        )  # fmt: skip
+
+        def rows_of(b: slice | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            if isinstance(b, slice):
+                return A[b.start * group : b.stop * group], y[b.start * group : b.stop * group]
+            index = (np.asarray(b)[:, None] * group + np.arange(group)).ravel()
+            return A[index], y[index]
+
+        source = StackedRows(A.shape[0] // group, group, A.shape[1], rows_of)
         return _blocked_subspace_fit(source, phi0, rcond, threshold, basis, names, hint)
     singular = np.linalg.svd(A, compute_uv=False)
     if basis is None:
@@ -279,9 +284,11 @@ def _blocked_subspace_fit(
     p, group, G = source.columns, source.group, source.observations
     slices = source.slices()
     gram = np.zeros((p, p))
+    moment_all = np.zeros(p)
     for b in slices:
-        A_b, _ = source.block(b)
+        A_b, y_b = source.block(b)
         gram += A_b.T @ A_b
+        moment_all += A_b.T @ y_b
     values, vectors = np.linalg.eigh(gram)
     order = np.argsort(values)[::-1]
     singular = np.sqrt(np.maximum(values[order], 0.0))
@@ -295,19 +302,19 @@ def _blocked_subspace_fit(
     keep = np.ones(G, dtype=bool)
     residual = np.empty((G, group))
     z: np.ndarray = np.zeros(basis.shape[1])
-    information = np.zeros((basis.shape[1],) * 2)
+    information = basis.T @ gram @ basis
     for _ in range(max_iterations):
-        information[:] = 0.0
-        moment = np.zeros(basis.shape[1])
-        for b in slices:
-            A_b, y_b = source.block(b)
-            Ar = A_b @ basis
-            w = np.repeat(keep[b], group)
-            information += Ar[w].T @ Ar[w]
-            moment += Ar[w].T @ y_b[w]
+        # the kept observations' normal equations: all of them minus the (few) rejected ones
+        gram_kept, moment_kept = gram.copy(), moment_all.copy()
+        rejected = np.flatnonzero(~keep)
+        if rejected.size:
+            A_r, y_r = source.block(rejected)
+            gram_kept -= A_r.T @ A_r
+            moment_kept -= A_r.T @ y_r
+        information = basis.T @ gram_kept @ basis
         if np.linalg.matrix_rank(information) < basis.shape[1]:
             break
-        z = np.linalg.solve(information, moment)
+        z = np.linalg.solve(information, basis.T @ moment_kept)
         for b in slices:
             A_b, y_b = source.block(b)
             residual[b] = (y_b - (A_b @ basis) @ z).reshape(-1, group)

@@ -269,7 +269,7 @@ def identify_from_log(
         )
     if len(ends):
 
-        def window_rows(b: slice) -> tuple[np.ndarray, np.ndarray]:
+        def window_rows(b: slice | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             _, Y_end, c_end = batch.evaluate_many(q_full[ends[b]])
             _, Y_start, c_start = batch.evaluate_many(q_full[starts[b]])
             W = Y_end[:, pos] - Y_start[:, pos]  # (G_b, mp, p)
@@ -297,7 +297,7 @@ def identify_from_log(
     # batch on absolute positions
     measured = np.flatnonzero(np.all(np.isfinite(x), axis=1))
 
-    def absolute_rows(b: slice) -> tuple[np.ndarray, np.ndarray]:
+    def absolute_rows(b: slice | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         rows = measured[b]
         x_nom, Y_rows, _ = batch.evaluate_many(q_full[rows])
         return Y_rows[:, pos].reshape(-1, p), (x[rows] - x_nom)[:, pos].ravel()
