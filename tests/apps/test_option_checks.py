@@ -80,3 +80,11 @@ def test_simulate_checks_bounds_and_out_before_printing_anything(tmp_path):
     blocker.write_text("not a folder")
     line = one_error_line([*SIMULATE, "--out", str(blocker / "out")])
     assert "--out" in line
+
+
+def test_window_and_record_rate_are_refused_where_they_do_not_apply(tmp_path):
+    for option in ("--window", "--record-rate"):
+        line = one_error_line(
+            [*SIMULATE, "--model", "offsets", option, "0.5", "--out", str(tmp_path / "o")]
+        )
+        assert option in line and "translation model" in line

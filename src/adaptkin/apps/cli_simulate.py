@@ -181,6 +181,11 @@ def simulate(
     output_folder(out)
     nominal = load_robot(robot_name, urdf, package_dirs)
     if model != "translations" or base or marker:
+        for option, value in (("--window", window), ("--record-rate", record_rate)):
+            if value is not None:
+                raise InvalidArgument(
+                    option, "applies to the translation model (--model translations) only"
+                )
         simulate_full_model(
             nominal, frame, axes, joints, params, model, base, marker, perturb, perturb_angle,
             duration, rate, noise, seed, out,
