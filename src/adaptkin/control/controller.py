@@ -392,7 +392,8 @@ class AdaptiveController:
             robot, parameters, task: The same nominal robot, parameter selection and task.
 
         Raises:
-            StateFileError: The file cannot be read or is not a saved controller state.
+            StateFileError: The file cannot be read or is not a saved controller state (missing
+                keys, unreadable settings).
             InvalidArgument: It belongs to another robot, task, selection or settings.
         """
         state = read_state_file(path, required=("format", "settings"))
