@@ -377,11 +377,12 @@ def log_position_errors(
     q_full = full_configurations(task, log, robot)
     pos = task.position_rows
     x = log.x[:, [log.axes.index(a) for a in task.axes]]
-    errors = []
-    for k in np.flatnonzero(np.all(np.isfinite(x), axis=1)):
-        x_model = regressor.evaluate(q_full[k]).x_nominal
-        errors.append(np.linalg.norm((x[k] - x_model)[pos]))
-    return np.array(errors)
+    measured = np.flatnonzero(np.all(np.isfinite(x), axis=1))
+    batch = BatchRegressor(regressor)
+    errors = np.empty(len(measured))
+    for rows, x_model, _, _ in batch.chunks(q_full[measured]):
+        errors[rows] = np.linalg.norm((x[measured[rows]] - x_model)[:, pos], axis=1)
+    return errors
 
 
 def rms(values: np.ndarray) -> float:
