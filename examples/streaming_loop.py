@@ -61,7 +61,7 @@ class Running:
 running = Running()
 
 # --- loop (the page also shows its imports)
-settings = ControllerSettings.for_arms(outlier_ratio=5.0)  # arm settings + glitch gate
+settings = ControllerSettings.for_arms()  # arm settings: information sum, glitch gate on
 controller = AdaptiveController(robot, parameters, task, settings)
 with LogWriter("session.csv", task.joints, task.axes) as log:  # flushed after every row
     while running:

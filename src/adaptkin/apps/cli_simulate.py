@@ -9,6 +9,7 @@ validation).
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import click
 import numpy as np
@@ -17,6 +18,7 @@ from adaptkin.apps.cli_common import (
     console,
     finish_views,
     library_errors,
+    output_folder,
     parse_floats,
     print_identifiability,
     robot_options,
@@ -29,6 +31,9 @@ from adaptkin.exceptions import InvalidArgument
 from adaptkin.model.robot import Robot
 from adaptkin.sim.presets import paper_experiment
 from adaptkin.sim.trajectories import PaperCircle
+
+if TYPE_CHECKING:
+    from adaptkin.arms.setup import ArmSetup
 
 
 @click.command()
@@ -59,7 +64,10 @@ def parse_bounds(text: str | None) -> tuple[float, float] | None:
     lo_hi = parse_floats(text.replace(":", ","), "--bounds")
     if lo_hi is None or lo_hi.size != 2:
         raise InvalidArgument("--bounds", f"expected LO:HI, got {text!r}")
-    return float(lo_hi[0]), float(lo_hi[1])
+    lo, hi = float(lo_hi[0]), float(lo_hi[1])
+    if not lo < hi:
+        raise InvalidArgument("--bounds", f"LO must be below HI, got {text!r}")
+    return lo, hi
 
 
 @click.command()
@@ -116,6 +124,18 @@ def parse_bounds(text: str | None) -> tuple[float, float] | None:
     show_default=True,
     help="std [rad] of the true arm's origin rotations (joint offsets: twice it)",
 )
+@click.option(
+    "--window",
+    type=click.FloatRange(min=0.0, min_open=True),
+    help="window dt_w [s] of the integrals (12)-(13) (default 0.01); lengthened to 2 control "
+    "periods at low --rate",
+)
+@click.option(
+    "--record-rate",
+    type=click.FloatRange(min=0.0, min_open=True),
+    help="rate [Hz] of the samples written to run.npz (default: every control step up to "
+    "100 001 samples, fewer for longer runs); the controller runs at --rate",
+)
 @with_common
 @library_errors
 def simulate(
@@ -137,6 +157,8 @@ def simulate(
     base: bool,
     marker: bool,
     perturb_angle: float,
+    window: float | None,
+    record_rate: float | None,
     duration: float,
     rate: float,
     noise: float,
@@ -162,6 +184,9 @@ def simulate(
     from adaptkin.arms.pipeline import prepare_simulation, run_simulation
     from adaptkin.arms.setup import default_frame, load_robot
 
+    lo_hi = parse_bounds(bounds)  # options first: nothing prints before they are checked
+    start = parse_floats(q0, "--q0")
+    output_folder(out)
     nominal = load_robot(robot_name, urdf, package_dirs)
     frame = default_frame(nominal) if frame is None else frame
     chosen = default_task(nominal, frame, axes, joints)
@@ -169,14 +194,17 @@ def simulate(
         console.print(chosen.note)
     axes, joints = ",".join(chosen.axes), ",".join(chosen.joints)
     if model != "translations" or base or marker:
+        for option, value in (("--window", window), ("--record-rate", record_rate)):
+            if value is not None:
+                raise InvalidArgument(
+                    option, "applies to the translation model (--model translations) only"
+                )
         simulate_full_model(
             nominal, frame, axes, joints, params, model, base, marker, perturb, perturb_angle,
             duration, rate, noise, seed, out,
         )  # fmt: skip
         return
     true_robot = None if true_urdf is None else Robot.from_urdf(true_urdf, package_dirs)
-    start = parse_floats(q0, "--q0")
-    lo_hi = parse_bounds(bounds)
     setup = prepare_simulation(
         nominal,
         frame=frame,
@@ -194,12 +222,21 @@ def simulate(
         rate=rate,
         noise_std=noise,
         seed=seed,
+        window=window,
+        record_rate=record_rate,
     )
     if trajectory == "paper" and setup.task.dim != 2:
         raise InvalidArgument("--trajectory", "the paper's circle needs two task axes")
+    check_bounds(setup, bounds)
     print_identifiability(setup.report)
     for warning in setup.warnings:
         console.print(f"[bold yellow]warning:[/] {warning}")
+    used = setup.experiment.effective_settings.window
+    if used != setup.experiment.settings.window:
+        console.print(
+            f"window {used:g} s: at least two control periods at {rate:g} Hz (asked "
+            f"{setup.experiment.settings.window:g} s)"
+        )
     live = start_views(setup.experiment, out, view, html, still, error_scale)
     simulation = with_progress(lambda progress: run_simulation(setup, progress, live))
     written = simulation.write(out)
@@ -230,6 +267,18 @@ def write_report_html(simulation: object, out: Path) -> None:
     write_report(report, out / "report.html")
     for line in report.range_warnings:
         console.print(f"held-out configurations outside the run's joint ranges: {line}")
+
+
+def check_bounds(setup: ArmSetup, text: str | None) -> None:
+    """``--bounds`` must hold the initial estimate (checked before anything prints)."""
+    try:
+        setup.experiment.controller()
+    except InvalidArgument as error:
+        if text is None or error.argument not in ("phi_initial", "bounds"):
+            raise
+        raise InvalidArgument(
+            "--bounds", f"{text!r} does not hold the initial estimate ({error})"
+        ) from None
 
 
 def simulate_full_model(

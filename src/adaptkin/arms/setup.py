@@ -72,7 +72,9 @@ ARM_STACK_SETTINGS = ControllerSettings.for_arms("stack")
 #: Default settings for calibrating arms: the paper's gains and update law (11), with the
 #: information sum in place of the stack (every sample's window and absolute point summed into
 #: ``S`` and ``b``, none forgotten), which reaches the batch least-squares accuracy with noise.
-#: ``ControllerSettings.for_arms()``.
+#: The sum never forgets, so one bad sample would stay in it for good: the outlier gate is on
+#: (ratio 5, :class:`adaptkin.estimation.robust.ResidualGate`); it screens tracker and encoder
+#: glitches alike. ``ControllerSettings.for_arms()``.
 ARM_SETTINGS = ControllerSettings.for_arms()
 
 

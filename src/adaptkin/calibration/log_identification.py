@@ -26,17 +26,25 @@ random configurations: :func:`adaptkin.calibration.validation.validate_against_t
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
-from adaptkin.calibration.batch import SubspaceFit, prefer, priority_map, subspace_fit
+from adaptkin.calibration.batch import (
+    StackedRows,
+    SubspaceFit,
+    fit_rows,
+    prefer,
+    priority_map,
+)
 from adaptkin.calibration.identify_settings import IdentifySettings
 from adaptkin.calibration.result_checks import check_sample_count, result_warnings
 from adaptkin.calibration.streaming import LearningLawEstimator
+from adaptkin.estimation.windows import window_for_period
 from adaptkin.exceptions import InvalidArgument, LogFormatError, NotIdentifiable
 from adaptkin.io.logs import MeasurementLog
+from adaptkin.model.batch_regressor import BatchRegressor
 from adaptkin.model.branches import BranchMotion, branch_keys, off_branch_motion
 from adaptkin.model.parameters import ParameterSet
 from adaptkin.model.regressor import KinematicRegressor
@@ -55,6 +63,7 @@ __all__ = [
     "rms",
     "stacked_positions",
     "validate_on_log",
+    "with_log_window",
 ]
 
 #: Support above which a parameter counts as determined on its own.
@@ -105,6 +114,9 @@ class Identification:
     """Everything identification from a log produces (see :func:`identify_from_log`); also
     ``off_branch``, the end links off the measured branch that the calibration moves
     (:mod:`adaptkin.model.branches`), and ``warnings`` (:mod:`adaptkin.calibration.result_checks`).
+
+    ``times``, ``phi_history`` and ``lambda_history`` follow the streaming estimate at up to
+    2 000 samples spread evenly over the log (every sample of a shorter log), and the last.
     """
 
     parameters: ParameterSet
@@ -172,7 +184,7 @@ class Identification:
                 "phi_completed": self.streaming_completed.tolist(),
                 "stack_points": len(self.estimator.stack),
                 "lambda_min": self.estimator.stack.lambda_min,
-                "candidate_windows": len(self.estimator.candidates),
+                "candidate_windows": self.estimator.candidate_count,
                 "gate_rejected": self.estimator.gate.rejected,
             },
             "agreement_z": self.agreement.tolist(),
@@ -204,6 +216,15 @@ def full_configurations(task: Task, log: MeasurementLog, robot: Robot) -> np.nda
     return robot.configurations(task.joints, log.q[:, order], task.q_locked)
 
 
+def with_log_window(settings: IdentifySettings, log: MeasurementLog) -> IdentifySettings:
+    """``settings`` with the window lengthened to two median sample periods of ``log`` when it
+    is shorter (:func:`adaptkin.estimation.windows.window_for_period`): a slow log forms
+    windows."""
+    period = float(np.median(np.diff(log.t))) if len(log) > 1 else float("nan")
+    window = window_for_period(settings.window, period)
+    return settings if window == settings.window else replace(settings, window=window)
+
+
 def identify_from_log(
     robot: Robot,
     parameters: ParameterSet,
@@ -220,7 +241,8 @@ def identify_from_log(
         task: Frame, measured axes (position rows carry the information) and logged joints;
             build it with ``Task.create(..., square=False)``.
         log: The measurements; must contain the task's joints and axes.
-        settings: Windows, stack, robust rules.
+        settings: Windows, stack, robust rules; the window is lengthened to two median sample
+            periods of a slower log (:func:`with_log_window`).
         strict: Raise :class:`NotIdentifiable` when any parameter is not determined on its own
             by the absolute-position data (default: estimate the determined combinations, keep
             the rest at nominal, and report it).
@@ -230,7 +252,7 @@ def identify_from_log(
             (:mod:`adaptkin.calibration.result_checks`), or (``strict``) some parameter is not.
         InvalidArgument: The log lacks the task's joints or axes.
     """
-    settings = settings or IdentifySettings()
+    settings = with_log_window(settings or IdentifySettings(), log)
     for joint in task.joints:
         if joint not in log.joints:
             raise InvalidArgument("log", f"has no column for joint {joint!r}: {log.joints}")
@@ -244,32 +266,34 @@ def identify_from_log(
     p = len(parameters)
     pos = task.position_rows
 
-    # streaming: learning law alone
-    estimator = LearningLawEstimator(regressor, settings)
+    # streaming: learning law alone, compiled over the whole log (Y, c chunk by chunk)
     K = len(log)
-    history = np.zeros((K, p))
-    lambdas = np.zeros(K)
-    for k in range(K):
-        estimator.observe(float(log.t[k]), q_full[k], x[k])
-        history[k] = estimator.phi_hat
-        lambdas[k] = estimator.stack.lambda_min
+    estimator = LearningLawEstimator(regressor, settings)
+    history_at, history, lambdas = estimator.observe_log(log.t, x, q_full)
+    batch = BatchRegressor(regressor)  # Y, c again where the batch fits need them
 
     # batch on the same candidate windows
     logged = log.q[:, [log.joints.index(j) for j in task.joints]]
-    if not estimator.candidates and (not len(logged) or np.ptp(logged, axis=0).max() < 1e-9):
+    assert estimator.window_rows is not None  # set by observe_log
+    ends, starts, _ = estimator.window_rows
+    if not len(ends) and (not len(logged) or np.ptp(logged, axis=0).max() < 1e-9):
         raise NotIdentifiable(
             f"no window of {settings.window} s shows motion in the log",
             parameters.names,
             hint=f"move the joints {', '.join(task.joints)}",
         )
-    if estimator.candidates:
-        Wc = np.array([c[1][pos] for c in estimator.candidates])  # (G, mp, p)
-        Xc = np.array([c[2][pos] for c in estimator.candidates])
-        windows_fit = subspace_fit(
-            Wc.reshape(-1, p),
-            (Xc - Wc @ phi0).ravel(),
+    if len(ends):
+
+        def window_rows(b: slice | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            _, Y_end, c_end = batch.evaluate_many(q_full[ends[b]])
+            _, Y_start, c_start = batch.evaluate_many(q_full[starts[b]])
+            W = Y_end[:, pos] - Y_start[:, pos]  # (G_b, mp, p)
+            X = (x[ends[b]] - c_end)[:, pos] - (x[starts[b]] - c_start)[:, pos]
+            return W.reshape(-1, p), (X - W @ phi0).ravel()
+
+        windows_fit = fit_rows(
+            StackedRows(len(ends), len(pos), p, window_rows),
             phi0,
-            len(pos),
             settings.rcond,
             settings.outlier_threshold,
         )
@@ -286,21 +310,24 @@ def identify_from_log(
         )
 
     # batch on absolute positions
-    measured = np.all(np.isfinite(x), axis=1)
-    Y, x_nom = stacked_positions(regressor, log, q_full)
-    Ya, ya = Y[measured][:, pos], (x - x_nom)[measured][:, pos]
+    measured = np.flatnonzero(np.all(np.isfinite(x), axis=1))
+
+    def absolute_rows(b: slice | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        rows = measured[b]
+        x_nom, Y_rows, _ = batch.evaluate_many(q_full[rows])
+        return Y_rows[:, pos].reshape(-1, p), (x[rows] - x_nom)[:, pos].ravel()
+
     hints = joint_hints(regressor, logged, parameters.names)
-    absolute_fit = subspace_fit(
-        Ya.reshape(-1, p),
-        ya.ravel(),
+    absolute_source = StackedRows(len(measured), len(pos), p, absolute_rows)
+    absolute_fit = fit_rows(
+        absolute_source,
         phi0,
-        len(pos),
         settings.rcond,
         settings.outlier_threshold,
         names=parameters.names,
         hint="; ".join(f"{n}: {h}" for n, h in hints.items() if h),
     )
-    check_sample_count(int(measured.sum()), len(pos), absolute_fit.rank)
+    check_sample_count(len(measured), len(pos), absolute_fit.rank)
     # on a tree, what the data leave free is used to keep shared parameters at nominal
     keys = branch_keys(robot, parameters.parameters, task.frame)
     absolute_fit = prefer(absolute_fit, phi0, keys)
@@ -330,14 +357,27 @@ def identify_from_log(
         regressor, log.q[:, [log.joints.index(j) for j in task.joints]], not_determined
     )
     if strict and not_determined:
+        grouped: dict[str, list[str]] = {}
+        for name, text in hints.items():  # one line per distinct hint, not per parameter
+            grouped.setdefault(text, []).append(name)
         raise NotIdentifiable(
-            "the log does not determine every selected parameter on its own",
+            f"the log does not determine {len(not_determined)} of {p} selected parameters on "
+            "their own",
             not_determined,
-            hint="; ".join(f"{n}: {h}" for n, h in hints.items()),
+            hint="; ".join(
+                f"{', '.join(names[:4])}{f' (+{len(names) - 4})' if len(names) > 4 else ''}: {text}"
+                for text, names in grouped.items()
+            ),
         )
+    # residuals of the absolute fit on every measured sample, block by block (large logs)
+    step = absolute_fit.phi - phi0
+    absolute_residuals = np.concatenate(
+        [y_b - A_b @ step for A_b, y_b in map(absolute_source.block, absolute_source.slices())]
+        or [np.zeros(0)]
+    )
     return Identification(
         parameters=parameters,
-        times=log.t.copy(),
+        times=log.t[history_at].copy(),
         phi_history=history,
         lambda_history=lambdas,
         streaming=streaming,
@@ -348,13 +388,11 @@ def identify_from_log(
         absolute_fit=absolute_fit,
         estimator=estimator,
         samples=K,
-        missing=int((~measured).sum()),
+        missing=K - len(measured),
         hints=hints,
         agreement=agreement,
         off_branch=off_branch_motion(robot, parameters.apply(robot, absolute_fit.phi), task.frame),
-        warnings=result_warnings(
-            absolute_fit, ya.ravel() - Ya.reshape(-1, p) @ (absolute_fit.phi - phi0), log, task
-        ),
+        warnings=result_warnings(absolute_fit, absolute_residuals, log, task),
     )
 
 
@@ -368,11 +406,12 @@ def log_position_errors(
     q_full = full_configurations(task, log, robot)
     pos = task.position_rows
     x = log.x[:, [log.axes.index(a) for a in task.axes]]
-    errors = []
-    for k in np.flatnonzero(np.all(np.isfinite(x), axis=1)):
-        x_model = regressor.evaluate(q_full[k]).x_nominal
-        errors.append(np.linalg.norm((x[k] - x_model)[pos]))
-    return np.array(errors)
+    measured = np.flatnonzero(np.all(np.isfinite(x), axis=1))
+    batch = BatchRegressor(regressor)
+    errors = np.empty(len(measured))
+    for rows, x_model, _, _ in batch.chunks(q_full[measured]):
+        errors[rows] = np.linalg.norm((x[measured[rows]] - x_model)[:, pos], axis=1)
+    return errors
 
 
 def rms(values: np.ndarray) -> float:

@@ -14,12 +14,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from adaptkin._kernels.state import WINDOW_ACCEPTED
+from adaptkin._kernels.state import WINDOW_ACCEPTED, WINDOW_NONE
 from adaptkin.calibration.identify_settings import IdentifySettings
 from adaptkin.estimation.estimator import Estimator
 from adaptkin.estimation.history_stack import HistoryStack, InformationSum
 from adaptkin.estimation.robust import ResidualGate
 from adaptkin.exceptions import InvalidArgument
+from adaptkin.model.batch_regressor import BatchRegressor
 from adaptkin.model.regressor import KinematicRegressor
 
 __all__ = ["LearningLawEstimator"]
@@ -58,6 +59,16 @@ class LearningLawEstimator:
         self._last_t: float | None = None
         #: Every candidate window with motion: (t_end, W, X, accepted by the gate).
         self.candidates: list[tuple[float, np.ndarray, np.ndarray, bool]] = []
+        #: After :meth:`observe_log`: the candidate windows as sample indices ``(end, start,
+        #: accepted)`` (``W_i = Y[end] - Y[start]``, ``X_i = x_net[end] - x_net[start]``).
+        self.window_rows: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+
+    @property
+    def candidate_count(self) -> int:
+        """Candidate windows (with motion) so far."""
+        if self.window_rows is not None:
+            return len(self.window_rows[0])
+        return len(self.candidates)
 
     @property
     def phi_hat(self) -> np.ndarray:
@@ -110,3 +121,57 @@ class LearningLawEstimator:
             status, W, X = window
             if np.linalg.norm(W) >= self._min_excitation:
                 self.candidates.append((t, W, X, status == WINDOW_ACCEPTED))
+
+    def observe_log(
+        self, t: np.ndarray, x: np.ndarray, q_full: np.ndarray, history_points: int = 2_000
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Take a whole log at once: times (K,) [s] strictly increasing, measurements ``x``
+        (K, m) (NaN rows: missing) and full configurations ``q_full`` (K, nq). The same
+        estimate as :meth:`observe` sample by sample: ``Y`` and ``c`` come chunk by chunk from
+        :class:`adaptkin.model.batch_regressor.BatchRegressor` (never all at once) and the
+        estimator runs over each chunk in compiled blocks.
+
+        Returns:
+            ``(indices, phi, lambda_min)``: the estimate (H, p) [m] and ``lambda_min(S)`` (H,)
+            after the samples ``indices`` (H,), at most ``history_points`` of them evenly spread
+            (and the last).
+
+        Raises:
+            InvalidArgument: Shapes that differ, or samples already taken.
+        """
+        K = len(t)
+        m, p = self.regressor.task.dim, len(self.regressor.parameters)
+        if x.shape != (K, m) or len(q_full) != K:
+            raise InvalidArgument("x", f"expected ({K}, {m}) measurements and {K} configurations")
+        if self._last_t is not None:
+            raise InvalidArgument("observe_log", "the estimator has taken samples already")
+        t = np.ascontiguousarray(t, dtype=float)
+        measured = np.all(np.isfinite(x), axis=1)
+        status = np.zeros(K, dtype=np.int64)
+        start_t = np.full(K, np.nan)
+        norm = np.zeros(K)
+        stride = max(1, -(-K // max(1, history_points)))
+        ends = [*range(stride, K, stride), K] if K else []
+        phi = np.empty((len(ends), p))
+        lambdas = np.empty(len(ends))
+        h = 0
+        for rows, _, Y, c in BatchRegressor(self.regressor).chunks(q_full):
+            net = np.where(measured[rows, None], x[rows] - c, 0.0)
+            net[:, self._orientation_rows] = 0.0
+            views = (status[rows], start_t[rows], norm[rows])
+            first = rows.start
+            while first < rows.stop:
+                last = min(ends[h], rows.stop)
+                self.estimator.observe_many(
+                    t[rows], Y, net, measured[rows], first - rows.start, last - rows.start, views
+                )
+                if last == ends[h]:
+                    phi[h], lambdas[h] = self.estimator.phi_hat, self.stack.lambda_min
+                    h += 1
+                first = last
+        if K:
+            self._last_t = float(t[-1])
+        formed = np.flatnonzero((status != WINDOW_NONE) & (norm >= self._min_excitation))
+        start = np.searchsorted(t, start_t[formed])
+        self.window_rows = (formed, start, status[formed] == WINDOW_ACCEPTED)
+        return np.array(ends, dtype=np.int64) - 1, phi, lambdas

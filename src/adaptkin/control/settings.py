@@ -111,14 +111,19 @@ class ControllerSettings:
         window and an absolute-position point ``(Y(q_i), x_i - c(q_i))`` offered every sample,
         and the information sum as learning term (``information="sum"``: every point summed,
         none forgotten, which reaches the batch least-squares accuracy with noise,
-        docs/performance.md), what ``adaptkin simulate`` uses.
+        docs/performance.md), what ``adaptkin simulate`` uses. The sum never forgets, so one bad
+        sample would stay in it for good: with the sum the outlier gate is on (ratio 5,
+        :class:`adaptkin.estimation.robust.ResidualGate`); it screens tracker and encoder
+        glitches alike (a window holding a sample whose ``q`` or ``x`` is off has a residual
+        ``||X_i - W_i phihat||`` far beyond the running median, and an absolute point is only
+        taken at the end of an accepted window).
         ``information="stack"``: the paper's history stack of 30 points instead, offered every
         0.01 s (singular-value maximisation; it keeps the best-conditioned points, so with noise
         it stays above the statistical limit).
 
         Args:
             information: ``"sum"`` (default) or ``"stack"``.
-            **overrides: Any other field, e.g. ``outlier_ratio=5.0`` (glitch gate) or
+            **overrides: Any other field, e.g. ``outlier_ratio=None`` (no glitch gate) or
                 ``max_joint_velocity=0.5``.
 
         Raises:
@@ -129,7 +134,7 @@ class ControllerSettings:
             raise InvalidArgument("information", f"must be 'sum' or 'stack', got {information!r}")
         base: dict[str, Any] = {"stack_size": 30, "absolute_points": True}
         if information == "sum":
-            base.update(information="sum", record_interval=0.0)
+            base.update(information="sum", record_interval=0.0, outlier_ratio=5.0)
         return cls(**{**base, **overrides})
 
     def estimator(self) -> EstimatorSettings:
