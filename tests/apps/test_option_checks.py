@@ -14,7 +14,7 @@ from adaptkin.model.robot import Robot
 from adaptkin.model.task import Task
 from adaptkin.sim.simulated_log import SensorModel, excitation, jittered_times, simulate_log
 
-JOINTS = "shoulder_lift_joint,elbow_joint,wrist_1_joint"
+JOINTS = "shoulder_pan_joint,shoulder_lift_joint,elbow_joint"  # not all parallel: a rank-3 task
 SIMULATE = ["simulate", "--robot", "ur5", "--axes", "x,y,z", "--joints", JOINTS, "--duration",
             "0.05", "--no-plots"]  # fmt: skip
 

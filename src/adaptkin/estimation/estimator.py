@@ -120,9 +120,15 @@ class Estimator:
             upper = as_vector(settings.bounds[1], p, "bounds[1]", positive=False)
             if np.any(lower > upper):
                 raise InvalidArgument("bounds", f"lower > upper: {lower} > {upper}")
-        if np.any(initial < lower) or np.any(initial > upper):
+        outside = np.flatnonzero((initial < lower) | (initial > upper))
+        if outside.size:
+            shown = ", ".join(
+                f"[{k}] {initial[k]:.6g} not in [{lower[k]:.6g}, {upper[k]:.6g}]"
+                for k in outside[:3]
+            )
+            more = f" (and {outside.size - 3} more)" if outside.size > 3 else ""
             raise InvalidArgument(
-                "phi_initial", f"{initial} is outside the bounds [{lower}, {upper}]"
+                "phi_initial", f"{outside.size} of {p} entries outside the bounds: {shown}{more}"
             )
         self._constants = (gamma, lower, upper, initial)
         self.reset()
