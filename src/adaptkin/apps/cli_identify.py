@@ -116,6 +116,12 @@ def identify(
         )
     summary = write_identification(ident, nominal, task, out, urdf, validation)
     click.echo((out / "report.md").read_text())
+    from adaptkin.apps.predicted_lines import identification_prediction
+
+    measured = None if validation is None else validation["calibrated"]["rms"]
+    held = None if validate_path is None else held_out
+    line = identification_prediction(nominal, parameters, task, ident, log, held, measured, out)
+    click.echo(line)
     click.echo(
         f"wrote {out}/calibrated.urdf, calibrated_streaming.urdf, results.json, "
         f"estimates.npz, report.md (streaming vs batch: max z = {summary['agreement_max_z']:.2f})"

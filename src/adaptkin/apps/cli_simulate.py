@@ -196,6 +196,9 @@ def simulate(
     )
     for line in simulation.validation.lines():
         console.print(line)
+    from adaptkin.apps.predicted_lines import simulation_prediction
+
+    console.print(simulation_prediction(setup, simulation, noise, out))
     urdfs = [name for name in written if name.endswith(".urdf")]
     console.print(f"wrote {out}/" + ", ".join(urdfs + ["identifiability.json", "validation.json"]))
 

@@ -20,4 +20,9 @@ Modules:
 * ``geometric_identification``: ``identify_geometry``, the full model from a log, priors by
   cross-validation, the model comparison.
 * ``geometric_validation``: the full model against the true arm.
+* ``information``: predicted accuracy from the information matrix of the identified
+  combinations (standard deviations, held-out error).
+* ``posture_design``: D-optimal static postures (greedy start, Fedorov exchange).
+* ``self_collision``: ``SelfCollision``, the URDF's collision geometry through Pinocchio.
+* ``posture_plan``: what ``adaptkin plan`` computes (model, plan, evaluation, CSV).
 """

@@ -252,9 +252,7 @@ class AccuracyPrediction:
             "noise_std_m": self.noise_std,
             "orientation_noise_rad": self.orientation_noise,
             "log_det_information": finite(self.log_det),
-            "combinations": {
-                n: finite(s) for n, s in zip(self.names, self.std, strict=True)
-            },
+            "combinations": {n: finite(s) for n, s in zip(self.names, self.std, strict=True)},
             "units": dict(zip(self.names, self.units, strict=True)),
             "unidentified": self.unidentified,
         }

@@ -1,0 +1,189 @@
+"""``adaptkin plan``: which postures to measure, and how accurate a calibration will be.
+
+* ``--postures N``: N D-optimal static postures among seeded candidates within the joint limits
+  (optionally free of self-collision), printed as CSV on standard output (header: the joint
+  names; ``--csv FILE`` writes it to a file instead), with their predicted accuracy on standard
+  error (:func:`adaptkin.calibration.posture_plan.plan_postures`);
+* ``--evaluate FILE``: the predicted accuracy of the configurations of a CSV whose header names
+  the task's joints (a posture list, or a log's samples: a trajectory);
+* ``--peer``: with ``--postures``, FIGAROH's posture selection beside adaptkin's on the same
+  candidates (:mod:`adaptkin.apps.plan_peer`, ``bench`` extra).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import click
+import numpy as np
+from rich.console import Console
+
+from adaptkin.apps.cli_common import library_errors, robot_options
+from adaptkin.exceptions import InvalidArgument
+from adaptkin.model.robot import Robot
+from adaptkin.model.task import Task
+
+report = Console(stderr=True, soft_wrap=True)
+
+
+def read_configurations(path: Path, robot: Robot, task: Task) -> np.ndarray:
+    """Full configurations (K, nq) from a CSV whose header names the task's joints (other
+    columns ignored)."""
+    with path.open(newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    if not rows:
+        raise InvalidArgument("--evaluate", f"{path} has no rows")
+    missing = [j for j in task.joints if j not in rows[0]]
+    if missing:
+        raise InvalidArgument(
+            "--evaluate", f"{path} has no column for {', '.join(missing)} (header: "
+            f"{', '.join(rows[0])})"
+        )  # fmt: skip
+    try:
+        values = np.array([[float(row[j]) for j in task.joints] for row in rows])
+    except (TypeError, ValueError) as error:
+        raise InvalidArgument(
+            "--evaluate", f"{path}: a joint value is not a number ({error})"
+        ) from None
+    return robot.configurations(task.joints, values, task.q_locked)
+
+
+@click.command()
+@robot_options
+@click.option(
+    "--model",
+    type=click.Choice(["translations", "offsets", "full"]),
+    default="translations",
+    show_default=True,
+    help="parameter preset (translations alone: the translation model; otherwise the full "
+    "geometric model, as identify/simulate --model)",
+)
+@click.option("--base", is_flag=True, help="the root's pose in the tracker frame is unknown")
+@click.option("--marker", is_flag=True, help="the marker's position in the frame is unknown")
+@click.option("--postures", type=int, help="design this many static postures")
+@click.option(
+    "--evaluate",
+    "evaluate_path",
+    type=click.Path(path_type=Path, exists=True),
+    help="predict the accuracy of these configurations (CSV with the joints as header)",
+)
+@click.option("--noise", type=float, default=1e-4, show_default=True, help="position noise std [m]")
+@click.option(
+    "--orientation-noise",
+    type=float,
+    default=1e-3,
+    show_default=True,
+    help="orientation noise std [rad] (axes rx, ry, rz; full geometric model)",
+)
+@click.option("--candidates", type=int, default=2000, show_default=True)
+@click.option("--held-out", type=int, default=200, show_default=True, help="configurations")
+@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--collision", is_flag=True, help="drop candidates in self-collision (URDF geometry)")
+@click.option(
+    "--srdf", type=click.Path(path_type=Path), help="with --collision: pairs not to check"
+)
+@click.option("--csv", "csv_path", type=click.Path(path_type=Path), help="write the CSV here")
+@click.option("--json", "json_path", type=click.Path(path_type=Path), help="write a JSON report")
+@click.option("--peer", is_flag=True, help="compare with FIGAROH's selection (bench extra)")
+@click.option("--peer-seeds", type=int, default=10, show_default=True, help="simulated fits")
+@library_errors
+def plan(
+    robot_name: str | None,
+    urdf: Path | None,
+    package_dirs: tuple[Path, ...],
+    frame: str | None,
+    axes: str,
+    joints: str | None,
+    params: str | None,
+    model: str,
+    base: bool,
+    marker: bool,
+    postures: int | None,
+    evaluate_path: Path | None,
+    noise: float,
+    orientation_noise: float,
+    candidates: int,
+    held_out: int,
+    seed: int,
+    collision: bool,
+    srdf: Path | None,
+    csv_path: Path | None,
+    json_path: Path | None,
+    peer: bool,
+    peer_seeds: int,
+) -> None:
+    """Design static postures (--postures N) or predict the accuracy of given ones (--evaluate).
+
+    The prediction: the standard deviation of every identified combination and the held-out
+    position error (RMS over random configurations), from the information matrix of the
+    identified combinations (docs/method.md, "Predicted accuracy and posture design").
+    """
+    from adaptkin.arms.setup import chain_joints, default_frame, load_robot
+    from adaptkin.calibration.posture_plan import (
+        evaluate_configurations,
+        measurement_model,
+        plan_postures,
+        postures_csv,
+    )
+
+    if (postures is None) == (evaluate_path is None):
+        raise InvalidArgument("--postures", "give either --postures N or --evaluate FILE")
+    robot = load_robot(robot_name, urdf, package_dirs)
+    frame = default_frame(robot) if frame is None else frame
+    joint_names = chain_joints(robot, frame) if joints is None else joints
+    task = Task.create(robot, frame, axes, joint_names, square=False)
+    selection = None if params is None else params.split(",")
+    measurement = measurement_model(robot, task, model, base, marker, selection)
+    rotation_noise = orientation_noise if measurement.orientation_rows else None
+    if evaluate_path is not None:
+        Q = read_configurations(evaluate_path, robot, task)
+        prediction = evaluate_configurations(
+            robot, task, measurement, Q, noise, rotation_noise, held_out, seed
+        )
+        for line in prediction.lines():
+            report.print(line)
+        if json_path is not None:
+            json_path.write_text(json.dumps(prediction.to_dict(), indent=2))
+        return
+    if postures is None:  # not reached (checked above); narrows the type
+        raise InvalidArgument("--postures", "give --postures N")
+    checker = None
+    if collision:
+        from adaptkin.calibration.self_collision import SelfCollision
+
+        checker = SelfCollision(robot, srdf)
+        report.print(f"self-collision: {checker.pairs} pairs of collision geometries checked")
+    result = plan_postures(
+        robot, task, measurement, postures, noise, rotation_noise, candidates, held_out, seed,
+        checker,
+    )  # fmt: skip
+    text = postures_csv(result.joints, result.postures)
+    if csv_path is not None:
+        csv_path.write_text(text)
+        report.print(f"wrote {csv_path}")
+    else:
+        click.echo(text, nl=False)
+    report.print(
+        f"{postures} D-optimal postures of {candidates} candidates (greedy, then "
+        f"{result.design.exchanges} Fedorov exchanges; log det {result.design.greedy_log_det:.4g}"
+        f" -> {result.design.log_det:.4g})"
+    )
+    for line in result.prediction.lines():
+        report.print(line)
+    report.print(
+        f"the first {postures} candidates (a random plan): predicted held-out error "
+        f"{result.random_prediction.held_out_rms * 1e3:.4g} mm"
+    )
+    summary = result.to_dict()
+    if peer:
+        from adaptkin.apps.plan_peer import compare_with_figaroh, comparison_lines
+
+        rows = compare_with_figaroh(robot, task, model, base, marker, postures, noise, candidates,
+                                    held_out, seed, peer_seeds)  # fmt: skip
+        for line in comparison_lines(rows):
+            report.print(line)
+        summary["figaroh_comparison"] = rows
+    if json_path is not None:
+        json_path.write_text(json.dumps(summary, indent=2))

@@ -1,0 +1,330 @@
+r"""adaptkin's posture design beside FIGAROH's posture selection, on the same arm, model and
+candidates (``adaptkin plan --postures N --peer``, ``examples/plan_vs_figaroh.py``).
+
+Designs of ``N`` postures among the same seeded candidates
+(:func:`adaptkin.calibration.posture_design.candidate_postures`):
+
+* ``adaptkin``: greedy start and Fedorov exchange on ``log det`` of the information of the
+  identified combinations (:func:`adaptkin.calibration.posture_design.d_optimal_design`);
+* ``figaroh-socp``: FIGAROH 1.0.2 as its users run it: ``BaseOptimalCalibration`` on the
+  candidates (its own regressor, ``calibration_level: full_params``, base known, tool frame
+  unknown, a position marker), the SOCP relaxation ``max det(sum w_i X_i)^(1/n)``,
+  ``sum w_i <= 1`` (picos + cvxopt), then the ``N`` largest weights (its ranking; its default
+  threshold rule keeps every weight above 1e-5, which here is every candidate);
+* ``figaroh-socp-same``: FIGAROH's ``SOCPOptimizer`` fed adaptkin's per-posture information
+  matrices ``B_k^T B_k`` (the same model), the ``N`` largest weights;
+* ``figaroh-detmax``: FIGAROH's ``Detmax`` exchange on the same matrices, seeded (its
+  ``main_algo`` keeps the chosen set in a local variable; the set is read from its last
+  criterion evaluation, which is of the final set);
+* ``random``: the first ``N`` candidates.
+
+Each design is scored the same way: the predicted held-out error
+(:func:`adaptkin.calibration.information.predict_accuracy`, adaptkin's model) and the
+*measured* one in simulation: ``seeds`` true arms (translation model: every chain origin
+translation perturbed by 5 mm, :func:`adaptkin.arms.setup.perturbed_robot`; full model:
+:func:`adaptkin.arms.geometric_setup.perturbation`, 5 mm / 5 mrad), Gaussian noise at the
+design's postures, the batch fit (linear least squares on the base parameters; for the full
+model :func:`adaptkin.calibration.geometric_fit.fit_geometry`, no priors, no rejection), and
+the RMS over the held-out configurations of the distance to the true arm's point; the figure is
+the root mean square over seeds (its expectation is what is predicted).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import logging
+import random
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from adaptkin.calibration.information import (
+    GeometricJacobian,
+    MeasurementJacobian,
+    TranslationJacobian,
+    information_blocks,
+    predict_accuracy,
+    structural_columns,
+)
+from adaptkin.calibration.posture_design import candidate_postures, d_optimal_design
+from adaptkin.calibration.posture_plan import held_out_configurations, measurement_model
+from adaptkin.exceptions import MissingExtra
+from adaptkin.model.robot import Robot
+from adaptkin.model.task import Task
+
+#: Seed offset of the simulated measurements' noise.
+NOISE_SEED = 31337
+
+
+def _figaroh() -> Any:
+    try:
+        from figaroh.optimal import base_optimal_calibration
+    except ImportError as error:  # pragma: no cover - depends on the environment
+        raise MissingExtra("The FIGAROH comparison", "bench", "figaroh") from error
+    return base_optimal_calibration
+
+
+def figaroh_socp_ranking(robot: Robot, task: Task, Q: np.ndarray) -> tuple[list[int], float]:
+    """FIGAROH's own selection on candidates ``Q`` (module docstring); ``(ranking, seconds)``."""
+    import yaml
+
+    boc = _figaroh()
+    model = robot.model.copy()
+    joints = [model.names[j] for j in range(1, model.njoints)]
+    marker_joint = model.names[int(model.frames[robot.frame_id(task.frame)].parentJoint)]
+
+    class Optimal(boc.BaseOptimalCalibration):  # type: ignore[misc,name-defined]
+        def load_param(self, config_file: str, setting_type: str = "calibration") -> None:
+            super().load_param(config_file, setting_type)
+            self.calib_config.setdefault("known_baseframe", True)
+            self.calib_config.setdefault("known_tipframe", False)
+
+    with tempfile.TemporaryDirectory() as folder:
+        candidates = Path(folder) / "candidates.yaml"
+        candidates.write_text(
+            yaml.safe_dump(
+                {"calibration_joint_names": joints,
+                 "calibration_joint_configurations": np.asarray(Q).tolist()}
+            )
+        )  # fmt: skip
+        calibration = {
+            "enabled": True,
+            "type": "kinematic_calibration",
+            "parameters": {"calibration_level": "full_params", "include_non_geometric": False},
+            "kinematics": {"base_frame": "universe", "tool_frame": task.frame},
+            "measurements": {
+                "markers": [
+                    {
+                        "reference_joint": marker_joint,
+                        "measurable_dof": [True, True, True, False, False, False],
+                    }
+                ],
+                "poses": {"base_pose": None, "tool_pose": None},
+            },  # fmt: skip
+            "data": {"sample_configurations_file": str(candidates), "number_of_samples": len(Q)},
+        }
+        config = Path(folder) / "config.yaml"
+        config.write_text(
+            yaml.safe_dump({"robot": {"name": robot.name or "robot"},
+                            "tasks": {"calibration": calibration}})
+        )  # fmt: skip
+        wrapper = pin.RobotWrapper(model, pin.GeometryModel(), pin.GeometryModel())
+        wrapper.q0 = pin.neutral(model)
+        logging.disable(logging.WARNING)
+        try:
+            start = time.perf_counter()
+            with contextlib.redirect_stdout(io.StringIO()):
+                optimal = Optimal(wrapper, str(config))
+                optimal.initialize()
+                _, weights = boc.SOCPOptimizer(optimal._subX_dict, optimal.calib_config).solve()
+            seconds = time.perf_counter() - start
+        finally:
+            logging.disable(logging.NOTSET)
+    return [int(k) for k in weights], seconds
+
+
+def _pool(B: np.ndarray) -> dict[int, np.ndarray]:
+    """FIGAROH's candidate pool ``{k: X_k}``, ``X_k = B_k^T B_k`` scaled to a mean trace of 1
+    (the choice is invariant to a common scale; cvxopt is not, with whitened entries ~1e8)."""
+    X = np.einsum("kmi,kmj->kij", B, B)
+    X /= np.mean(np.einsum("kii->k", X))
+    return {k: X[k] for k in range(len(B))}
+
+
+def figaroh_socp_same(B: np.ndarray) -> tuple[list[int], float]:
+    """FIGAROH's ``SOCPOptimizer`` on adaptkin's information blocks; ``(ranking, seconds)``."""
+    boc = _figaroh()
+    pool = _pool(B)
+    start = time.perf_counter()
+    with contextlib.redirect_stdout(io.StringIO()):
+        _, weights = boc.SOCPOptimizer(pool, {"NbSample": len(B)}).solve()
+    return [int(k) for k in weights], time.perf_counter() - start
+
+
+class _Stop(Exception):
+    """Raised to end a ``Detmax`` run that does not converge."""
+
+
+def figaroh_detmax(
+    B: np.ndarray, N: int, seed: int, max_loops: int = 100
+) -> tuple[list[int], float, bool]:
+    """FIGAROH's ``Detmax`` on adaptkin's information blocks; ``(chosen, seconds,
+    converged)``.
+
+    ``Detmax.main_algo`` loops until the posture it adds is the one it removes, with no test
+    of improvement, so it can cycle; it is stopped after ``max_loops`` add-remove loops and the
+    last set of ``N`` it evaluated (the set at the end of a loop) is returned.
+    """
+    boc = _figaroh()
+    limit = max_loops * (len(B) + N + 2)
+
+    class Recorded(boc.Detmax):  # type: ignore[misc,name-defined]
+        last: list[int] = []
+        calls = 0
+
+        def get_critD(self, chosen: list[int]) -> float:  # noqa: N802 - FIGAROH's name
+            self.calls += 1
+            if len(chosen) == N:
+                self.last = [int(k) for k in chosen]
+            if self.calls > limit:
+                raise _Stop
+            return float(super().get_critD(chosen))
+
+    random.seed(seed)  # Detmax draws its start with the random module
+    optimiser = Recorded(_pool(B), N)
+    start = time.perf_counter()
+    converged = True
+    try:
+        optimiser.main_algo()
+    except _Stop:
+        converged = False
+    return optimiser.last, time.perf_counter() - start, converged
+
+
+def measured_held_out(
+    robot: Robot,
+    task: Task,
+    model: MeasurementJacobian,
+    Q: np.ndarray,
+    Q_held: np.ndarray,
+    noise_std: float,
+    seeds: int,
+) -> np.ndarray:
+    """Held-out RMS [m] against the true arm of the batch fit on ``Q``, one per seed (module
+    docstring)."""
+    out = []
+    for seed in range(seeds):
+        noise = np.random.default_rng(seed + NOISE_SEED)
+        if isinstance(model, TranslationJacobian):
+            out.append(_translation_trial(robot, task, model, Q, Q_held, noise_std, seed, noise))
+        elif isinstance(model, GeometricJacobian):
+            out.append(_geometric_trial(model, Q, Q_held, noise_std, seed, noise))
+        else:  # pragma: no cover - the two models of measurement_model
+            raise TypeError(type(model).__name__)
+    return np.array(out)
+
+
+def _translation_trial(
+    robot: Robot,
+    task: Task,
+    model: TranslationJacobian,
+    Q: np.ndarray,
+    Q_held: np.ndarray,
+    noise_std: float,
+    seed: int,
+    noise: np.random.Generator,
+) -> float:
+    from adaptkin.arms.setup import perturbed_robot
+    from adaptkin.calibration.identifiability import chain_parameter_names
+    from adaptkin.model.parameters import ParameterSet
+
+    selection = ParameterSet(robot, chain_parameter_names(robot, task.frame))
+    true_robot, _ = perturbed_robot(robot, selection, 0.005, seed)
+    frame, rows = true_robot.frame_id(task.frame), model.rows
+    reg = model.regressor
+
+    def true_points(Qs: np.ndarray) -> np.ndarray:
+        return np.array([true_robot.frame_position(q, frame)[rows] for q in Qs])
+
+    kin = [reg.evaluate(q) for q in Q]
+    A = np.concatenate([k.Y[rows] for k in kin])
+    y = (true_points(Q) + noise.normal(0.0, noise_std, (len(Q), len(rows)))).ravel()
+    y -= np.concatenate([k.x_nominal[rows] for k in kin])
+    delta = np.linalg.lstsq(A, y, rcond=None)[0]
+    held = [reg.evaluate(q) for q in Q_held]
+    predicted = np.array([k.x_nominal[rows] + k.Y[rows] @ delta for k in held])
+    return float(np.sqrt(np.mean(np.sum((predicted - true_points(Q_held)) ** 2, axis=1))))
+
+
+def _geometric_trial(
+    model: GeometricJacobian,
+    Q: np.ndarray,
+    Q_held: np.ndarray,
+    noise_std: float,
+    seed: int,
+    noise: np.random.Generator,
+) -> float:
+    from adaptkin.arms.geometric_setup import perturbation
+    from adaptkin.calibration.geometric_fit import FitSettings, fit_geometry, predict
+    from adaptkin.calibration.geometric_validation import held_out_rms
+
+    geometry = model.geometry
+    theta_true = perturbation(geometry, 0.005, 0.005, seed)
+    x, _, _ = predict(geometry, theta_true, Q)
+    x = x + noise.normal(0.0, noise_std, x.shape)
+    fit = fit_geometry(geometry, Q, x, settings=FitSettings(outlier_threshold=None))
+    return held_out_rms(geometry, fit.theta, theta_true, Q_held)
+
+
+def compare_with_figaroh(
+    robot: Robot,
+    task: Task,
+    model: str,
+    base: bool,
+    marker: bool,
+    postures: int,
+    noise_std: float,
+    candidates: int = 500,
+    held_out: int = 200,
+    seed: int = 0,
+    seeds: int = 10,
+) -> list[dict[str, Any]]:
+    """One row per design (module docstring): its method, predicted and measured held-out
+    error [mm], and the selection's time [s]."""
+    measurement = measurement_model(robot, task, model, base, marker)
+    Q_cand = candidate_postures(robot, task, candidates, seed)
+    Q_held = held_out_configurations(robot, task, held_out, seed)
+    A = measurement.jacobians(Q_cand)
+    columns = structural_columns(A)
+    B = information_blocks(A, columns, noise_std)
+    start = time.perf_counter()
+    ours = d_optimal_design(B, postures).indices.tolist()
+    designs = {"adaptkin": (ours, time.perf_counter() - start, True)}
+    ranking, seconds = figaroh_socp_ranking(robot, task, Q_cand)
+    designs["figaroh-socp"] = (ranking[:postures], seconds, True)
+    ranking, seconds = figaroh_socp_same(B)
+    designs["figaroh-socp-same"] = (ranking[:postures], seconds, True)
+    designs["figaroh-detmax"] = figaroh_detmax(B, postures, seed)
+    designs["random"] = (list(range(postures)), 0.0, True)
+    rows = []
+    for method, (chosen, seconds, converged) in designs.items():
+        Q = Q_cand[np.array(chosen, dtype=int)]
+        prediction = predict_accuracy(measurement, Q, noise_std, Q_held, columns)
+        measured = measured_held_out(robot, task, measurement, Q, Q_held, noise_std, seeds)
+        rows.append(
+            {
+                "method": method,
+                "postures": len(chosen),
+                "distinct": len(set(chosen)),
+                "log_det": prediction.log_det,
+                "predicted_mm": prediction.held_out_rms * 1e3,
+                "measured_mm": float(np.sqrt(np.mean(measured**2))) * 1e3,
+                "measured_max_mm": float(measured.max()) * 1e3,
+                "seconds": seconds,
+                "converged": converged,
+                "seeds": seeds,
+            }
+        )
+    return rows
+
+
+def comparison_lines(rows: list[dict[str, Any]]) -> list[str]:
+    """The rows as a markdown table."""
+    lines = [
+        "| design | postures | log det M | predicted held-out [mm] | measured [mm] (RMS over "
+        "seeds) | selection [s] |",
+        "|---|---:|---:|---:|---:|---:|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['method']} | {r['postures']} ({r['distinct']} distinct) | {r['log_det']:.2f} "
+            f"| {r['predicted_mm']:.4f} | {r['measured_mm']:.4f} | {r['seconds']:.2f}"
+            + ("" if r["converged"] else " (stopped: cycling)")
+            + " |"
+        )
+    return lines

@@ -1,0 +1,192 @@
+r"""What ``adaptkin plan`` computes, as library functions: the measurement model of a task, a
+D-optimal posture plan, and the predicted accuracy of given postures or a trajectory.
+
+* :func:`measurement_model`: the model a calibration would fit. ``model="translations"``
+  without base or marker is the translation model (:class:`~adaptkin.model.parameters.
+  ParameterSet`, :class:`~adaptkin.model.regressor.KinematicRegressor`) on the base parameters
+  of :func:`adaptkin.calibration.identifiability.analyse` (what ``adaptkin identify`` and
+  ``adaptkin simulate`` estimate); any other choice is the full geometric model
+  (:class:`~adaptkin.model.geometric_model.GeometricModel`, presets ``translations``,
+  ``offsets``, ``full``, ``base``, ``marker``; what ``--model offsets|full`` fits), linearised
+  at the nominal model (``theta = 0``) or a given estimate.
+* :func:`plan_postures`: candidates (:func:`adaptkin.calibration.posture_design.
+  candidate_postures`), the identified combinations over them, the D-optimal choice
+  (:func:`~adaptkin.calibration.posture_design.d_optimal_design`) and its predicted accuracy
+  (:func:`adaptkin.calibration.information.predict_accuracy`) beside that of the first ``N``
+  candidates (a random design of the same size) -> :class:`PosturePlan`.
+* :func:`evaluate_configurations`: the predicted accuracy of configurations the user gives
+  (a posture list or a trajectory's samples).
+
+Held-out configurations: ``held_out`` seeded uniform draws of the task's joints within their
+limits (:func:`~adaptkin.calibration.identifiability.random_configurations`, seed
+``seed + HELD_OUT_SEED``), the set the prediction's RMS is over.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from adaptkin.calibration.identifiability import analyse, chain_parameter_names
+from adaptkin.calibration.identifiability import random_configurations as draw
+from adaptkin.calibration.information import (
+    AccuracyPrediction,
+    GeometricJacobian,
+    MeasurementJacobian,
+    TranslationJacobian,
+    information_blocks,
+    predict_accuracy,
+    structural_columns,
+)
+from adaptkin.calibration.posture_design import PostureDesign, candidate_postures, d_optimal_design
+from adaptkin.calibration.self_collision import SelfCollision
+from adaptkin.calibration.validation import HELD_OUT_SEED
+from adaptkin.model.geometric_model import GeometricModel
+from adaptkin.model.geometry_parameters import preset_names
+from adaptkin.model.parameters import ParameterSet
+from adaptkin.model.robot import Robot
+from adaptkin.model.task import Task
+
+__all__ = [
+    "PosturePlan",
+    "evaluate_configurations",
+    "held_out_configurations",
+    "measurement_model",
+    "plan_postures",
+    "postures_csv",
+]
+
+
+def measurement_model(
+    robot: Robot,
+    task: Task,
+    model: str = "translations",
+    base: bool = False,
+    marker: bool = False,
+    params: Sequence[str] | None = None,
+    theta: np.ndarray | None = None,
+) -> MeasurementJacobian:
+    """The model of a calibration of ``task`` (module docstring).
+
+    Raises:
+        InvalidArgument: Unknown preset.
+        NotIdentifiable: The translation selection identifies nothing with this task.
+        ParameterNotFound: A pattern of ``params`` matches nothing.
+    """
+    if model == "translations" and not base and not marker:
+        names = list(params) if params else chain_parameter_names(robot, task.frame)
+        report = analyse(robot, ParameterSet(robot, names), task)
+        return TranslationJacobian(robot, ParameterSet(robot, report.base_parameters), task)
+    patterns = list(params) if params else preset_names(robot, task.frame, model, base, marker)
+    geometry = GeometricModel(robot, task.frame, patterns)
+    return GeometricJacobian(geometry, theta, orientation=task.has_orientation)
+
+
+def held_out_configurations(robot: Robot, task: Task, count: int, seed: int) -> np.ndarray:
+    """The held-out set of a prediction (module docstring)."""
+    return draw(robot, task, count, seed + HELD_OUT_SEED)
+
+
+@dataclass(frozen=True)
+class PosturePlan:
+    """A posture plan and its predicted accuracy.
+
+    Attributes:
+        joints: The task's joints (the CSV's header).
+        postures: Chosen active-joint positions (N, n) [rad or m].
+        configurations: The same as full configurations (N, nq).
+        design: The optimiser's result (indices into the candidates).
+        prediction: Predicted accuracy of the plan.
+        random_prediction: Predicted accuracy of the first ``N`` candidates (a random plan).
+        candidates: Number of candidates; ``collision_checked``: whether they were checked.
+    """
+
+    joints: tuple[str, ...]
+    postures: np.ndarray
+    configurations: np.ndarray
+    design: PostureDesign
+    prediction: AccuracyPrediction
+    random_prediction: AccuracyPrediction
+    candidates: int
+    collision_checked: bool
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready plan: joints, postures, both predictions, the optimiser's figures."""
+        return {
+            "joints": list(self.joints),
+            "postures": self.postures.tolist(),
+            "candidates": self.candidates,
+            "collision_checked": self.collision_checked,
+            "exchanges": self.design.exchanges,
+            "log_det_greedy": self.design.greedy_log_det,
+            "log_det": self.design.log_det,
+            "predicted": self.prediction.to_dict(),
+            "predicted_random_plan": self.random_prediction.to_dict(),
+        }
+
+
+def postures_csv(joints: Sequence[str], postures: np.ndarray) -> str:
+    """The postures as CSV: one header line of joint names, one row per posture [rad or m]."""
+    lines = [",".join(joints)]
+    lines += [",".join(repr(float(v)) for v in row) for row in np.asarray(postures)]
+    return "\n".join(lines) + "\n"
+
+
+def plan_postures(
+    robot: Robot,
+    task: Task,
+    model: MeasurementJacobian,
+    postures: int,
+    noise_std: float,
+    orientation_noise: float | None = None,
+    candidates: int = 2000,
+    held_out: int = 200,
+    seed: int = 0,
+    collision: SelfCollision | None = None,
+) -> PosturePlan:
+    """Choose ``postures`` D-optimal postures among seeded candidates (module docstring).
+
+    Raises:
+        InvalidArgument: Bad counts or noise; too few collision-free candidates.
+        NotIdentifiable: No such plan determines every identified combination.
+    """
+    Q_cand = candidate_postures(robot, task, candidates, seed, collision)
+    Q_held = held_out_configurations(robot, task, held_out, seed)
+    A = model.jacobians(Q_cand)
+    columns = structural_columns(A)
+    B = information_blocks(A, columns, noise_std, orientation_noise, model.orientation_rows)
+    design = d_optimal_design(B, postures)
+    Q = Q_cand[design.indices]
+
+    def predicted(Qd: np.ndarray) -> AccuracyPrediction:
+        return predict_accuracy(model, Qd, noise_std, Q_held, columns, orientation_noise)
+
+    return PosturePlan(
+        joints=task.joints,
+        postures=np.array([task.active(q) for q in Q]),
+        configurations=Q,
+        design=design,
+        prediction=predicted(Q),
+        random_prediction=predicted(Q_cand[:postures]),
+        candidates=candidates,
+        collision_checked=collision is not None,
+    )
+
+
+def evaluate_configurations(
+    robot: Robot,
+    task: Task,
+    model: MeasurementJacobian,
+    Q: np.ndarray,
+    noise_std: float,
+    orientation_noise: float | None = None,
+    held_out: int = 200,
+    seed: int = 0,
+) -> AccuracyPrediction:
+    """The predicted accuracy of measuring at the full configurations ``Q`` (K, nq): static
+    postures, or every measured sample of a trajectory."""
+    Q_held = held_out_configurations(robot, task, held_out, seed)
+    return predict_accuracy(model, Q, noise_std, Q_held, None, orientation_noise)
