@@ -74,6 +74,7 @@ def test_figaroh_selections_are_scored_beside_adaptkin() -> None:
     robot = load_robot("ur5")
     task = Task.create(robot, "tool0", "x,y,z", chain_joints(robot, "tool0"), square=False)
     rows = compare_with_figaroh(robot, task, "translations", False, False, 8, 1e-4, 40, 50, 0, 2)
+    assert not [r for r in rows if "failed" in r]
     by_method = {r["method"]: r for r in rows}
     assert set(by_method) == {
         "adaptkin", "figaroh-socp", "figaroh-socp-same", "figaroh-detmax", "random",

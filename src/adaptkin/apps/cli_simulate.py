@@ -236,4 +236,7 @@ def simulate_full_model(
     written = simulation.write(out)
     for line in simulation.lines():
         console.print(line)
+    from adaptkin.apps.predicted_lines import geometric_simulation_prediction
+
+    console.print(geometric_simulation_prediction(simulation, noise, out))
     console.print(f"wrote {out}/" + ", ".join(written))

@@ -129,10 +129,13 @@ def figaroh_socp_ranking(robot: Robot, task: Task, Q: np.ndarray) -> tuple[list[
 
 
 def _pool(B: np.ndarray) -> dict[int, np.ndarray]:
-    """FIGAROH's candidate pool ``{k: X_k}``, ``X_k = B_k^T B_k`` scaled to a mean trace of 1
-    (the choice is invariant to a common scale; cvxopt is not, with whitened entries ~1e8)."""
+    """FIGAROH's candidate pool ``{k: X_k}``, ``X_k = D^-1/2 B_k^T B_k D^-1/2`` with ``D`` the
+    diagonal of the candidates' mean information: a change of units of the combinations, which
+    leaves every determinant ratio, hence the D-optimal choice, unchanged (cvxopt fails on the
+    raw whitened matrices, entries ~1e8 in mixed units)."""
     X = np.einsum("kmi,kmj->kij", B, B)
-    X /= np.mean(np.einsum("kii->k", X))
+    d = np.sqrt(np.diag(X.mean(axis=0)))
+    X = X / np.outer(d, d)[None]
     return {k: X[k] for k in range(len(B))}
 
 
@@ -285,13 +288,19 @@ def compare_with_figaroh(
     start = time.perf_counter()
     ours = d_optimal_design(B, postures).indices.tolist()
     designs = {"adaptkin": (ours, time.perf_counter() - start, True)}
-    ranking, seconds = figaroh_socp_ranking(robot, task, Q_cand)
-    designs["figaroh-socp"] = (ranking[:postures], seconds, True)
-    ranking, seconds = figaroh_socp_same(B)
-    designs["figaroh-socp-same"] = (ranking[:postures], seconds, True)
+    failed: dict[str, str] = {}
+    for method, select in (
+        ("figaroh-socp", lambda: figaroh_socp_ranking(robot, task, Q_cand)),
+        ("figaroh-socp-same", lambda: figaroh_socp_same(B)),
+    ):
+        try:
+            ranking, seconds = select()
+            designs[method] = (ranking[:postures], seconds, True)
+        except (ValueError, ArithmeticError) as error:  # cvxopt's numerical failures
+            failed[method] = f"{type(error).__name__}: {error}"
     designs["figaroh-detmax"] = figaroh_detmax(B, postures, seed)
     designs["random"] = (list(range(postures)), 0.0, True)
-    rows = []
+    rows: list[dict[str, Any]] = [{"method": m, "failed": why} for m, why in failed.items()]
     for method, (chosen, seconds, converged) in designs.items():
         Q = Q_cand[np.array(chosen, dtype=int)]
         prediction = predict_accuracy(measurement, Q, noise_std, Q_held, columns)
@@ -321,6 +330,9 @@ def comparison_lines(rows: list[dict[str, Any]]) -> list[str]:
         "|---|---:|---:|---:|---:|---:|",
     ]
     for r in rows:
+        if "failed" in r:
+            lines.append(f"| {r['method']} | failed ({r['failed']}) | | | | |")
+            continue
         lines.append(
             f"| {r['method']} | {r['postures']} ({r['distinct']} distinct) | {r['log_det']:.2f} "
             f"| {r['predicted_mm']:.4f} | {r['measured_mm']:.4f} | {r['seconds']:.2f}"

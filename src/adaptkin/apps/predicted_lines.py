@@ -1,14 +1,17 @@
 """The predicted accuracy beside the measured one in the reports of ``adaptkin simulate`` and
-``adaptkin identify`` (translation model): one console line, and keys added to the command's
-JSON (``summary.json``, ``results.json``).
+``adaptkin identify``: one console line, and keys added to the command's JSON
+(``summary.json``, ``results.json``).
 
 * ``simulate``: the prediction for batch least squares on every measured sample of the run
   (noise ``--noise``), over the held-out configurations of ``validation.json`` (the same seed),
   beside the online estimate's measured held-out error against the true arm.
-* ``identify``: the noise is the batch fit's residual standard deviation; with ``--validate``
-  the held-out configurations are the held-out log's, and the predicted figure is the measured
-  residual's, ``sqrt(e_held^2 + m sigma^2)`` (model error plus the held-out measurements' own
-  noise, ``m`` position axes); without, 200 random configurations of the logged joints.
+* ``simulate --model offsets|full``: the same for the full model's batch fit on the run, beside
+  its measured held-out error (``held_out["batch"]``).
+* ``identify`` (translation model): the noise is the batch fit's residual standard deviation;
+  with ``--validate`` the held-out configurations are the held-out log's, and the predicted
+  figure is the measured residual's, ``sqrt(e_held^2 + m sigma^2)`` (model error plus the
+  held-out measurements' own noise, ``m`` position axes); without, 200 random configurations
+  of the logged joints.
 """
 
 from __future__ import annotations
@@ -21,6 +24,7 @@ import numpy as np
 
 from adaptkin.calibration.identifiability import random_configurations
 from adaptkin.calibration.information import (
+    GeometricJacobian,
     TranslationJacobian,
     predict_accuracy,
     structural_columns,
@@ -113,4 +117,32 @@ def identification_prediction(
         f"held-out residual RMS: measured {measured_rms * 1e3:.4g} mm, predicted "
         f"{residual * 1e3:.4g} mm (model error {prediction.held_out_rms * 1e3:.4g} mm and the "
         f"held-out noise; noise {sigma * 1e3:.4g} mm, the fit's residual std)"
+    )
+
+
+def geometric_simulation_prediction(simulation: Any, noise_std: float, out: Path) -> str:
+    """The line for ``simulate --model offsets|full`` (an :class:`adaptkin.arms.
+    geometric_pipeline.GeometricSimulation`): the prediction for the batch fit on every sample
+    of the run (orientation noise as the experiment's), linearised at the true ``theta``, over
+    200 random configurations drawn like the validation's (another draw of the same law);
+    adds ``predicted_held_out_rms_m`` to ``summary.json``."""
+    experiment, run = simulation.experiment, simulation.run
+    measured = simulation.held_out.get("batch")
+    if noise_std <= 0:
+        predicted = 0.0
+    else:
+        task = experiment.task
+        sigma_R = experiment.orientation_noise_std
+        if sigma_R is None:
+            sigma_R = noise_std / experiment.orientation_weight
+        model = GeometricJacobian(experiment.geometry, run.theta_true, task.has_orientation)
+        Q_held = random_configurations(experiment.geometry.robot, task, 200, HELD_OUT_SEED)
+        predicted = predict_accuracy(
+            model, run.q, noise_std, Q_held, None, sigma_R if task.has_orientation else None
+        ).held_out_rms
+    _add_keys(out / "summary.json", {"predicted_held_out_rms_m": predicted})
+    shown = "not run" if measured is None else f"{measured * 1e3:.4g} mm"
+    return (
+        f"held-out error of the batch fit on the run: measured {shown}, predicted "
+        f"{predicted * 1e3:.4g} mm ({len(run.q)} samples, noise {noise_std * 1e3:.4g} mm)"
     )
