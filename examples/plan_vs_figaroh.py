@@ -5,7 +5,7 @@ model: every chain origin's translation and rotation, joint offsets, the marker 
 FIGAROH's own selection uses its ``full_params`` model with the tool frame unknown) and the same
 seeded candidates; at equal N, each design's predicted held-out error and the measured one over
 seeded simulated calibrations (``adaptkin.apps.plan_peer``). Prints one markdown table per N.
-Run: ``python examples/plan_vs_figaroh.py [--candidates 300] [--seeds 10] [--postures 15 30]``.
+Run: ``python examples/plan_vs_figaroh.py [--candidates 300] [--seeds 30] [--postures 15 30]``.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ parser = argparse.ArgumentParser()
 parser.add_argument("--robot", default="ur5")
 parser.add_argument("--model", default="full", choices=["translations", "offsets", "full"])
 parser.add_argument("--candidates", type=int, default=300)
-parser.add_argument("--seeds", type=int, default=10)
+parser.add_argument("--seeds", type=int, default=30)
 parser.add_argument("--postures", type=int, nargs="+", default=[15, 30])
 args = parser.parse_args()
 

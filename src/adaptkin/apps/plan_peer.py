@@ -286,7 +286,7 @@ def compare_with_figaroh(
     columns = structural_columns(A)
     B = information_blocks(A, columns, noise_std)
     start = time.perf_counter()
-    ours = d_optimal_design(B, postures).indices.tolist()
+    ours = d_optimal_design(B, postures, seed=seed).indices.tolist()
     designs = {"adaptkin": (ours, time.perf_counter() - start, True)}
     failed: dict[str, str] = {}
     for method, select in (

@@ -148,9 +148,13 @@ class GeometricJacobian:
 def structural_columns(A: np.ndarray, rcond: float = 1e-6) -> np.ndarray:
     """The identified columns (sorted) of a stack ``A`` (K, m, p) or (rows, p) over a reference
     set of configurations: pivoted QR of the unit-norm columns, pivots above ``rcond`` times the
-    largest."""
-    identified, _, _, _ = identifiable_columns(A.reshape(-1, A.shape[-1]), rcond)
-    return np.array(sorted(identified), dtype=int)
+    largest. Columns of norm below ``1e-9`` times the largest are round-off (a parameter that
+    does not move the measured point) and never identified."""
+    J = A.reshape(-1, A.shape[-1])
+    norms = np.linalg.norm(J, axis=0)
+    visible = np.flatnonzero(norms > 1e-9 * max(float(norms.max(initial=0.0)), 1e-300))
+    identified, _, _, _ = identifiable_columns(J[:, visible], rcond)
+    return np.array(sorted(int(visible[k]) for k in identified), dtype=int)
 
 
 def information_blocks(

@@ -18,7 +18,8 @@ combinations, and is invariant to their units and to any reparametrisation ``bet
    information per combination, so that the first postures can be ranked while ``M`` is still
    singular), add the candidate that most increases ``log det``,
    ``log det(M + B_c^T B_c) - log det M = log det(I + B_c M^{-1} B_c^T)``, ``N`` times;
-2. *Fedorov exchange* (Fedorov 1972): with ``M`` of the chosen set (no ``eps``), evaluate every
+2. *Fedorov exchange* (Fedorov 1972), from the greedy start and from a few seeded random
+   starts (the best result is kept): with ``M`` of the chosen set (no ``eps``), evaluate every
    swap of a chosen posture ``i`` for a candidate ``j``; by the matrix determinant lemma, with
    ``G_ab = B_a M^{-1} B_b^T``,
 
@@ -96,7 +97,7 @@ class PostureDesign:
         indices: Chosen candidates (N,), in the order they were chosen (exchanges in place).
         log_det: ``log det M`` of the design.
         greedy_log_det: ``log det M`` after the greedy start.
-        exchanges: Swaps made by the exchange.
+        exchanges: Swaps made by the exchange from the start that gave the result.
     """
 
     indices: np.ndarray
@@ -161,16 +162,38 @@ def _best_swap(B: np.ndarray, chosen: np.ndarray) -> tuple[float, int, int]:
     return best
 
 
+def _exchange(B: np.ndarray, chosen: np.ndarray, limit: int, tolerance: float) -> int:
+    """Fedorov's exchange on ``chosen`` in place; returns the swaps made."""
+    exchanges = 0
+    while exchanges < limit:
+        ratio, i, j = _best_swap(B, chosen)
+        if i < 0 or ratio <= 1.0 + tolerance:
+            break
+        chosen[i] = j
+        exchanges += 1
+    return exchanges
+
+
 def d_optimal_design(
-    B: np.ndarray, N: int, max_exchanges: int | None = None, tolerance: float = 1e-9
+    B: np.ndarray,
+    N: int,
+    max_exchanges: int | None = None,
+    tolerance: float = 1e-9,
+    restarts: int = 4,
+    seed: int = 0,
 ) -> PostureDesign:
     """Choose ``N`` of the candidates' whitened blocks ``B`` (C, m, r) by D-optimality.
+
+    The greedy start and ``restarts`` seeded random starts (those that determine every
+    combination) are each improved by the exchange; the best result is returned.
 
     Args:
         B: :func:`adaptkin.calibration.information.information_blocks` of the candidates.
         N: Postures to choose, ``ceil(r / m) <= N <= C``.
-        max_exchanges: Upper bound on exchanges (default ``10 N``).
+        max_exchanges: Upper bound on exchanges per start (default ``10 N``).
         tolerance: Smallest relative increase of ``det M`` an exchange must bring.
+        restarts: Random starts besides the greedy one.
+        seed: Seed of the random starts.
 
     Raises:
         InvalidArgument: ``N`` out of range.
@@ -183,20 +206,24 @@ def d_optimal_design(
             "N", f"{r} combinations measured {m} rows at a time need {needed} to {C} postures "
             f"(the candidates), got {N}"
         )  # fmt: skip
-    chosen = _greedy(B, int(N))
-    greedy = log_det(B[chosen])
+    greedy_start = _greedy(B, int(N))
+    greedy = log_det(B[greedy_start])
     if not np.isfinite(greedy):
         raise NotIdentifiable(
             f"no {N} of the {C} candidates determine the {r} combinations",
             [],
             hint="draw more candidates, or measure more postures",
         )
-    exchanges = 0
     limit = 10 * int(N) if max_exchanges is None else int(max_exchanges)
-    while exchanges < limit:
-        ratio, i, j = _best_swap(B, chosen)
-        if i < 0 or ratio <= 1.0 + tolerance:
-            break
-        chosen[i] = j
-        exchanges += 1
-    return PostureDesign(chosen, log_det(B[chosen]), greedy, exchanges)
+    rng = np.random.default_rng(seed)
+    starts = [greedy_start] + [rng.choice(C, int(N), replace=False) for _ in range(restarts)]
+    best: tuple[float, np.ndarray, int] = (-np.inf, greedy_start, 0)
+    for start in starts:
+        if not np.isfinite(log_det(B[start])):
+            continue
+        chosen = start.copy()
+        exchanges = _exchange(B, chosen, limit, tolerance)
+        value = log_det(B[chosen])
+        if value > best[0]:
+            best = (value, chosen, exchanges)
+    return PostureDesign(best[1], best[0], greedy, best[2])

@@ -158,7 +158,7 @@ def plan_postures(
     A = model.jacobians(Q_cand)
     columns = structural_columns(A)
     B = information_blocks(A, columns, noise_std, orientation_noise, model.orientation_rows)
-    design = d_optimal_design(B, postures)
+    design = d_optimal_design(B, postures, seed=seed)
     Q = Q_cand[design.indices]
 
     def predicted(Qd: np.ndarray) -> AccuracyPrediction:
