@@ -17,8 +17,10 @@ def test_full_model_simulate_prints_and_writes_the_prediction(tmp_path: Path) ->
     result = CliRunner().invoke(main, args)
     assert result.exit_code == 0, result.output
     summary = json.loads((tmp_path / "summary.json").read_text())
-    predicted = summary["predicted_held_out_rms_m"]
+    prediction = json.loads((tmp_path / "prediction.json").read_text())
+    predicted = prediction["predicted_held_out_rms_m"]
     measured = summary["held_out_rms_m"]["batch"]
+    assert prediction["measured_held_out_rms_m"] == measured
     assert 0 < predicted < 1e-3
     assert 0.5 < predicted / measured < 2  # one seed: the same order
     assert "held-out error of the batch fit on the run: measured" in result.output

@@ -207,7 +207,7 @@ def test_cli_simulate_information_sum_averages_noise_better_than_the_stack(tmp_p
         assert result.exit_code == 0, result.output
         validation = json.loads((out / "validation.json").read_text())
         rms[information] = validation["position_rms_mm"]["calibrated"]
-        summary = json.loads((out / "summary.json").read_text())
+        summary = json.loads((out / "prediction.json").read_text())
         assert summary["measured_held_out_rms_m"] * 1e3 == pytest.approx(rms[information])
         assert 0 < summary["predicted_held_out_rms_m"] < 1e-3
     assert rms["sum"] < 0.5 * rms["stack"]

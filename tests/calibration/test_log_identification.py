@@ -131,7 +131,7 @@ def test_identify_command_writes_the_calibrated_urdf(ur5, tmp_path):
     estimates = np.load(out / "estimates.npz")
     assert estimates["phi_hat"].shape == (len(estimates["t"]), len(parameters))
     assert "Held-out validation" in (out / "report.md").read_text()
-    predicted = summary["predicted_accuracy"]
+    predicted = json.loads((out / "prediction.json").read_text())
     assert predicted["measured_held_out_residual_rms_m"] == v["calibrated"]["rms"]
     assert predicted["predicted_held_out_residual_rms_m"] == pytest.approx(
         v["calibrated"]["rms"], rel=0.2

@@ -1,6 +1,6 @@
 """The predicted accuracy beside the measured one in the reports of ``adaptkin simulate`` and
-``adaptkin identify``: one console line, and keys added to the command's JSON
-(``summary.json``, ``results.json``).
+``adaptkin identify``: one console line, and ``prediction.json`` in ``--out`` (the other
+files stay what the library functions write).
 
 * ``simulate``: the prediction for batch least squares on every measured sample of the run
   (noise ``--noise``), over the held-out configurations of ``validation.json`` (the same seed),
@@ -37,16 +37,14 @@ from adaptkin.model.robot import Robot
 from adaptkin.model.task import Task
 
 
-def _add_keys(path: Path, keys: dict[str, Any]) -> None:
-    content = json.loads(path.read_text())
-    content.update(keys)
-    path.write_text(json.dumps(content, indent=2))
+def _write(out: Path, keys: dict[str, Any]) -> None:
+    (out / "prediction.json").write_text(json.dumps(keys, indent=2))
 
 
 def simulation_prediction(setup: Any, simulation: Any, noise_std: float, out: Path) -> str:
     """The line for ``simulate`` (an :class:`adaptkin.arms.pipeline.ArmSimulation` of
-    ``setup``); adds ``predicted_held_out_rms_m`` and ``measured_held_out_rms_m`` to
-    ``summary.json``."""
+    ``setup``); writes ``predicted_held_out_rms_m`` and ``measured_held_out_rms_m`` into
+    ``prediction.json``."""
     result, task = simulation.result, setup.task
     measured = simulation.validation.rms_calibrated_mm * 1e-3
     rows = [k for k, r in enumerate(task.rows) if r < 3]
@@ -62,8 +60,8 @@ def simulation_prediction(setup: Any, simulation: Any, noise_std: float, out: Pa
         extra = prediction.to_dict()
     else:
         predicted, extra = 0.0, {}
-    _add_keys(
-        out / "summary.json",
+    _write(
+        out,
         {"predicted_held_out_rms_m": predicted, "measured_held_out_rms_m": measured,
          "predicted_accuracy": extra},
     )  # fmt: skip
@@ -85,7 +83,7 @@ def identification_prediction(
     out: Path,
 ) -> str:
     """The line for ``identify`` (an :class:`adaptkin.calibration.log_identification.
-    Identification` from ``log``); adds ``predicted_accuracy`` to ``results.json``."""
+    Identification` from ``log``); writes the prediction into ``prediction.json``."""
 
     def measured_configurations(source: MeasurementLog) -> np.ndarray:
         x = source.x[:, [source.axes.index(a) for a in task.axes]][:, task.position_rows]
@@ -107,7 +105,7 @@ def identification_prediction(
     keys = prediction.to_dict()
     keys["predicted_held_out_residual_rms_m"] = residual if measured_rms is not None else None
     keys["measured_held_out_residual_rms_m"] = measured_rms
-    _add_keys(out / "results.json", {"predicted_accuracy": keys})
+    _write(out, keys)
     if measured_rms is None:
         return (
             f"predicted held-out position error: {prediction.held_out_rms * 1e3:.4g} mm RMS over "
@@ -125,7 +123,8 @@ def geometric_simulation_prediction(simulation: Any, noise_std: float, out: Path
     geometric_pipeline.GeometricSimulation`): the prediction for the batch fit on every sample
     of the run (orientation noise as the experiment's), linearised at the true ``theta``, over
     200 random configurations drawn like the validation's (another draw of the same law);
-    adds ``predicted_held_out_rms_m`` to ``summary.json``."""
+    writes ``predicted_held_out_rms_m`` and ``measured_held_out_rms_m`` into
+    ``prediction.json``."""
     experiment, run = simulation.experiment, simulation.run
     measured = simulation.held_out.get("batch")
     if noise_std <= 0:
@@ -140,7 +139,7 @@ def geometric_simulation_prediction(simulation: Any, noise_std: float, out: Path
         predicted = predict_accuracy(
             model, run.q, noise_std, Q_held, None, sigma_R if task.has_orientation else None
         ).held_out_rms
-    _add_keys(out / "summary.json", {"predicted_held_out_rms_m": predicted})
+    _write(out, {"predicted_held_out_rms_m": predicted, "measured_held_out_rms_m": measured})
     shown = "not run" if measured is None else f"{measured * 1e3:.4g} mm"
     return (
         f"held-out error of the batch fit on the run: measured {shown}, predicted "
