@@ -86,7 +86,12 @@ def read_configurations(path: Path, robot: Robot, task: Task) -> np.ndarray:
 )
 @click.option("--csv", "csv_path", type=click.Path(path_type=Path), help="write the CSV here")
 @click.option("--json", "json_path", type=click.Path(path_type=Path), help="write a JSON report")
-@click.option("--peer", is_flag=True, help="compare with FIGAROH's selection (bench extra)")
+@click.option(
+    "--peer",
+    is_flag=True,
+    help="compare with FIGAROH's selection (bench extra; its SOCP takes tens of seconds per few "
+    "hundred candidates: use --candidates 300)",
+)
 @click.option("--peer-seeds", type=int, default=10, show_default=True, help="simulated fits")
 @library_errors
 def plan(
