@@ -132,6 +132,12 @@ def identify(
                           None if validate_path is None else held_out, out)  # fmt: skip
     for warning in ident.warnings:
         click.echo(f"warning: {warning}", err=True)
+    from adaptkin.apps.predicted_lines import identification_prediction
+
+    measured = None if validation is None else validation["calibrated"]["rms"]
+    held = None if validate_path is None else held_out
+    line = identification_prediction(nominal, parameters, task, ident, log, held, measured, out)
+    click.echo(line)
     click.echo(
         f"wrote {out}/calibrated.urdf, calibrated_streaming.urdf, results.json, "
         f"estimates.npz, report.md, report.html (streaming vs batch: max z = "

@@ -251,6 +251,9 @@ def simulate(
     write_report_html(simulation, out)
     for motion in simulation.off_branch:
         console.print(f"the calibration moves {motion.line()} (off the measured chain)")
+    from adaptkin.apps.predicted_lines import simulation_prediction
+
+    console.print(simulation_prediction(setup, simulation, noise, out))
     urdfs = [name for name in written if name.endswith(".urdf")]
     console.print(
         f"wrote {out}/"
@@ -314,4 +317,7 @@ def simulate_full_model(
     written = simulation.write(out)
     for line in simulation.lines():
         console.print(line)
+    from adaptkin.apps.predicted_lines import geometric_simulation_prediction
+
+    console.print(geometric_simulation_prediction(simulation, noise, out))
     console.print(f"wrote {out}/" + ", ".join(written))
