@@ -41,8 +41,9 @@ def test_noise_free_postures_give_the_exact_model_and_the_expected_rank(ur5_full
     Q = postures(robot, 150, 1)
     x, _, _ = predict(geometry, theta_true, Q)
     fit = fit_geometry(geometry, Q, x)
-    # 4 R + 2 P + 6 - 3 (positions, Everett et al.): 6 revolute joints, with base and marker
-    assert len(fit.identified) == 26
+    # 4 R + 2 P + 3 (positions, Everett et al.): 6 revolute joints, with base and a marker off
+    # the last joint's axis; at the nominal marker (on the axis) one direction fewer
+    assert len(fit.identified) == 27 and sorted(fit.fitted) == sorted(fit.identified)
     assert fit.rms < 1e-12
     assert held_out_rms(geometry, fit.theta, theta_true, postures(robot, 300, 2)) < 1e-12
     # every dependent column is reported with what it moves with

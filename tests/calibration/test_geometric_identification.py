@@ -76,7 +76,9 @@ def test_identify_model_full_writes_a_report_with_the_comparison_and_held_out_er
     report = json.loads((tmp_path / "out" / "report.json").read_text())
     assert set(report["cross_validated_rms_m_by_model"]) == {"translations", "offsets", "full"}
     assert report["held_out_rms_m"] < 3e-4  # 0.1 mm noise per axis on the held-out postures
-    assert len(report["identified"]) == 26
+    # 4 R + 3 at the solution: the fitted marker is off the last joint's axis
+    assert len(report["identified"]) == 27
+    assert set(report["hints"]) == set(report["not_identified"])
     assert "cross-validated RMS by model" in result.output
     # the calibrated URDF rooted at the tracker predicts the measurements, with the marker
     exported = Robot.from_urdf(tmp_path / "out" / "calibrated.urdf")

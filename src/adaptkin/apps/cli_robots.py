@@ -13,6 +13,7 @@ from rich.table import Table
 from adaptkin.apps.cli_common import console, library_errors, print_identifiability, robot_options
 from adaptkin.calibration.identifiability import chain_parameter_names
 from adaptkin.model.parameters import ParameterSet
+from adaptkin.model.robot import Robot
 from adaptkin.model.task import Task
 
 
@@ -40,6 +41,14 @@ def robots() -> None:
 @click.option("--samples", type=int, default=200, show_default=True, help="random configurations")
 @click.option("--seed", type=int, default=0, show_default=True)
 @click.option("--json", "as_json", is_flag=True, help="print the report as JSON")
+@click.option(
+    "--model",
+    type=click.Choice(["translations", "offsets", "full"]),
+    help="full geometric model preset (joint zeros, origin rotations); default: translations "
+    "of the translation-only model",
+)
+@click.option("--base", is_flag=True, help="also the tracker frame (base pose), with --model")
+@click.option("--marker", is_flag=True, help="also the marker position, with --model")
 @library_errors
 def identifiability(
     robot_name: str | None,
@@ -52,10 +61,15 @@ def identifiability(
     samples: int,
     seed: int,
     as_json: bool,
+    model: str | None,
+    base: bool,
+    marker: bool,
 ) -> None:
     """Which selected parameters the task's position measurements can identify.
 
     Default: every origin translation on the chain to the frame, every chain joint moving.
+    With --model (and --base, --marker): the full geometric model at the nominal, with what
+    each dependent parameter moves with and which data would make it identifiable.
     """
     from adaptkin.arms.setup import chain_joints, default_frame, load_robot
     from adaptkin.calibration.identifiability import analyse
@@ -65,8 +79,45 @@ def identifiability(
     names = chain_parameter_names(robot, frame) if params is None else params.split(",")
     joint_names = chain_joints(robot, frame) if joints is None else joints
     task = Task.create(robot, frame, axes, joint_names, square=False)
+    if model is not None or base or marker:
+        _geometric(robot, frame, task, model or "translations", base, marker, params,
+                   samples, seed, as_json)  # fmt: skip
+        return
     report = analyse(robot, ParameterSet(robot, names), task, samples=samples, seed=seed)
     if as_json:
         click.echo(json.dumps(report.to_dict(), indent=2))
     else:
         print_identifiability(report)
+
+
+def _geometric(
+    robot: Robot, frame: str, task: Task, model: str, base: bool, marker: bool,
+    params: str | None, samples: int, seed: int, as_json: bool,
+) -> None:  # fmt: skip
+    """``identifiability --model``: the full geometric model's report."""
+    from adaptkin.calibration.geometric_identifiability import analyse_geometry
+    from adaptkin.calibration.identifiability import random_configurations
+    from adaptkin.model.geometric_model import GeometricModel
+    from adaptkin.model.geometry_parameters import preset_names
+
+    names = params.split(",") if params else preset_names(robot, frame, model, base, marker)
+    geometry = GeometricModel(robot, frame, names)
+    orientation = 0.1 if task.has_orientation else None
+    q = random_configurations(robot, task, samples, seed)
+    report = analyse_geometry(geometry, q, orientation=orientation, seed=seed)
+    if as_json:
+        click.echo(json.dumps(report.to_dict(), indent=2))
+        return
+    console.print(
+        f"full geometric model on {frame!r}, {'6-D pose' if orientation else 'positions'}, "
+        f"joints {','.join(task.joints)} ({samples} configurations, nominal model): "
+        f"{len(report.base_parameters)} of {len(names)} parameters identifiable, condition "
+        f"number {report.condition:.3g}"
+    )
+    console.print("base parameters: " + ", ".join(report.base_parameters))
+    table = Table(title="Dependent parameters (kept at nominal)")
+    for column in ("parameter", "moves with (first order)", "would be identifiable if"):
+        table.add_column(column)
+    for name, (combo, hint) in report.dependent.items():
+        table.add_row(name, escape(combo), escape(hint))
+    console.print(table)

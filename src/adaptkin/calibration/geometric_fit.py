@@ -12,22 +12,34 @@ the residual standard deviation so that ``sigma_kind`` reads in parameter units.
 
 1. **Registration** (when base rotations are selected): the base pose starts from the rigid
    transform that best maps the nominal model's predictions onto the measurements (Kabsch), so
-   that Gauss-Newton starts in its basin even when the tracker is metres away and turned.
-2. **Base parameters**: QR with column pivoting of the stacked Jacobian (columns scaled to unit
-   norm) at the start; columns whose pivot falls below ``rcond`` times the largest are not
-   identifiable from these data on their own, and each is reported with the identified columns
-   it moves with (:attr:`GeometryFit.combinations`).
-3. **Levenberg-Marquardt**: each step is the minimum-norm solution of the linearised system
-   with the prior rows and a damping ``lambda`` (:func:`_levenberg_marquardt`), accepted when
-   the cost decreases (``lambda`` shrinks) and retried with a larger ``lambda`` otherwise, until
-   the step is below ``tolerance``. Directions the data do not determine (the dependent columns
-   of step 2, and their combinations) are not moved by the data: without priors they keep the
-   start value to first order; with priors the priors decide them.
-4. **Robust rule**: after the first converged pass, observations with a residual component
+   that Gauss-Newton starts in its basin even when the tracker is metres away and turned; then
+   the base and the marker are fitted together at the nominal joints (Gauss-Newton on those
+   parameters alone), so that the next step sees the marker where it is.
+2. **Base parameters** at that start: QR with column pivoting of the stacked Jacobian (columns
+   scaled to unit norm; exact duplicates resolved by
+   :func:`~adaptkin.calibration.geometric_directions.preference`); columns whose pivot falls
+   below ``rcond`` times the largest are not identifiable from these data on their own, and
+   each is reported with the identified columns it moves with (:attr:`GeometryFit.
+   combinations`). They are recomputed at the solution for the report.
+3. **Which columns to fit.** Without priors, the identified ones. With priors, the
+   *informative* ones (:func:`~adaptkin.calibration.geometric_directions.informative_columns`):
+   a column is fitted only when the data determine it better than its prior does (its standard
+   deviation from the residual noise, given the columns before it in pivot order, below its
+   prior sigma); the others are held at the prior mean (:attr:`GeometryFit.weak`). The
+   selection is redone at each solution, with the noise of that fit, until it no longer
+   changes.
+4. **Levenberg-Marquardt** on the fitted columns only, every other column held where step 1
+   left it, so that dependent directions never move: each step is the least-squares solution
+   of the linearised system with the prior rows and a damping ``lambda``
+   (:func:`_levenberg_marquardt`), accepted when the cost decreases (``lambda`` shrinks) and
+   retried with a larger ``lambda`` otherwise, until the step is below ``tolerance``. The
+   priors' rows are scaled by the residual standard deviation per row (its degrees of freedom:
+   rows minus fitted columns).
+5. **Robust rule**: after the first converged pass, observations with a residual component
    beyond ``outlier_threshold`` robust standard deviations (``1.4826 MAD``) are dropped and the
    fit resumes, until the kept set no longer changes.
-5. **Uncertainty**: ``cov = sigma^2 (J^T J + sigma^2 P)^+`` on the determined directions,
-   ``sigma`` the residual standard deviation per row.
+6. **Uncertainty**: ``cov = sigma^2 (J_F^T J_F + sigma^2 P_F)^-1`` on the fitted columns ``F``
+   (zero elsewhere), ``sigma`` the residual standard deviation per row.
 """
 
 from __future__ import annotations
@@ -37,9 +49,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
-from scipy.linalg import qr
 
 from adaptkin.calibration.batch import MAD_TO_STD
+from adaptkin.calibration.geometric_directions import (
+    identifiable_columns,
+    informative_columns,
+    preference,
+)
+from adaptkin.calibration.geometric_registration import registered, registration
 from adaptkin.exceptions import InvalidArgument, NotIdentifiable
 from adaptkin.model.geometric_model import GeometricModel
 
@@ -112,6 +129,11 @@ class GeometryFit:
         keep: Mask (K,) of the observations kept by the robust rule.
         iterations: Gauss-Newton steps taken.
         names: Parameter names.
+        fitted: Indices of the columns the fit moved (the identified ones; with priors, the
+            informative ones, :func:`~adaptkin.calibration.geometric_directions.
+            informative_columns`); every other column stays at its start.
+        weak: Identifiable columns left out under priors: ``{column: standard deviation from
+            the data / prior sigma}`` (> 1).
     """
 
     theta: np.ndarray
@@ -126,10 +148,8 @@ class GeometryFit:
     keep: np.ndarray
     iterations: int
     names: list[str] = field(default_factory=list)
-
-
-def _rows(has_orientation: bool) -> list[int]:
-    return [0, 1, 2, 3, 4, 5] if has_orientation else [0, 1, 2]
+    fitted: list[int] = field(default_factory=list)
+    weak: dict[int, float] = field(default_factory=dict)
 
 
 def predict(
@@ -156,48 +176,6 @@ def _residuals(
     r = np.concatenate([x - x_model, weight * ori], axis=1)
     J = np.concatenate([Y[:, :3], weight * Y[:, 3:]], axis=1)
     return r, J
-
-
-def registration(points_model: np.ndarray, points_measured: np.ndarray) -> pin.SE3:
-    """The rigid transform ``T`` minimising ``sum |T p_model - p_measured|^2`` (Kabsch)."""
-    a, b = points_model.mean(axis=0), points_measured.mean(axis=0)
-    H = (points_model - a).T @ (points_measured - b)
-    U, _, Vt = np.linalg.svd(H)
-    D = np.diag([1.0, 1.0, np.sign(np.linalg.det(Vt.T @ U.T))])
-    rotation = Vt.T @ D @ U.T
-    return pin.SE3(rotation, b - rotation @ a)
-
-
-def identifiable_columns(
-    J: np.ndarray, rcond: float
-) -> tuple[list[int], list[int], dict[int, dict[int, float]], float]:
-    """Pivoted QR of ``J`` (rows, p) with unit-norm columns: ``(identified, dependent,
-    combinations, condition)`` (see :class:`GeometryFit`)."""
-    norms = np.linalg.norm(J, axis=0)
-    p = J.shape[1]
-    moving = norms > 0
-    scaled = J[:, moving] / norms[moving]
-    columns = np.flatnonzero(moving)
-    if scaled.shape[1] == 0:
-        return [], list(range(p)), {}, float("inf")
-    Rq, pivots = qr(scaled, mode="r", pivoting=True)
-    diag = np.abs(np.diag(Rq))
-    r = int(np.sum(diag > rcond * diag[0])) if diag.size else 0
-    identified = [int(columns[i]) for i in pivots[:r]]
-    dependent = sorted(set(range(p)) - set(identified))
-    combinations: dict[int, dict[int, float]] = {}
-    if r and r < scaled.shape[1]:
-        coefficients = np.linalg.lstsq(Rq[:r, :r], Rq[:r, r:], rcond=None)[0]
-        for j, col in enumerate(pivots[r:]):
-            weights = coefficients[:, j]
-            combinations[int(columns[col])] = {
-                int(columns[pivots[i]]): float(weights[i])
-                for i in np.argsort(-np.abs(weights))[:4]
-                if abs(weights[i]) > 1e-6
-            }
-    singular = np.linalg.svd(scaled[:, pivots[:r]], compute_uv=False) if r else np.ones(1)
-    condition = float(singular[0] / singular[-1]) if singular[-1] > 0 else float("inf")
-    return identified, dependent, combinations, condition
 
 
 def fit_geometry(
@@ -241,44 +219,73 @@ def fit_geometry(
         k for k, par in enumerate(geometry.parameters) if par.kind == "base" and par.axis < 3
     ]
     if len(base_rot) == 3 and len(base_tr) == 3:
-        theta = _registered(geometry, theta, q, x, base_tr, base_rot)
-    weight = s.orientation_weight
-    r, J = _residuals(geometry, theta, q, x, R, weight)
-    m = r.shape[1]
-    identified, dependent, combinations, condition = identifiable_columns(
-        J.reshape(K * m, p), s.rcond
-    )
-    if not identified:
-        raise NotIdentifiable("the data determine none of the selected parameters", geometry.names)
+        theta = registered(geometry, theta, q, x, base_tr, base_rot)
     sigmas = np.full(p, np.inf)
     for k, parameter in enumerate(geometry.parameters):
         if s.priors and parameter.kind in s.priors:
             sigmas[k] = s.priors[parameter.kind]
     keep = np.ones(K, dtype=bool)
+    data = (q, x, R, s.orientation_weight)
+    frame = [k for k, par in enumerate(geometry.parameters) if par.kind in ("base", "marker")]
+    if frame and len(frame) < p:  # register the marker with the base, at the nominal joints
+        theta, _, _, _ = _levenberg_marquardt(geometry, theta, data, keep, sigmas, prior_mean,
+                                              s, 0, frame)  # fmt: skip
+    start = theta.copy()
+    r, J = _residuals(geometry, theta, *data)
+    m = r.shape[1]
+    weights = preference(geometry)
+    fitted = identifiable_columns(J.reshape(K * m, p), s.rcond, weights)[0]
+    if not fitted:
+        raise NotIdentifiable("the data determine none of the selected parameters", geometry.names)
     iterations = 0
+    weak: dict[int, float] = {}
     for _round in range(10):
-        theta, r, J, iterations = _levenberg_marquardt(
-            geometry, theta, q, x, R, weight, keep, sigmas, prior_mean, s, iterations
-        )
+        for _selection in range(5):
+            theta, r, J, iterations = _levenberg_marquardt(
+                geometry, start, data, keep, sigmas, prior_mean, s, iterations, fitted
+            )
+            chosen, weak = _selected(J[keep].reshape(-1, p), r[keep], sigmas, s.rcond, fitted,
+                                     weights)  # fmt: skip
+            if set(chosen) == set(fitted):
+                break
+            fitted = chosen
         if s.outlier_threshold is None:
             break
         kept = r[keep].ravel()
         scale = max(MAD_TO_STD * float(np.median(np.abs(kept - np.median(kept)))), 1e-12)
         new_keep = np.all(np.abs(r) <= s.outlier_threshold * scale, axis=1)
-        if np.array_equal(new_keep, keep) or new_keep.sum() * m <= len(identified):
+        if np.array_equal(new_keep, keep) or new_keep.sum() * m <= len(fitted):
             break
         keep = new_keep
+    identified, dependent, combinations, condition = identifiable_columns(
+        J[keep].reshape(-1, p), s.rcond, weights
+    )
     rows = r[keep].ravel()
-    dof = max(rows.size - len(identified), 1)
-    sigma = float(np.sqrt(rows @ rows / dof))
-    cov = _covariance(J[keep].reshape(-1, p), sigma, sigmas, s.rcond)
+    sigma = float(np.sqrt(rows @ rows / max(rows.size - len(fitted), 1)))
+    cov = np.zeros((p, p))
+    cov[np.ix_(fitted, fitted)] = _covariance(
+        J[keep].reshape(-1, p)[:, fitted], sigma, sigmas[fitted], s.rcond
+    )
     rms = float(np.sqrt(np.mean(np.sum(r[keep][:, :3] ** 2, axis=1))))
     return GeometryFit(
         theta=theta, std=np.sqrt(np.maximum(np.diag(cov), 0.0)), cov=cov,
         identified=identified, dependent=dependent, combinations=combinations,
         condition=condition, sigma=sigma, rms=rms, keep=keep, iterations=iterations,
-        names=list(geometry.names),
+        names=list(geometry.names), fitted=fitted, weak=weak,
     )  # fmt: skip
+
+
+def _selected(
+    J: np.ndarray, r: np.ndarray, sigmas: np.ndarray, rcond: float, fitted: list[int],
+    weights: np.ndarray,
+) -> tuple[list[int], dict[int, float]]:  # fmt: skip
+    """The columns to fit at this solution: the identifiable ones (step 2), or with priors the
+    informative ones (step 3), the noise estimated from the residuals ``r`` of ``fitted``."""
+    if not np.any(np.isfinite(sigmas)):
+        return identifiable_columns(J, rcond, weights)[0], {}
+    rows = r.ravel()
+    noise = float(np.sqrt(rows @ rows / max(rows.size - len(fitted), 1)))
+    return informative_columns(J, sigmas, noise, rcond)
 
 
 def _min_norm_solve(blocks: list[np.ndarray], rhs: list[np.ndarray], rcond: float) -> np.ndarray:
@@ -303,86 +310,63 @@ def _covariance(J: np.ndarray, sigma: float, sigmas: np.ndarray, rcond: float) -
     return sigma**2 * inverse
 
 
-def _registered(
-    geometry: GeometricModel,
-    theta: np.ndarray,
-    q: np.ndarray,
-    x: np.ndarray,
-    base_tr: list[int],
-    base_rot: list[int],
-) -> np.ndarray:
-    """``theta`` with its base part set by rigid registration of the predictions."""
-    lin = geometry.linearize(theta)
-    root_points = np.array([lin.evaluate(qk).x for qk in q])  # in the measurement frame at theta
-    # undo the current base to get the root-frame points, then register them
-    base = geometry.base_pose(theta)
-    local = (root_points - base.translation) @ base.rotation
-    T = registration(local, x)
-    theta = theta.copy()
-    w = pin.log3(geometry.base.rotation.T @ T.rotation)
-    d = T.translation - geometry.base.translation
-    for k in base_rot:
-        theta[k] = w[geometry.parameters[k].axis - 3]
-    for k in base_tr:
-        theta[k] = d[geometry.parameters[k].axis]
-    return theta
-
-
 def _levenberg_marquardt(
     geometry: GeometricModel,
     theta: np.ndarray,
-    q: np.ndarray,
-    x: np.ndarray,
-    R: np.ndarray | None,
-    weight: float,
+    data: tuple[np.ndarray, np.ndarray, np.ndarray | None, float],
     keep: np.ndarray,
     sigmas: np.ndarray,
     prior_mean: np.ndarray,
     s: FitSettings,
     iterations: int,
+    columns: list[int],
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
-    """Step 3 of the module docstring on the kept observations; returns the new ``theta``, its
-    residuals, Jacobian and the step count.
+    """Step 4 of the module docstring on the kept observations, moving only ``columns`` (the
+    others stay where ``theta`` has them); returns the new ``theta``, its residuals, Jacobian
+    and the step count.
 
-    Each step is the minimum-norm least-squares solution of the linearised, augmented system
-    ``[J; sqrt(noise P); sqrt(lambda) I] d = [r; -sqrt(noise P) (theta - theta_0); 0]``
-    (singular values below ``rcond`` times the largest dropped), so that directions the data
-    do not determine are not moved by the data.
+    Each step solves the linearised, augmented system in columns scaled to unit norm,
+    ``[J D^-1; sqrt(noise P) D^-1; sqrt(lambda) I] (D d) = [r; -sqrt(noise P) (theta -
+    theta_0); 0]`` (``D`` the column norms of ``J``), by least squares.
     """
-    p = theta.size
-    prior_rows = np.where(np.isfinite(sigmas), 1.0 / sigmas, 0.0)
+    cols = np.asarray(columns, dtype=int)
+    n = cols.size
+    prior_rows = np.where(np.isfinite(sigmas[cols]), 1.0 / sigmas[cols], 0.0)
     has_prior = prior_rows > 0
-    r, J = _residuals(geometry, theta, q, x, R, weight)
+    r, J = _residuals(geometry, theta, *data)
 
     def noise_of(residuals: np.ndarray) -> float:
         rows = residuals[keep].ravel()
-        return max(float(rows @ rows) / max(rows.size - p, 1), 1e-30)
+        return max(float(rows @ rows) / max(rows.size - n, 1), 1e-30)
 
     def cost(residuals: np.ndarray, th: np.ndarray, noise: float) -> float:
         rows = residuals[keep].ravel()
-        prior = prior_rows * (th - prior_mean)
+        prior = prior_rows * (th[cols] - prior_mean[cols])
         return float(rows @ rows + noise * prior @ prior)
 
     damping = 0.0
+    theta = theta.copy()
     while iterations < s.max_iterations:
         noise = noise_of(r) if has_prior.any() else 0.0
         current = cost(r, theta, noise)
-        Jk = J[keep].reshape(-1, p)
+        Jk = J[keep].reshape(-1, J.shape[2])[:, cols]
+        norms = np.linalg.norm(Jk, axis=0)
+        norms[norms == 0] = 1.0
         rows = r[keep].ravel()
-        scale = float(np.max(np.linalg.norm(Jk, axis=0))) or 1.0
         accepted = False
         for _ in range(12):
-            blocks, rhs = [Jk], [rows]
+            blocks, rhs = [Jk / norms], [rows]
             if has_prior.any():
                 P = np.sqrt(noise) * np.diag(prior_rows)[has_prior]
-                blocks.append(P)
-                rhs.append(-(P @ (theta - prior_mean)))
+                blocks.append(P / norms)
+                rhs.append(-(P @ (theta[cols] - prior_mean[cols])))
             if damping > 0:
-                blocks.append(np.sqrt(damping) * scale * np.eye(p))
-                rhs.append(np.zeros(p))
-            step = _min_norm_solve(blocks, rhs, s.rcond)
-            candidate = theta + step
-            r_new, J_new = _residuals(geometry, candidate, q, x, R, weight)
+                blocks.append(np.sqrt(damping) * np.eye(n))
+                rhs.append(np.zeros(n))
+            step = _min_norm_solve(blocks, rhs, s.rcond) / norms
+            candidate = theta.copy()
+            candidate[cols] += step
+            r_new, J_new = _residuals(geometry, candidate, *data)
             if cost(r_new, candidate, noise) <= current:
                 theta, r, J = candidate, r_new, J_new
                 damping = damping / 10.0 if damping > 1e-12 else 0.0

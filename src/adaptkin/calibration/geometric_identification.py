@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -38,6 +38,7 @@ from adaptkin.calibration.geometric_fit import (
     fit_geometry,
     predict,
 )
+from adaptkin.calibration.geometric_hints import dependent_hints
 from adaptkin.calibration.urdf_export import write_calibrated_urdf
 from adaptkin.exceptions import InvalidArgument
 from adaptkin.io.logs import MeasurementLog
@@ -114,6 +115,8 @@ class GeometricIdentification:
         cv_by_scale: Cross-validated RMS [m] per prior scale tried.
         comparison: Cross-validated RMS [m] per model preset (with the chosen priors).
         observations: Measured samples used.
+        hints: For each parameter the data leave dependent, which data would make it
+            identifiable (:func:`adaptkin.calibration.geometric_hints.dependent_hints`).
     """
 
     geometry: GeometricModel
@@ -122,6 +125,7 @@ class GeometricIdentification:
     cv_by_scale: dict[str, float]
     comparison: dict[str, float]
     observations: int
+    hints: dict[str, str] = field(default_factory=dict)
 
     def summary(self) -> dict[str, Any]:
         """JSON-ready results."""
@@ -136,6 +140,9 @@ class GeometricIdentification:
                 names[k]: {names[j]: c for j, c in combo.items()}
                 for k, combo in fit.combinations.items()
             },
+            "fitted": [names[k] for k in fit.fitted],
+            "weak": {names[k]: ratio for k, ratio in fit.weak.items()},
+            "hints": self.hints,
             "condition_number": fit.condition,
             "residual_rms_m": fit.rms,
             "sigma_m": fit.sigma,
@@ -153,11 +160,19 @@ class GeometricIdentification:
         out = [
             f"{len(fit.identified)} of {self.geometry.size} parameters identified "
             f"(condition {fit.condition:.3g}); {len(fit.dependent)} kept by the data at the "
-            "nominal (see report.json: moves_with)",
+            "nominal (see report.json: moves_with, hints)",
             f"fit RMS {fit.rms * 1e3:.4f} mm on {int(fit.keep.sum())} of {self.observations} "
             f"observations; priors: "
             + ("none" if self.prior_scale is None else f"{self.prior_scale} x default sigmas"),
         ]
+        if fit.weak:
+            out.append(
+                f"{len(fit.weak)} identifiable but held at the prior mean (the data determine "
+                "them worse than their prior): "
+                + ", ".join(
+                    f"{self.geometry.names[k]} ({v:.2g} sigma)" for k, v in fit.weak.items()
+                )
+            )
         if self.comparison:
             out.append(
                 "cross-validated RMS by model [mm]: "
@@ -250,4 +265,8 @@ def identify_geometry(
                 robot, frame, preset_names(robot, frame, preset, base, marker)
             )
             comparison[preset] = cross_validated_rms(candidate, qc, xc, Rc, final, folds)
-    return GeometricIdentification(geometry, fit, chosen, cv, comparison, len(q))
+    orientation = None if R is None else final.orientation_weight
+    hints = dependent_hints(geometry, fit.theta, qc, fit.identified, fit.dependent, orientation,
+                            final.rcond)  # fmt: skip
+    named = {geometry.names[k]: text for k, text in hints.items()}
+    return GeometricIdentification(geometry, fit, chosen, cv, comparison, len(q), named)

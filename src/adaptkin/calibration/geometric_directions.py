@@ -1,0 +1,153 @@
+r"""Which directions of the full geometric model the data determine, and which of them to fit.
+
+``J`` (rows, p) is the stacked Jacobian of the measured quantities at the current estimate.
+
+1. **Structural identifiability** (:func:`identifiable_columns`): QR with column pivoting of
+   ``J`` with its columns scaled to unit norm; columns whose pivot falls below ``rcond`` times
+   the largest are *dependent*: to first order, moving them is the same as moving the
+   identified columns they are reported with (``combinations``).
+2. **Informative columns** (:func:`informative_columns`), when the parameters have Gaussian
+   priors ``theta_j ~ N(theta_0j, sigma_j^2)`` (per kind) and the residual noise per row is
+   ``s``: the columns without a prior (base, marker) are identified first (step 1 on them
+   alone); the others, with those projected out, are scaled by their prior ``sigma_j`` and
+   pivoted again. In pivot order, the ``i``-th column's pivot ``|R_ii|`` is the size of its
+   effect beyond what the earlier columns explain, in units of its prior ``sigma``, so that
+   ``s / |R_ii|`` is its standard deviation from the data, given the earlier columns, in
+   prior units. A column is **fitted** only while ``|R_ii| > s`` -- the data determine it
+   better than its prior does. The others are held at the prior mean: the limit of the MAP
+   estimate, which shrinks a direction of data information ``lambda`` (prior units) by
+   ``lambda / (1 + lambda)``, to 0 when ``lambda < 1``. This is the named-parameter analogue
+   of truncating the singular value decomposition of the prior-whitened Jacobian at the noise
+   level (a rank-revealing QR's pivots follow the singular values). Noise-free data
+   (``s -> 0``) fit every structurally identified direction.
+
+Columns are selected by name, so each direction the data determine is represented by exactly
+one parameter, and a prior acts once per direction, whatever the number of names that would
+represent it (an origin rotation about a revolute joint's own axis and the joint's offset; the
+origins of a fixed joint and of its neighbour).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.linalg import qr
+
+from adaptkin.model.geometric_model import GeometricModel
+
+__all__ = ["identifiable_columns", "informative_columns", "pivoted_columns", "preference"]
+
+
+def pivoted_columns(A: np.ndarray, rcond: float) -> tuple[list[int], np.ndarray]:
+    """``(order, pivots)``: column indices of ``A`` in pivot order and the absolute diagonal of
+    the QR factor, for the columns whose pivot is above ``rcond`` times the largest (``A``'s
+    columns as given: scale them first)."""
+    if A.shape[1] == 0 or not np.any(A):
+        return [], np.zeros(0)
+    Rq, order = qr(A, mode="r", pivoting=True)
+    diag = np.abs(np.diag(Rq))
+    r = int(np.sum(diag > rcond * diag[0])) if diag.size else 0
+    return [int(k) for k in order[:r]], diag[:r]
+
+
+def preference(geometry: GeometricModel) -> np.ndarray:
+    """Column weights (p,) that break the ties of exact duplicates in the pivoting: the base,
+    the marker and joint offsets (1) before origins of moving joints (0.999) before origins of
+    fixed joints (0.99); so that of a revolute joint's offset and its origin rotation about its
+    own axis, the offset is identified, and of a fixed joint's origin and its neighbour's, the
+    moving joint's."""
+    moving = {j.name for j in geometry.chain if j.moving}
+    return np.array([
+        1.0 if p.kind in ("base", "marker", "offset") else 0.999 if p.owner in moving else 0.99
+        for p in geometry.parameters
+    ])  # fmt: skip
+
+
+def identifiable_columns(
+    J: np.ndarray, rcond: float, weights: np.ndarray | None = None
+) -> tuple[list[int], list[int], dict[int, dict[int, float]], float]:
+    """Pivoted QR of ``J`` (rows, p) with unit-norm columns (times ``weights``, default 1, see
+    :func:`preference`): ``(identified, dependent, combinations, condition)``.
+
+    Returns:
+        identified: Indices of the identified columns, in pivot order.
+        dependent: The other indices, sorted.
+        combinations: For each dependent column with a non-zero effect, ``{identified column:
+            coefficient}`` (the four largest) of the unit-scaled combination it moves with.
+        condition: Condition number of the identified, unit-scaled columns.
+    """
+    norms = np.linalg.norm(J, axis=0)
+    p = J.shape[1]
+    moving = np.flatnonzero(norms > 0)
+    scaled = J[:, moving] / norms[moving]
+    weighted = scaled if weights is None else scaled * weights[moving]
+    order, _ = pivoted_columns(weighted, rcond)
+    identified = [int(moving[i]) for i in order]
+    dependent = sorted(set(range(p)) - set(identified))
+    combinations = _combinations(J, identified, [k for k in dependent if norms[k] > 0])
+    if not identified:
+        return [], list(range(p)), {}, float("inf")
+    singular = np.linalg.svd(scaled[:, order], compute_uv=False)
+    condition = float(singular[0] / singular[-1]) if singular[-1] > 0 else float("inf")
+    return identified, dependent, combinations, condition
+
+
+def _combinations(
+    J: np.ndarray, identified: list[int], dependent: list[int]
+) -> dict[int, dict[int, float]]:
+    """Least-squares coefficients of each dependent unit-scaled column on the identified ones."""
+    if not identified or not dependent:
+        return {}
+    norms = np.linalg.norm(J, axis=0)
+    A = J[:, identified] / norms[identified]
+    B = J[:, dependent] / norms[dependent]
+    coefficients = np.linalg.lstsq(A, B, rcond=None)[0]
+    out: dict[int, dict[int, float]] = {}
+    for j, column in enumerate(dependent):
+        weights = coefficients[:, j]
+        out[column] = {
+            identified[i]: float(weights[i])
+            for i in np.argsort(-np.abs(weights))[:4]
+            if abs(weights[i]) > 1e-6
+        }
+    return out
+
+
+def informative_columns(
+    J: np.ndarray, sigmas: np.ndarray, noise: float, rcond: float
+) -> tuple[list[int], dict[int, float]]:
+    """The columns to fit under priors (module docstring, step 2).
+
+    Args:
+        J: Stacked Jacobian (rows, p) [m per parameter unit].
+        sigmas: Prior standard deviation per column (p,); ``inf`` for no prior.
+        noise: Residual standard deviation per row ``s`` [m].
+        rcond: Structural threshold, as :func:`identifiable_columns`.
+
+    Returns:
+        ``(fitted, weak)``: the fitted columns (those without a prior first, then the others in
+        pivot order), and for each structurally identified column left out, its standard
+        deviation from the data given the fitted ones, in units of its prior sigma (> 1).
+    """
+    norms = np.linalg.norm(J, axis=0)
+    free = np.flatnonzero(~np.isfinite(sigmas) & (norms > 0))
+    priored = np.flatnonzero(np.isfinite(sigmas) & (norms > 0))
+    order, _ = pivoted_columns(J[:, free] / norms[free], rcond)
+    fitted = [int(free[i]) for i in order]
+    if priored.size == 0:
+        return fitted, {}
+    W = J[:, priored] * sigmas[priored]
+    if fitted:
+        Q, _ = np.linalg.qr(J[:, fitted])
+        W = W - Q @ (Q.T @ W)
+    Rq, pivot = qr(W, mode="r", pivoting=True)
+    weak: dict[int, float] = {}
+    for i, diagonal in enumerate(np.abs(np.diag(Rq))):
+        column = int(priored[pivot[i]])
+        # structurally dependent on the columns before it (the unit-scaled test of step 1)
+        if diagonal / (sigmas[column] * norms[column]) <= rcond:
+            break
+        if diagonal > noise and not weak:
+            fitted.append(column)
+        else:
+            weak[column] = float(noise / diagonal)
+    return fitted, weak

@@ -1,0 +1,120 @@
+r"""Identifiability of the full geometric model on given (or random) configurations.
+
+For a :class:`~adaptkin.model.geometric_model.GeometricModel` and configurations ``q_k``, the
+stacked Jacobian of the measured quantities at ``theta`` (positions, and for a 6-D task the
+orientation rows weighted by ``w_R`` [m/rad]) is reduced by QR with column pivoting, columns
+scaled to unit norm (:func:`adaptkin.calibration.geometric_directions.identifiable_columns`):
+the *base parameters* are the identified columns; every other parameter is *dependent* and
+reported with the identified combination it moves with (to first order, changing it is the
+same as changing that combination), and with which data would make it identifiable
+(:func:`adaptkin.calibration.geometric_hints.dependent_hints`). The condition number is that of
+the identified, unit-scaled columns.
+
+The analysis is local: at ``theta`` (the nominal model by default, so the marker sits at the
+task frame's origin unless the model's nominal marker is elsewhere) -- directions seen only
+through a marker offset appear as dependent, with that hint.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from adaptkin.calibration.geometric_directions import identifiable_columns, preference
+from adaptkin.calibration.geometric_hints import dependent_hints, stacked_jacobian
+from adaptkin.exceptions import InvalidArgument
+from adaptkin.model.geometric_model import GeometricModel
+
+__all__ = ["GeometricIdentifiability", "analyse_geometry"]
+
+
+@dataclass(frozen=True)
+class GeometricIdentifiability:
+    """What the measurements determine among the full model's selected parameters.
+
+    Attributes:
+        names: The selected parameters (p,).
+        frame: The task frame.
+        samples: Configurations stacked.
+        orientation: Whether orientation rows were included.
+        base_parameters: The identified parameters, in pivot order.
+        dependent: ``{name: (combination text, hint)}`` for every other parameter.
+        condition: Condition number of the identified, unit-scaled Jacobian.
+    """
+
+    names: list[str]
+    frame: str
+    samples: int
+    orientation: bool
+    base_parameters: list[str]
+    dependent: dict[str, tuple[str, str]]
+    condition: float
+
+    def to_dict(self) -> dict[str, object]:
+        """JSON-ready report."""
+        return {
+            "frame": self.frame,
+            "samples": self.samples,
+            "orientation": self.orientation,
+            "parameters": self.names,
+            "rank": len(self.base_parameters),
+            "base_parameters": self.base_parameters,
+            "condition_number": self.condition,
+            "dependent": {
+                name: {"moves_with": combo, "hint": hint}
+                for name, (combo, hint) in self.dependent.items()
+            },
+        }
+
+
+def _combination_text(names: list[str], combination: dict[int, float]) -> str:
+    if not combination:
+        return "never moves the measured quantities"
+    return " ".join(f"{c:+.3g} {names[j]}" for j, c in combination.items())
+
+
+def analyse_geometry(
+    geometry: GeometricModel,
+    q: np.ndarray,
+    theta: np.ndarray | None = None,
+    orientation: float | None = None,
+    rcond: float = 1e-6,
+    seed: int = 0,
+) -> GeometricIdentifiability:
+    """Identifiability of ``geometry``'s selection on configurations ``q`` (module docstring).
+
+    Args:
+        geometry: The model and its selected parameters.
+        q: Configurations (K, nq).
+        theta: Where to linearise (p,); default the nominal model (zeros).
+        orientation: ``w_R`` [m/rad] to include orientation rows (6-D task); None: positions.
+        rcond: Pivots below ``rcond`` times the largest mark a column as dependent.
+        seed: Seed of the counterfactual configurations of the hints.
+
+    Raises:
+        InvalidArgument: ``q`` is not (K, nq) with K >= 1.
+    """
+    q = np.asarray(q, dtype=float)
+    nq = geometry.robot.model.nq
+    if q.ndim != 2 or q.shape[1] != nq or len(q) == 0:
+        raise InvalidArgument("q", f"need configurations (K >= 1, {nq}), got {q.shape}")
+    theta = np.zeros(geometry.size) if theta is None else geometry.check(theta)
+    J = stacked_jacobian(geometry, theta, q, orientation)
+    identified, dependent, combinations, condition = identifiable_columns(
+        J, rcond, preference(geometry)
+    )
+    hints = dependent_hints(geometry, theta, q, identified, dependent, orientation, rcond, seed)
+    names = geometry.names
+    return GeometricIdentifiability(
+        names=list(names),
+        frame=geometry.frame,
+        samples=len(q),
+        orientation=orientation is not None,
+        base_parameters=[names[k] for k in identified],
+        dependent={
+            names[k]: (_combination_text(names, combinations.get(k, {})), hints[k])
+            for k in dependent
+        },
+        condition=condition,
+    )
