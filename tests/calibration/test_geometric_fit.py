@@ -46,8 +46,10 @@ def test_noise_free_postures_give_the_exact_model_and_the_expected_rank(ur5_full
     assert len(fit.identified) == 27 and sorted(fit.fitted) == sorted(fit.identified)
     assert fit.rms < 1e-12
     assert held_out_rms(geometry, fit.theta, theta_true, postures(robot, 300, 2)) < 1e-12
-    # every dependent column is reported with what it moves with
+    # every dependent column is reported with what it moves with, and none of them moved
     assert set(fit.combinations) <= set(fit.dependent) and fit.combinations
+    joints = [k for k in fit.dependent if geometry.parameters[k].kind not in ("base", "marker")]
+    assert joints and np.all(fit.theta[joints] == 0.0) and set(fit.fitted) == set(fit.identified)
 
 
 def test_the_reported_uncertainty_matches_the_error_with_noise(ur5_full):
@@ -84,3 +86,6 @@ def test_a_glitch_is_rejected_and_priors_keep_unobserved_directions_at_nominal(u
     priors = fit_geometry(geometry, Q, noisy, settings=FitSettings(priors={"rotation": 1e-9}))
     rotations = [k for k, p in enumerate(geometry.parameters) if p.kind == "rotation"]
     assert np.max(np.abs(priors.theta[rotations])) < 1e-6
+    # the data determine them worse than that prior: held at it, and reported
+    assert priors.weak and {geometry.parameters[k].kind for k in priors.weak} == {"rotation"}
+    assert min(priors.weak.values()) > 1.0

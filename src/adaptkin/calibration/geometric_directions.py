@@ -34,7 +34,13 @@ from scipy.linalg import qr
 
 from adaptkin.model.geometric_model import GeometricModel
 
-__all__ = ["identifiable_columns", "informative_columns", "pivoted_columns", "preference"]
+__all__ = [
+    "identifiable_columns",
+    "informative_columns",
+    "pivoted_columns",
+    "preference",
+    "relative_combinations",
+]
 
 
 def pivoted_columns(A: np.ndarray, rcond: float) -> tuple[list[int], np.ndarray]:
@@ -83,7 +89,7 @@ def identifiable_columns(
     order, _ = pivoted_columns(weighted, rcond)
     identified = [int(moving[i]) for i in order]
     dependent = sorted(set(range(p)) - set(identified))
-    combinations = _combinations(J, identified, [k for k in dependent if norms[k] > 0])
+    combinations = relative_combinations(J, identified, [k for k in dependent if norms[k] > 0])
     if not identified:
         return [], list(range(p)), {}, float("inf")
     singular = np.linalg.svd(scaled[:, order], compute_uv=False)
@@ -91,13 +97,15 @@ def identifiable_columns(
     return identified, dependent, combinations, condition
 
 
-def _combinations(
+def relative_combinations(
     J: np.ndarray, identified: list[int], dependent: list[int]
 ) -> dict[int, dict[int, float]]:
-    """Least-squares coefficients of each dependent unit-scaled column on the identified ones."""
+    """Least-squares coefficients of each dependent unit-scaled column on the identified ones
+    (the four largest above 1e-6; columns that do not move are left out)."""
+    norms = np.linalg.norm(J, axis=0)
+    dependent = [k for k in dependent if norms[k] > 0]
     if not identified or not dependent:
         return {}
-    norms = np.linalg.norm(J, axis=0)
     A = J[:, identified] / norms[identified]
     B = J[:, dependent] / norms[dependent]
     coefficients = np.linalg.lstsq(A, B, rcond=None)[0]

@@ -55,6 +55,7 @@ from adaptkin.calibration.geometric_directions import (
     identifiable_columns,
     informative_columns,
     preference,
+    relative_combinations,
 )
 from adaptkin.calibration.geometric_registration import registered, registration
 from adaptkin.exceptions import InvalidArgument, NotIdentifiable
@@ -234,6 +235,7 @@ def fit_geometry(
     r, J = _residuals(geometry, theta, *data)
     m = r.shape[1]
     weights = preference(geometry)
+    priored = bool(np.any(np.isfinite(sigmas)))
     fitted = identifiable_columns(J.reshape(K * m, p), s.rcond, weights)[0]
     if not fitted:
         raise NotIdentifiable("the data determine none of the selected parameters", geometry.names)
@@ -246,7 +248,10 @@ def fit_geometry(
             )
             chosen, weak = _selected(J[keep].reshape(-1, p), r[keep], sigmas, s.rcond, fitted,
                                      weights)  # fmt: skip
-            if set(chosen) == set(fitted):
+            # without priors only a change of rank counts: the representatives of a direction
+            # may change with the linearisation without changing what is fitted
+            same = set(chosen) == set(fitted) if priored else len(chosen) == len(fitted)
+            if same or _selection == 4:
                 break
             fitted = chosen
         if s.outlier_threshold is None:
@@ -257,9 +262,12 @@ def fit_geometry(
         if np.array_equal(new_keep, keep) or new_keep.sum() * m <= len(fitted):
             break
         keep = new_keep
-    identified, dependent, combinations, condition = identifiable_columns(
-        J[keep].reshape(-1, p), s.rcond, weights
-    )
+    Jf = J[keep].reshape(-1, p)
+    identified, dependent, combinations, condition = identifiable_columns(Jf, s.rcond, weights)
+    if not weak and len(identified) == len(fitted):  # name the representatives that moved
+        identified = list(fitted)
+        dependent = sorted(set(range(p)) - set(fitted))
+        combinations = relative_combinations(Jf, identified, dependent)
     rows = r[keep].ravel()
     sigma = float(np.sqrt(rows @ rows / max(rows.size - len(fitted), 1)))
     cov = np.zeros((p, p))

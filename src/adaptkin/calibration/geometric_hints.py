@@ -176,7 +176,9 @@ def dependent_hints(
         if (kinds[k] != "marker" and len(free_marker) < len(identified)
                 and _adds(J, free_marker, k, rcond)):  # fmt: skip
             found.append("needs the marker position known (not estimated)")
-        if not found:
+        if not found and not np.any(J[:, k]):
+            found.append("none: it does not move this point (leave it out)")
+        elif not found:
             found.append(
                 "none: for any measurement of this point it duplicates what it moves with "
                 "(leave it out)"
