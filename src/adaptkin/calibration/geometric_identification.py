@@ -5,15 +5,18 @@ cross-validation, and the comparison of models a user needs to pick one.
 motion; positions ``x, y, z`` [m] in the tracker frame and, for 6-D pose logs, the orientation
 ``rx, ry, rz`` as a rotation vector [rad] in the same frame) and:
 
-1. fits the selected model (:func:`adaptkin.calibration.geometric_fit.fit_geometry`: base
-   registration, pivoted-QR identifiability, Levenberg-Marquardt, robust rejection);
+1. fits the selected model (:func:`adaptkin.calibration.geometric_fit.fit_geometry`: base and
+   marker registration, pivoted-QR identifiability, Levenberg-Marquardt on the identified
+   columns, under priors the informative ones only, robust rejection);
 2. chooses the strength of Gaussian priors on the translation, rotation and offset parameters
    (MAP) by ``folds``-fold cross-validation over the observations: ``sigma_kind = scale *
    PRIOR_SIGMAS[kind]`` for each ``scale`` of ``prior_scales`` (None: no prior), the lowest
    held-out position RMS wins, and the final fit uses it;
 3. compares the models ``translations``, ``offsets`` and ``full`` (with the same base and
    marker choice) by the same cross-validation, so that the report says which model the data
-   support.
+   support;
+4. says, for each parameter the data leave dependent, which data would make it identifiable
+   (:func:`adaptkin.calibration.geometric_hints.dependent_hints`).
 
 Cross-validation uses at most ``max_cv`` observations (evenly decimated), so that long logs stay
 fast; the final fit uses all of them.
