@@ -12,9 +12,9 @@ at here *to explain*, not to choose anything):
 2. **What the full preset adds**: each moving-joint parameter not in that set, added alone; the
    ones that raise the rank at the fit are the extra identifiable directions, printed with their
    fitted value and held-out RMS.
-3. **Rank at the start and at the fit**: ``fit_geometry`` analyses identifiability at the
-   registered start, where the marker is at the tool frame's origin (``marker=0``); the rank at
-   the solution is printed beside it.
+3. **Rank reported and at the fit**: ``fit_geometry``'s identified columns (analysed after the
+   base and the marker are registered, and again at the solution) beside the rank of the
+   pivoted QR at the solution, and the number of columns it fitted.
 4. **Other remedies**, scored the same way: the library's ``PRIOR_SIGMAS``; the CV-chosen priors
    on the moving joints' parameters only (no fixed joints, no origin rz); a larger ``rcond``;
    backward elimination of the parameters with ``|theta| / std < 2`` from FIGAROH's set plus the
@@ -94,7 +94,8 @@ def main(argv=None) -> None:
         score = A.cv_rms_mm(geometry, q_train, train.x, settings, folds) if cv else float("nan")
         rank = A.rank_at(geometry, fit.theta, q_train, settings.rcond)
         print(
-            f"{label:46s} p {geometry.size:3d}  start {len(fit.identified):2d}  fit {rank:2d}  "
+            f"{label:46s} p {geometry.size:3d}  ident {len(fit.identified):2d}  fit {rank:2d}  "
+            f"fitted {len(fit.fitted):2d}  "
             f"train {fit.rms * 1e3:5.2f}  CV {score:5.2f}  held-out {held:5.2f} mm  "
             f"({fit.iterations} steps, {elapsed:.2f} s)"
         )
@@ -107,7 +108,7 @@ def main(argv=None) -> None:
     f30 = GeometricModel(robot, frame, f30_names)
     print(f"URDF {Path(robot.urdf_path).name}; FIGAROH's full_params as adaptkin names:")
     print("  " + ", ".join(f30_names))
-    print("\nparameters, identified at the start / at the fit, RMS [mm]:")
+    print("\nparameters, identified (reported) / rank at the fit / fitted, RMS [mm]:")
     _, base_held = show("FIGAROH's set, fitted by adaptkin", f30)
     show("adaptkin full preset", full)
     moving_joints = {j.name for j in chain_joints(robot, frame) if j.moving}
