@@ -35,6 +35,7 @@ from scipy.linalg import qr
 from adaptkin.model.geometric_model import GeometricModel
 
 __all__ = [
+    "condition_number",
     "identifiable_columns",
     "informative_columns",
     "pivoted_columns",
@@ -92,9 +93,17 @@ def identifiable_columns(
     combinations = relative_combinations(J, identified, [k for k in dependent if norms[k] > 0])
     if not identified:
         return [], list(range(p)), {}, float("inf")
-    singular = np.linalg.svd(scaled[:, order], compute_uv=False)
-    condition = float(singular[0] / singular[-1]) if singular[-1] > 0 else float("inf")
-    return identified, dependent, combinations, condition
+    return identified, dependent, combinations, condition_number(J[:, identified])
+
+
+def condition_number(J: np.ndarray) -> float:
+    """Condition number of ``J``'s columns scaled to unit norm (inf if rank-deficient or
+    empty)."""
+    norms = np.linalg.norm(J, axis=0)
+    if J.shape[1] == 0 or np.any(norms == 0):
+        return float("inf")
+    singular = np.linalg.svd(J / norms, compute_uv=False)
+    return float(singular[0] / singular[-1]) if singular[-1] > 0 else float("inf")
 
 
 def relative_combinations(

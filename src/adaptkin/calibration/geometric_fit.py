@@ -20,9 +20,13 @@ the residual standard deviation so that ``sigma_kind`` reads in parameter units.
    :func:`~adaptkin.calibration.geometric_directions.preference`); columns whose pivot falls
    below ``rcond`` times the largest are not identifiable from these data on their own, and
    each is reported with the identified columns it moves with (:attr:`GeometryFit.
-   combinations`). They are recomputed at the solution for the report.
+   combinations`). The identified set is decided here, once: at a solution far from the start
+   the numerical rank can grow by directions that only second-order effects separate (an
+   origin rotation about a joint's axis and the joint's offset, once the origin has other
+   rotations), and fitting those drifts to absurd values. What they move with and the
+   condition number are recomputed at the solution for the report.
 3. **Which columns to fit.** Without priors, the identified ones. With priors, the
-   *informative* ones (:func:`~adaptkin.calibration.geometric_directions.informative_columns`):
+   *informative* ones among them (:func:`~adaptkin.calibration.geometric_directions.informative_columns`):
    a column is fitted only when the data determine it better than its prior does (its standard
    deviation from the residual noise, given the columns before it in pivot order, below its
    prior sigma); the others are held at the prior mean (:attr:`GeometryFit.weak`). The
@@ -52,6 +56,7 @@ import pinocchio as pin
 
 from adaptkin.calibration.batch import MAD_TO_STD
 from adaptkin.calibration.geometric_directions import (
+    condition_number,
     identifiable_columns,
     informative_columns,
     preference,
@@ -229,29 +234,28 @@ def fit_geometry(
     data = (q, x, R, s.orientation_weight)
     frame = [k for k, par in enumerate(geometry.parameters) if par.kind in ("base", "marker")]
     if frame and len(frame) < p:  # register the marker with the base, at the nominal joints
-        theta, _, _, _ = _levenberg_marquardt(geometry, theta, data, keep, sigmas, prior_mean,
-                                              s, 0, frame)  # fmt: skip
+        theta = _levenberg_marquardt(geometry, theta, data, keep, sigmas, prior_mean, s, frame)[0]
     start = theta.copy()
     r, J = _residuals(geometry, theta, *data)
     m = r.shape[1]
     weights = preference(geometry)
     priored = bool(np.any(np.isfinite(sigmas)))
-    fitted = identifiable_columns(J.reshape(K * m, p), s.rcond, weights)[0]
-    if not fitted:
+    identified = identifiable_columns(J.reshape(K * m, p), s.rcond, weights)[0]
+    if not identified:
         raise NotIdentifiable("the data determine none of the selected parameters", geometry.names)
-    iterations = 0
-    weak: dict[int, float] = {}
+    fitted, iterations = list(identified), 0
+    ratios: dict[int, float] = {}
     for _round in range(10):
         for _selection in range(5):
-            theta, r, J, iterations = _levenberg_marquardt(
-                geometry, start, data, keep, sigmas, prior_mean, s, iterations, fitted
+            theta, r, J, steps = _levenberg_marquardt(
+                geometry, start, data, keep, sigmas, prior_mean, s, fitted
             )
-            chosen, weak = _selected(J[keep].reshape(-1, p), r[keep], sigmas, s.rcond, fitted,
-                                     weights)  # fmt: skip
-            # without priors only a change of rank counts: the representatives of a direction
-            # may change with the linearisation without changing what is fitted
-            same = set(chosen) == set(fitted) if priored else len(chosen) == len(fitted)
-            if same or _selection == 4:
+            iterations += steps
+            if not priored:
+                break
+            chosen, ratios = _informative(J[keep].reshape(-1, p), r[keep], sigmas, s.rcond,
+                                          identified, fitted)  # fmt: skip
+            if set(chosen) == set(fitted):
                 break
             fitted = chosen
         if s.outlier_threshold is None:
@@ -262,12 +266,11 @@ def fit_geometry(
         if np.array_equal(new_keep, keep) or new_keep.sum() * m <= len(fitted):
             break
         keep = new_keep
+    weak = {k: ratios.get(k, float("nan")) for k in identified if k not in fitted}
     Jf = J[keep].reshape(-1, p)
-    identified, dependent, combinations, condition = identifiable_columns(Jf, s.rcond, weights)
-    if not weak and len(identified) == len(fitted):  # name the representatives that moved
-        identified = list(fitted)
-        dependent = sorted(set(range(p)) - set(fitted))
-        combinations = relative_combinations(Jf, identified, dependent)
+    dependent = sorted(set(range(p)) - set(identified))
+    combinations = relative_combinations(Jf, identified, dependent)
+    condition = condition_number(Jf[:, identified])
     rows = r[keep].ravel()
     sigma = float(np.sqrt(rows @ rows / max(rows.size - len(fitted), 1)))
     cov = np.zeros((p, p))
@@ -283,17 +286,17 @@ def fit_geometry(
     )  # fmt: skip
 
 
-def _selected(
-    J: np.ndarray, r: np.ndarray, sigmas: np.ndarray, rcond: float, fitted: list[int],
-    weights: np.ndarray,
+def _informative(
+    J: np.ndarray, r: np.ndarray, sigmas: np.ndarray, rcond: float, identified: list[int],
+    fitted: list[int],
 ) -> tuple[list[int], dict[int, float]]:  # fmt: skip
-    """The columns to fit at this solution: the identifiable ones (step 2), or with priors the
-    informative ones (step 3), the noise estimated from the residuals ``r`` of ``fitted``."""
-    if not np.any(np.isfinite(sigmas)):
-        return identifiable_columns(J, rcond, weights)[0], {}
+    """Step 3 at a solution: the informative columns among the ``identified`` ones (the others
+    never move), the noise estimated from the residuals ``r`` of the ``fitted`` ones."""
     rows = r.ravel()
     noise = float(np.sqrt(rows @ rows / max(rows.size - len(fitted), 1)))
-    return informative_columns(J, sigmas, noise, rcond)
+    candidates = np.zeros_like(J)
+    candidates[:, identified] = J[:, identified]
+    return informative_columns(candidates, sigmas, noise, rcond)
 
 
 def _min_norm_solve(blocks: list[np.ndarray], rhs: list[np.ndarray], rcond: float) -> np.ndarray:
@@ -326,12 +329,11 @@ def _levenberg_marquardt(
     sigmas: np.ndarray,
     prior_mean: np.ndarray,
     s: FitSettings,
-    iterations: int,
     columns: list[int],
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
     """Step 4 of the module docstring on the kept observations, moving only ``columns`` (the
-    others stay where ``theta`` has them); returns the new ``theta``, its residuals, Jacobian
-    and the step count.
+    others stay where ``theta`` has them), at most ``s.max_iterations`` steps; returns the new
+    ``theta``, its residuals, Jacobian and the number of steps.
 
     Each step solves the linearised, augmented system in columns scaled to unit norm,
     ``[J D^-1; sqrt(noise P) D^-1; sqrt(lambda) I] (D d) = [r; -sqrt(noise P) (theta -
@@ -352,7 +354,7 @@ def _levenberg_marquardt(
         prior = prior_rows * (th[cols] - prior_mean[cols])
         return float(rows @ rows + noise * prior @ prior)
 
-    damping = 0.0
+    damping, iterations = 0.0, 0
     theta = theta.copy()
     while iterations < s.max_iterations:
         noise = noise_of(r) if has_prior.any() else 0.0
