@@ -10,8 +10,8 @@ at here *to explain*, not to choose anything):
    ``<joint>.r<a>`` (both right perturbations in the joint frame), base and marker as they are.
    Fitted by ``fit_geometry``, it must give FIGAROH's figures (same model, other solver).
 2. **What the full preset adds**: each moving-joint parameter not in that set, added alone; the
-   ones that raise the rank at the fit are the extra identifiable directions, printed with their
-   fitted value and held-out RMS.
+   ones that add a direction the fit moves (one more fitted column) are the extra identifiable
+   directions, printed with their fitted value and held-out RMS.
 3. **Rank reported and at the fit**: ``fit_geometry``'s identified columns (analysed after the
    base and the marker are registered, and again at the solution) beside the rank of the
    pivoted QR at the solution, and the number of columns it fitted.
@@ -123,14 +123,14 @@ def main(argv=None) -> None:
         "full minus the tool tilt (rx, ry of arm_7 and below)",
         GeometricModel(robot, frame, [n for n in full_names if n not in tilt]),
     )
-    print("\nFIGAROH's set + one parameter (those that raise the rank at the fit):")
+    print("\nFIGAROH's set + one parameter (those that add a direction the fit moves):")
     for extra in moving:
         if extra in f30_names:
             continue
         geometry = GeometricModel(robot, frame, [*f30_names, extra])
         fit = fit_geometry(geometry, q_train, train.x, settings=plain)
-        if A.rank_at(geometry, fit.theta, q_train, plain.rcond) <= len(f30_names):
-            continue
+        if len(fit.fitted) <= len(f30_names):
+            continue  # not a new direction (a duplicate of one in the set)
         held = A.summary(A.position_errors(geometry, fit.theta, q_test, test.x))["rms_mm"]
         value = fit.theta[geometry.names.index(extra)]
         print(

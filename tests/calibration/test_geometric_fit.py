@@ -59,6 +59,10 @@ def test_the_reported_uncertainty_matches_the_error_with_noise(ur5_full):
     noisy = x + np.random.default_rng(4).normal(0.0, 1e-4, x.shape)
     fit = fit_geometry(geometry, Q, noisy)
     assert abs(fit.sigma - 1e-4) < 2e-5
+    # with noise too, what the data do not determine (e.g. an origin rotation about a joint's
+    # own axis beside the joint's offset) stays exactly at the start
+    joints = [k for k in fit.dependent if geometry.parameters[k].kind not in ("base", "marker")]
+    assert np.all(fit.theta[joints] == 0.0) and fit.iterations < 20
     # the prediction error on new postures is the propagated covariance, within 2x
     Q_new = postures(robot, 300, 5)
     _, _, Y_new = predict(geometry, fit.theta, Q_new)
