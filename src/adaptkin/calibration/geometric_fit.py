@@ -27,9 +27,10 @@ the residual standard deviation so that ``sigma_kind`` reads in parameter units.
    condition number are recomputed at the solution for the report.
 3. **Which columns to fit.** Without priors, the identified ones. With priors, the
    *informative* ones among them
-   (:func:`~adaptkin.calibration.geometric_directions.informative_columns`): a column is fitted only when the data determine it better than its prior does (its standard
-   deviation from the residual noise, given the columns before it in pivot order, below its
-   prior sigma); the others are held at the prior mean (:attr:`GeometryFit.weak`). The
+   (:func:`~adaptkin.calibration.geometric_directions.informative_columns`): a column is
+   fitted only when the data determine it better than its prior does (its standard deviation
+   from the residual noise, given the columns before it in pivot order, below its prior
+   sigma); the others are held at the prior mean (:attr:`GeometryFit.weak`). The
    selection is redone at each solution, with the noise of that fit, until it no longer
    changes.
 4. **Levenberg-Marquardt** on the fitted columns only, every other column held where step 1
