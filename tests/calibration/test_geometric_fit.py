@@ -41,12 +41,15 @@ def test_noise_free_postures_give_the_exact_model_and_the_expected_rank(ur5_full
     Q = postures(robot, 150, 1)
     x, _, _ = predict(geometry, theta_true, Q)
     fit = fit_geometry(geometry, Q, x)
-    # 4 R + 2 P + 6 - 3 (positions, Everett et al.): 6 revolute joints, with base and marker
-    assert len(fit.identified) == 26
+    # 4 R + 2 P + 3 (positions, Everett et al.): 6 revolute joints, with base and a marker off
+    # the last joint's axis; at the nominal marker (on the axis) one direction fewer
+    assert len(fit.identified) == 27 and sorted(fit.fitted) == sorted(fit.identified)
     assert fit.rms < 1e-12
     assert held_out_rms(geometry, fit.theta, theta_true, postures(robot, 300, 2)) < 1e-12
-    # every dependent column is reported with what it moves with
+    # every dependent column is reported with what it moves with, and none of them moved
     assert set(fit.combinations) <= set(fit.dependent) and fit.combinations
+    joints = [k for k in fit.dependent if geometry.parameters[k].kind not in ("base", "marker")]
+    assert joints and np.all(fit.theta[joints] == 0.0) and set(fit.fitted) == set(fit.identified)
 
 
 def test_the_reported_uncertainty_matches_the_error_with_noise(ur5_full):
@@ -56,6 +59,10 @@ def test_the_reported_uncertainty_matches_the_error_with_noise(ur5_full):
     noisy = x + np.random.default_rng(4).normal(0.0, 1e-4, x.shape)
     fit = fit_geometry(geometry, Q, noisy)
     assert abs(fit.sigma - 1e-4) < 2e-5
+    # with noise too, what the data do not determine (e.g. an origin rotation about a joint's
+    # own axis beside the joint's offset) stays exactly at the start
+    joints = [k for k in fit.dependent if geometry.parameters[k].kind not in ("base", "marker")]
+    assert np.all(fit.theta[joints] == 0.0) and fit.iterations < 20
     # the prediction error on new postures is the propagated covariance, within 2x
     Q_new = postures(robot, 300, 5)
     _, _, Y_new = predict(geometry, fit.theta, Q_new)
@@ -83,3 +90,6 @@ def test_a_glitch_is_rejected_and_priors_keep_unobserved_directions_at_nominal(u
     priors = fit_geometry(geometry, Q, noisy, settings=FitSettings(priors={"rotation": 1e-9}))
     rotations = [k for k, p in enumerate(geometry.parameters) if p.kind == "rotation"]
     assert np.max(np.abs(priors.theta[rotations])) < 1e-6
+    # the data determine them worse than that prior: held at it, and reported
+    assert priors.weak and {geometry.parameters[k].kind for k in priors.weak} == {"rotation"}
+    assert min(priors.weak.values()) > 1.0
