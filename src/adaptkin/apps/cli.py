@@ -1,5 +1,5 @@
 """Command line: ``adaptkin paper``, ``simulate``, ``robots``, ``identifiability``,
-``identify`` (and ``bench``, ``accuracy``).
+``identify``, ``convert`` (and ``bench``, ``accuracy``).
 
 ``paper`` and ``simulate`` write into ``--out DIR``: ``run.npz`` (schema in
 :mod:`adaptkin.sim.run_result`), the paper's figures as PNG and a summary; ``identify`` writes its
@@ -7,14 +7,16 @@ report, results and calibrated URDFs there. Library errors are printed as one li
 status 2.
 
 The commands live in ``cli_simulate`` (paper, simulate), ``cli_robots`` (robots,
-identifiability), ``cli_identify`` (identify) and ``cli_studies`` (bench, accuracy); what they
-share (options, error handling) in ``cli_common``.
+identifiability), ``cli_identify`` (identify), ``cli_bag`` (ROS bags: identify --bag, convert)
+and ``cli_studies`` (bench, accuracy); what they share (options, error handling) in
+``cli_common``.
 """
 
 from __future__ import annotations
 
 import click
 
+from adaptkin.apps.cli_bag import convert
 from adaptkin.apps.cli_identify import identify
 from adaptkin.apps.cli_robots import identifiability, robots
 from adaptkin.apps.cli_simulate import paper, simulate
@@ -27,7 +29,7 @@ def main() -> None:
     """adaptkin: online identification of robot-arm geometry from URDF."""
 
 
-for command in (paper, robots, identifiability, simulate, identify, bench, accuracy):
+for command in (paper, robots, identifiability, simulate, identify, convert, bench, accuracy):
     main.add_command(command)
 
 __all__ = ["main"]

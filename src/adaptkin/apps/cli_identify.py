@@ -1,5 +1,8 @@
 """``adaptkin identify``: joint-origin translations from a measurement log (no controller).
 
+With ``--bag`` instead of ``--log``, the log is made from a ROS bag first
+(:func:`adaptkin.apps.cli_bag.bag_input`).
+
 Writes the report, results and calibrated URDFs of
 :func:`adaptkin.calibration.report.write_identification` into ``--out``.
 """
@@ -7,9 +10,11 @@ Writes the report, results and calibrated URDFs of
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import click
 
+from adaptkin.apps.cli_bag import bag_input, bag_options
 from adaptkin.apps.cli_common import library_errors, output_folder
 from adaptkin.calibration.identifiability import chain_parameter_names
 from adaptkin.model.parameters import ParameterSet
@@ -19,10 +24,10 @@ from adaptkin.model.task import Task
 
 @click.command()
 @click.option("--urdf", type=click.Path(path_type=Path), required=True, help="nominal URDF")
-@click.option("--log", "log_path", type=click.Path(path_type=Path), required=True, help="CSV log")
+@click.option("--log", "log_path", type=click.Path(path_type=Path), help="CSV log (or --bag)")
 @click.option("--frame", required=True, help="measured frame (e.g. tool0)")
 @click.option("--axes", default="x,y,z", show_default=True, help="measured axes")
-@click.option("--joints", required=True, help="logged joints used (any number)")
+@click.option("--joints", help="logged joints used (any number; with --bag: default the bag's)")
 @click.option(
     "--params",
     default=None,
@@ -59,13 +64,14 @@ from adaptkin.model.task import Task
     "root, fixed at the calibrated base pose",
 )
 @click.option("--out", type=click.Path(path_type=Path), required=True, help="output folder")
+@bag_options
 @library_errors
 def identify(
     urdf: Path,
-    log_path: Path,
+    log_path: Path | None,
     frame: str,
     axes: str,
-    joints: str,
+    joints: str | None,
     params: str | None,
     validate_path: Path | None,
     window: float,
@@ -77,8 +83,9 @@ def identify(
     marker: bool,
     world_link: str | None,
     out: Path,
+    **bag: Any,
 ) -> None:
-    """Identify the geometry from a measurement log (no controller)."""
+    """Identify the geometry from a measurement log or a ROS bag (no controller)."""
     from adaptkin.calibration.log_identification import (
         IdentifySettings,
         identify_from_log,
@@ -89,6 +96,7 @@ def identify(
 
     output_folder(out)
     nominal = Robot.from_urdf(urdf)
+    log_path, joints = bag_input(nominal, frame, log_path, joints, out, bag)
     if model != "translations" or base or marker:
         identify_full_model(
             nominal, frame, log_path, model, base, marker, params, validate_path, out, world_link

@@ -1,0 +1,166 @@
+"""ROS bags on the command line: ``identify --bag ...`` and ``adaptkin convert``.
+
+``adaptkin identify --bag PATH --joint-states TOPIC --measurement TOPIC[:FIELD]`` reads the bag
+(:func:`adaptkin.io.rosbag.read_bag`), aligns its streams (:mod:`adaptkin.io.alignment`; the
+latency estimated by :func:`adaptkin.calibration.latency.estimate_latency` unless ``--latency``
+fixes it), writes the aligned log as ``aligned_log.csv`` and the alignment as
+``alignment.json`` into ``--out``, and identifies from that log exactly as from a CSV log
+(:func:`bag_input` is the one hook in ``cli_identify``).
+
+``adaptkin convert --bag ... --out log.csv`` writes the aligned log in the CSV format of
+:mod:`adaptkin.io.logs` and the alignment beside it (``log.alignment.json``).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import click
+
+from adaptkin.apps.cli_common import library_errors
+from adaptkin.exceptions import InvalidArgument
+from adaptkin.io.alignment import DEFAULT_GAP_PERIODS, Alignment
+from adaptkin.io.logs import MeasurementLog
+from adaptkin.model.robot import Robot
+
+#: The keyword names of :data:`BAG_OPTIONS` (as click passes them).
+BAG_KEYS = ("bag", "joint_states", "measurement", "child_frame", "latency", "max_latency",
+            "gap_periods")  # fmt: skip
+
+BAG_OPTIONS = [
+    click.option(
+        "--bag",
+        type=click.Path(path_type=Path),
+        help="ROS 1 .bag file or ROS 2 bag folder (sqlite3 or MCAP), instead of --log",
+    ),
+    click.option(
+        "--joint-states",
+        default="/joint_states",
+        show_default=True,
+        help="with --bag: the sensor_msgs/JointState topic",
+    ),
+    click.option(
+        "--measurement",
+        help="with --bag: TOPIC[:FIELD], a PoseStamped, PointStamped, TransformStamped or "
+        "TFMessage topic; FIELD position (x,y,z; default) or pose (adds rx,ry,rz)",
+    ),
+    click.option("--child-frame", help="with --bag: the tracked child frame of a TF topic"),
+    click.option(
+        "--latency",
+        type=float,
+        help="with --bag: fix the tracker's latency [s] (default: estimated)",
+    ),
+    click.option(
+        "--max-latency",
+        type=float,
+        default=0.5,
+        show_default=True,
+        help="with --bag: half-width of the latency search [s]",
+    ),
+    click.option(
+        "--gap-periods",
+        type=float,
+        default=DEFAULT_GAP_PERIODS,
+        show_default=True,
+        help="with --bag: an interval longer than this many periods is a gap",
+    ),
+]
+
+
+def bag_options(command: Callable[..., Any]) -> Callable[..., Any]:
+    """Add :data:`BAG_OPTIONS` to a command."""
+    for option in reversed(BAG_OPTIONS):
+        command = option(command)
+    return command
+
+
+def log_from_bag(
+    robot: Robot,
+    frame: str | None,
+    bag: Path,
+    joint_states: str,
+    measurement: str | None,
+    child_frame: str | None = None,
+    latency: float | None = None,
+    max_latency: float = 0.5,
+    gap_periods: float = DEFAULT_GAP_PERIODS,
+    joints: list[str] | None = None,
+) -> tuple[MeasurementLog, Alignment]:
+    """Read, align (estimating the latency unless given) and return the log.
+
+    Raises:
+        InvalidArgument: No ``--measurement``, or neither ``--frame`` nor ``--latency``.
+        LogFormatError, NotIdentifiable, MissingExtra: From reading and aligning.
+    """
+    from adaptkin.calibration.latency import align_recording
+    from adaptkin.io.alignment import timed_streams
+    from adaptkin.io.rosbag import parse_measurement, read_bag
+
+    if not measurement:
+        raise InvalidArgument("--measurement", "with --bag, name the tracker's TOPIC[:FIELD]")
+    if frame is None and latency is None:
+        raise InvalidArgument(
+            "--frame", "the latency search fits the arm: give --frame or --latency"
+        )
+    topic, field = parse_measurement(measurement)
+    recording = read_bag(bag, joint_states, topic, field, child_frame, robot, joints)
+    streams = timed_streams(recording, robot, gap_periods)
+    return align_recording(robot, frame or "", streams, latency, max_latency)
+
+
+def bag_input(
+    robot: Robot,
+    frame: str,
+    log_path: Path | None,
+    joints: str | None,
+    out: Path,
+    bag: dict[str, Any],
+) -> tuple[Path, str]:
+    """``identify``'s input: ``(log path, joints)``. With ``--bag``, the aligned log written to
+    ``out/aligned_log.csv`` (and ``out/alignment.json``); joints default to the bag's.
+
+    Raises:
+        InvalidArgument: Both or neither of ``--log`` and ``--bag``; no ``--joints`` with ``--log``.
+    """
+    path: Path | None = bag.get("bag")
+    if (path is None) == (log_path is None):
+        raise InvalidArgument("--log", "give exactly one of --log CSV and --bag PATH")
+    if path is None:
+        if not joints:
+            raise InvalidArgument("--joints", "name the logged joints used (e.g. j1,j2)")
+        return Path(str(log_path)), joints
+    options = {k: bag[k] for k in BAG_KEYS if k != "bag"}
+    wanted = joints.split(",") if joints else None
+    log, alignment = log_from_bag(robot, frame, path, **options, joints=wanted)
+    for line in alignment.lines():
+        click.echo(line)
+    written = log.write(out / "aligned_log.csv")
+    (out / "alignment.json").write_text(json.dumps(alignment.summary(), indent=2))
+    return written, joints or ",".join(log.joints)
+
+
+@click.command()
+@click.option("--urdf", type=click.Path(path_type=Path), required=True, help="nominal URDF")
+@click.option("--frame", help="measured frame (e.g. tool0), for the latency search")
+@click.option("--joints", help="joints to keep (default: every bag joint the URDF has)")
+@bag_options
+@click.option("--out", type=click.Path(path_type=Path), required=True, help="CSV log to write")
+@library_errors
+def convert(urdf: Path, frame: str | None, joints: str | None, out: Path, **bag: Any) -> None:
+    """Convert a ROS bag to an aligned CSV log (and OUT.alignment.json)."""
+    if bag["bag"] is None:
+        raise InvalidArgument("--bag", "name the bag to convert")
+    robot = Robot.from_urdf(urdf)
+    options = {k: bag[k] for k in BAG_KEYS if k != "bag"}
+    wanted = joints.split(",") if joints else None
+    log, alignment = log_from_bag(robot, frame, bag["bag"], **options, joints=wanted)
+    for line in alignment.lines():
+        click.echo(line)
+    log.write(out)
+    report = out.with_suffix(".alignment.json")
+    report.write_text(json.dumps(alignment.summary(), indent=2))
+    click.echo(f"wrote {out} ({len(log)} samples: t, {', '.join(log.joints)}, "
+               f"{', '.join(log.axes)}) and {report}")  # fmt: skip
