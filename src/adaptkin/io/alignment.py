@@ -274,6 +274,7 @@ class Alignment:
         method: The joint interpolant.
         notes: What the reader noticed.
         latency_details: What the estimate adds (its search), if estimated.
+        kept: Mask over the measurements (sorted, repeated stamps removed) of those in the log.
     """
 
     latency: float
@@ -289,6 +290,7 @@ class Alignment:
     method: str
     notes: list[str] = field(default_factory=list)
     latency_details: dict[str, Any] = field(default_factory=dict)
+    kept: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
 
     def summary(self) -> dict[str, Any]:
         """JSON-ready."""
@@ -367,5 +369,6 @@ def align(
         method=streams.joints_at.method,
         notes=notes,
         latency_details=latency_details or {},
+        kept=inside,
     )
     return log, report

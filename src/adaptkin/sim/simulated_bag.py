@@ -138,7 +138,8 @@ def write_bag(
     child_frame: str = "marker",
     epoch: float = 1.7e9,
 ) -> Path:
-    """Write ``recording`` as a bag; stamps are ``epoch`` + the recording's times [s].
+    """Write ``recording`` as a bag; stamps are ``epoch`` + the recording's times [s] (each
+    rounded to the nanosecond).
 
     Args:
         path: The ``.bag`` file (``ros1``) or the ROS 2 bag folder to create (must not exist).
@@ -163,8 +164,13 @@ def write_bag(
     T = store.types
     serialize = store.serialize_ros1 if ros1 else store.serialize_cdr
 
+    epoch_ns = int(round(epoch * 1e9))
+
+    def stamp_ns(seconds: float) -> int:
+        return epoch_ns + int(round(seconds * 1e9))
+
     def header(seconds: float, frame: str) -> Any:
-        ns = int(round((epoch + seconds) * 1e9))
+        ns = stamp_ns(seconds)
         stamp = T["builtin_interfaces/msg/Time"](sec=ns // 10**9, nanosec=ns % 10**9)
         Header = T["std_msgs/msg/Header"]
         return Header(seq=0, stamp=stamp, frame_id=frame) if ros1 else Header(stamp, frame)
@@ -208,6 +214,7 @@ def write_bag(
             writer.add_connection(measurement_topic, kinds[0], typestore=store),
         ]
         for t, which, msg in messages:
-            ns = int(round((epoch + t) * 1e9))
-            writer.write(connections[which], ns, serialize(msg, connections[which].msgtype))
+            writer.write(
+                connections[which], stamp_ns(t), serialize(msg, connections[which].msgtype)
+            )
     return path

@@ -1,0 +1,64 @@
+"""Bags written by rosbags (ROS 1, ROS 2 sqlite3 and MCAP) read back to the streams written."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from adaptkin.exceptions import MissingExtra
+from adaptkin.io.rosbag import parse_measurement, read_bag
+from adaptkin.model.robot import Robot
+from adaptkin.sim.simulated_bag import SimulatedRecording, write_bag
+from bags.bag_cases import FORMATS, JOINTS
+
+EPOCH_NS = 1_700_000_000 * 10**9
+
+
+@pytest.mark.parametrize("storage", list(FORMATS))
+def test_a_bag_reads_back_to_the_streams_written(
+    storage: str, bags: dict, recording: SimulatedRecording, ur5: Robot
+) -> None:
+    message, child = FORMATS[storage]
+    bag = read_bag(bags[storage], "/joint_states", "/tracker/pose", "position", child, ur5)
+    joints, measurement = bag.joints, bag.measurement
+    # names from the messages (reverse URDF order, a gripper joint the URDF lacks) matched
+    assert joints.names == tuple(reversed(JOINTS))
+    assert any("gripper_finger_joint" in note for note in joints.notes)
+    expected_ns = EPOCH_NS + np.round(recording.joint_times * 1e9).astype(np.int64)
+    assert np.array_equal(joints.stamps, expected_ns)
+    assert np.array_equal(joints.values, recording.joint_positions[:, : len(JOINTS)])
+    assert measurement.names == ("x", "y", "z")
+    assert np.array_equal(measurement.values, recording.tracker_positions)
+    expected_ns = EPOCH_NS + np.round(recording.tracker_times * 1e9).astype(np.int64)
+    assert np.array_equal(measurement.stamps, expected_ns)
+    assert measurement.frame_id == "base_link" and measurement.stamp_source == "header"
+    assert bag.topics["/joint_states"] == "sensor_msgs/msg/JointState"
+
+
+def test_a_transform_topic_reads_the_pose_as_a_rotation_vector(
+    tmp_path: Path, recording: SimulatedRecording, ur5: Robot
+) -> None:
+    path = write_bag(tmp_path / "tf", recording, "mcap", "transform", child_frame="tool_marker")
+    bag = read_bag(path, "/joint_states", "/tracker/pose", "pose", "/tool_marker", ur5, JOINTS)
+    assert bag.joints.names == tuple(JOINTS)
+    assert bag.measurement.names == ("x", "y", "z", "rx", "ry", "rz")
+    assert np.array_equal(bag.measurement.values[:, :3], recording.tracker_positions)
+    assert np.array_equal(
+        bag.measurement.values[:, 3:], np.zeros((len(recording.tracker_times), 3))
+    )
+
+
+def test_a_measurement_argument_names_topic_and_field() -> None:
+    assert parse_measurement("/mocap/tool") == ("/mocap/tool", "position")
+    assert parse_measurement("/mocap/tool:pose") == ("/mocap/tool", "pose")
+
+
+def test_without_rosbags_reading_asks_for_the_extra(
+    monkeypatch: pytest.MonkeyPatch, bags: dict, ur5: Robot
+) -> None:
+    monkeypatch.setitem(sys.modules, "rosbags.highlevel", None)
+    with pytest.raises(MissingExtra, match=r"adaptkin\[ros\]"):
+        read_bag(bags["mcap"], "/joint_states", "/tracker/pose", robot=ur5)
