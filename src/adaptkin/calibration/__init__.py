@@ -20,4 +20,6 @@ Modules:
 * ``geometric_identification``: ``identify_geometry``, the full model from a log, priors by
   cross-validation, the model comparison.
 * ``geometric_validation``: the full model against the true arm.
+* ``latency``: ``estimate_latency``, the latency of a ROS bag's measurements from a quick fit,
+  and ``align_recording``.
 """

@@ -7,5 +7,6 @@ Modules:
 * ``presets``: the paper's 2-link experiment (Sec. V).
 * ``run_result``: ``RunResult`` and the ``run.npz`` schema.
 * ``simulated_log``: tracker logs recorded on a simulated arm (noise, dropouts, glitches).
+* ``simulated_bag``: ROS bags recorded on a simulated arm (two clocks, a late tracker, a gap).
 * ``geometric_experiment``: ``GeometricExperiment``, a full-model online calibration run.
 """
