@@ -3,18 +3,22 @@ good as from the perfectly aligned CSV log of the same tracker samples."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 from adaptkin.calibration.latency import align_recording, estimate_latency
 from adaptkin.calibration.log_identification import identify_from_log, validate_on_log
+from adaptkin.exceptions import NotIdentifiable
 from adaptkin.io.alignment import timed_streams
 from adaptkin.io.logs import MeasurementLog
 from adaptkin.io.rosbag import read_bag
 from adaptkin.model.parameters import ParameterSet
 from adaptkin.model.robot import Robot
 from adaptkin.model.task import Task
-from adaptkin.sim.simulated_bag import SimulatedRecording
+from adaptkin.sim.simulated_bag import SimulatedRecording, simulate_recording, write_bag
 from adaptkin.sim.simulated_log import SensorModel, excitation, jittered_times, simulate_log
 from bags.bag_cases import DROPPED, FORMATS, JOINTS, LATENCY, Q0
 
@@ -114,3 +118,24 @@ def test_an_unaligned_bag_calibrates_badly(
     assert (
         validate_on_log(ur5, ur5_parameters, ur5_task, models, held_out)["calibrated"]["rms"] > 1e-3
     )
+
+
+def test_a_latency_beyond_the_search_range_is_not_returned(
+    tmp_path: Path, recording: SimulatedRecording, ur5: Robot
+) -> None:
+    late = replace(recording, tracker_times=recording.tracker_times + 0.3)  # 337 ms late
+    path = write_bag(tmp_path / "late", late, "mcap", "point")
+    streams = timed_streams(read_bag(path, "/joint_states", "/tracker/pose", robot=ur5), ur5)
+    with pytest.raises(NotIdentifiable, match=r"edge of the search range \+-0\.2 s"):
+        estimate_latency(ur5, "tool0", streams, max_latency=0.2)
+    assert abs(estimate_latency(ur5, "tool0", streams).latency - 0.337) < 1e-3
+
+
+def test_an_arm_that_does_not_move_does_not_determine_the_latency(
+    tmp_path: Path, true_ur5: Robot, ur5_task: Task, ur5: Robot
+) -> None:
+    still = simulate_recording(true_ur5, ur5_task, Q0, 0.0, duration=4.0, dropped=None)
+    path = write_bag(tmp_path / "still", still, "mcap", "point")
+    streams = timed_streams(read_bag(path, "/joint_states", "/tracker/pose", robot=ur5), ur5)
+    with pytest.raises(NotIdentifiable, match="latency"):
+        estimate_latency(ur5, "tool0", streams, max_latency=0.2)

@@ -189,7 +189,8 @@ def estimate_latency(
     Raises:
         InvalidArgument: ``max_latency`` not positive or ``coarse_points`` below 5.
         NotIdentifiable: Too few measurements overlap the joint states over the range, the
-            best delay is at the range's edge, or ``RSS`` has no minimum (the arm hardly moves).
+            best delay is at the range's edge, or ``RSS`` has no clear minimum (no curvature, or
+            an uncertainty above the first grid's step: the arm hardly moves).
     """
     if not max_latency > 0 or coarse_points < 5:
         raise InvalidArgument("max_latency", "need max_latency > 0 [s] and coarse_points >= 5")
@@ -203,7 +204,7 @@ def estimate_latency(
         )
     scorer = _Scorer(robot, frame, streams, streams.t_measured[index], streams.x[index, :3])
     scorer.initial_basis(rcond)
-    step = 2 * max_latency / (coarse_points - 1)
+    step = coarse_step = 2 * max_latency / (coarse_points - 1)
     best = scorer.best(np.linspace(-max_latency, max_latency, coarse_points))
     coarse = dict(scorer.tried)
     directions, rejected = scorer.fix(best, outlier_threshold, rcond)
@@ -215,7 +216,10 @@ def estimate_latency(
         delays = best + h * np.arange(-2, 3)
         a, b, _c = np.polyfit(delays - best, [scorer.rss(d) for d in delays], 2)
         if not a > 0:
-            raise NotIdentifiable("the fit does not depend on the latency", hint=hint)
+            raise NotIdentifiable(
+                "the fit does not depend on the latency (does the arm move?)",
+                hint="record a motion of the joints, or fix the latency (--latency S)",
+            )
         vertex = best - b / (2 * a)
         if abs(vertex - best) <= h:
             break
@@ -228,11 +232,18 @@ def estimate_latency(
     rows = 3 * int(scorer.keep.sum())
     rss = scorer.rss(vertex)
     sigma2 = rss / max(rows - directions - 1, 1)
+    std = float(np.sqrt(sigma2 / a))
+    if std > coarse_step:
+        raise NotIdentifiable(
+            f"the latency is not determined: its uncertainty {std:.3g} s exceeds the search's "
+            f"first step {coarse_step:.3g} s (does the arm move?)",
+            hint="record a faster or longer motion, or fix the latency (--latency S)",
+        )
     tried = {**coarse, **scorer.tried}
     delays = np.array(list(tried))
     return LatencyEstimate(
         latency=float(vertex),
-        std=float(np.sqrt(sigma2 / a)),
+        std=std,
         delays=delays,
         costs=np.array([tried[d] for d in delays]) / rows,
         samples=len(index),
