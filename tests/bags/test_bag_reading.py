@@ -62,3 +62,32 @@ def test_without_rosbags_reading_asks_for_the_extra(
     monkeypatch.setitem(sys.modules, "rosbags.highlevel", None)
     with pytest.raises(MissingExtra, match=r"adaptkin\[ros\]"):
         read_bag(bags["mcap"], "/joint_states", "/tracker/pose", robot=ur5)
+
+
+def test_zero_header_stamps_fall_back_to_the_record_times(tmp_path: Path, ur5: Robot) -> None:
+    from rosbags.rosbag2 import Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    T = store.types
+    zero = T["std_msgs/msg/Header"](T["builtin_interfaces/msg/Time"](0, 0), "")
+    path = tmp_path / "zero"
+    with Writer(path, version=9) as writer:
+        joints = writer.add_connection(
+            "/joint_states", "sensor_msgs/msg/JointState", typestore=store
+        )
+        points = writer.add_connection("/p", "geometry_msgs/msg/PointStamped", typestore=store)
+        for k in range(5):
+            state = T["sensor_msgs/msg/JointState"](zero, ["elbow_joint"], np.array([0.1 * k]),
+                                                    np.zeros(0), np.zeros(0))  # fmt: skip
+            writer.write(joints, 10**9 + k * 10**7, store.serialize_cdr(state, joints.msgtype))
+            stamp = T["builtin_interfaces/msg/Time"](1, k * 10**7 + 5)
+            point = T["geometry_msgs/msg/PointStamped"](
+                T["std_msgs/msg/Header"](stamp, "world"), T["geometry_msgs/msg/Point"](k, 0, 0)
+            )
+            writer.write(points, 2 * 10**9, store.serialize_cdr(point, points.msgtype))
+    bag = read_bag(path, "/joint_states", "/p", robot=ur5)
+    assert bag.joints.stamp_source == "bag" and any("zero" in n for n in bag.joints.notes)
+    assert bag.joints.stamps.tolist() == [10**9 + k * 10**7 for k in range(5)]
+    assert bag.measurement.stamp_source == "header"
+    assert bag.measurement.stamps.tolist() == [10**9 + k * 10**7 + 5 for k in range(5)]
