@@ -6,6 +6,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from adaptkin.exceptions import MissingExtra
@@ -46,9 +47,8 @@ def test_a_transform_topic_reads_the_pose_as_a_rotation_vector(
     assert bag.joints.names == tuple(JOINTS)
     assert bag.measurement.names == ("x", "y", "z", "rx", "ry", "rz")
     assert np.array_equal(bag.measurement.values[:, :3], recording.tracker_positions)
-    assert np.array_equal(
-        bag.measurement.values[:, 3:], np.zeros((len(recording.tracker_times), 3))
-    )
+    expected = np.array([pin.log3(R) for R in recording.tracker_rotations])
+    assert np.allclose(bag.measurement.values[:, 3:], expected, rtol=0, atol=1e-9)
 
 
 def test_a_measurement_argument_names_topic_and_field() -> None:

@@ -7,7 +7,8 @@ r"""Simulated ROS recordings: the bag a robot and a tracker on two clocks would 
   ``dropped`` [s] (the joint-state publisher stalled: no message), each message listing the
   joints in reverse URDF order plus ``extra_joints`` that the URDF lacks (a gripper, say);
 * **tracker samples** at ``tracker_rate`` [Hz] of the true task-frame position, corrupted by the
-  :class:`~adaptkin.sim.simulated_log.SensorModel` (dropouts: no message), **stamped late by
+  :class:`~adaptkin.sim.simulated_log.SensorModel` (dropouts: no message), and its exact
+  orientation (written as the quaternion of pose and transform messages), **stamped late by
   ``latency``** [s]: the sample of the arm at time ``t`` carries the stamp ``t + latency``.
 
 Its :attr:`SimulatedRecording.aligned` is the CSV log of the same tracker samples with the
@@ -26,6 +27,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 
 from adaptkin.exceptions import InvalidArgument, MissingExtra
 from adaptkin.io.logs import MeasurementLog
@@ -57,6 +59,7 @@ class SimulatedRecording:
         joint_positions: (J, len(joint_names)) [rad]; extra joints at zero.
         tracker_times: Tracker stamps (M,) [s]: true time + latency.
         tracker_positions: Measured positions (M, 3) [m] in the URDF root frame.
+        tracker_rotations: The task frame's true orientations (M, 3, 3) in the root frame.
         latency: The stamps' delay [s].
         aligned: The same measurements with the joints at the true times (a CSV log).
     """
@@ -66,6 +69,7 @@ class SimulatedRecording:
     joint_positions: np.ndarray
     tracker_times: np.ndarray
     tracker_positions: np.ndarray
+    tracker_rotations: np.ndarray
     latency: float
     aligned: MeasurementLog
 
@@ -111,10 +115,13 @@ def simulate_recording(
     log = simulate_log(true_robot, task, tm, qm, sensor, seed=seed + 2)
     kept = log.measured
     aligned = MeasurementLog(tm[kept], task.joints, qm[kept], task.axes, log.x[kept])
+    rotations = np.array(
+        [true_robot.frame_pose(task.configuration(q), task.frame).rotation for q in qm[kept]]
+    )
     names = (*reversed(task.joints), *extra_joints)
     positions = np.concatenate([qj[:, ::-1], np.zeros((len(tj), len(extra_joints)))], axis=1)
-    return SimulatedRecording(tj, names, positions, tm[kept] + latency, log.x[kept], latency,
-                              aligned)  # fmt: skip
+    return SimulatedRecording(tj, names, positions, tm[kept] + latency, log.x[kept], rotations,
+                              latency, aligned)  # fmt: skip
 
 
 def _rosbags() -> Any:
@@ -175,15 +182,16 @@ def write_bag(
         Header = T["std_msgs/msg/Header"]
         return Header(seq=0, stamp=stamp, frame_id=frame) if ros1 else Header(stamp, frame)
 
-    def measurement(seconds: float, p: np.ndarray) -> Any:
+    def measurement(seconds: float, p: np.ndarray, R: np.ndarray) -> Any:
         head = header(seconds, frame_id)
         point = T["geometry_msgs/msg/Point"](*p)
         if message == "point":
             return T[_TYPES["point"]](head, point)
-        identity = T["geometry_msgs/msg/Quaternion"](0.0, 0.0, 0.0, 1.0)
+        q = pin.Quaternion(R)
+        rotation = T["geometry_msgs/msg/Quaternion"](q.x, q.y, q.z, q.w)
         if message == "pose":
-            return T[_TYPES["pose"]](head, T["geometry_msgs/msg/Pose"](point, identity))
-        transform = T["geometry_msgs/msg/Transform"](T["geometry_msgs/msg/Vector3"](*p), identity)
+            return T[_TYPES["pose"]](head, T["geometry_msgs/msg/Pose"](point, rotation))
+        transform = T["geometry_msgs/msg/Transform"](T["geometry_msgs/msg/Vector3"](*p), rotation)
         stamped = T[_TYPES["transform"]](head, child_frame, transform)
         if message == "transform":
             return stamped
@@ -204,8 +212,10 @@ def write_bag(
         msg = JointState(header(t, ""), list(recording.joint_names), q.astype(float),
                          np.zeros(0), np.zeros(0))  # fmt: skip
         messages.append((t + 0.002, 0, msg))  # record time: a little after the stamp
-    for t, p in zip(recording.tracker_times, recording.tracker_positions, strict=True):
-        messages.append((t + 0.004, 1, measurement(t, p)))
+    measured = zip(recording.tracker_times, recording.tracker_positions,
+                   recording.tracker_rotations, strict=True)  # fmt: skip
+    for t, p, R in measured:
+        messages.append((t + 0.004, 1, measurement(t, p, R)))
     messages.sort(key=lambda m: m[0])
     with writer:
         kinds = [_TYPES[message]]
