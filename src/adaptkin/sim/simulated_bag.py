@@ -7,8 +7,9 @@ r"""Simulated ROS recordings: the bag a robot and a tracker on two clocks would 
   ``dropped`` [s] (the joint-state publisher stalled: no message), each message listing the
   joints in reverse URDF order plus ``extra_joints`` that the URDF lacks (a gripper, say);
 * **tracker samples** at ``tracker_rate`` [Hz] of the true task-frame position, corrupted by the
-  :class:`~adaptkin.sim.simulated_log.SensorModel` (dropouts: no message), and its exact
-  orientation (written as the quaternion of pose and transform messages), **stamped late by
+  :class:`~adaptkin.sim.simulated_log.SensorModel` (dropouts: no message), and its orientation
+  ``R exp3(n)``, ``n ~ N(0, orientation_noise^2 I)`` [rad] (written as the quaternion of pose and
+  transform messages), **stamped late by
   ``latency``** [s]: the sample of the arm at time ``t`` carries the stamp ``t + latency``.
 
 Its :attr:`SimulatedRecording.aligned` is the CSV log of the same tracker samples with the
@@ -59,7 +60,7 @@ class SimulatedRecording:
         joint_positions: (J, len(joint_names)) [rad]; extra joints at zero.
         tracker_times: Tracker stamps (M,) [s]: true time + latency.
         tracker_positions: Measured positions (M, 3) [m] in the URDF root frame.
-        tracker_rotations: The task frame's true orientations (M, 3, 3) in the root frame.
+        tracker_rotations: Measured orientations (M, 3, 3) of the task frame in the root frame.
         latency: The stamps' delay [s].
         aligned: The same measurements with the joints at the true times (a CSV log).
     """
@@ -86,6 +87,7 @@ def simulate_recording(
     dropped: tuple[float, float] | None = (8.0, 8.5),
     sensor: SensorModel | None = None,
     extra_joints: Sequence[str] = ("gripper_finger_joint",),
+    orientation_noise: float = 1e-3,
     seed: int = 0,
 ) -> SimulatedRecording:
     """Simulate both streams (module docstring); times start at 0 [s] on each clock.
@@ -100,6 +102,7 @@ def simulate_recording(
         dropped: ``(start, end)`` [s] without joint states, or None.
         sensor: Tracker noise, dropouts and glitches.
         extra_joints: Names in the joint messages that the URDF lacks.
+        orientation_noise: Standard deviation of the orientation's noise per axis [rad].
         seed: Seed of the excitation, the times and the corruption.
     """
     if not (joint_rate > 0 and tracker_rate > 0 and np.isfinite(latency)):
@@ -115,9 +118,11 @@ def simulate_recording(
     log = simulate_log(true_robot, task, tm, qm, sensor, seed=seed + 2)
     kept = log.measured
     aligned = MeasurementLog(tm[kept], task.joints, qm[kept], task.axes, log.x[kept])
-    rotations = np.array(
-        [true_robot.frame_pose(task.configuration(q), task.frame).rotation for q in qm[kept]]
-    )
+    noise = np.random.default_rng(seed + 3).normal(0.0, orientation_noise, (int(kept.sum()), 3))
+    rotations = np.array([
+        true_robot.frame_pose(task.configuration(q), task.frame).rotation @ pin.exp3(n)
+        for q, n in zip(qm[kept], noise, strict=True)
+    ])  # fmt: skip
     names = (*reversed(task.joints), *extra_joints)
     positions = np.concatenate([qj[:, ::-1], np.zeros((len(tj), len(extra_joints)))], axis=1)
     return SimulatedRecording(tj, names, positions, tm[kept] + latency, log.x[kept], rotations,
