@@ -26,11 +26,11 @@ def test_a_bag_reads_back_to_the_streams_written(
     bag = read_bag(bags[storage], "/joint_states", "/tracker/pose", "position", child, ur5)
     joints, measurement = bag.joints, bag.measurement
     # names from the messages (reverse URDF order, a gripper joint the URDF lacks) matched
-    assert joints.names == tuple(reversed(JOINTS))
+    assert joints.names == tuple(JOINTS)  # in the URDF's order
     assert any("gripper_finger_joint" in note for note in joints.notes)
     expected_ns = EPOCH_NS + np.round(recording.joint_times * 1e9).astype(np.int64)
     assert np.array_equal(joints.stamps, expected_ns)
-    assert np.array_equal(joints.values, recording.joint_positions[:, : len(JOINTS)])
+    assert np.array_equal(joints.values, recording.joint_positions[:, len(JOINTS) - 1 :: -1])
     assert measurement.names == ("x", "y", "z")
     assert np.array_equal(measurement.values, recording.tracker_positions)
     expected_ns = EPOCH_NS + np.round(recording.tracker_times * 1e9).astype(np.int64)
@@ -45,6 +45,13 @@ def test_a_transform_topic_reads_the_pose_as_a_rotation_vector(
     path = write_bag(tmp_path / "tf", recording, "mcap", "transform", child_frame="tool_marker")
     bag = read_bag(path, "/joint_states", "/tracker/pose", "pose", "/tool_marker", ur5, JOINTS)
     assert bag.joints.names == tuple(JOINTS)
+    # joints asked for: those, in that order
+    two = ["wrist_3_joint", "elbow_joint"]
+    bag = read_bag(path, "/joint_states", "/tracker/pose", "pose", "tool_marker", ur5, two)
+    assert bag.joints.names == tuple(two)
+    message_order = list(recording.joint_names)
+    columns = [message_order.index(j) for j in two]
+    assert np.array_equal(bag.joints.values, recording.joint_positions[:, columns])
     assert bag.measurement.names == ("x", "y", "z", "rx", "ry", "rz")
     assert np.array_equal(bag.measurement.values[:, :3], recording.tracker_positions)
     expected = np.array([pin.log3(R) for R in recording.tracker_rotations])

@@ -37,7 +37,7 @@ def test_identify_from_a_bag_writes_what_identify_from_its_csv_writes(
         assert (tmp_path / "bag" / name).is_file()
     # the same as identify on the aligned CSV log it wrote
     csv = tmp_path / "bag" / "aligned_log.csv"
-    run(["identify", *common, "--log", str(csv), "--joints", ",".join(reversed(JOINTS)),
+    run(["identify", *common, "--log", str(csv), "--joints", ",".join(JOINTS),
          "--out", str(tmp_path / "csv")])  # fmt: skip
     for name in ("calibrated.urdf", "results.json"):
         assert (tmp_path / "bag" / name).read_bytes() == (tmp_path / "csv" / name).read_bytes()

@@ -56,7 +56,7 @@ def test_measurements_in_the_dropped_stretch_are_dropped_and_counted(
     assert in_gap > 0
     assert alignment.dropped_in_gaps == in_gap
     assert alignment.used + alignment.dropped_in_gaps + alignment.dropped_outside == len(true_times)
-    assert len(log) == alignment.used and log.joints == tuple(reversed(JOINTS))
+    assert len(log) == alignment.used and log.joints == tuple(JOINTS)
     assert not np.any((log.t > start) & (log.t < end))
 
 
@@ -71,7 +71,7 @@ def test_a_fixed_latency_is_applied_as_given(
     assert np.allclose(log.t, stamps - 0.05, rtol=0, atol=1e-8)
     # the joints there: the excitation at those times (cubic interpolation of 200 Hz samples)
     expected = excitation(stamps - 0.05, np.array(Q0), 0.8, seed=5)
-    assert np.allclose(log.q[:, ::-1], expected, rtol=0, atol=1e-6)
+    assert np.allclose(log.q, expected, rtol=0, atol=1e-6)
 
 
 def held_out_log(true_robot: Robot, task: Task):

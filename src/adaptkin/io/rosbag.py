@@ -9,7 +9,8 @@ Two streams come out, each with its own time stamps (:class:`Stream`), nothing a
 (:mod:`adaptkin.io.alignment` does that):
 
 * **Joint states**, ``sensor_msgs/JointState``: the ``position`` of each named joint [rad]
-  (prismatic: [m]). Names are those of the messages and are matched to the URDF's 1-DoF joints;
+  (prismatic: [m]). Names are those of the messages and are matched to the URDF's 1-DoF joints
+  (columns in the URDF's order, or in the order asked for);
   names the URDF lacks (a gripper's fingers, say) are ignored and reported; a message that lacks
   one of the matched joints is skipped and counted.
 * **Measurements** of the tracked point in the tracker's frame (the message's ``frame_id``):
@@ -219,8 +220,8 @@ def _joint_stream(reader: Any, connections: list, path: Path, robot: Robot | Non
             raise LogFormatError(
                 str(path), [f"joints {missing} are not in {topic!r}; its joints: {seen}"]
             )
-    else:
-        wanted = [n for n in seen if n in valid]
+    else:  # in the URDF's order
+        wanted = [n for n in valid if n in seen]
     unknown = [n for n in wanted if n not in valid]
     if not wanted or unknown:
         raise LogFormatError(
@@ -328,7 +329,8 @@ def read_bag(
         child_frame: The tracked frame, for ``TFMessage`` (required) or ``TransformStamped``
             (optional filter) topics.
         robot: The URDF's robot; joint names are matched to its 1-DoF joints.
-        joints: The joints wanted (default: every message joint the robot has).
+        joints: The joints wanted, in this order (default: every message joint the robot has,
+            in the URDF's order).
 
     Raises:
         MissingExtra: ``rosbags`` is not installed.
