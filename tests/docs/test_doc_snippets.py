@@ -40,8 +40,16 @@ def _calibrated_ur5(folder: Path) -> None:
          folder)  # fmt: skip
 
 
+def _study_table(folder: Path) -> None:
+    """What `adaptkin study SPEC --out DIR` leaves: here two runs of the smoke study, serially."""
+    _run([sys.executable, "-m", "adaptkin.apps.cli", "study",
+          str(ROOT / "examples/studies/smoke.toml"), "--out", "DIR", "--serial", "--limit", "2"],
+         folder)  # fmt: skip
+
+
 #: (page, block number on the page) -> what the page's earlier steps leave in the folder.
 SETUP = {
+    ("docs/studies.md", 0): _study_table,
     ("docs/calibrating-a-physical-arm.md", 1): _calibrated_ur5,
     ("docs/urdf-export.md", 0): _ur5_urdf,
 }

@@ -25,4 +25,6 @@ Modules:
 * ``posture_design``: D-optimal static postures (greedy start, Fedorov exchange).
 * ``self_collision``: ``SelfCollision``, the URDF's collision geometry through Pinocchio.
 * ``posture_plan``: what ``adaptkin plan`` computes (model, plan, evaluation, CSV).
+* ``latency``: ``estimate_latency``, the latency of a ROS bag's measurements from a quick fit,
+  and ``align_recording``.
 """
