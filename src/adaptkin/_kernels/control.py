@@ -1,7 +1,8 @@
-r"""Control law (6), damped near singularities: :func:`damped_command`.
+r"""Control law (6), damped near singularities: :func:`damped_command` (square tasks) and
+:func:`redundant_command` (more joints than task axes, with a null-space motion).
 
-The equation's numpy definition is :func:`adaptkin.control.law.damped_solve`; a test holds this
-kernel to it.
+The equations' numpy definitions are :func:`adaptkin.control.law.damped_solve` and
+:func:`adaptkin.control.law.redundant_solve`; tests hold these kernels to them.
 """
 
 from __future__ import annotations
@@ -67,6 +68,57 @@ def damped_command(
         lu_solve(mm, rhs, LU, pivots, y)
     for k in range(Jhat.shape[1]):
         s = 0.0
+        for a in range(m):
+            s += Jhat[a, k] * y[a]
+        tau[k] = s
+    return sigma
+
+
+@njit(cache=True)
+def redundant_command(
+    Jhat: np.ndarray,
+    rhs: np.ndarray,
+    z: np.ndarray,
+    threshold: float,
+    max_damping: float,
+    svd_work: np.ndarray,
+    mm: np.ndarray,
+    mm2: np.ndarray,
+    y: np.ndarray,
+    residual: np.ndarray,
+    tau: np.ndarray,
+) -> float:
+    """``tau = z + J^+ (rhs - Jhat z)``, ``J^+ = Jhat^T (Jhat Jhat^T + lambda^2 I)^-1`` (as
+    :func:`adaptkin.control.law.redundant_solve`): ``lambda = 0`` while
+    ``sigma_min = sqrt(lambda_min(Jhat Jhat^T)) >= threshold``, damped below.
+
+    ``Jhat`` is (m, n) with m < n; ``mm``, ``mm2``, ``svd_work`` are (m, m), ``y``, ``residual``
+    (m,; ``residual`` may be ``rhs`` itself), ``z``, ``tau`` (n,). Returns ``sigma_min``.
+    """
+    m, n = Jhat.shape
+    for a in range(m):
+        for c in range(m):
+            s = 0.0
+            for k in range(n):
+                s += Jhat[a, k] * Jhat[c, k]
+            mm[a, c] = s
+        value = rhs[a]
+        for k in range(n):
+            value -= Jhat[a, k] * z[k]
+        residual[a] = value
+    # the singular values of the symmetric positive semi-definite J J^T are its eigenvalues
+    sigma = math.sqrt(max(smallest_singular_value(mm, svd_work), 0.0))
+    if sigma < threshold:
+        damping2 = (1.0 - (sigma / threshold) ** 2) * max_damping * max_damping
+        for a in range(m):
+            mm[a, a] += damping2
+    if cholesky(mm, mm2):
+        cholesky_solve(mm2, residual, y)
+    else:  # pragma: no cover - only an exactly singular J with max_damping = 0, or NaN
+        for a in range(m):
+            y[a] = math.nan
+    for k in range(n):
+        s = z[k]
         for a in range(m):
             s += Jhat[a, k] * y[a]
         tau[k] = s

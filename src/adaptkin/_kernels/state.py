@@ -210,6 +210,10 @@ class ControllerArrays:
         Jhat: ``J(q; phihat)`` of eq. (7) at the last step (m, n).
         tau: The last command (n,) [rad/s].
         error: Tracking error ``e`` of the last measured sample (m,) [m, rad].
+        scratch_null: Redundant tasks (n > m): the joint velocity ``z`` (n,) [rad/s] whose
+            null-space part the step adds (:func:`adaptkin._kernels.control.redundant_command`);
+            an input of the step, written by :meth:`AdaptiveController.step` before each call
+            (zero unless given), never saved.
     """
 
     estimator: EstimatorArrays
@@ -246,6 +250,7 @@ class ControllerArrays:
     scratch_y: np.ndarray
     scratch_R: np.ndarray
     scratch_rot: np.ndarray
+    scratch_null: np.ndarray
 
     @classmethod
     def allocate(cls, estimator: EstimatorArrays, m: int, n: int, p: int) -> ControllerArrays:
@@ -264,7 +269,7 @@ class ControllerArrays:
             scratch_x=f(m), scratch_x_net=f(m), scratch_e=f(m), scratch_rhs=f(m),
             scratch_lu=f((m, m)), scratch_pivots=i(m), scratch_svd=f((m, m)),
             scratch_mm=f((m, m)), scratch_mm2=f((m, m)), scratch_y=f(m), scratch_R=f((3, 3)),
-            scratch_rot=f(3),
+            scratch_rot=f(3), scratch_null=f(n),
         )  # fmt: skip
 
 

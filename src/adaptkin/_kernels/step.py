@@ -14,7 +14,11 @@ r"""The controller's step: validation, regressor, the estimator's step, control 
    update.
 5. **Control law (6)**: ``Jhat = J + sum_k (phihat - phi_0)_k B_k`` (eq. (7)),
    ``tau = Jhat^-1 (xd_dot + K_e e)``, damped near singularities
-   (:func:`adaptkin._kernels.control.damped_command`), clipped to the joint-velocity limit.
+   (:func:`adaptkin._kernels.control.damped_command`), clipped to the joint-velocity limit. A
+   redundant task (more joints than axes) uses the damped pseudo-inverse and adds the
+   null-space part of ``scratch_null``,
+   ``tau = J^+ (xd_dot + K_e e) + (I - J^+ J) z`` (:func:`~adaptkin._kernels.control.
+   redundant_command`).
 6. **Tracking term** of the next update: ``W = B tau`` and ``e`` into the estimator's
    ``tracking_W``, ``tracking_e`` (zero after a missing sample).
 
@@ -41,7 +45,7 @@ from typing import Any
 import numpy as np
 from numba import njit, types
 
-from .control import damped_command
+from .control import damped_command, redundant_command
 from .estimator import NEED_GROW as ESTIMATOR_NEED_GROW
 from .estimator import estimator_record, estimator_update
 from .linalg import rotation_error
@@ -87,7 +91,8 @@ def step_validate(s, t, q, x, xd, xd_dot, R, R_d) -> int:  # type: ignore[no-unt
 
 @njit(cache=True)
 def _control_law(s, xd_dot: np.ndarray, e: np.ndarray) -> None:  # type: ignore[no-untyped-def]
-    """Step 5: ``Jhat`` of eq. (7), ``tau`` of law (6) (damped, clipped) into ``s.tau``."""
+    """Step 5: ``Jhat`` of eq. (7), ``tau`` of law (6) (damped, clipped) into ``s.tau``; on a
+    redundant task, the pseudo-inverse law with the null-space motion ``s.scratch_null``."""
     est = s.estimator
     phi, phi0, J, B, Jhat = est.phi, s.phi0, s.J, s.B, s.Jhat
     m, n = J.shape
@@ -105,10 +110,16 @@ def _control_law(s, xd_dot: np.ndarray, e: np.ndarray) -> None:  # type: ignore[
     for r in range(m):
         rhs[r] = xd_dot[r] + ke[r] * e[r]
     config, clock, tau = s.config[0], s.clock[0], s.tau
-    sigma = damped_command(
-        Jhat, rhs, config.singular_threshold, config.max_damping, s.scratch_lu, s.scratch_pivots,
-        s.scratch_svd, s.scratch_mm, s.scratch_mm2, s.scratch_y, tau,
-    )  # fmt: skip
+    if m == n:
+        sigma = damped_command(
+            Jhat, rhs, config.singular_threshold, config.max_damping, s.scratch_lu,
+            s.scratch_pivots, s.scratch_svd, s.scratch_mm, s.scratch_mm2, s.scratch_y, tau,
+        )  # fmt: skip
+    else:  # redundant task: damped pseudo-inverse plus the null-space motion of scratch_null
+        sigma = redundant_command(
+            Jhat, rhs, s.scratch_null, config.singular_threshold, config.max_damping,
+            s.scratch_svd, s.scratch_mm, s.scratch_mm2, s.scratch_y, rhs, tau,
+        )  # fmt: skip
     clock.sigma_min = sigma
     clock.sigma_known = 0 if math.isnan(sigma) else 1
     clock.clipped = 0

@@ -169,9 +169,16 @@ def accuracy_run(
     duration: float,
     rate: float = 1000.0,
     estimator: str = "stack",
+    excitation: str = "default",
 ) -> dict[str, Any]:
-    """One seeded run of case ``name``: online and batch errors, held-out RMS, time within."""
-    setup = arm_setup(name, estimator_settings(estimator), duration, rate, noise_std, seed)
+    """One seeded run of case ``name``: online and batch errors, held-out RMS, time within.
+
+    ``excitation`` is one of :data:`adaptkin.arms.excitations.EXCITATIONS`; the designed and
+    active ones keep the default's per-joint peak velocity and acceleration (equal limits).
+    """
+    setup = arm_setup(
+        name, estimator_settings(estimator), duration, rate, noise_std, seed, excitation
+    )
     start = time.perf_counter()
     result = setup.run()
     online_seconds = time.perf_counter() - start
@@ -188,6 +195,7 @@ def accuracy_run(
         "duration_s": duration,
         "n_params": len(setup.parameters),
         "estimator": estimator,
+        "excitation": excitation,
         "param_error_online_m": float(np.abs(beta_online - beta_true).max()),
         "param_error_batch_m": float(np.abs(beta_batch - beta_true).max()),
         "heldout_rms_online_mm": float(scorer.rms(beta_online)) * 1e3,
@@ -212,32 +220,55 @@ def accuracy_study(
     duration: float = 10.0,
     rate: float = 1000.0,
     estimators: tuple[str, ...] = ("stack", "sum"),
+    excitations: tuple[str, ...] = ("default",),
 ) -> list[dict[str, Any]]:
-    """Every (case, estimator, noise, seed) run of :func:`accuracy_run`."""
+    """Every (case, estimator, excitation, noise, seed) run of :func:`accuracy_run`; a
+    full-model case (``ur5_full``) runs
+    :func:`adaptkin.apps.accuracy_geometric.geometric_accuracy_run` (information sum only)."""
+    from adaptkin.arms.excitations import EXCITATIONS
+
     for estimator in estimators:
         estimator_settings(estimator)  # fail before running anything
-    return [
-        accuracy_run(name, noise, seed, duration, rate, estimator)
-        for name in cases
-        for estimator in estimators
-        for noise in noise_levels
-        for seed in seeds
-    ]
+    for excitation in excitations:
+        if excitation not in EXCITATIONS:
+            raise InvalidArgument(
+                "excitation", f"unknown excitation {excitation!r}; valid: {', '.join(EXCITATIONS)}"
+            )
+    from adaptkin.apps.accuracy_geometric import geometric_accuracy_run
+    from adaptkin.arms.cases import GEOMETRIC_CASES
+
+    rows = []
+    for name in cases:
+        geometric = name in GEOMETRIC_CASES  # the full model: its own estimator, the sum
+        for estimator in ("sum",) if geometric else estimators:
+            for excitation in excitations:
+                for noise in noise_levels:
+                    for seed in seeds:
+                        if geometric:
+                            row = geometric_accuracy_run(
+                                name, noise, seed, duration, rate, excitation
+                            )
+                        else:
+                            row = accuracy_run(
+                                name, noise, seed, duration, rate, estimator, excitation
+                            )
+                        rows.append(row)
+    return rows
 
 
 def summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """Medians over seeds per (case, noise): errors, ratios, time within 0.1 mm."""
-    keys = sorted({(r["case"], r["estimator"], r["noise_mm"]) for r in rows})
+
+    def group_key(r: dict[str, Any]) -> tuple[str, str, str, float]:
+        return r["case"], r["estimator"], r.get("excitation", "default"), r["noise_mm"]
+
     out = []
-    for case, estimator, noise in keys:
-        group = [
-            r
-            for r in rows
-            if (r["case"], r["estimator"], r["noise_mm"]) == (case, estimator, noise)
-        ]
+    for case, estimator, excitation, noise in sorted({group_key(r) for r in rows}):
+        group = [r for r in rows if group_key(r) == (case, estimator, excitation, noise)]
         summary: dict[str, Any] = {
             "case": case,
             "estimator": estimator,
+            "excitation": excitation,
             "noise_mm": noise,
             "seeds": len(group),
         }
@@ -268,9 +299,10 @@ def accuracy_markdown(summary: list[dict[str, Any]]) -> str:
     seed gets there, else how many seeds do.
     """
     lines = [
-        "| case | estimator | noise [mm] | param error online [mm] | batch [mm] | ratio "
+        "| case | estimator | excitation | noise [mm] | param error online [mm] | batch [mm] "
+        "| ratio "
         "| held-out RMS online [mm] | batch [mm] | ratio | within 0.1 mm [s] |",
-        "|---|---|---:|---:|---:|---:|---:|---:|---:|---|",
+        "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---|",
     ]
     for row in summary:
         noisy = row["noise_mm"] > 0
@@ -284,7 +316,8 @@ def accuracy_markdown(summary: list[dict[str, Any]]) -> str:
         param_ratio = f"{row['param_error_ratio']:.2f}" if noisy else "-"
         rms_ratio = f"{row['heldout_rms_ratio']:.2f}" if noisy else "-"
         lines.append(
-            f"| `{row['case']}` | {row['estimator']} | {row['noise_mm']:.2f} "
+            f"| `{row['case']}` | {row['estimator']} | {row.get('excitation', 'default')} "
+            f"| {row['noise_mm']:.2f} "
             f"| {row['param_error_online_m'] * 1e3:.4f} | {row['param_error_batch_m'] * 1e3:.4f} "
             f"| {param_ratio} "
             f"| {row['heldout_rms_online_mm']:.4f} | {row['heldout_rms_batch_mm']:.4f} "
@@ -301,6 +334,7 @@ def accuracy_table(summary: list[dict[str, Any]]) -> Any:
     columns = [
         ("case", "case", "{}"),
         ("estimator", "estimator", "{}"),
+        ("excitation", "excitation", "{}"),
         ("noise [mm]", "noise_mm", "{:.2f}"),
         ("param err online [m]", "param_error_online_m", "{:.2e}"),
         ("param err batch [m]", "param_error_batch_m", "{:.2e}"),

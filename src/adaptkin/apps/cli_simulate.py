@@ -90,6 +90,15 @@ def parse_bounds(text: str | None) -> tuple[float, float] | None:
     show_default=True,
     help="desired trajectory",
 )
+@click.option(
+    "--excitation",
+    type=click.Choice(["default", "designed", "active"]),
+    default="default",
+    show_default=True,
+    help="joint excitation: the reachable multi-sine; a Fourier series optimised for the "
+    "predicted held-out error (limits: the default's per-joint peak speed and acceleration); or "
+    "segments chosen during the run for the information the estimator lacks (docs/method.md)",
+)
 @click.option("--q0", help="initial active-joint positions [rad], comma-separated")
 @click.option("--bounds", help="LO:HI [m] for every parameter (default: initial +- 0.2 m)")
 @click.option(
@@ -127,6 +136,7 @@ def simulate(
     true_urdf: Path | None,
     perturb: float,
     trajectory: str,
+    excitation: str,
     q0: str | None,
     bounds: str | None,
     paper_stack: bool,
@@ -158,7 +168,7 @@ def simulate(
     if model != "translations" or base or marker:
         simulate_full_model(
             nominal, frame, axes, joints, params, model, base, marker, perturb, perturb_angle,
-            duration, rate, noise, seed, out,
+            duration, rate, noise, seed, out, excitation,
         )  # fmt: skip
         return
     true_robot = None if true_urdf is None else Robot.from_urdf(true_urdf, package_dirs)
@@ -181,6 +191,7 @@ def simulate(
         rate=rate,
         noise_std=noise,
         seed=seed,
+        excitation=excitation,
     )
     if trajectory == "paper" and setup.task.dim != 2:
         raise InvalidArgument("--trajectory", "the paper's circle needs two task axes")
@@ -216,6 +227,7 @@ def simulate_full_model(
     noise: float,
     seed: int,
     out: Path,
+    excitation: str = "default",
 ) -> None:
     """``simulate --model offsets|full`` (:func:`adaptkin.arms.geometric_pipeline.
     simulate_geometry`)."""
@@ -227,7 +239,7 @@ def simulate_full_model(
         lambda progress: simulate_geometry(
             nominal, frame, axes, joints, model, base, marker,
             None if params is None else params.split(","), perturb, perturb_angle, duration,
-            rate, noise, seed,
+            rate, noise, seed, excitation=excitation,
         )
     )  # fmt: skip
     written = simulation.write(out)

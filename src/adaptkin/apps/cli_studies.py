@@ -12,7 +12,7 @@ from typing import Any
 
 import click
 
-from adaptkin.apps.cli_common import console, library_errors
+from adaptkin.apps.cli_common import console, library_errors, parse_floats
 
 
 @click.command()
@@ -65,6 +65,18 @@ def bench(
     show_default=True,
     help="comma-separated online estimators: stack, stack200, sum",
 )
+@click.option(
+    "--excitations",
+    default="default",
+    show_default=True,
+    help="comma-separated excitations: default, designed, active (docs/method.md)",
+)
+@click.option(
+    "--cases",
+    default=None,
+    help="comma-separated cases (default ur5_pose6,panda_pos3; also ur5_full, the full model)",
+)
+@click.option("--noise-levels", default=None, help="comma-separated noise levels [mm]")
 @click.option("--peer", is_flag=True, help="also FIGAROH on static UR5 postures (bench extra)")
 @click.option(
     "--markdown",
@@ -79,19 +91,37 @@ def accuracy(
     seeds: int,
     duration: float,
     estimators: str,
+    excitations: str,
+    cases: str | None,
+    noise_levels: str | None,
     peer: bool,
     markdown_path: Path | None,
 ) -> None:
     """Online estimate vs batch least squares on the same data (UR5 6-D, Panda 3-D)."""
-    from adaptkin.apps.accuracy import accuracy_markdown, accuracy_study, accuracy_table, summarise
+    from adaptkin.apps.accuracy import (
+        ACCURACY_CASES,
+        NOISE_LEVELS,
+        accuracy_markdown,
+        accuracy_study,
+        accuracy_table,
+        summarise,
+    )
 
     names = tuple(e.strip() for e in estimators.split(",") if e.strip())
+    kinds = tuple(e.strip() for e in excitations.split(",") if e.strip())
+    chosen = ACCURACY_CASES if cases is None else tuple(c.strip() for c in cases.split(","))
+    parsed = parse_floats(noise_levels, "--noise-levels")
+    levels = NOISE_LEVELS if parsed is None else tuple(float(v) * 1e-3 for v in parsed)
     if quick:
         rows = accuracy_study(
-            noise_levels=(0.0, 1e-4), seeds=(0,), duration=2.0, rate=500.0, estimators=names
-        )
+            chosen, (0.0, 1e-4), seeds=(0,), duration=2.0, rate=500.0, estimators=names,
+            excitations=kinds,
+        )  # fmt: skip
     else:
-        rows = accuracy_study(seeds=tuple(range(seeds)), duration=duration, estimators=names)
+        rows = accuracy_study(
+            chosen, levels, seeds=tuple(range(seeds)), duration=duration, estimators=names,
+            excitations=kinds,
+        )  # fmt: skip
     summary = summarise(rows)
     console.print(accuracy_table(summary), width=max(console.width, 160))
     output: dict[str, Any] = {"runs": rows, "summary": summary}

@@ -79,6 +79,7 @@ def arm_setup(
     rate: float = 1000.0,
     noise_std: float = 0.0,
     seed: int = 0,
+    excitation: str = "default",
 ) -> ArmSetup:
     """The :class:`~adaptkin.arms.setup.ArmSetup` of arm case ``name`` of :data:`CASES`:
     :func:`adaptkin.arms.setup.arm_experiment` with its defaults (every joint-origin translation on
@@ -93,6 +94,8 @@ def arm_setup(
         rate: Control rate [Hz].
         noise_std: Position measurement noise [m].
         seed: Seed of the true arm, the start, the excitation and the noise.
+        excitation: ``default``, ``designed`` or ``active``
+            (:func:`adaptkin.arms.excitations.build_excitation`).
 
     Raises:
         InvalidArgument: ``name`` is not an arm case (lists the valid ones).
@@ -112,6 +115,7 @@ def arm_setup(
         rate=rate,
         noise_std=noise_std,
         settings=_SETTINGS[CASE_SETTINGS[name]] if settings is None else settings,
+        excitation=excitation,
     )
 
 

@@ -124,14 +124,16 @@ def simulate_geometry(
     noise_std: float = 0.0,
     seed: int = 0,
     batch: bool = True,
+    excitation: str = "default",
 ) -> GeometricSimulation:
     """Run the pipeline (module docstring); arguments as
     :func:`adaptkin.arms.geometric_setup.geometric_arm_experiment`. With ``batch``, also the
     batch fit (:func:`adaptkin.calibration.geometric_fit.fit_geometry`) on the run's own
-    samples, scored the same way (``held_out["batch"]``)."""
+    samples, scored the same way (``held_out["batch"]``); ``excitation`` ``default`` or
+    ``designed``."""
     experiment = geometric_arm_experiment(
         nominal, frame, axes, joints, model, base, marker, params, perturb, perturb_angle, seed,
-        duration, rate, noise_std,
+        duration, rate, noise_std, excitation=excitation,
     )  # fmt: skip
     run = experiment.run()
     rng = np.random.default_rng(seed + HELD_OUT_SEED)

@@ -4,7 +4,7 @@ r"""Simulated full-model calibration of any arm: the true arm, the task, the exc
 by ``N(0, perturb)`` [m], origin rotation by ``N(0, perturb_angle)`` [rad] per axis, joint
 offset by ``N(0, 2 perturb_angle)`` [rad], the base by ``N(0, 10 perturb)`` [m] and
 ``N(0, 10 perturb_angle)`` [rad], the marker by ``N(0, 4 perturb)`` [m]; seeded), chooses a
-well-conditioned start and a reachable excitation as the translation-only arms do
+well-conditioned start and a reachable (or designed) excitation as the translation-only arms do
 (:mod:`adaptkin.arms.setup`), and returns a
 :class:`adaptkin.sim.geometric_experiment.GeometricExperiment`.
 """
@@ -15,9 +15,11 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from adaptkin.arms.setup import ARM_SETTINGS, default_frame, default_joints, reachable_excitation
+from adaptkin.arms.excitations import build_excitation
+from adaptkin.arms.setup import ARM_SETTINGS, default_frame, default_joints
 from adaptkin.control.geometric_controller import RelinearizationSettings
 from adaptkin.control.settings import ControllerSettings
+from adaptkin.exceptions import InvalidArgument
 from adaptkin.model.geometric_model import GeometricModel
 from adaptkin.model.geometry_parameters import preset_names
 from adaptkin.model.parameters import ParameterSet
@@ -63,6 +65,7 @@ def geometric_arm_experiment(
     noise_std: float = 0.0,
     settings: ControllerSettings = ARM_SETTINGS,
     relinearization: RelinearizationSettings | None = None,
+    excitation: str = "default",
 ) -> GeometricExperiment:
     """Build a full-model online calibration experiment on any arm.
 
@@ -79,6 +82,14 @@ def geometric_arm_experiment(
         duration, rate, noise_std: Length [s], control rate [Hz], position noise [m].
         settings: Controller gains (the estimator is the information sum).
         relinearization: When to re-linearise.
+        excitation: ``default`` or ``designed``
+            (:func:`adaptkin.arms.excitations.build_excitation`, designed for the information
+            of the chain's origin translations, the part of the full model that enters
+            linearly: a proxy for the full model's information).
+
+    Raises:
+        InvalidArgument: ``excitation="active"`` (the full-model controller's information is
+            over ``theta``, not the translations the active choice predicts).
     """
     frame = default_frame(nominal) if frame is None else frame
     parsed_axes = parse_axes(axes)
@@ -90,12 +101,18 @@ def geometric_arm_experiment(
     task = Task.create(nominal, frame, parsed_axes, joint_names)
     translations = ParameterSet(nominal, preset_names(nominal, frame, "translations"))
     q0 = choose_start(nominal, translations, task, seed=seed)
-    excitation = reachable_excitation(nominal, translations, task, q0, duration, seed=seed)
+    if excitation == "active":
+        raise InvalidArgument(
+            "excitation", "the full geometric model runs the default or designed excitation"
+        )
+    trajectory = build_excitation(
+        excitation, nominal, translations, task, q0, duration, seed=seed, rate=rate
+    )
     return GeometricExperiment(
         geometry=geometry,
         theta_true=perturbation(geometry, perturb, perturb_angle, seed),
         task=task,
-        excitation=excitation,
+        excitation=trajectory,  # type: ignore[arg-type]  # default or designed: joint_sample
         settings=settings,
         relinearization=relinearization or RelinearizationSettings(),
         duration=duration,

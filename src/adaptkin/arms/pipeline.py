@@ -130,6 +130,7 @@ def prepare_simulation(
     rate: float = 1000.0,
     noise_std: float = 0.0,
     seed: int = 0,
+    excitation: str = "default",
 ) -> ArmSetup:
     """Build the experiment of :func:`simulate_arm` without running it.
 
@@ -154,6 +155,8 @@ def prepare_simulation(
         rate: Control rate [Hz].
         noise_std: Position measurement noise, standard deviation per axis [m].
         seed: Seed of the perturbation, start, excitation, noise and held-out configurations.
+        excitation: ``default``, ``designed`` or ``active`` (when no ``trajectory`` is given;
+            :func:`adaptkin.arms.excitations.build_excitation`).
 
     Raises:
         InvalidArgument: Unknown ``information``.
@@ -180,6 +183,7 @@ def prepare_simulation(
         settings=settings,
         q0=q0,
         trajectory=trajectory,
+        excitation=excitation,
     )
     if bounds is not None:
         p = len(setup.parameters)
@@ -231,6 +235,7 @@ def simulate_arm(
     seed: int = 0,
     progress: Callable[[float], None] | None = None,
     callback: Callable[[float, np.ndarray, np.ndarray], None] | None = None,
+    excitation: str = "default",
 ) -> ArmSimulation:
     """Simulate the identification of an arm: ``adaptkin simulate`` as a function.
 
@@ -261,5 +266,6 @@ def simulate_arm(
         rate=rate,
         noise_std=noise_std,
         seed=seed,
+        excitation=excitation,
     )
     return run_simulation(setup, progress, callback)

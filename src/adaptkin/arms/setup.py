@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from adaptkin.arms.excitation import reachable_excitation
+from adaptkin.arms.excitations import build_excitation
 from adaptkin.calibration.identifiability import (
     IdentifiabilityReport,
     analyse,
@@ -261,6 +261,7 @@ def arm_experiment(
     q0: Sequence[float] | np.ndarray | None = None,
     trajectory: Trajectory | None = None,
     samples: int = 200,
+    excitation: str = "default",
 ) -> ArmSetup:
     """Build an identification experiment on any arm.
 
@@ -268,7 +269,9 @@ def arm_experiment(
         nominal: Nominal robot (e.g. from :func:`load_robot`).
         frame: Task frame; default :func:`default_frame`.
         axes: Task axes, e.g. ``"x,y,z"`` or ``"x,y,z,rx,ry,rz"``.
-        joints: Active joints, as many as axes; default: the chain if it has that many.
+        joints: Active joints, as many as axes, or more (a redundant task: the damped
+            pseudo-inverse law with the null space following the excitation's joints,
+            :class:`adaptkin.sim.experiment.Experiment`); default: the chain if it has as many.
         params: Parameter names or patterns; default: every origin translation on the chain.
         true_robot: The true arm; default: ``nominal`` perturbed by ``perturb`` [m] (seeded).
         perturb: Standard deviation of the perturbation of every selected parameter [m].
@@ -276,8 +279,10 @@ def arm_experiment(
         duration, rate, noise_std: As :class:`adaptkin.sim.experiment.Experiment`.
         settings: Controller settings; the bounds are set around the nominal values if None.
         q0: Start of the active joints (n,) [rad]; default :func:`choose_start`.
-        trajectory: Desired trajectory; default :func:`reachable_excitation`.
+        trajectory: Desired trajectory; default: the ``excitation``.
         samples: Configurations of the identifiability analysis.
+        excitation: ``default`` (:func:`reachable_excitation`), ``designed`` or ``active``
+            (:func:`adaptkin.arms.excitations.build_excitation`), when no ``trajectory`` is given.
 
     Raises:
         NotIdentifiable: Nothing selected can be identified with this task.
@@ -290,7 +295,9 @@ def arm_experiment(
     )
     names = chain_parameter_names(nominal, frame) if params is None else list(params)
     selection = ParameterSet(nominal, names)
-    task = Task.create(nominal, frame, parsed_axes, joint_names)
+    # more joints than axes: a redundant task, run by the pseudo-inverse law with a null space
+    square = len(joint_names) <= len(parsed_axes)
+    task = Task.create(nominal, frame, parsed_axes, joint_names, square=square)
     report = analyse(nominal, selection, task, samples=samples, seed=seed)
     parameters = ParameterSet(nominal, report.base_parameters)
     start = (
@@ -298,14 +305,18 @@ def arm_experiment(
         if q0 is None
         else np.asarray(q0, dtype=float)
     )
-    task = Task.create(nominal, frame, parsed_axes, joint_names, task.configuration(start))
+    task = Task.create(
+        nominal, frame, parsed_axes, joint_names, task.configuration(start), square=square
+    )
     perturbed = true_robot is None
     if true_robot is None:
         true_robot, phi_true = perturbed_robot(nominal, selection, perturb, seed)
     else:
         phi_true = selection.read(true_robot.model)
     if trajectory is None:
-        trajectory = reachable_excitation(nominal, parameters, task, start, duration, seed=seed)
+        trajectory = build_excitation(
+            excitation, nominal, parameters, task, start, duration, seed=seed, rate=rate
+        )
     beta_true = report.base_values(phi_true, selection.nominal)
     experiment = Experiment(
         nominal,

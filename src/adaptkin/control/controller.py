@@ -25,8 +25,8 @@ law when the smallest singular value of ``Jhat`` falls below a threshold.
 
 The step is one compiled call (:func:`adaptkin._kernels.step.controller_step`, whose docstring
 lists which function computes which equation) on the typed state
-:class:`adaptkin._kernels.state.ControllerArrays`. The controller does no file I/O: a loop that
-records hands its samples to :class:`adaptkin.io.logs.LogWriter`.
+:class:`adaptkin._kernels.state.ControllerArrays`. No file I/O: a recording loop hands its
+samples to :class:`adaptkin.io.logs.LogWriter`.
 """
 
 from __future__ import annotations
@@ -43,6 +43,7 @@ from adaptkin._kernels.linalg import smallest_singular_value
 from adaptkin._kernels.state import ControllerArrays, ControllerState, controller_struct
 from adaptkin._kernels.step import step_entry_point
 from adaptkin.checks import as_vector
+from adaptkin.control import inputs
 from adaptkin.control.inputs import full_configuration, raise_for_status, rotations, task_vector
 from adaptkin.control.settings import ControllerSettings, settings_from_json
 from adaptkin.control.state import controller_state, restore_controller
@@ -68,7 +69,8 @@ class AdaptiveController:
     Args:
         robot: The nominal robot: the structure, and ``phi_0`` at which regressors are expanded.
         parameters: The selected parameters (built on ``robot``).
-        task: Square task (frame, axes, active joints).
+        task: Square task (frame, axes, active joints), or redundant (more joints than axes:
+            law (6) on the damped pseudo-inverse, :func:`adaptkin.control.law.redundant_solve`).
         settings: Gains and choices.
         phi_initial: Initial estimate (p,) [m]; default: the nominal values.
 
@@ -88,8 +90,9 @@ class AdaptiveController:
         self.robot, self.parameters, self.task = robot, parameters, task
         self.settings = settings = settings or ControllerSettings()
         m, n = task.dim, task.n_joints
-        if m != n:
-            raise InvalidArgument("task", f"control law (6) needs a square task, got {m} x {n}")
+        if n < m:
+            raise InvalidArgument("task", f"law (6) needs n >= m joints, got {m} axes, {n} joints")
+        self._redundant = n > m
         self.regressor = KinematicRegressor(robot, parameters, task)
         initial = parameters.nominal if phi_initial is None else phi_initial
         rows = np.array(task.rows, dtype=np.int64)
@@ -238,14 +241,12 @@ class AdaptiveController:
         return self._struct
 
     def grow_window_ring(self) -> None:
-        """Double the rows of the estimator's window ring (the step does it when a window holds
-        more samples than the ring has rows; growing ahead changes nothing but memory)."""
+        """Double the rows of the window ring (the step does it when a window outgrows it)."""
         self.estimator.grow_ring()
         self.rebuild_kernel_state()
 
     def rebuild_kernel_state(self) -> ControllerState:
-        """Rebuild :attr:`kernel_state` after an array of the state was replaced (the window
-        ring grows by replacement)."""
+        """Rebuild :attr:`kernel_state` after an array of the state was replaced (ring growth)."""
         self._struct = controller_struct(self.arrays)
         self._step = step_entry_point(self._struct)
         return self._struct
@@ -264,6 +265,7 @@ class AdaptiveController:
         xd_dot: object,
         rotation: object = None,
         rotation_desired: object = None,
+        null_velocity: object = None,
     ) -> np.ndarray:
         """Advance the estimator to time ``t`` and return the joint-velocity command.
 
@@ -273,10 +275,9 @@ class AdaptiveController:
         ``x_hat = Y(q) phihat + c(q)`` in place of ``x``. The next measured sample then steps the
         learning term over the whole time since the last update, without a tracking term for
         that interval. Every argument is validated before any state changes, so an
-        :class:`InvalidArgument` leaves the controller exactly as it was.
-
-        Besides the Pinocchio calls of :meth:`KinematicRegressor.pinocchio_pass`, the step is
-        one compiled call (:func:`adaptkin._kernels.step.controller_step`).
+        :class:`InvalidArgument` leaves the controller exactly as it was. Besides the Pinocchio
+        calls of :meth:`KinematicRegressor.pinocchio_pass`, the step is one compiled call
+        (:func:`adaptkin._kernels.step.controller_step`).
 
         Args:
             t: Time [s], strictly increasing between calls.
@@ -289,6 +290,8 @@ class AdaptiveController:
                 the task has orientation axes (their entries of ``x`` and ``x_desired`` are then
                 ignored).
             rotation_desired: Desired orientation (3, 3); needed with ``rotation``.
+            null_velocity: Redundant tasks: ``z`` (n,) [rad/s], whose null-space part
+                ``(I - J^+ J) z`` is added (default zero: the minimum-norm command).
 
         Returns:
             ``tau`` (n,) [rad/s], the command of law (6), to hold until the next call.
@@ -335,6 +338,8 @@ class AdaptiveController:
             R, R_d = cast(np.ndarray, rotation), cast(np.ndarray, rotation_desired)
         else:
             R = R_d = self._eye3
+        if self._redundant or null_velocity is not None:
+            inputs.null_space_velocity(self.task, null_velocity, self.arrays.scratch_null)
         pose, J6, Kr = self._pinocchio_pass(q_full)
         H = pose.homogeneous
         status = self._step(self._struct, t, q_full, J6, Kr, H, x_measured, x_desired, xd_dot,

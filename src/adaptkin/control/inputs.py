@@ -74,3 +74,25 @@ def raise_for_status(
     if status == K.ERR_ROTATION:
         raise InvalidArgument("rotation", "non-finite rotation matrix")
     raise AssertionError(f"unknown step status {status}")  # pragma: no cover
+
+
+def null_space_velocity(task: Task, value: object, out: np.ndarray) -> None:
+    """Write a redundant task's null-space velocity ``z`` (n,) [rad/s] into ``out`` (zero if
+    ``value`` is None), after checking its shape and values.
+
+    Raises:
+        InvalidArgument: A square task (no null space), or not ``n`` finite values.
+    """
+    if task.n_joints == task.dim:
+        raise InvalidArgument("null_velocity", "a square task has no null space; give None")
+    if value is None:
+        out[:] = 0.0
+        return
+    z = np.asarray(value, dtype=float)
+    if z.shape != out.shape or not np.all(np.isfinite(z)):
+        raise InvalidArgument(
+            "null_velocity",
+            f"expected {out.size} finite joint velocities [rad/s] ({', '.join(task.joints)}), "
+            f"got {np.array2string(z)}",
+        )
+    out[:] = z

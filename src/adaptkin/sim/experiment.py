@@ -6,6 +6,12 @@ measured task-frame position ``x`` of the *true* arm (plus optional Gaussian noi
 desired trajectory; its command ``tau`` is held for ``dt`` (zero-order hold) and the true arm's
 joints integrate it exactly, ``q+ = q (+) tau dt``.
 
+A redundant task (more active joints than task axes) runs the pseudo-inverse law with a
+null-space motion that follows the trajectory's joint reference, ``z = qdot_r + K_n (q_r - q)``
+(:func:`adaptkin.control.law.null_space_reference`, ``K_n = null_gain``): the trajectory must
+then provide ``joint_sample(t) -> (q_r, qdot_r)`` (as :class:`JointExcitation` does). A
+trajectory with ``observe(t, controller)`` (an active excitation) is called before each sample.
+
 Orientation axes: the controller also gets the true frame's measured rotation and the
 trajectory's ``rotation(t)``; ``run.npz`` stores, on those rows, the world rotation vectors
 ``log3(R)`` (``x``) and ``log3(R_d)`` (``x_desired``), and ``e`` is the controller's error
@@ -21,6 +27,7 @@ import numpy as np
 import pinocchio as pin
 
 from adaptkin.control.controller import AdaptiveController, ControllerSettings
+from adaptkin.control.law import null_space_reference
 from adaptkin.exceptions import InvalidArgument
 from adaptkin.model.parameters import ParameterSet
 from adaptkin.model.robot import Robot
@@ -37,7 +44,7 @@ class Experiment:
         nominal: The nominal robot (structure and ``phi_0``).
         true_robot: The simulated real arm (same joint structure as ``nominal``).
         parameters: Selected parameters, built on ``nominal``.
-        task: The square task.
+        task: The task: square, or redundant (more joints than axes).
         trajectory: Desired trajectory.
         settings: Controller gains and choices.
         q0: Initial active-joint positions (n,) [rad]; default: the task's ``q_locked`` entries.
@@ -50,6 +57,7 @@ class Experiment:
             default: the selected parameters read from the true arm. When only base parameters
             are estimated, their identifiable combinations
             (:meth:`adaptkin.calibration.identifiability.IdentifiabilityReport.base_values`).
+        null_gain: ``K_n`` [1/s] of the null-space motion of a redundant task.
     """
 
     nominal: Robot
@@ -65,6 +73,7 @@ class Experiment:
     noise_std: float = 0.0
     seed: int = 0
     phi_reference: np.ndarray | None = None
+    null_gain: float = 2.0
 
     def __post_init__(self) -> None:
         if self.true_robot.model.nq != self.nominal.model.nq:
@@ -93,6 +102,13 @@ class Experiment:
                 "trajectory",
                 f"task axes {','.join(self.task.axes)} include orientation; the trajectory must "
                 "provide rotation(t) (e.g. JointExcitation)",
+            )
+        if self.task.n_joints > self.task.dim and not hasattr(self.trajectory, "joint_sample"):
+            raise InvalidArgument(
+                "trajectory",
+                f"the task is redundant ({self.task.n_joints} joints, {self.task.dim} axes); the "
+                "trajectory must provide joint_sample(t), the null space's joint reference "
+                "(e.g. JointExcitation)",
             )
 
     @property
@@ -154,6 +170,9 @@ class Experiment:
         n_position = int(position.sum())
         frame_id, noise_std, trajectory = self.true_frame_id, self.noise_std, self.trajectory
         times = rec["t"].tolist()
+        redundant = task.n_joints > task.dim
+        observe = getattr(trajectory, "observe", None)
+        z = None
         r_e, r_x, r_xd, r_tau = rec["e"], rec["x"], rec["x_desired"], rec["tau"]
         r_q, r_phi, r_lambda, r_sigma = (
             rec["q"],
@@ -169,15 +188,20 @@ class Experiment:
             x[position_rows] = pose.translation[position_axes]
             if noise_std > 0:
                 x[position_rows] += rng.normal(0.0, noise_std, size=n_position)
+            if observe is not None:
+                observe(t, controller)
             xd, xd_dot = trajectory.sample(t)
+            if redundant:
+                q_r, qdot_r = trajectory.joint_sample(t)  # type: ignore[attr-defined]
+                z = null_space_reference(task.active(q), q_r, qdot_r, self.null_gain)
             if has_orientation:
                 R_d = trajectory.rotation(t)  # type: ignore[attr-defined]
-                tau = controller.step(t, q, x, xd, xd_dot, pose.rotation, R_d)
+                tau = controller.step(t, q, x, xd, xd_dot, pose.rotation, R_d, z)
                 x[orientation_rows] = pin.log3(pose.rotation)[orientation_axes]
                 xd = xd.copy()
                 xd[orientation_rows] = pin.log3(R_d)[orientation_axes]
             else:
-                tau = controller.step(t, q, x, xd, xd_dot)
+                tau = controller.step(t, q, x, xd, xd_dot, null_velocity=z)
             r_e[k] = controller.last_error
             r_x[k] = x
             r_xd[k] = xd

@@ -23,6 +23,7 @@ from adaptkin.control.settings import ControllerSettings
 from adaptkin.exceptions import InvalidArgument
 from adaptkin.model.geometric_model import GeometricModel
 from adaptkin.model.task import Task
+from adaptkin.sim.fourier_excitation import FourierExcitation
 from adaptkin.sim.trajectories import JointExcitation
 
 __all__ = ["GeometricExperiment", "GeometricRun"]
@@ -88,7 +89,7 @@ class GeometricExperiment:
     geometry: GeometricModel
     theta_true: np.ndarray
     task: Task
-    excitation: JointExcitation
+    excitation: JointExcitation | FourierExcitation
     settings: ControllerSettings = field(default_factory=ControllerSettings)
     relinearization: RelinearizationSettings = field(default_factory=RelinearizationSettings)
     duration: float = 10.0

@@ -1,0 +1,88 @@
+r"""Accuracy of the full geometric model online, per excitation: the rows of the ``ur5_full``
+case in ``adaptkin accuracy --excitations``.
+
+One seeded run of :func:`adaptkin.arms.geometric_setup.geometric_arm_experiment` (the case's
+arm, task and preset, the true arm perturbed as there) gives ``theta(t)``; its held-out position
+RMS against the true arm (:func:`adaptkin.calibration.geometric_validation.held_out_rms`) is
+taken every 0.25 s on :data:`~adaptkin.arms.geometric_pipeline.HELD_OUT` seeded configurations
+within the joint limits (seed ``seed + HELD_OUT_SEED``, as ``adaptkin simulate --model full``),
+and the time after which it stays below :data:`adaptkin.apps.accuracy.WITHIN` (0.1 mm).
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+
+from adaptkin.apps.accuracy import WITHIN, time_within
+from adaptkin.arms.cases import CASES, GEOMETRIC_CASES
+from adaptkin.arms.geometric_pipeline import HELD_OUT, HELD_OUT_SEED
+from adaptkin.arms.geometric_setup import geometric_arm_experiment
+from adaptkin.arms.setup import load_robot
+from adaptkin.calibration.geometric_validation import held_out_rms
+from adaptkin.calibration.identifiability import random_configurations
+from adaptkin.exceptions import InvalidArgument
+
+__all__ = ["geometric_accuracy_run"]
+
+#: Time between the held-out scores of ``theta(t)`` [s].
+SCORE_INTERVAL = 0.25
+
+
+def geometric_accuracy_run(
+    name: str,
+    noise_std: float,
+    seed: int,
+    duration: float,
+    rate: float = 1000.0,
+    excitation: str = "default",
+) -> dict[str, Any]:
+    """One seeded full-model run of case ``name`` of
+    :data:`adaptkin.arms.cases.GEOMETRIC_CASES`: the online estimate's held-out RMS at the end
+    and the time it is within 0.1 mm (keys as :func:`adaptkin.apps.accuracy.accuracy_run`;
+    there is no batch fit here, its fields are NaN).
+
+    Raises:
+        InvalidArgument: ``name`` is not a full-model case.
+    """
+    if name not in GEOMETRIC_CASES:
+        raise InvalidArgument(
+            "case", f"unknown full-model case {name!r}; valid: {', '.join(GEOMETRIC_CASES)}"
+        )
+    robot_name, frame, axes, joints = CASES[name]
+    nominal = load_robot(robot_name)
+    experiment = geometric_arm_experiment(
+        nominal, frame, axes, joints, GEOMETRIC_CASES[name], seed=seed, duration=duration,
+        rate=rate, noise_std=noise_std, excitation=excitation,
+    )  # fmt: skip
+    start = time.perf_counter()
+    run = experiment.run()
+    online_seconds = time.perf_counter() - start
+    geometry, truth = experiment.geometry, experiment.theta_true
+    Q = random_configurations(nominal, experiment.task, HELD_OUT, seed + HELD_OUT_SEED)
+    grid = np.arange(0, run.t.size, max(1, int(round(SCORE_INTERVAL * rate))))
+    rms = np.array([held_out_rms(geometry, run.theta[k], truth, Q) for k in grid])
+    final = held_out_rms(geometry, run.theta[-1], truth, Q)
+    nan = float("nan")
+    return {
+        "case": name,
+        "noise_mm": noise_std * 1e3,
+        "seed": seed,
+        "duration_s": duration,
+        "n_params": geometry.size,
+        "estimator": "sum",
+        "excitation": excitation,
+        "param_error_online_m": float(np.abs(run.theta[-1] - truth).max()),
+        "param_error_batch_m": nan,
+        "heldout_rms_online_mm": final * 1e3,
+        "heldout_rms_batch_mm": nan,
+        "heldout_rms_nominal_mm": held_out_rms(geometry, np.zeros_like(truth), truth, Q) * 1e3,
+        "heldout_rms_truth_mm": 0.0,
+        "time_within_0.1mm_s": time_within(run.t[grid], rms, WITHIN),
+        "online_run_wall_s": online_seconds,
+        "batch_wall_s": nan,
+        "param_error_ratio": nan,
+        "heldout_rms_ratio": nan,
+    }

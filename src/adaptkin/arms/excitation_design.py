@@ -1,0 +1,418 @@
+r"""Designed excitation for online identification: a joint Fourier series that maximises the
+information of the identified combinations within joint position, velocity and acceleration
+limits (Swevers, Ganseman, Tukel, De Schutter & Van Brussel 1997, for dynamic parameters; here
+for the kinematic ones).
+
+The information is that of the estimator's absolute points (docs/method.md, "Designed and active
+excitation"): over ``K`` samples ``q_k = q(t_k)`` of one period of the trajectory
+(:class:`~adaptkin.sim.fourier_excitation.FourierExcitation`),
+
+.. math::  F(c) = \frac{1}{K} \sum_k Y(q_k)^T Y(q_k)
+
+on the position rows of the regressor of the *estimated* parameters (the base parameters of the
+identifiability analysis), so ``sigma^2 F^{-1} / K`` is the covariance of their least-squares
+estimate under noise ``sigma``. The criterion is, by default, ``-log tr(M F^-1)``
+(I-optimality: ``M`` the mean ``Y^T Y`` over random configurations within the joint limits,
+:func:`held_out_weight`, so ``sigma^2 tr(M F^-1) / N`` is the predicted mean squared held-out
+error), or ``log det F`` (D-optimality, Swevers' choice) or ``lambda_min(F)`` (E-optimality,
+the paper's excitation measure). Its gradient is exact:
+``dY/dq_j = B[:, :, j]`` (``W = B tau``, :class:`adaptkin.model.regressor.Kinematics`), so
+``d log det F / d q_kj = (2 / K) sum (Y_k F^-1) * B_k[:, :, j]``, and ``q_k`` is linear in the
+coefficients (:func:`~adaptkin.sim.fourier_excitation.fourier_basis`).
+
+Constraints, all linear in the coefficients and imposed at the ``K`` times: the position limits
+(:class:`ExcitationLimits`: the URDF's, within ``q0 +- span``, overridable), the velocity limits
+(the URDF's, overridable) and acceleration limits (not in URDFs: :data:`DEFAULT_ACCELERATION`,
+overridable); and a start at rest, ``qdot(0) = 0``. The optimiser is SLSQP (scipy) from seeded
+feasible random starts; the best design is then checked on a grid ten times finer, scaled down
+if a limit is passed between the samples, and scaled down further until the smallest singular
+value of the nominal task Jacobian stays above ``min_sigma_ratio`` of its value at ``q0`` (as
+the default excitation, :func:`adaptkin.arms.excitation.reachable_excitation`).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import minimize
+
+from adaptkin.calibration.identifiability import random_configurations
+from adaptkin.exceptions import InvalidArgument
+from adaptkin.model.parameters import ParameterSet
+from adaptkin.model.regressor import KinematicRegressor
+from adaptkin.model.robot import Robot
+from adaptkin.model.starts import active_limits
+from adaptkin.model.task import Task
+from adaptkin.sim.fourier_excitation import FourierExcitation, fourier_basis
+
+__all__ = [
+    "CRITERIA",
+    "DEFAULT_ACCELERATION",
+    "ExcitationDesign",
+    "ExcitationLimits",
+    "design_excitation",
+    "excitation_limits",
+    "held_out_weight",
+    "information_criterion",
+    "manipulability_margin",
+]
+
+#: Acceleration limit [rad/s^2] when none is given (URDFs state none).
+DEFAULT_ACCELERATION = 5.0
+#: Criteria of :func:`design_excitation`.
+CRITERIA = ("heldout", "logdet", "lambda_min")
+
+
+@dataclass(frozen=True)
+class ExcitationLimits:
+    """Limits of a designed excitation, per active joint (n,).
+
+    Attributes:
+        lower, upper: Position limits [rad].
+        velocity: ``|qdot| <=`` [rad/s].
+        acceleration: ``|qddot| <=`` [rad/s^2].
+    """
+
+    lower: np.ndarray
+    upper: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+
+
+def excitation_limits(
+    robot: Robot,
+    task: Task,
+    q0: np.ndarray,
+    velocity: float | np.ndarray | None = None,
+    acceleration: float | np.ndarray | None = None,
+    lower: np.ndarray | None = None,
+    upper: np.ndarray | None = None,
+    span: float = np.pi,
+) -> ExcitationLimits:
+    """The limits of the active joints: the URDF's unless given.
+
+    Args:
+        q0: The start (n,) [rad], inside the limits.
+        velocity: [rad/s], scalar or (n,); default the URDF's ``velocity`` limits (1 rad/s
+            where a URDF gives none).
+        acceleration: [rad/s^2], scalar or (n,); default :data:`DEFAULT_ACCELERATION`.
+        lower, upper: Position limits (n,) [rad]; default the URDF's
+            (:func:`adaptkin.model.starts.active_limits`), within ``q0 +- span``.
+
+    Raises:
+        InvalidArgument: A limit not positive, or ``q0`` outside the position limits.
+    """
+    n = task.n_joints
+    urdf_lower, urdf_upper = active_limits(robot, task)
+    q0 = np.asarray(q0, dtype=float)
+    lo = np.maximum(urdf_lower, q0 - span) if lower is None else np.asarray(lower, float)
+    hi = np.minimum(urdf_upper, q0 + span) if upper is None else np.asarray(upper, float)
+    if velocity is None:
+        urdf = np.asarray(robot.model.velocityLimit)[list(task.v_indices)]
+        velocity = np.where(np.isfinite(urdf) & (urdf > 0), urdf, 1.0)
+    vel = np.broadcast_to(np.asarray(velocity, float), (n,)).copy()
+    acc = np.broadcast_to(np.asarray(DEFAULT_ACCELERATION if acceleration is None
+                                     else acceleration, float), (n,)).copy()  # fmt: skip
+    for name, value in (("velocity", vel), ("acceleration", acc)):
+        if not np.all(np.isfinite(value) & (value > 0)):
+            raise InvalidArgument(name, f"limits must be finite and > 0, got {value}")
+    if lo.shape != (n,) or hi.shape != (n,) or np.any(q0 < lo) or np.any(q0 > hi):
+        raise InvalidArgument(
+            "lower, upper", f"the start {np.round(q0, 4)} must lie within [{lo}, {hi}] (n = {n})"
+        )
+    return ExcitationLimits(lo, hi, vel, acc)
+
+
+def _criterion(
+    Y: np.ndarray, B: np.ndarray, criterion: str, M: np.ndarray | None = None
+) -> tuple[float, np.ndarray, np.ndarray]:
+    """Criterion of ``F = mean_k Y_k^T Y_k`` from ``Y`` (K, mp, p) and ``B = dY/dq``
+    (K, mp, p, n): ``(value, gradient (K, n), F)``; ``M`` for ``heldout``."""
+    K = Y.shape[0]
+    F = np.einsum("kra,krb->ab", Y, Y) / K
+    eigenvalues, vectors = np.linalg.eigh(F)
+    if eigenvalues[0] <= 1e-14 * max(eigenvalues[-1], 1e-300) and criterion != "lambda_min":
+        return -np.inf, np.zeros((K, B.shape[-1])), F  # singular: no estimate
+    inverse = (vectors / eigenvalues) @ vectors.T
+    if criterion == "heldout":
+        if M is None:
+            raise InvalidArgument("M", "the heldout criterion needs its weight M")
+        trace = float(np.trace(M @ inverse))
+        H = inverse @ M @ inverse  # d tr(M F^-1) = -tr(H dF)
+        gradient = 2.0 / (K * trace) * np.einsum("krb,krbj->kj", Y @ H, B)
+        return -float(np.log(trace)), gradient, F
+    if criterion == "logdet":
+        G = Y @ inverse  # (K, mp, p)
+        return float(np.sum(np.log(eigenvalues))), 2.0 / K * np.einsum("krb,krbj->kj", G, B), F
+    if criterion == "lambda_min":
+        v = vectors[:, 0]
+        return float(eigenvalues[0]), 2.0 / K * np.einsum("kr,krbj,b->kj", Y @ v, B, v), F
+    raise InvalidArgument("criterion", f"must be one of {', '.join(CRITERIA)}, got {criterion!r}")
+
+
+def _regressors(regressor: KinematicRegressor, Q: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Position rows of ``Y`` (K, mp, p), ``B`` (K, mp, p, n) and the nominal task Jacobians
+    ``J`` (K, m, n) at active configurations ``Q`` (K, n)."""
+    task = regressor.task
+    rows = task.position_rows
+    kins = [regressor.evaluate(task.configuration(q)) for q in Q]
+    return (
+        np.array([k.Y[rows] for k in kins]),
+        np.array([k.B[rows] for k in kins]),
+        np.array([k.J_nominal for k in kins]),
+    )
+
+
+def information_criterion(
+    regressor: KinematicRegressor,
+    Q: np.ndarray,
+    criterion: str = "logdet",
+    M: np.ndarray | None = None,
+) -> tuple[float, np.ndarray, np.ndarray]:
+    """Criterion of the information ``F`` at active configurations ``Q`` (K, n) and its
+    gradient with respect to them (module docstring).
+
+    Returns:
+        ``(value, gradient (K, n), F (p, p))``; ``value`` is ``log det F``,
+        ``lambda_min(F)`` or ``-log tr(M F^-1)`` (``-inf`` for a singular ``F``).
+    """
+    Y, B, _ = _regressors(regressor, np.asarray(Q, dtype=float))
+    return _criterion(Y, B, criterion, M)
+
+
+def held_out_weight(
+    robot: Robot, parameters: ParameterSet, task: Task, samples: int = 200, seed: int = 0
+) -> np.ndarray:
+    """``M = mean_j Y(q_j)^T Y(q_j)`` (p, p) over seeded uniform configurations of the active
+    joints within their limits (:func:`adaptkin.calibration.identifiability.
+    random_configurations`, seed ``seed + 7919``: not the validation's): the ``heldout``
+    criterion's weight, so that ``sigma^2 tr(M F^-1) / N`` is the predicted mean squared
+    held-out position error of the least-squares estimate from ``N`` samples."""
+    regressor = KinematicRegressor(robot, parameters, task)
+    rows = task.position_rows
+    Y = np.array([
+        regressor.evaluate(q).Y[rows]
+        for q in random_configurations(robot, task, samples, seed + 7919)
+    ])  # fmt: skip
+    return np.einsum("kra,krb->ab", Y, Y) / samples
+
+
+def manipulability_margin(
+    regressor: KinematicRegressor, Q: np.ndarray, step: float = 1e-6
+) -> tuple[np.ndarray, np.ndarray]:
+    """``lambda_min(J J^T)`` (K,) [m^2/rad^2] of the nominal task Jacobian at ``Q`` (K, n),
+    and its gradient (K, n) (``v^T d(J J^T) v``, ``dJ/dq`` by forward differences of
+    ``step`` [rad])."""
+    Q = np.asarray(Q, dtype=float)
+    _, _, J = _regressors(regressor, Q)
+    K, n = Q.shape
+    values, gradient = np.empty(K), np.empty((K, n))
+    task = regressor.task
+    for k in range(K):
+        eigenvalues, vectors = np.linalg.eigh(J[k] @ J[k].T)
+        values[k], v = eigenvalues[0], vectors[:, 0]
+        Jv = J[k].T @ v
+        for j in range(n):
+            q = Q[k].copy()
+            q[j] += step
+            dJ = (regressor.evaluate(task.configuration(q)).J_nominal - J[k]) / step
+            gradient[k, j] = 2.0 * (v @ dJ) @ Jv
+    return values, gradient
+
+
+@dataclass(frozen=True)
+class ExcitationDesign:
+    """A designed excitation and what the design found.
+
+    Attributes:
+        trajectory: The excitation.
+        limits: The limits it keeps.
+        criterion: ``"heldout"``, ``"logdet"`` or ``"lambda_min"``.
+        value: The criterion of the design's information.
+        information: ``F`` (p, p) over one period (module docstring).
+        scale: The factor the optimum was scaled by (1 unless a check shrank it).
+        seconds: Time the design took [s].
+    """
+
+    trajectory: FourierExcitation
+    limits: ExcitationLimits
+    criterion: str
+    value: float
+    information: np.ndarray
+    scale: float
+    seconds: float
+
+
+def _constraints(
+    times: np.ndarray, frequency: float, harmonics: int, q0: np.ndarray, limits: ExcitationLimits
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``G c <= h`` (positions, velocities, accelerations at ``times``) and ``E c = 0``
+    (``qdot(0) = 0``), block-diagonal over joints (``c`` joint after joint, ``(a_j, b_j)``)."""
+    P, V, A = fourier_basis(times, frequency, harmonics)
+    n, width = q0.size, 2 * harmonics
+    blocks, bounds, equal = [], [], np.zeros((n, n * width))
+    for j in range(n):
+        rows = np.vstack([P, -P, V, -V, A, -A])
+        block = np.zeros((rows.shape[0], n * width))
+        block[:, j * width : (j + 1) * width] = rows
+        blocks.append(block)
+        k = len(times)
+        bounds.append(np.concatenate([
+            np.full(k, limits.upper[j] - q0[j]), np.full(k, q0[j] - limits.lower[j]),
+            np.full(2 * k, limits.velocity[j]), np.full(2 * k, limits.acceleration[j]),
+        ]))  # fmt: skip
+        equal[j, j * width : j * width + harmonics] = 1.0
+    return np.vstack(blocks), np.concatenate(bounds), equal
+
+
+def design_excitation(
+    robot: Robot,
+    parameters: ParameterSet,
+    task: Task,
+    q0: np.ndarray,
+    limits: ExcitationLimits | None = None,
+    frequency: float = 0.2,
+    harmonics: int = 5,
+    criterion: str = "heldout",
+    horizons: tuple[float, ...] = (2.0,),
+    samples: int = 100,
+    constraint_samples: int = 40,
+    starts: int = 2,
+    seed: int = 0,
+    maxiter: int = 50,
+    min_sigma_ratio: float = 0.3,
+) -> ExcitationDesign:
+    """Optimise a joint Fourier series for the information of ``parameters`` (module
+    docstring).
+
+    The objective is the sum of the criterion over one period and over each of ``horizons``
+    (the information gathered in the first seconds: how soon the estimate converges).
+
+    Args:
+        robot, parameters, task: The nominal robot, the estimated parameters and the task.
+        q0: Start (n,) [rad] (e.g. :func:`adaptkin.model.starts.choose_start`).
+        limits: Default :func:`excitation_limits` (the URDF's).
+        frequency: Base frequency [Hz]; the trajectory's period is ``1 / frequency``.
+        harmonics: Harmonics per joint.
+        criterion: ``"heldout"`` (I-optimality: ``-log tr(M F^-1)``, :func:`held_out_weight`),
+            ``"logdet"`` or ``"lambda_min"``.
+        horizons: Early horizons [s] whose information is maximised too.
+        samples: Times per period at which the information is evaluated (and as many in each
+            horizon).
+        constraint_samples: Times per period at which the limits and the singular-value margin
+            are imposed (then checked on a grid ten times finer).
+        starts: Seeded random feasible starts of the optimiser; the best result is kept.
+        seed: Seed of the starts.
+        maxiter: SLSQP iterations per start.
+        min_sigma_ratio: Smallest singular value of the nominal task Jacobian to keep along the
+            trajectory, as a fraction of its value at ``q0``.
+
+    Raises:
+        InvalidArgument: Unknown criterion, or a frequency, harmonics or samples out of range.
+    """
+    began = time.perf_counter()
+    if criterion not in CRITERIA:
+        raise InvalidArgument(
+            "criterion", f"must be one of {', '.join(CRITERIA)}, got {criterion!r}"
+        )
+    period = 1.0 / frequency if frequency > 0 else np.nan
+    if not np.isfinite(period) or harmonics < 1 or min(samples, constraint_samples) < 4:
+        raise InvalidArgument(
+            "frequency, harmonics, samples",
+            f"need frequency > 0 Hz, harmonics >= 1, samples >= 4; got {frequency}, "
+            f"{harmonics}, {samples}, {constraint_samples}",
+        )
+    if any(not (0 < horizon <= period) for horizon in horizons):
+        raise InvalidArgument("horizons", f"must lie in (0, {period}] s, got {horizons}")
+    q0 = np.asarray(q0, dtype=float)
+    regressor = KinematicRegressor(robot, parameters, task)
+    limits = excitation_limits(robot, task, q0) if limits is None else limits
+    M = held_out_weight(robot, parameters, task, seed=seed) if criterion == "heldout" else None
+    n, width = task.n_joints, 2 * harmonics
+    windows = [np.arange(samples) * (h / samples) for h in (period, *horizons)]
+    times = np.concatenate(windows)
+    P = fourier_basis(times, frequency, harmonics)[0]
+    slices = np.cumsum([0] + [len(w) for w in windows])
+    check = np.arange(constraint_samples) * (period / constraint_samples)
+    P_check = fourier_basis(check, frequency, harmonics)[0]
+    G, h, E = _constraints(check, frequency, harmonics, q0, limits)
+    J0 = regressor.evaluate(task.configuration(q0)).J_nominal
+    margin = (min_sigma_ratio * float(np.linalg.svd(J0, compute_uv=False)[-1])) ** 2
+
+    def joints(c: np.ndarray, basis: np.ndarray) -> np.ndarray:
+        return q0 + basis @ c.reshape(n, width).T  # (K, n)
+
+    def chain(basis: np.ndarray, gradient: np.ndarray) -> np.ndarray:
+        return (basis.T @ gradient).T.reshape(-1)  # d/dq (K, n) -> d/dc, joint after joint
+
+    def objective(c: np.ndarray) -> tuple[float, np.ndarray]:
+        Y, B, _ = _regressors(regressor, joints(c, P))
+        total, gradient = 0.0, np.zeros((len(times), n))
+        for a, b in zip(slices[:-1], slices[1:], strict=True):
+            value, part, _ = _criterion(Y[a:b], B[a:b], criterion, M)
+            if not np.isfinite(value):
+                return 1e6, np.zeros_like(c)
+            total += value
+            gradient[a:b] = part
+        return -total, -chain(P, gradient)
+
+    def singular(c: np.ndarray) -> np.ndarray:  # log(lambda_min(J J^T) / margin) >= 0
+        values = manipulability_margin(regressor, joints(c, P_check))[0]
+        return np.log(np.maximum(values, 1e-300) / margin)
+
+    def singular_jacobian(c: np.ndarray) -> np.ndarray:
+        values, gradient = manipulability_margin(regressor, joints(c, P_check))
+        gradient = gradient / np.maximum(values, 1e-300)[:, None]
+        rows = np.zeros((len(check), n * width))
+        for j in range(n):
+            rows[:, j * width : (j + 1) * width] = P_check * gradient[:, j : j + 1]
+        return rows
+
+    fine = np.arange(10 * constraint_samples) * (period / (10 * constraint_samples))
+    G_fine, h_fine, _ = _constraints(fine, frequency, harmonics, q0, limits)
+    P_fine = fourier_basis(fine[::2], frequency, harmonics)[0]
+    G_n, h_n = G / h[:, None], np.ones_like(h)  # rows scaled to their bounds
+
+    def feasible_scale(c: np.ndarray) -> float:
+        """Largest ``s <= 1`` (by factors of 0.9) with ``s c`` within the limits on the fine
+        grid and the singular-value margin kept (``s = 0`` is ``q0``: feasible)."""
+        scale = min(1.0, 1.0 / max(float(np.max((G_fine @ c) / h_fine)), 1e-300))
+        for _ in range(60):
+            if manipulability_margin(regressor, joints(scale * c, P_fine))[0].min() >= margin:
+                return scale
+            scale *= 0.9
+        return 0.0
+
+    rng = np.random.default_rng(seed)
+    best_c, best_value, scale = np.zeros(n * width), -np.inf, 0.0
+    for _ in range(starts):
+        c = rng.normal(size=(n, width))
+        c[:, :harmonics] -= c[:, :harmonics].mean(axis=1, keepdims=True)  # qdot(0) = 0
+        c = c.reshape(-1)
+        c *= 0.5 * feasible_scale(c)
+        result = minimize(
+            objective, c, jac=True, method="SLSQP",
+            constraints=[
+                {"type": "ineq", "fun": lambda c: h_n - G_n @ c, "jac": lambda c: -G_n},
+                {"type": "eq", "fun": lambda c: E @ c, "jac": lambda c: E},
+                {"type": "ineq", "fun": singular, "jac": singular_jacobian},
+            ],
+            options={"maxiter": maxiter, "ftol": 1e-7},
+        )  # fmt: skip
+        for candidate in (result.x, c):  # the optimum, made feasible; or the start
+            s = feasible_scale(candidate)
+            value = -objective(s * candidate)[0]
+            if value > best_value:
+                best_c, best_value, scale = candidate, value, s
+    coefficients = (scale * best_c).reshape(n, width)
+    trajectory = FourierExcitation(
+        regressor, q0, coefficients[:, :harmonics], coefficients[:, harmonics:], frequency
+    )
+    value, _, F = information_criterion(
+        regressor, joints(scale * best_c, P[:samples]), criterion, M
+    )
+    return ExcitationDesign(
+        trajectory, limits, criterion, value, F, scale, time.perf_counter() - began
+    )

@@ -1,0 +1,113 @@
+r"""The excitations ``adaptkin simulate --excitation`` offers, built for an arm's task.
+
+* ``default``: the reachable joint multi-sine (:func:`adaptkin.arms.excitation.
+  reachable_excitation`);
+* ``designed``: a joint Fourier series optimised offline for the information of the identified
+  combinations (:func:`adaptkin.arms.excitation_design.design_excitation`);
+* ``active``: segments chosen during the run from the estimator's information, starting from
+  the designed one (:class:`adaptkin.arms.active_excitation.ActiveExcitation`).
+
+Unless given, the designed and active excitations keep the limits of the default one: every
+joint's velocity and acceleration at most the default's peak on that joint over the run (and
+the URDF's velocity limit), positions within the URDF's limits and ``q0 +- pi``; so comparisons
+are at equal velocity limits.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from adaptkin.arms.active_excitation import ActiveExcitation
+from adaptkin.arms.excitation import reachable_excitation
+from adaptkin.arms.excitation_design import (
+    ExcitationDesign,
+    design_excitation,
+    excitation_limits,
+)
+from adaptkin.exceptions import InvalidArgument
+from adaptkin.model.parameters import ParameterSet
+from adaptkin.model.regressor import KinematicRegressor
+from adaptkin.model.robot import Robot
+from adaptkin.model.task import Task
+from adaptkin.sim.trajectories import JointExcitation, Trajectory
+
+__all__ = ["EXCITATIONS", "build_excitation", "peak_motion"]
+
+#: Names of the excitations.
+EXCITATIONS = ("default", "designed", "active")
+
+#: Designs made in this process, by everything they depend on (a design takes seconds to a
+#: minute; the accuracy study asks for the same one at every noise level).
+_DESIGNS: dict[tuple, ExcitationDesign] = {}
+
+
+def peak_motion(
+    trajectory: JointExcitation, duration: float, step: float = 1e-3
+) -> tuple[np.ndarray, np.ndarray]:
+    """Peak ``|qdot|`` [rad/s] and ``|qddot|`` [rad/s^2] per joint (n,) of a joint excitation
+    over ``[0, duration]`` (accelerations by differences of the velocity over ``step`` [s])."""
+    times = np.arange(0.0, duration + step / 2, step)
+    velocity = np.array([trajectory.joint_sample(float(t))[1] for t in times])
+    acceleration = np.diff(velocity, axis=0) / step
+    return np.abs(velocity).max(axis=0), np.abs(acceleration).max(axis=0)
+
+
+def build_excitation(
+    kind: str,
+    robot: Robot,
+    parameters: ParameterSet,
+    task: Task,
+    q0: np.ndarray,
+    duration: float,
+    seed: int = 0,
+    rate: float = 1000.0,
+    velocity: float | np.ndarray | None = None,
+    acceleration: float | np.ndarray | None = None,
+) -> Trajectory:
+    """The excitation ``kind`` of :data:`EXCITATIONS` (module docstring).
+
+    Args:
+        kind: ``default``, ``designed`` or ``active``.
+        robot, parameters, task: Nominal robot, estimated parameters, task.
+        q0: Start (n,) [rad].
+        duration: Run length [s].
+        seed: Seed of the default excitation's phases, the design's starts, the active
+            candidates.
+        rate: Control rate [Hz] (the active choice predicts the information of a segment).
+        velocity, acceleration: Limits [rad/s], [rad/s^2] (scalar or (n,)) instead of the
+            default excitation's peaks.
+
+    Raises:
+        InvalidArgument: Unknown ``kind``.
+    """
+    if kind not in EXCITATIONS:
+        raise InvalidArgument(
+            "excitation", f"must be one of {', '.join(EXCITATIONS)}, got {kind!r}"
+        )
+    default = reachable_excitation(robot, parameters, task, q0, duration, seed=seed)
+    if kind == "default":
+        return default
+    peak_velocity, peak_acceleration = peak_motion(default, duration)
+    urdf = excitation_limits(robot, task, q0)
+    limits = excitation_limits(
+        robot, task, q0,
+        velocity=np.minimum(peak_velocity, urdf.velocity) if velocity is None else velocity,
+        acceleration=peak_acceleration if acceleration is None else acceleration,
+    )  # fmt: skip
+    key = (
+        str(robot.urdf_path), robot.model.nq, tuple(parameters.names), task.frame, task.axes,
+        task.joints, np.asarray(q0, float).tobytes(), limits.velocity.tobytes(),
+        limits.acceleration.tobytes(), limits.lower.tobytes(), limits.upper.tobytes(), seed,
+        parameters.nominal.tobytes(),
+    )  # fmt: skip
+    design = _DESIGNS.get(key)
+    if design is None:
+        design = _DESIGNS[key] = design_excitation(robot, parameters, task, q0, limits, seed=seed)
+    if kind == "designed":
+        return design.trajectory
+    regressor = KinematicRegressor(robot, parameters, task)
+    J0 = regressor.evaluate(task.configuration(q0)).J_nominal
+    margin = (0.3 * float(np.linalg.svd(J0, compute_uv=False)[-1])) ** 2
+    return ActiveExcitation(
+        regressor, q0, limits, rate=rate, base=design.trajectory, margin=margin, seed=seed
+    )
