@@ -6,10 +6,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from adaptkin.arms.active_excitation import ActiveExcitation, quintic
+from adaptkin.arms.active_excitation import ActiveExcitation, bump
 from adaptkin.arms.excitation_design import (
     design_excitation,
     excitation_limits,
+    held_out_weight,
     information_criterion,
     manipulability_margin,
 )
@@ -117,16 +118,15 @@ def test_a_design_keeps_its_limits_starts_at_rest_and_beats_the_default_at_equal
         design_excitation(robot, parameters, task, Q0, limits, criterion="trace")
 
 
-def test_quintic_segments_meet_their_boundary_states():
-    start = (np.array([0.1, -0.2]), np.array([0.5, 0.0]), np.array([0.0, 1.0]))
-    end = (np.array([0.4, 0.3]), np.array([-0.2, 0.1]), np.array([0.0, 0.0]))
-    C = quintic(start, end, 0.7)
-    powers = [0.7**i for i in range(6)]
-    np.testing.assert_allclose(C[0], start[0])
-    np.testing.assert_allclose(C[1], start[1])
-    np.testing.assert_allclose(2 * C[2], start[2])
-    np.testing.assert_allclose(np.array(powers) @ C, end[0])
-    np.testing.assert_allclose(np.arange(6)[1:] * np.array(powers[:5]) @ C[1:], end[1])
+def test_the_bump_and_its_derivatives_vanish_at_both_ends_and_are_its_differences():
+    s = np.array([0.0, 0.13, 0.31, 0.5])
+    value, first, second = bump(s, 0.5)
+    np.testing.assert_allclose([value[0], first[0], second[0]], 0.0, atol=1e-12)
+    np.testing.assert_allclose([value[-1], first[-1], second[-1]], 0.0, atol=1e-12)
+    h = 1e-6
+    ahead, behind = bump(s[1:3] + h, 0.5), bump(s[1:3] - h, 0.5)
+    np.testing.assert_allclose(first[1:3], (ahead[0] - behind[0]) / (2 * h), rtol=1e-6)
+    np.testing.assert_allclose(second[1:3], (ahead[1] - behind[1]) / (2 * h), rtol=1e-6)
 
 
 class Holder:
@@ -136,30 +136,53 @@ class Holder:
         self.stack = type("Stack", (), {"S": S})()
 
 
-def test_active_segments_join_smoothly_keep_the_limits_and_follow_the_information(panda):
+def test_active_deviations_keep_the_limits_return_to_the_base_and_follow_the_information(panda):
     robot, parameters, task = panda
     regressor = KinematicRegressor(robot, parameters, task)
     limits = excitation_limits(robot, task, Q0, velocity=1.0, acceleration=4.0)
-    active = ActiveExcitation(regressor, Q0, limits, segment=0.5, seed=2)
+    base = design_excitation(robot, parameters, task, Q0, limits, starts=1, maxiter=20).trajectory
+    weight = held_out_weight(robot, parameters, task)
+    active = ActiveExcitation(regressor, base, limits, seed=2, weight=weight)
     p = len(parameters)
     for t in np.arange(0.0, 2.0, 0.001):
         active.observe(float(t), Holder(np.zeros((p, p))))
     assert len(active.chosen) == 4
-    for boundary in (0.5, 1.0, 1.5):
-        before, after = active.joint_motion(boundary - 1e-9), active.joint_motion(boundary)
-        for x, y in zip(before, after, strict=True):
-            np.testing.assert_allclose(x, y, atol=1e-6)
+    assert any(np.abs(d).max() > 0.01 for d in active.deviations)  # it does deviate
+    for boundary in (0.5, 1.0, 1.5):  # back on the base at every segment's end
+        for x, y in zip(active.joint_motion(boundary), base.joint_motion(boundary), strict=True):
+            np.testing.assert_allclose(x, y, atol=1e-9)
     times = np.linspace(0.0, 1.999, 400)
-    q = np.array([active.joint_motion(t)[0] for t in times])
-    qdot = np.array([active.joint_motion(t)[1] for t in times])
+    motion = [np.array(m) for m in zip(*(active.joint_motion(t) for t in times), strict=True)]
+    q, qdot, qddot = motion
     assert np.all(q >= limits.lower - 1e-9) and np.all(q <= limits.upper + 1e-9)
-    assert np.all(np.abs(qdot) <= 1.0 + 1e-9)
-    assert np.ptp(q, axis=0).min() > 0.05  # it moves every joint
-    # the choice is the information's: a held information rich in every direction but one
-    # asks for a different motion than none
-    first = active.joint_motion(0.49)[0]
-    rich = np.eye(p) * 1e6
-    rich[0, 0] = 0.0
-    active.observe(0.0, Holder(rich))
-    assert active.chosen == [] or len(active.chosen) == 1
-    assert not np.allclose(active.joint_motion(0.49)[0], first)
+    assert np.all(np.abs(qdot) <= 1.0 + 1e-9) and np.all(np.abs(qddot) <= 4.0 + 1e-9)
+    # the choice is the argmax of the criterion of S + predicted: held information rich in
+    # every direction but one asks for the deviation that best fills that one
+    chosen = []
+    for k in range(p):
+        S = np.eye(p) * 1e6
+        S[k, k] = 0.0
+        active.observe(0.0, Holder(S))  # t = 0: starts afresh, same candidates
+        chosen.append((S, active.deviations[0]))
+    for S, d in chosen:
+        own = active._score(S + active.segment_information(0.0, d))
+        for _, other in chosen:
+            assert own >= active._score(S + active.segment_information(0.0, other)) - 1e-9
+    assert any(not np.allclose(d, chosen[0][1]) for _, d in chosen)
+
+
+def test_arm_experiment_builds_each_excitation_and_refuses_an_unknown_one(panda):
+    from adaptkin.arms.setup import arm_experiment
+
+    robot = load_robot("panda")
+    kinds = {}
+    for kind in ("designed", "active"):
+        setup = arm_experiment(
+            robot, "panda_hand", "x,y,z", PANDA_JOINTS, duration=1.0, rate=200.0, excitation=kind
+        )
+        kinds[kind] = type(setup.trajectory)
+        result = setup.run()
+        assert np.all(np.isfinite(result.phi_hat[-1]))
+    assert kinds == {"designed": FourierExcitation, "active": ActiveExcitation}
+    with pytest.raises(InvalidArgument, match="excitation"):
+        arm_experiment(robot, "panda_hand", "x,y,z", PANDA_JOINTS, excitation="random")

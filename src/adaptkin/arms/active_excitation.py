@@ -1,24 +1,34 @@
-r"""Active excitation: the desired trajectory chosen during the run, segment after segment,
+r"""Active excitation: the desired trajectory adapted during the run, segment after segment,
 towards the directions the estimator's information lacks.
 
-Every ``segment`` seconds (at ``t_i = i T``), :meth:`ActiveExcitation.observe` reads the
-information the controller's estimator holds, ``S`` (the sum of ``W^T W`` of the windows and
-``Y^T Y`` of the absolute points, :class:`adaptkin.estimation.history_stack.InformationSum`),
-and picks the next segment among ``candidates`` joint motions: quintic polynomials per joint
-from the desired state at ``t_i`` (position, velocity, acceleration: the desired joint motion
-is twice continuously differentiable) to a seeded random state (a position within reach of the
-velocity limit, a velocity within half of it, zero acceleration), plus one towards the state of
-a base trajectory (the designed excitation) at ``t_i + T``. Candidates that leave the limits
-(:class:`~adaptkin.arms.excitation_design.ExcitationLimits`) or come near a singularity of the
-nominal task Jacobian (``lambda_min(J J^T)`` under the margin) at the probe times are dropped;
-the kept one maximises
+The active excitation follows a base trajectory ``q_b(t)`` (the designed excitation,
+:mod:`adaptkin.arms.excitation_design`) plus, on each segment ``[t_i, t_i + T]``, a deviation
+chosen at ``t_i``:
 
-.. math::  \lambda_{min}\Big(S + \frac{N}{K} \sum_k Y(q_k)^T Y(q_k)\Big)
+.. math::  q_d(t) = q_b(t) + d_i\, \beta\big((t - t_i) / T\big), \qquad
+           \beta(s) = \sin^4(\pi s)
 
-(its ``log det`` breaks ties), the information after the segment as predicted from ``K`` probe
-configurations ``q_k`` of it (``N = T * rate`` samples, each an absolute point). As every
-excitation here, ``x_d = f_nominal(q_d(t))``, so the task stays reachable and tracking behaves
-as with a fixed excitation: only the choice of the next joint motion changes.
+``beta`` and its first three derivatives vanish at both ends, so ``q_d`` stays three times
+continuously differentiable and returns to the base at every segment's end: the active motion
+can never drift away from the designed one (nor into a singularity it avoids). At ``t_i``,
+:meth:`ActiveExcitation.observe` reads the information the controller's estimator holds, ``S``
+(the sum of ``W^T W`` of the windows and ``Y^T Y`` of the absolute points,
+:class:`adaptkin.estimation.history_stack.InformationSum`), and picks ``d_i`` among ``d = 0``
+(the base itself) and ``candidates`` seeded random directions, each scaled to the largest
+multiple that keeps the position, velocity and acceleration limits
+(:class:`~adaptkin.arms.excitation_design.ExcitationLimits`) at 65 times of the segment (the
+base keeps them, so a multiple in ``[0, 1]`` does, the constraints being linear in it; then
+95 % of it, for the motion between those times) and
+halved until the singularity margin (``lambda_min(J J^T)`` of the nominal task Jacobian) holds
+there too. The kept one maximises the criterion of the information predicted after the segment,
+
+.. math::  F = S + \frac{N}{K} \sum_k Y(q_k)^T Y(q_k)
+
+from ``K`` probe configurations ``q_k`` of the segment (``N = T * rate`` samples, each an
+absolute point): by default the predicted held-out error, ``-tr(M F^{-1})`` (the designed
+excitation's criterion, :func:`adaptkin.arms.excitation_design.held_out_weight`), or
+``lambda_min(F)``. As every excitation here, ``x_d = f_nominal(q_d(t))``, so the task stays
+reachable and is tracked as with a fixed excitation: only the joint motion changes.
 """
 
 from __future__ import annotations
@@ -29,37 +39,22 @@ from typing import Any
 import numpy as np
 
 from adaptkin.arms.excitation_design import ExcitationLimits, manipulability_margin
+from adaptkin.exceptions import InvalidArgument
 from adaptkin.model.regressor import KinematicRegressor, Kinematics
 from adaptkin.sim.fourier_excitation import FourierExcitation
 
-__all__ = ["ActiveExcitation", "quintic"]
+__all__ = ["ActiveExcitation", "bump"]
 
 
-def quintic(
-    start: tuple[np.ndarray, np.ndarray, np.ndarray],
-    end: tuple[np.ndarray, np.ndarray, np.ndarray],
-    duration: float,
-) -> np.ndarray:
-    """Coefficients (6, n) of ``q(s) = sum_i C[i] s^i``, ``s`` in ``[0, duration]`` [s], from
-    the position, velocity and acceleration ``start`` to ``end`` (each (n,))."""
-    (q0, v0, a0), (q1, v1, a1), T = start, end, duration
-    C = np.zeros((6, np.size(q0)))
-    C[0], C[1], C[2] = q0, v0, a0 / 2.0
-    M = np.array(
-        [[T**3, T**4, T**5], [3 * T**2, 4 * T**3, 5 * T**4], [6 * T, 12 * T**2, 20 * T**3]]
-    )
-    rhs = np.stack([q1 - q0 - v0 * T - a0 * T**2 / 2, v1 - v0 - a0 * T, a1 - a0])
-    C[3:] = np.linalg.solve(M, rhs)
-    return C
-
-
-def _evaluate(C: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Position, velocity, acceleration (len(s), n) of quintic ``C`` at times ``s``."""
-    powers = np.vander(np.atleast_1d(s), 6, increasing=True)  # s^0..s^5
-    i = np.arange(6)
-    d1 = np.hstack([np.zeros((powers.shape[0], 1)), powers[:, :5] * i[1:]])
-    d2 = np.hstack([np.zeros((powers.shape[0], 2)), powers[:, :4] * (i[2:] * i[1:5])])
-    return powers @ C, d1 @ C, d2 @ C
+def bump(s: np.ndarray, duration: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``beta(s / T) = sin^4(pi s / T)`` and its first two time derivatives at ``s`` [s] in
+    ``[0, T]`` (``T = duration``); all vanish at ``s = 0`` and ``s = T``."""
+    w = np.pi / duration
+    sin, cos = np.sin(w * np.asarray(s, float)), np.cos(w * np.asarray(s, float))
+    value = sin**4
+    first = 4.0 * w * sin**3 * cos
+    second = w * w * (12.0 * sin**2 * cos**2 - 4.0 * sin**4)
+    return value, first, second
 
 
 @dataclass
@@ -68,118 +63,151 @@ class ActiveExcitation:
 
     Args:
         regressor: Regressor of the nominal model, the estimated parameters and the task.
-        q0: Start (n,) [rad], at rest.
+        base: The base trajectory (within ``limits``), e.g. the designed excitation.
         limits: Position, velocity and acceleration limits.
         segment: Segment length ``T`` [s].
-        candidates: Random candidates per segment (besides the one towards ``base``).
+        candidates: Random deviation directions per segment (besides none).
         rate: Samples per second the estimator sees [Hz] (each an absolute point).
-        base: A trajectory whose state at ``t_i + T`` is one candidate's end (e.g. the
-            designed excitation), or None.
         margin: Smallest ``lambda_min(J J^T)`` [m^2/rad^2] of the nominal task Jacobian kept.
-        probes: Probe times per segment.
+        probes: Probe times per segment (the information).
         seed: Seed of the candidates.
+        criterion: ``"heldout"`` (the predicted held-out error ``tr(M F^-1)``, ``M`` =
+            ``weight``, :func:`adaptkin.arms.excitation_design.held_out_weight`) or
+            ``"lambda_min"``.
+        weight: ``M`` (p, p) of the ``heldout`` criterion.
 
     Attributes:
-        chosen: Per segment, its start [s] and the ``lambda_min`` predicted after it.
+        chosen: Per segment, its start [s], the deviation's size ``max |d_i|`` [rad] and the
+            ``lambda_min`` predicted after it.
     """
 
     regressor: KinematicRegressor
-    q0: np.ndarray
+    base: FourierExcitation
     limits: ExcitationLimits
     segment: float = 0.5
-    candidates: int = 12
+    candidates: int = 16
     rate: float = 1000.0
-    base: FourierExcitation | None = None
     margin: float = 0.0
     probes: int = 8
     seed: int = 0
-    chosen: list[tuple[float, float]] = field(default_factory=list, init=False)
-    _segments: list[np.ndarray] = field(default_factory=list, init=False, repr=False)
+    criterion: str = "heldout"
+    weight: np.ndarray | None = None
+    chosen: list[tuple[float, float, float]] = field(default_factory=list, init=False)
+    _deviations: list[np.ndarray] = field(default_factory=list, init=False, repr=False)
     _cache: tuple | None = field(default=None, init=False, repr=False)
 
     def __post_init__(self) -> None:
-        self.q0 = np.asarray(self.q0, dtype=float)
+        if self.criterion not in ("heldout", "lambda_min"):
+            raise InvalidArgument(
+                "criterion", f"must be 'heldout' or 'lambda_min', got {self.criterion!r}"
+            )
+        if self.criterion == "heldout" and self.weight is None:
+            raise InvalidArgument("weight", "the heldout criterion needs its weight M")
+        if not (np.isfinite(self.segment) and self.segment > 0):
+            raise InvalidArgument("segment", f"must be > 0 s, got {self.segment}")
         self.reset()
 
     def reset(self) -> None:
-        """Forget the segments chosen so far (the next run starts again from ``q0``)."""
+        """Forget the deviations chosen so far (the next run starts again)."""
         self._rng = np.random.default_rng(self.seed)
-        self._segments, self.chosen, self._cache = [], [], None
-        self._information: np.ndarray | None = None
+        self._deviations, self.chosen, self._cache = [], [], None
+        p = len(self.regressor.parameters)
+        self._information = np.zeros((p, p))
 
     def observe(self, t: float, controller: Any) -> None:
-        """Before the sample at ``t`` [s]: at a segment's start, choose it from the
+        """Before the sample at ``t`` [s]: at a segment's start, choose its deviation from the
         controller's information ``controller.stack.S``; at ``t = 0``, start afresh."""
-        if t <= 0.0 and self._segments:
+        if t <= 0.0 and self._deviations:
             self.reset()
-        if t >= len(self._segments) * self.segment - 1e-9:
-            S = np.array(controller.stack.S, dtype=np.float64)
-            self._choose(S)
+        if t >= len(self._deviations) * self.segment - 1e-9:
+            self._choose(np.array(controller.stack.S, dtype=np.float64))
 
-    def _state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The desired joint state at the end of the segments so far."""
-        if not self._segments:
-            zero = np.zeros_like(self.q0)
-            return self.q0.copy(), zero, zero.copy()
-        q, v, a = _evaluate(self._segments[-1], np.array([self.segment]))
-        return q[0], v[0], a[0]
+    def _motion(
+        self, t_start: float, d: np.ndarray, s: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The base's motion at ``t_start + s`` (len(s), n) and the deviation's parts."""
+        base = [self.base.joint_motion(t_start + float(x)) for x in s]
+        q, v, a = (np.array(part) for part in zip(*base, strict=True))
+        b, b1, b2 = bump(s, self.segment)
+        return q + np.outer(b, d), v + np.outer(b1, d), a + np.outer(b2, d)
+
+    def _largest_multiple(self, t_start: float, d: np.ndarray, s: np.ndarray) -> float:
+        """Largest ``alpha`` in ``[0, 1]`` with ``alpha d`` within the limits at ``s``."""
+        lim = self.limits
+        q, v, a = self._motion(t_start, np.zeros_like(d), s)
+        b, b1, b2 = bump(s, self.segment)
+        alpha = 1.0
+        for base, part, lower, upper in (
+            (q, np.outer(b, d), lim.lower, lim.upper),
+            (v, np.outer(b1, d), -lim.velocity, lim.velocity),
+            (a, np.outer(b2, d), -lim.acceleration, lim.acceleration),
+        ):
+            with np.errstate(divide="ignore", invalid="ignore"):
+                room = np.where(part > 0, (upper - base) / part, (lower - base) / part)
+            room = np.where(np.abs(part) > 0, room, np.inf)
+            alpha = min(alpha, float(np.max([np.min(room), 0.0])))
+        return alpha
 
     def _choose(self, S: np.ndarray) -> None:
-        T, lim, n = self.segment, self.limits, self.q0.size
-        start = self._state()
-        t_start = len(self._segments) * T
-        ends = []
-        if self.base is not None:
-            q_b, v_b, a_b = self.base.joint_motion(t_start + T)
-            ends.append((q_b, v_b, a_b))
+        T, n = self.segment, self.base.q0.size
+        t_start = len(self._deviations) * T
+        dense = np.linspace(0.0, T, 8 * self.probes + 1)
+        scale = self.limits.velocity * T / 2.0
+        options = [np.zeros(n)]
         for _ in range(self.candidates):
-            reach = 0.8 * lim.velocity * T
-            q1 = np.clip(start[0] + self._rng.uniform(-1, 1, n) * reach, lim.lower, lim.upper)
-            v1 = self._rng.uniform(-0.5, 0.5, n) * lim.velocity
-            ends.append((q1, v1, np.zeros(n)))
-        probe = (np.arange(self.probes) + 1) * (T / self.probes)
-        dense = np.linspace(0.0, T, 4 * self.probes + 1)
-        task, rows = self.regressor.task, self.regressor.task.position_rows
-        best, best_score, predicted = None, (-np.inf, -np.inf), S
-        for end in ends:
-            C = quintic(start, end, T)
-            q, v, a = _evaluate(C, dense)
-            if (
-                np.any(q < lim.lower - 1e-9) or np.any(q > lim.upper + 1e-9)
-                or np.any(np.abs(v) > lim.velocity * (1 + 1e-9))
-                or np.any(np.abs(a) > lim.acceleration * (1 + 1e-9))
-            ):  # fmt: skip
-                continue
-            Q = _evaluate(C, probe)[0]
-            if self.margin > 0 and manipulability_margin(self.regressor, Q)[0].min() < self.margin:
-                continue
-            Y = [self.regressor.evaluate(task.configuration(qk)).Y[rows] for qk in Q]
-            F = S + (T * self.rate / len(Y)) * sum(y.T @ y for y in Y)
-            eigenvalues = np.linalg.eigvalsh(F)
-            score = (eigenvalues[0], float(np.sum(np.log(np.maximum(eigenvalues, 1e-300)))))
+            d = self._rng.uniform(-1.0, 1.0, n) * scale
+            d = d * 0.95 * self._largest_multiple(t_start, d, dense)  # 5 % between the times
+            for _ in range(4):  # halve until the singularity margin holds
+                q = self._motion(t_start, d, dense)[0]
+                if self.margin <= 0 or manipulability_margin(self.regressor, q)[0].min() >= (
+                    self.margin
+                ):
+                    options.append(d)
+                    break
+                d = d / 2.0
+        best, best_score, predicted = options[0], -np.inf, S
+        for d in options:
+            F = S + self.segment_information(t_start, d)
+            score = self._score(F)
             if score > best_score:
-                best, best_score, predicted = C, score, F
-        if best is None:  # nothing feasible: come to rest where the last segment ended
-            best = quintic(start, (start[0], np.zeros(n), np.zeros(n)), T)
-        self._segments.append(best)
+                best, best_score, predicted = d, score, F
+        self._deviations.append(best)
         self._information = predicted
-        self.chosen.append((t_start, float(best_score[0])))
+        self.chosen.append(
+            (t_start, float(np.max(np.abs(best))), float(np.linalg.eigvalsh(predicted)[0]))
+        )
+
+    def _score(self, F: np.ndarray) -> float:
+        """``lambda_min(F)``, or ``-tr(M (F + eps I)^-1)`` (``eps = 1e-12 tr(F) / p``, for a
+        still singular ``F``)."""
+        if self.criterion == "lambda_min":
+            return float(np.linalg.eigvalsh(F)[0])
+        eps = 1e-12 * max(float(np.trace(F)), 1e-300) / F.shape[0]
+        weight = np.asarray(self.weight)
+        return -float(np.trace(np.linalg.solve(F + eps * np.eye(F.shape[0]), weight)))
+
+    def segment_information(self, t_start: float, d: np.ndarray) -> np.ndarray:
+        """The information (p, p) predicted from the segment starting at ``t_start`` [s] with
+        deviation ``d`` (n,): ``N / K sum_k Y(q_k)^T Y(q_k)`` at ``K`` probe times."""
+        T, task, rows = self.segment, self.regressor.task, self.regressor.task.position_rows
+        Q = self._motion(t_start, d, (np.arange(self.probes) + 0.5) * (T / self.probes))[0]
+        Y = [self.regressor.evaluate(task.configuration(q)).Y[rows] for q in Q]
+        return (T * self.rate / len(Y)) * sum(y.T @ y for y in Y)
+
+    @property
+    def deviations(self) -> list[np.ndarray]:
+        """The deviations ``d_i`` (n,) [rad] chosen so far (copies)."""
+        return [d.copy() for d in self._deviations]
 
     def joint_motion(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Desired ``q``, ``qdot``, ``qddot`` (n,) at ``t`` [s]; segments not chosen yet (no
-        controller observed them) are chosen with the information of the segments before."""
+        """Desired ``q``, ``qdot``, ``qddot`` (n,) at ``t`` [s]; segments no controller
+        observed are chosen with the information predicted from the segments before."""
         index = int(max(t, 0.0) // self.segment)
-        while index >= len(self._segments):
-            self._choose(self._information_so_far())
-        q, v, a = _evaluate(self._segments[index], np.array([t - index * self.segment]))
+        while index >= len(self._deviations):
+            self._choose(self._information)
+        t_start = index * self.segment
+        q, v, a = self._motion(t_start, self._deviations[index], np.array([t - t_start]))
         return q[0], v[0], a[0]
-
-    def _information_so_far(self) -> np.ndarray:
-        """The information predicted after the segments so far (from zero)."""
-        if self._information is None:
-            p = len(self.regressor.parameters)
-            return np.zeros((p, p))
-        return self._information
 
     def joint_sample(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """``q_d(t)`` (n,) [rad] and ``qdot_d(t)`` (n,) [rad/s]."""

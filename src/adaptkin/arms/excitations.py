@@ -4,8 +4,8 @@ r"""The excitations ``adaptkin simulate --excitation`` offers, built for an arm'
   reachable_excitation`);
 * ``designed``: a joint Fourier series optimised offline for the information of the identified
   combinations (:func:`adaptkin.arms.excitation_design.design_excitation`);
-* ``active``: segments chosen during the run from the estimator's information, starting from
-  the designed one (:class:`adaptkin.arms.active_excitation.ActiveExcitation`).
+* ``active``: the designed one with, on each 0.5 s segment, a deviation chosen during the run
+  from the estimator's information (:class:`adaptkin.arms.active_excitation.ActiveExcitation`).
 
 Unless given, the designed and active excitations keep the limits of the default one: every
 joint's velocity and acceleration at most the default's peak on that joint over the run (and
@@ -23,6 +23,7 @@ from adaptkin.arms.excitation_design import (
     ExcitationDesign,
     design_excitation,
     excitation_limits,
+    held_out_weight,
 )
 from adaptkin.exceptions import InvalidArgument
 from adaptkin.model.parameters import ParameterSet
@@ -63,6 +64,7 @@ def build_excitation(
     rate: float = 1000.0,
     velocity: float | np.ndarray | None = None,
     acceleration: float | np.ndarray | None = None,
+    active_criterion: str = "heldout",
 ) -> Trajectory:
     """The excitation ``kind`` of :data:`EXCITATIONS` (module docstring).
 
@@ -76,6 +78,8 @@ def build_excitation(
         rate: Control rate [Hz] (the active choice predicts the information of a segment).
         velocity, acceleration: Limits [rad/s], [rad/s^2] (scalar or (n,)) instead of the
             default excitation's peaks.
+        active_criterion: The active choice's criterion, ``heldout`` or ``lambda_min``
+            (:class:`~adaptkin.arms.active_excitation.ActiveExcitation`).
 
     Raises:
         InvalidArgument: Unknown ``kind``.
@@ -108,6 +112,8 @@ def build_excitation(
     regressor = KinematicRegressor(robot, parameters, task)
     J0 = regressor.evaluate(task.configuration(q0)).J_nominal
     margin = (0.3 * float(np.linalg.svd(J0, compute_uv=False)[-1])) ** 2
+    weight = held_out_weight(robot, parameters, task, seed=seed)
     return ActiveExcitation(
-        regressor, q0, limits, rate=rate, base=design.trajectory, margin=margin, seed=seed
-    )
+        regressor, design.trajectory, limits, rate=rate, margin=margin, seed=seed,
+        criterion=active_criterion, weight=weight,
+    )  # fmt: skip
