@@ -57,7 +57,7 @@ def test_accuracy_quick_writes_runs_and_summary(tmp_path):
     data = json.loads(out.read_text())
     rows = table.read_text().splitlines()
     assert len(rows) == 2 + len(data["summary"])  # header, rule, one row per summary entry
-    assert all(r.startswith("| `") and r.count("|") == 11 for r in rows[2:])
+    assert all(r.startswith("| `") and r.count("|") == 12 for r in rows[2:])  # + excitation
     assert {(r["case"], r["estimator"], r["noise_mm"]) for r in data["summary"]} == {
         (case, estimator, noise)
         for case in ("ur5_pose6", "panda_pos3")

@@ -241,7 +241,8 @@ def accuracy_study(
     for name in cases:
         geometric = name in GEOMETRIC_CASES  # the full model: its own estimator, the sum
         for estimator in ("sum",) if geometric else estimators:
-            for excitation in excitations:
+            # the full model runs the default and designed excitations (not the active one)
+            for excitation in (e for e in excitations if not (geometric and e == "active")):
                 for noise in noise_levels:
                     for seed in seeds:
                         if geometric:

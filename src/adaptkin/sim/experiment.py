@@ -196,12 +196,19 @@ class Experiment:
                 z = null_space_reference(task.active(q), q_r, qdot_r, self.null_gain)
             if has_orientation:
                 R_d = trajectory.rotation(t)  # type: ignore[attr-defined]
-                tau = controller.step(t, q, x, xd, xd_dot, pose.rotation, R_d, z)
+                if redundant:
+                    tau = controller.step(t, q, x, xd, xd_dot, pose.rotation, R_d, z)
+                else:
+                    tau = controller.step(t, q, x, xd, xd_dot, pose.rotation, R_d)
                 x[orientation_rows] = pin.log3(pose.rotation)[orientation_axes]
                 xd = xd.copy()
                 xd[orientation_rows] = pin.log3(R_d)[orientation_axes]
             else:
-                tau = controller.step(t, q, x, xd, xd_dot, null_velocity=z)
+                tau = (
+                    controller.step(t, q, x, xd, xd_dot, None, None, z)
+                    if redundant
+                    else controller.step(t, q, x, xd, xd_dot)
+                )
             r_e[k] = controller.last_error
             r_x[k] = x
             r_xd[k] = xd
