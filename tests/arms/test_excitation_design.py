@@ -186,3 +186,10 @@ def test_arm_experiment_builds_each_excitation_and_refuses_an_unknown_one(panda)
     assert kinds == {"designed": FourierExcitation, "active": ActiveExcitation}
     with pytest.raises(InvalidArgument, match="excitation"):
         arm_experiment(robot, "panda_hand", "x,y,z", PANDA_JOINTS, excitation="random")
+
+
+def test_a_design_for_parameters_that_are_not_identifiable_is_refused(panda):
+    robot, _, task = panda
+    everything = ParameterSet(robot, chain_parameter_names(robot, "panda_hand"))  # rank-deficient
+    with pytest.raises(InvalidArgument, match="identifiable"):
+        design_excitation(robot, everything, task, Q0, starts=1, maxiter=3)

@@ -310,7 +310,8 @@ def design_excitation(
             trajectory, as a fraction of its value at ``q0``.
 
     Raises:
-        InvalidArgument: Unknown criterion, or a frequency, harmonics or samples out of range.
+        InvalidArgument: Unknown criterion, a frequency, harmonics or samples out of range, or
+            parameters whose information stays singular (not identifiable combinations).
     """
     began = time.perf_counter()
     if criterion not in CRITERIA:
@@ -406,6 +407,12 @@ def design_excitation(
             value = -objective(s * candidate)[0]
             if value > best_value:
                 best_c, best_value, scale = candidate, value, s
+    if not np.isfinite(best_value):
+        raise InvalidArgument(
+            "parameters",
+            "their information is singular along every trajectory tried: design for the "
+            "identifiable combinations (IdentifiabilityReport.base_parameters)",
+        )
     coefficients = (scale * best_c).reshape(n, width)
     trajectory = FourierExcitation(
         regressor, q0, coefficients[:, :harmonics], coefficients[:, harmonics:], frequency

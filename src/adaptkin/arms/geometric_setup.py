@@ -17,6 +17,7 @@ import numpy as np
 
 from adaptkin.arms.excitations import build_excitation
 from adaptkin.arms.setup import ARM_SETTINGS, default_frame, default_joints
+from adaptkin.calibration.identifiability import analyse
 from adaptkin.control.geometric_controller import RelinearizationSettings
 from adaptkin.control.settings import ControllerSettings
 from adaptkin.exceptions import InvalidArgument
@@ -84,8 +85,8 @@ def geometric_arm_experiment(
         relinearization: When to re-linearise.
         excitation: ``default`` or ``designed``
             (:func:`adaptkin.arms.excitations.build_excitation`, designed for the information
-            of the chain's origin translations, the part of the full model that enters
-            linearly: a proxy for the full model's information).
+            of the identifiable combinations of the chain's origin translations, the part of
+            the full model that enters linearly: a proxy for the full model's information).
 
     Raises:
         InvalidArgument: ``excitation="active"`` (the full-model controller's information is
@@ -104,6 +105,10 @@ def geometric_arm_experiment(
     if excitation == "active":
         raise InvalidArgument(
             "excitation", "the full geometric model runs the default or designed excitation"
+        )
+    if excitation != "default":  # the design needs the identifiable combinations only
+        translations = ParameterSet(
+            nominal, analyse(nominal, translations, task, seed=seed).base_parameters
         )
     trajectory = build_excitation(
         excitation, nominal, translations, task, q0, duration, seed=seed, rate=rate
