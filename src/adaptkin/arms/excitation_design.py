@@ -61,6 +61,8 @@ __all__ = [
 
 #: Acceleration limit [rad/s^2] when none is given (URDFs state none).
 DEFAULT_ACCELERATION = 5.0
+#: The objective's value for a singular information (SLSQP needs a finite number).
+_SINGULAR = 1e6
 #: Criteria of :func:`design_excitation`.
 CRITERIA = ("heldout", "logdet", "lambda_min")
 
@@ -133,7 +135,7 @@ def _criterion(
     K = Y.shape[0]
     F = np.einsum("kra,krb->ab", Y, Y) / K
     eigenvalues, vectors = np.linalg.eigh(F)
-    if eigenvalues[0] <= 1e-14 * max(eigenvalues[-1], 1e-300) and criterion != "lambda_min":
+    if eigenvalues[0] <= 1e-10 * max(eigenvalues[-1], 1e-300) and criterion != "lambda_min":
         return -np.inf, np.zeros((K, B.shape[-1])), F  # singular: no estimate
     inverse = (vectors / eigenvalues) @ vectors.T
     if criterion == "heldout":
@@ -354,7 +356,7 @@ def design_excitation(
         for a, b in zip(slices[:-1], slices[1:], strict=True):
             value, part, _ = _criterion(Y[a:b], B[a:b], criterion, M)
             if not np.isfinite(value):
-                return 1e6, np.zeros_like(c)
+                return _SINGULAR, np.zeros_like(c)
             total += value
             gradient[a:b] = part
         return -total, -chain(P, gradient)
@@ -405,7 +407,7 @@ def design_excitation(
         for candidate in (result.x, c):  # the optimum, made feasible; or the start
             s = feasible_scale(candidate)
             value = -objective(s * candidate)[0]
-            if value > best_value:
+            if value > max(best_value, -_SINGULAR):  # the sentinel: a singular information
                 best_c, best_value, scale = candidate, value, s
     if not np.isfinite(best_value):
         raise InvalidArgument(
