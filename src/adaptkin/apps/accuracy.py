@@ -203,6 +203,14 @@ def accuracy_run(
         "heldout_rms_nominal_mm": float(scorer.rms(setup.parameters.nominal)) * 1e3,
         "heldout_rms_truth_mm": float(scorer.rms(beta_true)) * 1e3,
         "time_within_0.1mm_s": time_within(result.t[grid], rms_online),
+        # the largest position tracking error once the start's transient is over (t >= 2 s)
+        "tracking_error_max_after_2s_mm": float(
+            np.linalg.norm(result.e[result.t >= 2.0][:, setup.task.position_rows], axis=1).max()
+        )
+        * 1e3
+        if duration > 2.0
+        else float("nan"),
+        "sigma_min_jhat_min": float(np.nanmin(result.sigma_min)),
         "online_run_wall_s": online_seconds,
         "batch_wall_s": batch_seconds,
     }
