@@ -97,7 +97,8 @@ def parse_bounds(text: str | None) -> tuple[float, float] | None:
     show_default=True,
     help="joint excitation: the reachable multi-sine; a Fourier series optimised for the "
     "predicted held-out error (limits: the default's per-joint peak speed and acceleration); or "
-    "segments chosen during the run for the information the estimator lacks (docs/method.md)",
+    "that series adapted during the run towards what the estimator's information lacks "
+    "(docs/method.md)",
 )
 @click.option("--q0", help="initial active-joint positions [rad], comma-separated")
 @click.option("--bounds", help="LO:HI [m] for every parameter (default: initial +- 0.2 m)")
