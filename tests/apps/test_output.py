@@ -58,9 +58,12 @@ def test_meaningless_ratios_print_a_dash_and_never_reached_prints_never() -> Non
     for text in (console.export_text(), markdown):
         assert "5266201373961" not in text and "nan" not in text.lower()
         assert "never" in text
+    header = [c.strip() for c in markdown.splitlines()[0].strip("|").split("|")]
+    ratios = [k for k, title in enumerate(header) if title == "ratio"]
+    assert len(ratios) == 2, header
     for line in markdown.splitlines()[2:]:  # both ratios of both rows: "-"
         cells = [c.strip() for c in line.strip("|").split("|")]
-        assert cells[5] == cells[8] == "-", cells
+        assert all(cells[k] == "-" for k in ratios), cells
 
 
 def test_bench_reports_each_stage_on_stderr_when_piped() -> None:

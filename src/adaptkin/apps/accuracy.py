@@ -123,9 +123,16 @@ def accuracy_run(
     duration: float,
     rate: float = 1000.0,
     estimator: str = "stack",
+    excitation: str = "default",
 ) -> dict[str, Any]:
-    """One seeded run of case ``name``: online and batch errors, held-out RMS, time within."""
-    setup = arm_setup(name, estimator_settings(estimator), duration, rate, noise_std, seed)
+    """One seeded run of case ``name``: online and batch errors, held-out RMS, time within.
+
+    ``excitation`` is one of :data:`adaptkin.arms.excitations.EXCITATIONS`; the designed and
+    active ones keep the default's per-joint peak velocity and acceleration (equal limits).
+    """
+    setup = arm_setup(
+        name, estimator_settings(estimator), duration, rate, noise_std, seed, excitation
+    )
     start = time.perf_counter()
     result = setup.run()
     online_seconds = time.perf_counter() - start
@@ -142,6 +149,7 @@ def accuracy_run(
         "duration_s": duration,
         "n_params": len(setup.parameters),
         "estimator": estimator,
+        "excitation": excitation,
         "param_error_online_m": float(np.abs(beta_online - beta_true).max()),
         "param_error_batch_m": float(np.abs(beta_batch - beta_true).max()),
         "heldout_rms_online_mm": float(scorer.rms(beta_online)) * 1e3,
@@ -149,6 +157,14 @@ def accuracy_run(
         "heldout_rms_nominal_mm": float(scorer.rms(setup.parameters.nominal)) * 1e3,
         "heldout_rms_truth_mm": float(scorer.rms(beta_true)) * 1e3,
         "time_within_0.1mm_s": time_within(result.t[grid], rms_online),
+        # the largest position tracking error once the start's transient is over (t >= 2 s)
+        "tracking_error_max_after_2s_mm": float(
+            np.linalg.norm(result.e[result.t >= 2.0][:, setup.task.position_rows], axis=1).max()
+        )
+        * 1e3
+        if duration > 2.0
+        else float("nan"),
+        "sigma_min_jhat_min": float(np.nanmin(result.sigma_min)),
         "online_run_wall_s": online_seconds,
         "batch_wall_s": batch_seconds,
     }
@@ -166,40 +182,64 @@ def accuracy_study(
     duration: float = 10.0,
     rate: float = 1000.0,
     estimators: tuple[str, ...] = ("stack", "sum"),
+    excitations: tuple[str, ...] = ("default",),
     progress: Callable[[str], None] | None = None,
 ) -> list[dict[str, Any]]:
-    """Every (case, estimator, noise, seed) run of :func:`accuracy_run`; ``progress`` is told
-    each run (``"3/24 ur5_pose6 sum noise 0.10 mm seed 0"``) before it starts."""
+    """Every (case, estimator, excitation, noise, seed) run of :func:`accuracy_run`; a
+    full-model case (``ur5_full``) runs
+    :func:`adaptkin.apps.accuracy_geometric.geometric_accuracy_run` (information sum only).
+    ``progress`` is told each run (``"3/24 ur5_pose6 sum default noise 0.10 mm seed 0"``) before
+    it starts."""
+    from adaptkin.arms.excitations import EXCITATIONS
+
     for estimator in estimators:
         estimator_settings(estimator)  # fail before running anything
+    for excitation in excitations:
+        if excitation not in EXCITATIONS:
+            raise InvalidArgument(
+                "excitation", f"unknown excitation {excitation!r}; valid: {', '.join(EXCITATIONS)}"
+            )
+    from adaptkin.apps.accuracy_geometric import geometric_accuracy_run
+    from adaptkin.arms.cases import GEOMETRIC_CASES
+
     runs = [
-        (name, estimator, noise, seed)
+        (name, estimator, excitation, noise, seed)
         for name in cases
-        for estimator in estimators
+        # the full model: its own estimator, the sum
+        for estimator in (("sum",) if name in GEOMETRIC_CASES else estimators)
+        # the full model runs the default and designed excitations (not the active one)
+        for excitation in excitations
+        if not (name in GEOMETRIC_CASES and excitation == "active")
         for noise in noise_levels
         for seed in seeds
     ]
     rows = []
-    for k, (name, estimator, noise, seed) in enumerate(runs, start=1):
+    for k, (name, estimator, excitation, noise, seed) in enumerate(runs, start=1):
         if progress is not None:
-            progress(f"{k}/{len(runs)} {name} {estimator} noise {noise * 1e3:.2f} mm seed {seed}")
-        rows.append(accuracy_run(name, noise, seed, duration, rate, estimator))
+            progress(
+                f"{k}/{len(runs)} {name} {estimator} {excitation} noise {noise * 1e3:.2f} mm "
+                f"seed {seed}"
+            )
+        if name in GEOMETRIC_CASES:
+            rows.append(geometric_accuracy_run(name, noise, seed, duration, rate, excitation))
+        else:
+            rows.append(accuracy_run(name, noise, seed, duration, rate, estimator, excitation))
     return rows
 
 
 def summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """Medians over seeds per (case, noise): errors, ratios, time within 0.1 mm."""
-    keys = sorted({(r["case"], r["estimator"], r["noise_mm"]) for r in rows})
+
+    def group_key(r: dict[str, Any]) -> tuple[str, str, str, float]:
+        return r["case"], r["estimator"], r.get("excitation", "default"), r["noise_mm"]
+
     out = []
-    for case, estimator, noise in keys:
-        group = [
-            r
-            for r in rows
-            if (r["case"], r["estimator"], r["noise_mm"]) == (case, estimator, noise)
-        ]
+    for case, estimator, excitation, noise in sorted({group_key(r) for r in rows}):
+        group = [r for r in rows if group_key(r) == (case, estimator, excitation, noise)]
         summary: dict[str, Any] = {
             "case": case,
             "estimator": estimator,
+            "excitation": excitation,
             "noise_mm": noise,
             "seeds": len(group),
         }
@@ -245,14 +285,16 @@ def accuracy_markdown(summary: list[dict[str, Any]]) -> str:
     seed gets there, else how many seeds do.
     """
     lines = [
-        "| case | estimator | noise [mm] | param error online [mm] | batch [mm] | ratio "
+        "| case | estimator | excitation | noise [mm] | param error online [mm] | batch [mm] "
+        "| ratio "
         "| held-out RMS online [mm] | batch [mm] | ratio | within 0.1 mm [s] |",
-        "|---|---|---:|---:|---:|---:|---:|---:|---:|---|",
+        "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---|",
     ]
     for row in summary:
         when, param_ratio, rms_ratio = _within(row), _ratio(row, "param"), _ratio(row, "heldout")
         lines.append(
-            f"| `{row['case']}` | {row['estimator']} | {row['noise_mm']:.2f} "
+            f"| `{row['case']}` | {row['estimator']} | {row.get('excitation', 'default')} "
+            f"| {row['noise_mm']:.2f} "
             f"| {row['param_error_online_m'] * 1e3:.4f} | {row['param_error_batch_m'] * 1e3:.4f} "
             f"| {param_ratio} "
             f"| {row['heldout_rms_online_mm']:.4f} | {row['heldout_rms_batch_mm']:.4f} "
@@ -269,6 +311,7 @@ def accuracy_table(summary: list[dict[str, Any]]) -> Any:
     columns = [
         ("case", lambda r: r["case"]),
         ("estimator", lambda r: r["estimator"]),
+        ("excitation", lambda r: r.get("excitation", "default")),
         ("noise [mm]", lambda r: f"{r['noise_mm']:.2f}"),
         ("param err online [m]", lambda r: f"{r['param_error_online_m']:.2e}"),
         ("param err batch [m]", lambda r: f"{r['param_error_batch_m']:.2e}"),

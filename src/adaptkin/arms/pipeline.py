@@ -149,6 +149,7 @@ def prepare_simulation(
     seed: int = 0,
     window: float | None = None,
     record_rate: float | None = None,
+    excitation: str = "default",
 ) -> ArmSetup:
     """Build the experiment of :func:`simulate_arm` without running it.
 
@@ -180,6 +181,8 @@ def prepare_simulation(
             (:attr:`adaptkin.sim.experiment.Experiment.effective_settings`).
         record_rate: Rate [Hz] of the recorded samples; default: every step up to 100 001
             samples (:attr:`adaptkin.sim.experiment.Experiment.record_stride`).
+        excitation: ``default``, ``designed`` or ``active`` (when no ``trajectory`` is given;
+            :func:`adaptkin.arms.excitations.build_excitation`).
 
     Raises:
         InvalidArgument: Unknown ``information``.
@@ -209,6 +212,7 @@ def prepare_simulation(
         settings=settings,
         q0=q0,
         trajectory=trajectory,
+        excitation=excitation,
     )
     if paper_stack:
         _check_window_information(setup)
@@ -299,6 +303,7 @@ def simulate_arm(
     callback: Callable[[float, np.ndarray, np.ndarray], None] | None = None,
     window: float | None = None,
     record_rate: float | None = None,
+    excitation: str = "default",
 ) -> ArmSimulation:
     """Simulate the identification of an arm: ``adaptkin simulate`` as a function.
 
@@ -331,5 +336,6 @@ def simulate_arm(
         seed=seed,
         window=window,
         record_rate=record_rate,
+        excitation=excitation,
     )
     return run_simulation(setup, progress, callback)

@@ -31,7 +31,8 @@ from pathlib import Path
 import numpy as np
 
 from adaptkin.arms.default_task import default_task
-from adaptkin.arms.excitation import ARM_FREQUENCIES, reachable_excitation
+from adaptkin.arms.excitation import ARM_FREQUENCIES
+from adaptkin.arms.excitations import build_excitation
 from adaptkin.calibration.identifiability import (
     IdentifiabilityReport,
     analyse,
@@ -301,6 +302,7 @@ def arm_experiment(
     samples: int = 200,
     amplitude: float = 0.6,
     frequencies: Sequence[float] = ARM_FREQUENCIES,
+    excitation: str = "default",
 ) -> ArmSetup:
     """Build an identification experiment on any arm.
 
@@ -310,8 +312,10 @@ def arm_experiment(
         axes: Task axes, e.g. ``"x,y,z"`` or ``"x,y,z,rx,ry,rz"``; default: the chain's
             (:func:`adaptkin.arms.default_task.default_task`: the pose on 6-joint chains, the
             position on 3 chosen joints of longer or shorter ones).
-        joints: Active joints, as many as axes; default: the chain if it has that many, else
-            its best-conditioned subset.
+        joints: Active joints, as many as axes, or more (a redundant task: the damped
+            pseudo-inverse law with the null space following the excitation's joints,
+            :class:`adaptkin.sim.experiment.Experiment`); default: the chain if it has as many
+            as the axes, else its best-conditioned subset.
         params: Parameter names or patterns (a list, or one comma-separated string); default:
             every origin translation on the chain.
         true_robot: The true arm; default: ``nominal`` perturbed by ``perturb`` [m] (seeded).
@@ -320,11 +324,14 @@ def arm_experiment(
         duration, rate, noise_std: As :class:`adaptkin.sim.experiment.Experiment`.
         settings: Controller settings; the bounds are set around the nominal values if None.
         q0: Start of the active joints (n,) [rad]; default :func:`choose_start`.
-        trajectory: Desired trajectory; default :func:`reachable_excitation`.
+        trajectory: Desired trajectory; default: the ``excitation``.
         samples: Configurations of the identifiability analysis.
         amplitude: Peak joint excursion [rad] of the default excitation
             (:func:`~adaptkin.arms.excitation.reachable_excitation`).
         frequencies: Its base frequencies [Hz].
+        excitation: ``default`` (:func:`~adaptkin.arms.excitation.reachable_excitation`),
+            ``designed`` or ``active`` (:func:`adaptkin.arms.excitations.build_excitation`),
+            when no ``trajectory`` is given.
 
     Raises:
         NotIdentifiable: Nothing selected can be identified with this task.
@@ -337,7 +344,9 @@ def arm_experiment(
     parsed_axes, joint_names = chosen.axes, chosen.joints
     names = chain_parameter_names(nominal, frame) if params is None else params
     selection = ParameterSet(nominal, names)
-    task = Task.create(nominal, frame, parsed_axes, joint_names)
+    # more joints than axes: a redundant task, run by the pseudo-inverse law with a null space
+    square = len(joint_names) <= len(parsed_axes)
+    task = Task.create(nominal, frame, parsed_axes, joint_names, square=square)
     report = analyse(nominal, selection, task, samples=samples, seed=seed)
     parameters = ParameterSet(nominal, report.base_parameters)
     check_task_rank(nominal, parameters, task, seed=seed)
@@ -346,15 +355,26 @@ def arm_experiment(
         if q0 is None
         else np.asarray(q0, dtype=float)
     )
-    task = Task.create(nominal, frame, parsed_axes, joint_names, task.configuration(start))
+    task = Task.create(
+        nominal, frame, parsed_axes, joint_names, task.configuration(start), square=square
+    )
     perturbed = true_robot is None
     if true_robot is None:
         true_robot, phi_true = perturbed_robot(nominal, selection, perturb, seed)
     else:
         phi_true = selection.read(true_robot.model)
     if trajectory is None:
-        trajectory = reachable_excitation(
-            nominal, parameters, task, start, duration, seed, amplitude, frequencies
+        trajectory = build_excitation(
+            excitation,
+            nominal,
+            parameters,
+            task,
+            start,
+            duration,
+            seed=seed,
+            rate=rate,
+            amplitude=amplitude,
+            frequencies=frequencies,
         )
     beta_true = report.base_values(phi_true, selection.nominal)
     experiment = Experiment(

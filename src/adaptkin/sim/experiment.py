@@ -6,6 +6,12 @@ measured task-frame position ``x`` of the *true* arm (plus optional Gaussian noi
 desired trajectory; its command ``tau`` is held for ``dt`` (zero-order hold) and the true arm's
 joints integrate it exactly, ``q+ = q (+) tau dt``.
 
+A redundant task (more active joints than task axes) runs the pseudo-inverse law with a
+null-space motion that follows the trajectory's joint reference, ``z = qdot_r + K_n (q_r - q)``
+(:func:`adaptkin.control.law.null_space_reference`, ``K_n = null_gain``): the trajectory must
+then provide ``joint_sample(t) -> (q_r, qdot_r)`` (as :class:`JointExcitation` does). A
+trajectory with ``observe(t, controller)`` (an active excitation) is called before each sample.
+
 Orientation axes: the controller also gets the true frame's measured rotation and the
 trajectory's ``rotation(t)``; ``run.npz`` stores, on those rows, the world rotation vectors
 ``log3(R)`` (``x``) and ``log3(R_d)`` (``x_desired``), and ``e`` is the controller's error
@@ -22,6 +28,7 @@ import numpy as np
 import pinocchio as pin
 
 from adaptkin.control.controller import AdaptiveController, ControllerSettings
+from adaptkin.control.law import null_space_reference
 from adaptkin.estimation.windows import window_for_period
 from adaptkin.exceptions import InvalidArgument, NotIdentifiable
 from adaptkin.model.parameters import ParameterSet
@@ -43,7 +50,7 @@ class Experiment:
         nominal: The nominal robot (structure and ``phi_0``).
         true_robot: The simulated real arm (same joint structure as ``nominal``).
         parameters: Selected parameters, built on ``nominal``.
-        task: The square task.
+        task: The task: square, or redundant (more joints than axes).
         trajectory: Desired trajectory.
         settings: Controller gains and choices.
         q0: Initial active-joint positions (n,) [rad]; default: the task's ``q_locked`` entries.
@@ -75,6 +82,7 @@ class Experiment:
         joint_glitches: Encoder glitches ``(time [s], active joint index, offset [rad or m])``:
             at the control step nearest ``time`` the controller is given that joint's position
             plus the offset (the arm and the tracker are not affected).
+        null_gain: ``K_n`` [1/s] of the null-space motion of a redundant task.
 
     Raises:
         NotIdentifiable: With ``check_identifiable``, the selection is not identifiable; the
@@ -99,6 +107,7 @@ class Experiment:
     glitch_size: float = 0.01
     record_rate: float | None = None
     joint_glitches: Sequence[tuple[float, int, float]] = ()
+    null_gain: float = 2.0
 
     def __post_init__(self) -> None:
         if self.true_robot.model.nq != self.nominal.model.nq:
@@ -139,6 +148,13 @@ class Experiment:
                 "trajectory",
                 f"task axes {','.join(self.task.axes)} include orientation; the trajectory must "
                 "provide rotation(t) (e.g. JointExcitation)",
+            )
+        if self.task.n_joints > self.task.dim and not hasattr(self.trajectory, "joint_sample"):
+            raise InvalidArgument(
+                "trajectory",
+                f"the task is redundant ({self.task.n_joints} joints, {self.task.dim} axes); the "
+                "trajectory must provide joint_sample(t), the null space's joint reference "
+                "(e.g. JointExcitation)",
             )
 
     def _check_identifiable(self) -> None:
@@ -258,6 +274,9 @@ class Experiment:
         slot = np.full(steps, -1, dtype=np.int64)
         slot[recorded] = np.arange(K)
         slots = slot.tolist()
+        redundant = task.n_joints > task.dim
+        observe = getattr(trajectory, "observe", None)
+        z = None
         r_e, r_x, r_xd, r_tau = rec["e"], rec["x"], rec["x_desired"], rec["tau"]
         r_q, r_phi, r_lambda, r_sigma = (
             rec["q"],
@@ -281,15 +300,27 @@ class Experiment:
                 x[position_rows] += rng.normal(0.0, noise_std, size=n_position)
             if tracker_glitches is not None:
                 x[position_rows] += tracker_glitches[k]
+            if observe is not None:
+                observe(t, controller)
             xd, xd_dot = trajectory.sample(t)
+            if redundant:
+                q_r, qdot_r = trajectory.joint_sample(t)  # type: ignore[attr-defined]
+                z = null_space_reference(task.active(q), q_r, qdot_r, self.null_gain)
             if has_orientation:
                 R_d = trajectory.rotation(t)  # type: ignore[attr-defined]
-                tau = controller.step(t, q_measured, x, xd, xd_dot, pose.rotation, R_d)
+                if redundant:
+                    tau = controller.step(t, q_measured, x, xd, xd_dot, pose.rotation, R_d, z)
+                else:
+                    tau = controller.step(t, q_measured, x, xd, xd_dot, pose.rotation, R_d)
                 x[orientation_rows] = pin.log3(pose.rotation)[orientation_axes]
                 xd = xd.copy()
                 xd[orientation_rows] = pin.log3(R_d)[orientation_axes]
             else:
-                tau = controller.step(t, q_measured, x, xd, xd_dot)
+                tau = (
+                    controller.step(t, q_measured, x, xd, xd_dot, None, None, z)
+                    if redundant
+                    else controller.step(t, q_measured, x, xd, xd_dot)
+                )
             j = slots[k]
             if j >= 0:
                 r_e[j] = controller.last_error
