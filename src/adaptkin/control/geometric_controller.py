@@ -52,6 +52,7 @@ import pinocchio as pin
 
 from adaptkin._kernels.geometric_state import GeometricArrays, geometric_struct
 from adaptkin._kernels.geometric_step import NEED_GROW, accumulate_points, geometric_step
+from adaptkin._kernels.step import is_rotation
 from adaptkin.checks import as_vector
 from adaptkin.control.inputs import as_floats, check_rotations
 from adaptkin.control.relinearization import RelinearizationSettings
@@ -254,7 +255,8 @@ class GeometricController:
             or not (np.all(np.isfinite(R)) and np.all(np.isfinite(R_d)))
         ):
             raise InvalidArgument("rotation", "need finite (3, 3) rotations")
-        if self._orientation:
+        # the compiled check (about 0.1 us); the numpy one only to word the error
+        if self._orientation and not (is_rotation(R) and is_rotation(R_d)):
             check_rotations(R, R_d)
         J6, K, H = self.linearization.pinocchio_pass(q_full)
         status = geometric_step(self._struct, t, J6, K, H, x_m, R, measured, xd, xd_dot, R_d)

@@ -52,7 +52,7 @@ from adaptkin.model.geometry_parameters import (
     chain_joints,
     select_parameters,
 )
-from adaptkin.model.mimic import frame_kinematic_regressor
+from adaptkin.model.mimic import frame_kinematic_regressor, has_mimic
 from adaptkin.model.robot import Robot
 
 __all__ = ["GeometricModel", "Linearization", "LinearizationMaps", "Measurement"]
@@ -245,6 +245,8 @@ class Linearization:
         model = self.robot.model
         self.model, self.data = model, model.createData()
         self.frame_id = model.getFrameId(geometry.frame)
+        # checked once: has_mimic walks the joints (about 13 us), too slow for every step
+        self._mimic = has_mimic(model)
         if self.frame_id >= model.nframes:  # pragma: no cover - same URDF, same names
             raise URDFError(f"frame {geometry.frame!r} lost when rebuilding the model")
         self.base = geometry.base_pose(theta)
@@ -357,7 +359,11 @@ class Linearization:
         model, data, fid = self.model, self.data, self.frame_id
         J6 = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
         pose = pin.updateFramePlacement(model, data, fid)
-        K = frame_kinematic_regressor(model, data, fid, pin.LOCAL)
+        K = (
+            frame_kinematic_regressor(model, data, fid, pin.LOCAL)
+            if self._mimic
+            else pin.computeFrameKinematicRegressor(model, data, fid, pin.LOCAL)
+        )
         return J6, K, pose.homogeneous
 
     def evaluate_many(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -383,7 +389,11 @@ class Linearization:
         model, data, fid = self.model, self.data, self.frame_id
         J6 = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
         pose = pin.updateFramePlacement(model, data, fid)
-        K = frame_kinematic_regressor(model, data, fid, pin.LOCAL)
+        K = (
+            frame_kinematic_regressor(model, data, fid, pin.LOCAL)
+            if self._mimic
+            else pin.computeFrameKinematicRegressor(model, data, fid, pin.LOCAL)
+        )
         x, R = np.empty(3), np.empty((3, 3))
         Y, J = np.empty((6, self.geometry.size)), np.empty((6, model.nv))
         measurement_eval(
