@@ -386,18 +386,11 @@ class Linearization:
         """Prediction, ``theta``-Jacobian and ``q``-Jacobian at the full configuration ``q``
         (one Pinocchio pass and :func:`adaptkin._kernels.geometry.measurement_eval`). The
         returned arrays are new."""
-        model, data, fid = self.model, self.data, self.frame_id
-        J6 = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
-        pose = pin.updateFramePlacement(model, data, fid)
-        K = (
-            frame_kinematic_regressor(model, data, fid, pin.LOCAL)
-            if self._mimic
-            else pin.computeFrameKinematicRegressor(model, data, fid, pin.LOCAL)
-        )
+        J6, K, H = self.pinocchio_pass(q)
         x, R = np.empty(3), np.empty((3, 3))
-        Y, J = np.empty((6, self.geometry.size)), np.empty((6, model.nv))
+        Y, J = np.empty((6, self.geometry.size)), np.empty((6, self.model.nv))
         measurement_eval(
-            J6, K, pose.homogeneous, self._A_host, self._A_block, self._C, self.base.rotation,
+            J6, K, H, self._A_host, self._A_block, self._C, self.base.rotation,
             self.base.translation, self.marker, self._marker_columns, self._base_t_columns,
             self._base_w_columns, self._Jr_base, x, R, Y, J, self._xi,
         )  # fmt: skip
