@@ -40,8 +40,9 @@ import numpy as np
 
 from adaptkin.arms.excitation_design import ExcitationLimits, manipulability_margin
 from adaptkin.exceptions import InvalidArgument
-from adaptkin.model.regressor import KinematicRegressor, Kinematics
+from adaptkin.model.regressor import KinematicRegressor
 from adaptkin.sim.fourier_excitation import FourierExcitation
+from adaptkin.sim.trajectories import NominalJointTrajectory
 
 __all__ = ["ActiveExcitation", "bump"]
 
@@ -58,7 +59,7 @@ def bump(s: np.ndarray, duration: float) -> tuple[np.ndarray, np.ndarray, np.nda
 
 
 @dataclass
-class ActiveExcitation:
+class ActiveExcitation(NominalJointTrajectory):
     """The active excitation (module docstring).
 
     Args:
@@ -213,20 +214,3 @@ class ActiveExcitation:
         """``q_d(t)`` (n,) [rad] and ``qdot_d(t)`` (n,) [rad/s]."""
         q, v, _ = self.joint_motion(t)
         return q, v
-
-    def _kinematics(self, t: float) -> tuple[Kinematics, np.ndarray]:
-        if self._cache is None or self._cache[0] != t:
-            q_active, qdot = self.joint_sample(t)
-            kin = self.regressor.evaluate(self.regressor.task.configuration(q_active))
-            self._cache = (t, kin, qdot)
-        return self._cache[1], self._cache[2]
-
-    def sample(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        """``x_d = f_nominal(q_d(t))`` (m,) and ``xd_dot = J_nominal(q_d) qdot_d`` (m,)."""
-        kin, qdot = self._kinematics(t)
-        return kin.x_nominal.copy(), kin.J_nominal @ qdot
-
-    def rotation(self, t: float) -> np.ndarray:
-        """Desired orientation ``R_d(t)`` (3, 3) (nominal model)."""
-        kin, _ = self._kinematics(t)
-        return kin.pose.rotation.copy()

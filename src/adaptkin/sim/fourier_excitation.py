@@ -25,7 +25,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from adaptkin.exceptions import InvalidArgument
-from adaptkin.model.regressor import KinematicRegressor, Kinematics
+from adaptkin.model.regressor import KinematicRegressor
+from adaptkin.sim.trajectories import NominalJointTrajectory
 
 __all__ = ["FourierExcitation", "fourier_basis"]
 
@@ -54,7 +55,7 @@ def fourier_basis(
 
 
 @dataclass
-class FourierExcitation:
+class FourierExcitation(NominalJointTrajectory):
     """Joint Fourier series around ``q0``, mapped through the nominal model (module docstring).
 
     Args:
@@ -108,21 +109,3 @@ class FourierExcitation:
         """``q(t)`` (n,) [rad] and ``qdot(t)`` (n,) [rad/s]."""
         q, qdot, _ = self.joint_motion(t)
         return q, qdot
-
-    def _kinematics(self, t: float) -> tuple[Kinematics, np.ndarray]:
-        if self._cache is None or self._cache[0] != t:
-            q_active, qdot = self.joint_sample(t)
-            kin = self.regressor.evaluate(self.regressor.task.configuration(q_active))
-            self._cache = (t, kin, qdot)
-        return self._cache[1], self._cache[2]
-
-    def sample(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        """``x_d`` (m,) and ``xd_dot`` (m,) (orientation rows: 0 and ``omega_d`` [rad/s]), as
-        :meth:`adaptkin.sim.trajectories.JointExcitation.sample`."""
-        kin, qdot = self._kinematics(t)
-        return kin.x_nominal.copy(), kin.J_nominal @ qdot
-
-    def rotation(self, t: float) -> np.ndarray:
-        """Desired orientation ``R_d(t)`` (3, 3) of the task frame (nominal model)."""
-        kin, _ = self._kinematics(t)
-        return kin.pose.rotation.copy()

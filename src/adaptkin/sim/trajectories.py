@@ -65,8 +65,47 @@ class PaperCircle:
         return x, v
 
 
+class NominalJointTrajectory:
+    r"""A desired task trajectory made from a joint trajectory through the nominal model:
+    ``x_d = f_nominal(q_d(t))``, ``xd_dot = J_nominal(q_d) qdot_d`` and ``R_d = R_nominal(q_d)``.
+
+    Subclasses (dataclasses) give ``regressor`` (the nominal model and task), a ``_cache`` field
+    (``None`` at start) and :meth:`joint_sample`; the kinematics at the last ``t`` are kept, so
+    that :meth:`sample` and :meth:`rotation` at the same time share one evaluation.
+    """
+
+    regressor: KinematicRegressor
+    _cache: tuple | None
+
+    def joint_sample(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """``q_d(t)`` (n,) [rad] and ``qdot_d(t)`` (n,) [rad/s]."""
+        raise NotImplementedError
+
+    def _kinematics(self, t: float) -> tuple[Kinematics, np.ndarray]:
+        if self._cache is None or self._cache[0] != t:
+            q_active, qdot = self.joint_sample(t)
+            kin = self.regressor.evaluate(self.regressor.task.configuration(q_active))
+            self._cache = (t, kin, qdot)
+        return self._cache[1], self._cache[2]
+
+    def sample(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """``x_d`` (m,) and ``xd_dot`` (m,): on orientation rows, 0 and ``omega_d`` [rad/s].
+
+        ``xd_dot = J_nominal(q_d) qdot_d``; the angular rows of the ``LOCAL_WORLD_ALIGNED``
+        Jacobian give the desired world angular velocity. The desired orientation is
+        :meth:`rotation`.
+        """
+        kin, qdot = self._kinematics(t)
+        return kin.x_nominal.copy(), kin.J_nominal @ qdot
+
+    def rotation(self, t: float) -> np.ndarray:
+        """Desired orientation ``R_d(t)`` (3, 3) of the task frame in the world (nominal model)."""
+        kin, _ = self._kinematics(t)
+        return kin.pose.rotation.copy()
+
+
 @dataclass
-class JointExcitation:
+class JointExcitation(NominalJointTrajectory):
     r"""Joint-space multi-sine mapped through the nominal model.
 
     ``q_exc(t) = q0 + r(t) sum_k A_jk sin(2 pi f_jk t + p_jk)`` for each active joint ``j``, with
@@ -121,25 +160,3 @@ class JointExcitation:
         wave = (self._A * np.sin(arg)).sum(axis=1)
         wave_dot = (self._A * 2 * np.pi * self._freq * np.cos(arg)).sum(axis=1)
         return self.q0 + r * wave, r_dot * wave + r * wave_dot
-
-    def _kinematics(self, t: float) -> tuple[Kinematics, np.ndarray]:
-        if self._cache is None or self._cache[0] != t:
-            q_active, qdot = self.joint_sample(t)
-            kin = self.regressor.evaluate(self.regressor.task.configuration(q_active))
-            self._cache = (t, kin, qdot)
-        return self._cache[1], self._cache[2]
-
-    def sample(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        """``x_d`` (m,) and ``xd_dot`` (m,): on orientation rows, 0 and ``omega_d`` [rad/s].
-
-        ``xd_dot = J_nominal(q_exc) qdot_exc``; the angular rows of the ``LOCAL_WORLD_ALIGNED``
-        Jacobian give the desired world angular velocity. The desired orientation is
-        :meth:`rotation`.
-        """
-        kin, qdot = self._kinematics(t)
-        return kin.x_nominal.copy(), kin.J_nominal @ qdot
-
-    def rotation(self, t: float) -> np.ndarray:
-        """Desired orientation ``R_d(t)`` (3, 3) of the task frame in the world (nominal model)."""
-        kin, _ = self._kinematics(t)
-        return kin.pose.rotation.copy()
