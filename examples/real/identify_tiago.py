@@ -10,6 +10,9 @@ of the marker position [mm] is printed for every test session, with the cross-va
 training data alone give, and the parameters held at the prior mean by the informative-column
 rule. ``--every-scale`` also prints, for the full model, the fit at every prior scale the
 cross-validation tried (its CV RMS and held-out RMS): what the choice was between.
+``--prior-log LOG`` chooses the prior scale on that session instead
+(``identify_geometry(prior_log=...)``), which is then no longer a held-out session: with the
+protocol's roles, the validation session chooses and the two confirmation sessions judge.
 """
 
 from __future__ import annotations
@@ -50,23 +53,35 @@ def weak(ident: GeometricIdentification) -> str:
 
 def main(argv: list[str]) -> None:
     every = "--every-scale" in argv
-    urdf, train_path, *test_paths = (Path(a) for a in argv if a != "--every-scale")
+    argv = [a for a in argv if a != "--every-scale"]
+    prior_path = None
+    if "--prior-log" in argv:
+        at = argv.index("--prior-log")
+        prior_path = Path(argv[at + 1])
+        argv = argv[:at] + argv[at + 2 :]
+    urdf, train_path, *test_paths = (Path(a) for a in argv)
     robot = Robot.from_urdf(urdf)
     train = read_log(train_path, robot=robot)
-    tests = {p.name.split("_static")[0]: read_log(p, robot=robot) for p in test_paths}
+    prior_log = None if prior_path is None else read_log(prior_path, robot=robot)
+    tests = {
+        p.name.split("_static")[0]: read_log(p, robot=robot) for p in test_paths if p != prior_path
+    }
     print(f"train {train_path.name}: {len(train)} postures; URDF {urdf.name}")
     for model in ("translations", "offsets", "full"):
         start = time.perf_counter()
-        ident = identify_geometry(robot, FRAME, train, model, base=True, marker=True, compare=False)
+        ident = identify_geometry(robot, FRAME, train, model, base=True, marker=True,
+                                  compare=False, prior_log=prior_log)  # fmt: skip
         seconds = time.perf_counter() - start
-        cv = ident.cv_by_scale[str(ident.prior_scale)] * 1e3
+        scores = ident.prior_log_rms_by_scale or ident.cv_by_scale
+        label = "on the prior log" if ident.prior_log_rms_by_scale else "CV"
         print(
             f"{model:12s} {len(ident.fit.identified)}/{ident.geometry.size} identified, "
             f"{len(ident.fit.fitted)} fitted, prior scale {ident.prior_scale}, train "
-            f"{ident.fit.rms * 1e3:.2f}, CV {cv:.2f}, held-out [mm]: {held_out(ident, tests)} "
-            f"({seconds:.1f} s); held at the prior: {weak(ident)}"
+            f"{ident.fit.rms * 1e3:.2f}, {label} {scores[str(ident.prior_scale)] * 1e3:.2f}, "
+            f"held-out [mm]: {held_out(ident, tests)} ({seconds:.1f} s); held at the prior: "
+            f"{weak(ident)}"
         )
-        if every and model == "full":
+        if every and model == "full" and prior_log is None:
             for scale in PRIOR_SCALES:
                 one = identify_geometry(robot, FRAME, train, model, True, True,
                                         prior_scales=(scale,), compare=False)  # fmt: skip

@@ -71,9 +71,12 @@ def test_identify_model_full_writes_a_report_with_the_comparison_and_held_out_er
         "identify", "--urdf", str(entry.urdf_path), "--log", str(train_path), "--frame",
         "tool0", "--joints", ",".join(entry.joints), "--model", "full", "--base", "--marker",
         "--validate", str(held_path), "--world-link", "tracker", "--out", str(tmp_path / "out"),
+        "--prior-log", str(held_path),
     ])  # fmt: skip
     assert result.exit_code == 0, result.output
     report = json.loads((tmp_path / "out" / "report.json").read_text())
+    assert report["prior_choice"] == "chosen on the prior log"
+    assert set(report["prior_log_rms_m_by_prior_scale"]) == {"None", "10.0", "3.0", "1.0", "0.3"}
     assert set(report["cross_validated_rms_m_by_model"]) == {"translations", "offsets", "full"}
     assert report["held_out_rms_m"] < 3e-4  # 0.1 mm noise per axis on the held-out postures
     # 4 R + 3 at the solution: the fitted marker is off the last joint's axis
@@ -86,3 +89,51 @@ def test_identify_model_full_writes_a_report_with_the_comparison_and_held_out_er
     q, x, _ = log_arrays(robot, held)
     x_file = np.array([exported.frame_pose(qk, "tool0").act(np.array(marker)) for qk in q])
     assert np.sqrt(np.mean(np.sum((x_file - x) ** 2, axis=1))) < 3e-4
+
+
+def test_a_prior_log_chooses_the_prior_scale_by_its_own_rms_and_beats_cross_validation():
+    """Few noisy postures (where priors matter); the prior scale chosen on another, noise-free
+    session is the argmin of that session's RMS over the scales tried, and a third session
+    shows it no worse than the cross-validated choice."""
+    entry = get_robot("ur5")
+    robot = Robot.from_urdf(entry.urdf_path)
+    geometry = GeometricModel(robot, "tool0", preset_names(robot, "tool0", "full", True, True))
+    theta = np.random.default_rng(7).normal(0.0, 2e-3, geometry.size)
+    train = posture_log(robot, geometry, theta, 25, 8, noise=5e-4)
+    other = posture_log(robot, geometry, theta, 80, 9)
+    third = posture_log(robot, geometry, theta, 80, 10)
+    scales = (None, 10.0)  # cross-validation chooses None here, the other session 10
+    by_cv = identify_geometry(robot, "tool0", train, prior_scales=scales, compare=False)
+    by_log = identify_geometry(robot, "tool0", train, prior_scales=scales, compare=False,
+                               prior_log=other)  # fmt: skip
+    assert by_cv.prior_choice == "cross-validation" and by_cv.cv_by_scale
+    assert by_cv.prior_scale != by_log.prior_scale  # the case is one where the choice matters
+    assert by_log.prior_choice == "chosen on the prior log" and not by_log.cv_by_scale
+    rms = by_log.prior_log_rms_by_scale
+    assert set(rms) == {str(s) for s in scales}
+    assert by_log.prior_scale == min(scales, key=lambda s: rms[str(s)])
+    q, x, _ = log_arrays(robot, other)
+    x_fit, _, _ = predict(geometry, by_log.fit.theta, q)
+    assert np.sqrt(np.mean(np.sum((x_fit - x) ** 2, axis=1))) == min(rms.values())
+    q, x, _ = log_arrays(robot, third)
+
+    def error(ident):
+        x_fit, _, _ = predict(geometry, ident.fit.theta, q)
+        return np.sqrt(np.mean(np.sum((x_fit - x) ** 2, axis=1)))
+
+    assert error(by_log) <= error(by_cv) + 1e-12
+    assert by_log.summary()["prior_choice"] == "chosen on the prior log"
+
+
+def test_prior_options_are_checked_before_anything_runs(tmp_path):
+    entry = get_robot("ur5")
+    common = ["identify", "--urdf", str(entry.urdf_path), "--log", str(tmp_path / "none.csv"),
+              "--frame", "tool0", "--out", str(tmp_path / "out")]  # fmt: skip
+    for extra, words in (
+        (["--model", "full", "--prior-scale", "abc"], "--prior-scale"),
+        (["--model", "full", "--prior-scale", "-1"], "number > 0 or 'none'"),
+        (["--prior-log", str(tmp_path / "x.csv")], "need --model offsets or full"),
+    ):
+        result = CliRunner().invoke(main, common + extra)
+        assert result.exit_code != 0 and words in result.output, result.output
+        assert not (tmp_path / "out").exists()

@@ -111,6 +111,33 @@ def log_from_bag(
     return align_recording(robot, frame or "", streams, latency, max_latency)
 
 
+def log_from_csvs(
+    robot: Robot,
+    frame: str | None,
+    joint_log: Path,
+    tracker_log: Path,
+    unit: str,
+    time_unit: str,
+    latency: float | None = None,
+    max_latency: float = 0.5,
+    gap_periods: float = DEFAULT_GAP_PERIODS,
+    joints: list[str] | None = None,
+) -> tuple[MeasurementLog, Alignment]:
+    """A joint log and a tracker export (:mod:`adaptkin.io.stream_csv`) aligned as a bag's
+    streams (estimating the latency unless given)."""
+    from adaptkin.calibration.latency import align_recording
+    from adaptkin.io.alignment import timed_streams
+    from adaptkin.io.stream_csv import read_stream_csvs
+
+    if frame is None and latency is None:
+        raise InvalidArgument(
+            "--frame", "the latency search fits the arm: give --frame or --latency"
+        )
+    recording = read_stream_csvs(joint_log, tracker_log, robot, joints, unit, time_unit)
+    streams = timed_streams(recording, robot, gap_periods)
+    return align_recording(robot, frame or "", streams, latency, max_latency)
+
+
 def bag_input(
     robot: Robot,
     frame: str,
@@ -147,16 +174,63 @@ def bag_input(
 @click.option("--frame", help="measured frame (e.g. tool0), for the latency search")
 @click.option("--joints", help="joints to keep (default: every bag joint the URDF has)")
 @bag_options
+@click.option(
+    "--joint-log",
+    type=click.Path(path_type=Path),
+    help="instead of --bag: the joint log CSV (a time column t, one column per joint) on the "
+    "robot's clock",
+)
+@click.option(
+    "--tracker-log",
+    type=click.Path(path_type=Path),
+    help="with --joint-log: the tracker export CSV (t, x, y, z[, rx, ry, rz | qx, qy, qz, qw]) "
+    "on the tracker's clock",
+)
+@click.option(
+    "--tracker-unit",
+    type=click.Choice(["m", "mm"]),
+    default="m",
+    show_default=True,
+    help="with --tracker-log: unit of x, y, z",
+)
+@click.option(
+    "--time-unit",
+    type=click.Choice(["s", "ms", "us", "ns"]),
+    default="s",
+    show_default=True,
+    help="with --joint-log: unit of both files' time column",
+)
 @click.option("--out", type=click.Path(path_type=Path), required=True, help="CSV log to write")
 @library_errors
-def convert(urdf: Path, frame: str | None, joints: str | None, out: Path, **bag: Any) -> None:
-    """Convert a ROS bag to an aligned CSV log (and OUT.alignment.json)."""
-    if bag["bag"] is None:
-        raise InvalidArgument("--bag", "name the bag to convert")
+def convert(
+    urdf: Path,
+    frame: str | None,
+    joints: str | None,
+    joint_log: Path | None,
+    tracker_log: Path | None,
+    tracker_unit: str,
+    time_unit: str,
+    out: Path,
+    **bag: Any,
+) -> None:
+    """Convert a ROS bag, or a joint log and a tracker export on two clocks, to an aligned CSV
+    log (and OUT.alignment.json)."""
+    csvs = joint_log is not None or tracker_log is not None
+    if csvs and (joint_log is None or tracker_log is None):
+        raise InvalidArgument("--joint-log", "give both --joint-log and --tracker-log")
+    if csvs == (bag["bag"] is not None):
+        raise InvalidArgument(
+            "--bag", "name the bag to convert, or --joint-log and --tracker-log (not both)"
+        )
     robot = Robot.from_urdf(urdf)
     options = {k: bag[k] for k in BAG_KEYS if k != "bag"}
     wanted = joints.split(",") if joints else None
-    log, alignment = log_from_bag(robot, frame, bag["bag"], **options, joints=wanted)
+    if joint_log is not None and tracker_log is not None:
+        timing = {k: options[k] for k in ("latency", "max_latency", "gap_periods")}
+        log, alignment = log_from_csvs(robot, frame, joint_log, tracker_log, tracker_unit,
+                                       time_unit, **timing, joints=wanted)  # fmt: skip
+    else:
+        log, alignment = log_from_bag(robot, frame, bag["bag"], **options, joints=wanted)
     for line in alignment.lines():
         click.echo(line)
     log.write(out)

@@ -13,10 +13,12 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import click
+import numpy as np
 
 from adaptkin.apps.cli_bag import bag_input, bag_options
 from adaptkin.apps.cli_common import library_errors, output_folder
 from adaptkin.calibration.identifiability import chain_parameter_names
+from adaptkin.exceptions import InvalidArgument
 from adaptkin.model.parameters import ParameterSet
 from adaptkin.model.robot import Robot
 from adaptkin.model.task import Task
@@ -72,6 +74,18 @@ if TYPE_CHECKING:
     help="with --model offsets|full: add this link (the tracker frame) as the calibrated URDF's "
     "root, fixed at the calibrated base pose",
 )
+@click.option(
+    "--prior-log",
+    "prior_log_path",
+    type=click.Path(path_type=Path),
+    help="with --model offsets|full: another session's CSV log on which to choose the prior "
+    "scale (default: cross-validation over --log)",
+)
+@click.option(
+    "--prior-scale",
+    help="with --model offsets|full: fix the prior scale (a number, in units of the default "
+    "sigmas, or 'none') instead of choosing it",
+)
 @click.option("--out", type=click.Path(path_type=Path), required=True, help="output folder")
 @bag_options
 @library_errors
@@ -91,6 +105,8 @@ def identify(
     base: bool,
     marker: bool,
     world_link: str | None,
+    prior_log_path: Path | None,
+    prior_scale: str | None,
     out: Path,
     **bag: Any,
 ) -> None:
@@ -103,13 +119,17 @@ def identify(
     from adaptkin.calibration.report import write_identification
     from adaptkin.io.logs import read_log
 
+    scales = prior_scales(prior_scale)
+    if (prior_log_path is not None or scales is not None) and model == "translations":
+        raise InvalidArgument("--prior-log/--prior-scale", "need --model offsets or full")
     output_folder(out)
     nominal = Robot.from_urdf(urdf)
     log_path, joints = bag_input(nominal, frame, log_path, joints, out, bag)
     if model != "translations" or base or marker:
         identify_full_model(
-            nominal, frame, log_path, model, base, marker, params, validate_path, out, world_link
-        )
+            nominal, frame, log_path, model, base, marker, params, validate_path, out, world_link,
+            prior_log_path, scales,
+        )  # fmt: skip
         return
     task = Task.create(nominal, frame, axes, joints, square=False)
     patterns = params.split(",") if params else chain_parameter_names(nominal, frame)
@@ -197,21 +217,24 @@ def identify_full_model(
     validate_path: Path | None,
     out: Path,
     world_link: str | None = None,
+    prior_log_path: Path | None = None,
+    scales: tuple[float | None, ...] | None = None,
 ) -> None:
     """``identify --model offsets|full`` (:func:`adaptkin.calibration.geometric_identification.
     identify_geometry`); with ``--validate``, the held-out RMS of the calibrated model."""
     import json
-
-    import numpy as np
 
     from adaptkin.calibration.geometric_fit import predict
     from adaptkin.calibration.geometric_identification import identify_geometry, log_arrays
     from adaptkin.io.logs import read_log
 
     log = read_log(log_path, robot=nominal)
+    prior_log = None if prior_log_path is None else read_log(prior_log_path, robot=nominal)
+    choice = {} if scales is None else {"prior_scales": scales}
     ident = identify_geometry(
-        nominal, frame, log, model, base, marker, None if params is None else params.split(",")
-    )
+        nominal, frame, log, model, base, marker, None if params is None else params.split(","),
+        prior_log=prior_log, **choice,  # type: ignore[arg-type]
+    )  # fmt: skip
     written = ident.write(out, world_link)
     for line in ident.lines():
         click.echo(line)
@@ -224,3 +247,18 @@ def identify_full_model(
         report["held_out_rms_m"] = rms
         (out / "report.json").write_text(json.dumps(report, indent=2))
     click.echo(f"wrote {out}/" + ", ".join(written))
+
+
+def prior_scales(text: str | None) -> tuple[float | None, ...] | None:
+    """``--prior-scale``: None (choose), or the one scale (``none``: no prior)."""
+    if text is None:
+        return None
+    if text.strip().lower() == "none":
+        return (None,)
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not (np.isfinite(value) and value > 0):
+        raise InvalidArgument("--prior-scale", f"must be a number > 0 or 'none', got {text!r}")
+    return (value,)

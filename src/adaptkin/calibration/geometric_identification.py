@@ -11,7 +11,10 @@ motion; positions ``x, y, z`` [m] in the tracker frame and, for 6-D pose logs, t
 2. chooses the strength of Gaussian priors on the translation, rotation and offset parameters
    (MAP) by ``folds``-fold cross-validation over the observations: ``sigma_kind = scale *
    PRIOR_SIGMAS[kind]`` for each ``scale`` of ``prior_scales`` (None: no prior), the lowest
-   held-out position RMS wins, and the final fit uses it;
+   held-out position RMS wins, and the final fit uses it. With ``prior_log`` (another session
+   of the same arm), the scale is instead the one whose fit on the whole log has the lowest
+   position RMS on that session: cross-validation within one session cannot see what changes
+   from session to session (docs/real-data.md, "Every session as the training session");
 3. compares the models ``translations``, ``offsets`` and ``full`` (with the same base and
    marker choice) by the same cross-validation, so that the report says which model the data
    support;
@@ -115,7 +118,8 @@ class GeometricIdentification:
         geometry: The model fitted.
         fit: The final fit, on every observation.
         prior_scale: The chosen prior scale (None: no prior).
-        cv_by_scale: Cross-validated RMS [m] per prior scale tried.
+        cv_by_scale: Cross-validated RMS [m] per prior scale tried (empty when the scale was
+            fixed or chosen on ``prior_log``).
         comparison: Cross-validated RMS [m] per model preset (with the chosen priors).
         observations: Measured samples used.
         hints: For each parameter the data leave dependent, which data would make it
@@ -129,6 +133,8 @@ class GeometricIdentification:
     comparison: dict[str, float]
     observations: int
     hints: dict[str, str] = field(default_factory=dict)
+    prior_choice: str = "cross-validation"
+    prior_log_rms_by_scale: dict[str, float] = field(default_factory=dict)
 
     def summary(self) -> dict[str, Any]:
         """JSON-ready results."""
@@ -152,6 +158,8 @@ class GeometricIdentification:
             "rejected": int((~fit.keep).sum()),
             "observations": self.observations,
             "prior_scale": self.prior_scale,
+            "prior_choice": self.prior_choice,
+            "prior_log_rms_m_by_prior_scale": self.prior_log_rms_by_scale,
             "cross_validated_rms_m_by_prior_scale": self.cv_by_scale,
             "cross_validated_rms_m_by_model": self.comparison,
         }
@@ -166,7 +174,8 @@ class GeometricIdentification:
             "nominal (see report.json: moves_with, hints)",
             f"fit RMS {fit.rms * 1e3:.4f} mm on {int(fit.keep.sum())} of {self.observations} "
             f"observations; priors: "
-            + ("none" if self.prior_scale is None else f"{self.prior_scale} x default sigmas"),
+            + ("none" if self.prior_scale is None else f"{self.prior_scale} x default sigmas")
+            + f" ({self.prior_choice})",
         ]
         if fit.weak:
             out.append(
@@ -223,6 +232,7 @@ def identify_geometry(
     compare: bool = True,
     folds: int = 5,
     max_cv: int = 1500,
+    prior_log: MeasurementLog | None = None,
 ) -> GeometricIdentification:
     """Calibrate the full model on a log (module docstring).
 
@@ -238,6 +248,8 @@ def identify_geometry(
         compare: Also cross-validate the other presets.
         folds: Cross-validation folds.
         max_cv: Most observations used by the cross-validation.
+        prior_log: Another session of the same arm (same joints and tracker) on which to
+            choose the prior scale instead of cross-validation (module docstring, step 2).
 
     Raises:
         InvalidArgument: A log without positions or too few observations for the folds.
@@ -252,8 +264,17 @@ def identify_geometry(
     stride = max(1, len(q) // max_cv)
     qc, xc, Rc = q[::stride], x[::stride], None if R is None else R[::stride]
     cv: dict[str, float] = {}
+    on_log: dict[str, float] = {}
+    how = "cross-validation"
     if len(prior_scales) == 1:
-        chosen = prior_scales[0]
+        chosen, how = prior_scales[0], "fixed"
+    elif prior_log is not None:
+        qv, xv, _ = log_arrays(robot, prior_log)
+        for scale in prior_scales:
+            theta = fit_geometry(geometry, q, x, R, replace(settings, priors=_priors(scale))).theta
+            x_model, _, _ = predict(geometry, theta, qv)
+            on_log[str(scale)] = float(np.sqrt(np.mean(np.sum((x_model - xv) ** 2, axis=1))))
+        chosen, how = min(prior_scales, key=lambda s: on_log[str(s)]), "chosen on the prior log"
     else:
         for scale in prior_scales:
             fit_settings = replace(settings, priors=_priors(scale))
@@ -272,4 +293,5 @@ def identify_geometry(
     hints = dependent_hints(geometry, fit.theta, qc, fit.identified, fit.dependent, orientation,
                             final.rcond)  # fmt: skip
     named = {geometry.names[k]: text for k, text in hints.items()}
-    return GeometricIdentification(geometry, fit, chosen, cv, comparison, len(q), named)
+    return GeometricIdentification(geometry, fit, chosen, cv, comparison, len(q), named, how,
+                                   on_log)  # fmt: skip
