@@ -231,10 +231,10 @@ def convert(
                                        time_unit, **timing, joints=wanted)  # fmt: skip
     else:
         log, alignment = log_from_bag(robot, frame, bag["bag"], **options, joints=wanted)
-    for line in alignment.lines():
-        click.echo(line)
-    log.write(out)
+    log.write(out)  # written before anything is printed: a closed stdout loses nothing
     report = out.with_suffix(".alignment.json")
     report.write_text(json.dumps(alignment.summary(), indent=2))
+    for line in alignment.lines():
+        click.echo(line)
     click.echo(f"wrote {out} ({len(log)} samples: t, {', '.join(log.joints)}, "
                f"{', '.join(log.axes)}) and {report}")  # fmt: skip

@@ -4,9 +4,14 @@ The measurement stamped ``t_m`` saw the arm at joint time ``t_m - d``
 (:mod:`adaptkin.io.alignment`). For a trial ``d``, a **quick batch calibration** scores how well
 the aligned data fit a geometric model: with ``q_k = q(t_{m,k} - d)``,
 
-1. the nominal full model's predictions ``x_0(q_k)`` and ``theta``-Jacobians ``Y(q_k)``
+1. the full model's predictions ``x_0(q_k)`` and ``theta``-Jacobians ``Y(q_k)``
    (:class:`~adaptkin.model.geometric_model.GeometricModel` with every translation, rotation,
-   offset, base and marker parameter, linearised at the nominal);
+   offset, base and marker parameter), linearised at the nominal for the coarse grid and, for
+   the fine search, at the full fit (:func:`~adaptkin.calibration.geometric_fit.fit_geometry`)
+   at the coarse grid's best delay: linearised at the nominal, what one linear step leaves
+   of a large marker offset or tracker rotation (second-order terms, millimetres) correlates
+   with the velocity and biases ``d`` (by 0.28 ms, 2.5 times its stated uncertainty, on a UR5
+   with an 80 mm marker and a tracker turned 1.2 rad; 0.007 ms after re-linearising);
 2. the measurements brought into the URDF root frame by the rigid transform that best maps the
    predictions onto them (Kabsch, :func:`~adaptkin.calibration.geometric_fit.registration`), so
    that a tracker in a frame of its own is handled;
@@ -19,7 +24,8 @@ configuration-dependent parameter can absorb, so ``RSS`` is least at the true la
 
 **Search** (:func:`estimate_latency`), coarse to fine: ``RSS`` on ``coarse_points`` delays evenly
 over ``[-max_latency, max_latency]`` (directions of the fit from the SVD at ``d = 0``, every
-sample); at the best one, the robust fit fixes the directions and rejects outliers once (kept
+sample); at the best one, the model is re-linearised at the full fit there, and the robust
+linear fit fixes the directions and rejects outliers once (kept
 fixed from then on, so that ``RSS`` is smooth in ``d``); then grids of 11 points over
 ``+-1`` step around the best, the step divided by 5 each time, down to 1 ms; last, a parabola
 through 5 delays ``h = 1 ms`` apart around the best: its vertex is the estimate ``d``, and its
@@ -42,7 +48,7 @@ from typing import Any
 import numpy as np
 
 from adaptkin.calibration.batch import subspace_fit
-from adaptkin.calibration.geometric_fit import registration
+from adaptkin.calibration.geometric_fit import FitSettings, fit_geometry, registration
 from adaptkin.exceptions import InvalidArgument, NotIdentifiable
 from adaptkin.io.alignment import Alignment, TimedStreams, align, check_overlap
 from adaptkin.io.logs import MeasurementLog
@@ -117,7 +123,13 @@ class _Scorer:
         return Y[:, :3], registered - x0
 
     def fix(self, delay: float, threshold: float, rcond: float) -> tuple[int, int]:
-        """Directions and outliers from the robust fit at ``delay``; then fixed."""
+        """The model re-linearised at the full fit at ``delay``, then the directions and
+        outliers of the robust linear fit there; all three fixed from then on."""
+        q, _ = self.streams.joints_at(self.t - delay)
+        full = self.robot.configurations(self.joints, q)
+        settings = FitSettings(outlier_threshold=threshold, rcond=rcond)
+        theta = fit_geometry(self.geometry, full, self.x, None, settings).theta
+        self.linearization = self.geometry.linearize(theta)
         Y, y = self.system(delay)
         fit = subspace_fit(Y.reshape(-1, Y.shape[2]), y.ravel(), np.zeros(Y.shape[2]), 3,
                            rcond, threshold)  # fmt: skip
