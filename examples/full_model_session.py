@@ -82,8 +82,8 @@ def write_session(
     x = x + rng.normal(0.0, 1e-4, x.shape)
     folder.mkdir(parents=True, exist_ok=True)
     lines = [",".join(["t", *recording.joint_names])]
-    lines += [",".join(f"{v:.9f}" for v in (t, *row))
-              for t, row in zip(recording.joint_times, recording.joint_positions, strict=True)]  # fmt: skip
+    samples = zip(recording.joint_times, recording.joint_positions, strict=True)
+    lines += [",".join(f"{v:.9f}" for v in (t, *row)) for t, row in samples]
     (folder / "joints.csv").write_text("\n".join(lines) + "\n")
     lines = ["time,frame,x,y,z,qx,qy,qz,qw"]
     dropouts = rng.random(len(x)) < 0.02
