@@ -20,7 +20,10 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
-PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+#: Pages whose blocks another test runs, after the page's own shell steps.
+RUN_ELSEWHERE = {"calibrating-with-the-full-model.md": "tests/docs/test_full_model_guide.py"}
+DOCS = sorted(p for p in (ROOT / "docs").glob("*.md") if p.name not in RUN_ELSEWHERE)
+PAGES = [ROOT / "README.md", *DOCS]
 BLOCK = re.compile(r"(?:<!-- snippet: (?P<example>\S+) -->\n)?```python\n(?P<code>.*?)```", re.S)
 
 #: Arguments of the examples the pages excerpt (a short run).
