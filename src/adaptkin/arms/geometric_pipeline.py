@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -26,6 +26,7 @@ from adaptkin.calibration.frames_file import write_frames
 from adaptkin.calibration.geometric_fit import fit_geometry
 from adaptkin.calibration.geometric_validation import held_out_rms
 from adaptkin.calibration.urdf_export import write_calibrated_urdf
+from adaptkin.model.branches import BranchMotion, off_branch_motion
 from adaptkin.model.robot import Robot
 from adaptkin.sim.geometric_experiment import GeometricExperiment, GeometricRun
 
@@ -43,11 +44,15 @@ class GeometricSimulation:
         experiment: The experiment that ran.
         run: Its record.
         held_out: ``{"nominal": rms, "online": rms}`` [m] against the true arm.
+        off_branch: End links off the measured branch that the online estimate moves
+            (:func:`adaptkin.model.branches.off_branch_motion`; ``summary.json: off_branch``):
+            empty unless a parameter shared with other branches of a tree was estimated.
     """
 
     experiment: GeometricExperiment
     run: GeometricRun
     held_out: dict[str, float]
+    off_branch: list[BranchMotion] = field(default_factory=list)
 
     @property
     def summary(self) -> dict[str, Any]:
@@ -71,7 +76,10 @@ class GeometricSimulation:
             "duration_s": self.experiment.duration,
             "rate_hz": self.experiment.rate,
             "noise_std_m": self.experiment.noise_std,
-        }
+            "held": [n for n in self.experiment.geometry.names
+                     if n not in set(self.experiment.estimated_geometry.names)],
+            "off_branch": [m.to_dict() for m in self.off_branch],
+        }  # fmt: skip
 
     def lines(self) -> list[str]:
         """The console summary."""
@@ -82,7 +90,7 @@ class GeometricSimulation:
             f"held-out RMS vs the true arm ({HELD_OUT} configurations): nominal "
             f"{h['nominal'] * 1e3:.4f} mm, online {h['online'] * 1e3:.3g} mm"
             + (f", batch on the same run {h['batch'] * 1e3:.3g} mm" if "batch" in h else ""),
-        ]
+        ] + [f"other branch moved: {m.line()}" for m in self.off_branch]
 
     def write(self, out: str | Path) -> list[str]:
         """Write the files (module docstring) into ``out``; returns their names."""
@@ -155,4 +163,7 @@ def simulate_geometry(
         R = run.R if experiment.task.has_orientation else None
         fit = fit_geometry(experiment.geometry, run.q, run.x, R)
         held_out["batch"] = held_out_rms(experiment.geometry, fit.theta, experiment.theta_true, Q)
-    return GeometricSimulation(experiment, run, held_out)
+    off_branch = off_branch_motion(
+        nominal, experiment.geometry.robot_at(run.theta_final), experiment.task.frame, seed=seed
+    )
+    return GeometricSimulation(experiment, run, held_out, off_branch)

@@ -17,7 +17,8 @@ import numpy as np
 
 from adaptkin.arms.excitations import build_excitation
 from adaptkin.arms.setup import ARM_SETTINGS, default_frame, default_joints
-from adaptkin.calibration.identifiability import analyse
+from adaptkin.calibration.geometric_identifiability import held_shared
+from adaptkin.calibration.identifiability import analyse, random_configurations
 from adaptkin.control.geometric_controller import RelinearizationSettings
 from adaptkin.control.settings import ControllerSettings
 from adaptkin.exceptions import InvalidArgument
@@ -88,6 +89,10 @@ def geometric_arm_experiment(
             of the identifiable combinations of the chain's origin translations, the part of
             the full model that enters linearly: a proxy for the full model's information).
 
+    On a tree, the parameters shared with other branches that the task leaves dependent
+    (:func:`adaptkin.calibration.geometric_identifiability.held_shared`, on 200 seeded
+    configurations of the task's joints) are held at nominal: the experiment's ``estimated``.
+
     Raises:
         InvalidArgument: ``excitation="active"`` (the full-model controller's information is
             over ``theta``, not the translations the active choice predicts).
@@ -113,7 +118,13 @@ def geometric_arm_experiment(
     trajectory = build_excitation(
         excitation, nominal, translations, task, q0, duration, seed=seed, rate=rate
     )
+    held = held_shared(
+        geometry,
+        random_configurations(nominal, task, 200, seed),
+        0.1 if task.has_orientation else None,
+    )
     return GeometricExperiment(
+        estimated=[n for n in geometry.names if n not in held] if held else None,
         geometry=geometry,
         theta_true=perturbation(geometry, perturb, perturb_angle, seed),
         task=task,

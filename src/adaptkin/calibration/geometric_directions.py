@@ -21,6 +21,16 @@ r"""Which directions of the full geometric model the data determine, and which o
    level (a rank-revealing QR's pivots follow the singular values). Noise-free data
    (``s -> 0``) fit every structurally identified direction.
 
+**Trees** (:func:`branch_keys`): on a robot with several branches (a torso with two arms), the
+pivoting of step 1 runs class by class in increasing
+:func:`adaptkin.model.branches.geometry_branch_keys` (the number of end links off the measured
+branch that a parameter moves): the columns of the measured branch's own joints (and the base
+and marker) first, each later class projected off the span of the columns already chosen, as
+:func:`adaptkin.calibration.identifiability.preferred_pivots` does for the translation model.
+A shared parameter (the waist's origin, when the measured arm is one of two) is identified only
+when nothing local carries its direction; otherwise it is dependent, and the fit holds it at its
+start, so that the calibration leaves the other branches where they were.
+
 Columns are selected by name, so each direction the data determine is represented by exactly
 one parameter, and a prior acts once per direction, whatever the number of names that would
 represent it (an origin rotation about a revolute joint's own axis and the joint's offset; the
@@ -32,9 +42,11 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import qr
 
+from adaptkin.model.branches import geometry_branch_keys
 from adaptkin.model.geometric_model import GeometricModel
 
 __all__ = [
+    "branch_keys",
     "condition_number",
     "identifiable_columns",
     "informative_columns",
@@ -69,11 +81,45 @@ def preference(geometry: GeometricModel) -> np.ndarray:
     ])  # fmt: skip
 
 
+def branch_keys(geometry: GeometricModel) -> np.ndarray:
+    """Per column, the number of end links off the measured branch it moves (int (p,); all 0
+    on a serial chain): :func:`adaptkin.model.branches.geometry_branch_keys`."""
+    return geometry_branch_keys(geometry.robot, geometry.parameters, geometry.frame)
+
+
+def _class_pivots(A: np.ndarray, rcond: float, keys: np.ndarray) -> list[int]:
+    """Pivoted QR of ``A`` class by class in increasing ``keys``: each class's columns
+    projected off the span of those chosen before, kept while their pivot is above ``rcond``
+    times the largest pivot of ``A`` (its largest column norm); one class: the plain pivoted
+    QR of :func:`pivoted_columns`."""
+    if A.shape[1] == 0 or not np.any(A):
+        return []
+    tolerance = rcond * float(np.max(np.linalg.norm(A, axis=0)))
+    chosen: list[int] = []
+    Q = np.zeros((A.shape[0], 0))
+    for key in np.unique(keys):
+        columns = np.flatnonzero(keys == key)
+        residual = A[:, columns] - Q @ (Q.T @ A[:, columns])
+        if not np.any(residual):
+            continue
+        Rq, order = qr(residual, mode="r", pivoting=True)
+        count = int(np.sum(np.abs(np.diag(Rq)) > tolerance))
+        chosen += [int(columns[k]) for k in order[:count]]
+        if count:
+            Q = np.linalg.qr(A[:, chosen])[0]
+    return chosen
+
+
 def identifiable_columns(
-    J: np.ndarray, rcond: float, weights: np.ndarray | None = None
+    J: np.ndarray,
+    rcond: float,
+    weights: np.ndarray | None = None,
+    keys: np.ndarray | None = None,
 ) -> tuple[list[int], list[int], dict[int, dict[int, float]], float]:
     """Pivoted QR of ``J`` (rows, p) with unit-norm columns (times ``weights``, default 1, see
-    :func:`preference`): ``(identified, dependent, combinations, condition)``.
+    :func:`preference`), class by class in increasing ``keys`` (int (p,), see
+    :func:`branch_keys`; default one class): ``(identified, dependent, combinations,
+    condition)``.
 
     Returns:
         identified: Indices of the identified columns, in pivot order.
@@ -87,7 +133,10 @@ def identifiable_columns(
     moving = np.flatnonzero(norms > 0)
     scaled = J[:, moving] / norms[moving]
     weighted = scaled if weights is None else scaled * weights[moving]
-    order, _ = pivoted_columns(weighted, rcond)
+    if keys is None or np.unique(keys[moving]).size <= 1:
+        order, _ = pivoted_columns(weighted, rcond)
+    else:
+        order = _class_pivots(weighted, rcond, np.asarray(keys)[moving])
     identified = [int(moving[i]) for i in order]
     dependent = sorted(set(range(p)) - set(identified))
     combinations = relative_combinations(J, identified, [k for k in dependent if norms[k] > 0])

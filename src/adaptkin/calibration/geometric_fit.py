@@ -17,7 +17,10 @@ the residual standard deviation so that ``sigma_kind`` reads in parameter units.
    parameters alone), so that the next step sees the marker where it is.
 2. **Base parameters** at that start: QR with column pivoting of the stacked Jacobian (columns
    scaled to unit norm; exact duplicates resolved by
-   :func:`~adaptkin.calibration.geometric_directions.preference`); columns whose pivot falls
+   :func:`~adaptkin.calibration.geometric_directions.preference`; on a tree, the measured
+   branch's own columns first, :func:`~adaptkin.calibration.geometric_directions.branch_keys`,
+   so that parameters shared with other branches stay dependent, held at their start, when
+   local ones carry their direction); columns whose pivot falls
    below ``rcond`` times the largest are not identifiable from these data on their own, and
    each is reported with the identified columns it moves with (:attr:`GeometryFit.
    combinations`). The identified set is decided here, once: at a solution far from the start
@@ -57,6 +60,7 @@ import pinocchio as pin
 
 from adaptkin.calibration.batch import MAD_TO_STD
 from adaptkin.calibration.geometric_directions import (
+    branch_keys,
     condition_number,
     identifiable_columns,
     informative_columns,
@@ -241,7 +245,8 @@ def fit_geometry(
     m = r.shape[1]
     weights = preference(geometry)
     priored = bool(np.any(np.isfinite(sigmas)))
-    identified = identifiable_columns(J.reshape(K * m, p), s.rcond, weights)[0]
+    keys = branch_keys(geometry)
+    identified = identifiable_columns(J.reshape(K * m, p), s.rcond, weights, keys)[0]
     if not identified:
         raise NotIdentifiable("the data determine none of the selected parameters", geometry.names)
     fitted, iterations = list(identified), 0

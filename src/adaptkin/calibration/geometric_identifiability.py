@@ -8,7 +8,8 @@ the *base parameters* are the identified columns; every other parameter is *depe
 reported with the identified combination it moves with (to first order, changing it is the
 same as changing that combination), and with which data would make it identifiable
 (:func:`adaptkin.calibration.geometric_hints.dependent_hints`). The condition number is that of
-the identified, unit-scaled columns.
+the identified, unit-scaled columns. On a tree, the measured branch's own parameters are chosen
+first (:func:`adaptkin.calibration.geometric_directions.branch_keys`).
 
 The analysis is local: at ``theta`` (the nominal model by default, so the marker sits at the
 task frame's origin unless the model's nominal marker is elsewhere) -- directions seen only
@@ -21,12 +22,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from adaptkin.calibration.geometric_directions import identifiable_columns, preference
+from adaptkin.calibration.geometric_directions import (
+    branch_keys,
+    identifiable_columns,
+    preference,
+)
 from adaptkin.calibration.geometric_hints import dependent_hints, stacked_jacobian
 from adaptkin.exceptions import InvalidArgument
 from adaptkin.model.geometric_model import GeometricModel
 
-__all__ = ["GeometricIdentifiability", "analyse_geometry"]
+__all__ = ["GeometricIdentifiability", "analyse_geometry", "held_shared"]
 
 
 @dataclass(frozen=True)
@@ -102,7 +107,7 @@ def analyse_geometry(
     theta = np.zeros(geometry.size) if theta is None else geometry.check(theta)
     J = stacked_jacobian(geometry, theta, q, orientation)
     identified, dependent, combinations, condition = identifiable_columns(
-        J, rcond, preference(geometry)
+        J, rcond, preference(geometry), branch_keys(geometry)
     )
     hints = dependent_hints(geometry, theta, q, identified, dependent, orientation, rcond, seed)
     names = geometry.names
@@ -118,3 +123,22 @@ def analyse_geometry(
         },
         condition=condition,
     )
+
+
+def held_shared(
+    geometry: GeometricModel,
+    q: np.ndarray,
+    orientation: float | None = None,
+    rcond: float = 1e-6,
+) -> list[str]:
+    """The parameters shared with other branches of a tree (a non-zero
+    :func:`~adaptkin.calibration.geometric_directions.branch_keys`) that measurements on ``q``
+    (K, nq) leave dependent at the nominal model, the measured branch's own chosen first: what
+    an online calibration holds at nominal so that it does not move the other branches. Empty
+    on a serial chain."""
+    keys = branch_keys(geometry)
+    if not keys.any():
+        return []
+    J = stacked_jacobian(geometry, np.zeros(geometry.size), q, orientation)
+    _, dependent, _, _ = identifiable_columns(J, rcond, preference(geometry), keys)
+    return [geometry.names[k] for k in dependent if keys[k] > 0]

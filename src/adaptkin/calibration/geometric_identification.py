@@ -45,6 +45,7 @@ from adaptkin.calibration.geometric_hints import dependent_hints
 from adaptkin.calibration.urdf_export import write_calibrated_urdf
 from adaptkin.exceptions import InvalidArgument
 from adaptkin.io.logs import MeasurementLog
+from adaptkin.model.branches import BranchMotion, off_branch_motion
 from adaptkin.model.geometric_model import GeometricModel
 from adaptkin.model.geometry_parameters import MODELS, preset_names
 from adaptkin.model.robot import Robot
@@ -120,6 +121,9 @@ class GeometricIdentification:
         observations: Measured samples used.
         hints: For each parameter the data leave dependent, which data would make it
             identifiable (:func:`adaptkin.calibration.geometric_hints.dependent_hints`).
+        off_branch: End links off the measured branch that the calibrated URDF moves
+            (:func:`adaptkin.model.branches.off_branch_motion`): empty unless a parameter
+            shared with other branches of a tree had to carry an identified direction.
     """
 
     geometry: GeometricModel
@@ -129,6 +133,7 @@ class GeometricIdentification:
     comparison: dict[str, float]
     observations: int
     hints: dict[str, str] = field(default_factory=dict)
+    off_branch: list[BranchMotion] = field(default_factory=list)
 
     def summary(self) -> dict[str, Any]:
         """JSON-ready results."""
@@ -154,6 +159,7 @@ class GeometricIdentification:
             "prior_scale": self.prior_scale,
             "cross_validated_rms_m_by_prior_scale": self.cv_by_scale,
             "cross_validated_rms_m_by_model": self.comparison,
+            "off_branch": [m.to_dict() for m in self.off_branch],
         }
 
     def lines(self) -> list[str]:
@@ -182,6 +188,7 @@ class GeometricIdentification:
                 + ", ".join(f"{k} {v * 1e3:.4f}" for k, v in self.comparison.items())
                 + f" (best: {best})"
             )
+        out += [f"other branch moved: {m.line()}" for m in self.off_branch]
         return out
 
     def write(self, out: str | Path, world_link: str | None = None) -> list[str]:
@@ -272,4 +279,5 @@ def identify_geometry(
     hints = dependent_hints(geometry, fit.theta, qc, fit.identified, fit.dependent, orientation,
                             final.rcond)  # fmt: skip
     named = {geometry.names[k]: text for k, text in hints.items()}
-    return GeometricIdentification(geometry, fit, chosen, cv, comparison, len(q), named)
+    off_branch = off_branch_motion(robot, geometry.robot_at(fit.theta), frame)
+    return GeometricIdentification(geometry, fit, chosen, cv, comparison, len(q), named, off_branch)

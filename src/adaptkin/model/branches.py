@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from adaptkin.model.geometry_parameters import GeometryParameter
 from adaptkin.model.parameters import GeometricParameter, moves_frame
 from adaptkin.model.robot import Robot
 
@@ -40,6 +41,7 @@ __all__ = [
     "BranchMotion",
     "branch_keys",
     "end_links",
+    "geometry_branch_keys",
     "measured_branch",
     "off_branch_links",
     "off_branch_motion",
@@ -101,6 +103,32 @@ def branch_keys(
     """Per parameter, the number of off-branch end links it moves (0: local to the branch);
     int (p,). Representatives of identified combinations are chosen in increasing key."""
     return np.array([len(off_branch_links(robot, p, frame)) for p in parameters], dtype=int)
+
+
+def geometry_branch_keys(
+    robot: Robot, parameters: Sequence[GeometryParameter], frame: str | int
+) -> np.ndarray:
+    """:func:`branch_keys` of the full geometric model's parameters
+    (:mod:`adaptkin.model.geometry_parameters`): a chain joint's translation, rotation or zero
+    offset moves every frame below that joint, so its key is the number of off-branch end links
+    below the joint; the base pose (the URDF root in the tracker frame, not in the URDF) and the
+    marker (on the measured frame) move no other branch of the URDF: key 0. int (p,)."""
+    model = robot.model
+    branch = measured_branch(robot, frame)
+    off = [k for k in end_links(robot) if k not in branch]
+    below: dict[str, int] = {}
+    for parameter in parameters:
+        owner = parameter.owner
+        if parameter.kind in ("base", "marker") or owner in below:
+            continue
+        joint = next(
+            k for t in (pin.FrameType.JOINT, pin.FrameType.FIXED_JOINT)
+            if model.existFrame(owner, t) for k in [int(model.getFrameId(owner, t))]
+        )  # fmt: skip
+        below[owner] = sum(1 for k in off if joint in _ancestors(model, k))
+    return np.array(
+        [0 if p.kind in ("base", "marker") else below[p.owner] for p in parameters], dtype=int
+    )
 
 
 def tree_configurations(robot: Robot, samples: int, seed: int) -> np.ndarray:

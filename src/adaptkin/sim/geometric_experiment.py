@@ -84,6 +84,10 @@ class GeometricExperiment:
         orientation_weight: ``w_R`` [m/rad] of the controller's information.
         seed: Seed of the noise.
         theta_initial: Initial estimate (p,); default zero.
+        estimated: The parameters the controller estimates (a subset of ``geometry.names``);
+            the others are held at ``theta_initial`` (on a tree, those shared with other
+            branches that the data leave dependent,
+            :func:`adaptkin.calibration.geometric_identifiability.held_shared`). Default: all.
     """
 
     geometry: GeometricModel
@@ -99,19 +103,55 @@ class GeometricExperiment:
     orientation_weight: float = 0.1
     seed: int = 0
     theta_initial: np.ndarray | None = None
+    estimated: list[str] | None = None
 
     def __post_init__(self) -> None:
         self.theta_true = self.geometry.check(self.theta_true, "theta_true")
+        names = self.geometry.names
+        unknown = [n for n in self.estimated or [] if n not in names]
+        if unknown or (self.estimated is not None and not self.estimated):
+            raise InvalidArgument(
+                "estimated", f"need a non-empty subset of {', '.join(names)}; got {unknown}"
+            )
         for name in ("duration", "rate"):
             if not getattr(self, name) > 0:
                 raise InvalidArgument(name, f"must be > 0, got {getattr(self, name)}")
         if not (np.isfinite(self.noise_std) and self.noise_std >= 0):
             raise InvalidArgument("noise_std", f"must be >= 0 m, got {self.noise_std}")
 
+    @property
+    def columns(self) -> np.ndarray:
+        """Indices (in ``geometry``'s vector) of the estimated parameters."""
+        names = self.geometry.names
+        chosen = set(names if self.estimated is None else self.estimated)
+        return np.array([k for k, n in enumerate(names) if n in chosen], dtype=int)
+
+    @property
+    def estimated_geometry(self) -> GeometricModel:
+        """The model the controller estimates (``geometry`` itself when all are estimated)."""
+        if self.estimated is None:
+            return self.geometry
+        names = [self.geometry.names[k] for k in self.columns]
+        return GeometricModel(self.geometry.robot, self.geometry.frame, names)
+
+    def full_theta(self, theta: np.ndarray) -> np.ndarray:
+        """An estimate of :attr:`estimated_geometry` as ``geometry``'s vector (p,), the held
+        parameters at ``theta_initial``."""
+        out = np.zeros(self.geometry.size) if self.theta_initial is None else (
+            np.array(self.theta_initial, dtype=float)
+        )  # fmt: skip
+        out[self.columns] = theta
+        return out
+
     def controller(self) -> GeometricController:
-        """A fresh controller for this experiment."""
+        """A fresh controller for this experiment (on :attr:`estimated_geometry`)."""
+        initial = (
+            None
+            if self.theta_initial is None
+            else np.asarray(self.theta_initial, dtype=float)[self.columns]
+        )
         return GeometricController(
-            self.geometry, self.task, self.settings, self.relinearization, self.theta_initial,
+            self.estimated_geometry, self.task, self.settings, self.relinearization, initial,
             self.orientation_weight,
         )  # fmt: skip
 
@@ -119,6 +159,7 @@ class GeometricExperiment:
         """Simulate and return the record."""
         ctl = controller or self.controller()
         task, geometry = self.task, self.geometry
+        full = self.estimated is None
         truth = geometry.linearize(self.theta_true)
         nominal = geometry.linearize(np.zeros(geometry.size))
         model = truth.model
@@ -156,7 +197,8 @@ class GeometricExperiment:
             else:
                 tau = ctl.step(t, q, x, xd, xd_dot)
             rec["q"][k], rec["x"][k], rec["R"][k] = q, x, R
-            rec["e"][k], rec["tau"][k], rec["theta"][k] = ctl.last_error, tau, ctl.phi_hat
+            rec["e"][k], rec["tau"][k] = ctl.last_error, tau
+            rec["theta"][k] = ctl.phi_hat if full else self.full_theta(ctl.phi_hat)
             rec["sigma_min"][k] = ctl.last_sigma_min
             velocity[v] = tau
             q = pin.integrate(model, q, velocity * dt)
