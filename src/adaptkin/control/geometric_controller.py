@@ -46,19 +46,22 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
-import pinocchio as pin
 
 from adaptkin._kernels.geometric_state import GeometricArrays, geometric_struct
 from adaptkin._kernels.geometric_step import NEED_GROW, accumulate_points, geometric_step
-from adaptkin._kernels.step import is_rotation
+from adaptkin._kernels.state_dict import arrays_from_dict, arrays_to_dict
 from adaptkin.checks import as_vector
-from adaptkin.control.inputs import as_floats, check_rotations
-from adaptkin.control.relinearization import RelinearizationSettings
-from adaptkin.control.settings import ControllerSettings
+from adaptkin.control.geometric_state import IDENTITY, check_identity, identity, relinearization_of
+from adaptkin.control.inputs import geometric_inputs
+from adaptkin.control.relinearization import RelinearizationSettings, first_order_error
+from adaptkin.control.reservoir import Reservoir
+from adaptkin.control.settings import ControllerSettings, settings_from_json
 from adaptkin.estimation.estimator import Estimator
-from adaptkin.exceptions import InvalidArgument
+from adaptkin.exceptions import InvalidArgument, StateFileError
+from adaptkin.io.state_file import read_state_file, write_state_file
 from adaptkin.model.geometric_model import GeometricModel, Linearization
 from adaptkin.model.task import Task
 
@@ -118,7 +121,6 @@ class GeometricController:
             None if limit is None else as_vector(limit, task.n_joints, "max_joint_velocity")
         )
         self._nq = geometry.robot.model.nq
-        self._eye3 = np.eye(3)
         self.reset()
 
     def reset(self) -> None:
@@ -136,14 +138,7 @@ class GeometricController:
         self.arrays.control_gain[:] = self.control_gain
         self._install(self.arrays, self.geometry.linearize(self._initial))
         self.linearization: Linearization
-        capacity = self.relinearization.reservoir
-        self._q = np.zeros((capacity, self._nq))
-        self._x = np.zeros((capacity, 3))
-        self._R = np.zeros((capacity, 3, 3))
-        self._count = 0
-        self._stride = 1
-        self._seen = 0
-        self._last_kept = -np.inf
+        self.reservoir = Reservoir(self.relinearization.reservoir, self._nq)
         self._last_checked = -np.inf
         self._held: list[Linearization] = [self.linearization]
         self._pending: tuple[Linearization, GeometricArrays, np.ndarray, np.ndarray] | None = None
@@ -192,7 +187,7 @@ class GeometricController:
     @property
     def reservoir_size(self) -> int:
         """Points kept for re-linearisation."""
-        return self._count
+        return self.reservoir.count
 
     # -------------------------------------------------------------------- step
     def step(
@@ -219,45 +214,10 @@ class GeometricController:
         Raises:
             InvalidArgument: Time not increasing, wrong shapes, non-finite values.
         """
-        t = float(t)
-        if not np.isfinite(t) or (self._last_t is not None and not t > self._last_t):
-            raise InvalidArgument(
-                "t", f"time must be finite and increase: {t} after {self._last_t}"
-            )
-        q_arr = as_floats(q, "q")
-        q_full = q_arr if q_arr.shape == (self._nq,) else self.task.configuration(q_arr)
-        if not np.all(np.isfinite(q_full)):
-            raise InvalidArgument("q", f"non-finite joint positions: {q_full}")
-        xd = as_floats(x_desired, "x_desired")
-        xd_dot = as_floats(xd_dot, "xd_dot")
-        m = self.task.dim
-        if xd.shape != (m,) or xd_dot.shape != (m,):
-            raise InvalidArgument("x_desired", f"need ({m},) desired position and velocity")
-        if not (np.all(np.isfinite(xd)) and np.all(np.isfinite(xd_dot))):
-            raise InvalidArgument("x_desired", "non-finite desired position or velocity")
-        x_m = self._eye3[0] if x is None else as_floats(x, "x")
-        measured = x is not None and x_m.shape == (3,) and bool(np.all(np.isfinite(x_m)))
-        if x is not None and x_m.shape != (3,):
-            raise InvalidArgument("x", f"the measured point has 3 components, got {x_m.shape}")
-        R = self._eye3 if rotation is None else as_floats(rotation, "rotation")
-        R_d = (
-            self._eye3
-            if rotation_desired is None
-            else as_floats(rotation_desired, "rotation_desired")
-        )
-        if self._orientation and (rotation is None or rotation_desired is None):
-            raise InvalidArgument(
-                "rotation", "a pose task needs the measured and desired rotations"
-            )
-        if (
-            R.shape != (3, 3)
-            or R_d.shape != (3, 3)
-            or not (np.all(np.isfinite(R)) and np.all(np.isfinite(R_d)))
-        ):
-            raise InvalidArgument("rotation", "need finite (3, 3) rotations")
-        # the compiled check (about 0.1 us); the numpy one only to word the error
-        if self._orientation and not (is_rotation(R) and is_rotation(R_d)):
-            check_rotations(R, R_d)
+        t, q_full, x_m, measured, xd, xd_dot, R, R_d = geometric_inputs(
+            self.task, self._nq, self._orientation, self._last_t, t, q, x, x_desired, xd_dot,
+            rotation, rotation_desired,
+        )  # fmt: skip
         J6, K, H = self.linearization.pinocchio_pass(q_full)
         status = geometric_step(self._struct, t, J6, K, H, x_m, R, measured, xd, xd_dot, R_d)
         while status == NEED_GROW:
@@ -277,79 +237,113 @@ class GeometricController:
             np.clip(tau, -self._velocity_limit, self._velocity_limit, out=tau)
         return tau
 
+    # ------------------------------------------------------------------ state
+    def state_dict(self) -> dict[str, np.ndarray]:
+        """Everything needed to resume bit for bit (:mod:`adaptkin.control.geometric_state`)."""
+        p, pending = self.geometry.size, self._pending
+        return {
+            **identity(self), **arrays_to_dict(self.arrays, "arrays."),
+            **self.reservoir.state_dict(),
+            "held_theta": np.array([h.theta for h in self._held]).reshape(-1, p),
+            "pending_theta": pending[0].theta.copy() if pending else np.zeros(p),
+            "pending_S": pending[2].copy() if pending else np.zeros((p, p)),
+            "pending_b": pending[3].copy() if pending else np.zeros(p),
+            "counters": np.array([self.relinearizations, self.refreshes, self._pending_next,
+                                  pending is not None], dtype=np.int64),
+            "times": np.array([np.nan if self._last_t is None else self._last_t,
+                               self._last_checked]),
+        }  # fmt: skip
+
+    def load_state_dict(self, state: dict[str, np.ndarray]) -> None:
+        """Restore a :meth:`state_dict` of a controller with the same names and settings.
+
+        Raises:
+            InvalidArgument: It belongs to another controller, or a field is missing, of
+                another shape or not finite (nothing is changed then).
+        """
+        check_identity(identity(self), state)
+        p = self.geometry.size
+        shapes = {
+            "arrays.lin_theta": (p,), "held_theta": (-1, p), "pending_theta": (p,),
+            "pending_S": (p, p), "pending_b": (p,), "counters": (4,), "times": (2,),
+        }  # fmt: skip
+        for key, shape in shapes.items():
+            size = np.shape(state.get(key, ()))
+            if len(size) != len(shape) or any(a not in (-1, b) for a, b in zip(shape, size)):  # noqa: B905
+                raise InvalidArgument("state", f"{key} missing or of shape {size}")
+        lin = self.geometry.linearize(np.asarray(state["arrays.lin_theta"], dtype=float))
+        estimator = Estimator(self.estimator.settings, self._initial, self.task.dim)
+        arrays = GeometricArrays.allocate(estimator.arrays, self.arrays.rows, self.arrays.vcols,
+                                          p, self.geometry.robot.model.nv)  # fmt: skip
+        self._install(arrays, lin)
+        problems = arrays_from_dict(arrays, state, "arrays.")
+        if problems:
+            raise InvalidArgument("state", "; ".join(problems))
+        reservoir = Reservoir(self.relinearization.reservoir, self._nq)
+        reservoir.load_state_dict(state)
+        estimator.load_state_dict(arrays_to_dict(arrays.estimator))
+        self.estimator, self.arrays, self.reservoir = estimator, arrays, reservoir
+        self._install(arrays, lin)
+        self._held = [self.geometry.linearize(theta) for theta in state["held_theta"]]
+        counts, times = state["counters"], state["times"]
+        self.relinearizations, self.refreshes = int(counts[0]), int(counts[1])
+        self._last_t = None if np.isnan(times[0]) else float(times[0])
+        self._last_checked, self._pending = float(times[1]), None
+        if counts[3]:
+            self._start_rebuild(self.geometry.linearize(state["pending_theta"]))
+            assert self._pending is not None
+            self._pending[2][:], self._pending[3][:] = state["pending_S"], state["pending_b"]
+            self._pending_next = int(counts[2])
+
+    def save(self, path: str | Path) -> Path:
+        """Write :meth:`state_dict` to an ``.npz`` file (exact floats)."""
+        return write_state_file(path, self.state_dict())
+
+    @classmethod
+    def load(cls, path: str | Path, geometry: GeometricModel, task: Task) -> GeometricController:
+        """Rebuild a controller saved with :meth:`save` (settings taken from the file).
+
+        Raises:
+            StateFileError: The file cannot be read or is not a full-model controller state.
+            InvalidArgument: It belongs to another model, task or settings.
+        """
+        state = read_state_file(path, required=IDENTITY)
+        try:
+            settings = settings_from_json(str(state["settings"]))
+            relinearization = relinearization_of(state)
+            weight, interval = float(state["orientation_weight"]), float(state["update_interval"])
+            initial = np.asarray(state["arrays.estimator.phi_initial"], dtype=float)
+        except (ValueError, TypeError, KeyError) as error:
+            raise StateFileError(str(path), f"unreadable settings ({error})") from None
+        controller = cls(geometry, task, settings, relinearization, initial, weight, interval)
+        controller.load_state_dict(state)
+        return controller
+
     # ------------------------------------------------------------ re-linearisation
     def _keep(self, t: float, q: np.ndarray, x: np.ndarray, R: np.ndarray) -> None:
-        """Add a reservoir point every ``record_interval`` (every ``stride``-th when thinned)."""
-        relin = self.relinearization
-        if t - self._last_kept < relin.record_interval - 1e-12:
-            return
-        self._last_kept = t
-        self._seen += 1
-        if self._seen % self._stride:
-            return
-        k = self._count
-        self._q[k], self._x[k], self._R[k] = q, x, R
-        self._count += 1
-        if self._count == relin.reservoir:  # thin: keep every other point
-            half = self._count // 2
-            for array in (self._q, self._x, self._R):
-                array[:half] = array[: 2 * half : 2].copy()
-            self._count = half
-            self._stride *= 2
-            if self._pending is not None:  # its indices moved: start it again
-                self._start_rebuild(self._pending[0])
+        """Offer a measured sample to the reservoir; a rebuild in progress starts again when
+        the reservoir was thinned (its indices moved)."""
+        thinned = self.reservoir.offer(t, q, x, R, self.relinearization.record_interval)
+        if thinned and self._pending is not None:
+            self._start_rebuild(self._pending[0])
 
     def _maybe_relinearize(self) -> None:
         theta = self.estimator.arrays.phi
-        if self._count == 0 or np.max(np.abs(theta - self.linearization.theta)) <= (
+        if self.reservoir.count == 0 or np.max(np.abs(theta - self.linearization.theta)) <= (
             self.relinearization.threshold
         ):
             return
         self.relinearize()
-
-    def _first_order_error(self, lin: Linearization) -> tuple[float, float]:
-        """``(largest error, residual RMS)`` [m, weighted rad] of the first-order models the
-        information holds, at ``lin.theta``: ``|f(q; theta) - f(q; theta_h) - Y(q; theta_h)
-        (theta - theta_h)|`` on probe points of the reservoir, for the two held linearisations
-        farthest from ``theta``; and the RMS of those points' residuals at ``theta``."""
-        step = max(1, self._count // self.relinearization.probes)
-        held = sorted(self._held, key=lambda h: -float(np.max(np.abs(lin.theta - h.theta))))[:2]
-        worst, squares = 0.0, []
-        for k in range(0, self._count, step):
-            q, x, R = self._q[k], self._x[k], self._R[k]
-            Y, x_net = self._net(q, x, R, lin)
-            exact = x_net - Y @ lin.theta  # residual at theta
-            squares.append(float(exact @ exact) / exact.size)
-            for h in held:
-                Yh, x_net_h = self._net(q, x, R, h)
-                worst = max(worst, float(np.max(np.abs(exact - (x_net_h - Yh @ lin.theta)))))
-        return worst, float(np.sqrt(np.mean(squares))) if squares else 0.0
-
-    def _net(
-        self, q: np.ndarray, x: np.ndarray, R: np.ndarray, lin: Linearization
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """``(Y, x_net)`` of a measured sample at ``lin`` on the task rows (numpy)."""
-        m = lin.evaluate(q)
-        rows = list(self.task.rows)
-        Y = m.Y[rows].copy()
-        r = np.empty(len(rows))
-        rot = pin.log3(R @ m.R.T) if self._orientation else None
-        w = self.orientation_weight
-        for k, row in enumerate(rows):
-            if row < 3:
-                r[k] = x[row] - m.x[row]
-            else:
-                assert rot is not None
-                r[k] = w * rot[row - 3]
-                Y[k] *= w
-        return Y, r + Y @ lin.theta
 
     def relinearize(self) -> None:
         """Linearise the model at the current estimate (module docstring): keep the information
         if its first-order models still hold there, else start rebuilding it from the reservoir
         (:meth:`_rebuild_some` finishes the rebuild over the next steps)."""
         lin = self.geometry.linearize(self.estimator.phi_hat)
-        error, residual = self._first_order_error(lin)
+        error, residual = first_order_error(
+            lin, self._held, self.reservoir, self.relinearization.probes, self.task.rows,
+            self.orientation_weight,
+        )  # fmt: skip
         relin = self.relinearization
         self.relinearizations += 1
         if error > max(relin.refresh, relin.refresh_ratio * residual):
@@ -375,21 +369,20 @@ class GeometricController:
         """Re-linearise the next ``chunk`` reservoir points; switch when all are done."""
         assert self._pending is not None
         lin, _, S, b = self._pending
-        start, stop = (
-            self._pending_next,
-            min(self._count, self._pending_next + self.relinearization.chunk),
-        )
+        res = self.reservoir
+        start = self._pending_next
+        stop = min(res.count, start + self.relinearization.chunk)
         if stop > start:
-            passes = [lin.pinocchio_pass(self._q[k]) for k in range(start, stop)]
+            passes = [lin.pinocchio_pass(res.q[k]) for k in range(start, stop)]
             J6s = np.array([p[0] for p in passes])
             Ks = np.array([p[1] for p in passes])
             Hs = np.array([p[2] for p in passes])
             accumulate_points(
-                self._pending_struct, J6s, Ks, Hs, self._x[start:stop], self._R[start:stop], S, b
+                self._pending_struct, J6s, Ks, Hs, res.x[start:stop], res.R[start:stop], S, b
             )
             self._pending_next = stop
-        if self._pending_next >= self._count:
-            self.estimator.restart_information(S, b, self._count)
+        if self._pending_next >= res.count:
+            self.estimator.restart_information(S, b, res.count)
             self._install(self.arrays, lin)
             self._held = [lin]
             self._pending = None

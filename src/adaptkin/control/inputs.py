@@ -133,3 +133,51 @@ def null_space_velocity(task: Task, value: object, out: np.ndarray) -> None:
             f"got {np.array2string(z)}",
         )
     out[:] = z
+
+
+def geometric_inputs(
+    task: Task, nq: int, orientation: bool, last_t: float | None, t: float, q: object,
+    x: object, x_desired: object, xd_dot: object, rotation: object, rotation_desired: object,
+) -> tuple[float, np.ndarray, np.ndarray, bool, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # noqa: E501  # fmt: skip
+    """The checked arguments of :meth:`adaptkin.control.geometric_controller.
+    GeometricController.step`: ``(t, q_full, x, measured, x_desired, xd_dot, R, R_d)`` (``x``
+    a placeholder and ``measured`` False for a missing or non-finite point; identities for
+    rotations not given on a position task).
+
+    Raises:
+        InvalidArgument: Time not after ``last_t``, wrong shapes, non-finite values, a pose
+            task without rotations, rotations that are not.
+    """
+    eye3 = np.eye(3)
+    t = float(t)
+    if not np.isfinite(t) or (last_t is not None and not t > last_t):
+        raise InvalidArgument("t", f"time must be finite and increase: {t} after {last_t}")
+    q_arr = as_floats(q, "q")
+    q_full = q_arr if q_arr.shape == (nq,) else task.configuration(q_arr)
+    if not np.all(np.isfinite(q_full)):
+        raise InvalidArgument("q", f"non-finite joint positions: {q_full}")
+    xd = as_floats(x_desired, "x_desired")
+    xd_dot = as_floats(xd_dot, "xd_dot")
+    m = task.dim
+    if xd.shape != (m,) or xd_dot.shape != (m,):
+        raise InvalidArgument("x_desired", f"need ({m},) desired position and velocity")
+    if not (np.all(np.isfinite(xd)) and np.all(np.isfinite(xd_dot))):
+        raise InvalidArgument("x_desired", "non-finite desired position or velocity")
+    x_m = eye3[0] if x is None else as_floats(x, "x")
+    measured = x is not None and x_m.shape == (3,) and bool(np.all(np.isfinite(x_m)))
+    if x is not None and x_m.shape != (3,):
+        raise InvalidArgument("x", f"the measured point has 3 components, got {x_m.shape}")
+    R = eye3 if rotation is None else as_floats(rotation, "rotation")
+    R_d = eye3 if rotation_desired is None else as_floats(rotation_desired, "rotation_desired")
+    if orientation and (rotation is None or rotation_desired is None):
+        raise InvalidArgument("rotation", "a pose task needs the measured and desired rotations")
+    if (
+        R.shape != (3, 3)
+        or R_d.shape != (3, 3)
+        or not (np.all(np.isfinite(R)) and np.all(np.isfinite(R_d)))
+    ):
+        raise InvalidArgument("rotation", "need finite (3, 3) rotations")
+    # the compiled check (about 0.1 us); the numpy one only to word the error
+    if orientation and not (K.is_rotation(R) and K.is_rotation(R_d)):
+        check_rotations(R, R_d)
+    return t, q_full, x_m, measured, xd, xd_dot, R, R_d
