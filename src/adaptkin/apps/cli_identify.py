@@ -165,6 +165,19 @@ def write_identify_report(ident, nominal, task, log, validation, held_out, out):
         click.echo(f"WARNING: the held-out log moves outside the learned joint range: {line}")
 
 
+def write_geometric_report(ident, nominal, log, held_out, out):  # type: ignore[no-untyped-def]
+    """``report.html`` of ``identify --model`` (:mod:`adaptkin.calibration.geometric_report`)
+    and, with a held-out log, a warning per joint it moves outside the training log's range."""
+    from adaptkin.calibration.geometric_report import geometric_identification_report
+    from adaptkin.views.report_html import write_report
+
+    title = f"adaptkin identify --model: {log.path}"
+    report = geometric_identification_report(ident, nominal, log, held_out, title=title)
+    write_report(report, out / "report.html")
+    for line in report.range_warnings:
+        click.echo(f"WARNING: the held-out log moves outside the learned joint range: {line}")
+
+
 def refuse_undetermined(ident: Identification, out: Path, shown: int = 5) -> None:
     """``--strict``: fail when some parameter is not determined on its own. The message names
     the count and the first ``shown``; the report (written, the calibrated URDFs removed)
@@ -199,7 +212,8 @@ def identify_full_model(
     world_link: str | None = None,
 ) -> None:
     """``identify --model offsets|full`` (:func:`adaptkin.calibration.geometric_identification.
-    identify_geometry`); with ``--validate``, the held-out RMS of the calibrated model."""
+    identify_geometry`) and its ``report.html``; with ``--validate``, the held-out RMS of the
+    calibrated model."""
     import json
 
     import numpy as np
@@ -215,8 +229,12 @@ def identify_full_model(
     written = ident.write(out, world_link)
     for line in ident.lines():
         click.echo(line)
+    held_out = None if validate_path is None else read_log(validate_path, robot=nominal)
+    write_geometric_report(ident, nominal, log, held_out, out)
+    written.append("report.html")
     if validate_path is not None:
-        q, x, _ = log_arrays(nominal, read_log(validate_path, robot=nominal))
+        assert held_out is not None
+        q, x, _ = log_arrays(nominal, held_out)
         x_model, _, _ = predict(ident.geometry, ident.fit.theta, q)
         rms = float(np.sqrt(np.mean(np.sum((x_model - x) ** 2, axis=1))))
         click.echo(f"held-out RMS on {validate_path.name}: {rms * 1e3:.4f} mm ({len(q)} samples)")

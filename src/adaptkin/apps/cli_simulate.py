@@ -315,7 +315,8 @@ def simulate_full_model(
     excitation: str = "default",
 ) -> None:
     """``simulate --model offsets|full`` (:func:`adaptkin.arms.geometric_pipeline.
-    simulate_geometry`)."""
+    simulate_geometry`) and its ``report.html``
+    (:mod:`adaptkin.arms.geometric_simulation_report`)."""
     from adaptkin.arms.geometric_pipeline import simulate_geometry
 
     console.print(f"full geometric model ({model}{', base' if base else ''}"
@@ -330,6 +331,14 @@ def simulate_full_model(
     written = simulation.write(out)
     for line in simulation.lines():
         console.print(line)
+    from adaptkin.arms.geometric_simulation_report import geometric_simulation_report
+    from adaptkin.views.report_html import write_report
+
+    report = geometric_simulation_report(simulation)
+    write_report(report, out / "report.html")
+    written.append("report.html")
+    for line in report.range_warnings:
+        console.print(f"held-out configurations outside the run's joint ranges: {line}")
     from adaptkin.apps.predicted_lines import geometric_simulation_prediction
 
     console.print(geometric_simulation_prediction(simulation, noise, out))

@@ -47,12 +47,14 @@ class GeometricSimulation:
         off_branch: End links off the measured branch that the online estimate moves
             (:func:`adaptkin.model.branches.off_branch_motion`; ``summary.json: off_branch``):
             empty unless a parameter shared with other branches of a tree was estimated.
+        held_out_q: The held-out configurations (HELD_OUT, nq) of ``held_out``.
     """
 
     experiment: GeometricExperiment
     run: GeometricRun
     held_out: dict[str, float]
     off_branch: list[BranchMotion] = field(default_factory=list)
+    held_out_q: np.ndarray | None = None
 
     @property
     def summary(self) -> dict[str, Any]:
@@ -166,4 +168,4 @@ def simulate_geometry(
     off_branch = off_branch_motion(
         nominal, experiment.geometry.robot_at(run.theta_final), experiment.task.frame, seed=seed
     )
-    return GeometricSimulation(experiment, run, held_out, off_branch)
+    return GeometricSimulation(experiment, run, held_out, off_branch, Q)

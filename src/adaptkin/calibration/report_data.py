@@ -29,11 +29,13 @@ class Combination:
 
     Attributes:
         name: Its name or its combination text (``"elbow_joint.x +1 d(wrist_1_joint.x)"``).
-        nominal: Nominal value [m].
-        value: Identified value [m].
-        std: Standard deviation [m]; NaN when the estimator gives none (online estimate).
+        nominal: Nominal value [unit].
+        value: Identified value [unit].
+        std: Standard deviation [unit]; NaN when the estimator gives none (online estimate).
         status: ``"alone"``, ``"combination"``, ... (empty when not known).
-        error: ``value - truth`` [m] when the truth is known (simulation), else NaN.
+        error: ``value - truth`` [unit] when the truth is known (simulation), else NaN.
+        unit: ``"m"`` (translations) or ``"rad"`` (rotations and revolute joint offsets of the
+            full geometric model).
     """
 
     name: str
@@ -42,6 +44,7 @@ class Combination:
     std: float = float("nan")
     status: str = ""
     error: float = float("nan")
+    unit: str = "m"
 
 
 @dataclass
@@ -61,6 +64,11 @@ class CalibrationReport:
         learned_ranges: ``{joint: (min, max)}`` over the training data [rad or m].
         held_out_ranges: The same over the held-out data.
         notes: Other lines to print.
+        model_comparison: Cross-validated position RMS [m] per model preset (the full
+            geometric model's identification); empty when not computed.
+        prior_comparison: Cross-validated position RMS [m] per prior scale tried (``"None"``:
+            no prior); empty when not computed.
+        prior_choice: The prior the final fit used (one line), or empty.
     """
 
     title: str
@@ -75,6 +83,9 @@ class CalibrationReport:
     learned_ranges: dict[str, tuple[float, float]] = field(default_factory=dict)
     held_out_ranges: dict[str, tuple[float, float]] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
+    model_comparison: dict[str, float] = field(default_factory=dict)
+    prior_comparison: dict[str, float] = field(default_factory=dict)
+    prior_choice: str = ""
 
     @property
     def range_warnings(self) -> list[str]:

@@ -4,8 +4,10 @@
 warning box when the held-out data move joints outside the ranges the calibration was learned
 on, the residuals per sample before and after calibration (a log-scale figure, PNG inlined as
 base64), the identified parameters or combinations with their standard deviations, the
-identifiability summary, the held-out error and the joint ranges learned on and validated on.
-Lengths in [mm], angles in [rad]. matplotlib is imported only when a page is drawn.
+identifiability summary, the cross-validated comparison of models and prior strengths (the full
+geometric model's identification), the held-out error and the joint ranges learned on and
+validated on. Lengths in [mm], angles in [rad] (changes in [mrad]). matplotlib is imported only
+when a page is drawn.
 """
 
 from __future__ import annotations
@@ -95,6 +97,22 @@ def _ranges(report: CalibrationReport) -> str:
     return _table(header, rows, classes)
 
 
+def _comparison(report: CalibrationReport) -> str:
+    """The cross-validated comparison of models and of prior strengths (empty when none)."""
+    if not (report.model_comparison or report.prior_comparison):
+        return ""
+    parts = ['<h2 id="model-comparison">Model comparison (cross-validated)</h2>']
+    for title, values in (("model", report.model_comparison),
+                          ("prior scale", report.prior_comparison)):  # fmt: skip
+        if values:
+            best = min(values, key=values.__getitem__)
+            rows = [[k, _mm(v), "best" if k == best else ""] for k, v in values.items()]
+            parts.append(_table([title, "held-out RMS [mm]", ""], rows))
+    if report.prior_choice:
+        parts.append(f"<p>{html.escape(report.prior_choice)}</p>")
+    return "\n".join(parts)
+
+
 def report_html(report: CalibrationReport) -> str:
     """The page (module docstring): HTML with its figure inlined, no external resource."""
     png = base64.b64encode(residual_figure_png(report)).decode("ascii")
@@ -121,13 +139,18 @@ def report_html(report: CalibrationReport) -> str:
     ]  # fmt: skip
     has_std = any(np.isfinite(c.std) for c in report.combinations)
     has_error = any(np.isfinite(c.error) for c in report.combinations)
-    header = ["parameter or combination", "nominal [m]", "identified [m]", "change [mm]"]
-    header += ["std [mm]"] * has_std + ["error vs truth [mm]"] * has_error + ["status"] * has_std
+    angles = any(c.unit != "m" for c in report.combinations)
+    big, small = ("m or rad", "mm or mrad") if angles else ("m", "mm")
+    header = ["parameter or combination", f"nominal [{big}]", f"identified [{big}]"]
+    header += ["unit"] * angles + [f"change [{small}]"]
+    header += [f"std [{small}]"] * has_std + [f"error vs truth [{small}]"] * has_error
+    header += ["status"] * (has_std or angles)
     rows = []
     for c in report.combinations:
-        row = [c.name, f"{c.nominal:.6f}", f"{c.value:.6f}", _mm(c.value - c.nominal, "+.4f")]
+        row = [c.name, f"{c.nominal:.6f}", f"{c.value:.6f}"] + [c.unit] * angles
+        row += [_mm(c.value - c.nominal, "+.4f")]
         row += [_mm(c.std)] * has_std + [_mm(c.error, "+.2e")] * has_error
-        rows.append(row + [c.status] * has_std)
+        rows.append(row + [c.status] * (has_std or angles))
     held = [[m, _mm(v[0]), _mm(v[1])] for m, v in report.held_out.items()]
     parts = [
         f"<!DOCTYPE html>\n<html><head><meta charset=utf-8><title>{html.escape(report.title)}"
@@ -142,6 +165,7 @@ def report_html(report: CalibrationReport) -> str:
         "<h2>Identifiability</h2><ul>"
         + "".join(f"<li>{html.escape(line)}</li>" for line in report.identifiability)
         + "</ul>",
+        _comparison(report),
         "<h2>Held-out error</h2>",
         (f"<p>{html.escape(report.held_out_note)}</p>"
          + _table(["model", "RMS [mm]", "max [mm]"], held)) if held
