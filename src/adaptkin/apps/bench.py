@@ -201,6 +201,7 @@ def _geometric_row(
         "case": case.name,
         "description": case.description,
         "n_params": experiment.geometry.size,
+        "n_estimated": len(experiment.columns),
         "params": experiment.geometry.names,
         "step_us_median": median,
         "step_us_p99": p99,

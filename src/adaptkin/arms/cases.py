@@ -143,7 +143,8 @@ def build_case(
         )  # fmt: skip
         description = (
             f"{robot_name}: {frame}, {axes}, {GEOMETRIC_CASES[name]} model "
-            f"({geometric.geometry.size} parameters), re-linearised online"
+            f"({geometric.geometry.size} parameters, {len(geometric.columns)} estimated), "
+            "re-linearised online"
         )
         return BenchCase(name, description, geometric)
     setup = arm_setup(name, None, duration, rate, noise_std, seed)
