@@ -102,6 +102,10 @@ def test_a_state_of_another_model_is_refused_and_changes_nothing(experiment, tmp
     state["reservoir.counters"] = np.array([5, 1, 5])  # claims points it does not hold
     with pytest.raises(InvalidArgument, match="reservoir"):
         ctl.load_state_dict(state)
+    state = dict(before)
+    state["held_theta"] = np.full_like(before["held_theta"], np.nan)
+    with pytest.raises(InvalidArgument, match="held_theta holds non-finite"):
+        ctl.load_state_dict(state)
     after = ctl.state_dict()
     for key in before:
         assert after[key].tobytes() == before[key].tobytes(), key

@@ -47,7 +47,7 @@ def test_identify_model_full_writes_report_html(tmp_path) -> None:
     robot = Robot.from_urdf(entry.urdf_path)
     geometry = GeometricModel(robot, "tool0", preset_names(robot, "tool0", "offsets", True))
     theta = np.random.default_rng(3).normal(0.0, 3e-3, geometry.size)
-    train = posture_log(robot, geometry, theta, 60, 4, still=(5,))  # the last joint still
+    train = posture_log(robot, geometry, theta, 40, 4, still=(5,))  # the last joint still
     held = posture_log(robot, geometry, theta, 30, 5)
     train.write(tmp_path / "train.csv")
     held.write(tmp_path / "held.csv")

@@ -271,6 +271,8 @@ class GeometricController:
             size = np.shape(state.get(key, ()))
             if len(size) != len(shape) or any(a not in (-1, b) for a, b in zip(shape, size)):  # noqa: B905
                 raise InvalidArgument("state", f"{key} missing or of shape {size}")
+            if key.endswith(("theta", "_S", "_b")) and not np.all(np.isfinite(state[key])):
+                raise InvalidArgument("state", f"{key} holds non-finite values")
         lin = self.geometry.linearize(np.asarray(state["arrays.lin_theta"], dtype=float))
         estimator = Estimator(self.estimator.settings, self._initial, self.task.dim)
         arrays = GeometricArrays.allocate(estimator.arrays, self.arrays.rows, self.arrays.vcols,
@@ -283,6 +285,7 @@ class GeometricController:
         reservoir.load_state_dict(state)
         estimator.load_state_dict(arrays_to_dict(arrays.estimator))
         self.estimator, self.arrays, self.reservoir = estimator, arrays, reservoir
+        self._initial = estimator.phi_initial
         self._install(arrays, lin)
         self._held = [self.geometry.linearize(theta) for theta in state["held_theta"]]
         counts, times = state["counters"], state["times"]
