@@ -16,7 +16,10 @@ motion; positions ``x, y, z`` [m] in the tracker frame and, for 6-D pose logs, t
    marker choice) by the same cross-validation, so that the report says which model the data
    support;
 4. says, for each parameter the data leave dependent, which data would make it identifiable
-   (:func:`adaptkin.calibration.geometric_hints.dependent_hints`).
+   (:func:`adaptkin.calibration.geometric_hints.dependent_hints`);
+5. on a tree, lists the end links off the measured branch that the calibrated URDF moves
+   (:func:`adaptkin.model.branches.off_branch_motion`; empty unless a shared parameter had to
+   carry a direction: the fit takes the measured branch's own parameters first).
 
 Cross-validation uses at most ``max_cv`` observations (evenly decimated), so that long logs stay
 fast; the final fit uses all of them.
