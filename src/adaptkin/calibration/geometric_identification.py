@@ -19,7 +19,10 @@ motion; positions ``x, y, z`` [m] in the tracker frame and, for 6-D pose logs, t
    marker choice) by the same cross-validation, so that the report says which model the data
    support;
 4. says, for each parameter the data leave dependent, which data would make it identifiable
-   (:func:`adaptkin.calibration.geometric_hints.dependent_hints`).
+   (:func:`adaptkin.calibration.geometric_hints.dependent_hints`);
+5. on a tree, lists the end links off the measured branch that the calibrated URDF moves
+   (:func:`adaptkin.model.branches.off_branch_motion`; empty unless a shared parameter had to
+   carry a direction: the fit takes the measured branch's own parameters first).
 
 Cross-validation uses at most ``max_cv`` observations (evenly decimated), so that long logs stay
 fast; the final fit uses all of them.
@@ -48,6 +51,7 @@ from adaptkin.calibration.geometric_hints import dependent_hints
 from adaptkin.calibration.urdf_export import write_calibrated_urdf
 from adaptkin.exceptions import InvalidArgument
 from adaptkin.io.logs import MeasurementLog
+from adaptkin.model.branches import BranchMotion, off_branch_motion
 from adaptkin.model.geometric_model import GeometricModel
 from adaptkin.model.geometry_parameters import MODELS, preset_names
 from adaptkin.model.robot import Robot
@@ -124,6 +128,9 @@ class GeometricIdentification:
         observations: Measured samples used.
         hints: For each parameter the data leave dependent, which data would make it
             identifiable (:func:`adaptkin.calibration.geometric_hints.dependent_hints`).
+        off_branch: End links off the measured branch that the calibrated URDF moves
+            (:func:`adaptkin.model.branches.off_branch_motion`): empty unless a parameter
+            shared with other branches of a tree had to carry an identified direction.
     """
 
     geometry: GeometricModel
@@ -133,6 +140,7 @@ class GeometricIdentification:
     comparison: dict[str, float]
     observations: int
     hints: dict[str, str] = field(default_factory=dict)
+    off_branch: list[BranchMotion] = field(default_factory=list)
     prior_choice: str = "cross-validation"
     prior_log_rms_by_scale: dict[str, float] = field(default_factory=dict)
 
@@ -162,6 +170,7 @@ class GeometricIdentification:
             "prior_log_rms_m_by_prior_scale": self.prior_log_rms_by_scale,
             "cross_validated_rms_m_by_prior_scale": self.cv_by_scale,
             "cross_validated_rms_m_by_model": self.comparison,
+            "off_branch": [m.to_dict() for m in self.off_branch],
         }
 
     def lines(self) -> list[str]:
@@ -191,6 +200,7 @@ class GeometricIdentification:
                 + ", ".join(f"{k} {v * 1e3:.4f}" for k, v in self.comparison.items())
                 + f" (best: {best})"
             )
+        out += [f"other branch moved: {m.line()}" for m in self.off_branch]
         return out
 
     def write(self, out: str | Path, world_link: str | None = None) -> list[str]:
@@ -293,5 +303,6 @@ def identify_geometry(
     hints = dependent_hints(geometry, fit.theta, qc, fit.identified, fit.dependent, orientation,
                             final.rcond)  # fmt: skip
     named = {geometry.names[k]: text for k, text in hints.items()}
-    return GeometricIdentification(geometry, fit, chosen, cv, comparison, len(q), named, how,
-                                   on_log)  # fmt: skip
+    off_branch = off_branch_motion(robot, geometry.robot_at(fit.theta), frame)
+    return GeometricIdentification(geometry, fit, chosen, cv, comparison, len(q), named,
+                                   off_branch, how, on_log)  # fmt: skip
