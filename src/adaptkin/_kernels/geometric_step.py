@@ -15,16 +15,46 @@ The equations are those of :mod:`adaptkin.control.geometric_controller` and
 
 from __future__ import annotations
 
+import math
+
+import numpy as np
 from numba import njit
 
 from .control import damped_command
 from .estimator import NEED_GROW as ESTIMATOR_NEED_GROW
 from .estimator import estimator_record, estimator_update
 from .geometry import measurement_eval
+from .information import gram_products
 from .linalg import rotation_error
+from .step import is_rotation
 
 #: :func:`geometric_step` results.
 OK, NEED_GROW = 0, 8
+#: :func:`geometric_inputs` results: all finite; finite but ``x`` is not (a missing
+#: measurement); something else is not finite, or a rotation is not one.
+INPUTS_OK, INPUTS_MISSING, INPUTS_BAD = 0, 1, -1
+
+
+@njit(cache=True)
+def _finite(a) -> bool:  # type: ignore[no-untyped-def]
+    for value in a.flat:
+        if not math.isfinite(value):
+            return False
+    return True
+
+
+@njit(cache=True)
+def geometric_inputs(q, x, xd, xd_dot, R, R_d, orientation) -> int:  # type: ignore[no-untyped-def]
+    """The value checks of one step's inputs (their shapes checked before), in one call:
+    ``q``, ``xd``, ``xd_dot``, ``R``, ``R_d`` finite, and with ``orientation`` both rotations
+    proper orthonormal (:func:`adaptkin._kernels.step.is_rotation`). Returns
+    :data:`INPUTS_OK`, :data:`INPUTS_MISSING` (``x`` not finite) or :data:`INPUTS_BAD` (the
+    caller words the error)."""
+    if not (_finite(q) and _finite(xd) and _finite(xd_dot) and _finite(R) and _finite(R_d)):
+        return INPUTS_BAD
+    if orientation and not (is_rotation(R) and is_rotation(R_d)):
+        return INPUTS_BAD
+    return INPUTS_OK if _finite(x) else INPUTS_MISSING
 
 
 @njit(cache=True)
@@ -112,6 +142,8 @@ def accumulate_points(s, J6s, Ks, Hs, xs, Rs, S, b) -> None:  # type: ignore[no-
     ``b += Y^T x_net`` (the rebuild of a re-linearised information)."""
     Y, x_net = s.scratch_Y, s.scratch_x_net
     m, p = Y.shape
+    rows = np.arange(m)
+    G, g = np.empty((p, p)), np.empty(p)
     for k in range(xs.shape[0]):
         measurement_eval(
             J6s[k], Ks[k], Hs[k], s.A_host, s.A_block, s.C, s.base_R, s.base_t, s.marker,
@@ -119,15 +151,9 @@ def accumulate_points(s, J6s, Ks, Hs, xs, Rs, S, b) -> None:  # type: ignore[no-
             s.scratch_xi,
         )  # fmt: skip
         _task_rows(s, xs[k], Rs[k], Y, x_net)
+        gram_products(Y, x_net, rows, G, g)  # the sums entry by entry, bit for bit
         for a in range(p):
-            value = 0.0
-            for r in range(m):
-                value += Y[r, a] * x_net[r]
-            b[a] += value
-            for c in range(a, p):
-                value = 0.0
-                for r in range(m):
-                    value += Y[r, a] * Y[r, c]
-                S[a, c] += value
-                if c != a:
-                    S[c, a] += value
+            b[a] += g[a]
+            Sa, Ga = S[a], G[a]
+            for c in range(p):
+                Sa[c] += Ga[c]

@@ -26,6 +26,33 @@ SWAP_MARGIN = 1e-12
 
 
 @njit(cache=True)
+def gram_products(Wn: np.ndarray, Xn: np.ndarray, rows: np.ndarray, G: np.ndarray, g: np.ndarray) -> None:
+    """``G = Wn^T Wn`` (p, p) and ``g = Wn^T Xn`` (p,) over the rows ``rows``.
+
+    Each entry is summed over ``rows`` in their order from zero, as ``sum(Wn[r, a] * Wn[r, c]
+    for r in rows)`` would sum it, so the result is that sum bit for bit and ``G`` exactly
+    symmetric; the loops run over whole rows of ``G`` (rank-one updates, one per row of
+    ``Wn``), which the compiler vectorises (about 2.5x faster than the entry-by-entry sums at
+    p = 54).
+    """
+    p = Wn.shape[1]
+    for a in range(p):
+        g[a] = 0.0
+        Ga = G[a]
+        for c in range(p):
+            Ga[c] = 0.0
+    for r in rows:
+        w_r, x_r = Wn[r], Xn[r]
+        for a in range(p):
+            g[a] += w_r[a] * x_r
+        for a in range(p):
+            w = w_r[a]
+            Ga = G[a]
+            for c in range(p):
+                Ga[c] += w * w_r[c]
+
+
+@njit(cache=True)
 def _store(
     W: np.ndarray,
     X: np.ndarray,
@@ -44,17 +71,7 @@ def _store(
         for c in range(p):
             W[slot, r, c] = Wn[r, c]
     times[slot] = t
-    for a in range(p):
-        s = 0.0
-        for r in rows:
-            s += Wn[r, a] * Xn[r]
-        moment[slot, a] = s
-        for c in range(a, p):
-            s = 0.0
-            for r in rows:
-                s += Wn[r, a] * Wn[r, c]
-            gram[slot, a, c] = s
-            gram[slot, c, a] = s
+    gram_products(Wn, Xn, rows, gram[slot], moment[slot])
 
 
 @njit(cache=True)
@@ -249,12 +266,10 @@ def stack_consider(
     base = work[capacity : capacity + p * p].reshape(p, p)
     shifted = work[capacity + p * p : capacity + 2 * p * p].reshape(p, p)
     L = work[capacity + 2 * p * p : capacity + 3 * p * p].reshape(p, p)
+    gram_products(Wn, Xn, rows, base, np.empty(p))
     for a in range(p):
         for c in range(p):
-            s = 0.0
-            for r in rows:
-                s += Wn[r, a] * Wn[r, c]
-            base[a, c] = S[a, c] + s
+            base[a, c] += S[a, c]
     best, best_score = -1, threshold
     for k in range(capacity):
         slot = order[k]
@@ -308,18 +323,13 @@ def sum_consider(
             flat2 += Wn[r, c] * Wn[r, c]
     if flat2 < min_excitation2:
         return False
+    G, g = np.empty((p, p)), np.empty(p)
+    gram_products(Wn, Xn, rows, G, g)  # G exactly symmetric, so S stays so
     for a in range(p):
-        s = 0.0
-        for r in rows:
-            s += Wn[r, a] * Xn[r]
-        b[a] += s
-        for c in range(a, p):  # S stays exactly symmetric
-            s = 0.0
-            for r in rows:
-                s += Wn[r, a] * Wn[r, c]
-            S[a, c] += s
-            if c != a:
-                S[c, a] += s
+        b[a] += g[a]
+        Sa, Ga = S[a], G[a]
+        for c in range(p):
+            Sa[c] += Ga[c]
     si[0] += 1
     si[1] += 1
     return True

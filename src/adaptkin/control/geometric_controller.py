@@ -44,6 +44,7 @@ on those rows, in the measurement frame.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import replace
 
@@ -51,8 +52,14 @@ import numpy as np
 import pinocchio as pin
 
 from adaptkin._kernels.geometric_state import GeometricArrays, geometric_struct
-from adaptkin._kernels.geometric_step import NEED_GROW, accumulate_points, geometric_step
-from adaptkin._kernels.step import is_rotation
+from adaptkin._kernels.geometric_step import (
+    INPUTS_BAD,
+    INPUTS_OK,
+    NEED_GROW,
+    accumulate_points,
+    geometric_inputs,
+    geometric_step,
+)
 from adaptkin.checks import as_vector
 from adaptkin.control.inputs import as_floats, check_rotations
 from adaptkin.control.relinearization import RelinearizationSettings
@@ -220,24 +227,19 @@ class GeometricController:
             InvalidArgument: Time not increasing, wrong shapes, non-finite values.
         """
         t = float(t)
-        if not np.isfinite(t) or (self._last_t is not None and not t > self._last_t):
+        if not math.isfinite(t) or (self._last_t is not None and not t > self._last_t):
             raise InvalidArgument(
                 "t", f"time must be finite and increase: {t} after {self._last_t}"
             )
         q_arr = as_floats(q, "q")
         q_full = q_arr if q_arr.shape == (self._nq,) else self.task.configuration(q_arr)
-        if not np.all(np.isfinite(q_full)):
-            raise InvalidArgument("q", f"non-finite joint positions: {q_full}")
         xd = as_floats(x_desired, "x_desired")
         xd_dot = as_floats(xd_dot, "xd_dot")
         m = self.task.dim
         if xd.shape != (m,) or xd_dot.shape != (m,):
             raise InvalidArgument("x_desired", f"need ({m},) desired position and velocity")
-        if not (np.all(np.isfinite(xd)) and np.all(np.isfinite(xd_dot))):
-            raise InvalidArgument("x_desired", "non-finite desired position or velocity")
         x_m = self._eye3[0] if x is None else as_floats(x, "x")
-        measured = x is not None and x_m.shape == (3,) and bool(np.all(np.isfinite(x_m)))
-        if x is not None and x_m.shape != (3,):
+        if x_m.shape != (3,):
             raise InvalidArgument("x", f"the measured point has 3 components, got {x_m.shape}")
         R = self._eye3 if rotation is None else as_floats(rotation, "rotation")
         R_d = (
@@ -249,15 +251,13 @@ class GeometricController:
             raise InvalidArgument(
                 "rotation", "a pose task needs the measured and desired rotations"
             )
-        if (
-            R.shape != (3, 3)
-            or R_d.shape != (3, 3)
-            or not (np.all(np.isfinite(R)) and np.all(np.isfinite(R_d)))
-        ):
+        if R.shape != (3, 3) or R_d.shape != (3, 3):
             raise InvalidArgument("rotation", "need finite (3, 3) rotations")
-        # the compiled check (about 0.1 us); the numpy one only to word the error
-        if self._orientation and not (is_rotation(R) and is_rotation(R_d)):
-            check_rotations(R, R_d)
+        # every value check in one compiled call; numpy only words the error
+        status = geometric_inputs(q_full, x_m, xd, xd_dot, R, R_d, self._orientation)
+        if status == INPUTS_BAD:
+            self._input_error(q_full, xd, xd_dot, R, R_d)
+        measured = x is not None and status == INPUTS_OK
         J6, K, H = self.linearization.pinocchio_pass(q_full)
         status = geometric_step(self._struct, t, J6, K, H, x_m, R, measured, xd, xd_dot, R_d)
         while status == NEED_GROW:
@@ -276,6 +276,19 @@ class GeometricController:
         if self._velocity_limit is not None:
             np.clip(tau, -self._velocity_limit, self._velocity_limit, out=tau)
         return tau
+
+    def _input_error(
+        self, q: np.ndarray, xd: np.ndarray, xd_dot: np.ndarray, R: np.ndarray, R_d: np.ndarray
+    ) -> None:
+        """Raise the :class:`InvalidArgument` for inputs :func:`geometric_inputs` refused."""
+        if not np.all(np.isfinite(q)):
+            raise InvalidArgument("q", f"non-finite joint positions: {q}")
+        if not (np.all(np.isfinite(xd)) and np.all(np.isfinite(xd_dot))):
+            raise InvalidArgument("x_desired", "non-finite desired position or velocity")
+        if not (np.all(np.isfinite(R)) and np.all(np.isfinite(R_d))):
+            raise InvalidArgument("rotation", "need finite (3, 3) rotations")
+        check_rotations(R, R_d)
+        raise AssertionError("geometric_inputs refused valid inputs")  # pragma: no cover
 
     # ------------------------------------------------------------ re-linearisation
     def _keep(self, t: float, q: np.ndarray, x: np.ndarray, R: np.ndarray) -> None:
@@ -370,6 +383,12 @@ class GeometricController:
         self._pending = (lin, arrays, np.zeros((p, p)), np.zeros(p))
         self._pending_struct = geometric_struct(arrays)
         self._pending_next = 0
+        chunk, model = self.relinearization.chunk, lin.model
+        self._passes = (
+            np.empty((chunk, 6, model.nv)),
+            np.empty((chunk, 6, 6 * (model.njoints - 1))),
+            np.empty((chunk, 4, 4)),
+        )
 
     def _rebuild_some(self) -> None:
         """Re-linearise the next ``chunk`` reservoir points; switch when all are done."""
@@ -380,13 +399,14 @@ class GeometricController:
             min(self._count, self._pending_next + self.relinearization.chunk),
         )
         if stop > start:
-            passes = [lin.pinocchio_pass(self._q[k]) for k in range(start, stop)]
-            J6s = np.array([p[0] for p in passes])
-            Ks = np.array([p[1] for p in passes])
-            Hs = np.array([p[2] for p in passes])
+            J6s, Ks, Hs = self._passes
+            for i, k in enumerate(range(start, stop)):
+                J6s[i], Ks[i], Hs[i] = lin.pinocchio_pass(self._q[k])
+            n = stop - start
             accumulate_points(
-                self._pending_struct, J6s, Ks, Hs, self._x[start:stop], self._R[start:stop], S, b
-            )
+                self._pending_struct, J6s[:n], Ks[:n], Hs[:n], self._x[start:stop],
+                self._R[start:stop], S, b,
+            )  # fmt: skip
             self._pending_next = stop
         if self._pending_next >= self._count:
             self.estimator.restart_information(S, b, self._count)
