@@ -26,7 +26,9 @@ SWAP_MARGIN = 1e-12
 
 
 @njit(cache=True)
-def gram_products(Wn: np.ndarray, Xn: np.ndarray, rows: np.ndarray, G: np.ndarray, g: np.ndarray) -> None:
+def gram_products(
+    Wn: np.ndarray, Xn: np.ndarray, rows: np.ndarray, G: np.ndarray, g: np.ndarray
+) -> None:
     """``G = Wn^T Wn`` (p, p) and ``g = Wn^T Xn`` (p,) over the rows ``rows``.
 
     Each entry is summed over ``rows`` in their order from zero, as ``sum(Wn[r, a] * Wn[r, c]
