@@ -53,8 +53,8 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-import pinocchio as pin
 
+from adaptkin._kernels.chain_passes import rotation_errors_batch
 from adaptkin.calibration.batch import MAD_TO_STD
 from adaptkin.calibration.geometric_directions import (
     condition_number,
@@ -179,7 +179,8 @@ def _residuals(
     x_model, R_model, Y = predict(geometry, theta, q)
     if R is None:
         return x - x_model, Y[:, :3]
-    ori = np.array([pin.log3(R[k] @ R_model[k].T) for k in range(len(q))])
+    ori = np.empty((len(q), 3))
+    rotation_errors_batch(np.ascontiguousarray(R, dtype=float), R_model, ori)  # log3(R R_model^T)
     r = np.concatenate([x - x_model, weight * ori], axis=1)
     J = np.concatenate([Y[:, :3], weight * Y[:, 3:]], axis=1)
     return r, J
@@ -300,15 +301,20 @@ def _informative(
     return informative_columns(candidates, sigmas, noise, rcond)
 
 
-def _min_norm_solve(blocks: list[np.ndarray], rhs: list[np.ndarray], rcond: float) -> np.ndarray:
-    """The minimum-norm least-squares solution of the stacked ``blocks d = rhs`` (singular
-    values below ``rcond`` times the largest dropped), as ``numpy.linalg.lstsq`` on the stack
-    gives it, but through a QR factorisation of the stack first (``A = Q R``, then the SVD of
-    the small ``R``): the same solution (``Q`` keeps norms), several times faster for 10^4
-    samples x 60 parameters."""
-    A = np.vstack(blocks)
-    Q, R = np.linalg.qr(A, mode="reduced")
-    return np.linalg.lstsq(R, Q.T @ np.concatenate(rhs), rcond=rcond)[0]
+def _min_norm_solve(H: np.ndarray, g: np.ndarray, rcond: float) -> np.ndarray:
+    """The minimum-norm least-squares solution ``d`` of a stacked system ``A d = b`` from its
+    normal equations ``H = A^T A``, ``g = A^T b``: ``d = sum_i v_i (v_i^T g) / lambda_i`` over
+    the eigenpairs of ``H`` with ``lambda_i > rcond^2 lambda_max``, which is what
+    ``numpy.linalg.lstsq(A, b, rcond)`` gives (singular values ``sqrt(lambda_i)`` below
+    ``rcond`` times the largest dropped) up to rounding. ``H`` is formed once per step of
+    :func:`_levenberg_marquardt` from the ``(rows, n)`` Jacobian and reused by every damping it
+    tries; the columns are scaled to unit norm and only identified ones enter, so ``H`` is
+    well conditioned (the UR5's full model: condition number of the scaled columns ~60, of
+    ``H`` ~4000) and the step agrees with the QR solution to ~1e-12 relative."""
+    values, vectors = np.linalg.eigh(H)
+    top = values[-1] if values.size else 0.0
+    kept = values > (rcond**2) * top
+    return vectors[:, kept] @ ((vectors[:, kept].T @ g) / values[kept])
 
 
 def _covariance(J: np.ndarray, sigma: float, sigmas: np.ndarray, rcond: float) -> np.ndarray:
@@ -338,7 +344,9 @@ def _levenberg_marquardt(
 
     Each step solves the linearised, augmented system in columns scaled to unit norm,
     ``[J D^-1; sqrt(noise P) D^-1; sqrt(lambda) I] (D d) = [r; -sqrt(noise P) (theta -
-    theta_0); 0]`` (``D`` the column norms of ``J``), by least squares.
+    theta_0); 0]`` (``D`` the column norms of ``J``), by least squares through its normal
+    equations (:func:`_min_norm_solve`): the ``rows x n`` data block enters once per step as
+    ``(J D^-1)^T (J D^-1)`` and ``(J D^-1)^T r``, whatever the number of dampings tried.
     """
     cols = np.asarray(columns, dtype=int)
     n = cols.size
@@ -363,18 +371,20 @@ def _levenberg_marquardt(
         Jk = J[keep].reshape(-1, J.shape[2])[:, cols]
         norms = np.linalg.norm(Jk, axis=0)
         norms[norms == 0] = 1.0
-        rows = r[keep].ravel()
+        Js = Jk / norms
+        # the data block's normal equations, once per step (the dampings below reuse them)
+        H_data, g_data = Js.T @ Js, Js.T @ r[keep].ravel()
         accepted = False
         for _ in range(12):
-            blocks, rhs = [Jk / norms], [rows]
+            H, g = H_data.copy(), g_data.copy()
             if has_prior.any():
-                P = np.sqrt(noise) * np.diag(prior_rows)[has_prior]
-                blocks.append(P / norms)
-                rhs.append(-(P @ (theta[cols] - prior_mean[cols])))
+                P = np.sqrt(noise) * np.diag(prior_rows)[has_prior] / norms
+                H += P.T @ P
+                g += P.T @ (-(np.sqrt(noise) * prior_rows[has_prior])
+                            * (theta[cols] - prior_mean[cols])[has_prior])  # fmt: skip
             if damping > 0:
-                blocks.append(np.sqrt(damping) * np.eye(n))
-                rhs.append(np.zeros(n))
-            step = _min_norm_solve(blocks, rhs, s.rcond) / norms
+                H[np.diag_indices(n)] += damping
+            step = _min_norm_solve(H, g, s.rcond) / norms
             candidate = theta.copy()
             candidate[cols] += step
             r_new, J_new = _residuals(geometry, candidate, *data)

@@ -53,17 +53,39 @@ def stacked_jacobian(
     return rows.reshape(-1, geometry.size)
 
 
-def _adds(J: np.ndarray, basis: Sequence[int], k: int, rcond: float) -> bool:
+class _Spans:
+    """The orthonormal bases of :func:`_adds`, each computed once: ``dependent_hints`` tests
+    every dependent column against the same few spans, and the pivoted QR of a ``rows x p``
+    matrix is most of its cost."""
+
+    def __init__(self) -> None:
+        self._bases: dict[tuple[int, tuple[int, ...]], tuple[np.ndarray, np.ndarray | None]] = {}
+
+    def basis(self, J: np.ndarray, cols: tuple[int, ...], rcond: float) -> np.ndarray | None:
+        """``Q`` of the span of ``J``'s unit-scaled columns ``cols`` (None for no column)."""
+        key = (id(J), cols)
+        if key not in self._bases:
+            Q = None
+            if cols:
+                norms = np.linalg.norm(J[:, list(cols)], axis=0)
+                A = J[:, list(cols)] / norms
+                order, _ = pivoted_columns(A, rcond)
+                Q, _ = np.linalg.qr(A[:, order])
+            self._bases[key] = (J, Q)  # J kept alive, so its id stays its own
+        return self._bases[key][1]
+
+
+def _adds(
+    J: np.ndarray, basis: Sequence[int], k: int, rcond: float, spans: _Spans | None = None
+) -> bool:
     """Whether column ``k`` of ``J`` adds a direction to the span of ``basis``' columns."""
     norms = np.linalg.norm(J, axis=0)
     if norms[k] == 0:
         return False
-    cols = [c for c in basis if c != k and norms[c] > 0]
+    cols = tuple(c for c in basis if c != k and norms[c] > 0)
     column = J[:, k] / norms[k]
-    if cols:
-        A = J[:, cols] / norms[cols]
-        order, _ = pivoted_columns(A, rcond)
-        Q, _ = np.linalg.qr(A[:, order])
+    Q = (spans or _Spans()).basis(J, cols, rcond)
+    if Q is not None:
         column = column - Q @ (Q.T @ column)
     return bool(np.linalg.norm(column) > rcond)
 
@@ -154,27 +176,31 @@ def dependent_hints(
             geometry.robot, geometry.frame, geometry.names, geometry.base, marker
         )
         shifted.append(stacked_jacobian(moved, theta, q, orientation))
+    spans = _Spans()
+    both = [np.vstack([J, Js]) for Js in shifted]
     hints: dict[int, str] = {}
     for k in dependent:
         found: list[str] = []
-        if _adds(J_random, identified, k, rcond):
+        if _adds(J_random, identified, k, rcond, spans):
             found.append("needs more varied postures (random ones in the joint limits separate it)")
-        found += [f"needs joint {name} to move (it does not in the data)"
-                  for name, Jj in J_joint.items() if _adds(Jj, identified, k, rcond)]  # fmt: skip
-        if J_pose is not None and _adds(J_pose, identified, k, rcond):
+        for name, Jj in J_joint.items():
+            if _adds(Jj, identified, k, rcond, spans):
+                found.append(f"needs joint {name} to move (it does not in the data)")
+        if J_pose is not None and _adds(J_pose, identified, k, rcond, spans):
             found.append("needs the orientation measured (6-D pose task)")
-        axes = [a for a, Js in zip("xyz", shifted, strict=True) if _adds(Js, identified, k, rcond)]
+        pairs = zip("xyz", shifted, strict=True)
+        axes = [a for a, Js in pairs if _adds(Js, identified, k, rcond, spans)]
         if axes:
             found.append(
                 f"needs the marker off the joint axis (e.g. {MARKER_SHIFT} m along "
                 f"{'/'.join(axes)} of {geometry.frame})"
             )
-        elif any(_adds(np.vstack([J, Js]), identified, k, rcond) for Js in shifted):
+        elif any(_adds(Jb, identified, k, rcond, spans) for Jb in both):
             found.append("needs a second marker point measured with the first")
-        if kinds[k] != "base" and len(base) < len(identified) and _adds(J, base, k, rcond):
+        if kinds[k] != "base" and len(base) < len(identified) and _adds(J, base, k, rcond, spans):
             found.append("needs the base pose known (not estimated)")
         if (kinds[k] != "marker" and len(free_marker) < len(identified)
-                and _adds(J, free_marker, k, rcond)):  # fmt: skip
+                and _adds(J, free_marker, k, rcond, spans)):  # fmt: skip
             found.append("needs the marker position known (not estimated)")
         if not found and not np.any(J[:, k]):
             found.append("none: it does not move this point (leave it out)")

@@ -18,8 +18,12 @@ motion; positions ``x, y, z`` [m] in the tracker frame and, for 6-D pose logs, t
 4. says, for each parameter the data leave dependent, which data would make it identifiable
    (:func:`adaptkin.calibration.geometric_hints.dependent_hints`).
 
-Cross-validation uses at most ``max_cv`` observations (evenly decimated), so that long logs stay
-fast; the final fit uses all of them.
+Cross-validation uses at most about ``max_cv`` observations (evenly decimated: every
+``K // max_cv``-th), so that long logs stay fast; the final fit uses all of them. The default,
+500 observations spread over the whole log, leaves a 6-D pose fit of the full model 3000 rows
+for its 63 parameters; it was 1500 until the 10 001-sample benchmark of docs/performance.md
+showed the cross-validation taking four fifths of the time. The comparison reuses the
+prior-scale cross-validation of the selected model at the chosen scale (the same fits).
 """
 
 from __future__ import annotations
@@ -222,7 +226,7 @@ def identify_geometry(
     prior_scales: Sequence[float | None] = PRIOR_SCALES,
     compare: bool = True,
     folds: int = 5,
-    max_cv: int = 1500,
+    max_cv: int = 500,
 ) -> GeometricIdentification:
     """Calibrate the full model on a log (module docstring).
 
@@ -264,6 +268,9 @@ def identify_geometry(
     comparison: dict[str, float] = {}
     if compare and not params:
         for preset in MODELS:
+            if preset == model and str(chosen) in cv:  # the same model, data and priors
+                comparison[preset] = cv[str(chosen)]
+                continue
             candidate = GeometricModel(
                 robot, frame, preset_names(robot, frame, preset, base, marker)
             )

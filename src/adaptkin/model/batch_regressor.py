@@ -34,6 +34,7 @@ import numpy as np
 import pinocchio as pin
 
 from adaptkin._kernels.batch_kinematics import chain_regressor_batch
+from adaptkin.model.chain_passes import joint_motion
 from adaptkin.model.regressor import KinematicRegressor
 
 __all__ = ["CHUNK", "BatchRegressor"]
@@ -41,7 +42,6 @@ __all__ = ["CHUNK", "BatchRegressor"]
 #: Configurations evaluated together (bounds the temporary arrays: ~100 MB for 18 parameters).
 CHUNK = 1 << 16
 
-_PROBES = (0.7, -1.9)
 _TOLERANCE = 1e-9
 
 
@@ -67,7 +67,7 @@ class BatchRegressor:
         self._joints: list[tuple[int, int, str, np.ndarray, np.ndarray, np.ndarray]] = []
         self.exact = True
         for j in self._chain:
-            kind = self._joint(model, j)
+            kind = joint_motion(model, j)
             if kind is None:
                 self.exact = False
                 break
@@ -83,43 +83,6 @@ class BatchRegressor:
         if self.exact:
             self._kernel_maps()
             self.exact = self._agrees()
-
-    @staticmethod
-    def _joint(
-        model: pin.Model, j: int
-    ) -> tuple[int, int, str, np.ndarray, np.ndarray, np.ndarray] | None:
-        """``(idx_q, nq, kind, axis, R0, t0)`` of a revolute, continuous or prismatic joint, or
-        None for another kind."""
-        jm = model.joints[j]
-        if jm.nq not in (1, 2) or jm.nv != 1 or "Mimic" in jm.shortname():
-            return None
-        jd = jm.createData()
-        q = pin.neutral(model)
-        placement = model.jointPlacements[j]
-        motions = []
-        for value in _PROBES:
-            if jm.nq == 1:
-                q[jm.idx_q] = value
-            else:
-                q[jm.idx_q : jm.idx_q + 2] = np.cos(value), np.sin(value)
-            jm.calc(jd, q)
-            motions.append((jd.M.rotation.copy(), jd.M.translation.copy()))
-        R, t = motions[0]
-        if np.allclose(R, np.eye(3), atol=1e-12):
-            kind, axis = "prismatic", t / _PROBES[0]
-        else:
-            kind, axis = "revolute", pin.log3(R) / _PROBES[0]
-        if abs(np.linalg.norm(axis) - 1.0) > 1e-9:
-            return None
-        for value, (R_v, t_v) in zip(_PROBES, motions, strict=True):
-            R_model = pin.exp3(axis * value) if kind == "revolute" else np.eye(3)
-            t_model = axis * value if kind == "prismatic" else np.zeros(3)
-            if not (
-                np.allclose(R_v, R_model, atol=1e-12) and np.allclose(t_v, t_model, atol=1e-12)
-            ):
-                return None
-        return (int(jm.idx_q), int(jm.nq), kind, axis, placement.rotation.copy(),
-                placement.translation.copy())  # fmt: skip
 
     def _kernel_maps(self) -> None:
         """The constants of :func:`adaptkin._kernels.batch_kinematics.chain_regressor_batch`."""

@@ -46,6 +46,7 @@ from lxml import etree
 
 from adaptkin._kernels.geometry import LinearizationMaps, measurement_batch, measurement_eval
 from adaptkin.exceptions import InvalidArgument, URDFError
+from adaptkin.model.chain_passes import CHUNK, ChainPasses, JointMotion, joint_motion
 from adaptkin.model.geometry_parameters import (
     ChainJoint,
     GeometryParameter,
@@ -128,10 +129,22 @@ class GeometricModel:
                 S = np.asarray(data.joints[joint.joint_id].S).reshape(6)
                 self._axes[joint.name] = S[:3] if joint.kind == "prismatic" else S[3:]
         self._tree = etree.parse(str(robot.urdf_path))
+        self._motions: dict[int, JointMotion | None] | None = None
         self._columns = {
             owner: [k for k, p in enumerate(self.parameters) if p.owner == owner]
             for owner in {p.owner for p in self.parameters}
         }
+
+    @property
+    def joint_motions(self) -> dict[int, JointMotion | None]:
+        """:func:`adaptkin.model.chain_passes.joint_motion` of the nominal model's joints on the
+        frame's chain, by Pinocchio index (kinds and axes, the same at any ``theta``: offsets
+        and rotations change placements only), read once."""
+        if self._motions is None:
+            model = self.robot.model
+            chain = model.supports[int(model.frames[self.frame_id].parentJoint)]
+            self._motions = {int(j): joint_motion(model, int(j)) for j in list(chain)[1:]}
+        return self._motions
 
     @property
     def size(self) -> int:
@@ -247,6 +260,7 @@ class Linearization:
         self.frame_id = model.getFrameId(geometry.frame)
         # checked once: has_mimic walks the joints (about 13 us), too slow for every step
         self._mimic = has_mimic(model)
+        self._chain: ChainPasses | None = None  # built at the first evaluate_many
         if self.frame_id >= model.nframes:  # pragma: no cover - same URDF, same names
             raise URDFError(f"frame {geometry.frame!r} lost when rebuilding the model")
         self.base = geometry.base_pose(theta)
@@ -368,18 +382,26 @@ class Linearization:
 
     def evaluate_many(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(x (K, 3), R (K, 3, 3), Y (K, 6, p))`` at configurations ``q`` (K, nq): the
-        Pinocchio passes, then one compiled call for all of them."""
+        frame's poses and kinematic regressors from compiled forward kinematics along the
+        chain (:class:`adaptkin.model.chain_passes.ChainPasses`; Pinocchio's pass per
+        configuration for chains it does not cover), then one compiled call for all of them,
+        in chunks of :data:`adaptkin.model.chain_passes.CHUNK` configurations."""
+        q = np.ascontiguousarray(q, dtype=float)
         K, p = len(q), self.geometry.size
-        nv, nj = self.model.nv, self.model.njoints - 1
-        J6s, Ks, Hs = np.empty((K, 6, nv)), np.empty((K, 6, 6 * nj)), np.empty((K, 4, 4))
-        for k in range(K):
-            J6s[k], Ks[k], Hs[k] = self.pinocchio_pass(q[k])
         x, R, Y = np.empty((K, 3)), np.empty((K, 3, 3)), np.empty((K, 6, p))
+        if self._chain is None:
+            motions = self.geometry.joint_motions
+            self._chain = ChainPasses(self.model, self.frame_id, self.pinocchio_pass, motions)
         m = self.maps
-        measurement_batch(
-            J6s, Ks, Hs, m.A_host, m.A_block, m.C, m.base_R, m.base_t, m.marker,
-            m.marker_columns, m.base_t_columns, m.base_w_columns, m.Jr_base, x, R, Y,
-        )  # fmt: skip
+        for start in range(0, K, CHUNK):
+            rows = slice(start, min(K, start + CHUNK))
+            Hs, Ks = self._chain.passes(q[rows])
+            J6s = np.empty((len(Hs), 6, 0))  # the q-Jacobians are not kept
+            measurement_batch(
+                J6s, Ks, Hs, m.A_host, m.A_block, m.C, m.base_R, m.base_t, m.marker,
+                m.marker_columns, m.base_t_columns, m.base_w_columns, m.Jr_base, x[rows],
+                R[rows], Y[rows],
+            )  # fmt: skip
         return x, R, Y
 
     def evaluate(self, q: np.ndarray) -> Measurement:
