@@ -151,3 +151,65 @@ def rotation_errors_batch(R_a: np.ndarray, R_b: np.ndarray, out: np.ndarray) -> 
     M = np.empty((3, 3))
     for k in range(R_a.shape[0]):
         rotation_error(R_a[k], R_b[k], M, out[k])
+
+
+@njit(cache=True)
+def chain_placement_rotations(
+    q: np.ndarray,
+    iq: np.ndarray,
+    nq: np.ndarray,
+    kind: np.ndarray,
+    parent: np.ndarray,
+    axis: np.ndarray,
+    R0: np.ndarray,
+    column: np.ndarray,
+    K: np.ndarray,
+) -> None:
+    """``K[:3, column[j] : column[j] + 3] = R_{P_j}`` at one configuration ``q`` (nq,): the
+    world rotation of chain joint ``j``'s placement before its motion, ``oR_parent R0_j`` (the
+    rotations of the recursion of :func:`chain_passes_batch`), for the joints with
+    ``column[j] >= 0``; the translation blocks of the ``LOCAL_WORLD_ALIGNED`` kinematic
+    regressor that :mod:`adaptkin._kernels.regressor` reads
+    (:class:`adaptkin.model.regressor.KinematicRegressor` on models with mimic joints)."""
+    n = iq.shape[0]
+    OR = np.empty((n + 1, 3, 3))
+    PR = np.empty((3, 3))
+    for a in range(3):
+        for b in range(3):
+            OR[0, a, b] = 1.0 if a == b else 0.0
+    for j in range(n):
+        s = parent[j] + 1
+        for a in range(3):
+            for b in range(3):
+                PR[a, b] = (
+                    OR[s, a, 0] * R0[j, 0, b]
+                    + OR[s, a, 1] * R0[j, 1, b]
+                    + (OR[s, a, 2] * R0[j, 2, b])
+                )
+        col = column[j]
+        if col >= 0:
+            for a in range(3):
+                for b in range(3):
+                    K[a, col + b] = PR[a, b]
+        theta = q[iq[j]] if nq[j] == 1 else math.atan2(q[iq[j] + 1], q[iq[j]])
+        if kind[j] == 0:
+            ax, ay, az = axis[j, 0], axis[j, 1], axis[j, 2]
+            sn, v = math.sin(theta), 1.0 - math.cos(theta)
+            X00 = 1.0 - v * (ay * ay + az * az)
+            X01 = -sn * az + v * ax * ay
+            X02 = sn * ay + v * ax * az
+            X10 = sn * az + v * ax * ay
+            X11 = 1.0 - v * (ax * ax + az * az)
+            X12 = -sn * ax + v * ay * az
+            X20 = -sn * ay + v * ax * az
+            X21 = sn * ax + v * ay * az
+            X22 = 1.0 - v * (ax * ax + ay * ay)
+            for a in range(3):
+                p0, p1, p2 = PR[a, 0], PR[a, 1], PR[a, 2]
+                OR[j + 1, a, 0] = p0 * X00 + p1 * X10 + p2 * X20
+                OR[j + 1, a, 1] = p0 * X01 + p1 * X11 + p2 * X21
+                OR[j + 1, a, 2] = p0 * X02 + p1 * X12 + p2 * X22
+        else:
+            for a in range(3):
+                for b in range(3):
+                    OR[j + 1, a, b] = PR[a, b]

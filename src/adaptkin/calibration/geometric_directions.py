@@ -57,14 +57,20 @@ def pivoted_columns(A: np.ndarray, rcond: float) -> tuple[list[int], np.ndarray]
 
 
 def preference(geometry: GeometricModel) -> np.ndarray:
-    """Column weights (p,) that break the ties of exact duplicates in the pivoting: the base,
-    the marker and joint offsets (1) before origins of moving joints (0.999) before origins of
-    fixed joints (0.99); so that of a revolute joint's offset and its origin rotation about its
-    own axis, the offset is identified, and of a fixed joint's origin and its neighbour's, the
-    moving joint's."""
+    """Column weights (p,) that break the ties of exact duplicates in the pivoting: the base and
+    the marker (1) before joint offsets (0.9995) before origins of moving joints (0.999) before
+    origins of fixed joints (0.99); so that of a vertical first joint's offset and the base's
+    yaw, the base is identified, of a revolute joint's offset and its origin rotation about its
+    own axis, the offset, and of a fixed joint's origin and its neighbour's, the moving joint's.
+    (The base and the offsets were both weighted 1 until the batch kinematics of
+    :mod:`adaptkin.model.chain_passes` changed the last bits of the Jacobian and the rounding
+    picked the other of that pair.)"""
     moving = {j.name for j in geometry.chain if j.moving}
     return np.array([
-        1.0 if p.kind in ("base", "marker", "offset") else 0.999 if p.owner in moving else 0.99
+        1.0 if p.kind in ("base", "marker")
+        else 0.9995 if p.kind == "offset"
+        else 0.999 if p.owner in moving
+        else 0.99
         for p in geometry.parameters
     ])  # fmt: skip
 

@@ -39,8 +39,10 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
+from adaptkin._kernels.chain_passes import chain_placement_rotations
 from adaptkin._kernels.regressor import regressor_eval
 from adaptkin.exceptions import InvalidTask, NotIdentifiable
+from adaptkin.model.chain_passes import joint_motion
 from adaptkin.model.mimic import has_mimic
 from adaptkin.model.parameters import ParameterSet, moves_frame
 from adaptkin.model.robot import Robot
@@ -201,6 +203,7 @@ class KinematicRegressor:
             for c in sorted({int(col) // 6 + 1 for col in kcol if col >= 0})
         ]
         self._mimic_K = np.zeros((6, 6 * (model.njoints - 1))) if has_mimic(model) else None
+        self._mimic_maps = None if self._mimic_K is None else self._compiled_blocks(frame_joint)
 
     def pinocchio_pass(self, q: np.ndarray) -> tuple[pin.SE3, np.ndarray, np.ndarray]:
         """The Pinocchio calls of one evaluation at the full configuration ``q`` (nq,):
@@ -222,9 +225,56 @@ class KinematicRegressor:
         K = self._mimic_K
         if K is None:
             return pose, J6, pin.computeFrameKinematicRegressor(model, data, frame, LWA)
-        for parent, rotation, col in self._mimic_blocks:
-            K[:3, col : col + 3] = np.dot(data.oMi[parent].rotation, rotation)
+        if self._mimic_maps is not None:
+            chain_placement_rotations(q, *self._mimic_maps, K)
+            return pose, J6, K
+        self._mimic_blocks_python(K)
         return pose, J6, K
+
+    def _mimic_blocks_python(self, K: np.ndarray) -> None:
+        """The blocks ``R_P M_c.rotation`` from ``data.oMi`` (after forward kinematics)."""
+        for parent, rotation, col in self._mimic_blocks:
+            K[:3, col : col + 3] = np.dot(self._data.oMi[parent].rotation, rotation)
+
+    def _compiled_blocks(self, frame_joint: int) -> tuple[np.ndarray, ...] | None:
+        """The constants of :func:`adaptkin._kernels.chain_passes.chain_placement_rotations`
+        for the blocks of :attr:`_mimic_blocks` (one compiled call instead of a Pinocchio
+        access per block, 9 us a step on the Panda), when every joint of the frame's chain is
+        revolute, continuous or prismatic and the kernel gives the Python blocks at three
+        seeded configurations to 1e-12; None otherwise (the Python blocks are used)."""
+        model = self._model
+        chain = [int(j) for j in model.supports[frame_joint]][1:]
+        motions = [joint_motion(model, j) for j in chain]
+        if not self._mimic_blocks or any(m is None for m in motions):
+            return None
+        joints = [m for m in motions if m is not None]
+        position = {j: k for k, j in enumerate(chain)}
+        position[0] = -1
+        column = np.full(len(chain), -1, dtype=np.int64)
+        for _parent, _rotation, col in self._mimic_blocks:
+            column[position[col // 6 + 1]] = col
+        maps = (
+            np.array([m[0] for m in joints], dtype=np.int64),
+            np.array([m[1] for m in joints], dtype=np.int64),
+            np.array([0 if m[2] == "revolute" else 1 for m in joints], dtype=np.int64),
+            np.array([position[int(model.parents[j])] for j in chain], dtype=np.int64),
+            np.array([m[3] for m in joints], dtype=float).reshape(-1, 3),
+            np.array([m[4] for m in joints], dtype=float).reshape(-1, 3, 3),
+            column,
+        )
+        rng = np.random.default_rng(0)
+        K_python, K_compiled = np.zeros((2, 6, 6 * (model.njoints - 1)))
+        for _ in range(3):
+            q = pin.neutral(model)
+            for iq, nq, *_ in joints:
+                value = rng.uniform(-np.pi, np.pi)
+                q[iq : iq + nq] = value if nq == 1 else (np.cos(value), np.sin(value))
+            pin.forwardKinematics(model, self._data, q)
+            self._mimic_blocks_python(K_python)
+            chain_placement_rotations(q, *maps, K_compiled)
+            if not np.allclose(K_python, K_compiled, rtol=0.0, atol=1e-12):
+                return None
+        return maps
 
     @property
     def maps(self) -> RegressorMaps:
