@@ -383,12 +383,8 @@ class GeometricController:
         self._pending = (lin, arrays, np.zeros((p, p)), np.zeros(p))
         self._pending_struct = geometric_struct(arrays)
         self._pending_next = 0
-        chunk, model = self.relinearization.chunk, lin.model
-        self._passes = (
-            np.empty((chunk, 6, model.nv)),
-            np.empty((chunk, 6, 6 * (model.njoints - 1))),
-            np.empty((chunk, 4, 4)),
-        )
+        self._no_J6 = np.empty((self.relinearization.chunk, 6, 0))
+        lin.frame_passes(self._q[:1])  # builds (and checks) the compiled passes in this step
 
     def _rebuild_some(self) -> None:
         """Re-linearise the next ``chunk`` reservoir points; switch when all are done."""
@@ -399,12 +395,10 @@ class GeometricController:
             min(self._count, self._pending_next + self.relinearization.chunk),
         )
         if stop > start:
-            J6s, Ks, Hs = self._passes
-            for i, k in enumerate(range(start, stop)):
-                J6s[i], Ks[i], Hs[i] = lin.pinocchio_pass(self._q[k])
-            n = stop - start
+            # the chunk's poses and regressors in one compiled call (no q-Jacobians needed)
+            Hs, Ks = lin.frame_passes(self._q[start:stop])
             accumulate_points(
-                self._pending_struct, J6s[:n], Ks[:n], Hs[:n], self._x[start:stop],
+                self._pending_struct, self._no_J6[: stop - start], Ks, Hs, self._x[start:stop],
                 self._R[start:stop], S, b,
             )  # fmt: skip
             self._pending_next = stop

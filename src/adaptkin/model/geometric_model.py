@@ -380,6 +380,16 @@ class Linearization:
         )
         return J6, K, pose.homogeneous
 
+    def frame_passes(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(H (K, 4, 4), K (K, 6, 6 (njoints - 1)))`` at configurations ``q`` (K, nq): what
+        :meth:`pinocchio_pass` gives but the frame Jacobian, from one compiled call
+        (:class:`adaptkin.model.chain_passes.ChainPasses`, built at the first call; Pinocchio's
+        pass per configuration for chains it does not cover)."""
+        if self._chain is None:
+            motions = self.geometry.joint_motions
+            self._chain = ChainPasses(self.model, self.frame_id, self.pinocchio_pass, motions)
+        return self._chain.passes(q)
+
     def evaluate_many(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(x (K, 3), R (K, 3, 3), Y (K, 6, p))`` at configurations ``q`` (K, nq): the
         frame's poses and kinematic regressors from compiled forward kinematics along the
@@ -389,13 +399,10 @@ class Linearization:
         q = np.ascontiguousarray(q, dtype=float)
         K, p = len(q), self.geometry.size
         x, R, Y = np.empty((K, 3)), np.empty((K, 3, 3)), np.empty((K, 6, p))
-        if self._chain is None:
-            motions = self.geometry.joint_motions
-            self._chain = ChainPasses(self.model, self.frame_id, self.pinocchio_pass, motions)
         m = self.maps
         for start in range(0, K, CHUNK):
             rows = slice(start, min(K, start + CHUNK))
-            Hs, Ks = self._chain.passes(q[rows])
+            Hs, Ks = self.frame_passes(q[rows])
             J6s = np.empty((len(Hs), 6, 0))  # the q-Jacobians are not kept
             measurement_batch(
                 J6s, Ks, Hs, m.A_host, m.A_block, m.C, m.base_R, m.base_t, m.marker,
