@@ -49,6 +49,9 @@ from adaptkin.model.robot import Robot
 from adaptkin.model.task import Task
 
 LWA = pin.LOCAL_WORLD_ALIGNED
+#: The constants of :func:`adaptkin._kernels.chain_passes.chain_placement_rotations`.
+_A = np.ndarray
+_BlockMaps = tuple[_A, _A, _A, _A, _A, _A, _A]
 
 
 class RegressorMaps(NamedTuple):
@@ -236,7 +239,7 @@ class KinematicRegressor:
         for parent, rotation, col in self._mimic_blocks:
             K[:3, col : col + 3] = np.dot(self._data.oMi[parent].rotation, rotation)
 
-    def _compiled_blocks(self, frame_joint: int) -> tuple[np.ndarray, ...] | None:
+    def _compiled_blocks(self, frame_joint: int) -> _BlockMaps | None:
         """The constants of :func:`adaptkin._kernels.chain_passes.chain_placement_rotations`
         for the blocks of :attr:`_mimic_blocks` (one compiled call instead of a Pinocchio
         access per block, 9 us a step on the Panda), when every joint of the frame's chain is
