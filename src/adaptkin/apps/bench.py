@@ -7,6 +7,9 @@ r"""Benchmarks of the control loop: step cost, its parts, simulation throughput,
   normal :meth:`Experiment.run`, after a warm-up (:mod:`adaptkin.apps.bench_timing`); the best
   of :data:`REPEATS` runs by median (other processes only ever add time; every run's median is
   kept in the JSON);
+* ``step_cpu_us_median`` / ``step_cpu_us_p99``: the same steps' CPU time
+  (``time.thread_time_ns``): without the time the process waited for a core, which on a shared
+  machine sets the wall-clock p99 (a 4 ms time slice once the load average passes the cores);
 * the step's parts [us, means per step, so that they add up], on a replay of the same
   measurements through a fresh controller whose sub-kernels are called and timed one by one
   (:mod:`adaptkin.apps.bench_parts`): ``pinocchio_us``, ``validate_us``, ``regressor_us``,
@@ -140,11 +143,13 @@ def bench_case(name: str, quick: bool = False, memory: bool = True) -> dict[str,
     dataclasses.replace(experiment, duration=warmup).run()  # warm caches and lazy imports
     # best of `repeats` runs (by median): other processes on the machine only ever add time
     trials = [time_steps(experiment, warmup) for _ in range(1 if quick else REPEATS)]
-    medians = [stats_us(times)[0] for times, _ in trials]
-    times, inputs = trials[int(np.argmin(medians))]
+    medians = [stats_us(trial[0])[0] for trial in trials]
+    times, inputs, cpu_times = trials[int(np.argmin(medians))]
     median, p99 = stats_us(times)
+    cpu_median, cpu_p99 = stats_us(cpu_times)
+    cpu = {"step_cpu_us_median": cpu_median, "step_cpu_us_p99": cpu_p99}
     if isinstance(experiment, GeometricExperiment):
-        return _geometric_row(case, times, medians, quick, memory)
+        return {**_geometric_row(case, times, medians, quick, memory), **cpu}
     skip = int(round(warmup * experiment.rate))
     floor_samples = floor_ns(experiment, [args[1] for args in inputs[skip:]])
     floor = stats_us(floor_samples)[0]
@@ -165,6 +170,7 @@ def bench_case(name: str, quick: bool = False, memory: bool = True) -> dict[str,
         "params": experiment.parameters.names,
         "step_us_median": median,
         "step_us_p99": p99,
+        **cpu,
         "floor_us": floor,
         "floor_in_run_us": floor_in_run,
         "step_over_floor": median / floor_in_run,
@@ -244,6 +250,8 @@ COLUMNS = [
     ("case", "case", "{}"),
     ("step median", "step_us_median", "{:.1f}"),
     ("step p99", "step_us_p99", "{:.1f}"),
+    ("step CPU time median", "step_cpu_us_median", "{:.1f}"),
+    ("step CPU time p99", "step_cpu_us_p99", "{:.1f}"),
     ("Pinocchio floor, in the run", "floor_in_run_us", "{:.2f}"),
     ("step / floor in the run [x]", "step_over_floor", "{:.1f}"),
     ("Pinocchio floor, tight loop", "floor_us", "{:.2f}"),

@@ -44,22 +44,28 @@ def _with_controller(experiment: Any, make: Callable[[], Any]) -> Any:
 
 def time_steps(
     experiment: Experiment | GeometricExperiment, warmup: float
-) -> tuple[np.ndarray, list[tuple[Any, ...]]]:
-    """Run ``experiment`` timing each ``controller.step``; return times [ns] after ``warmup`` [s]
-    and the step arguments ``(t, q, x, x_desired, xd_dot, ...)`` of the whole run (copies, for
-    replays). Works for the translation-only and the full-model experiments alike."""
+) -> tuple[np.ndarray, list[tuple[Any, ...]], np.ndarray]:
+    """Run ``experiment`` timing each ``controller.step``; return times [ns] after ``warmup`` [s],
+    the step arguments ``(t, q, x, x_desired, xd_dot, ...)`` of the whole run (copies, for
+    replays) and each step's CPU time [ns] (``time.thread_time_ns`` around the wall-clock
+    timing: what the step computed, without the time the process waited for a core, which on
+    a loaded machine sets the wall-clock p99; it includes the clock reads, about 1 us). Works
+    for the translation-only and the full-model experiments alike."""
     times: list[int] = []
+    cpu_times: list[int] = []
     inputs: list[tuple[Any, ...]] = []
-    clock = time.perf_counter_ns
+    clock, cpu_clock = time.perf_counter_ns, time.thread_time_ns
 
     def make() -> AdaptiveController | GeometricController:
         controller = experiment.controller()
         step = controller.step
 
         def timed(t: float, *args: Any) -> np.ndarray:
+            cpu_start = cpu_clock()
             start = clock()
             tau = step(t, *args)
             times.append(clock() - start)
+            cpu_times.append(cpu_clock() - cpu_start)
             inputs.append((t, *(None if a is None else np.array(a) for a in args)))
             return tau
 
@@ -68,7 +74,7 @@ def time_steps(
 
     _with_controller(experiment, make).run()
     skip = int(round(warmup * experiment.rate))
-    return np.array(times[skip:]), inputs
+    return np.array(times[skip:]), inputs, np.array(cpu_times[skip:])
 
 
 def floor_in_run_ns(experiment: Experiment, warmup: float) -> np.ndarray:

@@ -309,13 +309,12 @@ class Linearization:
         self._base_w_columns = table(self._base_w)
         self._xi = np.zeros((6, p))
         # A in the kernel's sparse form: each column has one non-zero 6-row block, its host's
-        self._A_host = np.full(p, -1, dtype=np.int64)
+        nonzero = np.any(self._A.reshape(nj, 6, p) != 0.0, axis=1)  # (joint block, column)
+        first = np.argmax(nonzero, axis=0)
+        self._A_host = np.where(nonzero.any(axis=0), first, -1).astype(np.int64)
         self._A_block = np.zeros((p, 6))
-        for c in range(p):
-            blocks = np.flatnonzero(np.any(self._A[:, c].reshape(-1, 6) != 0.0, axis=1))
-            if blocks.size:
-                self._A_host[c] = blocks[0]
-                self._A_block[c] = self._A[6 * blocks[0] : 6 * blocks[0] + 6, c]
+        for c in np.flatnonzero(self._A_host >= 0):
+            self._A_block[c] = self._A[6 * first[c] : 6 * first[c] + 6, c]
 
     def _placement(self, joint: ChainJoint) -> pin.SE3:
         """Placement of ``joint``'s frame relative to its parent joint, in the rebuilt model."""
