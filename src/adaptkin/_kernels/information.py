@@ -34,8 +34,7 @@ def gram_products(
     Each entry is summed over ``rows`` in their order from zero, as ``sum(Wn[r, a] * Wn[r, c]
     for r in rows)`` would sum it, so the result is that sum bit for bit and ``G`` exactly
     symmetric; the loops run over whole rows of ``G`` (rank-one updates, one per row of
-    ``Wn``), which the compiler vectorises (about 2.5x faster than the entry-by-entry sums at
-    p = 54).
+    ``Wn``), which the compiler vectorises (the entry-by-entry sums are reductions it cannot).
     """
     p = Wn.shape[1]
     for a in range(p):
