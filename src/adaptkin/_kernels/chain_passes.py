@@ -31,6 +31,23 @@ from .linalg import rotation_error
 
 
 @njit(cache=True)
+def axis_rotation(axis: np.ndarray, theta: float, X: np.ndarray) -> None:
+    """``X = exp([a] theta)`` (3, 3) for the unit axis ``a`` (3,) [rad], by Rodrigues' formula
+    ``I + sin(theta) [a]x + (1 - cos(theta)) [a]x^2``."""
+    ax, ay, az = axis[0], axis[1], axis[2]
+    sn, v = math.sin(theta), 1.0 - math.cos(theta)
+    X[0, 0] = 1.0 - v * (ay * ay + az * az)
+    X[0, 1] = -sn * az + v * ax * ay
+    X[0, 2] = sn * ay + v * ax * az
+    X[1, 0] = sn * az + v * ax * ay
+    X[1, 1] = 1.0 - v * (ax * ax + az * az)
+    X[1, 2] = -sn * ax + v * ay * az
+    X[2, 0] = -sn * ay + v * ax * az
+    X[2, 1] = sn * ax + v * ay * az
+    X[2, 2] = 1.0 - v * (ax * ax + ay * ay)
+
+
+@njit(cache=True)
 def chain_passes_batch(
     q: np.ndarray,
     joint_id: np.ndarray,
@@ -85,17 +102,8 @@ def chain_passes_batch(
                 Pt[j, a] = value
             theta = q[k, iq[j]] if nq[j] == 1 else math.atan2(q[k, iq[j] + 1], q[k, iq[j]])
             ax, ay, az = axis[j, 0], axis[j, 1], axis[j, 2]
-            if kind[j] == 0:  # Rodrigues: I + sin [a] + (1 - cos) [a]^2
-                sn, v = math.sin(theta), 1.0 - math.cos(theta)
-                X[0, 0] = 1.0 - v * (ay * ay + az * az)
-                X[0, 1] = -sn * az + v * ax * ay
-                X[0, 2] = sn * ay + v * ax * az
-                X[1, 0] = sn * az + v * ax * ay
-                X[1, 1] = 1.0 - v * (ax * ax + az * az)
-                X[1, 2] = -sn * ax + v * ay * az
-                X[2, 0] = -sn * ay + v * ax * az
-                X[2, 1] = sn * ax + v * ay * az
-                X[2, 2] = 1.0 - v * (ax * ax + ay * ay)
+            if kind[j] == 0:
+                axis_rotation(axis[j], theta, X)
                 for a in range(3):
                     Ot[j + 1, a] = Pt[j, a]
                     for b in range(3):
@@ -174,6 +182,7 @@ def chain_placement_rotations(
     n = iq.shape[0]
     OR = np.empty((n + 1, 3, 3))
     PR = np.empty((3, 3))
+    X = np.empty((3, 3))
     for a in range(3):
         for b in range(3):
             OR[0, a, b] = 1.0 if a == b else 0.0
@@ -193,22 +202,10 @@ def chain_placement_rotations(
                     K[a, col + b] = PR[a, b]
         theta = q[iq[j]] if nq[j] == 1 else math.atan2(q[iq[j] + 1], q[iq[j]])
         if kind[j] == 0:
-            ax, ay, az = axis[j, 0], axis[j, 1], axis[j, 2]
-            sn, v = math.sin(theta), 1.0 - math.cos(theta)
-            X00 = 1.0 - v * (ay * ay + az * az)
-            X01 = -sn * az + v * ax * ay
-            X02 = sn * ay + v * ax * az
-            X10 = sn * az + v * ax * ay
-            X11 = 1.0 - v * (ax * ax + az * az)
-            X12 = -sn * ax + v * ay * az
-            X20 = -sn * ay + v * ax * az
-            X21 = sn * ax + v * ay * az
-            X22 = 1.0 - v * (ax * ax + ay * ay)
+            axis_rotation(axis[j], theta, X)
             for a in range(3):
-                p0, p1, p2 = PR[a, 0], PR[a, 1], PR[a, 2]
-                OR[j + 1, a, 0] = p0 * X00 + p1 * X10 + p2 * X20
-                OR[j + 1, a, 1] = p0 * X01 + p1 * X11 + p2 * X21
-                OR[j + 1, a, 2] = p0 * X02 + p1 * X12 + p2 * X22
+                for b in range(3):
+                    OR[j + 1, a, b] = PR[a, 0] * X[0, b] + PR[a, 1] * X[1, b] + PR[a, 2] * X[2, b]
         else:
             for a in range(3):
                 for b in range(3):
