@@ -37,6 +37,7 @@ from adaptkin.model.geometric_model import GeometricModel
 __all__ = [
     "condition_number",
     "identifiable_columns",
+    "identified_columns",
     "informative_columns",
     "pivoted_columns",
     "preference",
@@ -90,16 +91,24 @@ def identifiable_columns(
     """
     norms = np.linalg.norm(J, axis=0)
     p = J.shape[1]
-    moving = np.flatnonzero(norms > 0)
-    scaled = J[:, moving] / norms[moving]
-    weighted = scaled if weights is None else scaled * weights[moving]
-    order, _ = pivoted_columns(weighted, rcond)
-    identified = [int(moving[i]) for i in order]
+    identified = identified_columns(J, rcond, weights)
     dependent = sorted(set(range(p)) - set(identified))
     combinations = relative_combinations(J, identified, [k for k in dependent if norms[k] > 0])
     if not identified:
         return [], list(range(p)), {}, float("inf")
     return identified, dependent, combinations, condition_number(J[:, identified])
+
+
+def identified_columns(J: np.ndarray, rcond: float, weights: np.ndarray | None = None) -> list[int]:
+    """The identified columns of :func:`identifiable_columns`, in pivot order, without the
+    combinations and the condition number (a least-squares solve and an SVD of ``J`` it
+    would compute)."""
+    norms = np.linalg.norm(J, axis=0)
+    moving = np.flatnonzero(norms > 0)
+    scaled = J[:, moving] / norms[moving]
+    weighted = scaled if weights is None else scaled * weights[moving]
+    order, _ = pivoted_columns(weighted, rcond)
+    return [int(moving[i]) for i in order]
 
 
 def condition_number(J: np.ndarray) -> float:

@@ -59,6 +59,7 @@ from adaptkin.calibration.batch import MAD_TO_STD
 from adaptkin.calibration.geometric_directions import (
     condition_number,
     identifiable_columns,
+    identified_columns,
     informative_columns,
     preference,
     relative_combinations,
@@ -182,8 +183,8 @@ def _residuals(
     ori = np.empty((len(q), 3))
     rotation_errors_batch(np.ascontiguousarray(R, dtype=float), R_model, ori)  # log3(R R_model^T)
     r = np.concatenate([x - x_model, weight * ori], axis=1)
-    J = np.concatenate([Y[:, :3], weight * Y[:, 3:]], axis=1)
-    return r, J
+    Y[:, 3:] *= weight  # Y is this call's own array: its orientation rows weighted in place
+    return r, Y
 
 
 def fit_geometry(
@@ -193,6 +194,7 @@ def fit_geometry(
     R: np.ndarray | None = None,
     settings: FitSettings | None = None,
     theta0: Sequence[float] | np.ndarray | None = None,
+    statistics: bool = True,
 ) -> GeometryFit:
     """Calibrate ``geometry`` on observations (module docstring).
 
@@ -203,6 +205,9 @@ def fit_geometry(
         R: Measured orientations (K, 3, 3), for pose data; None for positions only.
         settings: Weights, priors, thresholds.
         theta0: Prior mean and start (p,); default zero (the nominal model).
+        statistics: Also compute what the report needs beyond ``theta`` (the dependent
+            columns' combinations, the condition number, the covariance); False leaves them
+            empty, NaN and zero (cross-validation needs the estimate only).
 
     Raises:
         InvalidArgument: Shapes that do not match, or non-finite data.
@@ -242,7 +247,7 @@ def fit_geometry(
     m = r.shape[1]
     weights = preference(geometry)
     priored = bool(np.any(np.isfinite(sigmas)))
-    identified = identifiable_columns(J.reshape(K * m, p), s.rcond, weights)[0]
+    identified = identified_columns(J.reshape(K * m, p), s.rcond, weights)
     if not identified:
         raise NotIdentifiable("the data determine none of the selected parameters", geometry.names)
     fitted, iterations = list(identified), 0
@@ -271,14 +276,15 @@ def fit_geometry(
     weak = {k: ratios.get(k, float("nan")) for k in identified if k not in fitted}
     Jf = J[keep].reshape(-1, p)
     dependent = sorted(set(range(p)) - set(identified))
-    combinations = relative_combinations(Jf, identified, dependent)
-    condition = condition_number(Jf[:, identified])
     rows = r[keep].ravel()
     sigma = float(np.sqrt(rows @ rows / max(rows.size - len(fitted), 1)))
     cov = np.zeros((p, p))
-    cov[np.ix_(fitted, fitted)] = _covariance(
-        J[keep].reshape(-1, p)[:, fitted], sigma, sigmas[fitted], s.rcond
-    )
+    combinations: dict[int, dict[int, float]] = {}
+    condition = float("nan")
+    if statistics:
+        combinations = relative_combinations(Jf, identified, dependent)
+        condition = condition_number(Jf[:, identified])
+        cov[np.ix_(fitted, fitted)] = _covariance(Jf[:, fitted], sigma, sigmas[fitted], s.rcond)
     rms = float(np.sqrt(np.mean(np.sum(r[keep][:, :3] ** 2, axis=1))))
     return GeometryFit(
         theta=theta, std=np.sqrt(np.maximum(np.diag(cov), 0.0)), cov=cov,

@@ -101,7 +101,8 @@ def cross_validated_rms(
     squares = []
     for held in _folds(len(q), folds):
         train = np.setdiff1d(np.arange(len(q)), held)
-        fit = fit_geometry(geometry, q[train], x[train], None if R is None else R[train], settings)
+        R_train = None if R is None else R[train]
+        fit = fit_geometry(geometry, q[train], x[train], R_train, settings, statistics=False)
         x_held, _, _ = predict(geometry, fit.theta, q[held])
         squares.append(np.sum((x_held - x[held]) ** 2, axis=1))
     return float(np.sqrt(np.mean(np.concatenate(squares))))
