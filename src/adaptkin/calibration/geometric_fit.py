@@ -316,7 +316,8 @@ def _min_norm_solve(H: np.ndarray, g: np.ndarray, rcond: float) -> np.ndarray:
     :func:`_levenberg_marquardt` from the ``(rows, n)`` Jacobian and reused by every damping it
     tries; the columns are scaled to unit norm and only identified ones enter, so ``H`` is
     well conditioned (the UR5's full model: condition number of the scaled columns ~60, of
-    ``H`` ~4000) and the step agrees with the QR solution to ~1e-12 relative."""
+    ``H`` ~3500), and the step is the QR solution's up to rounding amplified by that condition
+    number (relative errors ~1e-12); the iteration's fixed point, ``J^T r = 0``, is the same."""
     values, vectors = np.linalg.eigh(H)
     top = values[-1] if values.size else 0.0
     kept = values > (rcond**2) * top
