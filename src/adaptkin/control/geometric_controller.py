@@ -144,9 +144,11 @@ class GeometricController:
         self._install(self.arrays, self.geometry.linearize(self._initial))
         self.linearization: Linearization
         capacity = self.relinearization.reservoir
-        self._q = np.zeros((capacity, self._nq))
-        self._x = np.zeros((capacity, 3))
-        self._R = np.zeros((capacity, 3, 3))
+        # np.full writes every page now (np.zeros would map them at the steps' first writes,
+        # a page fault every few dozen steps)
+        self._q = np.full((capacity, self._nq), 0.0)
+        self._x = np.full((capacity, 3), 0.0)
+        self._R = np.full((capacity, 3, 3), 0.0)
         self._count = 0
         self._stride = 1
         self._seen = 0
