@@ -49,6 +49,7 @@ __all__ = [
     "branch_keys",
     "condition_number",
     "identifiable_columns",
+    "identified_columns",
     "informative_columns",
     "pivoted_columns",
     "preference",
@@ -69,14 +70,20 @@ def pivoted_columns(A: np.ndarray, rcond: float) -> tuple[list[int], np.ndarray]
 
 
 def preference(geometry: GeometricModel) -> np.ndarray:
-    """Column weights (p,) that break the ties of exact duplicates in the pivoting: the base,
-    the marker and joint offsets (1) before origins of moving joints (0.999) before origins of
-    fixed joints (0.99); so that of a revolute joint's offset and its origin rotation about its
-    own axis, the offset is identified, and of a fixed joint's origin and its neighbour's, the
-    moving joint's."""
+    """Column weights (p,) that break the ties of exact duplicates in the pivoting: the base and
+    the marker (1) before joint offsets (0.9995) before origins of moving joints (0.999) before
+    origins of fixed joints (0.99); so that of a vertical first joint's offset and the base's
+    yaw, the base is identified, of a revolute joint's offset and its origin rotation about its
+    own axis, the offset, and of a fixed joint's origin and its neighbour's, the moving joint's.
+    (The base and the offsets were both weighted 1 until the batch kinematics of
+    :mod:`adaptkin.model.chain_passes` changed the last bits of the Jacobian and the rounding
+    picked the other of that pair.)"""
     moving = {j.name for j in geometry.chain if j.moving}
     return np.array([
-        1.0 if p.kind in ("base", "marker", "offset") else 0.999 if p.owner in moving else 0.99
+        1.0 if p.kind in ("base", "marker")
+        else 0.9995 if p.kind == "offset"
+        else 0.999 if p.owner in moving
+        else 0.99
         for p in geometry.parameters
     ])  # fmt: skip
 
@@ -130,6 +137,21 @@ def identifiable_columns(
     """
     norms = np.linalg.norm(J, axis=0)
     p = J.shape[1]
+    identified = identified_columns(J, rcond, weights, keys)
+    dependent = sorted(set(range(p)) - set(identified))
+    combinations = relative_combinations(J, identified, [k for k in dependent if norms[k] > 0])
+    if not identified:
+        return [], list(range(p)), {}, float("inf")
+    return identified, dependent, combinations, condition_number(J[:, identified])
+
+
+def identified_columns(
+    J: np.ndarray, rcond: float, weights: np.ndarray | None = None, keys: np.ndarray | None = None
+) -> list[int]:
+    """The identified columns of :func:`identifiable_columns`, in pivot order, without the
+    combinations and the condition number (a least-squares solve and an SVD of ``J`` it
+    would compute)."""
+    norms = np.linalg.norm(J, axis=0)
     moving = np.flatnonzero(norms > 0)
     scaled = J[:, moving] / norms[moving]
     weighted = scaled if weights is None else scaled * weights[moving]
@@ -137,12 +159,7 @@ def identifiable_columns(
         order, _ = pivoted_columns(weighted, rcond)
     else:
         order = _class_pivots(weighted, rcond, np.asarray(keys)[moving])
-    identified = [int(moving[i]) for i in order]
-    dependent = sorted(set(range(p)) - set(identified))
-    combinations = relative_combinations(J, identified, [k for k in dependent if norms[k] > 0])
-    if not identified:
-        return [], list(range(p)), {}, float("inf")
-    return identified, dependent, combinations, condition_number(J[:, identified])
+    return [int(moving[i]) for i in order]
 
 
 def condition_number(J: np.ndarray) -> float:

@@ -24,8 +24,12 @@ motion; positions ``x, y, z`` [m] in the tracker frame and, for 6-D pose logs, t
    (:func:`adaptkin.model.branches.off_branch_motion`; empty unless a shared parameter had to
    carry a direction: the fit takes the measured branch's own parameters first).
 
-Cross-validation uses at most ``max_cv`` observations (evenly decimated), so that long logs stay
-fast; the final fit uses all of them.
+Cross-validation uses at most about ``max_cv`` observations (evenly decimated: every
+``K // max_cv``-th), so that long logs stay fast; the final fit uses all of them. The default,
+500 observations spread over the whole log, leaves a 6-D pose fit of the full model 3000 rows
+for its 63 parameters; it was 1500 until the 10 001-sample benchmark of docs/performance.md
+showed the cross-validation taking four fifths of the time. The comparison reuses the
+prior-scale cross-validation of the selected model at the chosen scale (the same fits).
 """
 
 from __future__ import annotations
@@ -104,7 +108,8 @@ def cross_validated_rms(
     squares = []
     for held in _folds(len(q), folds):
         train = np.setdiff1d(np.arange(len(q)), held)
-        fit = fit_geometry(geometry, q[train], x[train], None if R is None else R[train], settings)
+        R_train = None if R is None else R[train]
+        fit = fit_geometry(geometry, q[train], x[train], R_train, settings, statistics=False)
         x_held, _, _ = predict(geometry, fit.theta, q[held])
         squares.append(np.sum((x_held - x[held]) ** 2, axis=1))
     return float(np.sqrt(np.mean(np.concatenate(squares))))
@@ -241,7 +246,7 @@ def identify_geometry(
     prior_scales: Sequence[float | None] = PRIOR_SCALES,
     compare: bool = True,
     folds: int = 5,
-    max_cv: int = 1500,
+    max_cv: int = 500,
     prior_log: MeasurementLog | None = None,
 ) -> GeometricIdentification:
     """Calibrate the full model on a log (module docstring).
@@ -295,6 +300,9 @@ def identify_geometry(
     comparison: dict[str, float] = {}
     if compare and not params:
         for preset in MODELS:
+            if preset == model and str(chosen) in cv:  # the same model, data and priors
+                comparison[preset] = cv[str(chosen)]
+                continue
             candidate = GeometricModel(
                 robot, frame, preset_names(robot, frame, preset, base, marker)
             )

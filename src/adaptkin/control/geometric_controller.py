@@ -367,6 +367,8 @@ class GeometricController:
         self._pending = (lin, arrays, np.zeros((p, p)), np.zeros(p))
         self._pending_struct = geometric_struct(arrays)
         self._pending_next = 0
+        self._no_J6 = np.empty((self.relinearization.chunk, 6, 0))
+        lin.frame_passes(self.reservoir.q[:1])  # builds (and checks) the compiled passes now
 
     def _rebuild_some(self) -> None:
         """Re-linearise the next ``chunk`` reservoir points; switch when all are done."""
@@ -376,13 +378,12 @@ class GeometricController:
         start = self._pending_next
         stop = min(res.count, start + self.relinearization.chunk)
         if stop > start:
-            passes = [lin.pinocchio_pass(res.q[k]) for k in range(start, stop)]
-            J6s = np.array([p[0] for p in passes])
-            Ks = np.array([p[1] for p in passes])
-            Hs = np.array([p[2] for p in passes])
+            # the chunk's poses and regressors in one compiled call (no q-Jacobians needed)
+            Hs, Ks = lin.frame_passes(res.q[start:stop])
             accumulate_points(
-                self._pending_struct, J6s, Ks, Hs, res.x[start:stop], res.R[start:stop], S, b
-            )
+                self._pending_struct, self._no_J6[: stop - start], Ks, Hs, res.x[start:stop],
+                res.R[start:stop], S, b,
+            )  # fmt: skip
             self._pending_next = stop
         if self._pending_next >= res.count:
             self.estimator.restart_information(S, b, res.count)

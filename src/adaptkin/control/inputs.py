@@ -6,8 +6,11 @@ and calls these only to build the error, or for inputs of another shape.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
+from adaptkin._kernels import geometric_step as G
 from adaptkin._kernels import step as K
 from adaptkin.exceptions import InvalidArgument
 from adaptkin.model.task import Task
@@ -150,34 +153,41 @@ def geometric_inputs(
     """
     eye3 = np.eye(3)
     t = float(t)
-    if not np.isfinite(t) or (last_t is not None and not t > last_t):
+    if not math.isfinite(t) or (last_t is not None and not t > last_t):
         raise InvalidArgument("t", f"time must be finite and increase: {t} after {last_t}")
     q_arr = as_floats(q, "q")
     q_full = q_arr if q_arr.shape == (nq,) else task.configuration(q_arr)
-    if not np.all(np.isfinite(q_full)):
-        raise InvalidArgument("q", f"non-finite joint positions: {q_full}")
     xd = as_floats(x_desired, "x_desired")
     xd_dot = as_floats(xd_dot, "xd_dot")
     m = task.dim
     if xd.shape != (m,) or xd_dot.shape != (m,):
         raise InvalidArgument("x_desired", f"need ({m},) desired position and velocity")
-    if not (np.all(np.isfinite(xd)) and np.all(np.isfinite(xd_dot))):
-        raise InvalidArgument("x_desired", "non-finite desired position or velocity")
     x_m = eye3[0] if x is None else as_floats(x, "x")
-    measured = x is not None and x_m.shape == (3,) and bool(np.all(np.isfinite(x_m)))
-    if x is not None and x_m.shape != (3,):
+    if x_m.shape != (3,):
         raise InvalidArgument("x", f"the measured point has 3 components, got {x_m.shape}")
     R = eye3 if rotation is None else as_floats(rotation, "rotation")
     R_d = eye3 if rotation_desired is None else as_floats(rotation_desired, "rotation_desired")
     if orientation and (rotation is None or rotation_desired is None):
         raise InvalidArgument("rotation", "a pose task needs the measured and desired rotations")
-    if (
-        R.shape != (3, 3)
-        or R_d.shape != (3, 3)
-        or not (np.all(np.isfinite(R)) and np.all(np.isfinite(R_d)))
-    ):
+    if R.shape != (3, 3) or R_d.shape != (3, 3):
         raise InvalidArgument("rotation", "need finite (3, 3) rotations")
-    # the compiled check (about 0.1 us); the numpy one only to word the error
-    if orientation and not (K.is_rotation(R) and K.is_rotation(R_d)):
-        check_rotations(R, R_d)
+    # every value check in one compiled call (about 0.1 us); numpy only words the error
+    status = G.geometric_inputs(q_full, x_m, xd, xd_dot, R, R_d, orientation)
+    if status == G.INPUTS_BAD:
+        _input_error(q_full, xd, xd_dot, R, R_d)
+    measured = x is not None and status == G.INPUTS_OK
     return t, q_full, x_m, measured, xd, xd_dot, R, R_d
+
+
+def _input_error(
+    q: np.ndarray, xd: np.ndarray, xd_dot: np.ndarray, R: np.ndarray, R_d: np.ndarray
+) -> None:
+    """Raise the :class:`InvalidArgument` for inputs the compiled check refused."""
+    if not np.all(np.isfinite(q)):
+        raise InvalidArgument("q", f"non-finite joint positions: {q}")
+    if not (np.all(np.isfinite(xd)) and np.all(np.isfinite(xd_dot))):
+        raise InvalidArgument("x_desired", "non-finite desired position or velocity")
+    if not (np.all(np.isfinite(R)) and np.all(np.isfinite(R_d))):
+        raise InvalidArgument("rotation", "need finite (3, 3) rotations")
+    check_rotations(R, R_d)
+    raise AssertionError("the compiled input check refused valid inputs")  # pragma: no cover

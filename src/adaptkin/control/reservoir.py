@@ -30,9 +30,11 @@ class Reservoir:
     """
 
     def __init__(self, capacity: int, nq: int) -> None:
-        self.q = np.zeros((capacity, nq))
-        self.x = np.zeros((capacity, 3))
-        self.R = np.zeros((capacity, 3, 3))
+        # np.full writes every page now (np.zeros would map them at the steps' first writes,
+        # a page fault every few dozen steps)
+        self.q = np.full((capacity, nq), 0.0)
+        self.x = np.full((capacity, 3), 0.0)
+        self.R = np.full((capacity, 3, 3), 0.0)
         self.count = 0
         self.stride = 1
         self.seen = 0
