@@ -77,10 +77,12 @@ def test_figaroh_selections_are_scored_beside_adaptkin() -> None:
     assert not [r for r in rows if "failed" in r]
     by_method = {r["method"]: r for r in rows}
     assert set(by_method) == {
-        "adaptkin", "figaroh-socp", "figaroh-socp-same", "figaroh-detmax", "random",
+        "adaptkin", "adaptkin-heldout", "figaroh-socp", "figaroh-socp-same", "figaroh-detmax",
+        "random",
     }  # fmt: skip
     ours = by_method["adaptkin"]
     for row in rows:
         assert row["postures"] == 8
-        assert ours["log_det"] >= row["log_det"] - 1e-9
+        if row["method"] != "adaptkin-heldout":  # its own criterion is the held-out error
+            assert ours["log_det"] >= row["log_det"] - 1e-9
         assert np.isfinite(row["measured_mm"]) and row["measured_mm"] > 0

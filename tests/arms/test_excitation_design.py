@@ -111,6 +111,12 @@ def test_a_design_keeps_its_limits_starts_at_rest_and_beats_the_default_at_equal
     np.testing.assert_allclose(q[0], Q0)
     np.testing.assert_allclose(qdot[0], 0.0, atol=1e-9)
     regressor = KinematicRegressor(robot, parameters, task)
+    # the singular-value margin (the log-barrier's) holds between the samples too
+    margin = 0.3 * np.linalg.svd(regressor.evaluate(task.configuration(Q0)).J_nominal)[1][-1]
+    sigma = [
+        np.linalg.svd(regressor.evaluate(task.configuration(qk)).J_nominal)[1][-1] for qk in q[::10]
+    ]
+    assert min(sigma) >= margin * (1 - 1e-9)
     default_q = np.array([default.joint_sample(t)[0] for t in np.linspace(0, 10.0, 101)[:-1]])
     default_value = information_criterion(regressor, default_q)[0]
     assert design.value > default_value + 1.0  # log det over 10 s: e^1 more information
@@ -171,8 +177,15 @@ def test_active_deviations_keep_the_limits_return_to_the_base_and_follow_the_inf
     assert any(not np.allclose(d, chosen[0][1]) for _, d in chosen)
 
 
-def test_arm_experiment_builds_each_excitation_and_refuses_an_unknown_one(panda):
+def test_arm_experiment_builds_each_excitation_and_refuses_an_unknown_one(panda, monkeypatch):
+    import functools
+
+    import adaptkin.arms.excitations as excitations
     from adaptkin.arms.setup import arm_experiment
+
+    # the wiring is tested here, not the design's quality: a short optimisation
+    short = functools.partial(excitations.design_excitation, starts=1, maxiter=15)
+    monkeypatch.setattr(excitations, "design_excitation", short)
 
     robot = load_robot("panda")
     kinds = {}

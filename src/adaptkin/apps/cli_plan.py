@@ -1,6 +1,7 @@
 """``adaptkin plan``: which postures to measure, and how accurate a calibration will be.
 
-* ``--postures N``: N D-optimal static postures among seeded candidates within the joint limits
+* ``--postures N``: N static postures among seeded candidates within the joint limits, by
+  default D-optimal (``--criterion heldout``: I-optimal, the lowest predicted held-out error)
   (optionally free of self-collision), printed as CSV on standard output (header: the joint
   names; ``--csv FILE`` writes it to a file instead), with their predicted accuracy on standard
   error (:func:`adaptkin.calibration.posture_plan.plan_postures`);
@@ -64,6 +65,13 @@ def read_configurations(path: Path, robot: Robot, task: Task) -> np.ndarray:
 @click.option("--marker", is_flag=True, help="the marker's position in the frame is unknown")
 @click.option("--postures", type=int, help="design this many static postures")
 @click.option(
+    "--criterion",
+    type=click.Choice(["logdet", "heldout"]),
+    default="logdet",
+    show_default=True,
+    help="posture design: predicted held-out error (I-optimal) or log det (D-optimal)",
+)
+@click.option(
     "--evaluate",
     "evaluate_path",
     type=click.Path(path_type=Path, exists=True),
@@ -106,6 +114,7 @@ def plan(
     base: bool,
     marker: bool,
     postures: int | None,
+    criterion: str,
     evaluate_path: Path | None,
     noise: float,
     orientation_noise: float,
@@ -163,7 +172,7 @@ def plan(
         report.print(f"self-collision: {checker.pairs} pairs of collision geometries checked")
     result = plan_postures(
         robot, task, measurement, postures, noise, rotation_noise, candidates, held_out, seed,
-        checker,
+        checker, criterion,
     )  # fmt: skip
     text = postures_csv(result.joints, result.postures)
     if csv_path is not None:
@@ -171,8 +180,9 @@ def plan(
         report.print(f"wrote {csv_path}")
     else:
         click.echo(text, nl=False)
+    kind = "I-optimal" if criterion == "heldout" else "D-optimal"
     report.print(
-        f"{postures} D-optimal postures of {candidates} candidates (greedy, then "
+        f"{postures} {kind} postures of {candidates} candidates (greedy, then "
         f"{result.design.exchanges} Fedorov exchanges; log det {result.design.greedy_log_det:.4g}"
         f" -> {result.design.log_det:.4g})"
     )

@@ -6,6 +6,10 @@ Designs of ``N`` postures among the same seeded candidates
 
 * ``adaptkin``: greedy start and Fedorov exchange on ``log det`` of the information of the
   identified combinations (:func:`adaptkin.calibration.posture_design.d_optimal_design`);
+* ``adaptkin-heldout``: that design and seeded random ones refined by Fedorov's exchange on
+  the predicted held-out error ``tr(W M^-1)``, ``W`` over the candidates (I-optimality,
+  :func:`adaptkin.calibration.posture_i_optimal.i_optimal_design`; ``plan --criterion
+  heldout``);
 * ``figaroh-socp``: FIGAROH 1.0.2 as its users run it: ``BaseOptimalCalibration`` on the
   candidates (its own regressor, ``calibration_level: full_params``, base known, tool frame
   unknown, a position marker), the SOCP relaxation ``max det(sum w_i X_i)^(1/n)``,
@@ -52,6 +56,7 @@ from adaptkin.calibration.information import (
     structural_columns,
 )
 from adaptkin.calibration.posture_design import candidate_postures, d_optimal_design
+from adaptkin.calibration.posture_i_optimal import held_out_weight, i_optimal_design
 from adaptkin.calibration.posture_plan import held_out_configurations, measurement_model
 from adaptkin.exceptions import MissingExtra
 from adaptkin.model.robot import Robot
@@ -288,6 +293,10 @@ def compare_with_figaroh(
     start = time.perf_counter()
     ours = d_optimal_design(B, postures, seed=seed).indices.tolist()
     designs = {"adaptkin": (ours, time.perf_counter() - start, True)}
+    W = held_out_weight(A, columns, measurement.orientation_rows)
+    start = time.perf_counter()
+    i_optimal = i_optimal_design(B, W, postures, seed=seed).indices.tolist()
+    designs["adaptkin-heldout"] = (i_optimal, time.perf_counter() - start, True)
     failed: dict[str, str] = {}
     for method, select in (
         ("figaroh-socp", lambda: figaroh_socp_ranking(robot, task, Q_cand)),

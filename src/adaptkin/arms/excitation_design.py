@@ -23,11 +23,22 @@ coefficients (:func:`~adaptkin.sim.fourier_excitation.fourier_basis`).
 Constraints, all linear in the coefficients and imposed at the ``K`` times: the position limits
 (:class:`ExcitationLimits`: the URDF's, within ``q0 +- span``, overridable), the velocity limits
 (the URDF's, overridable) and acceleration limits (not in URDFs: :data:`DEFAULT_ACCELERATION`,
-overridable); and a start at rest, ``qdot(0) = 0``. The optimiser is SLSQP (scipy) from seeded
-feasible random starts; the best design is then checked on a grid ten times finer, scaled down
-if a limit is passed between the samples, and scaled down further until the smallest singular
-value of the nominal task Jacobian stays above ``min_sigma_ratio`` of its value at ``q0`` (as
-the default excitation, :func:`adaptkin.arms.excitation.reachable_excitation`).
+overridable); and a start at rest, ``qdot(0) = 0``; the optimiser keeps within 97 % of each
+limit at its samples. The smallest singular value of the nominal task Jacobian must stay above
+``min_sigma_ratio`` of its value at ``q0`` (as the default excitation,
+:func:`adaptkin.arms.excitation.reachable_excitation`); this nonlinear constraint is an interior
+log-barrier in the objective, ``-mu mean_k log g_k`` with ``g_k = log(lambda_min(J J^T)_k /
+(1.5 margin)) > 0`` at the constraint samples (``mu = 0.05``), and a step that crosses it is
+refused (the objective is then a large constant, so SLSQP's line search steps back): every
+iterate keeps the margin. (Given to SLSQP as a constraint instead, the iterates crossed
+singularities and the final scaling back to the margin lost most of the motion.) The optimiser is
+SLSQP (scipy) from seeded feasible random starts, and again from the result scaled back within
+the limits when it had to be scaled by less than 0.95; the best design is then checked on a grid
+ten times finer, and scaled down if a limit or the margin is passed between the samples.
+
+The default period, 10 s with 8 harmonics (0.1-0.8 Hz), is the accuracy study's run: at given
+velocity limits a lower fundamental frequency allows larger excursions (``q - q0 = a / w
+sin(w t)``), and the held-out configurations span the whole joint ranges.
 """
 
 from __future__ import annotations
@@ -70,6 +81,13 @@ __all__ = [
 DEFAULT_ACCELERATION = 5.0
 #: The objective's value for a singular information (SLSQP needs a finite number).
 _SINGULAR = 1e6
+#: Fraction of each position, velocity and acceleration limit the optimiser may use at its
+#: constraint samples, and factor on the singular-value margin it keeps there: between the
+#: samples the motion goes a little further, and the fine check would otherwise scale it down.
+_SAFETY = 0.97
+_MARGIN_SAFETY = 1.5
+#: Weight of the log-barrier of the singular-value margin in the objective.
+_BARRIER = 0.05
 
 
 @dataclass(frozen=True)
@@ -183,22 +201,24 @@ def design_excitation(
     task: Task,
     q0: np.ndarray,
     limits: ExcitationLimits | None = None,
-    frequency: float = 0.2,
-    harmonics: int = 5,
+    frequency: float = 0.1,
+    harmonics: int = 8,
     criterion: str = "heldout",
     horizons: tuple[float, ...] = (2.0,),
+    horizon_weight: float = 2.0,
     samples: int = 100,
-    constraint_samples: int = 40,
-    starts: int = 2,
+    constraint_samples: int = 100,
+    starts: int = 3,
     seed: int = 0,
-    maxiter: int = 50,
+    maxiter: int = 100,
     min_sigma_ratio: float = 0.3,
 ) -> ExcitationDesign:
     """Optimise a joint Fourier series for the information of ``parameters`` (module
     docstring).
 
-    The objective is the sum of the criterion over one period and over each of ``horizons``
-    (the information gathered in the first seconds: how soon the estimate converges).
+    The objective is the criterion over one period plus ``horizon_weight`` times the criterion
+    over each of ``horizons`` (the information gathered in the first seconds: how soon the
+    estimate converges).
 
     Args:
         robot, parameters, task: The nominal robot, the estimated parameters and the task.
@@ -209,6 +229,7 @@ def design_excitation(
         criterion: ``"heldout"`` (I-optimality: ``-log tr(M F^-1)``, :func:`held_out_weight`),
             ``"logdet"`` or ``"lambda_min"``.
         horizons: Early horizons [s] whose information is maximised too.
+        horizon_weight: Weight of each horizon's criterion against the period's.
         samples: Times per period at which the information is evaluated (and as many in each
             horizon).
         constraint_samples: Times per period at which the limits and the singular-value margin
@@ -261,30 +282,21 @@ def design_excitation(
     def objective(c: np.ndarray) -> tuple[float, np.ndarray]:
         Y, B, _ = regressors_at(regressor, joints(c, P))
         total, gradient = 0.0, np.zeros((len(times), n))
-        for a, b in zip(slices[:-1], slices[1:], strict=True):
+        for k, (a, b) in enumerate(zip(slices[:-1], slices[1:], strict=True)):
             value, part, _ = information_value(Y[a:b], B[a:b], criterion, M)
             if not np.isfinite(value):
                 return _SINGULAR, np.zeros_like(c)
-            total += value
-            gradient[a:b] = part
+            weight = 1.0 if k == 0 else horizon_weight
+            total += weight * value
+            gradient[a:b] = weight * part
         return -total, -chain(P, gradient)
-
-    def singular(c: np.ndarray) -> np.ndarray:  # log(lambda_min(J J^T) / margin) >= 0
-        values = manipulability_margin(regressor, joints(c, P_check))[0]
-        return np.log(np.maximum(values, 1e-300) / margin)
-
-    def singular_jacobian(c: np.ndarray) -> np.ndarray:
-        values, gradient = manipulability_margin(regressor, joints(c, P_check))
-        gradient = gradient / np.maximum(values, 1e-300)[:, None]
-        rows = np.zeros((len(check), n * width))
-        for j in range(n):
-            rows[:, j * width : (j + 1) * width] = P_check * gradient[:, j : j + 1]
-        return rows
 
     fine = np.arange(10 * constraint_samples) * (period / (10 * constraint_samples))
     G_fine, h_fine, _ = _constraints(fine, frequency, harmonics, q0, limits)
     P_fine = fourier_basis(fine[::2], frequency, harmonics)[0]
-    G_n, h_n = G / h[:, None], np.ones_like(h)  # rows scaled to their bounds
+    # rows scaled to their bounds; the optimiser keeps within SAFETY of them (between the
+    # samples the motion may go a little further; the fine check below holds the limits)
+    G_n, h_n = G / h[:, None], np.full_like(h, _SAFETY)
 
     def feasible_scale(c: np.ndarray) -> float:
         """Largest ``s <= 1`` (by factors of 0.9) with ``s c`` within the limits on the fine
@@ -296,6 +308,34 @@ def design_excitation(
             scale *= 0.9
         return 0.0
 
+    constraints = [
+        {"type": "ineq", "fun": lambda c: h_n - G_n @ c, "jac": lambda c: -G_n},
+        {"type": "eq", "fun": lambda c: E @ c, "jac": lambda c: E},
+    ]
+
+    def barrier_objective(c: np.ndarray) -> tuple[float, np.ndarray]:
+        """The objective plus ``-mu mean_k log g_k``, ``g_k = log(lambda_min(J J^T) /
+        (safety margin)) > 0`` at the constraint samples: an interior (log-barrier) treatment
+        of the singular-value margin, so every iterate keeps it (SLSQP's own treatment of a
+        nonlinear constraint lets iterates cross singularities, and the scaling back to the
+        margin then loses most of the motion)."""
+        values, dvalues = manipulability_margin(regressor, joints(c, P_check))
+        g = np.log(np.maximum(values, 1e-300) / (_MARGIN_SAFETY * margin))
+        if np.any(g <= 0.0):
+            return _SINGULAR, np.zeros_like(c)
+        value, gradient = objective(c)
+        dg = dvalues / values[:, None] / g[:, None]  # d log g / dq (K, n)
+        rows = np.zeros(n * width)
+        for j in range(n):
+            rows[j * width : (j + 1) * width] = P_check.T @ dg[:, j]
+        return value - _BARRIER * float(np.mean(np.log(g))), gradient - _BARRIER / len(g) * rows
+
+    def optimise(c: np.ndarray) -> np.ndarray:
+        return minimize(
+            barrier_objective, c, jac=True, method="SLSQP", constraints=constraints,
+            options={"maxiter": maxiter, "ftol": 1e-7},
+        ).x  # fmt: skip
+
     rng = np.random.default_rng(seed)
     best_c, best_value, scale = np.zeros(n * width), -np.inf, 0.0
     for _ in range(starts):
@@ -303,16 +343,11 @@ def design_excitation(
         c[:, :harmonics] -= c[:, :harmonics].mean(axis=1, keepdims=True)  # qdot(0) = 0
         c = c.reshape(-1)
         c *= 0.5 * feasible_scale(c)
-        result = minimize(
-            objective, c, jac=True, method="SLSQP",
-            constraints=[
-                {"type": "ineq", "fun": lambda c: h_n - G_n @ c, "jac": lambda c: -G_n},
-                {"type": "eq", "fun": lambda c: E @ c, "jac": lambda c: E},
-                {"type": "ineq", "fun": singular, "jac": singular_jacobian},
-            ],
-            options={"maxiter": maxiter, "ftol": 1e-7},
-        )  # fmt: skip
-        for candidate in (result.x, c):  # the optimum, made feasible; or the start
+        candidates = [c, optimise(c)]
+        s = feasible_scale(candidates[-1])
+        if s < 0.95:  # the optimum passed a limit or the margin: polish from within them
+            candidates.append(optimise(s * candidates[-1]))
+        for candidate in candidates:  # the optima, made feasible; or the start
             s = feasible_scale(candidate)
             value = -objective(s * candidate)[0]
             if value > max(best_value, -_SINGULAR):  # the sentinel: a singular information

@@ -1,5 +1,5 @@
 r"""What ``adaptkin plan`` computes, as library functions: the measurement model of a task, a
-D-optimal posture plan, and the predicted accuracy of given postures or a trajectory.
+posture plan, and the predicted accuracy of given postures or a trajectory.
 
 * :func:`measurement_model`: the model a calibration would fit. ``model="translations"``
   without base or marker is the translation model (:class:`~adaptkin.model.parameters.
@@ -11,7 +11,9 @@ D-optimal posture plan, and the predicted accuracy of given postures or a trajec
   at the nominal model (``theta = 0``) or a given estimate.
 * :func:`plan_postures`: candidates (:func:`adaptkin.calibration.posture_design.
   candidate_postures`), the identified combinations over them, the D-optimal choice
-  (:func:`~adaptkin.calibration.posture_design.d_optimal_design`) and its predicted accuracy
+  (:func:`~adaptkin.calibration.posture_design.d_optimal_design`) or the I-optimal one
+  (:func:`~adaptkin.calibration.posture_i_optimal.i_optimal_design`: the D-optimal one refined
+  for the predicted held-out error) and its predicted accuracy
   (:func:`adaptkin.calibration.information.predict_accuracy`) beside that of the first ``N``
   candidates (a random design of the same size) -> :class:`PosturePlan`.
 * :func:`evaluate_configurations`: the predicted accuracy of configurations the user gives
@@ -42,8 +44,10 @@ from adaptkin.calibration.information import (
     structural_columns,
 )
 from adaptkin.calibration.posture_design import PostureDesign, candidate_postures, d_optimal_design
+from adaptkin.calibration.posture_i_optimal import held_out_weight, i_optimal_design
 from adaptkin.calibration.self_collision import SelfCollision
 from adaptkin.calibration.validation import HELD_OUT_SEED
+from adaptkin.exceptions import InvalidArgument
 from adaptkin.model.geometric_model import GeometricModel
 from adaptkin.model.geometry_parameters import preset_names
 from adaptkin.model.parameters import ParameterSet
@@ -51,6 +55,7 @@ from adaptkin.model.robot import Robot
 from adaptkin.model.task import Task
 
 __all__ = [
+    "POSTURE_CRITERIA",
     "PosturePlan",
     "evaluate_configurations",
     "held_out_configurations",
@@ -58,6 +63,10 @@ __all__ = [
     "plan_postures",
     "postures_csv",
 ]
+
+
+#: Criteria of :func:`plan_postures`: D-optimality, I-optimality (the predicted held-out error).
+POSTURE_CRITERIA = ("logdet", "heldout")
 
 
 def measurement_model(
@@ -146,11 +155,19 @@ def plan_postures(
     held_out: int = 200,
     seed: int = 0,
     collision: SelfCollision | None = None,
+    criterion: str = "logdet",
 ) -> PosturePlan:
-    """Choose ``postures`` D-optimal postures among seeded candidates (module docstring).
+    """Choose ``postures`` postures among seeded candidates (module docstring).
+
+    ``criterion`` is ``"logdet"`` (D-optimality,
+    :func:`~adaptkin.calibration.posture_design.d_optimal_design`) or ``"heldout"``
+    (I-optimality: the D-optimal design refined for the predicted held-out error,
+    :func:`adaptkin.calibration.posture_i_optimal.i_optimal_design`, with the weight over the
+    candidates).
 
     Raises:
-        InvalidArgument: Bad counts or noise; too few collision-free candidates.
+        InvalidArgument: Bad counts or noise; too few collision-free candidates; an unknown
+            criterion.
         NotIdentifiable: No such plan determines every identified combination.
     """
     Q_cand = candidate_postures(robot, task, candidates, seed, collision)
@@ -158,7 +175,15 @@ def plan_postures(
     A = model.jacobians(Q_cand)
     columns = structural_columns(A)
     B = information_blocks(A, columns, noise_std, orientation_noise, model.orientation_rows)
-    design = d_optimal_design(B, postures, seed=seed)
+    if criterion == "heldout":
+        W = held_out_weight(A, columns, model.orientation_rows)
+        design = i_optimal_design(B, W, postures, seed=seed)
+    elif criterion == "logdet":
+        design = d_optimal_design(B, postures, seed=seed)
+    else:
+        raise InvalidArgument(
+            "criterion", f"must be one of {', '.join(POSTURE_CRITERIA)}, got {criterion!r}"
+        )
     Q = Q_cand[design.indices]
 
     def predicted(Qd: np.ndarray) -> AccuracyPrediction:
