@@ -44,6 +44,7 @@ sin(w t)``), and the held-out configurations span the whole joint ranges.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -212,6 +213,8 @@ def design_excitation(
     seed: int = 0,
     maxiter: int = 100,
     min_sigma_ratio: float = 0.3,
+    source: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]] | None = None,
+    weight: np.ndarray | None = None,
 ) -> ExcitationDesign:
     """Optimise a joint Fourier series for the information of ``parameters`` (module
     docstring).
@@ -239,6 +242,12 @@ def design_excitation(
         maxiter: SLSQP iterations per start.
         min_sigma_ratio: Smallest singular value of the nominal task Jacobian to keep along the
             trajectory, as a fraction of its value at ``q0``.
+        source: Instead of the translation regressor's position rows, another model's
+            whitened Jacobian ``A`` (K, m, r) and ``dA/dq`` (K, m, r, n) at active
+            configurations (K, n), e.g. the full geometric model's,
+            :class:`adaptkin.arms.excitation_geometric.GeometricInformation`.
+        weight: The ``heldout`` criterion's ``M`` (r, r) with ``source`` (default
+            :func:`held_out_weight` of ``parameters``).
 
     Raises:
         InvalidArgument: Unknown criterion, a frequency, harmonics or samples out of range, or
@@ -261,7 +270,16 @@ def design_excitation(
     q0 = np.asarray(q0, dtype=float)
     regressor = KinematicRegressor(robot, parameters, task)
     limits = excitation_limits(robot, task, q0) if limits is None else limits
-    M = held_out_weight(robot, parameters, task, seed=seed) if criterion == "heldout" else None
+    M = None
+    if criterion == "heldout":
+        M = held_out_weight(robot, parameters, task, seed=seed) if weight is None else weight
+
+    def translations(Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        Y, B, _ = regressors_at(regressor, Q)
+        return Y, B
+
+    information = translations if source is None else source
+
     n, width = task.n_joints, 2 * harmonics
     windows = [np.arange(samples) * (h / samples) for h in (period, *horizons)]
     times = np.concatenate(windows)
@@ -280,7 +298,7 @@ def design_excitation(
         return (basis.T @ gradient).T.reshape(-1)  # d/dq (K, n) -> d/dc, joint after joint
 
     def objective(c: np.ndarray) -> tuple[float, np.ndarray]:
-        Y, B, _ = regressors_at(regressor, joints(c, P))
+        Y, B = information(joints(c, P))
         total, gradient = 0.0, np.zeros((len(times), n))
         for k, (a, b) in enumerate(zip(slices[:-1], slices[1:], strict=True)):
             value, part, _ = information_value(Y[a:b], B[a:b], criterion, M)
@@ -362,9 +380,8 @@ def design_excitation(
     trajectory = FourierExcitation(
         regressor, q0, coefficients[:, :harmonics], coefficients[:, harmonics:], frequency
     )
-    value, _, F = information_criterion(
-        regressor, joints(scale * best_c, P[:samples]), criterion, M
-    )
+    Y, B = information(joints(scale * best_c, P[:samples]))
+    value, _, F = information_value(Y, B, criterion, M)
     return ExcitationDesign(
         trajectory, limits, criterion, value, F, scale, time.perf_counter() - began
     )

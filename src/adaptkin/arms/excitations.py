@@ -27,6 +27,7 @@ from adaptkin.arms.excitation_design import (
     excitation_limits,
     held_out_weight,
 )
+from adaptkin.arms.excitation_geometric import GeometricInformation
 from adaptkin.exceptions import InvalidArgument
 from adaptkin.model.parameters import ParameterSet
 from adaptkin.model.regressor import KinematicRegressor
@@ -69,6 +70,7 @@ def build_excitation(
     active_criterion: str = "heldout",
     amplitude: float = 0.6,
     frequencies: Sequence[float] = ARM_FREQUENCIES,
+    information: GeometricInformation | None = None,
 ) -> Trajectory:
     """The excitation ``kind`` of :data:`EXCITATIONS` (module docstring).
 
@@ -88,6 +90,9 @@ def build_excitation(
             (:func:`~adaptkin.arms.excitation.reachable_excitation`; the designed ones keep its
             peak speed and acceleration).
         frequencies: Its base frequencies [Hz].
+        information: Design for this model's information instead of the translations' (the
+            full geometric model's, :class:`~adaptkin.arms.excitation_geometric.
+            GeometricInformation`); ``designed`` only.
 
     Raises:
         InvalidArgument: Unknown ``kind``.
@@ -112,11 +117,14 @@ def build_excitation(
         str(robot.urdf_path), robot.model.nq, tuple(parameters.names), task.frame, task.axes,
         task.joints, np.asarray(q0, float).tobytes(), limits.velocity.tobytes(),
         limits.acceleration.tobytes(), limits.lower.tobytes(), limits.upper.tobytes(), seed,
-        parameters.nominal.tobytes(),
+        parameters.nominal.tobytes(), None if information is None else information.key,
     )  # fmt: skip
     design = _DESIGNS.get(key)
     if design is None:
-        design = _DESIGNS[key] = design_excitation(robot, parameters, task, q0, limits, seed=seed)
+        extra = {} if information is None else {"source": information, "weight": information.weight}
+        design = _DESIGNS[key] = design_excitation(
+            robot, parameters, task, q0, limits, seed=seed, **extra
+        )
     if kind == "designed":
         return design.trajectory
     regressor = KinematicRegressor(robot, parameters, task)

@@ -15,6 +15,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from adaptkin.arms.excitation_geometric import GeometricInformation
 from adaptkin.arms.excitations import build_excitation
 from adaptkin.arms.setup import ARM_SETTINGS, default_frame, default_joints
 from adaptkin.calibration.identifiability import analyse
@@ -84,9 +85,9 @@ def geometric_arm_experiment(
         settings: Controller gains (the estimator is the information sum).
         relinearization: When to re-linearise.
         excitation: ``default`` or ``designed``
-            (:func:`adaptkin.arms.excitations.build_excitation`, designed for the information
-            of the identifiable combinations of the chain's origin translations, the part of
-            the full model that enters linearly: a proxy for the full model's information).
+            (:func:`adaptkin.arms.excitations.build_excitation`, designed for the full model's
+            own information, linearised at the nominal URDF, on its identified columns:
+            :class:`adaptkin.arms.excitation_geometric.GeometricInformation`).
 
     Raises:
         InvalidArgument: ``excitation="active"`` (the full-model controller's information is
@@ -110,9 +111,15 @@ def geometric_arm_experiment(
         translations = ParameterSet(
             nominal, analyse(nominal, translations, task, seed=seed).base_parameters
         )
+    information = None
+    if excitation == "designed":  # for the full model's own information (linearised at 0)
+        information = GeometricInformation(
+            geometry, task, orientation_weight=GeometricExperiment.orientation_weight, seed=seed
+        )
     trajectory = build_excitation(
-        excitation, nominal, translations, task, q0, duration, seed=seed, rate=rate
-    )
+        excitation, nominal, translations, task, q0, duration, seed=seed, rate=rate,
+        information=information,
+    )  # fmt: skip
     return GeometricExperiment(
         geometry=geometry,
         theta_true=perturbation(geometry, perturb, perturb_angle, seed),
