@@ -42,6 +42,7 @@ from typing import Any
 
 import numpy as np
 import pinocchio as pin
+from threadpoolctl import threadpool_limits
 
 from adaptkin.calibration.frames_file import write_frames
 from adaptkin.calibration.geometric_fit import (
@@ -270,7 +271,20 @@ def identify_geometry(
         InvalidArgument: A log without positions or too few observations for the folds.
         NotIdentifiable: The data determine none of the selected parameters.
     """
-    settings = settings or FitSettings()
+    # one BLAS thread: the fits' products are tall and thin, and two OpenBLAS threads made the
+    # 10 001-sample benchmark of docs/performance.md 1.6 times slower even on an idle 2-core
+    # machine (11.2-12.5 s against 7.1 s)
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _identify(robot, frame, log, model, base, marker, params, settings or FitSettings(),
+                         prior_scales, compare, folds, max_cv, prior_log)  # fmt: skip
+
+
+def _identify(
+    robot: Robot, frame: str, log: MeasurementLog, model: str, base: bool, marker: bool,
+    params: Sequence[str] | None, settings: FitSettings, prior_scales: Sequence[float | None],
+    compare: bool, folds: int, max_cv: int, prior_log: MeasurementLog | None,
+) -> GeometricIdentification:  # fmt: skip
+    """:func:`identify_geometry`'s work."""
     q, x, R = log_arrays(robot, log)
     if len(q) < 2 * folds:
         raise InvalidArgument("log", f"{len(q)} measured samples; need at least {2 * folds}")
