@@ -137,3 +137,23 @@ def test_prior_options_are_checked_before_anything_runs(tmp_path):
         result = CliRunner().invoke(main, common + extra)
         assert result.exit_code != 0 and words in result.output, result.output
         assert not (tmp_path / "out").exists()
+
+
+def test_a_motion_is_cross_validated_by_contiguous_stretches_and_postures_interleaved():
+    from adaptkin.calibration.geometric_identification import _folds, fold_kind
+
+    entry = get_robot("ur5")
+    robot = Robot.from_urdf(entry.urdf_path)
+    geometry = GeometricModel(robot, "tool0", preset_names(robot, "tool0", "full", True, True))
+    postures = posture_log(robot, geometry, np.zeros(geometry.size), 40, 11)
+    assert fold_kind(log_arrays(robot, postures)[0]) == "interleaved"
+    t = np.linspace(0.0, 20.0, 2001)  # 100 Hz, a smooth motion of every joint
+    angles = 0.8 * np.sin(np.outer(t, 0.1 * np.arange(1, 7)) + np.arange(6))
+    motion = MeasurementLog(t, tuple(robot.one_dof_joint_names), angles, ("x", "y", "z"),
+                            np.zeros((len(t), 3)))  # fmt: skip
+    q = log_arrays(robot, motion)[0]
+    assert fold_kind(q) == "blocked"
+    assert fold_kind(q[::50]) == "interleaved"  # decimated to 2 Hz it is a set of postures
+    blocks = _folds(len(q), 5, "blocked")
+    assert all(np.all(np.diff(b) == 1) for b in blocks)
+    assert np.array_equal(np.sort(np.concatenate(blocks)), np.arange(len(q)))

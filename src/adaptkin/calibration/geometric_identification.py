@@ -24,7 +24,10 @@ motion; positions ``x, y, z`` [m] in the tracker frame and, for 6-D pose logs, t
    (:func:`adaptkin.model.branches.off_branch_motion`; empty unless a shared parameter had to
    carry a direction: the fit takes the measured branch's own parameters first).
 
-Cross-validation uses at most about ``max_cv`` observations (evenly decimated: every
+Cross-validation folds are contiguous stretches of the log when it is a motion (successive
+samples nearly the same configuration: :func:`fold_kind`), so that a fold is scored on
+configurations its fit did not see nearby, and every ``folds``-th observation for static
+postures. Cross-validation uses at most about ``max_cv`` observations (evenly decimated: every
 ``K // max_cv``-th), so that long logs stay fast; the final fit uses all of them. The default,
 500 observations spread over the whole log, leaves a 6-D pose fit of the full model 3000 rows
 for its 63 parameters; it was 1500 until the 10 001-sample benchmark of docs/performance.md
@@ -61,7 +64,14 @@ from adaptkin.model.geometric_model import GeometricModel
 from adaptkin.model.geometry_parameters import MODELS, preset_names
 from adaptkin.model.robot import Robot
 
-__all__ = ["GeometricIdentification", "cross_validated_rms", "identify_geometry", "log_arrays"]
+__all__ = [
+    "MOTION_STEP_RATIO",
+    "GeometricIdentification",
+    "cross_validated_rms",
+    "fold_kind",
+    "identify_geometry",
+    "log_arrays",
+]
 
 #: Prior scales tried by default (None: no prior), in units of :data:`PRIOR_SIGMAS`.
 PRIOR_SCALES: tuple[float | None, ...] = (None, 10.0, 3.0, 1.0, 0.3)
@@ -92,8 +102,29 @@ def log_arrays(
     return q, x, R
 
 
-def _folds(K: int, folds: int) -> list[np.ndarray]:
+#: A log whose successive samples are closer in joint space (median step) than this fraction
+#: of the samples' spread (RMS distance from their mean) is a motion: a time series.
+MOTION_STEP_RATIO = 0.1
+
+
+def fold_kind(q: np.ndarray) -> str:
+    """How to cross-validate the observations ``q`` (K, nq), in log order: ``"blocked"`` (the
+    folds are contiguous stretches of the log) for a motion (:data:`MOTION_STEP_RATIO`), whose
+    neighbouring samples are nearly the same configuration, so that interleaved folds would
+    score interpolation between them rather than the calibration's use elsewhere; otherwise
+    ``"interleaved"`` (every ``folds``-th observation), for independent static postures."""
+    if len(q) < 3:
+        return "interleaved"
+    steps = np.linalg.norm(np.diff(q, axis=0), axis=1)
+    spread = float(np.sqrt(np.mean(np.sum((q - q.mean(axis=0)) ** 2, axis=1))))
+    motion = spread > 0 and float(np.median(steps)) < MOTION_STEP_RATIO * spread
+    return "blocked" if motion else "interleaved"
+
+
+def _folds(K: int, folds: int, kind: str = "interleaved") -> list[np.ndarray]:
     order = np.arange(K)
+    if kind == "blocked":
+        return list(np.array_split(order, folds))
     return [order[k::folds] for k in range(folds)]
 
 
@@ -104,10 +135,12 @@ def cross_validated_rms(
     R: np.ndarray | None,
     settings: FitSettings,
     folds: int = 5,
+    kind: str = "interleaved",
 ) -> float:
-    """Position RMS [m] on each fold's observations of the fit on the others, pooled."""
+    """Position RMS [m] on each fold's observations of the fit on the others, pooled; folds
+    of ``kind`` (:func:`fold_kind`)."""
     squares = []
-    for held in _folds(len(q), folds):
+    for held in _folds(len(q), folds, kind):
         train = np.setdiff1d(np.arange(len(q)), held)
         R_train = None if R is None else R[train]
         fit = fit_geometry(geometry, q[train], x[train], R_train, settings, statistics=False)
@@ -130,6 +163,8 @@ class GeometricIdentification:
         prior_scale: The chosen prior scale (None: no prior).
         cv_by_scale: Cross-validated RMS [m] per prior scale tried (empty when the scale was
             fixed or chosen on ``prior_log``).
+        folds: The cross-validation's folds, :func:`fold_kind` of the log: ``"blocked"``
+            (contiguous stretches of a motion) or ``"interleaved"`` (static postures).
         comparison: Cross-validated RMS [m] per model preset (with the chosen priors).
         observations: Measured samples used.
         hints: For each parameter the data leave dependent, which data would make it
@@ -149,6 +184,7 @@ class GeometricIdentification:
     off_branch: list[BranchMotion] = field(default_factory=list)
     prior_choice: str = "cross-validation"
     prior_log_rms_by_scale: dict[str, float] = field(default_factory=dict)
+    folds: str = "interleaved"
 
     def summary(self) -> dict[str, Any]:
         """JSON-ready results."""
@@ -174,6 +210,7 @@ class GeometricIdentification:
             "prior_scale": self.prior_scale,
             "prior_choice": self.prior_choice,
             "prior_log_rms_m_by_prior_scale": self.prior_log_rms_by_scale,
+            "cross_validation_folds": self.folds,
             "cross_validated_rms_m_by_prior_scale": self.cv_by_scale,
             "cross_validated_rms_m_by_model": self.comparison,
             "off_branch": [m.to_dict() for m in self.off_branch],
@@ -202,7 +239,7 @@ class GeometricIdentification:
             )
         if self.comparison:
             out.append(
-                "cross-validated RMS by model [mm]: "
+                f"cross-validated RMS by model [mm] ({self.folds} folds): "
                 + ", ".join(f"{k} {v * 1e3:.4f}" for k, v in self.comparison.items())
                 + f" (best: {best})"
             )
@@ -290,6 +327,7 @@ def _identify(
         raise InvalidArgument("log", f"{len(q)} measured samples; need at least {2 * folds}")
     names = list(params) if params else preset_names(robot, frame, model, base, marker)
     geometry = GeometricModel(robot, frame, names)
+    kind = fold_kind(q)
     stride = max(1, len(q) // max_cv)
     qc, xc, Rc = q[::stride], x[::stride], None if R is None else R[::stride]
     cv: dict[str, float] = {}
@@ -307,7 +345,7 @@ def _identify(
     else:
         for scale in prior_scales:
             fit_settings = replace(settings, priors=_priors(scale))
-            cv[str(scale)] = cross_validated_rms(geometry, qc, xc, Rc, fit_settings, folds)
+            cv[str(scale)] = cross_validated_rms(geometry, qc, xc, Rc, fit_settings, folds, kind)
         chosen = min(prior_scales, key=lambda s: cv[str(s)])
     final = replace(settings, priors=_priors(chosen))
     fit = fit_geometry(geometry, q, x, R, final)
@@ -320,11 +358,11 @@ def _identify(
             candidate = GeometricModel(
                 robot, frame, preset_names(robot, frame, preset, base, marker)
             )
-            comparison[preset] = cross_validated_rms(candidate, qc, xc, Rc, final, folds)
+            comparison[preset] = cross_validated_rms(candidate, qc, xc, Rc, final, folds, kind)
     orientation = None if R is None else final.orientation_weight
     hints = dependent_hints(geometry, fit.theta, qc, fit.identified, fit.dependent, orientation,
                             final.rcond)  # fmt: skip
     named = {geometry.names[k]: text for k, text in hints.items()}
     off_branch = off_branch_motion(robot, geometry.robot_at(fit.theta), frame)
     return GeometricIdentification(geometry, fit, chosen, cv, comparison, len(q), named,
-                                   off_branch, how, on_log)  # fmt: skip
+                                   off_branch, how, on_log, kind)  # fmt: skip
