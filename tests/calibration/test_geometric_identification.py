@@ -157,3 +157,30 @@ def test_a_motion_is_cross_validated_by_contiguous_stretches_and_postures_interl
     blocks = _folds(len(q), 5, "blocked")
     assert all(np.all(np.diff(b) == 1) for b in blocks)
     assert np.array_equal(np.sort(np.concatenate(blocks)), np.arange(len(q)))
+
+
+def test_the_full_model_warns_of_a_joint_missing_from_the_log_and_refuses_an_exact_fit():
+    import pytest
+
+    from adaptkin.exceptions import NotIdentifiable
+
+    entry = get_robot("ur5")
+    robot = Robot.from_urdf(entry.urdf_path)
+    geometry = GeometricModel(robot, "tool0", preset_names(robot, "tool0", "full", True, True))
+    theta = np.random.default_rng(12).normal(0.0, 1e-3, geometry.size)
+    good = posture_log(robot, geometry, theta, 60, 13, noise=1e-4)
+    ident = identify_geometry(robot, "tool0", good, prior_scales=(None,), compare=False)
+    assert ident.warnings == [] and ident.summary()["warnings"] == []
+    # the elbow moved, but its column is missing from the log (held at 0 in the fit)
+    names = list(good.joints)
+    kept = [k for k, n in enumerate(names) if n != "elbow_joint"]
+    missing = MeasurementLog(good.t, tuple(names[k] for k in kept), good.q[:, kept], good.axes,
+                             good.x)  # fmt: skip
+    ident = identify_geometry(robot, "tool0", missing, prior_scales=(None,), compare=False)
+    assert any("far above the measurement noise" in w for w in ident.warnings), ident.warnings
+    few = posture_log(robot, geometry, theta, 14, 14, noise=1e-4)  # 42 values, 30 combinations
+    ident = identify_geometry(robot, "tool0", few, prior_scales=(None,), compare=False, folds=2)
+    assert any("fewer than 3 each" in w for w in ident.warnings), ident.warnings
+    with pytest.raises(NotIdentifiable, match="cannot check a fit"):
+        identify_geometry(robot, "tool0", posture_log(robot, geometry, theta, 8, 15),
+                          prior_scales=(None,), compare=False, folds=2)  # fmt: skip

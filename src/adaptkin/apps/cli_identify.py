@@ -252,6 +252,8 @@ def identify_full_model(
     written = ident.write(out, world_link)
     for line in ident.lines():
         click.echo(line)
+    for warning in ident.warnings:
+        click.echo(f"warning: {warning}", err=True)
     held_out = None if validate_path is None else read_log(validate_path, robot=nominal)
     write_geometric_report(ident, nominal, log, held_out, out)
     written.append("report.html")

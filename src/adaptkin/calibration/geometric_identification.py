@@ -56,6 +56,7 @@ from adaptkin.calibration.geometric_fit import (
     predict,
 )
 from adaptkin.calibration.geometric_hints import dependent_hints
+from adaptkin.calibration.result_checks import geometric_result_warnings
 from adaptkin.calibration.urdf_export import write_calibrated_urdf
 from adaptkin.exceptions import InvalidArgument
 from adaptkin.io.logs import MeasurementLog
@@ -165,6 +166,8 @@ class GeometricIdentification:
             fixed or chosen on ``prior_log``).
         folds: The cross-validation's folds, :func:`fold_kind` of the log: ``"blocked"``
             (contiguous stretches of a motion) or ``"interleaved"`` (static postures).
+        warnings: What makes the calibration doubtful
+            (:func:`adaptkin.calibration.result_checks.geometric_result_warnings`).
         comparison: Cross-validated RMS [m] per model preset (with the chosen priors).
         observations: Measured samples used.
         hints: For each parameter the data leave dependent, which data would make it
@@ -185,6 +188,7 @@ class GeometricIdentification:
     prior_choice: str = "cross-validation"
     prior_log_rms_by_scale: dict[str, float] = field(default_factory=dict)
     folds: str = "interleaved"
+    warnings: list[str] = field(default_factory=list)
 
     def summary(self) -> dict[str, Any]:
         """JSON-ready results."""
@@ -211,6 +215,7 @@ class GeometricIdentification:
             "prior_choice": self.prior_choice,
             "prior_log_rms_m_by_prior_scale": self.prior_log_rms_by_scale,
             "cross_validation_folds": self.folds,
+            "warnings": self.warnings,
             "cross_validated_rms_m_by_prior_scale": self.cv_by_scale,
             "cross_validated_rms_m_by_model": self.comparison,
             "off_branch": [m.to_dict() for m in self.off_branch],
@@ -364,5 +369,7 @@ def _identify(
                             final.rcond)  # fmt: skip
     named = {geometry.names[k]: text for k, text in hints.items()}
     off_branch = off_branch_motion(robot, geometry.robot_at(fit.theta), frame)
+    x_fit, _, _ = predict(geometry, fit.theta, q)
+    warnings = geometric_result_warnings(fit.sigma, x - x_fit, fit.keep, x, len(fit.identified))
     return GeometricIdentification(geometry, fit, chosen, cv, comparison, len(q), named,
-                                   off_branch, how, on_log, kind)  # fmt: skip
+                                   off_branch, how, on_log, kind, warnings)  # fmt: skip

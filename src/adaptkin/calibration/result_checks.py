@@ -42,6 +42,7 @@ __all__ = [
     "RESIDUAL_FLOOR",
     "RESIDUAL_LIMIT",
     "check_sample_count",
+    "geometric_result_warnings",
     "measurement_noise",
     "result_warnings",
 ]
@@ -132,5 +133,64 @@ def result_warnings(
         warnings.append(
             f"the robust fit rejected {rejected} of {fit.keep.size} samples "
             f"(> {REJECTED_FRACTION:.0%}): the model, not the tracker, is probably wrong"
+        )
+    return warnings
+
+
+def geometric_result_warnings(
+    sigma: float, residuals: np.ndarray, keep: np.ndarray, x: np.ndarray, identified: int
+) -> list[str]:
+    """The same checks for the full model's fit (:func:`adaptkin.calibration.
+    geometric_identification.identify_geometry`), whose every logged joint is in the model:
+
+    * the residual far above the noise (as :func:`result_warnings`; the cause named is a joint
+      that moved but is not in the log, or the frame, marker or nominal URDF);
+    * more than :data:`REJECTED_FRACTION` of the observations rejected;
+    * fewer than 3 position values per identified combination: the residual, the noise and
+      the standard deviations rest on few degrees of freedom (with none, the fit is refused,
+      :class:`NotIdentifiable`).
+
+    Args:
+        sigma: Residual std per row of the kept observations [m].
+        residuals: Position residuals (K, 3) of every observation [m].
+        keep: Observations kept by the robust rule (K,).
+        x: The measured positions (K, 3) in log order [m].
+        identified: Identified combinations.
+
+    Raises:
+        NotIdentifiable: No more position values than identified combinations.
+    """
+    rows = residuals.size
+    if rows <= identified:
+        raise NotIdentifiable(
+            f"{rows} position values cannot check a fit of {identified} combinations (the fit "
+            "is exact whatever the data)",
+            hint="record more postures or a longer motion, or select fewer parameters",
+        )
+    warnings = []
+    noise = measurement_noise(x)
+    spread = float(np.sqrt(np.mean(np.square(residuals)))) if rows else 0.0
+    worst = max(sigma, spread)
+    if worst > RESIDUAL_LIMIT or (
+        worst > RESIDUAL_FLOOR and np.isfinite(noise) and worst > NOISE_RATIO * noise
+    ):
+        warnings.append(
+            f"the residual of the calibration is {sigma * 1e3:.3g} mm std on the observations "
+            f"kept, {spread * 1e3:.3g} mm RMS on all, far above the measurement noise "
+            f"({noise * 1e3:.3g} mm estimated on the log): the model does not describe the "
+            "data. Likely: a joint that moved is not in the log, or the frame, the marker or "
+            "the nominal URDF are not those of the measurements"
+        )
+    rejected = int((~keep).sum())
+    if keep.size and rejected > REJECTED_FRACTION * keep.size:
+        warnings.append(
+            f"the robust fit rejected {rejected} of {keep.size} observations "
+            f"(> {REJECTED_FRACTION:.0%}): the model, not the tracker, is probably wrong"
+        )
+    if rows < 3 * identified:
+        warnings.append(
+            f"{rows} position values for {identified} identified combinations (fewer than 3 "
+            "each): the residual, the noise and the standard deviations rest on few degrees of "
+            "freedom; record more postures or select fewer parameters"
         )
     return warnings
