@@ -17,6 +17,8 @@ import math
 import numpy as np
 from numba import njit
 
+from .chain_passes import axis_rotation
+
 
 @njit(cache=True)
 def chain_regressor_batch(
@@ -48,6 +50,7 @@ def chain_regressor_batch(
     R = np.empty((n + 1, 3, 3))  # slot 0: the root; slot j + 1: chain joint j
     P = np.empty((n + 1, 3))
     Rl = np.empty((3, 3))
+    E = np.empty((3, 3))
     for k in range(K):
         for a in range(3):
             P[0, a] = 0.0
@@ -60,23 +63,12 @@ def chain_regressor_batch(
             else:
                 theta = math.atan2(q[k, iq[j] + 1], q[k, iq[j]])
             ax, ay, az = axis[j, 0], axis[j, 1], axis[j, 2]
-            if kind[j] == 0:  # Rodrigues: I + sin [a] + (1 - cos) [a]^2
-                sn, cs = math.sin(theta), math.cos(theta)
-                v = 1.0 - cs
-                E00 = 1.0 - v * (ay * ay + az * az)
-                E01 = -sn * az + v * ax * ay
-                E02 = sn * ay + v * ax * az
-                E10 = sn * az + v * ax * ay
-                E11 = 1.0 - v * (ax * ax + az * az)
-                E12 = -sn * ax + v * ay * az
-                E20 = -sn * ay + v * ax * az
-                E21 = sn * ax + v * ay * az
-                E22 = 1.0 - v * (ax * ax + ay * ay)
+            if kind[j] == 0:
+                axis_rotation(axis[j], theta, E)  # Rodrigues: I + sin [a] + (1 - cos) [a]^2
                 for a in range(3):
                     r0, r1, r2 = R0[j, a, 0], R0[j, a, 1], R0[j, a, 2]
-                    Rl[a, 0] = r0 * E00 + r1 * E10 + r2 * E20
-                    Rl[a, 1] = r0 * E01 + r1 * E11 + r2 * E21
-                    Rl[a, 2] = r0 * E02 + r1 * E12 + r2 * E22
+                    for b in range(3):
+                        Rl[a, b] = r0 * E[0, b] + r1 * E[1, b] + r2 * E[2, b]
                 o0, o1, o2 = t0[j, 0], t0[j, 1], t0[j, 2]
             else:
                 for a in range(3):
