@@ -338,13 +338,15 @@ def _identify(
     cv: dict[str, float] = {}
     on_log: dict[str, float] = {}
     how = "cross-validation"
+    full_fits: dict[str, GeometryFit] = {}  # fits on the whole log, by prior scale
     if len(prior_scales) == 1:
         chosen, how = prior_scales[0], "fixed"
     elif prior_log is not None:
         qv, xv, _ = log_arrays(robot, prior_log)
         for scale in prior_scales:
-            theta = fit_geometry(geometry, q, x, R, replace(settings, priors=_priors(scale))).theta
-            x_model, _, _ = predict(geometry, theta, qv)
+            one = fit_geometry(geometry, q, x, R, replace(settings, priors=_priors(scale)))
+            full_fits[str(scale)] = one
+            x_model, _, _ = predict(geometry, one.theta, qv)
             on_log[str(scale)] = float(np.sqrt(np.mean(np.sum((x_model - xv) ** 2, axis=1))))
         chosen, how = min(prior_scales, key=lambda s: on_log[str(s)]), "chosen on the prior log"
     else:
@@ -353,7 +355,7 @@ def _identify(
             cv[str(scale)] = cross_validated_rms(geometry, qc, xc, Rc, fit_settings, folds, kind)
         chosen = min(prior_scales, key=lambda s: cv[str(s)])
     final = replace(settings, priors=_priors(chosen))
-    fit = fit_geometry(geometry, q, x, R, final)
+    fit = full_fits.get(str(chosen)) or fit_geometry(geometry, q, x, R, final)
     comparison: dict[str, float] = {}
     if compare and not params:
         for preset in MODELS:
