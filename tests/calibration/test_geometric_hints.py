@@ -17,6 +17,7 @@ from click.testing import CliRunner
 
 from adaptkin.apps.cli import main
 from adaptkin.calibration.geometric_directions import identifiable_columns, informative_columns
+from adaptkin.calibration.geometric_fit import _residuals
 from adaptkin.calibration.geometric_identifiability import analyse_geometry
 from adaptkin.model.geometric_model import GeometricModel
 from adaptkin.model.geometry_parameters import preset_names
@@ -66,16 +67,21 @@ def test_each_hint_does_what_it_says(arm):
     q = configurations(robot, 60, 0)
     report = analyse_geometry(GeometricModel(robot, "tool", names), q)
     r = len(report.base_parameters)
-    # 4 R + 3 with the marker off the last axis (Everett et al.); here it is on it: one fewer
-    assert r == 4 * 3 + 3 - 1
+    # 4 R + 3 with the marker off the last axis (Everett et al.); here the point is on it, so
+    # j3's rotation does not move it (its offset and origin rz have no effect) and of j3's two
+    # tilts only one is seen: two fewer, the rank of the Jacobian's singular values
+    geometry = GeometricModel(robot, "tool", names)
+    _, J = _residuals(geometry, np.zeros(geometry.size), q, np.zeros((len(q), 3)), None, 0.1)
+    singular = np.linalg.svd(J.reshape(-1, geometry.size), compute_uv=False)
+    assert r == int(np.sum(singular > 1e-9 * singular[0])) == 4 * 3 + 3 - 2
     hints = {name: hint for name, (_, hint) in report.dependent.items()}
     assert set(hints) == set(names) - set(report.base_parameters)
-    # j3's origin rotation about its own axis is its offset: the offset is named, rz a duplicate
-    assert "j3.offset" in report.base_parameters and hints["j3.rz"].startswith("none")
-    assert report.dependent["j3.rz"][0] == "+1 j3.offset"
+    # the offset's column is round-off only: never identified (it was, scaled to unit norm)
+    for name in ("j3.offset", "j3.rz"):
+        assert report.dependent[name][0] == "never moves the measured quantities"
     # j3's tilt is seen through a marker off its axis, or the orientation
     assert "marker off the joint axis" in hints["j3.rx"] and "orientation" in hints["j3.rx"]
-    assert rank(robot, names, q, marker=(0.05, 0.0, 0.0)) == r + 1
+    assert rank(robot, names, q, marker=(0.05, 0.0, 0.0)) == r + 2
     assert rank(robot, names, q, orientation=0.1) > r
     # the vertical j1's offset is the base's yaw: identifiable once the base is known
     assert "base pose known" in hints["j1.offset"] and "base pose known" in hints["j1.x"]
@@ -127,10 +133,10 @@ def test_identifiability_command_with_the_full_model(arm):
     result = CliRunner().invoke(main, [*args, "--json"])
     assert result.exit_code == 0, result.output
     report = json.loads(result.output)
-    assert report["rank"] == 14 and np.isfinite(report["condition_number"])
+    assert report["rank"] == 13 and np.isfinite(report["condition_number"])  # as above
     assert "marker off the joint axis" in report["dependent"]["j3.rx"]["hint"]
-    assert report["dependent"]["j3.rz"]["moves_with"] == "+1 j3.offset"
+    assert report["dependent"]["j3.rz"]["moves_with"] == "never moves the measured quantities"
     text = CliRunner().invoke(main, args)
     assert text.exit_code == 0, text.output
-    assert "14 of" in text.output and "would be identifiable if" in text.output
+    assert "13 of" in text.output and "would be identifiable if" in text.output
     assert "condition" in text.output

@@ -54,7 +54,21 @@ __all__ = [
     "pivoted_columns",
     "preference",
     "relative_combinations",
+    "visible",
 ]
+
+#: A column whose norm is below this times the largest column norm is round-off: the
+#: parameter does not move the measured quantities (e.g. the offset of a joint whose axis
+#: passes through the measured point), and scaling it to unit norm would make its round-off
+#: look like an independent direction.
+ROUND_OFF = 1e-9
+
+
+def visible(norms: np.ndarray) -> np.ndarray:
+    """Mask of the columns whose norm (``norms``, (p,)) is not round-off (:data:`ROUND_OFF`
+    times the largest)."""
+    norms = np.asarray(norms, dtype=float)
+    return norms > ROUND_OFF * max(float(norms.max(initial=0.0)), 1e-300)
 
 
 def pivoted_columns(A: np.ndarray, rcond: float) -> tuple[list[int], np.ndarray]:
@@ -139,7 +153,8 @@ def identifiable_columns(
     p = J.shape[1]
     identified = identified_columns(J, rcond, weights, keys)
     dependent = sorted(set(range(p)) - set(identified))
-    combinations = relative_combinations(J, identified, [k for k in dependent if norms[k] > 0])
+    seen = visible(norms)
+    combinations = relative_combinations(J, identified, [k for k in dependent if seen[k]])
     if not identified:
         return [], list(range(p)), {}, float("inf")
     return identified, dependent, combinations, condition_number(J[:, identified])
@@ -152,7 +167,7 @@ def identified_columns(
     combinations and the condition number (a least-squares solve and an SVD of ``J`` it
     would compute)."""
     norms = np.linalg.norm(J, axis=0)
-    moving = np.flatnonzero(norms > 0)
+    moving = np.flatnonzero(visible(norms))
     scaled = J[:, moving] / norms[moving]
     weighted = scaled if weights is None else scaled * weights[moving]
     if keys is None or np.unique(keys[moving]).size <= 1:
@@ -166,7 +181,7 @@ def condition_number(J: np.ndarray) -> float:
     """Condition number of ``J``'s columns scaled to unit norm (inf if rank-deficient or
     empty)."""
     norms = np.linalg.norm(J, axis=0)
-    if J.shape[1] == 0 or np.any(norms == 0):
+    if J.shape[1] == 0 or not np.all(visible(norms)):
         return float("inf")
     singular = np.linalg.svd(J / norms, compute_uv=False)
     return float(singular[0] / singular[-1]) if singular[-1] > 0 else float("inf")
@@ -178,7 +193,8 @@ def relative_combinations(
     """Least-squares coefficients of each dependent unit-scaled column on the identified ones
     (the four largest above 1e-6; columns that do not move are left out)."""
     norms = np.linalg.norm(J, axis=0)
-    dependent = [k for k in dependent if norms[k] > 0]
+    seen = visible(norms)
+    dependent = [k for k in dependent if seen[k]]
     if not identified or not dependent:
         return {}
     A = J[:, identified] / norms[identified]
@@ -212,8 +228,9 @@ def informative_columns(
         deviation from the data given the fitted ones, in units of its prior sigma (> 1).
     """
     norms = np.linalg.norm(J, axis=0)
-    free = np.flatnonzero(~np.isfinite(sigmas) & (norms > 0))
-    priored = np.flatnonzero(np.isfinite(sigmas) & (norms > 0))
+    seen = visible(norms)
+    free = np.flatnonzero(~np.isfinite(sigmas) & seen)
+    priored = np.flatnonzero(np.isfinite(sigmas) & seen)
     order, _ = pivoted_columns(J[:, free] / norms[free], rcond)
     fitted = [int(free[i]) for i in order]
     if priored.size == 0:

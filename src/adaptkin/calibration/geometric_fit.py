@@ -23,11 +23,18 @@ the residual standard deviation so that ``sigma_kind`` reads in parameter units.
    local ones carry their direction); columns whose pivot falls
    below ``rcond`` times the largest are not identifiable from these data on their own, and
    each is reported with the identified columns it moves with (:attr:`GeometryFit.
-   combinations`). The identified set is decided here, once: at a solution far from the start
-   the numerical rank can grow by directions that only second-order effects separate (an
-   origin rotation about a joint's axis and the joint's offset, once the origin has other
-   rotations), and fitting those drifts to absurd values. What they move with and the
-   condition number are recomputed at the solution for the report.
+   combinations`). At a solution far from the start the numerical rank can grow, and the
+   analysis is redone there (after step 5): a direction can be invisible at the start and real
+   at the solution (the offset of a last joint whose axis passes through the nominal tool
+   point, once the fitted tool origins put the point 7 mm off that axis), or separated only by
+   second-order effects (an origin rotation about a joint's axis and the joint's offset, once
+   the origin has other rotations), whose fit drifts to absurd values without lowering the
+   residual. So the larger set is fitted from the solution and kept only when the residual
+   sum of squares falls by more than the noise explains (a likelihood-ratio test: more than
+   the 0.999 quantile of chi-square with one degree of freedom per added direction, times the
+   residual variance per row); then steps 3-5 run again on it (at most twice). What the
+   columns move with and the condition number are recomputed at the solution for the
+   report.
 3. **Which columns to fit.** Without priors, the identified ones. With priors, the
    *informative* ones among them
    (:func:`~adaptkin.calibration.geometric_directions.informative_columns`): a column is
@@ -257,27 +264,35 @@ def fit_geometry(
         raise NotIdentifiable("the data determine none of the selected parameters", geometry.names)
     fitted, iterations = list(identified), 0
     ratios: dict[int, float] = {}
-    for _round in range(10):
-        for _selection in range(5):
-            theta, r, J, steps = _levenberg_marquardt(
-                geometry, start, data, keep, sigmas, prior_mean, s, fitted
-            )
-            iterations += steps
-            if not priored:
+    for _structure in range(3):
+        for _round in range(10):
+            for _selection in range(5):
+                theta, r, J, steps = _levenberg_marquardt(
+                    geometry, start, data, keep, sigmas, prior_mean, s, fitted
+                )
+                iterations += steps
+                if not priored:
+                    break
+                chosen, ratios = _informative(J[keep].reshape(-1, p), r[keep], sigmas, s.rcond,
+                                              identified, fitted)  # fmt: skip
+                if set(chosen) == set(fitted):
+                    break
+                fitted = chosen
+            if s.outlier_threshold is None:
                 break
-            chosen, ratios = _informative(J[keep].reshape(-1, p), r[keep], sigmas, s.rcond,
-                                          identified, fitted)  # fmt: skip
-            if set(chosen) == set(fitted):
+            kept = r[keep].ravel()
+            scale = max(MAD_TO_STD * float(np.median(np.abs(kept - np.median(kept)))), 1e-12)
+            new_keep = np.all(np.abs(r) <= s.outlier_threshold * scale, axis=1)
+            if np.array_equal(new_keep, keep) or new_keep.sum() * m <= len(fitted):
                 break
-            fitted = chosen
-        if s.outlier_threshold is None:
+            keep = new_keep
+        # step 2 again at the solution: directions that its distance from the start opens
+        grown = _grown(geometry, theta, data, keep, sigmas, prior_mean, s, identified, r)
+        if grown is None:
             break
-        kept = r[keep].ravel()
-        scale = max(MAD_TO_STD * float(np.median(np.abs(kept - np.median(kept)))), 1e-12)
-        new_keep = np.all(np.abs(r) <= s.outlier_threshold * scale, axis=1)
-        if np.array_equal(new_keep, keep) or new_keep.sum() * m <= len(fitted):
-            break
-        keep = new_keep
+        identified, (theta, r, J, steps) = grown
+        fitted, start = list(identified), theta.copy()
+        iterations += steps
     weak = {k: ratios.get(k, float("nan")) for k in identified if k not in fitted}
     Jf = J[keep].reshape(-1, p)
     dependent = sorted(set(range(p)) - set(identified))
@@ -297,6 +312,32 @@ def fit_geometry(
         condition=condition, sigma=sigma, rms=rms, keep=keep, iterations=iterations,
         names=list(geometry.names), fitted=fitted, weak=weak,
     )  # fmt: skip
+
+
+def _grown(
+    geometry: GeometricModel, theta: np.ndarray, data: tuple, keep: np.ndarray,
+    sigmas: np.ndarray, prior_mean: np.ndarray, s: FitSettings, identified: list[int],
+    r: np.ndarray,
+) -> tuple[list[int], tuple[np.ndarray, np.ndarray, np.ndarray, int]] | None:  # fmt: skip
+    """Step 2 redone at a solution ``theta`` (module docstring): when the identified set grows
+    there, the fit on the larger set from ``theta``, kept only if the residual sum of squares
+    falls by more than the noise explains (likelihood ratio, chi-square at 0.999 with one
+    degree of freedom per added direction); else None."""
+    from scipy.stats import chi2
+
+    p = geometry.size
+    _, J = _residuals(geometry, theta, *data)
+    again = identified_columns(J[keep].reshape(-1, p), s.rcond, preference(geometry),
+                               branch_keys(geometry))  # fmt: skip
+    if len(again) <= len(identified):
+        return None
+    trial = _levenberg_marquardt(geometry, theta, data, keep, sigmas, prior_mean, s, again)
+    before, after = r[keep].ravel(), trial[1][keep].ravel()
+    noise = float(after @ after) / max(after.size - len(again), 1)
+    drop = float(before @ before - after @ after)
+    if drop <= chi2.ppf(0.999, len(again) - len(identified)) * max(noise, 1e-300):
+        return None
+    return again, trial
 
 
 def _informative(

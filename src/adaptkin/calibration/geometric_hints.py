@@ -31,7 +31,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from adaptkin.calibration.geometric_directions import pivoted_columns
+from adaptkin.calibration.geometric_directions import pivoted_columns, visible
 from adaptkin.model.geometric_model import GeometricModel
 
 __all__ = ["dependent_hints", "stacked_jacobian"]
@@ -80,9 +80,10 @@ def _adds(
 ) -> bool:
     """Whether column ``k`` of ``J`` adds a direction to the span of ``basis``' columns."""
     norms = np.linalg.norm(J, axis=0)
-    if norms[k] == 0:
+    seen = visible(norms)
+    if not seen[k]:
         return False
-    cols = tuple(c for c in basis if c != k and norms[c] > 0)
+    cols = tuple(c for c in basis if c != k and seen[c])
     column = J[:, k] / norms[k]
     Q = (spans or _Spans()).basis(J, cols, rcond)
     if Q is not None:

@@ -45,6 +45,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from adaptkin.calibration.geometric_directions import visible
 from adaptkin.calibration.geometric_fit import identifiable_columns
 from adaptkin.exceptions import InvalidArgument
 from adaptkin.model.geometric_model import GeometricModel
@@ -152,9 +153,9 @@ def structural_columns(A: np.ndarray, rcond: float = 1e-6) -> np.ndarray:
     does not move the measured point) and never identified."""
     J = A.reshape(-1, A.shape[-1])
     norms = np.linalg.norm(J, axis=0)
-    visible = np.flatnonzero(norms > 1e-9 * max(float(norms.max(initial=0.0)), 1e-300))
-    identified, _, _, _ = identifiable_columns(J[:, visible], rcond)
-    return np.array(sorted(int(visible[k]) for k in identified), dtype=int)
+    seen = np.flatnonzero(visible(norms))
+    identified, _, _, _ = identifiable_columns(J[:, seen], rcond)
+    return np.array(sorted(int(seen[k]) for k in identified), dtype=int)
 
 
 def information_blocks(

@@ -1,0 +1,61 @@
+"""The batch fit redoes its identifiability analysis at the solution: a direction invisible at
+the nominal model (the last joint's offset, with the tool point on that joint's axis) but real
+at the truth (the tool 5 mm off the axis) is fitted; a column of round-off never is."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from adaptkin.calibration.geometric_fit import FitSettings, fit_geometry, predict
+from adaptkin.calibration.geometric_identifiability import analyse_geometry
+from adaptkin.calibration.geometric_validation import held_out_rms
+from adaptkin.model.geometric_model import GeometricModel
+from adaptkin.model.geometry_parameters import preset_names
+from adaptkin.model.robot import Robot
+
+sys.path.insert(0, str(Path(__file__).parent))
+from test_geometric_hints import configurations, three_joint_urdf  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def geometry(tmp_path_factory):
+    robot = Robot.from_urdf(three_joint_urdf(tmp_path_factory.mktemp("arm") / "three.urdf"))
+    return GeometricModel(robot, "tool", preset_names(robot, "tool", "full"))
+
+
+def truth(geometry, off_axis):
+    theta = np.zeros(geometry.size)
+    rng = np.random.default_rng(3)
+    for k, name in enumerate(geometry.names):
+        if name.startswith("j2.") or name == "j3.offset":
+            theta[k] = rng.uniform(-0.005, 0.005)
+    theta[geometry.names.index("tool_joint.x")] = off_axis  # [m] off j3's axis (tool frame x)
+    return theta
+
+
+def test_a_direction_the_nominal_does_not_see_is_fitted(geometry):
+    q, held = configurations(geometry.robot, 80, 0), configurations(geometry.robot, 200, 1)
+    at_nominal = analyse_geometry(geometry, q).base_parameters
+    assert "j3.offset" not in at_nominal  # the tool point is on j3's axis
+    theta_true = truth(geometry, 0.005)
+    x, _, _ = predict(geometry, theta_true, q)
+    fit = fit_geometry(geometry, q, x, settings=FitSettings(outlier_threshold=None))
+    assert len(fit.identified) > len(at_nominal)
+    assert held_out_rms(geometry, fit.theta, theta_true, held) < 1e-9  # [m]
+    k = geometry.names.index("j3.offset")
+    assert abs(fit.theta[k] - theta_true[k]) < 1e-9  # [rad]
+
+
+def test_noise_alone_does_not_grow_the_model(geometry):
+    """On the axis at the truth too, the noise gives the offset no direction: it stays put."""
+    q = configurations(geometry.robot, 80, 0)
+    theta_true = truth(geometry, 0.0)
+    x, _, _ = predict(geometry, theta_true, q)
+    x = x + np.random.default_rng(4).normal(0.0, 1e-4, x.shape)
+    fit = fit_geometry(geometry, q, x)
+    assert fit.theta[geometry.names.index("j3.offset")] == 0.0
+    assert geometry.names.index("j3.offset") in fit.dependent
