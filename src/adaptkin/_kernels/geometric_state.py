@@ -43,6 +43,8 @@ class GeometricArrays:
             ``d(x, phi_R)/d theta`` (6, p), ``d(x, phi_R)/dq`` (6, nv).
         Y, x_net: The estimator's input on the task rows (m, p), (m,).
         Jt: The task Jacobian of law (6) (m, n).
+        scratch_null: A redundant task's (n > m) null-space velocity ``z`` (n,) [rad/s]
+            (:func:`adaptkin._kernels.control.redundant_command`); unused by a square task.
         tau: The last command (n,) [rad/s].
         error: The last tracking error (m,) [m, rad].
     """
@@ -71,6 +73,7 @@ class GeometricArrays:
     Y: np.ndarray
     x_net: np.ndarray
     Jt: np.ndarray
+    scratch_null: np.ndarray
     tau: np.ndarray
     error: np.ndarray
     scratch_xi: np.ndarray
@@ -105,7 +108,7 @@ class GeometricArrays:
             marker=f(3), marker_columns=i(0, 2), base_t_columns=i(0, 2),
             base_w_columns=i(0, 2), Jr_base=np.eye(3),
             x=f(3), R=np.eye(3), Y6=f((6, p)), Jq=f((6, nv)), Y=f((m, p)), x_net=f(m),
-            Jt=f((m, n)), tau=f(n), error=f(m),
+            Jt=f((m, n)), scratch_null=f(n), tau=f(n), error=f(m),
             scratch_xi=f((6, p)), scratch_point=f(3), scratch_orientation=np.eye(3),
             scratch_R=f((3, 3)), scratch_rot=f(3), scratch_rhs=f(m), scratch_lu=f((m, m)),
             scratch_pivots=i(m), scratch_svd=f((m, m)), scratch_mm=f((m, m)),

@@ -10,7 +10,10 @@ The equations are those of :mod:`adaptkin.control.geometric_controller` and
    weighted orientation residual ``w_R log3(R_measured R^T)``) and the estimator's step
    (:func:`adaptkin._kernels.estimator.estimator_record`, ``estimator_update``);
 3. the tracking error (4) and control law (6) on the measured point's Jacobian, damped
-   (:func:`adaptkin._kernels.control.damped_command`).
+   (:func:`adaptkin._kernels.control.damped_command`); on a redundant task (more joints than
+   task rows) the damped pseudo-inverse plus the null-space part of ``s.scratch_null``,
+   ``tau = z + J^+ (xd_dot + K_e e - J z)``
+   (:func:`adaptkin._kernels.control.redundant_command`).
 """
 
 from __future__ import annotations
@@ -20,7 +23,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .control import damped_command
+from .control import damped_command, redundant_command
 from .estimator import NEED_GROW as ESTIMATOR_NEED_GROW
 from .estimator import estimator_record, estimator_update
 from .geometry import measurement_eval
@@ -127,10 +130,16 @@ def geometric_step(s, t, J6, K, H, x_meas, R_meas, measured, xd, xd_dot, R_d) ->
             Jt[k, j] = Jq[rows[k], vcols[j]]
         rhs[k] = xd_dot[k] + ke[k] * e[k]
     config = s.config[0]
-    sigma = damped_command(
-        Jt, rhs, config.singular_threshold, config.max_damping, s.scratch_lu, s.scratch_pivots,
-        s.scratch_svd, s.scratch_mm, s.scratch_mm2, s.scratch_y, s.tau,
-    )  # fmt: skip
+    if vcols.shape[0] == m:
+        sigma = damped_command(
+            Jt, rhs, config.singular_threshold, config.max_damping, s.scratch_lu,
+            s.scratch_pivots, s.scratch_svd, s.scratch_mm, s.scratch_mm2, s.scratch_y, s.tau,
+        )  # fmt: skip
+    else:  # redundant: damped pseudo-inverse plus the null-space part of s.scratch_null
+        sigma = redundant_command(
+            Jt, rhs, s.scratch_null, config.singular_threshold, config.max_damping, s.scratch_svd,
+            s.scratch_mm, s.scratch_mm2, s.scratch_y, rhs, s.tau,
+        )  # fmt: skip
     s.clock[0].sigma_min = sigma
     return OK
 

@@ -76,7 +76,9 @@ def geometric_arm_experiment(
         nominal: Nominal robot (loaded from a URDF file).
         frame: Task frame; default the catalogue's.
         axes: Task axes in the measurement frame.
-        joints: Active joints, as many as axes; default the chain's.
+        joints: Active joints, as many as axes, or more (a redundant task: the damped
+            pseudo-inverse law, the null space following the excitation's joints); default
+            the chain's.
         model: Preset ``translations``, ``offsets`` or ``full``.
         base, marker: Also identify the base pose and the marker.
         params: Explicit parameter names or globs instead of the preset.
@@ -105,7 +107,10 @@ def geometric_arm_experiment(
     joint_names = (
         default_joints(nominal, frame, parsed_axes) if joints is None else parse_names(joints)
     )
-    task = Task.create(nominal, frame, parsed_axes, joint_names)
+    # more joints than axes: a redundant task, run by the pseudo-inverse law with a null space
+    task = Task.create(
+        nominal, frame, parsed_axes, joint_names, square=len(joint_names) <= len(parsed_axes)
+    )
     translations = ParameterSet(nominal, preset_names(nominal, frame, "translations"))
     q0 = choose_start(nominal, translations, task, seed=seed)
     if excitation == "active":

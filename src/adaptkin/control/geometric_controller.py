@@ -32,7 +32,10 @@ information until the new one is complete, then both the model and the informati
 
 **Control law (6)** uses the Jacobian of the measured point of the model at ``theta_L``
 (:class:`adaptkin.model.geometric_model.Linearization`, which includes the base and the
-marker), damped near singularities. The tracking term ``-Gamma W^T e`` of update law (11) is
+marker), damped near singularities; on a redundant task (more joints than task axes) its
+damped pseudo-inverse with a null-space motion, ``tau = z + J^+ (xd_dot + K_e e - J z)``,
+``J^+ = J^T (J J^T + lambda^2 I)^-1`` (:func:`adaptkin.control.law.redundant_solve`; ``z`` the
+caller's ``null_velocity``). The tracking term ``-Gamma W^T e`` of update law (11) is
 left out (``W = 0``): for nonlinear parameters its ``W`` is the derivative of the Jacobian with
 respect to ``theta``; the learning term alone identifies, and the tracking error converges
 through ``K_e`` as ``Jhat`` does.
@@ -55,7 +58,7 @@ from adaptkin._kernels.geometric_step import NEED_GROW, accumulate_points, geome
 from adaptkin._kernels.state_dict import arrays_from_dict, arrays_to_dict
 from adaptkin.checks import as_vector
 from adaptkin.control.geometric_state import IDENTITY, check_identity, identity, relinearization_of
-from adaptkin.control.inputs import geometric_inputs
+from adaptkin.control.inputs import geometric_inputs, null_space_velocity
 from adaptkin.control.relinearization import RelinearizationSettings, first_order_error
 from adaptkin.control.reservoir import Reservoir
 from adaptkin.control.settings import ControllerSettings, settings_from_json
@@ -73,7 +76,9 @@ class GeometricController:
 
     Args:
         geometry: The model with its selected parameters.
-        task: Square task on ``geometry.robot`` (axes in the measurement frame).
+        task: Task on ``geometry.robot`` (axes in the measurement frame): square, or
+            redundant (more joints than axes: the damped pseudo-inverse with a null-space
+            motion, as :func:`adaptkin.control.law.redundant_solve`).
         settings: Gains and the estimator's choices (the information is always the sum, with
             absolute points: re-linearisation needs the points).
         relinearization: When to re-linearise.
@@ -101,8 +106,13 @@ class GeometricController:
         self.update_interval = float(update_interval)
         if not (np.isfinite(orientation_weight) and orientation_weight > 0):
             raise InvalidArgument("orientation_weight", "must be finite and > 0 [m/rad]")
-        if task.dim != task.n_joints:
-            raise InvalidArgument("task", f"control law (6) needs a square task, got {task.dim}")
+        if task.dim > task.n_joints:
+            raise InvalidArgument(
+                "task",
+                f"{task.dim} task axes but {task.n_joints} joints: control law (6) needs at "
+                "least as many joints as axes",
+            )
+        self._redundant = task.n_joints > task.dim
         if task.frame != geometry.frame:
             raise InvalidArgument(
                 "task", f"frame {task.frame!r} is not the model's {geometry.frame!r}"
@@ -199,6 +209,7 @@ class GeometricController:
         xd_dot: object,
         rotation: object = None,
         rotation_desired: object = None,
+        null_velocity: object = None,
     ) -> np.ndarray:
         """One control period (module docstring); returns ``tau`` (n,) [rad/s].
 
@@ -210,14 +221,20 @@ class GeometricController:
             x_desired: Desired task vector (m,) (position rows [m]; orientation rows ignored).
             xd_dot: Desired velocity (m,) [m/s, rad/s].
             rotation, rotation_desired: Measured and desired orientation (3, 3) for pose tasks.
+            null_velocity: Redundant tasks: ``z`` (n,) [rad/s], whose null-space part is
+                added, ``tau = z + J^+ (xd_dot + K_e e - J z)`` (None: zero); a square task
+                takes None.
 
         Raises:
-            InvalidArgument: Time not increasing, wrong shapes, non-finite values.
+            InvalidArgument: Time not increasing, wrong shapes, non-finite values, a null-space
+                velocity for a square task.
         """
         t, q_full, x_m, measured, xd, xd_dot, R, R_d = geometric_inputs(
             self.task, self._nq, self._orientation, self._last_t, t, q, x, x_desired, xd_dot,
             rotation, rotation_desired,
         )  # fmt: skip
+        if self._redundant or null_velocity is not None:
+            null_space_velocity(self.task, null_velocity, self.arrays.scratch_null)
         J6, K, H = self.linearization.pinocchio_pass(q_full)
         status = geometric_step(self._struct, t, J6, K, H, x_m, R, measured, xd, xd_dot, R_d)
         while status == NEED_GROW:

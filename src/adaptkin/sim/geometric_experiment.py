@@ -7,7 +7,10 @@ rotation ``Exp(n) R``). The desired trajectory is a joint excitation mapped thro
 *nominal* model (``theta = 0``), so it is reachable: ``x_d(t) = x(q_exc(t); 0)``,
 ``xd_dot = J(q_exc; 0) qdot_exc``. The controller is
 :class:`adaptkin.control.geometric_controller.GeometricController`; joint velocities are
-integrated exactly over each control period (zero-order hold).
+integrated exactly over each control period (zero-order hold). A redundant task (more joints
+than task axes) runs the pseudo-inverse law with the null-space motion following the
+excitation's joints, ``z = qdot_exc + K_n (q_exc - q)`` (:func:`adaptkin.control.law.
+null_space_reference`, ``K_n = null_gain``), as :class:`adaptkin.sim.experiment.Experiment`.
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ import numpy as np
 import pinocchio as pin
 
 from adaptkin.control.geometric_controller import GeometricController, RelinearizationSettings
+from adaptkin.control.law import null_space_reference
 from adaptkin.control.settings import ControllerSettings
 from adaptkin.exceptions import InvalidArgument
 from adaptkin.model.geometric_model import GeometricModel
@@ -72,7 +76,7 @@ class GeometricExperiment:
     Attributes:
         geometry: The model and selected parameters (nominal at ``theta = 0``).
         theta_true: The true arm (p,).
-        task: Square task on ``geometry.robot``.
+        task: Task on ``geometry.robot``: square, or redundant (more joints than axes).
         excitation: Joint excitation of the task's joints (``joint_sample(t)``).
         settings: Controller gains and the estimator's choices.
         relinearization: When the controller re-linearises.
@@ -88,6 +92,7 @@ class GeometricExperiment:
             the others are held at ``theta_initial`` (on a tree, those shared with other
             branches that the data leave dependent,
             :func:`adaptkin.calibration.geometric_identifiability.held_shared`). Default: all.
+        null_gain: ``K_n`` [1/s] of the null-space motion of a redundant task.
     """
 
     geometry: GeometricModel
@@ -104,6 +109,7 @@ class GeometricExperiment:
     seed: int = 0
     theta_initial: np.ndarray | None = None
     estimated: list[str] | None = None
+    null_gain: float = 2.0
 
     def __post_init__(self) -> None:
         self.theta_true = self.geometry.check(self.theta_true, "theta_true")
@@ -173,6 +179,7 @@ class GeometricExperiment:
         )
         rows, v = list(task.rows), list(task.v_indices)
         orientation = any(r >= 3 for r in rows)
+        redundant = task.n_joints > task.dim
         rec: dict[str, Any] = {
             "t": np.arange(steps) * dt, "q": np.empty((steps, model.nq)),
             "x": np.empty((steps, 3)), "R": np.empty((steps, 3, 3)),
@@ -192,10 +199,15 @@ class GeometricExperiment:
             desired = nominal.evaluate(task.configuration(q_exc))
             xd = np.array([desired.x[r] if r < 3 else 0.0 for r in rows])
             xd_dot = desired.J[rows][:, v] @ qdot_exc
+            z = (
+                null_space_reference(task.active(q), q_exc, qdot_exc, self.null_gain)
+                if redundant
+                else None
+            )
             if orientation:
-                tau = ctl.step(t, q, x, xd, xd_dot, R, desired.R)
+                tau = ctl.step(t, q, x, xd, xd_dot, R, desired.R, z)
             else:
-                tau = ctl.step(t, q, x, xd, xd_dot)
+                tau = ctl.step(t, q, x, xd, xd_dot, None, None, z)
             rec["q"][k], rec["x"][k], rec["R"][k] = q, x, R
             rec["e"][k], rec["tau"][k] = ctl.last_error, tau
             rec["theta"][k] = ctl.phi_hat if full else self.full_theta(ctl.phi_hat)
