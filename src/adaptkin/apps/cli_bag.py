@@ -157,7 +157,7 @@ def bag_input(
         raise InvalidArgument("--log", "give exactly one of --log CSV and --bag PATH")
     if path is None:
         if not joints:
-            raise InvalidArgument("--joints", "name the logged joints used (e.g. j1,j2)")
+            raise InvalidArgument("--joints", f"name the logged joints used, {_logged(log_path)}")
         return Path(str(log_path)), joints
     options = {k: bag[k] for k in BAG_KEYS if k != "bag"}
     wanted = joints.split(",") if joints else None
@@ -238,3 +238,19 @@ def convert(
         click.echo(line)
     click.echo(f"wrote {out} ({len(log)} samples: t, {', '.join(log.joints)}, "
                f"{', '.join(log.axes)}) and {report}")  # fmt: skip
+
+
+def _logged(log_path: object) -> str:
+    """What ``--joints`` could be: the log's joint columns (its header without ``t`` and the
+    measurement columns), or an example when the header cannot be read."""
+    try:
+        with open(str(log_path), encoding="utf-8") as file:
+            header = [c.strip() for c in file.readline().split(",")]
+    except (OSError, UnicodeDecodeError):
+        return "e.g. j1,j2"
+    columns = [c for c in header if c and c not in ("t", "x", "y", "z", "rx", "ry", "rz")]
+    return (
+        f"e.g. --joints {','.join(columns)} (the log's joint columns)"
+        if columns
+        else ("e.g. j1,j2")
+    )
