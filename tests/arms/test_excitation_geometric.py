@@ -66,3 +66,34 @@ def test_a_design_on_the_full_models_information_keeps_its_limits(panda_full):
     assert design.information.shape == (len(info.columns),) * 2
     assert np.isfinite(design.value)
     assert information_value(A, dA, "heldout", info.weight)[0] == pytest.approx(design.value)
+
+
+def test_a_prismatic_joint_in_metres_beside_revolute_ones_gets_a_design(tmp_path, monkeypatch):
+    """A 0.2 m prismatic joint beside revolute joints of 4-5 rad (``simulate --model full
+    --excitation designed`` on an arm built here): scaled as a whole to the tightest joint's
+    limits, every random start (and so every optimum) moved too little for a regular
+    information, and the design was refused; the starts are then scaled joint by joint."""
+    import functools
+    import sys
+    from pathlib import Path
+
+    import adaptkin.arms.excitations as excitations
+    from adaptkin.arms.geometric_setup import geometric_arm_experiment
+    from adaptkin.model.robot import Robot
+
+    sys.path.insert(0, str(Path(__file__).parents[1] / "control"))
+    from test_geometric_redundant import five_joint_urdf
+
+    short = functools.partial(excitations.design_excitation, starts=1, maxiter=15)
+    monkeypatch.setattr(excitations, "design_excitation", short)
+    robot = Robot.from_urdf(five_joint_urdf(tmp_path / "five.urdf"))
+    experiment = geometric_arm_experiment(robot, "tool", "x,y,z", "j1,j2,j3", "full",
+                                          duration=10.0, excitation="designed")  # fmt: skip
+    task, trajectory = experiment.task, experiment.excitation
+    Q = np.array([trajectory.joint_sample(t)[0] for t in np.linspace(0.0, 10.0, 201)])
+    info = GeometricInformation(experiment.geometry, task, samples=60, seed=0)
+    value, _, _ = information_value(*info(Q), "logdet")
+    assert np.isfinite(value)
+    assert np.ptp(Q[:, 2]) > 0.005 and np.all(np.ptp(Q[:, [0, 1]], axis=0) > 0.1)  # [m], [rad]
+    lower, upper = robot.model.lowerPositionLimit, robot.model.upperPositionLimit
+    assert np.all(Q >= lower[:3] - 1e-9) and np.all(Q <= upper[:3] + 1e-9)

@@ -32,7 +32,10 @@ log-barrier in the objective, ``-mu mean_k log g_k`` with ``g_k = log(lambda_min
 refused (the objective is then a large constant, so SLSQP's line search steps back): every
 iterate keeps the margin. (Given to SLSQP as a constraint instead, the iterates crossed
 singularities and the final scaling back to the margin lost most of the motion.) The optimiser is
-SLSQP (scipy) from seeded feasible random starts, and again from the result scaled back within
+SLSQP (scipy) from seeded feasible random starts (scaled as a whole into the limits; when
+every one leaves the information singular, as many again with each joint scaled to its own
+limits: a prismatic joint's 0.2 m beside revolute joints' radians held the whole start still),
+and again from the result scaled back within
 the limits when it had to be scaled by less than 0.95; the best design is then checked on a grid
 ten times finer, and scaled down if a limit or the margin is passed between the samples.
 
@@ -354,12 +357,22 @@ def design_excitation(
             options={"maxiter": maxiter, "ftol": 1e-7},
         ).x  # fmt: skip
 
+    def per_joint(c: np.ndarray) -> np.ndarray:
+        """``c`` with each joint's coefficients scaled to its own limits on the fine grid
+        (``G_fine`` is block-diagonal over joints, ``6 len(fine)`` rows each)."""
+        load = ((G_fine @ c) / h_fine).reshape(n, -1).max(axis=1)
+        return (c.reshape(n, width) / np.maximum(load, 1e-300)[:, None]).reshape(-1)
+
     rng = np.random.default_rng(seed)
     best_c, best_value, scale = np.zeros(n * width), -np.inf, 0.0
-    for _ in range(starts):
+    for start in range(2 * starts):
+        if start == starts and np.isfinite(best_value):
+            break
         c = rng.normal(size=(n, width))
         c[:, :harmonics] -= c[:, :harmonics].mean(axis=1, keepdims=True)  # qdot(0) = 0
         c = c.reshape(-1)
+        if start >= starts:  # every start was singular: one joint's limits held all back
+            c = per_joint(c)
         c *= 0.5 * feasible_scale(c)
         candidates = [c, optimise(c)]
         s = feasible_scale(candidates[-1])
