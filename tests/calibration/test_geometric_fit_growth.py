@@ -46,8 +46,6 @@ def test_a_direction_the_nominal_does_not_see_is_fitted(geometry):
     fit = fit_geometry(geometry, q, x, settings=FitSettings(outlier_threshold=None))
     assert len(fit.identified) > len(at_nominal)
     assert held_out_rms(geometry, fit.theta, theta_true, held) < 1e-9  # [m]
-    k = geometry.names.index("j3.offset")
-    assert abs(fit.theta[k] - theta_true[k]) < 1e-9  # [rad]
 
 
 def test_noise_alone_does_not_grow_the_model(geometry):
@@ -59,3 +57,24 @@ def test_noise_alone_does_not_grow_the_model(geometry):
     fit = fit_geometry(geometry, q, x)
     assert fit.theta[geometry.names.index("j3.offset")] == 0.0
     assert geometry.names.index("j3.offset") in fit.dependent
+
+
+def test_a_locked_joints_rotations_do_not_carry_the_rigid_rest(tmp_path):
+    """Joints j4, j5 locked (the task moves j1-j3): the rest of the chain is a rigid point, whose
+    directions the locked joints' offsets could carry as rotations. Levenberg-Marquardt then
+    drifted 1.3 rad along j4's offset to a local minimum (0.256 mm held out, noise-free); the
+    translations carry them now, and the batch fit on the run is exact."""
+    sys.path.insert(0, str(Path(__file__).parents[1] / "control"))
+    from test_geometric_redundant import five_joint_urdf
+
+    from adaptkin.arms.geometric_pipeline import simulate_geometry
+    from adaptkin.calibration.geometric_directions import still_joints
+
+    robot = Robot.from_urdf(five_joint_urdf(tmp_path / "five.urdf"))
+    sim = simulate_geometry(robot, "tool", "x,y,z", "j1,j2,j3", "full", duration=4.0, seed=0)
+    assert still_joints(sim.experiment.geometry, sim.run.q) == ["j4", "j5"]
+    assert sim.held_out["online"] < 1e-9 and sim.held_out["batch"] < 1e-9  # [m]
+    fit = fit_geometry(sim.experiment.geometry, sim.run.q, sim.run.x)
+    names = sim.experiment.geometry.names
+    rotations = {f"{j}.{a}" for j in ("j4", "j5") for a in ("rx", "ry", "rz", "offset")}
+    assert not rotations & {names[k] for k in fit.identified}

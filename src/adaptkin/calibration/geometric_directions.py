@@ -39,6 +39,8 @@ origins of a fixed joint and of its neighbour).
 
 from __future__ import annotations
 
+from collections.abc import Iterable
+
 import numpy as np
 from scipy.linalg import qr
 
@@ -54,6 +56,7 @@ __all__ = [
     "pivoted_columns",
     "preference",
     "relative_combinations",
+    "still_joints",
     "visible",
 ]
 
@@ -83,7 +86,7 @@ def pivoted_columns(A: np.ndarray, rcond: float) -> tuple[list[int], np.ndarray]
     return [int(k) for k in order[:r]], diag[:r]
 
 
-def preference(geometry: GeometricModel) -> np.ndarray:
+def preference(geometry: GeometricModel, still: Iterable[str] = ()) -> np.ndarray:
     """Column weights (p,) that break the ties of exact duplicates in the pivoting: the base and
     the marker (1) before joint offsets (0.9995) before origins of moving joints (0.999) before
     origins of fixed joints (0.99); so that of a vertical first joint's offset and the base's
@@ -91,15 +94,39 @@ def preference(geometry: GeometricModel) -> np.ndarray:
     own axis, the offset, and of a fixed joint's origin and its neighbour's, the moving joint's.
     (The base and the offsets were both weighted 1 until the batch kinematics of
     :mod:`adaptkin.model.chain_passes` changed the last bits of the Jacobian and the rounding
-    picked the other of that pair.)"""
-    moving = {j.name for j in geometry.chain if j.moving}
+    picked the other of that pair.)
+
+    Joints named in ``still`` (moving in the URDF but not in the data: a locked joint) are
+    weighted as fixed joints, their translations (0.99) before their origin rotations and
+    offset (0.985): with the joint still, the rigid rest of the chain is seen only as a point
+    (or a frame), its rotations' columns are exact combinations of the translations', and a
+    rotation carrying a translation's direction makes the fit nonlinear where it need not be
+    (Levenberg-Marquardt then drifted to a local minimum 1.3 rad away on an arm built for the
+    tests)."""
+    still = set(still)
+    moving = {j.name for j in geometry.chain if j.moving} - still
     return np.array([
         1.0 if p.kind in ("base", "marker")
+        else (0.99 if p.kind == "translation" else 0.985) if p.owner in still
         else 0.9995 if p.kind == "offset"
         else 0.999 if p.owner in moving
         else 0.99
         for p in geometry.parameters
     ])  # fmt: skip
+
+
+def still_joints(geometry: GeometricModel, q: np.ndarray) -> list[str]:
+    """The chain's moving joints that do not move in the configurations ``q`` (K, nq) (every
+    position slot's range below 1e-12): the ``still`` of :func:`preference`."""
+    q = np.asarray(q, dtype=float)
+    model = geometry.robot.model
+    out = []
+    for joint in geometry.chain:
+        if joint.moving:
+            jm = model.joints[joint.joint_id]
+            if np.ptp(q[:, jm.idx_q : jm.idx_q + jm.nq], axis=0).max(initial=0.0) <= 1e-12:
+                out.append(joint.name)
+    return out
 
 
 def branch_keys(geometry: GeometricModel) -> np.ndarray:

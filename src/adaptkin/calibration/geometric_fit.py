@@ -74,6 +74,7 @@ from adaptkin.calibration.geometric_directions import (
     informative_columns,
     preference,
     relative_combinations,
+    still_joints,
 )
 from adaptkin.calibration.geometric_registration import registered, registration
 from adaptkin.exceptions import InvalidArgument, NotIdentifiable
@@ -256,7 +257,7 @@ def fit_geometry(
     start = theta.copy()
     r, J = _residuals(geometry, theta, *data)
     m = r.shape[1]
-    weights = preference(geometry)
+    weights = preference(geometry, still_joints(geometry, q))
     priored = bool(np.any(np.isfinite(sigmas)))
     keys = branch_keys(geometry)
     identified = identified_columns(J.reshape(K * m, p), s.rcond, weights, keys)
@@ -287,7 +288,8 @@ def fit_geometry(
                 break
             keep = new_keep
         # step 2 again at the solution: directions that its distance from the start opens
-        grown = _grown(geometry, theta, data, keep, sigmas, prior_mean, s, identified, r)
+        grown = _grown(geometry, theta, data, keep, sigmas, prior_mean, s, identified, r,
+                       weights)  # fmt: skip
         if grown is None:
             break
         identified, (theta, r, J, steps) = grown
@@ -317,7 +319,7 @@ def fit_geometry(
 def _grown(
     geometry: GeometricModel, theta: np.ndarray, data: tuple, keep: np.ndarray,
     sigmas: np.ndarray, prior_mean: np.ndarray, s: FitSettings, identified: list[int],
-    r: np.ndarray,
+    r: np.ndarray, weights: np.ndarray,
 ) -> tuple[list[int], tuple[np.ndarray, np.ndarray, np.ndarray, int]] | None:  # fmt: skip
     """Step 2 redone at a solution ``theta`` (module docstring): when the identified set grows
     there, the fit on the larger set from ``theta``, kept only if the residual sum of squares
@@ -327,8 +329,7 @@ def _grown(
 
     p = geometry.size
     _, J = _residuals(geometry, theta, *data)
-    again = identified_columns(J[keep].reshape(-1, p), s.rcond, preference(geometry),
-                               branch_keys(geometry))  # fmt: skip
+    again = identified_columns(J[keep].reshape(-1, p), s.rcond, weights, branch_keys(geometry))
     if len(again) <= len(identified):
         return None
     trial = _levenberg_marquardt(geometry, theta, data, keep, sigmas, prior_mean, s, again)

@@ -26,6 +26,7 @@ from adaptkin.calibration.geometric_directions import (
     branch_keys,
     identifiable_columns,
     preference,
+    still_joints,
 )
 from adaptkin.calibration.geometric_hints import dependent_hints, stacked_jacobian
 from adaptkin.exceptions import InvalidArgument
@@ -107,7 +108,7 @@ def analyse_geometry(
     theta = np.zeros(geometry.size) if theta is None else geometry.check(theta)
     J = stacked_jacobian(geometry, theta, q, orientation)
     identified, dependent, combinations, condition = identifiable_columns(
-        J, rcond, preference(geometry), branch_keys(geometry)
+        J, rcond, preference(geometry, still_joints(geometry, q)), branch_keys(geometry)
     )
     hints = dependent_hints(geometry, theta, q, identified, dependent, orientation, rcond, seed)
     names = geometry.names
@@ -140,5 +141,6 @@ def held_shared(
     if not keys.any():
         return []
     J = stacked_jacobian(geometry, np.zeros(geometry.size), q, orientation)
-    _, dependent, _, _ = identifiable_columns(J, rcond, preference(geometry), keys)
+    weights = preference(geometry, still_joints(geometry, q))
+    _, dependent, _, _ = identifiable_columns(J, rcond, weights, keys)
     return [geometry.names[k] for k in dependent if keys[k] > 0]
