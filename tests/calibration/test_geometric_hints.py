@@ -17,8 +17,8 @@ from click.testing import CliRunner
 
 from adaptkin.apps.cli import main
 from adaptkin.calibration.geometric_directions import identifiable_columns, informative_columns
-from adaptkin.calibration.geometric_fit import _residuals
 from adaptkin.calibration.geometric_identifiability import analyse_geometry
+from adaptkin.calibration.geometric_lm import residuals as _residuals
 from adaptkin.model.geometric_model import GeometricModel
 from adaptkin.model.geometry_parameters import preset_names
 from adaptkin.model.robot import Robot

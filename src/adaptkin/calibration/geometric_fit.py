@@ -46,9 +46,9 @@ the residual standard deviation so that ``sigma_kind`` reads in parameter units.
 4. **Levenberg-Marquardt** on the fitted columns only, every other column held where step 1
    left it, so that dependent directions never move: each step is the least-squares solution
    of the linearised system with the prior rows and a damping ``lambda``
-   (:func:`_levenberg_marquardt`), accepted when the cost decreases (``lambda`` shrinks) and
-   retried with a larger ``lambda`` otherwise, until the step is below ``tolerance``. The
-   priors' rows are scaled by the residual standard deviation per row (its degrees of freedom:
+   (:func:`adaptkin.calibration.geometric_lm.levenberg_marquardt`), accepted when the cost
+   decreases (``lambda`` shrinks) and retried with a larger ``lambda`` otherwise, until the
+   step is below ``tolerance``. The priors' rows are scaled by the residual standard deviation per row (its degrees of freedom:
    rows minus fitted columns).
 5. **Robust rule**: after the first converged pass, observations with a residual component
    beyond ``outlier_threshold`` robust standard deviations (``1.4826 MAD``) are dropped and the
@@ -64,7 +64,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from adaptkin._kernels.chain_passes import rotation_errors_batch
 from adaptkin.calibration.batch import MAD_TO_STD
 from adaptkin.calibration.geometric_directions import (
     branch_keys,
@@ -76,6 +75,7 @@ from adaptkin.calibration.geometric_directions import (
     relative_combinations,
     still_joints,
 )
+from adaptkin.calibration.geometric_lm import covariance, levenberg_marquardt, predict, residuals
 from adaptkin.calibration.geometric_registration import registered, registration
 from adaptkin.exceptions import InvalidArgument, NotIdentifiable
 from adaptkin.model.geometric_model import GeometricModel
@@ -172,33 +172,6 @@ class GeometryFit:
     weak: dict[int, float] = field(default_factory=dict)
 
 
-def predict(
-    geometry: GeometricModel, theta: np.ndarray, q: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(x (K, 3), R (K, 3, 3), Y (K, 6, p))`` of the model at ``theta`` on configurations
-    ``q`` (K, nq)."""
-    return geometry.linearize(theta).evaluate_many(np.asarray(q, dtype=float))
-
-
-def _residuals(
-    geometry: GeometricModel,
-    theta: np.ndarray,
-    q: np.ndarray,
-    x: np.ndarray,
-    R: np.ndarray | None,
-    weight: float,
-) -> tuple[np.ndarray, np.ndarray]:
-    """``r`` (K, m) and ``J = dr/dtheta`` (K, m, p) with the sign of ``-Y``'s prediction."""
-    x_model, R_model, Y = predict(geometry, theta, q)
-    if R is None:
-        return x - x_model, Y[:, :3]
-    ori = np.empty((len(q), 3))
-    rotation_errors_batch(np.ascontiguousarray(R, dtype=float), R_model, ori)  # log3(R R_model^T)
-    r = np.concatenate([x - x_model, weight * ori], axis=1)
-    Y[:, 3:] *= weight  # Y is this call's own array: its orientation rows weighted in place
-    return r, Y
-
-
 def fit_geometry(
     geometry: GeometricModel,
     q: np.ndarray,
@@ -253,9 +226,9 @@ def fit_geometry(
     data = (q, x, R, s.orientation_weight)
     frame = [k for k, par in enumerate(geometry.parameters) if par.kind in ("base", "marker")]
     if frame and len(frame) < p:  # register the marker with the base, at the nominal joints
-        theta = _levenberg_marquardt(geometry, theta, data, keep, sigmas, prior_mean, s, frame)[0]
+        theta = levenberg_marquardt(geometry, theta, data, keep, sigmas, prior_mean, s, frame)[0]
     start = theta.copy()
-    r, J = _residuals(geometry, theta, *data)
+    r, J = residuals(geometry, theta, *data)
     m = r.shape[1]
     weights = preference(geometry, still_joints(geometry, q))
     priored = bool(np.any(np.isfinite(sigmas)))
@@ -268,7 +241,7 @@ def fit_geometry(
     for _structure in range(3):
         for _round in range(10):
             for _selection in range(5):
-                theta, r, J, steps = _levenberg_marquardt(
+                theta, r, J, steps = levenberg_marquardt(
                     geometry, start, data, keep, sigmas, prior_mean, s, fitted
                 )
                 iterations += steps
@@ -306,7 +279,7 @@ def fit_geometry(
     if statistics:
         combinations = relative_combinations(Jf, identified, dependent)
         condition = condition_number(Jf[:, identified])
-        cov[np.ix_(fitted, fitted)] = _covariance(Jf[:, fitted], sigma, sigmas[fitted], s.rcond)
+        cov[np.ix_(fitted, fitted)] = covariance(Jf[:, fitted], sigma, sigmas[fitted], s.rcond)
     rms = float(np.sqrt(np.mean(np.sum(r[keep][:, :3] ** 2, axis=1))))
     return GeometryFit(
         theta=theta, std=np.sqrt(np.maximum(np.diag(cov), 0.0)), cov=cov,
@@ -328,11 +301,11 @@ def _grown(
     from scipy.stats import chi2
 
     p = geometry.size
-    _, J = _residuals(geometry, theta, *data)
+    _, J = residuals(geometry, theta, *data)
     again = identified_columns(J[keep].reshape(-1, p), s.rcond, weights, branch_keys(geometry))
     if len(again) <= len(identified):
         return None
-    trial = _levenberg_marquardt(geometry, theta, data, keep, sigmas, prior_mean, s, again)
+    trial = levenberg_marquardt(geometry, theta, data, keep, sigmas, prior_mean, s, again)
     before, after = r[keep].ravel(), trial[1][keep].ravel()
     noise = float(after @ after) / max(after.size - len(again), 1)
     drop = float(before @ before - after @ after)
@@ -352,103 +325,3 @@ def _informative(
     candidates = np.zeros_like(J)
     candidates[:, identified] = J[:, identified]
     return informative_columns(candidates, sigmas, noise, rcond)
-
-
-def _min_norm_solve(H: np.ndarray, g: np.ndarray, rcond: float) -> np.ndarray:
-    """The minimum-norm least-squares solution ``d`` of a stacked system ``A d = b`` from its
-    normal equations ``H = A^T A``, ``g = A^T b``: ``d = sum_i v_i (v_i^T g) / lambda_i`` over
-    the eigenpairs of ``H`` with ``lambda_i > rcond^2 lambda_max``, which is what
-    ``numpy.linalg.lstsq(A, b, rcond)`` gives (singular values ``sqrt(lambda_i)`` below
-    ``rcond`` times the largest dropped) up to rounding. ``H`` is formed once per step of
-    :func:`_levenberg_marquardt` from the ``(rows, n)`` Jacobian and reused by every damping it
-    tries; the columns are scaled to unit norm and only identified ones enter, so ``H`` is
-    well conditioned (the UR5's full model: condition number of the scaled columns ~60, of
-    ``H`` ~3500), and the step is the QR solution's up to rounding amplified by that condition
-    number (relative errors ~1e-12); the iteration's fixed point, ``J^T r = 0``, is the same."""
-    values, vectors = np.linalg.eigh(H)
-    top = values[-1] if values.size else 0.0
-    kept = values > (rcond**2) * top
-    return vectors[:, kept] @ ((vectors[:, kept].T @ g) / values[kept])
-
-
-def _covariance(J: np.ndarray, sigma: float, sigmas: np.ndarray, rcond: float) -> np.ndarray:
-    """``sigma^2 (J^T J + sigma^2 P)^+`` on the directions the data (and priors) determine."""
-    prior = np.where(np.isfinite(sigmas), 1.0 / sigmas**2, 0.0)
-    H = J.T @ J + sigma**2 * np.diag(prior)
-    values, vectors = np.linalg.eigh(H)
-    top = values.max() if values.size else 0.0
-    kept = values > (rcond**2) * top
-    inverse = (vectors[:, kept] / values[kept]) @ vectors[:, kept].T
-    return sigma**2 * inverse
-
-
-def _levenberg_marquardt(
-    geometry: GeometricModel,
-    theta: np.ndarray,
-    data: tuple[np.ndarray, np.ndarray, np.ndarray | None, float],
-    keep: np.ndarray,
-    sigmas: np.ndarray,
-    prior_mean: np.ndarray,
-    s: FitSettings,
-    columns: list[int],
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
-    """Step 4 of the module docstring on the kept observations, moving only ``columns`` (the
-    others stay where ``theta`` has them), at most ``s.max_iterations`` steps; returns the new
-    ``theta``, its residuals, Jacobian and the number of steps.
-
-    Each step solves the linearised, augmented system in columns scaled to unit norm,
-    ``[J D^-1; sqrt(noise P) D^-1; sqrt(lambda) I] (D d) = [r; -sqrt(noise P) (theta -
-    theta_0); 0]`` (``D`` the column norms of ``J``), by least squares through its normal
-    equations (:func:`_min_norm_solve`): the ``rows x n`` data block enters once per step as
-    ``(J D^-1)^T (J D^-1)`` and ``(J D^-1)^T r``, whatever the number of dampings tried.
-    """
-    cols = np.asarray(columns, dtype=int)
-    n = cols.size
-    prior_rows = np.where(np.isfinite(sigmas[cols]), 1.0 / sigmas[cols], 0.0)
-    has_prior = prior_rows > 0
-    r, J = _residuals(geometry, theta, *data)
-
-    def noise_of(residuals: np.ndarray) -> float:
-        rows = residuals[keep].ravel()
-        return max(float(rows @ rows) / max(rows.size - n, 1), 1e-30)
-
-    def cost(residuals: np.ndarray, th: np.ndarray, noise: float) -> float:
-        rows = residuals[keep].ravel()
-        prior = prior_rows * (th[cols] - prior_mean[cols])
-        return float(rows @ rows + noise * prior @ prior)
-
-    damping, iterations = 0.0, 0
-    theta = theta.copy()
-    while iterations < s.max_iterations:
-        noise = noise_of(r) if has_prior.any() else 0.0
-        current = cost(r, theta, noise)
-        Jk = J[keep].reshape(-1, J.shape[2])[:, cols]
-        norms = np.linalg.norm(Jk, axis=0)
-        norms[norms == 0] = 1.0
-        Js = Jk / norms
-        # the data block's normal equations, once per step (the dampings below reuse them)
-        H_data, g_data = Js.T @ Js, Js.T @ r[keep].ravel()
-        accepted = False
-        for _ in range(12):
-            H, g = H_data.copy(), g_data.copy()
-            if has_prior.any():
-                P = np.sqrt(noise) * np.diag(prior_rows)[has_prior] / norms
-                H += P.T @ P
-                g += P.T @ (-(np.sqrt(noise) * prior_rows[has_prior])
-                            * (theta[cols] - prior_mean[cols])[has_prior])  # fmt: skip
-            if damping > 0:
-                H[np.diag_indices(n)] += damping
-            step = _min_norm_solve(H, g, s.rcond) / norms
-            candidate = theta.copy()
-            candidate[cols] += step
-            r_new, J_new = _residuals(geometry, candidate, *data)
-            if cost(r_new, candidate, noise) <= current:
-                theta, r, J = candidate, r_new, J_new
-                damping = damping / 10.0 if damping > 1e-12 else 0.0
-                accepted = True
-                break
-            damping = max(damping * 10.0, 1e-8)
-        iterations += 1
-        if not accepted or np.max(np.abs(step)) < s.tolerance:
-            break
-    return theta, r, J, iterations
