@@ -48,8 +48,8 @@ the residual standard deviation so that ``sigma_kind`` reads in parameter units.
    of the linearised system with the prior rows and a damping ``lambda``
    (:func:`adaptkin.calibration.geometric_lm.levenberg_marquardt`), accepted when the cost
    decreases (``lambda`` shrinks) and retried with a larger ``lambda`` otherwise, until the
-   step is below ``tolerance``. The priors' rows are scaled by the residual standard deviation per row (its degrees of freedom:
-   rows minus fitted columns).
+   step is below ``tolerance``. The priors' rows are scaled by the residual standard
+   deviation per row (its degrees of freedom: rows minus fitted columns).
 5. **Robust rule**: after the first converged pass, observations with a residual component
    beyond ``outlier_threshold`` robust standard deviations (``1.4826 MAD``) are dropped and the
    fit resumes, until the kept set no longer changes.
