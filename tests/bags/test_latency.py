@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from adaptkin.calibration.latency import align_recording, estimate_latency
-from adaptkin.calibration.log_identification import identify_from_log, validate_on_log
+from adaptkin.calibration.log_identification import identify_from_log
+from adaptkin.calibration.log_validation import validate_on_log
 from adaptkin.exceptions import NotIdentifiable
 from adaptkin.io.alignment import timed_streams
 from adaptkin.io.logs import MeasurementLog

@@ -111,11 +111,8 @@ def identify(
     **bag: Any,
 ) -> None:
     """Identify the geometry from a measurement log or a ROS bag (no controller)."""
-    from adaptkin.calibration.log_identification import (
-        IdentifySettings,
-        identify_from_log,
-        validate_on_log,
-    )
+    from adaptkin.calibration.log_identification import IdentifySettings, identify_from_log
+    from adaptkin.calibration.log_validation import validate_on_log
     from adaptkin.calibration.report import write_identification
     from adaptkin.io.logs import read_log
 

@@ -6,7 +6,8 @@ Modules:
 * ``batch``: robust batch least squares, ``robust_lstsq`` and ``subspace_fit``.
 * ``identify_settings``: ``IdentifySettings``, the choices of identification from a log.
 * ``streaming``: ``LearningLawEstimator``, the learning law alone over a log.
-* ``log_identification``: ``identify_from_log`` and the held-out check ``validate_on_log``.
+* ``log_identification``: ``identify_from_log``.
+* ``log_validation``: ``validate_on_log``, the held-out check on another log.
 * ``report``: ``write_identification``, the files and markdown report of an identification.
 * ``validation``: ``validate_against_truth``, errors against the true arm of a simulation.
 * ``urdf_export``: calibrated URDFs that keep everything else of their source (origins

@@ -18,10 +18,8 @@ Identifiability: a parameter whose support ``||V_r[k, :]||``
 its own, one below :data:`UNSUPPORTED` not at all, one in between only in combination with
 others; :func:`joint_hints` says which logged joints would excite it.
 
-Held-out check: :func:`validate_on_log` scores models ``phi`` on another measured log by the
-position error ``||x_measured - x_model(q)||`` [m] of each measured sample
-(:func:`log_position_errors`), as RMS and maximum. (Against the true arm of a simulation, on
-random configurations: :func:`adaptkin.calibration.validation.validate_against_truth`.)
+Held-out check on another measured log: :mod:`adaptkin.calibration.log_validation`
+(``validate_on_log``, ``log_position_errors``, ``rms``; re-exported here).
 """
 
 from __future__ import annotations
@@ -39,10 +37,16 @@ from adaptkin.calibration.batch import (
     priority_map,
 )
 from adaptkin.calibration.identify_settings import IdentifySettings
+from adaptkin.calibration.log_validation import (
+    full_configurations,
+    log_position_errors,
+    rms,
+    validate_on_log,
+)
 from adaptkin.calibration.result_checks import check_sample_count, result_warnings
 from adaptkin.calibration.streaming import LearningLawEstimator
 from adaptkin.estimation.windows import window_for_period
-from adaptkin.exceptions import InvalidArgument, LogFormatError, NotIdentifiable
+from adaptkin.exceptions import InvalidArgument, NotIdentifiable
 from adaptkin.io.logs import MeasurementLog
 from adaptkin.model.batch_regressor import BatchRegressor
 from adaptkin.model.branches import BranchMotion, branch_keys, off_branch_motion
@@ -207,13 +211,6 @@ def stacked_positions(
         kin = regressor.evaluate(q_full[k])
         Y[k], x_nom[k] = kin.Y, kin.x_nominal
     return Y, x_nom
-
-
-def full_configurations(task: Task, log: MeasurementLog, robot: Robot) -> np.ndarray:
-    """Full configurations (K, nq) from the log's joints (others locked at ``task.q_locked``;
-    :meth:`adaptkin.model.robot.Robot.configurations`)."""
-    order = [log.joints.index(j) for j in task.joints]
-    return robot.configurations(task.joints, log.q[:, order], task.q_locked)
 
 
 def with_log_window(settings: IdentifySettings, log: MeasurementLog) -> IdentifySettings:
@@ -394,46 +391,3 @@ def identify_from_log(
         off_branch=off_branch_motion(robot, parameters.apply(robot, absolute_fit.phi), task.frame),
         warnings=result_warnings(absolute_fit, absolute_residuals, log, task),
     )
-
-
-def log_position_errors(
-    robot: Robot, parameters: ParameterSet, task: Task, phi: np.ndarray, log: MeasurementLog
-) -> np.ndarray:
-    """Norm of ``x_measured - x_model(q)`` on the position axes at each measured sample [m]."""
-    model_robot = parameters.apply(robot, phi)
-    twin = ParameterSet(model_robot, parameters.names)
-    regressor = KinematicRegressor(model_robot, twin, task)
-    q_full = full_configurations(task, log, robot)
-    pos = task.position_rows
-    x = log.x[:, [log.axes.index(a) for a in task.axes]]
-    measured = np.flatnonzero(np.all(np.isfinite(x), axis=1))
-    batch = BatchRegressor(regressor)
-    errors = np.empty(len(measured))
-    for rows, x_model, _, _ in batch.chunks(q_full[measured]):
-        errors[rows] = np.linalg.norm((x[measured[rows]] - x_model)[:, pos], axis=1)
-    return errors
-
-
-def rms(values: np.ndarray) -> float:
-    """Root mean square [same unit]."""
-    return float(np.sqrt(np.mean(np.square(values)))) if len(values) else float("nan")
-
-
-def validate_on_log(
-    robot: Robot,
-    parameters: ParameterSet,
-    task: Task,
-    models: dict[str, np.ndarray],
-    log: MeasurementLog,
-) -> dict[str, dict[str, float]]:
-    """Position RMS and max error [m] of each model on a held-out log (measured samples)."""
-    result = {}
-    for name, phi in models.items():
-        errors = log_position_errors(robot, parameters, task, phi, log)
-        if not len(errors):
-            raise LogFormatError(
-                str(log.path or "held-out log"),
-                [f"no sample with a measurement of {','.join(task.axes)} to validate on"],
-            )
-        result[name] = {"rms": rms(errors), "max": float(errors.max()), "samples": len(errors)}
-    return result

@@ -5,7 +5,7 @@ and ``report.md``.
 batch fits with their standard deviations [m]; ``results.json`` is
 :meth:`~adaptkin.calibration.log_identification.Identification.summary` with the task and the
 held-out validation (RMS and max [m] per model,
-:func:`~adaptkin.calibration.log_identification.validate_on_log`); ``calibrated.urdf`` carries
+:func:`~adaptkin.calibration.log_validation.validate_on_log`); ``calibrated.urdf`` carries
 the batch fit on absolute positions and ``calibrated_streaming.urdf`` the completed streaming
 estimate; ``report.md`` is :func:`report_text` (lengths in [mm] there).
 """

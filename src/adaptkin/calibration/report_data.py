@@ -15,7 +15,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from adaptkin.calibration.joint_ranges import joint_ranges, range_warnings
-from adaptkin.calibration.log_identification import Identification, log_position_errors
+from adaptkin.calibration.log_identification import Identification
+from adaptkin.calibration.log_validation import log_position_errors
 from adaptkin.io.logs import MeasurementLog
 from adaptkin.model.robot import Robot
 from adaptkin.model.task import Task
@@ -110,7 +111,7 @@ def identification_report(
         robot: The nominal robot.
         task: Its task (frame, axes, logged joints used).
         log: The training log (residuals and learned joint ranges, over every logged joint).
-        validation: :func:`~adaptkin.calibration.log_identification.validate_on_log` of the
+        validation: :func:`~adaptkin.calibration.log_validation.validate_on_log` of the
             held-out log, if any.
         held_out_log: The held-out log (its joint ranges).
         title: Page title.

@@ -11,7 +11,7 @@ and the report gives ``sqrt(mean eps_k^2)`` (RMS) and ``max eps_k``, in [mm], fo
 the calibrated model, and the error of each identified combination ``beta_hat - beta_true`` [m].
 
 This needs the truth, so it scores simulations; a physical arm is scored on a held-out measured
-log instead (:func:`adaptkin.calibration.log_identification.validate_on_log`).
+log instead (:func:`adaptkin.calibration.log_validation.validate_on_log`).
 """
 
 from __future__ import annotations
