@@ -207,9 +207,7 @@ def accuracy_study(
         for name in cases
         # the full model: its own estimator, the sum
         for estimator in (("sum",) if name in GEOMETRIC_CASES else estimators)
-        # the full model runs the default and designed excitations (not the active one)
         for excitation in excitations
-        if not (name in GEOMETRIC_CASES and excitation == "active")
         for noise in noise_levels
         for seed in seeds
     ]

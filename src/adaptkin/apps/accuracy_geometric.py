@@ -24,11 +24,20 @@ from adaptkin.arms.setup import load_robot
 from adaptkin.calibration.geometric_validation import held_out_rms
 from adaptkin.calibration.identifiability import random_configurations
 from adaptkin.exceptions import InvalidArgument
+from adaptkin.sim.geometric_experiment import GeometricRun
 
 __all__ = ["geometric_accuracy_run"]
 
 #: Time between the held-out scores of ``theta(t)`` [s].
 SCORE_INTERVAL = 0.25
+
+
+def _largest_after(run: GeometricRun, columns: list[int], after: float, duration: float) -> float:
+    """The largest norm of the tracking error's ``columns`` from ``after`` [s] on (NaN for a
+    run no longer than ``after`` or without those rows)."""
+    if duration <= after or not columns:
+        return float("nan")
+    return float(np.linalg.norm(run.e[run.t >= after][:, columns], axis=1).max())
 
 
 def geometric_accuracy_run(
@@ -65,6 +74,9 @@ def geometric_accuracy_run(
     grid = np.arange(0, run.t.size, max(1, int(round(SCORE_INTERVAL * rate))))
     rms = np.array([held_out_rms(geometry, run.theta[k], truth, Q) for k in grid])
     final = held_out_rms(geometry, run.theta[-1], truth, Q)
+    rows = list(experiment.task.rows)
+    position = [k for k, r in enumerate(rows) if r < 3]
+    orientation = [k for k, r in enumerate(rows) if r >= 3]
     nan = float("nan")
     return {
         "case": name,
@@ -81,6 +93,15 @@ def geometric_accuracy_run(
         "heldout_rms_nominal_mm": held_out_rms(geometry, np.zeros_like(truth), truth, Q) * 1e3,
         "heldout_rms_truth_mm": 0.0,
         "time_within_0.1mm_s": time_within(run.t[grid], rms, WITHIN),
+        # the largest tracking errors once the start's transient is over (t >= 2 s)
+        "tracking_error_max_after_2s_mm": _largest_after(run, position, 2.0, duration) * 1e3,
+        "tracking_error_orientation_max_after_2s_mrad": (
+            _largest_after(run, orientation, 2.0, duration) * 1e3
+        ),
+        # NaN where every step's Jacobian was certified above the damping threshold
+        "sigma_min_jhat_min": (
+            float(np.nanmin(run.sigma_min)) if np.isfinite(run.sigma_min).any() else float("nan")
+        ),
         "online_run_wall_s": online_seconds,
         "batch_wall_s": nan,
         "param_error_ratio": nan,

@@ -29,6 +29,13 @@ absolute point): by default the predicted held-out error, ``-tr(M F^{-1})`` (the
 excitation's criterion, :func:`adaptkin.arms.excitation_design.held_out_weight`), or
 ``lambda_min(F)``. As every excitation here, ``x_d = f_nominal(q_d(t))``, so the task stays
 reachable and is tracked as with a fixed excitation: only the joint motion changes.
+
+What ``S``, ``Y`` and ``M`` are comes from an information ``source``
+(:mod:`adaptkin.arms.active_information`): by default the translation model's
+(:class:`~adaptkin.arms.active_information.TranslationSource`: ``Y(q)``, ``M`` fixed); for the
+full geometric model, :class:`~adaptkin.arms.active_information.GeometricSource`, whose ``S``
+is the re-linearised information on the identified columns and whose ``Y`` and ``M`` are taken
+at the controller's current estimate, read at each segment's start.
 """
 
 from __future__ import annotations
@@ -38,6 +45,7 @@ from typing import Any
 
 import numpy as np
 
+from adaptkin.arms.active_information import InformationSource, TranslationSource
 from adaptkin.arms.excitation_design import ExcitationLimits, manipulability_margin
 from adaptkin.exceptions import InvalidArgument
 from adaptkin.model.regressor import KinematicRegressor
@@ -63,7 +71,9 @@ class ActiveExcitation(NominalJointTrajectory):
     """The active excitation (module docstring).
 
     Args:
-        regressor: Regressor of the nominal model, the estimated parameters and the task.
+        regressor: Regressor of the nominal model, the estimated parameters and the task (its
+            nominal task Jacobian gives the singularity margin; with the default ``source``,
+            its ``Y`` the information).
         base: The base trajectory (within ``limits``), e.g. the designed excitation.
         limits: Position, velocity and acceleration limits.
         segment: Segment length ``T`` [s].
@@ -75,7 +85,11 @@ class ActiveExcitation(NominalJointTrajectory):
         criterion: ``"heldout"`` (the predicted held-out error ``tr(M F^-1)``, ``M`` =
             ``weight``, :func:`adaptkin.arms.excitation_design.held_out_weight`) or
             ``"lambda_min"``.
-        weight: ``M`` (p, p) of the ``heldout`` criterion.
+        weight: ``M`` (p, p) of the ``heldout`` criterion (the default ``source``'s).
+        source: What the information ``S``, ``Y`` and ``M`` are
+            (:class:`~adaptkin.arms.active_information.InformationSource`); default the
+            translation model's, :class:`~adaptkin.arms.active_information.TranslationSource`
+            of ``regressor`` and ``weight``.
 
     Attributes:
         chosen: Per segment, its start [s], the deviation's size ``max |d_i|`` [rad] and the
@@ -93,6 +107,7 @@ class ActiveExcitation(NominalJointTrajectory):
     seed: int = 0
     criterion: str = "heldout"
     weight: np.ndarray | None = None
+    source: InformationSource | None = None
     chosen: list[tuple[float, float, float]] = field(default_factory=list, init=False)
     _deviations: list[np.ndarray] = field(default_factory=list, init=False, repr=False)
     _cache: tuple | None = field(default=None, init=False, repr=False)
@@ -102,7 +117,9 @@ class ActiveExcitation(NominalJointTrajectory):
             raise InvalidArgument(
                 "criterion", f"must be 'heldout' or 'lambda_min', got {self.criterion!r}"
             )
-        if self.criterion == "heldout" and self.weight is None:
+        if self.source is None:
+            self.source = TranslationSource(self.regressor, self.weight)
+        if self.criterion == "heldout" and self.source.weight is None:
             raise InvalidArgument("weight", "the heldout criterion needs its weight M")
         if not (np.isfinite(self.segment) and self.segment > 0):
             raise InvalidArgument("segment", f"must be > 0 s, got {self.segment}")
@@ -112,16 +129,22 @@ class ActiveExcitation(NominalJointTrajectory):
         """Forget the deviations chosen so far (the next run starts again)."""
         self._rng = np.random.default_rng(self.seed)
         self._deviations, self.chosen, self._cache = [], [], None
-        p = len(self.regressor.parameters)
+        p = self._source.size
         self._information = np.zeros((p, p))
 
     def observe(self, t: float, controller: Any) -> None:
         """Before the sample at ``t`` [s]: at a segment's start, choose its deviation from the
-        controller's information ``controller.stack.S``; at ``t = 0``, start afresh."""
+        controller's information (``source.current(controller)``: ``controller.stack.S``, and
+        for the full model the estimate it is taken at); at ``t = 0``, start afresh."""
         if t <= 0.0 and self._deviations:
             self.reset()
         if t >= len(self._deviations) * self.segment - 1e-9:
-            self._choose(np.array(controller.stack.S, dtype=np.float64))
+            self._choose(self._source.current(controller))
+
+    @property
+    def _source(self) -> InformationSource:
+        assert self.source is not None  # set in __post_init__
+        return self.source
 
     def _motion(
         self, t_start: float, d: np.ndarray, s: np.ndarray
@@ -184,16 +207,16 @@ class ActiveExcitation(NominalJointTrajectory):
         if self.criterion == "lambda_min":
             return float(np.linalg.eigvalsh(F)[0])
         eps = 1e-12 * max(float(np.trace(F)), 1e-300) / F.shape[0]
-        weight = np.asarray(self.weight)
+        weight = np.asarray(self._source.weight)
         return -float(np.trace(np.linalg.solve(F + eps * np.eye(F.shape[0]), weight)))
 
     def segment_information(self, t_start: float, d: np.ndarray) -> np.ndarray:
         """The information (p, p) predicted from the segment starting at ``t_start`` [s] with
-        deviation ``d`` (n,): ``N / K sum_k Y(q_k)^T Y(q_k)`` at ``K`` probe times."""
-        T, task, rows = self.segment, self.regressor.task, self.regressor.task.position_rows
+        deviation ``d`` (n,): ``N / K sum_k Y(q_k)^T Y(q_k)`` at ``K`` probe times (``Y`` the
+        ``source``'s rows)."""
+        T = self.segment
         Q = self._motion(t_start, d, (np.arange(self.probes) + 0.5) * (T / self.probes))[0]
-        Y = [self.regressor.evaluate(task.configuration(q)).Y[rows] for q in Q]
-        return (T * self.rate / len(Y)) * sum(y.T @ y for y in Y)
+        return (T * self.rate / len(Q)) * self._source.segment_sum(Q)
 
     @property
     def deviations(self) -> list[np.ndarray]:

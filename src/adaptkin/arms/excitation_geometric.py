@@ -17,6 +17,10 @@ is the information of the run's samples up to ``sigma^2``, and the held-out weig
 not the validation's) makes ``sigma^2 tr(M F^{-1}) / N`` the first-order predicted mean squared
 held-out position error, the ``heldout`` criterion. ``dA/dq`` is by forward differences (the
 compiled batch evaluation of the linearisation, one pass per joint).
+
+:meth:`GeometricInformation.relinearize` moves the linearisation to another ``theta`` (the
+active excitation's current estimate, :mod:`adaptkin.arms.active_information`): ``A`` and ``M``
+are then those at ``theta``, on the same identified columns.
 """
 
 from __future__ import annotations
@@ -55,18 +59,40 @@ class GeometricInformation:
     ) -> None:
         self.task = task
         self.step = float(step)
+        self.geometry = geometry
         self.linearization = geometry.linearize(np.zeros(geometry.size))
         rows = list(task.rows)  # 0-2 positions, 3-5 orientations
         self.rows = [r for r in rows if r < 3] + [r for r in rows if r >= 3]
         self.scale = np.array([1.0 if r < 3 else orientation_weight for r in self.rows])
-        Q = random_configurations(geometry.robot, task, samples, seed + 7919)
-        A = self._jacobians(Q, all_columns=True)
+        self._held_out = random_configurations(geometry.robot, task, samples, seed + 7919)
+        A = self._jacobians(self._held_out, all_columns=True)
         self.columns = structural_columns(A)
-        J = A[:, : sum(r < 3 for r in self.rows)][:, :, self.columns]
         #: The held-out weight ``M`` (r, r) on the identified columns.
-        self.weight = np.einsum("kmi,kmj->ij", J, J) / len(Q)
+        self.weight = self._weight(A)
         #: What the design depends on (for caching designs).
         self.key = (tuple(geometry.names), float(orientation_weight), int(samples), int(seed))
+
+    def _weight(self, A: np.ndarray) -> np.ndarray:
+        """``M = mean_h J_h^T J_h`` from the held-out configurations' ``A`` on all columns."""
+        J = A[:, : sum(r < 3 for r in self.rows)][:, :, self.columns]
+        return np.einsum("kmi,kmj->ij", J, J) / len(J)
+
+    @property
+    def theta(self) -> np.ndarray:
+        """The linearisation point (p,) of ``A`` and ``M`` (a copy; zero until
+        :meth:`relinearize`)."""
+        return self.linearization.theta.copy()
+
+    def relinearize(self, theta: np.ndarray) -> None:
+        """Take ``A`` and the held-out weight ``M`` at ``theta`` (p,) (module docstring); the
+        identified columns stay."""
+        self.linearization = self.geometry.linearize(theta)
+        self.weight = self._weight(self._jacobians(self._held_out, all_columns=True))
+
+    def jacobians(self, Q_active: np.ndarray) -> np.ndarray:
+        """The whitened ``A`` (K, m, r) at active configurations (K, n)."""
+        full = np.array([self.task.configuration(q) for q in np.asarray(Q_active, float)])
+        return self._jacobians(full)
 
     def _jacobians(self, Q: np.ndarray, all_columns: bool = False) -> np.ndarray:
         _, _, Y = self.linearization.evaluate_many(np.asarray(Q, dtype=float))

@@ -5,7 +5,9 @@ r"""The excitations ``adaptkin simulate --excitation`` offers, built for an arm'
 * ``designed``: a joint Fourier series optimised offline for the information of the identified
   combinations (:func:`adaptkin.arms.excitation_design.design_excitation`);
 * ``active``: the designed one with, on each 0.5 s segment, a deviation chosen during the run
-  from the estimator's information (:class:`adaptkin.arms.active_excitation.ActiveExcitation`).
+  from the estimator's information (:class:`adaptkin.arms.active_excitation.ActiveExcitation`;
+  for the full geometric model, that information re-linearised at the current estimate,
+  :class:`adaptkin.arms.active_information.GeometricSource`).
 
 Unless given, the designed and active excitations keep the limits of the default one: every
 joint's velocity and acceleration at most the default's peak on that joint over the run (and
@@ -16,10 +18,12 @@ are at equal velocity limits.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
 from adaptkin.arms.active_excitation import ActiveExcitation
+from adaptkin.arms.active_information import InformationSource
 from adaptkin.arms.excitation import ARM_FREQUENCIES, reachable_excitation
 from adaptkin.arms.excitation_design import (
     ExcitationDesign,
@@ -71,6 +75,7 @@ def build_excitation(
     amplitude: float = 0.6,
     frequencies: Sequence[float] = ARM_FREQUENCIES,
     information: GeometricInformation | None = None,
+    active_source: InformationSource | None = None,
 ) -> Trajectory:
     """The excitation ``kind`` of :data:`EXCITATIONS` (module docstring).
 
@@ -92,7 +97,10 @@ def build_excitation(
         frequencies: Its base frequencies [Hz].
         information: Design for this model's information instead of the translations' (the
             full geometric model's, :class:`~adaptkin.arms.excitation_geometric.
-            GeometricInformation`); ``designed`` only.
+            GeometricInformation`); ``designed`` and ``active`` (its base).
+        active_source: The active choice's information (default the translations',
+            :class:`~adaptkin.arms.active_information.TranslationSource`); for the full model,
+            :class:`~adaptkin.arms.active_information.GeometricSource`.
 
     Raises:
         InvalidArgument: Unknown ``kind``.
@@ -121,7 +129,9 @@ def build_excitation(
     )  # fmt: skip
     design = _DESIGNS.get(key)
     if design is None:
-        extra = {} if information is None else {"source": information, "weight": information.weight}
+        extra: dict[str, Any] = (
+            {} if information is None else {"source": information, "weight": information.weight}
+        )
         design = _DESIGNS[key] = design_excitation(
             robot, parameters, task, q0, limits, seed=seed, **extra
         )
@@ -130,8 +140,10 @@ def build_excitation(
     regressor = KinematicRegressor(robot, parameters, task)
     J0 = regressor.evaluate(task.configuration(q0)).J_nominal
     margin = (0.3 * float(np.linalg.svd(J0, compute_uv=False)[-1])) ** 2
-    weight = held_out_weight(robot, parameters, task, seed=seed)
+    weight = None if active_source is not None else (
+        held_out_weight(robot, parameters, task, seed=seed)
+    )  # fmt: skip
     return ActiveExcitation(
         regressor, design.trajectory, limits, rate=rate, margin=margin, seed=seed,
-        criterion=active_criterion, weight=weight,
+        criterion=active_criterion, weight=weight, source=active_source,
     )  # fmt: skip

@@ -4,8 +4,10 @@ r"""Simulated full-model calibration of any arm: the true arm, the task, the exc
 by ``N(0, perturb)`` [m], origin rotation by ``N(0, perturb_angle)`` [rad] per axis, joint
 offset by ``N(0, 2 perturb_angle)`` [rad], the base by ``N(0, 10 perturb)`` [m] and
 ``N(0, 10 perturb_angle)`` [rad], the marker by ``N(0, 4 perturb)`` [m]; seeded), chooses a
-well-conditioned start and a reachable (or designed) excitation as the translation-only arms do
-(:mod:`adaptkin.arms.setup`), and returns a
+well-conditioned start and a reachable, designed or active excitation as the translation-only
+arms do (:mod:`adaptkin.arms.setup`; the designed one for the full model's information at the
+nominal model, the active one choosing its deviations from the controller's re-linearised
+information at its current estimate), and returns a
 :class:`adaptkin.sim.geometric_experiment.GeometricExperiment`.
 """
 
@@ -15,6 +17,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from adaptkin.arms.active_information import GeometricSource
 from adaptkin.arms.excitation_geometric import GeometricInformation
 from adaptkin.arms.excitations import build_excitation
 from adaptkin.arms.setup import ARM_SETTINGS, default_frame, default_joints
@@ -22,7 +25,6 @@ from adaptkin.calibration.geometric_identifiability import held_shared
 from adaptkin.calibration.identifiability import analyse, random_configurations
 from adaptkin.control.geometric_controller import RelinearizationSettings
 from adaptkin.control.settings import ControllerSettings
-from adaptkin.exceptions import InvalidArgument
 from adaptkin.model.geometric_model import GeometricModel
 from adaptkin.model.geometry_parameters import preset_names
 from adaptkin.model.parameters import ParameterSet
@@ -85,18 +87,20 @@ def geometric_arm_experiment(
         duration, rate, noise_std: Length [s], control rate [Hz], position noise [m].
         settings: Controller gains (the estimator is the information sum).
         relinearization: When to re-linearise.
-        excitation: ``default`` or ``designed``
+        excitation: ``default``, ``designed`` or ``active``
             (:func:`adaptkin.arms.excitations.build_excitation`, designed for the full model's
             own information, linearised at the nominal URDF, on its identified columns:
-            :class:`adaptkin.arms.excitation_geometric.GeometricInformation`).
+            :class:`adaptkin.arms.excitation_geometric.GeometricInformation`; the active one
+            is that design with deviations chosen from the controller's information at its
+            estimate: :class:`adaptkin.arms.active_information.GeometricSource` on the
+            estimated parameters).
 
     On a tree, the parameters shared with other branches that the task leaves dependent
     (:func:`adaptkin.calibration.geometric_identifiability.held_shared`, on 200 seeded
     configurations of the task's joints) are held at nominal: the experiment's ``estimated``.
 
     Raises:
-        InvalidArgument: ``excitation="active"`` (the full-model controller's information is
-            over ``theta``, not the translations the active choice predicts).
+        InvalidArgument: An unknown ``excitation``.
     """
     frame = default_frame(nominal) if frame is None else frame
     parsed_axes = parse_axes(axes)
@@ -108,34 +112,35 @@ def geometric_arm_experiment(
     task = Task.create(nominal, frame, parsed_axes, joint_names)
     translations = ParameterSet(nominal, preset_names(nominal, frame, "translations"))
     q0 = choose_start(nominal, translations, task, seed=seed)
-    if excitation == "active":
-        raise InvalidArgument(
-            "excitation", "the full geometric model runs the default or designed excitation"
-        )
     if excitation != "default":  # the design needs the identifiable combinations only
         translations = ParameterSet(
             nominal, analyse(nominal, translations, task, seed=seed).base_parameters
         )
-    information = None
-    if excitation == "designed":  # for the full model's own information (linearised at 0)
-        information = GeometricInformation(
-            geometry, task, orientation_weight=GeometricExperiment.orientation_weight, seed=seed
-        )
-    trajectory = build_excitation(
-        excitation, nominal, translations, task, q0, duration, seed=seed, rate=rate,
-        information=information,
-    )  # fmt: skip
     held = held_shared(
         geometry,
         random_configurations(nominal, task, 200, seed),
         0.1 if task.has_orientation else None,
     )
+    estimated = [n for n in geometry.names if n not in held] if held else None
+    weight = GeometricExperiment.orientation_weight
+    information, source = None, None
+    if excitation in ("designed", "active"):  # the full model's own information (at 0)
+        information = GeometricInformation(geometry, task, orientation_weight=weight, seed=seed)
+    if excitation == "active":  # the controller's model: its estimate and information
+        own = GeometricModel(nominal, frame, estimated) if estimated else geometry
+        source = GeometricSource(
+            GeometricInformation(own, task, orientation_weight=weight, seed=seed)
+        )
+    trajectory = build_excitation(
+        excitation, nominal, translations, task, q0, duration, seed=seed, rate=rate,
+        information=information, active_source=source,
+    )  # fmt: skip
     return GeometricExperiment(
-        estimated=[n for n in geometry.names if n not in held] if held else None,
+        estimated=estimated,
         geometry=geometry,
         theta_true=perturbation(geometry, perturb, perturb_angle, seed),
         task=task,
-        excitation=trajectory,  # type: ignore[arg-type]  # default or designed: joint_sample
+        excitation=trajectory,  # type: ignore[arg-type]  # a joint excitation: joint_sample
         settings=settings,
         relinearization=relinearization or RelinearizationSettings(),
         duration=duration,

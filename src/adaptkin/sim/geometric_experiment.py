@@ -5,7 +5,8 @@ measures its marker (and, for pose tasks, its orientation) in the measurement fr
 Gaussian noise ``noise_std`` [m] per axis and ``orientation_noise_std`` [rad] per axis (a
 rotation ``Exp(n) R``). The desired trajectory is a joint excitation mapped through the
 *nominal* model (``theta = 0``), so it is reachable: ``x_d(t) = x(q_exc(t); 0)``,
-``xd_dot = J(q_exc; 0) qdot_exc``. The controller is
+``xd_dot = J(q_exc; 0) qdot_exc``; an excitation with ``observe(t, controller)`` (the active
+one) is called before each sample. The controller is
 :class:`adaptkin.control.geometric_controller.GeometricController`; joint velocities are
 integrated exactly over each control period (zero-order hold).
 """
@@ -181,8 +182,11 @@ class GeometricExperiment:
         }  # fmt: skip
         q = task.configuration(self.excitation.joint_sample(0.0)[0])
         velocity = np.zeros(model.nv)
+        observe = getattr(self.excitation, "observe", None)
         for k in range(steps):
             t = float(rec["t"][k])
+            if observe is not None:
+                observe(t, ctl)
             measured = truth.evaluate(q)
             x = measured.x + (rng.normal(0.0, self.noise_std, 3) if self.noise_std else 0.0)
             R = measured.R
