@@ -168,3 +168,26 @@ def test_bad_controllers_and_settings_are_refused(ur5_full):
     regressor = active.regressor
     with pytest.raises(InvalidArgument, match="weight"):  # heldout without M
         ActiveExcitation(regressor, base, limits, source=TranslationSource(regressor, None))
+
+
+def test_simulate_runs_the_full_model_with_the_active_excitation(tmp_path, monkeypatch):
+    import json
+
+    from click.testing import CliRunner
+
+    import adaptkin.arms.excitations as excitations
+    from adaptkin.apps.cli import main
+
+    short = functools.partial(excitations.design_excitation, starts=1, maxiter=5)
+    monkeypatch.setattr(excitations, "design_excitation", short)
+    out = tmp_path / "sim"
+    done = CliRunner().invoke(main, [
+        "simulate", "--robot", "ur5", "--model", "full", "--axes", "x,y,z,rx,ry,rz",
+        "--excitation", "active", "--duration", "2.5", "--rate", "250", "--noise", "0.0001",
+        "--no-plots", "--out", str(out),
+    ])  # fmt: skip
+    assert done.exit_code == 0, done.output
+    assert "largest position tracking error after 2 s" in done.output
+    summary = json.loads((out / "summary.json").read_text())
+    assert 0 < summary["tracking_error_position_max_after_2s_m"] < 0.015
+    assert summary["held_out_rms_m"]["online"] < summary["held_out_rms_m"]["nominal"]

@@ -75,6 +75,7 @@ class GeometricSimulation:
             "tracking_error_orientation_final_rad": float(np.max(np.abs(e[-tail:, orientation])))
             if orientation
             else None,
+            "tracking_error_position_max_after_2s_m": self.tracking_after(2.0),
             "duration_s": self.experiment.duration,
             "rate_hz": self.experiment.rate,
             "noise_std_m": self.experiment.noise_std,
@@ -83,16 +84,34 @@ class GeometricSimulation:
             "off_branch": [m.to_dict() for m in self.off_branch],
         }  # fmt: skip
 
+    def tracking_after(self, after: float) -> float | None:
+        """The largest norm [m] of the position tracking error from ``after`` [s] on (None for
+        a run no longer than that or without position rows)."""
+        rows, e, t = list(self.experiment.task.rows), self.run.e, self.run.t
+        position = [k for k, r in enumerate(rows) if r < 3]
+        if not position or t[-1] <= after:
+            return None
+        return float(np.linalg.norm(e[t >= after][:, position], axis=1).max())
+
     def lines(self) -> list[str]:
         """The console summary."""
         h = self.held_out
-        return [
-            f"{len(self.experiment.geometry.names)} parameters, "
-            f"{self.run.relinearizations} re-linearisations",
-            f"held-out RMS vs the true arm ({HELD_OUT} configurations): nominal "
-            f"{h['nominal'] * 1e3:.4f} mm, online {h['online'] * 1e3:.3g} mm"
-            + (f", batch on the same run {h['batch'] * 1e3:.3g} mm" if "batch" in h else ""),
-        ] + [f"other branch moved: {m.line()}" for m in self.off_branch]
+        tracking = self.tracking_after(2.0)
+        return (
+            [
+                f"{len(self.experiment.geometry.names)} parameters, "
+                f"{self.run.relinearizations} re-linearisations",
+                f"held-out RMS vs the true arm ({HELD_OUT} configurations): nominal "
+                f"{h['nominal'] * 1e3:.4f} mm, online {h['online'] * 1e3:.3g} mm"
+                + (f", batch on the same run {h['batch'] * 1e3:.3g} mm" if "batch" in h else ""),
+            ]
+            + (
+                []
+                if tracking is None
+                else [f"largest position tracking error after 2 s: {tracking * 1e3:.3g} mm"]
+            )
+            + [f"other branch moved: {m.line()}" for m in self.off_branch]
+        )
 
     def write(self, out: str | Path) -> list[str]:
         """Write the files (module docstring) into ``out``; returns their names."""
@@ -139,8 +158,8 @@ def simulate_geometry(
     """Run the pipeline (module docstring); arguments as
     :func:`adaptkin.arms.geometric_setup.geometric_arm_experiment`. With ``batch``, also the
     batch fit (:func:`adaptkin.calibration.geometric_fit.fit_geometry`) on the run's own
-    samples, scored the same way (``held_out["batch"]``); ``excitation`` ``default`` or
-    ``designed``."""
+    samples, scored the same way (``held_out["batch"]``); ``excitation`` ``default``,
+    ``designed`` or ``active``."""
     experiment = geometric_arm_experiment(
         nominal, frame, axes, joints, model, base, marker, params, perturb, perturb_angle, seed,
         duration, rate, noise_std, excitation=excitation,
