@@ -183,9 +183,7 @@ class ActiveExcitation(NominalJointTrajectory):
             d = d * 0.95 * self._largest_multiple(t_start, d, dense)  # 5 % between the times
             for _ in range(4):  # halve until the singularity margin holds
                 q = self._motion(t_start, d, dense)[0]
-                if self.margin <= 0 or manipulability_margin(self.regressor, q)[0].min() >= (
-                    self.margin
-                ):
+                if self.margin <= 0 or self._margin(q) >= self.margin:
                     options.append(d)
                     break
                 d = d / 2.0
@@ -200,6 +198,10 @@ class ActiveExcitation(NominalJointTrajectory):
         self.chosen.append(
             (t_start, float(np.max(np.abs(best))), float(np.linalg.eigvalsh(predicted)[0]))
         )
+
+    def _margin(self, Q: np.ndarray) -> float:
+        """Smallest ``lambda_min(J J^T)`` [m^2/rad^2] of the nominal task Jacobian at ``Q``."""
+        return float(manipulability_margin(self.regressor, Q, gradient=False)[0].min())
 
     def _score(self, F: np.ndarray) -> float:
         """``lambda_min(F)``, or ``-tr(M (F + eps I)^-1)`` (``eps = 1e-12 tr(F) / p``, for a

@@ -109,23 +109,24 @@ def held_out_weight(
 
 
 def manipulability_margin(
-    regressor: KinematicRegressor, Q: np.ndarray, step: float = 1e-6
+    regressor: KinematicRegressor, Q: np.ndarray, step: float = 1e-6, gradient: bool = True
 ) -> tuple[np.ndarray, np.ndarray]:
     """``lambda_min(J J^T)`` (K,) [m^2/rad^2] of the nominal task Jacobian at ``Q`` (K, n),
     and its gradient (K, n) (``v^T d(J J^T) v``, ``dJ/dq`` by forward differences of
-    ``step`` [rad])."""
+    ``step`` [rad]; zeros without ``gradient``, which spares the ``n`` evaluations per
+    configuration)."""
     Q = np.asarray(Q, dtype=float)
     _, _, J = regressors_at(regressor, Q)
     K, n = Q.shape
-    values, gradient = np.empty(K), np.empty((K, n))
+    values, derivative = np.empty(K), np.zeros((K, n))
     task = regressor.task
     for k in range(K):
         eigenvalues, vectors = np.linalg.eigh(J[k] @ J[k].T)
         values[k], v = eigenvalues[0], vectors[:, 0]
         Jv = J[k].T @ v
-        for j in range(n):
+        for j in range(n if gradient else 0):
             q = Q[k].copy()
             q[j] += step
             dJ = (regressor.evaluate(task.configuration(q)).J_nominal - J[k]) / step
-            gradient[k, j] = 2.0 * (v @ dJ) @ Jv
-    return values, gradient
+            derivative[k, j] = 2.0 * (v @ dJ) @ Jv
+    return values, derivative
