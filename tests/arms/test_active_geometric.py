@@ -145,6 +145,9 @@ def test_a_short_ur5_run_chooses_from_each_segments_estimate_and_tracks(monkeypa
         np.testing.assert_array_equal(estimate, run.theta[k - 1][experiment.columns])
     assert np.abs(estimates[-1]).max() > 1e-3  # the run has moved the estimate
     assert any(np.abs(d).max() > 1e-3 for d in active.deviations)
+    again = experiment.run()  # a second run starts afresh: the same choices, the same run
+    assert len(active.source.estimates) == 4
+    np.testing.assert_array_equal(again.theta, run.theta)
 
     def tracking(record) -> float:
         return float(np.linalg.norm(record.e[record.t >= 1.0][:, :3], axis=1).max())

@@ -129,6 +129,7 @@ class ActiveExcitation(NominalJointTrajectory):
         """Forget the deviations chosen so far (the next run starts again)."""
         self._rng = np.random.default_rng(self.seed)
         self._deviations, self.chosen, self._cache = [], [], None
+        self._source.reset()
         p = self._source.size
         self._information = np.zeros((p, p))
 

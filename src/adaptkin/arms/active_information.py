@@ -9,7 +9,8 @@ An *information source* has
   and for a model whose information depends on the estimate, the estimate it is taken at;
 * ``segment_sum(Q)``: ``sum_k A(q_k)^T A(q_k)`` (r, r) over active configurations ``Q``
   (K, n), ``A`` the rows one sample adds to the information;
-* ``weight``: the held-out weight ``M`` (r, r) of the ``heldout`` criterion.
+* ``weight``: the held-out weight ``M`` (r, r) of the ``heldout`` criterion;
+* ``reset()``: forget what it read of a run (a new run starts).
 
 **Translation model** (:class:`TranslationSource`): ``A = Y(q)`` on the position rows (the
 model is affine in the parameters, ``Y`` and ``M`` depend on ``q`` only), ``S`` is
@@ -64,6 +65,9 @@ class InformationSource(Protocol):
     def segment_sum(self, Q: np.ndarray) -> np.ndarray:
         """``sum_k A(q_k)^T A(q_k)`` (r, r) at active configurations ``Q`` (K, n)."""
 
+    def reset(self) -> None:
+        """Forget what was read of a run."""
+
 
 def _information(controller: Any, size: int) -> np.ndarray:
     """``controller.stack.S`` as a checked (size, size) float array."""
@@ -93,6 +97,9 @@ class TranslationSource:
         """``M`` (p, p), fixed: the translation model's ``Y`` does not depend on the estimate."""
         return self._weight
 
+    def reset(self) -> None:
+        """Nothing to forget: the translation model's information needs no estimate."""
+
     def current(self, controller: Any) -> np.ndarray:
         """``controller.stack.S`` (p, p) (a copy)."""
         return np.array(controller.stack.S, dtype=np.float64)
@@ -116,7 +123,8 @@ class GeometricSource:
             prediction's linearisation point.
 
     Attributes:
-        estimates: The estimates ``theta_hat`` (p,) read at each :meth:`current` call.
+        estimates: The estimates ``theta_hat`` (p,) read at each :meth:`current` call since
+            the last :meth:`reset`.
     """
 
     def __init__(self, information: GeometricInformation, tolerance: float = 1e-9) -> None:
@@ -132,6 +140,10 @@ class GeometricSource:
     def weight(self) -> np.ndarray:
         """``M(theta)`` (r, r) at the current linearisation point."""
         return self.information.weight
+
+    def reset(self) -> None:
+        """Forget the estimates read (the linearisation moves at the next :meth:`current`)."""
+        self.estimates = []
 
     def current(self, controller: Any) -> np.ndarray:
         """``S_{II}`` (r, r) of the controller, after moving the prediction to its estimate.
