@@ -12,6 +12,8 @@ docs/method.md, "Designed and active excitation"). A run's measured error scatte
 expectation; the ratio of expectations is what the excitation itself buys. For the active
 excitation, also how many of its segments deviated from the design, and by how much
 (``max |d_i|``).
+``--perturb`` and ``--perturb-angle`` scale the true arm's perturbation (default the case's,
+5 mm and 5 mrad: :func:`adaptkin.arms.geometric_setup.perturbation`).
 Run: ``python examples/excitation_expected_full.py [--seeds 3] [--duration 10]``.
 """
 
@@ -34,6 +36,8 @@ parser = argparse.ArgumentParser()
 parser.add_argument("--seeds", type=int, default=3)
 parser.add_argument("--duration", type=float, default=10.0, help="[s]")
 parser.add_argument("--noise", type=float, default=1e-4, help="std per axis [m]")
+parser.add_argument("--perturb", type=float, default=0.005, help="true arm's translations [m]")
+parser.add_argument("--perturb-angle", type=float, default=0.005, help="and angles [rad]")
 args = parser.parse_args()
 
 CASE = "ur5_full"
@@ -44,7 +48,8 @@ for seed in range(args.seeds):
     for kind in ("default", "designed", "active"):
         experiment = geometric_arm_experiment(
             nominal, frame, axes, joints, GEOMETRIC_CASES[CASE], seed=seed,
-            duration=args.duration, noise_std=args.noise, excitation=kind,
+            duration=args.duration, noise_std=args.noise, excitation=kind, perturb=args.perturb,
+            perturb_angle=args.perturb_angle,
         )  # fmt: skip
         run = experiment.run()
         geometry, truth, task = experiment.geometry, experiment.theta_true, experiment.task
