@@ -10,8 +10,9 @@ one, ``sigma sqrt(tr(M F^-1))``, with ``F = sum_k A(q_k)^T A(q_k)`` over the run
 identified columns (``A`` whitened as the estimator weighs its rows, ``J`` its position rows;
 docs/method.md, "Designed and active excitation"). A run's measured error scatters around its
 expectation; the ratio of expectations is what the excitation itself buys. For the active
-excitation, also how many of its segments deviated from the design, and by how much
-(``max |d_i|``).
+excitation, also how many of its segments deviated from the design, by how much
+(``max |d_i|``), and how close the design comes to the velocity and acceleration limits (its
+peak per joint over the limit, the range over the joints).
 ``--perturb`` and ``--perturb-angle`` scale the true arm's perturbation (default the case's,
 5 mm and 5 mrad: :func:`adaptkin.arms.geometric_setup.perturbation`).
 Run: ``python examples/excitation_expected_full.py [--seeds 3] [--duration 10]``.
@@ -74,6 +75,15 @@ for seed in range(args.seeds):
             line.append(
                 f"active deviations: {np.count_nonzero(sizes)} of {sizes.size} segments, "
                 f"largest {sizes.max():.3f} rad, median {np.median(sizes):.3f} rad"
+            )
+            # how much of the limits the design (the active one's base) already uses
+            base, limits = experiment.excitation.base, experiment.excitation.limits
+            motion = [base.joint_motion(t) for t in np.arange(0.0, args.duration, 0.01)]
+            speed = np.abs([m[1] for m in motion]).max(axis=0) / limits.velocity
+            accel = np.abs([m[2] for m in motion]).max(axis=0) / limits.acceleration
+            line.append(
+                f"design's peak per joint / limit: speed {speed.min():.2f}-{speed.max():.2f}, "
+                f"acceleration {accel.min():.2f}-{accel.max():.2f}"
             )
     print(f"{CASE} seed {seed}: held-out [mm] online / batch / expected: " + "; ".join(line),
           flush=True)  # fmt: skip
