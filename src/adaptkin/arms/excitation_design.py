@@ -52,6 +52,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import minimize
+from threadpoolctl import threadpool_limits
 
 from adaptkin.arms.excitation_information import (
     CRITERIA,
@@ -363,26 +364,29 @@ def design_excitation(
         load = ((G_fine @ c) / h_fine).reshape(n, -1).max(axis=1)
         return (c.reshape(n, width) / np.maximum(load, 1e-300)[:, None]).reshape(-1)
 
-    rng = np.random.default_rng(seed)
-    best_c, best_value, scale = np.zeros(n * width), -np.inf, 0.0
-    for start in range(2 * starts):
-        if start == starts and np.isfinite(best_value):
-            break
-        c = rng.normal(size=(n, width))
-        c[:, :harmonics] -= c[:, :harmonics].mean(axis=1, keepdims=True)  # qdot(0) = 0
-        c = c.reshape(-1)
-        if start >= starts:  # every start was singular: one joint's limits held all back
-            c = per_joint(c)
-        c *= 0.5 * feasible_scale(c)
-        candidates = [c, optimise(c)]
-        s = feasible_scale(candidates[-1])
-        if s < 0.95:  # the optimum passed a limit or the margin: polish from within them
-            candidates.append(optimise(s * candidates[-1]))
-        for candidate in candidates:  # the optima, made feasible; or the start
-            s = feasible_scale(candidate)
-            value = -objective(s * candidate)[0]
-            if value > max(best_value, -_SINGULAR):  # the sentinel: a singular information
-                best_c, best_value, scale = candidate, value, s
+    # one BLAS thread: the rounding of a multi-threaded product moved SLSQP's path and so the
+    # design (0.00613 against 0.00637 mm held out on the UR5's seed 0 with two threads)
+    with threadpool_limits(limits=1, user_api="blas"):
+        rng = np.random.default_rng(seed)
+        best_c, best_value, scale = np.zeros(n * width), -np.inf, 0.0
+        for start in range(2 * starts):
+            if start == starts and np.isfinite(best_value):
+                break
+            c = rng.normal(size=(n, width))
+            c[:, :harmonics] -= c[:, :harmonics].mean(axis=1, keepdims=True)  # qdot(0) = 0
+            c = c.reshape(-1)
+            if start >= starts:  # every start was singular: one joint's limits held all back
+                c = per_joint(c)
+            c *= 0.5 * feasible_scale(c)
+            candidates = [c, optimise(c)]
+            s = feasible_scale(candidates[-1])
+            if s < 0.95:  # the optimum passed a limit or the margin: polish from within them
+                candidates.append(optimise(s * candidates[-1]))
+            for candidate in candidates:  # the optima, made feasible; or the start
+                s = feasible_scale(candidate)
+                value = -objective(s * candidate)[0]
+                if value > max(best_value, -_SINGULAR):  # the sentinel: a singular information
+                    best_c, best_value, scale = candidate, value, s
     if not np.isfinite(best_value):
         raise InvalidArgument(
             "parameters",
