@@ -6,7 +6,11 @@ arm, task and preset, the true arm perturbed as there) gives ``theta(t)``; its h
 RMS against the true arm (:func:`adaptkin.calibration.geometric_validation.held_out_rms`) is
 taken every 0.25 s on :data:`~adaptkin.arms.geometric_pipeline.HELD_OUT` seeded configurations
 within the joint limits (seed ``seed + HELD_OUT_SEED``, as ``adaptkin simulate --model full``),
-and the time after which it stays below :data:`adaptkin.apps.accuracy.WITHIN` (0.1 mm).
+and the time after which it stays below :data:`adaptkin.apps.accuracy.WITHIN` (0.1 mm). The
+batch fit of the same model on the run's own samples
+(:func:`adaptkin.calibration.geometric_fit.fit_geometry`, the orientation rows of a pose task
+with the run's weight) is scored the same way: ``heldout_rms_ratio`` is online / batch at the
+end, the comparison of the online estimator with its batch counterpart on the same data.
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ from adaptkin.arms.cases import CASES, GEOMETRIC_CASES
 from adaptkin.arms.geometric_pipeline import HELD_OUT, HELD_OUT_SEED
 from adaptkin.arms.geometric_setup import geometric_arm_experiment
 from adaptkin.arms.setup import load_robot
+from adaptkin.calibration.geometric_fit import FitSettings, fit_geometry
 from adaptkin.calibration.geometric_validation import held_out_rms
 from adaptkin.calibration.identifiability import random_configurations
 from adaptkin.exceptions import InvalidArgument
@@ -50,8 +55,8 @@ def geometric_accuracy_run(
 ) -> dict[str, Any]:
     """One seeded full-model run of case ``name`` of
     :data:`adaptkin.arms.cases.GEOMETRIC_CASES`: the online estimate's held-out RMS at the end
-    and the time it is within 0.1 mm (keys as :func:`adaptkin.apps.accuracy.accuracy_run`;
-    there is no batch fit here, its fields are NaN).
+    and the time it is within 0.1 mm, and the batch fit's on the same samples (keys as
+    :func:`adaptkin.apps.accuracy.accuracy_run`).
 
     Raises:
         InvalidArgument: ``name`` is not a full-model case.
@@ -77,6 +82,11 @@ def geometric_accuracy_run(
     rows = list(experiment.task.rows)
     position = [k for k, r in enumerate(rows) if r < 3]
     orientation = [k for k, r in enumerate(rows) if r >= 3]
+    start = time.perf_counter()
+    settings = FitSettings(orientation_weight=experiment.orientation_weight)
+    fit = fit_geometry(geometry, run.q, run.x, run.R if orientation else None, settings)
+    batch_seconds = time.perf_counter() - start
+    batch = held_out_rms(geometry, fit.theta, truth, Q)
     nan = float("nan")
     return {
         "case": name,
@@ -87,9 +97,9 @@ def geometric_accuracy_run(
         "estimator": "sum",
         "excitation": excitation,
         "param_error_online_m": float(np.abs(run.theta[-1] - truth).max()),
-        "param_error_batch_m": nan,
+        "param_error_batch_m": float(np.abs(fit.theta - truth).max()),
         "heldout_rms_online_mm": final * 1e3,
-        "heldout_rms_batch_mm": nan,
+        "heldout_rms_batch_mm": batch * 1e3,
         "heldout_rms_nominal_mm": held_out_rms(geometry, np.zeros_like(truth), truth, Q) * 1e3,
         "heldout_rms_truth_mm": 0.0,
         "time_within_0.1mm_s": time_within(run.t[grid], rms, WITHIN),
@@ -103,7 +113,7 @@ def geometric_accuracy_run(
             float(np.nanmin(run.sigma_min)) if np.isfinite(run.sigma_min).any() else float("nan")
         ),
         "online_run_wall_s": online_seconds,
-        "batch_wall_s": nan,
-        "param_error_ratio": nan,
-        "heldout_rms_ratio": nan,
+        "batch_wall_s": batch_seconds,
+        "param_error_ratio": nan,  # parameters: representatives of combinations, not compared
+        "heldout_rms_ratio": final / batch if batch > 0 else nan,
     }
