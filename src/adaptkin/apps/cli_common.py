@@ -210,7 +210,7 @@ def summary_table(result: RunResult) -> Table:
 
 
 def start_views(
-    experiment: Experiment,
+    experiment: Any,
     out: Path,
     view: bool,
     html: Path | None,
@@ -219,24 +219,10 @@ def start_views(
 ) -> Any:
     """Before simulating: create ``--out``, check the viewer extra for ``--html`` and the
     browser for ``--still`` (fail before the run, not after), open the live view for
-    ``--view``; returns it (or None)."""
-    output_folder(out)
-    if not (np.isfinite(error_scale) and error_scale > 0):
-        raise InvalidArgument("--error-scale", f"must be a factor > 0, got {error_scale}")
-    if html is not None or still is not None:
-        from adaptkin.views import require_meshcat
-
-        require_meshcat()
-    if still is not None:
-        from adaptkin.exceptions import MissingExtra
-        from adaptkin.views import find_browser
-
-        if not np.isfinite(still) or not 0 <= still <= experiment.duration:
-            raise InvalidArgument(
-                "--still", f"must be a time in [0, {experiment.duration}] s, got {still}"
-            )
-        if find_browser() is None:
-            raise MissingExtra("--still", "viewer", "chromium-headless-shell (a system package)")
+    ``--view``; returns it (or None). ``experiment``: an
+    :class:`~adaptkin.sim.experiment.Experiment` or a
+    :class:`~adaptkin.sim.geometric_experiment.GeometricExperiment`."""
+    check_views(experiment.duration, out, view, html, still, error_scale)
     if not view:
         return None
     from adaptkin.views import LiveView
@@ -248,6 +234,32 @@ def start_views(
         + ": grey, orange, green, blue"
     )  # fmt: skip
     return live
+
+
+def check_views(
+    duration: float,
+    out: Path,
+    view: bool,
+    html: Path | None,
+    still: float | None,
+    error_scale: float,
+) -> None:
+    """The view options' checks of :func:`start_views` (``duration`` [s] of the run)."""
+    output_folder(out)
+    if not (np.isfinite(error_scale) and error_scale > 0):
+        raise InvalidArgument("--error-scale", f"must be a factor > 0, got {error_scale}")
+    if view or html is not None or still is not None:
+        from adaptkin.views import require_meshcat
+
+        require_meshcat()
+    if still is not None:
+        from adaptkin.exceptions import MissingExtra
+        from adaptkin.views import find_browser
+
+        if not np.isfinite(still) or not 0 <= still <= duration:
+            raise InvalidArgument("--still", f"must be a time in [0, {duration}] s, got {still}")
+        if find_browser() is None:
+            raise MissingExtra("--still", "viewer", "chromium-headless-shell (a system package)")
 
 
 def kernels_compiled() -> bool:
@@ -330,31 +342,55 @@ def finish_views(
 
         plot_run(result, out, formats=("png", "svg") if svg else ("png",))
     arms = (experiment.nominal, experiment.true_robot, experiment.parameters)
-    if html is not None:
-        from adaptkin.views import write_html
 
-        write_html(result, *arms, html, error_scale=error_scale)
+    def scene() -> Any:
+        from adaptkin.views import ComparisonScene
+
+        return ComparisonScene(*arms, result.frame, error_scale=error_scale)
+
+    write_scenes(result, scene, out, html, still)
+    finish_live(live, result)
+    console.print(summary_table(result))
+    console.print(f"wrote {out}/run.npz, summary.json" + (" and figures" if plots else ""))
+
+
+def write_scenes(
+    result: RunResult,
+    scene: Callable[[], Any],
+    out: Path,
+    html: Path | None,
+    still: float | None,
+) -> None:
+    """``--html`` (the recorded scene) and ``--still`` (``scene.png`` at ``still`` [s]) of a run
+    drawn in ``scene()`` (a new :class:`~adaptkin.views.ComparisonScene` per page)."""
+    from adaptkin.views.html_recording import scene_html, write_text
+
+    if html is not None:
+        write_text(scene_html(scene(), result), html)
         console.print(f"wrote {html}")
     if still is not None:
         import tempfile
 
-        from adaptkin.views import screenshot, write_html
+        from adaptkin.views import screenshot
 
         with tempfile.TemporaryDirectory() as folder:
-            page = write_html(result, *arms, Path(folder) / "scene.html", play=False,
-                              still_time=still, error_scale=error_scale)  # fmt: skip
+            page = write_text(scene_html(scene(), result, play=False, still_time=still),
+                              Path(folder) / "scene.html")  # fmt: skip
             screenshot(page, out / "scene.png", wait_ms=5000)
         console.print(f"wrote {out}/scene.png (t = {result.t[result.at(still)]:.3f} s)")
-    if live is not None:
-        live.finish(result)
-        if sys.stdin.isatty():  # the address was printed when the viewer started
-            click.prompt(
-                "Run recorded in the viewer (Animations menu); press Enter to quit",
-                default="",
-                show_default=False,
-            )
-    console.print(summary_table(result))
-    console.print(f"wrote {out}/run.npz, summary.json" + (" and figures" if plots else ""))
+
+
+def finish_live(live: Any, result: RunResult) -> None:
+    """The live view's recording of the finished run; on a terminal, wait for Enter."""
+    if live is None:
+        return
+    live.finish(result)
+    if sys.stdin.isatty():  # the address was printed when the viewer started
+        click.prompt(
+            "Run recorded in the viewer (Animations menu); press Enter to quit",
+            default="",
+            show_default=False,
+        )
 
 
 def run_and_write(

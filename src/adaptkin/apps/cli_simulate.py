@@ -3,7 +3,7 @@
 Both write into ``--out``: ``run.npz`` (schema in :mod:`adaptkin.sim.run_result`), the paper's
 figures as PNG and ``summary.json``; ``simulate`` also writes what
 :class:`adaptkin.arms.pipeline.ArmSimulation` holds (identifiability, calibrated and true URDFs,
-validation).
+validation). ``simulate --model offsets|full`` runs :mod:`adaptkin.apps.simulate_full`.
 """
 
 from __future__ import annotations
@@ -27,6 +27,7 @@ from adaptkin.apps.cli_common import (
     with_common,
     with_progress,
 )
+from adaptkin.apps.simulate_full import check_full_model_options, simulate_full_model
 from adaptkin.exceptions import InvalidArgument
 from adaptkin.model.robot import Robot
 from adaptkin.sim.presets import paper_experiment
@@ -195,7 +196,14 @@ def simulate(
     from adaptkin.arms.pipeline import prepare_simulation, run_simulation
     from adaptkin.arms.setup import default_frame, load_robot
 
-    lo_hi = parse_bounds(bounds)  # options first: nothing prints before they are checked
+    full_model = model != "translations" or base or marker
+    if full_model:  # options first: nothing prints before they are checked
+        check_full_model_options({
+            "--true-urdf": true_urdf, "--information": information, "--trajectory": trajectory,
+            "--q0": q0, "--bounds": bounds, "--paper-stack": paper_stack, "--window": window,
+            "--record-rate": record_rate, "--excitation": excitation,
+        })  # fmt: skip
+    lo_hi = parse_bounds(bounds)
     start = parse_floats(q0, "--q0")
     output_folder(out)
     nominal = load_robot(robot_name, urdf, package_dirs)
@@ -204,15 +212,11 @@ def simulate(
     if chosen.note:
         console.print(chosen.note)
     axes, joints = ",".join(chosen.axes), ",".join(chosen.joints)
-    if model != "translations" or base or marker:
-        for option, value in (("--window", window), ("--record-rate", record_rate)):
-            if value is not None:
-                raise InvalidArgument(
-                    option, "applies to the translation model (--model translations) only"
-                )
+    if full_model:
         simulate_full_model(
             nominal, frame, axes, joints, params, model, base, marker, perturb, perturb_angle,
-            duration, rate, noise, seed, out, excitation,
+            duration, rate, noise, seed, out, excitation, not no_plots, svg, view, html, still,
+            error_scale,
         )  # fmt: skip
         return
     true_robot = None if true_urdf is None else Robot.from_urdf(true_urdf, package_dirs)
@@ -294,52 +298,3 @@ def check_bounds(setup: ArmSetup, text: str | None) -> None:
         raise InvalidArgument(
             "--bounds", f"{text!r} does not hold the initial estimate ({error})"
         ) from None
-
-
-def simulate_full_model(
-    nominal: Robot,
-    frame: str | None,
-    axes: str,
-    joints: str | None,
-    params: str | None,
-    model: str,
-    base: bool,
-    marker: bool,
-    perturb: float,
-    perturb_angle: float,
-    duration: float,
-    rate: float,
-    noise: float,
-    seed: int,
-    out: Path,
-    excitation: str = "default",
-) -> None:
-    """``simulate --model offsets|full`` (:func:`adaptkin.arms.geometric_pipeline.
-    simulate_geometry`) and its ``report.html``
-    (:mod:`adaptkin.arms.geometric_simulation_report`)."""
-    from adaptkin.arms.geometric_pipeline import simulate_geometry
-
-    console.print(f"full geometric model ({model}{', base' if base else ''}"
-                  f"{', marker' if marker else ''}): re-linearised online estimation")  # fmt: skip
-    simulation = with_progress(
-        lambda progress: simulate_geometry(
-            nominal, frame, axes, joints, model, base, marker,
-            None if params is None else params.split(","), perturb, perturb_angle, duration,
-            rate, noise, seed, excitation=excitation,
-        )
-    )  # fmt: skip
-    written = simulation.write(out)
-    for line in simulation.lines():
-        console.print(line)
-    from adaptkin.arms.geometric_simulation_report import geometric_simulation_report
-    from adaptkin.views.report_html import write_report
-
-    report = geometric_simulation_report(simulation)
-    write_report(report, out / "report.html")
-    written.append("report.html")
-    for line in report.range_warnings:
-        console.print(f"held-out configurations outside the run's joint ranges: {line}")
-    from adaptkin.apps.predicted_lines import geometric_simulation_prediction
-
-    console.print(geometric_simulation_prediction(simulation, noise, out))
-    console.print(f"wrote {out}/" + ", ".join(written))

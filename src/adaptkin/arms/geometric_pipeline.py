@@ -13,7 +13,7 @@ draws of the task's joints within ``[-pi, pi]`` and their limits) and returns a
 from __future__ import annotations
 
 import json
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -30,7 +30,7 @@ from adaptkin.model.branches import BranchMotion, off_branch_motion
 from adaptkin.model.robot import Robot
 from adaptkin.sim.geometric_experiment import GeometricExperiment, GeometricRun
 
-__all__ = ["GeometricSimulation", "simulate_geometry"]
+__all__ = ["GeometricSimulation", "run_geometry", "simulate_geometry"]
 
 #: Held-out configurations of the validation, and their seed offset.
 HELD_OUT, HELD_OUT_SEED = 200, 10_007
@@ -145,7 +145,18 @@ def simulate_geometry(
         nominal, frame, axes, joints, model, base, marker, params, perturb, perturb_angle, seed,
         duration, rate, noise_std, excitation=excitation,
     )  # fmt: skip
-    run = experiment.run()
+    return run_geometry(experiment, batch)
+
+
+def run_geometry(
+    experiment: GeometricExperiment,
+    batch: bool = True,
+    callback: Callable[[float, np.ndarray, np.ndarray], None] | None = None,
+) -> GeometricSimulation:
+    """Run a built experiment and score it (the second half of :func:`simulate_geometry`;
+    ``callback`` as :meth:`GeometricExperiment.run`'s, e.g. a live view)."""
+    run = experiment.run(callback=callback)
+    seed, nominal = experiment.seed, experiment.geometry.robot
     rng = np.random.default_rng(seed + HELD_OUT_SEED)
     task = experiment.task
     model_ = nominal.model

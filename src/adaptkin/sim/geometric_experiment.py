@@ -15,6 +15,7 @@ null_space_reference`, ``K_n = null_gain``), as :class:`adaptkin.sim.experiment.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -161,8 +162,19 @@ class GeometricExperiment:
             self.orientation_weight,
         )  # fmt: skip
 
-    def run(self, controller: GeometricController | None = None) -> GeometricRun:
-        """Simulate and return the record."""
+    def run(
+        self,
+        controller: GeometricController | None = None,
+        callback: Callable[[float, np.ndarray, np.ndarray], None] | None = None,
+    ) -> GeometricRun:
+        """Simulate and return the record.
+
+        Args:
+            controller: The controller to run (default :meth:`controller`).
+            callback: Called after each control step as ``callback(t, q, theta_hat)`` (time
+                [s], the measured configuration (nq,), the estimate as ``geometry``'s vector
+                (p,)), e.g. a live view (:class:`adaptkin.views.live.LiveView`).
+        """
         ctl = controller or self.controller()
         task, geometry = self.task, self.geometry
         full = self.estimated is None
@@ -212,6 +224,8 @@ class GeometricExperiment:
             rec["e"][k], rec["tau"][k] = ctl.last_error, tau
             rec["theta"][k] = ctl.phi_hat if full else self.full_theta(ctl.phi_hat)
             rec["sigma_min"][k] = ctl.last_sigma_min
+            if callback is not None:
+                callback(t, q, rec["theta"][k])
             velocity[v] = tau
             q = pin.integrate(model, q, velocity * dt)
         return GeometricRun(

@@ -71,7 +71,9 @@ class ComparisonScene:
     Args:
         nominal: Nominal robot (structure and ``phi_0``); its copy is the ghost.
         true_robot: The true arm (copied).
-        parameters: The estimated parameters (built on ``nominal``).
+        parameters: The estimated parameters (built on ``nominal``); None for a subclass that
+            writes its ghost itself (:meth:`write_estimate`, as
+            :class:`~adaptkin.views.geometric_scene.GeometricScene` does).
         frame: Task frame name.
         ghost_color: Ghost colour, 0xRRGGBB.
         ghost_opacity: Ghost opacity, 0 (transparent) .. 1 (opaque).
@@ -94,7 +96,7 @@ class ComparisonScene:
         self,
         nominal: Robot,
         true_robot: Robot,
-        parameters: ParameterSet,
+        parameters: ParameterSet | None,
         frame: str,
         ghost_color: int = GHOST_COLOR,
         ghost_opacity: float = GHOST_OPACITY,
@@ -202,7 +204,7 @@ class ComparisonScene:
         Returns:
             (node path under :data:`ROOT`, 4x4 world pose [m], scale (3,) or None) per node.
         """
-        self.parameters.write(self.estimate.model, self.shown(phi_hat))
+        self.write_estimate(self.shown(phi_hat))
         out = [(f"true/{n}", T, s) for n, T, s in self.true_arm.poses(q)]
         out += [(f"estimate/{n}", T, s) for n, T, s in self.ghost.poses(q)]
         tip = np.eye(4)
@@ -213,6 +215,23 @@ class ComparisonScene:
             mark[:3, 3] = desired
             out.append(("markers/desired", mark, None))
         return out
+
+    def write_estimate(self, phi: np.ndarray) -> None:
+        """Write the parameters the ghost is drawn with into its model (``phi`` [m]).
+
+        Raises:
+            InvalidArgument: The scene has no parameter set to write.
+        """
+        if self.parameters is None:
+            raise InvalidArgument("parameters", "the scene was built without a parameter set")
+        self.parameters.write(self.estimate.model, phi)
+
+    def joint_points(self, q: np.ndarray) -> np.ndarray:
+        """World positions (njoints, 3) [m] of the true arm's joint origins at ``q`` (the
+        universe's included), to frame the camera."""
+        robot = self.true_robot
+        pin.forwardKinematics(robot.model, robot.data, q)
+        return np.array([robot.data.oMi[j].translation for j in range(robot.model.njoints)])
 
     def tip(self, q: np.ndarray) -> np.ndarray:
         """World position [m] of the true arm's task frame at ``q`` (3,)."""

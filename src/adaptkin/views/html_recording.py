@@ -23,7 +23,7 @@ from adaptkin.views.meshcat_extra import require_meshcat
 from adaptkin.views.run_animation import draw_run
 from adaptkin.views.scene_overlay import overlay_html
 
-__all__ = ["RecordingWindow", "static_html", "write_html"]
+__all__ = ["RecordingWindow", "scene_html", "static_html", "write_html", "write_text"]
 
 
 class RecordingWindow:
@@ -119,15 +119,49 @@ def static_html(
     Raises:
         MissingExtra: meshcat is not installed.
     """
-    meshcat = require_meshcat()
+    require_meshcat()
     scene = ComparisonScene(nominal, true_robot, parameters, result.frame, **scene_options)
+    return scene_html(scene, result, fps, play, still_time)
+
+
+def scene_html(
+    scene: ComparisonScene,
+    result: RunResult,
+    fps: float = 25.0,
+    play: bool = True,
+    still_time: float = 0.0,
+) -> str:
+    """Self-contained HTML of a run drawn in a given scene (:func:`static_html` builds the
+    translation model's; :class:`~adaptkin.views.geometric_scene.GeometricScene` is the full
+    model's).
+
+    Args:
+        scene: The scene (any :class:`ComparisonScene`) whose arms the run moves.
+        result: A finished run of the scene's arms (``phi_hat``: what the scene's ghost takes).
+        fps, play, still_time: As :func:`static_html`.
+
+    Returns:
+        The HTML text.
+
+    Raises:
+        MissingExtra: meshcat is not installed.
+    """
+    meshcat = require_meshcat()
     window = RecordingWindow()
     vis = meshcat.Visualizer(window=window)
     draw_run(vis, scene, result, fps, play, still_time)
     window.overlay = overlay_html(
         scene.legend(), float(result.t[0]), still_time, play, scene.error_scale
     )
-    return vis.static_html()
+    return str(vis.static_html())
+
+
+def write_text(html: str, path: str | Path) -> Path:
+    """Write a page to ``path`` (UTF-8, folders created); returns ``path``."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(html, encoding="utf-8")
+    return path
 
 
 def write_html(
@@ -157,7 +191,4 @@ def write_html(
     html = static_html(
         result, nominal, true_robot, parameters, fps, play, still_time, **scene_options
     )
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(html, encoding="utf-8")
-    return path
+    return write_text(html, path)

@@ -12,13 +12,14 @@ import time
 from typing import Any
 
 import numpy as np
-import pinocchio as pin
 
 from adaptkin.exceptions import InvalidArgument
 from adaptkin.model.parameters import ParameterSet
 from adaptkin.model.robot import Robot
+from adaptkin.sim.geometric_experiment import GeometricExperiment
 from adaptkin.sim.run_result import RunResult
 from adaptkin.views.comparison_scene import POSITION_AXES, ROOT, ComparisonScene
+from adaptkin.views.geometric_scene import GeometricScene
 from adaptkin.views.meshcat_extra import require_meshcat
 from adaptkin.views.run_animation import draw_run
 
@@ -70,7 +71,11 @@ class LiveView:
     0.01 s of the experiment's duration.
 
     Args:
-        experiment: The experiment to be run.
+        experiment: The experiment to be run: an :class:`~adaptkin.sim.experiment.Experiment`
+            (the translation model's :class:`ComparisonScene`) or a
+            :class:`~adaptkin.sim.geometric_experiment.GeometricExperiment` (the full model's
+            :class:`~adaptkin.views.geometric_scene.GeometricScene`; its ``run(callback=...)``
+            calls the view with ``theta_hat``).
         visualizer: A ``meshcat.Visualizer``; None starts a server (127.0.0.1:7000 or the next
             free port).
         rate: Scene updates per second of simulated time [Hz].
@@ -100,25 +105,32 @@ class LiveView:
         if rate <= 0:
             raise InvalidArgument("rate", f"must be > 0 Hz, got {rate}")
         self.vis = meshcat.Visualizer() if visualizer is None else visualizer
-        self.scene = ComparisonScene.from_experiment(experiment, **scene_options)
         self.period, self.speed = 1.0 / rate, speed
-        self.vis[ROOT].delete()
-        self.scene.add_to(self.vis)
         times = np.arange(0.0, experiment.duration, 0.01)
         task_axes = experiment.task.axes
         self.axes = [POSITION_AXES[a] for a in task_axes if a in POSITION_AXES]  # position rows
         self._columns = [k for k, a in enumerate(task_axes) if a in POSITION_AXES]
-        q0 = experiment.task.configuration(experiment.q0)
+        if isinstance(experiment, GeometricExperiment):
+            self.scene: ComparisonScene = GeometricScene.from_experiment(
+                experiment, **scene_options
+            )
+            self._desired: Any = _GeometricDesired(experiment)
+            q0 = experiment.task.configuration(experiment.excitation.joint_sample(0.0)[0])
+            targets = self._desired.many(times)
+        else:
+            self.scene = ComparisonScene.from_experiment(experiment, **scene_options)
+            self._desired = lambda t: experiment.trajectory.sample(t)[0]
+            q0 = experiment.task.configuration(experiment.q0)
+            targets = np.array([self._desired(t) for t in times]).reshape(len(times), -1)
+        self.vis[ROOT].delete()
+        self.scene.add_to(self.vis)
         start = self.scene.tip(q0)
         desired = np.repeat(start[None, :], len(times), axis=0)
-        desired[:, self.axes] = np.array(
-            [experiment.trajectory.sample(t)[0][self._columns] for t in times]
-        )
+        desired[:, self.axes] = targets[:, self._columns]
         self.desired_path = desired
         self.measured: list[np.ndarray] = []
         self.scene.set_paths(self.vis, desired, desired[:1])
         self.scene.frame_camera(self.vis, np.vstack([desired, _reach(self.scene, q0)]))
-        self.trajectory = experiment.trajectory
         self._next = 0.0
         self._wall0: float | None = None
 
@@ -132,7 +144,7 @@ class LiveView:
         Args:
             t: Simulated time [s].
             q: Measured configuration (nq,) [rad, m].
-            phi_hat: Current estimate [m].
+            phi_hat: Current estimate [m] (the full model's ``theta_hat`` [m, rad]).
         """
         if t + 1e-12 < self._next:
             return
@@ -145,7 +157,7 @@ class LiveView:
             if lag > 0:
                 time.sleep(lag)
         desired = self.scene.tip(q)
-        desired[self.axes] = self.trajectory.sample(t)[0][self._columns]
+        desired[self.axes] = np.asarray(self._desired(t))[self._columns]
         self.measured.append(self.scene.tip(q))
         self.scene.apply(self.vis, self.scene.poses(q, np.array(phi_hat), desired))
         if len(self.measured) >= 2:
@@ -168,11 +180,30 @@ def _reach(scene: ComparisonScene, q: np.ndarray) -> np.ndarray:
     With ``r`` the largest distance [m] of a joint origin or of the task frame from the world
     origin: ``(r, r, 0)``, ``(-r, -r, 0)``, the origin, and the task frame's position.
     """
-    robot = scene.true_robot
-    pin.forwardKinematics(robot.model, robot.data, q)
-    reach = max(
-        float(np.linalg.norm(robot.data.oMi[j].translation)) for j in range(1, robot.model.njoints)
-    )
+    reach = max(float(np.linalg.norm(point)) for point in scene.joint_points(q)[1:])
     tip = scene.tip(q)
     reach = max(reach, float(np.linalg.norm(tip)))
     return np.array([[reach, reach, 0.0], [-reach, -reach, 0.0], [0.0, 0.0, 0.0], tip])
+
+
+class _GeometricDesired:
+    """The task vector a full-model run tracks at time ``t``: the excitation ``q_exc(t)``
+    through the nominal model (:mod:`adaptkin.sim.geometric_experiment`); orientation rows 0."""
+
+    def __init__(self, experiment: GeometricExperiment) -> None:
+        geometry = experiment.geometry
+        self.nominal = geometry.linearize(np.zeros(geometry.size))
+        self.task, self.excitation = experiment.task, experiment.excitation
+        self.rows = [r if r < 3 else None for r in experiment.task.rows]
+
+    def many(self, times: np.ndarray) -> np.ndarray:
+        """The task vectors (K, m) at the times (K,) [s]."""
+        q = np.array([self.task.configuration(self.excitation.joint_sample(float(t))[0])
+                      for t in times]).reshape(len(times), -1)  # fmt: skip
+        x = self.nominal.evaluate_many(q)[0] if len(q) else np.zeros((0, 3))
+        return np.array([[0.0 if r is None else x[k, r] for r in self.rows]
+                         for k in range(len(q))]).reshape(len(q), len(self.rows))  # fmt: skip
+
+    def __call__(self, t: float) -> np.ndarray:
+        """The task vector (m,) at ``t`` [s]."""
+        return self.many(np.array([t]))[0]

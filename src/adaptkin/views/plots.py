@@ -37,7 +37,8 @@ FIGURES = (
 )
 
 
-def _pyplot():  # type: ignore[no-untyped-def]
+def pyplot():  # type: ignore[no-untyped-def]
+    """``matplotlib.pyplot`` on the Agg back-end, imported at the call (never at import)."""
     import matplotlib
 
     matplotlib.use("Agg", force=False)
@@ -50,7 +51,7 @@ def _pyplot():  # type: ignore[no-untyped-def]
 MAX_LABELLED = 8
 
 
-def _outside_legend(ax, title: str | None = None) -> None:  # type: ignore[no-untyped-def]
+def outside_legend(ax, title: str | None = None) -> None:  # type: ignore[no-untyped-def]
     """A legend right of the axes, never over the data."""
     if ax.get_legend_handles_labels()[0]:
         ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, title=title,
@@ -81,7 +82,7 @@ def _legend_title(ax, result: RunResult, named: set[int], what: str) -> str | No
 def _tracking_error(result: RunResult):  # type: ignore[no-untyped-def]
     """Position [m] and orientation [rad] on their own log axes: ``|e_k|`` per axis and the norm,
     so that the floor (e.g. 1e-4 m) shows."""
-    plt = _pyplot()
+    plt = pyplot()
     groups = [
         (result.position_columns, "position |e| [m]", "m"),
         (result.orientation_columns, "orientation |e| [rad]", "rad"),
@@ -100,7 +101,7 @@ def _tracking_error(result: RunResult):  # type: ignore[no-untyped-def]
                     label=f"norm, final {norm[-1]:.2g} {unit}")  # fmt: skip
         ax.set_ylabel(label)
         ax.grid(True, which="both", alpha=0.3)
-        _outside_legend(ax)
+        outside_legend(ax)
     axes[0, 0].set_title("Task-space tracking error")
     axes[-1, 0].set_xlabel("time $t$ [s]")
     return fig
@@ -109,7 +110,7 @@ def _tracking_error(result: RunResult):  # type: ignore[no-untyped-def]
 def _figure(result: RunResult, name: str):  # type: ignore[no-untyped-def]
     if name == "tracking_error":
         return _tracking_error(result)
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(7.5, 4.0), dpi=120, layout="constrained")
     t = result.t
     title = None
@@ -160,7 +161,7 @@ def _figure(result: RunResult, name: str):  # type: ignore[no-untyped-def]
     ax.xaxis.label.set_size(11)
     ax.yaxis.label.set_size(11)
     ax.grid(True, alpha=0.3)
-    _outside_legend(ax, title)
+    outside_legend(ax, title)
     return fig
 
 
@@ -192,7 +193,7 @@ def plot_run(
             raise InvalidArgument(
                 "figures", f"unknown figure {name!r}; valid: {', '.join(FIGURES)}"
             )
-    plt = _pyplot()
+    plt = pyplot()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     written = []

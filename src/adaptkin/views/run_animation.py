@@ -157,9 +157,7 @@ def _joint_points(scene: ComparisonScene, result: RunResult, idx: np.ndarray) ->
     Returns:
         Points (N, 3) [m], world frame, for :meth:`ComparisonScene.frame_camera`.
     """
-    robot = scene.true_robot
     points = [np.zeros(3)]
     for k in idx[:: max(1, len(idx) // 20)]:
-        pin.forwardKinematics(robot.model, robot.data, result.q[k])
-        points.extend(robot.data.oMi[j].translation.copy() for j in range(robot.model.njoints))
+        points.extend(scene.joint_points(result.q[k]))
     return np.array(points)
