@@ -51,9 +51,9 @@ __all__ = ["GeometricScene", "PlacementCopy"]
 class PlacementCopy:
     """Copies every joint placement and frame placement of a model of the same URDF.
 
-    ``robot_at(theta)`` builds a new Pinocchio model from the edited URDF (about 1 ms on the
-    UR5); this writes its placements into a model of the nominal URDF that keeps its meshes and
-    data. Joints are matched by name, frames by name and type, once.
+    ``robot_at(theta)`` builds a new Pinocchio model from the edited URDF; this writes its
+    placements into a model of the nominal URDF that keeps its meshes and data. Joints are
+    matched by name, frames by name and type, once.
 
     Args:
         target: The model written into (edited in place).

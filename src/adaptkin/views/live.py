@@ -16,10 +16,8 @@ import numpy as np
 from adaptkin.exceptions import InvalidArgument
 from adaptkin.model.parameters import ParameterSet
 from adaptkin.model.robot import Robot
-from adaptkin.sim.geometric_experiment import GeometricExperiment
 from adaptkin.sim.run_result import RunResult
 from adaptkin.views.comparison_scene import POSITION_AXES, ROOT, ComparisonScene
-from adaptkin.views.geometric_scene import GeometricScene
 from adaptkin.views.meshcat_extra import require_meshcat
 from adaptkin.views.run_animation import draw_run
 
@@ -110,7 +108,11 @@ class LiveView:
         task_axes = experiment.task.axes
         self.axes = [POSITION_AXES[a] for a in task_axes if a in POSITION_AXES]  # position rows
         self._columns = [k for k, a in enumerate(task_axes) if a in POSITION_AXES]
-        if isinstance(experiment, GeometricExperiment):
+        from adaptkin.sim.geometric_experiment import GeometricExperiment
+
+        if isinstance(experiment, GeometricExperiment):  # the full model (its kernels, lazily)
+            from adaptkin.views.geometric_scene import GeometricScene
+
             self.scene: ComparisonScene = GeometricScene.from_experiment(
                 experiment, **scene_options
             )
@@ -190,7 +192,7 @@ class _GeometricDesired:
     """The task vector a full-model run tracks at time ``t``: the excitation ``q_exc(t)``
     through the nominal model (:mod:`adaptkin.sim.geometric_experiment`); orientation rows 0."""
 
-    def __init__(self, experiment: GeometricExperiment) -> None:
+    def __init__(self, experiment: Any) -> None:
         geometry = experiment.geometry
         self.nominal = geometry.linearize(np.zeros(geometry.size))
         self.task, self.excitation = experiment.task, experiment.excitation
