@@ -2,7 +2,8 @@ r"""The full-model simulate pipeline: run, validate, export (what ``adaptkin sim
 writes), as a library function.
 
 :func:`simulate_geometry` builds the experiment (:func:`adaptkin.arms.geometric_setup.
-geometric_arm_experiment`), runs it, scores the nominal and the online estimate against the true
+geometric_arm_experiment`), runs it (:func:`run_geometry`, which takes a built experiment and a
+step callback, e.g. a live view), scores the nominal and the online estimate against the true
 arm on held-out configurations (:mod:`adaptkin.calibration.geometric_validation`: seeded uniform
 draws of the task's joints within ``[-pi, pi]`` and their limits) and returns a
 :class:`GeometricSimulation`, whose :meth:`~GeometricSimulation.write` writes ``run.npz``,
