@@ -161,3 +161,12 @@ def test_live_view_follows_a_full_model_run(full_run):
     assert window.moves > 21  # the ghost's nodes moved at each of those updates
     np.testing.assert_allclose(live.measured[-1], run.x[-1], atol=1e-12)  # noise-free marker
     live.finish(result)
+
+
+def test_placement_copy_refuses_a_model_of_another_urdf():
+    from adaptkin.exceptions import InvalidArgument
+    from adaptkin.views.geometric_scene import PlacementCopy
+
+    ur5, panda = Robot.from_catalogue("ur5"), Robot.from_catalogue("panda")
+    with pytest.raises(InvalidArgument, match="source"):
+        PlacementCopy(ur5.model, panda.model)

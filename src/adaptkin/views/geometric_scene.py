@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from adaptkin.exceptions import InvalidArgument
 from adaptkin.model.geometric_model import GeometricModel
 from adaptkin.model.robot import Robot
 from adaptkin.views.arm_drawing import NodePose
@@ -58,6 +59,9 @@ class PlacementCopy:
     Args:
         target: The model written into (edited in place).
         source: A model of the same URDF with other origins.
+
+    Raises:
+        InvalidArgument: A joint or frame of ``target`` is not in ``source``.
     """
 
     def __init__(self, target: pin.Model, source: pin.Model) -> None:
@@ -72,7 +76,7 @@ class PlacementCopy:
         if any(s >= source.njoints for _, s in self.joints) or any(
             s >= source.nframes for _, s in self.frames
         ):
-            raise ValueError("the models are not of the same URDF")  # never for robot_at's
+            raise InvalidArgument("source", "not a model of the target's URDF (names differ)")
 
     def write(self, source: pin.Model) -> None:
         """Copy ``source``'s placements into the target."""
