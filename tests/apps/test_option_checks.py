@@ -97,3 +97,9 @@ def test_a_log_without_joints_named_lists_the_logs_joint_columns(tmp_path):
                            "--frame", "tool0", "--out", str(tmp_path / "o")])  # fmt: skip
     assert "'--joints'" in line or "--joints" in line
     assert f"--joints {','.join(entry.joints)} (the log's joint columns)" in line, line
+
+
+def test_perturb_angle_is_refused_on_the_translation_model(tmp_path):
+    line = one_error_line([*SIMULATE, "--perturb-angle", "0.01", "--out", str(tmp_path / "o")])
+    assert "--perturb-angle" in line and "--model full" in line, line
+    assert not (tmp_path / "o").exists()

@@ -203,6 +203,11 @@ def simulate(
             "--q0": q0, "--bounds": bounds, "--paper-stack": paper_stack, "--window": window,
             "--record-rate": record_rate,
         })  # fmt: skip
+    elif given_on_command_line("perturb_angle"):  # the translation model has no rotations
+        raise InvalidArgument(
+            "--perturb-angle", "perturbs origin rotations and joint offsets: add --model full "
+            "(or offsets) to estimate them; the translation model's true arm moves by --perturb"
+        )  # fmt: skip
     lo_hi = parse_bounds(bounds)
     start = parse_floats(q0, "--q0")
     output_folder(out)
@@ -298,3 +303,11 @@ def check_bounds(setup: ArmSetup, text: str | None) -> None:
         raise InvalidArgument(
             "--bounds", f"{text!r} does not hold the initial estimate ({error})"
         ) from None
+
+
+def given_on_command_line(name: str) -> bool:
+    """Whether the current command's parameter ``name`` was given (not its default)."""
+    context = click.get_current_context(silent=True)
+    if context is None:
+        return False
+    return context.get_parameter_source(name) == click.core.ParameterSource.COMMANDLINE
