@@ -5,7 +5,8 @@ model: every chain origin's translation and rotation, joint offsets, the marker 
 FIGAROH's own selection uses its ``full_params`` model with the tool frame unknown) and the same
 seeded candidates; at equal N, each design's predicted held-out error and the measured one over
 seeded simulated calibrations (``adaptkin.apps.plan_peer``). Prints one markdown table per N.
-Run: ``python examples/plan_vs_figaroh.py [--candidates 300] [--seeds 30] [--postures 15 30]``.
+Run: ``python examples/plan_vs_figaroh.py [--candidates 300] [--seeds 30] [--postures 15 30]
+[--prior 8]``.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ parser.add_argument("--model", default="full", choices=["translations", "offsets
 parser.add_argument("--candidates", type=int, default=300)
 parser.add_argument("--seeds", type=int, default=30)
 parser.add_argument("--postures", type=int, nargs="+", default=[15, 30])
+parser.add_argument("--prior", type=int, default=8, help="draws of the adaptkin-prior design")
 args = parser.parse_args()
 
 robot = load_robot(args.robot)
@@ -29,7 +31,8 @@ frame = "tool0"
 task = Task.create(robot, frame, "x,y,z", chain_joints(robot, frame), square=False)
 for N in args.postures:
     rows = compare_with_figaroh(
-        robot, task, args.model, False, True, N, 1e-4, args.candidates, 200, 0, args.seeds
+        robot, task, args.model, False, True, N, 1e-4, args.candidates, 200, 0, args.seeds,
+        args.prior,
     )
     print(f"\n{args.robot}, model {args.model} + marker, {args.candidates} candidates, N = {N}, "
           f"noise 0.1 mm, {args.seeds} seeds\n")  # fmt: skip

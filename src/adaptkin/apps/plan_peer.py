@@ -6,7 +6,11 @@ Designs of ``N`` postures among the same seeded candidates
 
 * ``adaptkin``: greedy start and Fedorov exchange on ``log det`` of the information of the
   identified combinations (:func:`adaptkin.calibration.posture_design.d_optimal_design`);
-* ``adaptkin-heldout``: that design and seeded random ones refined by Fedorov's exchange on
+* ``adaptkin-prior`` (full geometric model): the pseudo-Bayesian D-optimal design, the mean
+  ``log det`` over ``prior`` seeded draws of the true geometry from the simulation's own
+  perturbation law (:mod:`adaptkin.calibration.posture_prior`; draws seeded apart from the
+  simulated true arms; ``plan --prior K``);
+* ``adaptkin-heldout``: the D-optimal design and seeded random ones refined by Fedorov's exchange on
   the predicted held-out error ``tr(W M^-1)``, ``W`` over the candidates (I-optimality,
   :func:`adaptkin.calibration.posture_i_optimal.i_optimal_design`; ``plan --criterion
   heldout``);
@@ -30,7 +34,14 @@ translation perturbed by 5 mm, :func:`adaptkin.arms.setup.perturbed_robot`; full
 design's postures, the batch fit (linear least squares on the base parameters; for the full
 model :func:`adaptkin.calibration.geometric_fit.fit_geometry`, no priors, no rejection), and
 the RMS over the held-out configurations of the distance to the true arm's point; the figure is
-the root mean square over seeds (its expectation is what is predicted).
+the root mean square over seeds (its expectation is what is predicted). Seeds are paired across
+designs: seed ``s`` is the same true arm for every design, and the same noise at the same
+candidate (the noise of every candidate is drawn, each design measures its own), so the
+per-seed difference between two designs, ``e_a - e_b``, has a smaller spread than either; its
+mean and standard error against ``figaroh-detmax`` are printed. For the full model the
+predicted held-out error is given twice: at the nominal model (what the designs were built on)
+and under the prior, over 32 draws of the simulation's perturbation law other than the
+design's and the simulated arms' (:func:`adaptkin.calibration.posture_prior.prior_prediction`).
 """
 
 from __future__ import annotations
@@ -47,23 +58,27 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from adaptkin.apps.plan_measured import PERTURB, measured_held_out, paired_difference
 from adaptkin.calibration.information import (
     GeometricJacobian,
-    MeasurementJacobian,
-    TranslationJacobian,
     information_blocks,
     predict_accuracy,
     structural_columns,
 )
 from adaptkin.calibration.posture_design import candidate_postures, d_optimal_design
 from adaptkin.calibration.posture_i_optimal import held_out_weight, i_optimal_design
-from adaptkin.calibration.posture_plan import held_out_configurations, measurement_model
+from adaptkin.calibration.posture_plan import (
+    PREDICTION_DRAWS,
+    held_out_configurations,
+    measurement_model,
+)
+from adaptkin.calibration.posture_prior import prior_blocks, prior_draws, prior_prediction
 from adaptkin.exceptions import MissingExtra
 from adaptkin.model.robot import Robot
 from adaptkin.model.task import Task
 
-#: Seed offset of the simulated measurements' noise.
-NOISE_SEED = 31337
+#: The design the paired differences are taken against.
+REFERENCE = "figaroh-detmax"
 
 
 def _figaroh() -> Any:
@@ -194,81 +209,6 @@ def figaroh_detmax(
     return optimiser.last, time.perf_counter() - start, converged
 
 
-def measured_held_out(
-    robot: Robot,
-    task: Task,
-    model: MeasurementJacobian,
-    Q: np.ndarray,
-    Q_held: np.ndarray,
-    noise_std: float,
-    seeds: int,
-) -> np.ndarray:
-    """Held-out RMS [m] against the true arm of the batch fit on ``Q``, one per seed (module
-    docstring)."""
-    out = []
-    for seed in range(seeds):
-        noise = np.random.default_rng(seed + NOISE_SEED)
-        if isinstance(model, TranslationJacobian):
-            out.append(_translation_trial(robot, task, model, Q, Q_held, noise_std, seed, noise))
-        elif isinstance(model, GeometricJacobian):
-            out.append(_geometric_trial(model, Q, Q_held, noise_std, seed, noise))
-        else:  # pragma: no cover - the two models of measurement_model
-            raise TypeError(type(model).__name__)
-    return np.array(out)
-
-
-def _translation_trial(
-    robot: Robot,
-    task: Task,
-    model: TranslationJacobian,
-    Q: np.ndarray,
-    Q_held: np.ndarray,
-    noise_std: float,
-    seed: int,
-    noise: np.random.Generator,
-) -> float:
-    from adaptkin.arms.setup import perturbed_robot
-    from adaptkin.calibration.identifiability import chain_parameter_names
-    from adaptkin.model.parameters import ParameterSet
-
-    selection = ParameterSet(robot, chain_parameter_names(robot, task.frame))
-    true_robot, _ = perturbed_robot(robot, selection, 0.005, seed)
-    frame, rows = true_robot.frame_id(task.frame), model.rows
-    reg = model.regressor
-
-    def true_points(Qs: np.ndarray) -> np.ndarray:
-        return np.array([true_robot.frame_position(q, frame)[rows] for q in Qs])
-
-    kin = [reg.evaluate(q) for q in Q]
-    A = np.concatenate([k.Y[rows] for k in kin])
-    y = (true_points(Q) + noise.normal(0.0, noise_std, (len(Q), len(rows)))).ravel()
-    y -= np.concatenate([k.x_nominal[rows] for k in kin])
-    delta = np.linalg.lstsq(A, y, rcond=None)[0]
-    held = [reg.evaluate(q) for q in Q_held]
-    predicted = np.array([k.x_nominal[rows] + k.Y[rows] @ delta for k in held])
-    return float(np.sqrt(np.mean(np.sum((predicted - true_points(Q_held)) ** 2, axis=1))))
-
-
-def _geometric_trial(
-    model: GeometricJacobian,
-    Q: np.ndarray,
-    Q_held: np.ndarray,
-    noise_std: float,
-    seed: int,
-    noise: np.random.Generator,
-) -> float:
-    from adaptkin.arms.geometric_setup import perturbation
-    from adaptkin.calibration.geometric_fit import FitSettings, fit_geometry, predict
-    from adaptkin.calibration.geometric_validation import held_out_rms
-
-    geometry = model.geometry
-    theta_true = perturbation(geometry, 0.005, 0.005, seed)
-    x, _, _ = predict(geometry, theta_true, Q)
-    x = x + noise.normal(0.0, noise_std, x.shape)
-    fit = fit_geometry(geometry, Q, x, settings=FitSettings(outlier_threshold=None))
-    return held_out_rms(geometry, fit.theta, theta_true, Q_held)
-
-
 def compare_with_figaroh(
     robot: Robot,
     task: Task,
@@ -281,10 +221,14 @@ def compare_with_figaroh(
     held_out: int = 200,
     seed: int = 0,
     seeds: int = 10,
+    prior: int = 8,
 ) -> list[dict[str, Any]]:
     """One row per design (module docstring): its method, predicted and measured held-out
-    error [mm], and the selection's time [s]."""
+    error [mm], the paired difference of the measured error to ``figaroh-detmax``'s (mean and
+    standard error over seeds [mm]), and the selection's time [s]. ``prior``: draws of the
+    ``adaptkin-prior`` design (0: no such row; only with the full geometric model)."""
     measurement = measurement_model(robot, task, model, base, marker)
+    geometric = isinstance(measurement, GeometricJacobian)
     Q_cand = candidate_postures(robot, task, candidates, seed)
     Q_held = held_out_configurations(robot, task, held_out, seed)
     A = measurement.jacobians(Q_cand)
@@ -293,6 +237,12 @@ def compare_with_figaroh(
     start = time.perf_counter()
     ours = d_optimal_design(B, postures, seed=seed).indices.tolist()
     designs = {"adaptkin": (ours, time.perf_counter() - start, True)}
+    if geometric and prior:
+        start = time.perf_counter()
+        thetas = prior_draws(measurement, *PERTURB, prior, seed)
+        blocks = prior_blocks(measurement, thetas, Q_cand, noise_std)[0]
+        chosen = d_optimal_design(blocks, postures, seed=seed).indices.tolist()
+        designs["adaptkin-prior"] = (chosen, time.perf_counter() - start, True)
     W = held_out_weight(A, columns, measurement.orientation_rows)
     start = time.perf_counter()
     i_optimal = i_optimal_design(B, W, postures, seed=seed).indices.tolist()
@@ -307,13 +257,22 @@ def compare_with_figaroh(
             designs[method] = (ranking[:postures], seconds, True)
         except (ValueError, ArithmeticError) as error:  # cvxopt's numerical failures
             failed[method] = f"{type(error).__name__}: {error}"
-    designs["figaroh-detmax"] = figaroh_detmax(B, postures, seed)
+    designs[REFERENCE] = figaroh_detmax(B, postures, seed)
     designs["random"] = (list(range(postures)), 0.0, True)
+    checks = prior_draws(measurement, *PERTURB, PREDICTION_DRAWS, seed + 1) if geometric else None
     rows: list[dict[str, Any]] = [{"method": m, "failed": why} for m, why in failed.items()]
+    errors: dict[str, np.ndarray] = {}
     for method, (chosen, seconds, converged) in designs.items():
-        Q = Q_cand[np.array(chosen, dtype=int)]
+        index = np.array(chosen, dtype=int)
+        Q = Q_cand[index]
         prediction = predict_accuracy(measurement, Q, noise_std, Q_held, columns)
-        measured = measured_held_out(robot, task, measurement, Q, Q_held, noise_std, seeds)
+        errors[method] = measured_held_out(
+            robot, task, measurement, Q, Q_held, noise_std, seeds, index, len(Q_cand)
+        )
+        under_prior = (
+            None if checks is None
+            else prior_prediction(measurement, checks, Q, noise_std, Q_held) * 1e3
+        )  # fmt: skip
         rows.append(
             {
                 "method": method,
@@ -321,31 +280,40 @@ def compare_with_figaroh(
                 "distinct": len(set(chosen)),
                 "log_det": prediction.log_det,
                 "predicted_mm": prediction.held_out_rms * 1e3,
-                "measured_mm": float(np.sqrt(np.mean(measured**2))) * 1e3,
-                "measured_max_mm": float(measured.max()) * 1e3,
+                "predicted_prior_mm": under_prior,
+                "measured_mm": float(np.sqrt(np.mean(errors[method] ** 2))) * 1e3,
+                "measured_max_mm": float(errors[method].max()) * 1e3,
                 "seconds": seconds,
                 "converged": converged,
                 "seeds": seeds,
             }
         )
+    for row in rows:
+        if "failed" not in row:
+            row.update(paired_difference(errors[row["method"]], errors[REFERENCE]))
     return rows
 
 
 def comparison_lines(rows: list[dict[str, Any]]) -> list[str]:
     """The rows as a markdown table."""
     lines = [
-        "| design | postures | log det M | predicted held-out [mm] | measured [mm] (RMS over "
-        "seeds) | selection [s] |",
-        "|---|---:|---:|---:|---:|---:|",
+        "| design | postures | log det M | predicted held-out [mm] | predicted under the prior "
+        f"[mm] | measured [mm] (RMS over seeds) | minus {REFERENCE} [mm] (mean +- s.e.) | "
+        "selection [s] |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for r in rows:
         if "failed" in r:
-            lines.append(f"| {r['method']} | failed ({r['failed']}) | | | | |")
+            lines.append(f"| {r['method']} | failed ({r['failed']}) | | | | | | |")
             continue
+        prior = "" if r["predicted_prior_mm"] is None else f"{r['predicted_prior_mm']:.4f}"
+        paired = (
+            "" if r["method"] == REFERENCE
+            else f"{r['paired_mm']:+.4f} +- {r['paired_se_mm']:.4f}"
+        )  # fmt: skip
         lines.append(
             f"| {r['method']} | {r['postures']} ({r['distinct']} distinct) | {r['log_det']:.2f} "
-            f"| {r['predicted_mm']:.4f} | {r['measured_mm']:.4f} | {r['seconds']:.2f}"
-            + ("" if r["converged"] else " (stopped: cycling)")
-            + " |"
+            f"| {r['predicted_mm']:.4f} | {prior} | {r['measured_mm']:.4f} | {paired} "
+            f"| {r['seconds']:.2f}" + ("" if r["converged"] else " (stopped: cycling)") + " |"
         )
     return lines

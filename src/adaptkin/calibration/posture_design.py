@@ -35,6 +35,7 @@ starting choice that needs two simultaneous swaps); ``log det`` never decreases 
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -45,7 +46,7 @@ from adaptkin.exceptions import InvalidArgument, NotIdentifiable
 from adaptkin.model.robot import Robot
 from adaptkin.model.task import Task
 
-__all__ = ["PostureDesign", "candidate_postures", "d_optimal_design", "log_det"]
+__all__ = ["PostureDesign", "candidate_postures", "d_optimal_design", "log_det", "mean_log_det"]
 
 #: Candidates evaluated at once in an exchange pass (memory: chunk * N * (2m)^2 floats).
 _CHUNK = 256
@@ -115,34 +116,39 @@ def _gram(L: np.ndarray, B: np.ndarray) -> np.ndarray:
     return V.T.reshape(C, m, r).transpose(0, 2, 1)
 
 
-def _greedy(B: np.ndarray, N: int) -> np.ndarray:
-    C, m, r = B.shape
-    scale = float(np.einsum("kmi,kmi->", B, B)) / (C * r)
-    M = 1e-6 * max(scale, 1e-300) * np.eye(r)
+def _greedy(draws: list[np.ndarray], N: int) -> np.ndarray:
+    """The greedy start on the mean over ``draws`` of ``log det`` (module docstring)."""
+    C = draws[0].shape[0]
+    Ms = []
+    for B in draws:
+        r = B.shape[2]
+        scale = float(np.einsum("kmi,kmi->", B, B)) / (C * r)
+        Ms.append(1e-6 * max(scale, 1e-300) * np.eye(r))
     chosen: list[int] = []
     available = np.ones(C, dtype=bool)
     for _ in range(N):
-        V = _gram(np.linalg.cholesky(M), B)
-        G = np.einsum("cri,crj->cij", V, V) + np.eye(m)
-        gain = np.linalg.slogdet(G)[1]
+        gain = np.zeros(C)
+        for B, M in zip(draws, Ms, strict=True):
+            V = _gram(np.linalg.cholesky(M), B)
+            G = np.einsum("cri,crj->cij", V, V) + np.eye(B.shape[1])
+            gain += np.linalg.slogdet(G)[1] / len(draws)
         gain[~available] = -np.inf
         best = int(np.argmax(gain))
         chosen.append(best)
         available[best] = False
-        M = M + B[best].T @ B[best]
+        Ms = [M + B[best].T @ B[best] for B, M in zip(draws, Ms, strict=True)]
     return np.array(chosen, dtype=int)
 
 
-def _best_swap(B: np.ndarray, chosen: np.ndarray) -> tuple[float, int, int]:
-    """``(det ratio, position in chosen, candidate)`` of the best single exchange."""
+def _swap_ratios(B: np.ndarray, chosen: np.ndarray) -> np.ndarray:
+    """Determinant ratios (C, N) of every single exchange (candidate ``j``, position ``i`` in
+    ``chosen``); ``-inf`` for candidates already chosen."""
     C, m, r = B.shape
     M = np.einsum("kmi,kmj->ij", B[chosen], B[chosen])
     V = _gram(np.linalg.cholesky(M), B)  # (C, r, m)
     Vs = V[chosen]  # (N, r, m)
     Gii = np.einsum("nri,nrj->nij", Vs, Vs) - np.eye(m)  # (N, m, m)
-    best = (1.0, -1, -1)
-    outside = np.ones(C, dtype=bool)
-    outside[chosen] = False
+    ratios = np.empty((C, len(chosen)))
     sign = (-1.0) ** m
     for start in range(0, C, _CHUNK):
         Vj = V[start : start + _CHUNK]
@@ -154,28 +160,60 @@ def _best_swap(B: np.ndarray, chosen: np.ndarray) -> tuple[float, int, int]:
         block[:, :, :m, m:] = Gji
         block[:, :, m:, :m] = Gji.transpose(0, 1, 3, 2)
         block[:, :, m:, m:] = Gii[None]
-        ratio = sign * np.linalg.det(block)
-        ratio[~outside[start : start + c]] = -np.inf
-        j, i = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
-        if ratio[j, i] > best[0]:
-            best = (float(ratio[j, i]), int(i), start + int(j))
-    return best
+        ratios[start : start + c] = sign * np.linalg.det(block)
+    ratios[chosen] = -np.inf
+    return ratios
 
 
-def _exchange(B: np.ndarray, chosen: np.ndarray, limit: int, tolerance: float) -> int:
+def _best_swap(draws: list[np.ndarray], chosen: np.ndarray) -> tuple[float, int, int]:
+    """``(gain, position in chosen, candidate)`` of the single exchange with the largest gain
+    of the mean ``log det`` over ``draws`` (``(0, -1, -1)`` if none is admissible)."""
+    gain = np.zeros((draws[0].shape[0], len(chosen)))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for B in draws:
+            ratios = _swap_ratios(B, chosen)
+            gain += np.where(ratios > 0, np.log(np.where(ratios > 0, ratios, 1.0)), -np.inf)
+    gain /= len(draws)
+    j, i = np.unravel_index(int(np.argmax(gain)), gain.shape)
+    if not np.isfinite(gain[j, i]):
+        return 0.0, -1, -1
+    return float(gain[j, i]), int(i), int(j)
+
+
+def _exchange(draws: list[np.ndarray], chosen: np.ndarray, limit: int, tolerance: float) -> int:
     """Fedorov's exchange on ``chosen`` in place; returns the swaps made."""
     exchanges = 0
     while exchanges < limit:
-        ratio, i, j = _best_swap(B, chosen)
-        if i < 0 or ratio <= 1.0 + tolerance:
+        gain, i, j = _best_swap(draws, chosen)
+        if i < 0 or gain <= np.log1p(tolerance):
             break
         chosen[i] = j
         exchanges += 1
     return exchanges
 
 
+def mean_log_det(draws: Sequence[np.ndarray], chosen: np.ndarray) -> float:
+    """``mean_d log det M_d(chosen)`` over the draws' blocks; ``-inf`` if any is singular."""
+    return float(np.mean([log_det(B[chosen]) for B in draws]))
+
+
+def _as_draws(B: np.ndarray | Sequence[np.ndarray]) -> list[np.ndarray]:
+    draws = [np.asarray(B, dtype=float)] if isinstance(B, np.ndarray) else [
+        np.asarray(b, dtype=float) for b in B
+    ]  # fmt: skip
+    if not draws or any(b.ndim != 3 for b in draws):
+        raise InvalidArgument("B", "need blocks (C, m, r), or a non-empty list of them (draws)")
+    C, m = draws[0].shape[:2]
+    if any(b.shape[:2] != (C, m) for b in draws):
+        raise InvalidArgument(
+            "B", f"every draw needs the same candidates and rows, got "
+            f"{sorted({b.shape[:2] for b in draws})}"
+        )  # fmt: skip
+    return draws
+
+
 def d_optimal_design(
-    B: np.ndarray,
+    B: np.ndarray | Sequence[np.ndarray],
     N: int,
     max_exchanges: int | None = None,
     tolerance: float = 1e-9,
@@ -185,29 +223,37 @@ def d_optimal_design(
     """Choose ``N`` of the candidates' whitened blocks ``B`` (C, m, r) by D-optimality.
 
     The greedy start and ``restarts`` seeded random starts (those that determine every
-    combination) are each improved by the exchange; the best result is returned.
+    combination) are each improved by the exchange; the best result is returned. ``B`` may be a
+    list of blocks, one per draw of the geometry (the pseudo-Bayesian criterion, module
+    docstring, :mod:`adaptkin.calibration.posture_prior`): the same candidates and rows, each
+    with its own identified combinations; the criterion is then the mean ``log det`` over the
+    draws, and one draw is the plain criterion.
 
     Args:
-        B: :func:`adaptkin.calibration.information.information_blocks` of the candidates.
-        N: Postures to choose, ``ceil(r / m) <= N <= C``.
+        B: :func:`adaptkin.calibration.information.information_blocks` of the candidates, or
+            a list of them.
+        N: Postures to choose, ``ceil(r / m) <= N <= C`` (``r`` the largest over draws).
         max_exchanges: Upper bound on exchanges per start (default ``10 N``).
-        tolerance: Smallest relative increase of ``det M`` an exchange must bring.
+        tolerance: Smallest relative increase of ``det M`` (of the geometric mean over the
+            draws) an exchange must bring.
         restarts: Random starts besides the greedy one.
         seed: Seed of the random starts.
 
     Raises:
-        InvalidArgument: ``N`` out of range.
+        InvalidArgument: ``N`` out of range; draws of different candidates or rows.
         NotIdentifiable: No ``N`` candidates determine every combination.
     """
-    C, m, r = B.shape
+    draws = _as_draws(B)
+    C, m = draws[0].shape[:2]
+    r = max(b.shape[2] for b in draws)
     needed = -(-r // m)
     if not needed <= int(N) <= C:
         raise InvalidArgument(
             "N", f"{r} combinations measured {m} rows at a time need {needed} to {C} postures "
             f"(the candidates), got {N}"
         )  # fmt: skip
-    greedy_start = _greedy(B, int(N))
-    greedy = log_det(B[greedy_start])
+    greedy_start = _greedy(draws, int(N))
+    greedy = mean_log_det(draws, greedy_start)
     if not np.isfinite(greedy):
         raise NotIdentifiable(
             f"no {N} of the {C} candidates determine the {r} combinations",
@@ -219,11 +265,11 @@ def d_optimal_design(
     starts = [greedy_start] + [rng.choice(C, int(N), replace=False) for _ in range(restarts)]
     best: tuple[float, np.ndarray, int] = (-np.inf, greedy_start, 0)
     for start in starts:
-        if not np.isfinite(log_det(B[start])):
+        if not np.isfinite(mean_log_det(draws, start)):
             continue
         chosen = start.copy()
-        exchanges = _exchange(B, chosen, limit, tolerance)
-        value = log_det(B[chosen])
+        exchanges = _exchange(draws, chosen, limit, tolerance)
+        value = mean_log_det(draws, chosen)
         if value > best[0]:
             best = (value, chosen, exchanges)
     return PostureDesign(best[1], best[0], greedy, best[2])

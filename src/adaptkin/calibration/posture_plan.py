@@ -13,9 +13,13 @@ posture plan, and the predicted accuracy of given postures or a trajectory.
   candidate_postures`), the identified combinations over them, the D-optimal choice
   (:func:`~adaptkin.calibration.posture_design.d_optimal_design`) or the I-optimal one
   (:func:`~adaptkin.calibration.posture_i_optimal.i_optimal_design`: the D-optimal one refined
-  for the predicted held-out error) and its predicted accuracy
+  for the predicted held-out error), or, with ``prior_draws``, the pseudo-Bayesian D-optimal
+  one (:mod:`adaptkin.calibration.posture_prior`: the mean log det over draws of the true
+  geometry), and its predicted accuracy
   (:func:`adaptkin.calibration.information.predict_accuracy`) beside that of the first ``N``
-  candidates (a random design of the same size) -> :class:`PosturePlan`.
+  candidates (a random design of the same size) -> :class:`PosturePlan`; with a prior, also
+  the predicted held-out error under it (over :data:`PREDICTION_DRAWS` draws other than the
+  design's).
 * :func:`evaluate_configurations`: the predicted accuracy of configurations the user gives
   (a posture list or a trajectory's samples).
 
@@ -45,6 +49,7 @@ from adaptkin.calibration.information import (
 )
 from adaptkin.calibration.posture_design import PostureDesign, candidate_postures, d_optimal_design
 from adaptkin.calibration.posture_i_optimal import held_out_weight, i_optimal_design
+from adaptkin.calibration.posture_prior import prior_blocks, prior_draws, prior_prediction
 from adaptkin.calibration.self_collision import SelfCollision
 from adaptkin.calibration.validation import HELD_OUT_SEED
 from adaptkin.exceptions import InvalidArgument
@@ -56,6 +61,7 @@ from adaptkin.model.task import Task
 
 __all__ = [
     "POSTURE_CRITERIA",
+    "PREDICTION_DRAWS",
     "PosturePlan",
     "evaluate_configurations",
     "held_out_configurations",
@@ -67,6 +73,9 @@ __all__ = [
 
 #: Criteria of :func:`plan_postures`: D-optimality, I-optimality (the predicted held-out error).
 POSTURE_CRITERIA = ("logdet", "heldout")
+#: Draws of the prior behind a plan's predicted held-out error under the prior (seeded
+#: ``seed + 1``: not the design's draws).
+PREDICTION_DRAWS = 32
 
 
 def measurement_model(
@@ -111,6 +120,9 @@ class PosturePlan:
         prediction: Predicted accuracy of the plan.
         random_prediction: Predicted accuracy of the first ``N`` candidates (a random plan).
         candidates: Number of candidates; ``collision_checked``: whether they were checked.
+        prior_draws: Draws of the prior the design averaged over (0: at the nominal model).
+        prior_held_out_rms: With a prior, the predicted held-out error under it [m]
+            (:func:`adaptkin.calibration.posture_prior.prior_prediction`); None without.
     """
 
     joints: tuple[str, ...]
@@ -121,6 +133,8 @@ class PosturePlan:
     random_prediction: AccuracyPrediction
     candidates: int
     collision_checked: bool
+    prior_draws: int = 0
+    prior_held_out_rms: float | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready plan: joints, postures, both predictions, the optimiser's figures."""
@@ -134,6 +148,8 @@ class PosturePlan:
             "log_det": self.design.log_det,
             "predicted": self.prediction.to_dict(),
             "predicted_random_plan": self.random_prediction.to_dict(),
+            "prior_draws": self.prior_draws,
+            "predicted_held_out_rms_under_prior_m": self.prior_held_out_rms,
         }
 
 
@@ -156,6 +172,9 @@ def plan_postures(
     seed: int = 0,
     collision: SelfCollision | None = None,
     criterion: str = "logdet",
+    prior: int = 0,
+    prior_length: float = 0.005,
+    prior_angle: float = 0.005,
 ) -> PosturePlan:
     """Choose ``postures`` postures among seeded candidates (module docstring).
 
@@ -163,11 +182,15 @@ def plan_postures(
     :func:`~adaptkin.calibration.posture_design.d_optimal_design`) or ``"heldout"``
     (I-optimality: the D-optimal design refined for the predicted held-out error,
     :func:`adaptkin.calibration.posture_i_optimal.i_optimal_design`, with the weight over the
-    candidates).
+    candidates). ``prior > 0`` (with ``"logdet"``, the full geometric model): the
+    pseudo-Bayesian D-optimal design over ``prior`` draws of the true geometry, errors of
+    standard deviation ``prior_length`` [m] and ``prior_angle`` [rad] scaled per kind
+    (:mod:`adaptkin.calibration.posture_prior`).
 
     Raises:
         InvalidArgument: Bad counts or noise; too few collision-free candidates; an unknown
-            criterion.
+            criterion; a prior with ``"heldout"`` or with the translation model; negative
+            ``prior``.
         NotIdentifiable: No such plan determines every identified combination.
     """
     Q_cand = candidate_postures(robot, task, candidates, seed, collision)
@@ -175,7 +198,20 @@ def plan_postures(
     A = model.jacobians(Q_cand)
     columns = structural_columns(A)
     B = information_blocks(A, columns, noise_std, orientation_noise, model.orientation_rows)
-    if criterion == "heldout":
+    if int(prior) < 0:
+        raise InvalidArgument("prior", f"draws of the prior must be >= 0, got {prior}")
+    if prior and criterion != "logdet":
+        raise InvalidArgument(
+            "criterion", f"the prior's draws average the log det criterion, not {criterion!r}"
+        )
+    thetas = None
+    if prior:
+        thetas = prior_draws(model, prior_length, prior_angle, int(prior), seed)
+        design = d_optimal_design(
+            prior_blocks(model, thetas, Q_cand, noise_std, orientation_noise)[0], postures,
+            seed=seed,
+        )  # fmt: skip
+    elif criterion == "heldout":
         W = held_out_weight(A, columns, model.orientation_rows)
         design = i_optimal_design(B, W, postures, seed=seed)
     elif criterion == "logdet":
@@ -189,6 +225,10 @@ def plan_postures(
     def predicted(Qd: np.ndarray) -> AccuracyPrediction:
         return predict_accuracy(model, Qd, noise_std, Q_held, columns, orientation_noise)
 
+    under_prior = None
+    if thetas is not None:
+        checks = prior_draws(model, prior_length, prior_angle, PREDICTION_DRAWS, seed + 1)
+        under_prior = prior_prediction(model, checks, Q, noise_std, Q_held, orientation_noise)
     return PosturePlan(
         joints=task.joints,
         postures=np.array([task.active(q) for q in Q]),
@@ -198,6 +238,8 @@ def plan_postures(
         random_prediction=predicted(Q_cand[:postures]),
         candidates=candidates,
         collision_checked=collision is not None,
+        prior_draws=int(prior),
+        prior_held_out_rms=under_prior,
     )
 
 
