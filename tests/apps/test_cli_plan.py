@@ -86,3 +86,31 @@ def test_figaroh_selections_are_scored_beside_adaptkin() -> None:
         if row["method"] != "adaptkin-heldout":  # its own criterion is the held-out error
             assert ours["log_det"] >= row["log_det"] - 1e-9
         assert np.isfinite(row["measured_mm"]) and row["measured_mm"] > 0
+        assert np.isfinite(row["paired_se_mm"])
+    assert by_method["figaroh-detmax"]["paired_mm"] == 0.0
+
+
+def test_paired_difference_is_the_mean_and_standard_error_of_the_per_seed_gap() -> None:
+    from adaptkin.apps.plan_measured import paired_difference
+
+    e, reference = np.array([1.0, 2.0, 6.0]) * 1e-3, np.array([0.5, 1.0, 2.5]) * 1e-3
+    gaps = np.array([0.5, 1.0, 3.5])
+    result = paired_difference(e, reference)
+    assert result["paired_mm"] == pytest.approx(gaps.mean())
+    assert result["paired_se_mm"] == pytest.approx(gaps.std(ddof=1) / np.sqrt(3))
+
+
+def test_plan_with_a_prior_designs_over_its_draws_and_predicts_under_it(tmp_path: Path) -> None:
+    out = tmp_path / "plan.json"
+    base = ["plan", "--robot", "ur5", "--model", "full", "--marker", "--postures", "10",
+            "--candidates", "60", "--json", str(out)]  # fmt: skip
+    result = CliRunner().invoke(main, [*base, "--prior", "2"])
+    assert result.exit_code == 0, result.output
+    plan = json.loads(out.read_text())
+    assert plan["prior_draws"] == 2
+    assert "pseudo-Bayesian D-optimal (2 draws" in result.output
+    # the nominal marker hides combinations any true arm has: the prior predicts more error
+    assert plan["predicted_held_out_rms_under_prior_m"] > plan["predicted"]["held_out_rms_m"]
+    result = CliRunner().invoke(main, [*base, "--prior", "2", "--criterion", "heldout"])
+    assert result.exit_code == 2
+    assert "average the log det criterion" in result.output

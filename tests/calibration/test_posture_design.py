@@ -28,11 +28,11 @@ def blocks(C: int, m: int, r: int, seed: int) -> np.ndarray:
 def test_swap_ratio_equals_the_determinant_ratio() -> None:
     B = blocks(30, 3, 7, seed=0)
     chosen = np.array([0, 4, 8, 12, 16])
-    ratio, i, j = _best_swap(B, chosen)
+    gain, i, j = _best_swap([B], chosen)
     before = log_det(B[chosen])
     swapped = chosen.copy()
     swapped[i] = j
-    assert np.log(ratio) == pytest.approx(log_det(B[swapped]) - before, rel=1e-9)
+    assert gain == pytest.approx(log_det(B[swapped]) - before, rel=1e-9)
     best = max(
         log_det(B[np.where(np.arange(5) == a, b, chosen)])
         for a in range(5)

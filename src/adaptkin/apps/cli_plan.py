@@ -5,6 +5,10 @@
   (optionally free of self-collision), printed as CSV on standard output (header: the joint
   names; ``--csv FILE`` writes it to a file instead), with their predicted accuracy on standard
   error (:func:`adaptkin.calibration.posture_plan.plan_postures`);
+* ``--prior K`` (full geometric model, D-optimal): the pseudo-Bayesian design, the mean log det
+  over ``K`` seeded draws of the true geometry (errors of standard deviation ``--prior-length``
+  [m] and ``--prior-angle`` [rad] per origin, scaled per kind as ``simulate --perturb``), and
+  the predicted held-out error under that prior (:mod:`adaptkin.calibration.posture_prior`);
 * ``--evaluate FILE``: the predicted accuracy of the configurations of a CSV whose header names
   the task's joints (a posture list, or a log's samples: a trajectory);
 * ``--peer``: with ``--postures``, FIGAROH's posture selection beside adaptkin's on the same
@@ -72,6 +76,30 @@ def read_configurations(path: Path, robot: Robot, task: Task) -> np.ndarray:
     help="posture design: predicted held-out error (I-optimal) or log det (D-optimal)",
 )
 @click.option(
+    "--prior",
+    type=int,
+    default=0,
+    show_default=True,
+    help="design over this many draws of the true geometry (pseudo-Bayesian D-optimal; full "
+    "geometric model; 0: at the nominal URDF)",
+)
+@click.option(
+    "--prior-length",
+    type=float,
+    default=0.005,
+    show_default=True,
+    help="with --prior: std [m] of the true origins' translation errors (marker x4, base x10, "
+    "as simulate --perturb)",
+)
+@click.option(
+    "--prior-angle",
+    type=float,
+    default=0.005,
+    show_default=True,
+    help="with --prior: std [rad] of the true origins' rotation errors (joint offsets x2, base "
+    "x10, as simulate --perturb-angle)",
+)
+@click.option(
     "--evaluate",
     "evaluate_path",
     type=click.Path(path_type=Path, exists=True),
@@ -115,6 +143,9 @@ def plan(
     marker: bool,
     postures: int | None,
     criterion: str,
+    prior: int,
+    prior_length: float,
+    prior_angle: float,
     evaluate_path: Path | None,
     noise: float,
     orientation_noise: float,
@@ -172,7 +203,7 @@ def plan(
         report.print(f"self-collision: {checker.pairs} pairs of collision geometries checked")
     result = plan_postures(
         robot, task, measurement, postures, noise, rotation_noise, candidates, held_out, seed,
-        checker, criterion,
+        checker, criterion, prior, prior_length, prior_angle,
     )  # fmt: skip
     text = postures_csv(result.joints, result.postures)
     if csv_path is not None:
@@ -181,6 +212,8 @@ def plan(
     else:
         click.echo(text, nl=False)
     kind = "I-optimal" if criterion == "heldout" else "D-optimal"
+    if prior:
+        kind = f"pseudo-Bayesian D-optimal ({prior} draws of the prior; mean log det)"
     report.print(
         f"{postures} {kind} postures of {candidates} candidates (greedy, then "
         f"{result.design.exchanges} Fedorov exchanges; log det {result.design.greedy_log_det:.4g}"
@@ -192,12 +225,18 @@ def plan(
         f"the first {postures} candidates (a random plan): predicted held-out error "
         f"{result.random_prediction.held_out_rms * 1e3:.4g} mm"
     )
+    if result.prior_held_out_rms is not None:
+        report.print(
+            f"predicted held-out error under the prior (other draws): "
+            f"{result.prior_held_out_rms * 1e3:.4g} mm (at the nominal model: "
+            f"{result.prediction.held_out_rms * 1e3:.4g} mm)"
+        )
     summary = result.to_dict()
     if peer:
         from adaptkin.apps.plan_peer import compare_with_figaroh, comparison_lines
 
         rows = compare_with_figaroh(robot, task, model, base, marker, postures, noise, candidates,
-                                    held_out, seed, peer_seeds)  # fmt: skip
+                                    held_out, seed, peer_seeds, prior or 8)  # fmt: skip
         for line in comparison_lines(rows):
             report.print(line)
         summary["figaroh_comparison"] = rows

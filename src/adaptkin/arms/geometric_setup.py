@@ -20,6 +20,7 @@ from adaptkin.arms.excitations import build_excitation
 from adaptkin.arms.setup import ARM_SETTINGS, default_frame, default_joints
 from adaptkin.calibration.geometric_identifiability import held_shared
 from adaptkin.calibration.identifiability import analyse, random_configurations
+from adaptkin.calibration.posture_prior import prior_std
 from adaptkin.control.geometric_controller import RelinearizationSettings
 from adaptkin.control.settings import ControllerSettings
 from adaptkin.exceptions import InvalidArgument
@@ -33,21 +34,16 @@ from adaptkin.sim.geometric_experiment import GeometricExperiment
 
 __all__ = ["geometric_arm_experiment", "perturbation"]
 
-#: Standard deviation of each kind's perturbation, in units of ``perturb`` (lengths) or
-#: ``perturb_angle`` (angles).
-_SCALES = {"translation": 1.0, "rotation": 1.0, "offset": 2.0, "marker": 4.0}
-
-
 def perturbation(
     geometry: GeometricModel, perturb: float, perturb_angle: float, seed: int
 ) -> np.ndarray:
-    """A seeded true ``theta`` (module docstring)."""
+    """A seeded true ``theta`` (module docstring): the standard deviations of
+    :func:`adaptkin.calibration.posture_prior.prior_std` (the posture design's prior)."""
     rng = np.random.default_rng(seed)
+    std = prior_std(geometry, perturb, perturb_angle)
     theta = np.zeros(geometry.size)
-    for k, parameter in enumerate(geometry.parameters):
-        unit = perturb if parameter.unit == "m" else perturb_angle
-        scale = 10.0 if parameter.kind == "base" else _SCALES[parameter.kind]
-        theta[k] = rng.normal(0.0, scale * unit)
+    for k in range(geometry.size):
+        theta[k] = rng.normal(0.0, std[k])
     return theta
 
 

@@ -11,7 +11,7 @@ design").
 
 **Prior.** The true geometry is ``theta ~ N(0, diag(s^2))``, per parameter ``s = scale_kind *
 (length`` for a parameter in metres, ``angle`` for one in radians``)``, ``scale_kind`` from
-:data:`PRIOR_SCALES` (origin translations and rotations 1, joint offsets 2, the marker 4, the
+:data:`PRIOR_KIND_SCALES` (origin translations and rotations 1, joint offsets 2, the marker 4, the
 base 10; the perturbation ``adaptkin simulate`` draws its true arm from,
 :func:`adaptkin.arms.geometric_setup.perturbation`).
 
@@ -56,7 +56,7 @@ from adaptkin.exceptions import InvalidArgument
 from adaptkin.model.geometric_model import GeometricModel
 
 __all__ = [
-    "PRIOR_SCALES",
+    "PRIOR_KIND_SCALES",
     "PRIOR_SEED",
     "prior_blocks",
     "prior_draws",
@@ -66,7 +66,7 @@ __all__ = [
 
 #: Standard deviation of each kind's error, in units of ``length`` (metres) or ``angle``
 #: (radians).
-PRIOR_SCALES: Mapping[str, float] = {
+PRIOR_KIND_SCALES: Mapping[str, float] = {
     "translation": 1.0,
     "rotation": 1.0,
     "offset": 2.0,
@@ -98,7 +98,7 @@ def prior_std(geometry: GeometricModel, length: float, angle: float) -> np.ndarr
         if not (np.isfinite(value) and value >= 0):
             raise InvalidArgument(name, f"must be finite and >= 0, got {value}")
     return np.array([
-        PRIOR_SCALES[p.kind] * (length if p.unit == "m" else angle) for p in geometry.parameters
+        PRIOR_KIND_SCALES[p.kind] * (length if p.unit == "m" else angle) for p in geometry.parameters
     ])  # fmt: skip
 
 
