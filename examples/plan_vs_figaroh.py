@@ -31,7 +31,17 @@ frame = "tool0"
 task = Task.create(robot, frame, "x,y,z", chain_joints(robot, frame), square=False)
 for N in args.postures:
     rows = compare_with_figaroh(
-        robot, task, args.model, False, True, N, 1e-4, args.candidates, 200, 0, args.seeds,
+        robot,
+        task,
+        args.model,
+        False,
+        True,
+        N,
+        1e-4,
+        args.candidates,
+        200,
+        0,
+        args.seeds,
         args.prior,
     )
     print(f"\n{args.robot}, model {args.model} + marker, {args.candidates} candidates, N = {N}, "

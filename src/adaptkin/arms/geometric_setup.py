@@ -34,6 +34,7 @@ from adaptkin.sim.geometric_experiment import GeometricExperiment
 
 __all__ = ["geometric_arm_experiment", "perturbation"]
 
+
 def perturbation(
     geometry: GeometricModel, perturb: float, perturb_angle: float, seed: int
 ) -> np.ndarray:

@@ -97,9 +97,9 @@ def prior_std(geometry: GeometricModel, length: float, angle: float) -> np.ndarr
     for name, value in (("length", length), ("angle", angle)):
         if not (np.isfinite(value) and value >= 0):
             raise InvalidArgument(name, f"must be finite and >= 0, got {value}")
-    return np.array([
-        PRIOR_KIND_SCALES[p.kind] * (length if p.unit == "m" else angle) for p in geometry.parameters
-    ])  # fmt: skip
+    scales = [PRIOR_KIND_SCALES[p.kind] for p in geometry.parameters]
+    units = [length if p.unit == "m" else angle for p in geometry.parameters]
+    return np.array(scales) * np.array(units)
 
 
 def prior_draws(
