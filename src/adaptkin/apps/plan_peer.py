@@ -34,11 +34,11 @@ translation perturbed by 5 mm, :func:`adaptkin.arms.setup.perturbed_robot`; full
 design's postures, the batch fit (linear least squares on the base parameters; for the full
 model :func:`adaptkin.calibration.geometric_fit.fit_geometry`, no priors, no rejection), and
 the RMS over the held-out configurations of the distance to the true arm's point; the figure is
-the root mean square over seeds (its expectation is what is predicted). Seeds are paired across
-designs: seed ``s`` is the same true arm for every design, and the same noise at the same
-candidate (the noise of every candidate is drawn, each design measures its own), so the
-per-seed difference between two designs, ``e_a - e_b``, has a smaller spread than either; its
-mean and standard error against ``figaroh-detmax`` are printed. For the full model the
+the root mean square over seeds (its expectation is what is predicted;
+:mod:`adaptkin.apps.plan_measured`). Seeds are paired across designs: seed ``s`` is the same
+true arm for every design, and the same noise at the same candidate (the noise of every
+candidate is drawn, each design measures its own); the mean and standard error over seeds of
+the per-seed difference ``e_s(design) - e_s(figaroh-detmax)`` are printed. For the full model the
 predicted held-out error is given twice: at the nominal model (what the designs were built on)
 and under the prior, over 32 draws of the simulation's perturbation law other than the
 design's and the simulated arms' (:func:`adaptkin.calibration.posture_prior.prior_prediction`).

@@ -23,6 +23,8 @@ Modules:
 * ``information``: predicted accuracy from the information matrix of the identified
   combinations (standard deviations, held-out error).
 * ``posture_design``: D-optimal static postures (greedy start, Fedorov exchange).
+* ``posture_prior``: the pseudo-Bayesian design's draws of the true geometry, and the
+  predicted held-out error under them.
 * ``self_collision``: ``SelfCollision``, the URDF's collision geometry through Pinocchio.
 * ``posture_plan``: what ``adaptkin plan`` computes (model, plan, evaluation, CSV).
 * ``latency``: ``estimate_latency``, the latency of a ROS bag's measurements from a quick fit,
