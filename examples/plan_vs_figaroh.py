@@ -6,7 +6,7 @@ FIGAROH's own selection uses its ``full_params`` model with the tool frame unkno
 seeded candidates; at equal N, each design's predicted held-out error and the measured one over
 seeded simulated calibrations (``adaptkin.apps.plan_peer``). Prints one markdown table per N.
 Run: ``python examples/plan_vs_figaroh.py [--candidates 300] [--seeds 30] [--postures 15 30]
-[--prior 8]``.
+[--prior 8] [--only adaptkin-prior]``.
 """
 
 from __future__ import annotations
@@ -24,6 +24,7 @@ parser.add_argument("--candidates", type=int, default=300)
 parser.add_argument("--seeds", type=int, default=30)
 parser.add_argument("--postures", type=int, nargs="+", default=[15, 30])
 parser.add_argument("--prior", type=int, default=8, help="draws of the adaptkin-prior design")
+parser.add_argument("--only", nargs="+", help="score only these designs (and figaroh-detmax)")
 args = parser.parse_args()
 
 robot = load_robot(args.robot)
@@ -43,6 +44,7 @@ for N in args.postures:
         0,
         args.seeds,
         args.prior,
+        args.only,
     )
     print(f"\n{args.robot}, model {args.model} + marker, {args.candidates} candidates, N = {N}, "
           f"noise 0.1 mm, {args.seeds} seeds\n")  # fmt: skip

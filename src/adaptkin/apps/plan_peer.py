@@ -52,6 +52,7 @@ import logging
 import random
 import tempfile
 import time
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -222,11 +223,14 @@ def compare_with_figaroh(
     seed: int = 0,
     seeds: int = 10,
     prior: int = 8,
+    only: Sequence[str] | None = None,
 ) -> list[dict[str, Any]]:
     """One row per design (module docstring): its method, predicted and measured held-out
     error [mm], the paired difference of the measured error to ``figaroh-detmax``'s (mean and
     standard error over seeds [mm]), and the selection's time [s]. ``prior``: draws of the
-    ``adaptkin-prior`` design (0: no such row; only with the full geometric model)."""
+    ``adaptkin-prior`` design (0: no such row; only with the full geometric model). ``only``:
+    score just these designs (and ``figaroh-detmax``, the reference; the others' rows are
+    left out): each row's figures do not depend on which others are scored."""
     measurement = measurement_model(robot, task, model, base, marker)
     geometric = isinstance(measurement, GeometricJacobian)
     Q_cand = candidate_postures(robot, task, candidates, seed)
@@ -260,9 +264,13 @@ def compare_with_figaroh(
     designs[REFERENCE] = figaroh_detmax(B, postures, seed)
     designs["random"] = (list(range(postures)), 0.0, True)
     checks = prior_draws(measurement, *PERTURB, PREDICTION_DRAWS, seed + 1) if geometric else None
-    rows: list[dict[str, Any]] = [{"method": m, "failed": why} for m, why in failed.items()]
+    rows: list[dict[str, Any]] = [
+        {"method": m, "failed": why} for m, why in failed.items() if only is None or m in only
+    ]
     errors: dict[str, np.ndarray] = {}
     for method, (chosen, seconds, converged) in designs.items():
+        if only is not None and method not in only and method != REFERENCE:
+            continue
         index = np.array(chosen, dtype=int)
         Q = Q_cand[index]
         prediction = predict_accuracy(measurement, Q, noise_std, Q_held, columns)
