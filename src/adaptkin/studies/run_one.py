@@ -1,5 +1,8 @@
 r"""One study run: a seeded simulation of an arm identification, scored against its true arm.
 
+(The full geometric model's runs, ``model = "offsets" | "full"``: :mod:`adaptkin.studies.
+run_geometric`, the same columns.)
+
 :func:`run_one` is a pure function of its :class:`~adaptkin.studies.run_spec.RunSpec`: it loads
 the arm by name or path, builds the experiment with :func:`adaptkin.arms.setup.arm_experiment`
 (identifiability analysis, base parameters, true arm perturbed by ``perturb``, start, reachable
@@ -171,7 +174,13 @@ def _scores(run: RunSpec, setup: ArmSetup, start: float) -> dict[str, Any]:
         "lambda_min_final": float(result.lambda_min[-1]),
         "damped_fraction": float(np.mean(result.sigma_min < threshold)),
     }
-    finite = np.isfinite(result.phi_hat).all() and np.isfinite(result.e).all()
+    finite = bool(np.isfinite(result.phi_hat).all() and np.isfinite(result.e).all())
+    return _diverged(scores, finite)
+
+
+def _diverged(scores: dict[str, Any], finite: bool) -> dict[str, Any]:
+    """``scores`` with ``error`` set when the run diverged (non-finite, or the final position
+    tracking error above :data:`DIVERGED_M`)."""
     if not finite or scores["tracking_position_mm"] > DIVERGED_M * 1e3:
         scores["error"] = (
             f"Diverged: final position tracking error {scores['tracking_position_mm']:.4g} mm "
@@ -204,8 +213,13 @@ def run_one(run: RunSpec) -> dict[str, Any]:
     """
     start = time.perf_counter()
     try:
-        setup = build_setup(run)
-        scores = _scores(run, setup, start)
+        if run.model == "translations":
+            scores = _scores(run, build_setup(run), start)
+        else:  # the full geometric model (adaptkin.studies.run_geometric)
+            from adaptkin.studies.run_geometric import geometric_scores
+
+            scores = geometric_scores(run, start, ACCURACY_LEVELS)
+            scores = _diverged(scores, scores.pop("_finite"))
     except Exception as error:  # every failure is a row, never a lost study
         message = f"{type(error).__name__}: {error}"
         if not isinstance(error, AdaptkinError):

@@ -27,7 +27,18 @@ field                     meaning                                               
 ``amplitude``             peak joint excursion of the excitation                     0.6 [rad]
 ``frequency_scale``       factor on the excitation's base frequencies                1
 ``seed``                  seed of the truth, start, excitation, noise, held-out set  0
+``model``                 ``"translations"``, or the full geometric model            "translations"
+                          ``"offsets"`` / ``"full"`` (re-linearised online,
+                          :mod:`adaptkin.studies.run_geometric`)
+``perturb_angle``         full model: true origin rotations and joint offsets        0.005 [rad]
+                          (``--perturb-angle``)
 ========================  =========================================================  =========
+
+The full model runs the information sum only, and has no glitch, excitation-shape or initial-
+error factor: a run of it that sets ``estimator = "stack"``, ``glitch_rate``, ``initial_error``,
+``amplitude`` or ``frequency_scale`` away from their defaults is refused. A translation run's
+:attr:`RunSpec.run_id` does not hash ``model`` and ``perturb_angle`` (it is the id it had before
+they existed).
 """
 
 from __future__ import annotations
@@ -46,7 +57,12 @@ __all__ = ["ARM_FIELDS", "FACTORS", "RunSpec"]
 #: Fields that describe the arm, task and model (from a spec's ``[[arms]]`` entries).
 ARM_FIELDS = ("arm", "robot", "urdf", "package_dirs", "frame", "axes", "joints", "params")
 #: Choices of the string factors.
-_CHOICES = {"estimator": ("sum", "stack")}
+_CHOICES = {"estimator": ("sum", "stack"), "model": ("translations", "offsets", "full")}
+#: Factors the full geometric model does not have, with their defaults.
+_TRANSLATION_ONLY = {
+    "estimator": "sum", "glitch_rate": 0.0, "initial_error": 0.0, "amplitude": 0.6,
+    "frequency_scale": 1.0,
+}  # fmt: skip
 #: Numeric factors and their lower bound: (name, bound, strict).
 _NUMBERS = (
     ("perturb", 0.0, False),
@@ -64,6 +80,7 @@ _NUMBERS = (
     ("amplitude", 0.0, True),
     ("frequency_scale", 0.0, True),
     ("timeout", 0.0, True),
+    ("perturb_angle", 0.0, False),
 )
 
 
@@ -83,6 +100,8 @@ class RunSpec:
             translation on the chain (the model: translations, base parameters estimated).
         timeout: Wall-time limit of the simulation [s]; a longer run is stopped and its row
             carries the error.
+        model, perturb_angle: The model (``translations``, ``offsets``, ``full``) and, for the
+            full model, the true arm's angle perturbation [rad] (module docstring).
     """
 
     arm: str = "arm"
@@ -110,6 +129,8 @@ class RunSpec:
     frequency_scale: float = 1.0
     seed: int = 0
     timeout: float = 600.0
+    model: str = "translations"
+    perturb_angle: float = 0.005
 
     def __post_init__(self) -> None:
         if bool(self.robot) == bool(self.urdf):
@@ -134,6 +155,13 @@ class RunSpec:
             raise InvalidArgument(
                 "outlier_ratio", f"must be 0 (off) or > 1, got {self.outlier_ratio}"
             )
+        if self.model != "translations":
+            for name, default in _TRANSLATION_ONLY.items():
+                if getattr(self, name) != default:
+                    raise InvalidArgument(
+                        name, f"applies to the translation model only (model = {self.model!r} "
+                        f"takes {default!r}), got {getattr(self, name)!r}",
+                    )  # fmt: skip
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise InvalidArgument("seed", f"must be an integer >= 0, got {self.seed!r}")
         # store numbers as floats so that equal runs hash equally (5 and 5.0)
@@ -145,6 +173,9 @@ class RunSpec:
         """12 hex digits naming the run: a hash of every input (``timeout`` excluded)."""
         inputs = self.inputs()
         inputs.pop("timeout")
+        if self.model == "translations":  # the id of a translation run from before the model
+            inputs.pop("model")
+            inputs.pop("perturb_angle")
         text = json.dumps(inputs, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(text.encode()).hexdigest()[:12]
 
