@@ -48,6 +48,61 @@ def axis_rotation(axis: np.ndarray, theta: float, X: np.ndarray) -> None:
 
 
 @njit(cache=True)
+def chain_forward(
+    q: np.ndarray,
+    iq: np.ndarray,
+    nq: np.ndarray,
+    kind: np.ndarray,
+    parent: np.ndarray,
+    axis: np.ndarray,
+    R0: np.ndarray,
+    t0: np.ndarray,
+    PR: np.ndarray,
+    Pt: np.ndarray,
+    OR: np.ndarray,
+    Ot: np.ndarray,
+    X: np.ndarray,
+) -> None:
+    """Forward kinematics along the chain at one configuration ``q`` (nq,) (arguments as
+    :func:`chain_passes_batch`'s): each chain joint's placement before its motion,
+    ``P_j = oM_parent M0_j`` into ``PR`` (n, 3, 3), ``Pt`` (n, 3) [m], and after it, ``oM_j``
+    into ``OR`` (n + 1, 3, 3), ``Ot`` (n + 1, 3) (slot 0 the root, ``j + 1`` chain joint
+    ``j``); ``X`` (3, 3) is scratch."""
+    for a in range(3):
+        Ot[0, a] = 0.0
+        for b in range(3):
+            OR[0, a, b] = 1.0 if a == b else 0.0
+    for j in range(iq.shape[0]):
+        s = parent[j] + 1
+        for a in range(3):
+            value = Ot[s, a]
+            for b in range(3):
+                value += OR[s, a, b] * t0[j, b]
+                total = 0.0
+                for c in range(3):
+                    total += OR[s, a, c] * R0[j, c, b]
+                PR[j, a, b] = total
+            Pt[j, a] = value
+        theta = q[iq[j]] if nq[j] == 1 else math.atan2(q[iq[j] + 1], q[iq[j]])
+        ax, ay, az = axis[j, 0], axis[j, 1], axis[j, 2]
+        if kind[j] == 0:
+            axis_rotation(axis[j], theta, X)
+            for a in range(3):
+                Ot[j + 1, a] = Pt[j, a]
+                for b in range(3):
+                    OR[j + 1, a, b] = (
+                        PR[j, a, 0] * X[0, b] + PR[j, a, 1] * X[1, b] + PR[j, a, 2] * X[2, b]
+                    )
+        else:
+            for a in range(3):
+                Ot[j + 1, a] = Pt[j, a] + theta * (
+                    PR[j, a, 0] * ax + PR[j, a, 1] * ay + PR[j, a, 2] * az
+                )
+                for b in range(3):
+                    OR[j + 1, a, b] = PR[j, a, b]
+
+
+@njit(cache=True)
 def chain_passes_batch(
     q: np.ndarray,
     joint_id: np.ndarray,
@@ -85,38 +140,7 @@ def chain_passes_batch(
     Rr = np.empty((3, 3))
     d = np.empty(3)
     for k in range(q.shape[0]):
-        for a in range(3):
-            Ot[0, a] = 0.0
-            for b in range(3):
-                OR[0, a, b] = 1.0 if a == b else 0.0
-        for j in range(n):
-            s = parent[j] + 1
-            for a in range(3):
-                value = Ot[s, a]
-                for b in range(3):
-                    value += OR[s, a, b] * t0[j, b]
-                    total = 0.0
-                    for c in range(3):
-                        total += OR[s, a, c] * R0[j, c, b]
-                    PR[j, a, b] = total
-                Pt[j, a] = value
-            theta = q[k, iq[j]] if nq[j] == 1 else math.atan2(q[k, iq[j] + 1], q[k, iq[j]])
-            ax, ay, az = axis[j, 0], axis[j, 1], axis[j, 2]
-            if kind[j] == 0:
-                axis_rotation(axis[j], theta, X)
-                for a in range(3):
-                    Ot[j + 1, a] = Pt[j, a]
-                    for b in range(3):
-                        OR[j + 1, a, b] = (
-                            PR[j, a, 0] * X[0, b] + PR[j, a, 1] * X[1, b] + PR[j, a, 2] * X[2, b]
-                        )
-            else:
-                for a in range(3):
-                    Ot[j + 1, a] = Pt[j, a] + theta * (
-                        PR[j, a, 0] * ax + PR[j, a, 1] * ay + PR[j, a, 2] * az
-                    )
-                    for b in range(3):
-                        OR[j + 1, a, b] = PR[j, a, b]
+        chain_forward(q[k], iq, nq, kind, parent, axis, R0, t0, PR, Pt, OR, Ot, X)
         H = H_out[k]
         for a in range(3):
             value = Ot[n, a]
@@ -170,43 +194,26 @@ def chain_placement_rotations(
     parent: np.ndarray,
     axis: np.ndarray,
     R0: np.ndarray,
+    t0: np.ndarray,
     column: np.ndarray,
     K: np.ndarray,
 ) -> None:
     """``K[:3, column[j] : column[j] + 3] = R_{P_j}`` at one configuration ``q`` (nq,): the
     world rotation of chain joint ``j``'s placement before its motion, ``oR_parent R0_j`` (the
-    rotations of the recursion of :func:`chain_passes_batch`), for the joints with
+    recursion of :func:`chain_forward`, as :func:`chain_passes_batch`), for the joints with
     ``column[j] >= 0``; the translation blocks of the ``LOCAL_WORLD_ALIGNED`` kinematic
     regressor that :mod:`adaptkin._kernels.regressor` reads
     (:class:`adaptkin.model.regressor.KinematicRegressor` on models with mimic joints)."""
     n = iq.shape[0]
+    PR = np.empty((n, 3, 3))
+    Pt = np.empty((n, 3))
     OR = np.empty((n + 1, 3, 3))
-    PR = np.empty((3, 3))
+    Ot = np.empty((n + 1, 3))
     X = np.empty((3, 3))
-    for a in range(3):
-        for b in range(3):
-            OR[0, a, b] = 1.0 if a == b else 0.0
+    chain_forward(q, iq, nq, kind, parent, axis, R0, t0, PR, Pt, OR, Ot, X)
     for j in range(n):
-        s = parent[j] + 1
-        for a in range(3):
-            for b in range(3):
-                PR[a, b] = (
-                    OR[s, a, 0] * R0[j, 0, b]
-                    + OR[s, a, 1] * R0[j, 1, b]
-                    + (OR[s, a, 2] * R0[j, 2, b])
-                )
         col = column[j]
         if col >= 0:
             for a in range(3):
                 for b in range(3):
-                    K[a, col + b] = PR[a, b]
-        theta = q[iq[j]] if nq[j] == 1 else math.atan2(q[iq[j] + 1], q[iq[j]])
-        if kind[j] == 0:
-            axis_rotation(axis[j], theta, X)
-            for a in range(3):
-                for b in range(3):
-                    OR[j + 1, a, b] = PR[a, 0] * X[0, b] + PR[a, 1] * X[1, b] + PR[a, 2] * X[2, b]
-        else:
-            for a in range(3):
-                for b in range(3):
-                    OR[j + 1, a, b] = PR[a, b]
+                    K[a, col + b] = PR[j, a, b]

@@ -23,7 +23,7 @@ import pinocchio as pin
 
 from adaptkin._kernels.chain_passes import chain_passes_batch
 
-__all__ = ["CHUNK", "ChainPasses", "JointMotion", "joint_motion"]
+__all__ = ["CHUNK", "ChainPasses", "JointMotion", "chain_arrays", "joint_motion"]
 
 #: Configurations evaluated together (bounds the regressors held: 17 MB for the UR5).
 CHUNK = 8192
@@ -34,6 +34,11 @@ TOLERANCE = 1e-12
 
 #: ``(idx_q, nq, kind, axis, R0, t0)`` of a joint (:func:`joint_motion`).
 JointMotion = tuple[int, int, str, np.ndarray, np.ndarray, np.ndarray]
+
+#: ``(iq, nq, kind, parent, axis, R0, t0)`` of a chain (:func:`chain_arrays`).
+ChainArrays = tuple[
+    np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray
+]
 
 #: A Pinocchio pass: ``q -> (J6, K, H)`` (:meth:`~adaptkin.model.geometric_model.Linearization.
 #: pinocchio_pass`).
@@ -75,6 +80,26 @@ def joint_motion(model: pin.Model, j: int) -> JointMotion | None:
             placement.translation.copy())  # fmt: skip
 
 
+def chain_arrays(model: pin.Model, chain: list[int], motions: list[JointMotion]) -> ChainArrays:
+    """The chain's constants of :func:`adaptkin._kernels.chain_passes.chain_forward`:
+    ``(iq, nq, kind, parent, axis, R0, t0)`` of the joints ``chain`` (Pinocchio indices, root
+    first) from their :func:`joint_motion` (``kind`` 0 revolute, 1 prismatic; ``parent`` the
+    chain position of the parent joint, -1 for the root), the placements ``R0``, ``t0`` read
+    from ``model`` (the motions may come from another model with the same joints)."""
+    position = {j: k for k, j in enumerate(chain)}
+    position[0] = -1
+    placements = [model.jointPlacements[j] for j in chain]
+    return (
+        np.array([m[0] for m in motions], dtype=np.int64),
+        np.array([m[1] for m in motions], dtype=np.int64),
+        np.array([0 if m[2] == "revolute" else 1 for m in motions], dtype=np.int64),
+        np.array([position[int(model.parents[j])] for j in chain], dtype=np.int64),
+        np.array([m[3] for m in motions], dtype=float).reshape(-1, 3),
+        np.array([p.rotation for p in placements], dtype=float).reshape(-1, 3, 3),
+        np.array([p.translation for p in placements], dtype=float).reshape(-1, 3),
+    )
+
+
 class ChainPasses:
     """Poses and kinematic regressors of one frame at many configurations (module docstring).
 
@@ -104,22 +129,10 @@ class ChainPasses:
         self.compiled = all(m is not None for m in found)
         if not self.compiled:
             return
-        joints = []
-        for j, m in zip(chain, found, strict=True):  # this model's placements, the known axes
-            assert m is not None
-            placement = model.jointPlacements[j]
-            joints.append((*m[:4], placement.rotation.copy(), placement.translation.copy()))
-        position = {j: k for k, j in enumerate(chain)}
-        position[0] = -1
+        joints = [m for m in found if m is not None]  # all of them: compiled
         self._maps = (
             np.array(chain, dtype=np.int64),
-            np.array([m[0] for m in joints], dtype=np.int64),
-            np.array([m[1] for m in joints], dtype=np.int64),
-            np.array([0 if m[2] == "revolute" else 1 for m in joints], dtype=np.int64),
-            np.array([position[int(model.parents[j])] for j in chain], dtype=np.int64),
-            np.array([m[3] for m in joints], dtype=float).reshape(-1, 3),
-            np.array([m[4] for m in joints], dtype=float).reshape(-1, 3, 3),
-            np.array([m[5] for m in joints], dtype=float).reshape(-1, 3),
+            *chain_arrays(model, chain, joints),
             frame.placement.rotation.copy(),
             frame.placement.translation.copy(),
         )

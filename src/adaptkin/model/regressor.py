@@ -42,7 +42,7 @@ import pinocchio as pin
 from adaptkin._kernels.chain_passes import chain_placement_rotations
 from adaptkin._kernels.regressor import regressor_eval
 from adaptkin.exceptions import InvalidTask, NotIdentifiable
-from adaptkin.model.chain_passes import joint_motion
+from adaptkin.model.chain_passes import chain_arrays, joint_motion
 from adaptkin.model.mimic import has_mimic
 from adaptkin.model.parameters import ParameterSet, moves_frame
 from adaptkin.model.robot import Robot
@@ -51,7 +51,7 @@ from adaptkin.model.task import Task
 LWA = pin.LOCAL_WORLD_ALIGNED
 #: The constants of :func:`adaptkin._kernels.chain_passes.chain_placement_rotations`.
 _A = np.ndarray
-_BlockMaps = tuple[_A, _A, _A, _A, _A, _A, _A]
+_BlockMaps = tuple[_A, _A, _A, _A, _A, _A, _A, _A]
 
 
 class RegressorMaps(NamedTuple):
@@ -252,19 +252,10 @@ class KinematicRegressor:
             return None
         joints = [m for m in motions if m is not None]
         position = {j: k for k, j in enumerate(chain)}
-        position[0] = -1
         column = np.full(len(chain), -1, dtype=np.int64)
         for _parent, _rotation, col in self._mimic_blocks:
             column[position[col // 6 + 1]] = col
-        maps = (
-            np.array([m[0] for m in joints], dtype=np.int64),
-            np.array([m[1] for m in joints], dtype=np.int64),
-            np.array([0 if m[2] == "revolute" else 1 for m in joints], dtype=np.int64),
-            np.array([position[int(model.parents[j])] for j in chain], dtype=np.int64),
-            np.array([m[3] for m in joints], dtype=float).reshape(-1, 3),
-            np.array([m[4] for m in joints], dtype=float).reshape(-1, 3, 3),
-            column,
-        )
+        maps = (*chain_arrays(model, chain, joints), column)
         rng = np.random.default_rng(0)
         K_python, K_compiled = np.zeros((2, 6, 6 * (model.njoints - 1)))
         for _ in range(3):
