@@ -32,7 +32,7 @@ from adaptkin.calibration.geometric_hints import dependent_hints, stacked_jacobi
 from adaptkin.exceptions import InvalidArgument
 from adaptkin.model.geometric_model import GeometricModel
 
-__all__ = ["GeometricIdentifiability", "analyse_geometry", "held_shared"]
+__all__ = ["GeometricIdentifiability", "analyse_geometry", "combination_text", "held_shared"]
 
 
 @dataclass(frozen=True)
@@ -74,7 +74,9 @@ class GeometricIdentifiability:
         }
 
 
-def _combination_text(names: list[str], combination: dict[int, float]) -> str:
+def combination_text(names: list[str], combination: dict[int, float]) -> str:
+    """``"+0.71 a.x -0.7 b.y"``: a dependent column's unit-scaled combination of identified
+    columns (or that it never moves the measured quantities)."""
     if not combination:
         return "never moves the measured quantities"
     return " ".join(f"{c:+.3g} {names[j]}" for j, c in combination.items())
@@ -119,7 +121,7 @@ def analyse_geometry(
         orientation=orientation is not None,
         base_parameters=[names[k] for k in identified],
         dependent={
-            names[k]: (_combination_text(names, combinations.get(k, {})), hints[k])
+            names[k]: (combination_text(names, combinations.get(k, {})), hints[k])
             for k in dependent
         },
         condition=condition,

@@ -22,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from adaptkin.calibration.geometric_fit import predict
+from adaptkin.calibration.geometric_identifiability import combination_text
 from adaptkin.calibration.geometric_identification import GeometricIdentification, log_arrays
 from adaptkin.calibration.joint_ranges import joint_ranges
 from adaptkin.calibration.report_data import CalibrationReport, Combination
@@ -43,14 +44,6 @@ def position_residuals(
     """``|x_k - x(q_k; theta)|`` (K,) [m] on configurations ``q`` (K, nq), points ``x`` (K, 3)."""
     x_model, _, _ = predict(geometry, np.asarray(theta, dtype=float), q)
     return np.asarray(np.linalg.norm(np.asarray(x) - x_model, axis=1))
-
-
-def combination_text(names: list[str], combination: dict[int, float]) -> str:
-    """``"+0.71 a.x -0.7 b.y"``: a dependent column's unit-scaled combination of identified
-    columns (or that it never moves the measured quantities)."""
-    if not combination:
-        return "never moves the measured quantities"
-    return " ".join(f"{c:+.3g} {names[j]}" for j, c in combination.items())
 
 
 def geometric_combinations(
