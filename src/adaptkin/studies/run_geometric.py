@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -33,10 +32,11 @@ import numpy as np
 from adaptkin.arms.geometric_pipeline import HELD_OUT
 from adaptkin.arms.geometric_setup import geometric_arm_experiment
 from adaptkin.arms.held_out import time_within
-from adaptkin.arms.setup import ARM_SETTINGS, load_robot
+from adaptkin.arms.setup import ARM_SETTINGS
 from adaptkin.calibration.geometric_validation import held_out_rms
 from adaptkin.calibration.identifiability import random_configurations
 from adaptkin.exceptions import AdaptkinError
+from adaptkin.studies.run_one import run_robot, run_settings
 from adaptkin.studies.run_spec import RunSpec
 
 __all__ = ["geometric_scores"]
@@ -57,16 +57,8 @@ def geometric_scores(run: RunSpec, start: float, levels: dict[str, float]) -> di
     Raises:
         AdaptkinError: Unknown robot, bad task or selection, nothing identifiable, the timeout.
     """
-    dirs = tuple(d for d in run.package_dirs.split(",") if d)
-    nominal = load_robot(run.robot or None, None if run.robot else run.urdf, dirs)
-    settings = replace(
-        ARM_SETTINGS,
-        control_gain=run.control_gain,
-        adaptation_gain=run.adaptation_gain,
-        learning_gain=run.learning_gain,
-        window=run.window,
-        outlier_ratio=run.outlier_ratio or None,
-    )
+    nominal = run_robot(run)
+    settings = run_settings(run, ARM_SETTINGS)
     experiment = geometric_arm_experiment(
         nominal, run.frame or None, run.axes, run.joints or None, run.model,
         params=[p for p in run.params.split(",") if p] or None, perturb=run.perturb,

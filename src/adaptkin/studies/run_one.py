@@ -52,7 +52,9 @@ from adaptkin.arms.excitation import ARM_FREQUENCIES
 from adaptkin.arms.held_out import held_out, time_within
 from adaptkin.arms.pipeline import INFORMATION_SETTINGS
 from adaptkin.arms.setup import ArmSetup, arm_experiment, load_robot
+from adaptkin.control.settings import ControllerSettings
 from adaptkin.exceptions import AdaptkinError
+from adaptkin.model.robot import Robot
 from adaptkin.studies.run_spec import RunSpec
 
 __all__ = [
@@ -62,6 +64,8 @@ __all__ = [
     "RunTimeout",
     "build_setup",
     "run_one",
+    "run_robot",
+    "run_settings",
 ]
 
 #: Accuracies [m] whose time to reach is recorded, with their column names.
@@ -92,25 +96,38 @@ class RunTimeout(AdaptkinError):
     """A study run took longer than its ``timeout``."""
 
 
-def build_setup(run: RunSpec) -> ArmSetup:
-    """The experiment of ``run``, built but not run (what :func:`run_one` runs).
+def run_robot(run: RunSpec) -> Robot:
+    """The nominal robot of ``run``: its catalogue name or URDF path, with its package folders.
 
     Raises:
-        AdaptkinError: Unknown robot, bad task or selection, nothing identifiable.
+        AdaptkinError: Unknown robot, or a URDF that cannot be read.
     """
     dirs = tuple(d for d in run.package_dirs.split(",") if d)
     if run.robot:
-        nominal = load_robot(run.robot, package_dirs=dirs)
-    else:
-        nominal = load_robot(urdf=run.urdf, package_dirs=dirs)
-    settings = replace(
-        INFORMATION_SETTINGS[run.estimator],
+        return load_robot(run.robot, package_dirs=dirs)
+    return load_robot(urdf=run.urdf, package_dirs=dirs)
+
+
+def run_settings(run: RunSpec, base: ControllerSettings) -> ControllerSettings:
+    """``base`` with the run's gains, window and residual gate."""
+    return replace(
+        base,
         control_gain=run.control_gain,
         adaptation_gain=run.adaptation_gain,
         learning_gain=run.learning_gain,
         window=run.window,
         outlier_ratio=run.outlier_ratio or None,
     )
+
+
+def build_setup(run: RunSpec) -> ArmSetup:
+    """The experiment of ``run``, built but not run (what :func:`run_one` runs).
+
+    Raises:
+        AdaptkinError: Unknown robot, bad task or selection, nothing identifiable.
+    """
+    nominal = run_robot(run)
+    settings = run_settings(run, INFORMATION_SETTINGS[run.estimator])
     setup = arm_experiment(
         nominal,
         frame=run.frame or None,
