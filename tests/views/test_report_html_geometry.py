@@ -4,11 +4,9 @@ cross-validated model comparison and prior choice, held-out error, joint ranges.
 
 from __future__ import annotations
 
-import colorsys
-
 import numpy as np
-import pytest
 from click.testing import CliRunner
+from report_shots import orange_fraction, rendered_report
 
 from adaptkin.apps.cli import main
 from adaptkin.arms.catalogue import get_robot
@@ -33,13 +31,6 @@ def posture_log(robot, geometry, theta, count, seed, still=()):
     x, _, _ = predict(geometry, theta, q)
     log.x[:] = x + rng.normal(0.0, 1e-4, x.shape)
     return log
-
-
-def _orange_fraction(image) -> float:  # type: ignore[no-untyped-def]
-    target = colorsys.rgb_to_hsv(0xE8 / 255, 0x59 / 255, 0x0C / 255)[0]
-    hsv = np.asarray(image.convert("HSV"), dtype=float) / 255.0
-    d = np.abs(hsv[..., 0] - target)
-    return float(np.mean((np.minimum(d, 1 - d) < 0.03) & (hsv[..., 1] > 0.5)))
 
 
 def test_identify_model_full_writes_report_html(tmp_path) -> None:
@@ -74,25 +65,10 @@ def test_identify_model_full_writes_report_html(tmp_path) -> None:
     assert f"{entry.joints[5]}.offset" in page and "dependent, held: moves with" in page
     assert "http://" not in page and "https://" not in page and "<script" not in page
 
-    pytest.importorskip("PIL.Image")
-    from PIL import Image
-
-    from adaptkin.views import find_browser, screenshot
-
-    browser = find_browser()
-    if browser is None:
-        pytest.skip("no headless Chromium (apt-get install chromium-headless-shell)")
-    shot = screenshot(out / "report.html", tmp_path / "report.png", size=(1100, 1400),
-                      wait_ms=2000, browser=browser)  # fmt: skip
-    image = Image.open(shot).convert("RGB")
-    pixels = np.asarray(image)
-    assert len(np.unique(pixels.reshape(-1, 3) // 8, axis=0)) > 50, "the page looks blank"
-    top = pixels[60:260].reshape(-1, 3).astype(int)
-    yellow = np.mean((top[:, 0] > 240) & (top[:, 1] > 230) & (top[:, 2] < 215))
-    assert yellow > 0.05, "no warning box at the top of the page"
+    image = rendered_report(out / "report.html", tmp_path / "report.png")
     # the calibrated residuals in orange, in the figure's area (not the warning box's border)
     figure = image.crop((100, 300, 700, 800))
-    assert _orange_fraction(figure) > 5e-4, "no residual plot"
+    assert orange_fraction(figure) > 5e-4, "no residual plot"
 
 
 def test_simulate_model_writes_report_html(tmp_path) -> None:
