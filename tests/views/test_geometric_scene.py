@@ -13,6 +13,7 @@ import re
 
 import numpy as np
 import pytest
+from counting_window import counting_window
 
 from adaptkin.arms.geometric_setup import geometric_arm_experiment
 from adaptkin.model.robot import Robot
@@ -139,20 +140,9 @@ def test_live_view_follows_a_full_model_run(full_run):
     import meshcat
 
     from adaptkin.views import LiveView
-    from adaptkin.views.html_recording import RecordingWindow
-
-    class CountingWindow(RecordingWindow):
-        def __init__(self):
-            super().__init__()
-            self.moves = 0
-
-        def send(self, command):
-            if type(command).__name__ == "SetTransform" and "estimate" in command.path.lower():
-                self.moves += 1
-            super().send(command)
 
     experiment, run, result = full_run
-    window = CountingWindow()
+    window = counting_window("estimate")
     live = LiveView(experiment, meshcat.Visualizer(window=window), rate=10.0, speed=None)
     window.moves = 0
     rerun = experiment.run(callback=live)

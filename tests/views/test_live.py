@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from counting_window import counting_window
 
 
 def test_live_view_decimates_to_its_rate(paper_run):
@@ -11,20 +12,9 @@ def test_live_view_decimates_to_its_rate(paper_run):
     import meshcat
 
     from adaptkin.views import LiveView
-    from adaptkin.views.html_recording import RecordingWindow
-
-    class CountingWindow(RecordingWindow):
-        def __init__(self):
-            super().__init__()
-            self.moves = 0
-
-        def send(self, command):
-            if type(command).__name__ == "SetTransform" and "measured" in command.path.lower():
-                self.moves += 1
-            super().send(command)
 
     experiment, result = paper_run
-    window = CountingWindow()
+    window = counting_window("measured")
     live = LiveView(experiment, meshcat.Visualizer(window=window), rate=10.0, speed=None)
     window.moves = 0
     rerun = experiment.run(callback=live)
