@@ -261,7 +261,7 @@ def fit_geometry(
                 break
             keep = new_keep
         # step 2 again at the solution: directions that its distance from the start opens
-        grown = _grown(geometry, theta, data, keep, sigmas, prior_mean, s, identified, r,
+        grown = _grown(geometry, theta, data, keep, sigmas, prior_mean, s, identified, r, J,
                        weights)  # fmt: skip
         if grown is None:
             break
@@ -292,16 +292,16 @@ def fit_geometry(
 def _grown(
     geometry: GeometricModel, theta: np.ndarray, data: tuple, keep: np.ndarray,
     sigmas: np.ndarray, prior_mean: np.ndarray, s: FitSettings, identified: list[int],
-    r: np.ndarray, weights: np.ndarray,
+    r: np.ndarray, J: np.ndarray, weights: np.ndarray,
 ) -> tuple[list[int], tuple[np.ndarray, np.ndarray, np.ndarray, int]] | None:  # fmt: skip
-    """Step 2 redone at a solution ``theta`` (module docstring): when the identified set grows
+    """Step 2 redone at a solution ``theta`` (module docstring; ``r``, ``J`` its residuals and
+    Jacobian, as the last Levenberg-Marquardt pass left them): when the identified set grows
     there, the fit on the larger set from ``theta``, kept only if the residual sum of squares
     falls by more than the noise explains (likelihood ratio, chi-square at 0.999 with one
     degree of freedom per added direction); else None."""
     from scipy.stats import chi2
 
     p = geometry.size
-    _, J = residuals(geometry, theta, *data)
     again = identified_columns(J[keep].reshape(-1, p), s.rcond, weights, branch_keys(geometry))
     if len(again) <= len(identified):
         return None
