@@ -16,17 +16,15 @@ import numpy as np
 
 from adaptkin.apps.cli_common import (
     console,
-    finish_views,
     library_errors,
     output_folder,
     parse_floats,
     print_identifiability,
     robot_options,
-    run_and_write,
-    start_views,
     with_common,
     with_progress,
 )
+from adaptkin.apps.cli_views import finish_views, run_and_write, start_views
 from adaptkin.apps.simulate_full import check_full_model_options, simulate_full_model
 from adaptkin.exceptions import InvalidArgument
 from adaptkin.model.robot import Robot

@@ -18,14 +18,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from adaptkin.apps.cli_common import (
-    check_views,
-    console,
-    finish_live,
-    start_views,
-    with_progress,
-    write_scenes,
-)
+from adaptkin.apps.cli_common import console, with_progress
+from adaptkin.apps.cli_views import check_views, finish_live, start_views, write_scenes
 from adaptkin.exceptions import InvalidArgument
 from adaptkin.model.robot import Robot
 
@@ -93,7 +87,7 @@ def simulate_full_model(
     error_scale: float = 1.0,
 ) -> None:
     """``simulate --model offsets|full`` (module docstring); the view options as
-    :func:`adaptkin.apps.cli_common.run_and_write`'s."""
+    :func:`adaptkin.apps.cli_views.run_and_write`'s."""
     from adaptkin.arms.geometric_pipeline import run_geometry
     from adaptkin.arms.geometric_setup import geometric_arm_experiment
 
