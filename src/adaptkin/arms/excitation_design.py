@@ -62,11 +62,16 @@ from adaptkin.arms.excitation_information import (
     manipulability_margin,
     regressors_at,
 )
+from adaptkin.arms.excitation_limits import (
+    DEFAULT_ACCELERATION,
+    ExcitationLimits,
+    excitation_limits,
+    limit_constraints,
+)
 from adaptkin.exceptions import InvalidArgument
 from adaptkin.model.parameters import ParameterSet
 from adaptkin.model.regressor import KinematicRegressor
 from adaptkin.model.robot import Robot
-from adaptkin.model.starts import active_limits
 from adaptkin.model.task import Task
 from adaptkin.sim.fourier_excitation import FourierExcitation, fourier_basis
 
@@ -82,8 +87,6 @@ __all__ = [
     "manipulability_margin",
 ]
 
-#: Acceleration limit [rad/s^2] when none is given (URDFs state none).
-DEFAULT_ACCELERATION = 5.0
 #: The objective's value for a singular information (SLSQP needs a finite number).
 _SINGULAR = 1e6
 #: Fraction of each position, velocity and acceleration limit the optimiser may use at its
@@ -93,66 +96,6 @@ _SAFETY = 0.97
 _MARGIN_SAFETY = 1.5
 #: Weight of the log-barrier of the singular-value margin in the objective.
 _BARRIER = 0.05
-
-
-@dataclass(frozen=True)
-class ExcitationLimits:
-    """Limits of a designed excitation, per active joint (n,).
-
-    Attributes:
-        lower, upper: Position limits [rad].
-        velocity: ``|qdot| <=`` [rad/s].
-        acceleration: ``|qddot| <=`` [rad/s^2].
-    """
-
-    lower: np.ndarray
-    upper: np.ndarray
-    velocity: np.ndarray
-    acceleration: np.ndarray
-
-
-def excitation_limits(
-    robot: Robot,
-    task: Task,
-    q0: np.ndarray,
-    velocity: float | np.ndarray | None = None,
-    acceleration: float | np.ndarray | None = None,
-    lower: np.ndarray | None = None,
-    upper: np.ndarray | None = None,
-    span: float = np.pi,
-) -> ExcitationLimits:
-    """The limits of the active joints: the URDF's unless given.
-
-    Args:
-        q0: The start (n,) [rad], inside the limits.
-        velocity: [rad/s], scalar or (n,); default the URDF's ``velocity`` limits (1 rad/s
-            where a URDF gives none).
-        acceleration: [rad/s^2], scalar or (n,); default :data:`DEFAULT_ACCELERATION`.
-        lower, upper: Position limits (n,) [rad]; default the URDF's
-            (:func:`adaptkin.model.starts.active_limits`), within ``q0 +- span``.
-
-    Raises:
-        InvalidArgument: A limit not positive, or ``q0`` outside the position limits.
-    """
-    n = task.n_joints
-    urdf_lower, urdf_upper = active_limits(robot, task)
-    q0 = np.asarray(q0, dtype=float)
-    lo = np.maximum(urdf_lower, q0 - span) if lower is None else np.asarray(lower, float)
-    hi = np.minimum(urdf_upper, q0 + span) if upper is None else np.asarray(upper, float)
-    if velocity is None:
-        urdf = np.asarray(robot.model.velocityLimit)[list(task.v_indices)]
-        velocity = np.where(np.isfinite(urdf) & (urdf > 0), urdf, 1.0)
-    vel = np.broadcast_to(np.asarray(velocity, float), (n,)).copy()
-    acc = np.broadcast_to(np.asarray(DEFAULT_ACCELERATION if acceleration is None
-                                     else acceleration, float), (n,)).copy()  # fmt: skip
-    for name, value in (("velocity", vel), ("acceleration", acc)):
-        if not np.all(np.isfinite(value) & (value > 0)):
-            raise InvalidArgument(name, f"limits must be finite and > 0, got {value}")
-    if lo.shape != (n,) or hi.shape != (n,) or np.any(q0 < lo) or np.any(q0 > hi):
-        raise InvalidArgument(
-            "lower, upper", f"the start {np.round(q0, 4)} must lie within [{lo}, {hi}] (n = {n})"
-        )
-    return ExcitationLimits(lo, hi, vel, acc)
 
 
 @dataclass(frozen=True)
@@ -176,28 +119,6 @@ class ExcitationDesign:
     information: np.ndarray
     scale: float
     seconds: float
-
-
-def _constraints(
-    times: np.ndarray, frequency: float, harmonics: int, q0: np.ndarray, limits: ExcitationLimits
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``G c <= h`` (positions, velocities, accelerations at ``times``) and ``E c = 0``
-    (``qdot(0) = 0``), block-diagonal over joints (``c`` joint after joint, ``(a_j, b_j)``)."""
-    P, V, A = fourier_basis(times, frequency, harmonics)
-    n, width = q0.size, 2 * harmonics
-    blocks, bounds, equal = [], [], np.zeros((n, n * width))
-    for j in range(n):
-        rows = np.vstack([P, -P, V, -V, A, -A])
-        block = np.zeros((rows.shape[0], n * width))
-        block[:, j * width : (j + 1) * width] = rows
-        blocks.append(block)
-        k = len(times)
-        bounds.append(np.concatenate([
-            np.full(k, limits.upper[j] - q0[j]), np.full(k, q0[j] - limits.lower[j]),
-            np.full(2 * k, limits.velocity[j]), np.full(2 * k, limits.acceleration[j]),
-        ]))  # fmt: skip
-        equal[j, j * width : j * width + harmonics] = 1.0
-    return np.vstack(blocks), np.concatenate(bounds), equal
 
 
 def design_excitation(
@@ -291,7 +212,7 @@ def design_excitation(
     slices = np.cumsum([0] + [len(w) for w in windows])
     check = np.arange(constraint_samples) * (period / constraint_samples)
     P_check = fourier_basis(check, frequency, harmonics)[0]
-    G, h, E = _constraints(check, frequency, harmonics, q0, limits)
+    G, h, E = limit_constraints(check, frequency, harmonics, q0, limits)
     J0 = regressor.evaluate(task.configuration(q0)).J_nominal
     margin = (min_sigma_ratio * float(np.linalg.svd(J0, compute_uv=False)[-1])) ** 2
 
@@ -314,7 +235,7 @@ def design_excitation(
         return -total, -chain(P, gradient)
 
     fine = np.arange(10 * constraint_samples) * (period / (10 * constraint_samples))
-    G_fine, h_fine, _ = _constraints(fine, frequency, harmonics, q0, limits)
+    G_fine, h_fine, _ = limit_constraints(fine, frequency, harmonics, q0, limits)
     P_fine = fourier_basis(fine[::2], frequency, harmonics)[0]
     # rows scaled to their bounds; the optimiser keeps within SAFETY of them (between the
     # samples the motion may go a little further; the fine check below holds the limits)
