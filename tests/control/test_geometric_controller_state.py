@@ -22,7 +22,10 @@ def experiment():
     ur5 = load_robot("ur5")
     # a small reservoir and a short interval: thinning, re-linearisations and rebuilds in
     # progress all happen within the run, so the saves below catch them
-    relinearization = RelinearizationSettings(reservoir=64, min_interval=0.05, chunk=2)
+    # (rebuild_steps=8: from 17 points on, a step re-linearises more than chunk points)
+    relinearization = RelinearizationSettings(
+        reservoir=64, min_interval=0.05, chunk=2, rebuild_steps=8
+    )
     return geometric_arm_experiment(
         ur5, axes="x,y,z,rx,ry,rz", model="offsets", duration=1.2, rate=250.0, seed=3,
         noise_std=1e-5, relinearization=relinearization,

@@ -153,6 +153,7 @@ class GeometricController:
         self._held: list[Linearization] = [self.linearization]
         self._pending: tuple[Linearization, GeometricArrays, np.ndarray, np.ndarray] | None = None
         self._pending_next = 0
+        self._pending_steps = 0
         self.relinearizations = 0
         self.refreshes = 0
         self._last_t: float | None = None
@@ -193,6 +194,12 @@ class GeometricController:
         """``sigma_min`` of the last step's task Jacobian (NaN when certified above the damping
         threshold without being computed)."""
         return float(self.arrays.clock[0]["sigma_min"])
+
+    @property
+    def rebuilding(self) -> bool:
+        """Whether a rebuild of the information is in progress (the estimate follows the old
+        information until it ends, at most ``rebuild_steps`` steps after it started)."""
+        return self._pending is not None
 
     @property
     def reservoir_size(self) -> int:
@@ -266,7 +273,7 @@ class GeometricController:
             "pending_S": pending[2].copy() if pending else np.zeros((p, p)),
             "pending_b": pending[3].copy() if pending else np.zeros(p),
             "counters": np.array([self.relinearizations, self.refreshes, self._pending_next,
-                                  pending is not None], dtype=np.int64),
+                                  pending is not None, self._pending_steps], dtype=np.int64),
             "times": np.array([np.nan if self._last_t is None else self._last_t,
                                self._last_checked]),
         }  # fmt: skip
@@ -282,7 +289,7 @@ class GeometricController:
         p = self.geometry.size
         shapes = {
             "arrays.lin_theta": (p,), "held_theta": (-1, p), "pending_theta": (p,),
-            "pending_S": (p, p), "pending_b": (p,), "counters": (4,), "times": (2,),
+            "pending_S": (p, p), "pending_b": (p,), "counters": (-1,), "times": (2,),
         }  # fmt: skip
         for key, shape in shapes.items():
             size = np.shape(state.get(key, ()))
@@ -290,6 +297,8 @@ class GeometricController:
                 raise InvalidArgument("state", f"{key} missing or of shape {size}")
             if key.endswith(("theta", "_S", "_b")) and not np.all(np.isfinite(state[key])):
                 raise InvalidArgument("state", f"{key} holds non-finite values")
+        if len(state["counters"]) not in (4, 5):  # 4: files written before rebuild_steps
+            raise InvalidArgument("state", f"counters of length {len(state['counters'])}, not 5")
         lin = self.geometry.linearize(np.asarray(state["arrays.lin_theta"], dtype=float))
         estimator = Estimator(self.estimator.settings, self._initial, self.task.dim)
         arrays = GeometricArrays.allocate(estimator.arrays, self.arrays.rows, self.arrays.vcols,
@@ -314,6 +323,7 @@ class GeometricController:
             assert self._pending is not None
             self._pending[2][:], self._pending[3][:] = state["pending_S"], state["pending_b"]
             self._pending_next = int(counts[2])
+            self._pending_steps = int(counts[4]) if len(counts) == 5 else 0
 
     def save(self, path: str | Path) -> Path:
         """Write :meth:`state_dict` to an ``.npz`` file (exact floats)."""
@@ -384,27 +394,30 @@ class GeometricController:
         self._pending = (lin, arrays, np.zeros((p, p)), np.zeros(p))
         self._pending_struct = geometric_struct(arrays)
         self._pending_next = 0
-        self._no_J6 = np.empty((self.relinearization.chunk, 6, 0))
+        self._pending_steps = 0
         lin.frame_passes(self.reservoir.q[:1])  # builds (and checks) the compiled passes now
 
     def _rebuild_some(self) -> None:
-        """Re-linearise the next ``chunk`` reservoir points; switch when all are done."""
+        """Re-linearise the next reservoir points (at least ``chunk``, more when the rebuild
+        would otherwise take more than ``rebuild_steps`` steps); switch when all are done."""
         assert self._pending is not None
         lin, _, S, b = self._pending
-        res = self.reservoir
+        res, relin = self.reservoir, self.relinearization
         start = self._pending_next
-        stop = min(res.count, start + self.relinearization.chunk)
+        steps_left = max(1, relin.rebuild_steps - self._pending_steps)
+        self._pending_steps += 1
+        stop = min(res.count, start + max(relin.chunk, -(-(res.count - start) // steps_left)))
         if stop > start:
-            # the chunk's poses and regressors in one compiled call (no q-Jacobians needed)
+            # the points' poses and regressors in one compiled call (no q-Jacobians needed)
             Hs, Ks = lin.frame_passes(res.q[start:stop])
             accumulate_points(
-                self._pending_struct, self._no_J6[: stop - start], Ks, Hs, res.x[start:stop],
-                res.R[start:stop], S, b,
+                self._pending_struct, np.empty((stop - start, 6, 0)), Ks, Hs,
+                res.x[start:stop], res.R[start:stop], S, b,
             )  # fmt: skip
             self._pending_next = stop
         if self._pending_next >= res.count:
             self.estimator.restart_information(S, b, res.count)
             self._install(self.arrays, lin)
             self._held = [lin]
-            self._pending = None
+            self._pending, self._pending_next, self._pending_steps = None, 0, 0
             self.refreshes += 1

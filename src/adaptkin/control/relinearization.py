@@ -30,9 +30,13 @@ class RelinearizationSettings:
             reservoir points against each linearisation the information holds; the residual
             RMS is that of the same points, the noise once converged); otherwise keep it.
         probes: Reservoir points on which that error is measured.
-        chunk: Reservoir points re-linearised per control step while the information is
+        chunk: Fewest reservoir points re-linearised per control step while the information is
             rebuilt (the rebuild is spread over steps; the old information drives the estimate
             until the new one is complete).
+        rebuild_steps: Most control steps a rebuild takes: a step re-linearises
+            ``max(chunk, ceil(left / steps left))`` points, so that a rebuild from a large
+            reservoir (late in a run) ends as soon as one from a small one, at more points per
+            step (about 4 us each on the UR5's full model).
         min_interval: Least time between two re-linearisations [s].
         reservoir: Most absolute points kept for re-linearisation.
         record_interval: Least time between two kept points [s].
@@ -46,6 +50,7 @@ class RelinearizationSettings:
     reservoir: int = 20000
     record_interval: float = 0.0
     chunk: int = 4
+    rebuild_steps: int = 500
 
     def __post_init__(self) -> None:
         for name in ("threshold", "refresh", "refresh_ratio", "min_interval", "record_interval"):
@@ -54,6 +59,8 @@ class RelinearizationSettings:
                 raise InvalidArgument(name, f"must be finite and >= 0, got {value}")
         if self.chunk < 1:
             raise InvalidArgument("chunk", f"must be >= 1, got {self.chunk}")
+        if self.rebuild_steps < 1:
+            raise InvalidArgument("rebuild_steps", f"must be >= 1, got {self.rebuild_steps}")
         if self.probes < 1:
             raise InvalidArgument("probes", f"must be >= 1, got {self.probes}")
         if self.reservoir < 2:
