@@ -27,7 +27,8 @@ every sample, as the batch fit does. Otherwise (the transient, when the estimate
 measured sample by default, at most ``reservoir``; halved by dropping every other one when full)
 with ``Y`` and ``x_net`` at the new ``theta_L``: one Gauss-Newton step on the reservoir, the
 learning term converging between them. The rebuild is spread over the next control steps
-(``chunk`` points each), so that no step pays for it whole; the estimate follows the old
+(:class:`adaptkin.control.rebuild.Rebuild`: at least ``chunk`` points a step, at most
+``rebuild_steps`` steps), so that no step pays for it whole; the estimate follows the old
 information until the new one is complete, then both the model and the information switch.
 
 **Control law (6)** uses the Jacobian of the measured point of the model at ``theta_L``
@@ -54,11 +55,12 @@ from pathlib import Path
 import numpy as np
 
 from adaptkin._kernels.geometric_state import GeometricArrays, geometric_struct
-from adaptkin._kernels.geometric_step import NEED_GROW, accumulate_points, geometric_step
+from adaptkin._kernels.geometric_step import NEED_GROW, geometric_step
 from adaptkin._kernels.state_dict import arrays_from_dict, arrays_to_dict
 from adaptkin.checks import as_vector
 from adaptkin.control.geometric_state import IDENTITY, check_identity, identity, relinearization_of
 from adaptkin.control.inputs import geometric_inputs, null_space_velocity
+from adaptkin.control.rebuild import Rebuild
 from adaptkin.control.relinearization import RelinearizationSettings, first_order_error
 from adaptkin.control.reservoir import Reservoir
 from adaptkin.control.settings import ControllerSettings, settings_from_json
@@ -151,9 +153,7 @@ class GeometricController:
         self.reservoir = Reservoir(self.relinearization.reservoir, self._nq)
         self._last_checked = -np.inf
         self._held: list[Linearization] = [self.linearization]
-        self._pending: tuple[Linearization, GeometricArrays, np.ndarray, np.ndarray] | None = None
-        self._pending_next = 0
-        self._pending_steps = 0
+        self._pending: Rebuild | None = None
         self.relinearizations = 0
         self.refreshes = 0
         self._last_t: float | None = None
@@ -269,11 +269,12 @@ class GeometricController:
             **identity(self), **arrays_to_dict(self.arrays, "arrays."),
             **self.reservoir.state_dict(),
             "held_theta": np.array([h.theta for h in self._held]).reshape(-1, p),
-            "pending_theta": pending[0].theta.copy() if pending else np.zeros(p),
-            "pending_S": pending[2].copy() if pending else np.zeros((p, p)),
-            "pending_b": pending[3].copy() if pending else np.zeros(p),
-            "counters": np.array([self.relinearizations, self.refreshes, self._pending_next,
-                                  pending is not None, self._pending_steps], dtype=np.int64),
+            "pending_theta": pending.lin.theta.copy() if pending else np.zeros(p),
+            "pending_S": pending.S.copy() if pending else np.zeros((p, p)),
+            "pending_b": pending.b.copy() if pending else np.zeros(p),
+            "counters": np.array([self.relinearizations, self.refreshes,
+                                  pending.next if pending else 0, pending is not None,
+                                  pending.steps if pending else 0], dtype=np.int64),
             "times": np.array([np.nan if self._last_t is None else self._last_t,
                                self._last_checked]),
         }  # fmt: skip
@@ -321,9 +322,9 @@ class GeometricController:
         if counts[3]:
             self._start_rebuild(self.geometry.linearize(state["pending_theta"]))
             assert self._pending is not None
-            self._pending[2][:], self._pending[3][:] = state["pending_S"], state["pending_b"]
-            self._pending_next = int(counts[2])
-            self._pending_steps = int(counts[4]) if len(counts) == 5 else 0
+            self._pending.S[:], self._pending.b[:] = state["pending_S"], state["pending_b"]
+            self._pending.next = int(counts[2])
+            self._pending.steps = int(counts[4]) if len(counts) == 5 else 0
 
     def save(self, path: str | Path) -> Path:
         """Write :meth:`state_dict` to an ``.npz`` file (exact floats)."""
@@ -355,7 +356,7 @@ class GeometricController:
         the reservoir was thinned (its indices moved)."""
         thinned = self.reservoir.offer(t, q, x, R, self.relinearization.record_interval)
         if thinned and self._pending is not None:
-            self._start_rebuild(self._pending[0])
+            self._start_rebuild(self._pending.lin)
 
     def _maybe_relinearize(self) -> None:
         theta = self.estimator.arrays.phi
@@ -385,39 +386,23 @@ class GeometricController:
         self._held.append(lin)
 
     def _start_rebuild(self, lin: Linearization) -> None:
-        p = self.geometry.size
         arrays = GeometricArrays.allocate(
-            self.arrays.estimator, self.arrays.rows, self.arrays.vcols, p, lin.model.nv
-        )
+            self.arrays.estimator, self.arrays.rows, self.arrays.vcols, self.geometry.size,
+            lin.model.nv,
+        )  # fmt: skip
         arrays.config[:] = self.arrays.config
         self._install(arrays, lin)
-        self._pending = (lin, arrays, np.zeros((p, p)), np.zeros(p))
-        self._pending_struct = geometric_struct(arrays)
-        self._pending_next = 0
-        self._pending_steps = 0
+        self._pending = Rebuild(lin, arrays)
         lin.frame_passes(self.reservoir.q[:1])  # builds (and checks) the compiled passes now
 
     def _rebuild_some(self) -> None:
-        """Re-linearise the next reservoir points (at least ``chunk``, more when the rebuild
-        would otherwise take more than ``rebuild_steps`` steps); switch when all are done."""
-        assert self._pending is not None
-        lin, _, S, b = self._pending
-        res, relin = self.reservoir, self.relinearization
-        start = self._pending_next
-        steps_left = max(1, relin.rebuild_steps - self._pending_steps)
-        self._pending_steps += 1
-        stop = min(res.count, start + max(relin.chunk, -(-(res.count - start) // steps_left)))
-        if stop > start:
-            # the points' poses and regressors in one compiled call (no q-Jacobians needed)
-            Hs, Ks = lin.frame_passes(res.q[start:stop])
-            accumulate_points(
-                self._pending_struct, np.empty((stop - start, 6, 0)), Ks, Hs,
-                res.x[start:stop], res.R[start:stop], S, b,
-            )  # fmt: skip
-            self._pending_next = stop
-        if self._pending_next >= res.count:
-            self.estimator.restart_information(S, b, res.count)
-            self._install(self.arrays, lin)
-            self._held = [lin]
-            self._pending, self._pending_next, self._pending_steps = None, 0, 0
+        """Advance the rebuild (:meth:`adaptkin.control.rebuild.Rebuild.advance`); switch the
+        model and the information when every point is in."""
+        rebuild, relin = self._pending, self.relinearization
+        assert rebuild is not None
+        if rebuild.advance(self.reservoir, relin.chunk, relin.rebuild_steps):
+            self.estimator.restart_information(rebuild.S, rebuild.b, self.reservoir.count)
+            self._install(self.arrays, rebuild.lin)
+            self._held = [rebuild.lin]
+            self._pending = None
             self.refreshes += 1
