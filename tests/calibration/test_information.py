@@ -17,6 +17,7 @@ from adaptkin.calibration.identifiability import (
 from adaptkin.calibration.information import (
     GeometricJacobian,
     TranslationJacobian,
+    fit_representatives,
     information_blocks,
     predict_accuracy,
     structural_columns,
@@ -122,3 +123,29 @@ def test_too_few_postures_leave_combinations_undetermined(ur5) -> None:  # type:
     assert prediction.to_dict()["held_out_rms_m"] is None
     with pytest.raises(InvalidArgument, match="noise_std"):
         predict_accuracy(model, Q_held, 0.0, Q_held, columns)
+
+
+def test_a_plan_names_the_combinations_the_fit_estimates(ur5) -> None:  # type: ignore[no-untyped-def]
+    # with the base and the marker unknown, base.x equals the first joint origin's x (and the
+    # marker the tool frame's origin): the report names the ones fit_geometry moves, and the
+    # predicted held-out error does not depend on the names
+    robot, task = ur5
+    names = preset_names(robot, "tool0", "full", base=True, marker=True)
+    geometry = GeometricModel(robot, "tool0", names)
+    model = GeometricJacobian(geometry)
+    Q = random_configurations(robot, task, 30, seed=7)
+    Q_held = random_configurations(robot, task, 60, seed=8)
+    A = model.jacobians(Q)
+    named = fit_representatives(model, A)
+    plain = structural_columns(A)
+    assert len(named) == len(plain) and set(named) != set(plain)
+    reported = {geometry.names[k] for k in named}
+    assert {"base.x", "base.y", "base.z", "marker.x", "marker.y", "marker.z"} <= reported
+    assert not reported & {"world_joint.x", "world_joint.y", "world_joint.z"}
+    x_nominal, _, _ = predict(geometry, np.zeros(len(names)), Q)  # the fit's own choice there
+    fit = fit_geometry(geometry, Q, x_nominal, settings=FitSettings(outlier_threshold=None))
+    assert sorted(fit.identified) == sorted(named.tolist())
+    a = predict_accuracy(model, Q, NOISE, Q_held, named)
+    b = predict_accuracy(model, Q, NOISE, Q_held, plain)
+    assert a.held_out_rms == pytest.approx(b.held_out_rms, rel=1e-9)
+    assert predict_accuracy(model, Q, NOISE, Q_held).names == a.names  # the default

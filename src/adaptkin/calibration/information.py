@@ -45,7 +45,12 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from adaptkin.calibration.geometric_directions import visible
+from adaptkin.calibration.geometric_directions import (
+    branch_keys,
+    identified_columns,
+    preference,
+    visible,
+)
 from adaptkin.calibration.geometric_fit import identifiable_columns
 from adaptkin.exceptions import InvalidArgument
 from adaptkin.model.geometric_model import GeometricModel
@@ -59,6 +64,7 @@ __all__ = [
     "GeometricJacobian",
     "MeasurementJacobian",
     "TranslationJacobian",
+    "fit_representatives",
     "information_blocks",
     "predict_accuracy",
     "structural_columns",
@@ -156,6 +162,27 @@ def structural_columns(A: np.ndarray, rcond: float = 1e-6) -> np.ndarray:
     seen = np.flatnonzero(visible(norms))
     identified, _, _, _ = identifiable_columns(J[:, seen], rcond)
     return np.array(sorted(int(seen[k]) for k in identified), dtype=int)
+
+
+def fit_representatives(
+    model: MeasurementJacobian, A: np.ndarray, rcond: float = 1e-6
+) -> np.ndarray:
+    """The identified columns (sorted) of a stack ``A`` (K, m, p) or (rows, p), each
+    combination named by the parameter the batch fit would move for it: for the full
+    geometric model, the pivoted QR with :func:`adaptkin.calibration.geometric_fit.
+    fit_geometry`'s tie-breaking (:func:`~adaptkin.calibration.geometric_directions.
+    preference`: base and marker before joint offsets before origins; the measured branch's
+    parameters first, :func:`~adaptkin.calibration.geometric_directions.branch_keys`), so that
+    a plan reports ``base.x`` where the fit estimates it, not an equal column such as the first
+    joint origin's; for the translation model, :func:`structural_columns`. The span is that of
+    :func:`structural_columns`, so predicted held-out errors do not depend on the choice; the
+    standard deviations are of the combinations so named."""
+    if not isinstance(model, GeometricJacobian):
+        return structural_columns(A, rcond)
+    geometry = model.geometry
+    J = A.reshape(-1, A.shape[-1])
+    chosen = identified_columns(J, rcond, preference(geometry), branch_keys(geometry))
+    return np.array(sorted(int(k) for k in chosen), dtype=int)
 
 
 def information_blocks(
@@ -307,10 +334,11 @@ def predict_accuracy(
         noise_std: ``sigma`` per position axis [m].
         Q_held: Held-out configurations (H, nq), e.g.
             :func:`adaptkin.calibration.identifiability.random_configurations`.
-        columns: The identified columns; default :func:`structural_columns` of the stack over
-            ``Q`` and ``Q_held`` together (what the configurations' range can identify).
+        columns: The identified columns; default :func:`fit_representatives` of the stack over
+            ``Q`` and ``Q_held`` together (what the configurations' range can identify, named
+            as the batch fit would move them).
         orientation_noise: ``sigma_R`` [rad], with orientation rows.
-        rcond: Pivot threshold of :func:`structural_columns`.
+        rcond: Pivot threshold of :func:`fit_representatives`.
 
     Raises:
         InvalidArgument: Bad noise, empty design.
@@ -323,7 +351,7 @@ def predict_accuracy(
     if columns is None:
         p = A.shape[-1]
         reference = np.vstack([A.reshape(-1, p), J_held_full.reshape(-1, p)])
-        columns = structural_columns(reference, rcond)
+        columns = fit_representatives(model, reference, rcond)
     columns = np.asarray(columns, dtype=int)
     B = information_blocks(A, columns, noise_std, orientation_noise, model.orientation_rows)
     M = np.einsum("kmi,kmj->ij", B, B)

@@ -43,6 +43,7 @@ from adaptkin.calibration.information import (
     GeometricJacobian,
     MeasurementJacobian,
     TranslationJacobian,
+    fit_representatives,
     information_blocks,
     predict_accuracy,
     structural_columns,
@@ -221,9 +222,12 @@ def plan_postures(
             "criterion", f"must be one of {', '.join(POSTURE_CRITERIA)}, got {criterion!r}"
         )
     Q = Q_cand[design.indices]
+    # the design's criterion does not depend on which parameter names a combination (a change
+    # of representatives scales det M by a constant); the report names them as the fit would
+    reported = fit_representatives(model, A)
 
     def predicted(Qd: np.ndarray) -> AccuracyPrediction:
-        return predict_accuracy(model, Qd, noise_std, Q_held, columns, orientation_noise)
+        return predict_accuracy(model, Qd, noise_std, Q_held, reported, orientation_noise)
 
     under_prior = None
     if thetas is not None:
