@@ -7,13 +7,15 @@ import json
 
 import numpy as np
 import pinocchio as pin
+import pytest
 from click.testing import CliRunner
 
 from adaptkin.apps.cli import main
 from adaptkin.arms.catalogue import get_robot
-from adaptkin.calibration.frames_file import read_frames
+from adaptkin.calibration.frames_file import Frames, read_frames
 from adaptkin.calibration.geometric_fit import predict
 from adaptkin.calibration.geometric_identification import identify_geometry, log_arrays
+from adaptkin.exceptions import InvalidArgument
 from adaptkin.io.logs import MeasurementLog
 from adaptkin.model.geometric_model import GeometricModel
 from adaptkin.model.geometry_parameters import preset_names
@@ -184,3 +186,73 @@ def test_the_full_model_warns_of_a_joint_missing_from_the_log_and_refuses_an_exa
     with pytest.raises(NotIdentifiable, match="cannot check a fit"):
         identify_geometry(robot, "tool0", posture_log(robot, geometry, theta, 8, 15),
                           prior_scales=(None,), compare=False, folds=2)  # fmt: skip
+
+
+def test_a_moved_tracker_is_re_registered_from_frames_json_with_the_geometry_kept(tmp_path):
+    # calibrate with the tracker at one pose; move it; on a new session, re-register only the
+    # base from calibrated.urdf and frames.json: the marker and the joints' geometry are kept
+    # from the calibration, and the new session is predicted to its noise
+    entry = get_robot("ur5")
+    robot = Robot.from_urdf(entry.urdf_path)
+    geometry = GeometricModel(robot, "tool0", preset_names(robot, "tool0", "full", True, True))
+    theta = np.random.default_rng(7).normal(0.0, 3e-3, geometry.size)
+    marker = geometry.names.index("marker.x")
+    theta[marker : marker + 3] = [0.03, -0.02, 0.05]
+    first = posture_log(robot, geometry, theta, 60, 8, 1e-5)
+    first_path = tmp_path / "first.csv"
+    first.write(first_path)
+    run = CliRunner().invoke
+    result = run(main, [
+        "identify", "--urdf", str(entry.urdf_path), "--log", str(first_path), "--frame", "tool0",
+        "--joints", ",".join(entry.joints), "--model", "full", "--base", "--marker",
+        "--prior-scale", "none", "--out", str(tmp_path / "calibration"),
+    ])  # fmt: skip
+    assert result.exit_code == 0, result.output
+    moved = theta.copy()  # the tracker moved: 0.4 m and 0.3 rad
+    base = [geometry.names.index(f"base.{a}") for a in ("x", "y", "z", "rx", "ry", "rz")]
+    moved[base] += [0.4, -0.2, 0.1, 0.1, -0.2, 0.3]
+    second = posture_log(robot, geometry, moved, 30, 9, 1e-5)
+    second_path = tmp_path / "second.csv"
+    second.write(second_path)
+    calibration = tmp_path / "calibration"
+    result = run(main, [
+        "identify", "--urdf", str(calibration / "calibrated.urdf"), "--log", str(second_path),
+        "--frame", "tool0", "--joints", ",".join(entry.joints), "--base", "--params", "base.*",
+        "--frames", str(calibration / "frames.json"), "--out", str(tmp_path / "again"),
+    ])  # fmt: skip
+    assert result.exit_code == 0, result.output
+    report = json.loads((tmp_path / "again" / "report.json").read_text())
+    # the noise (1e-5 m per axis, 1.7e-5 m in norm): the kept geometry predicts the new session
+    assert report["residual_rms_m"] < 2.5e-5 and report["prior_choice"] == "fixed"
+    before = read_frames(calibration / "frames.json")
+    after = read_frames(tmp_path / "again" / "frames.json")
+    np.testing.assert_array_equal(after.marker_xyz, before.marker_xyz)  # kept
+
+    # the calibration's base equals the true one up to what it shares with the first joint
+    # (a transform G on the right, the same in both files): the tracker's motion is recovered
+    def pose(frames):
+        return pin.SE3(pin.rpy.rpyToMatrix(np.array(frames.base_rpy)), frames.base_xyz)
+
+    motion = pose(after) * pose(before).inverse()
+    truth = geometry.base_pose(moved) * geometry.base_pose(theta).inverse()
+    np.testing.assert_allclose(motion.translation, truth.translation, atol=1e-5)
+    np.testing.assert_allclose(motion.rotation, truth.rotation, atol=1e-5)
+    # the same without --frames: the marker is taken at the tool frame's origin, and the fit
+    # cannot reach the new session
+    result = run(main, [
+        "identify", "--urdf", str(calibration / "calibrated.urdf"), "--log", str(second_path),
+        "--frame", "tool0", "--joints", ",".join(entry.joints), "--base", "--params", "base.*",
+        "--out", str(tmp_path / "plain"),
+    ])  # fmt: skip
+    assert result.exit_code == 0, result.output
+    assert json.loads((tmp_path / "plain" / "report.json").read_text())["residual_rms_m"] > 1e-3
+
+
+def test_frames_of_another_task_frame_are_refused(tmp_path):
+    entry = get_robot("ur5")
+    robot = Robot.from_urdf(entry.urdf_path)
+    geometry = GeometricModel(robot, "tool0", ["base.*"])
+    log = posture_log(robot, geometry, np.zeros(geometry.size), 20, 1)
+    frames = Frames(np.zeros(3), np.zeros(3), "wrist_3_link", np.zeros(3))
+    with pytest.raises(InvalidArgument, match="'wrist_3_link'.*'tool0'"):
+        identify_geometry(robot, "tool0", log, params=["base.*"], frames=frames)

@@ -86,6 +86,13 @@ if TYPE_CHECKING:
     help="with --model offsets|full: fix the prior scale (a number, in units of the default "
     "sigmas, or 'none') instead of choosing it",
 )
+@click.option(
+    "--frames",
+    "frames_path",
+    type=click.Path(path_type=Path),
+    help="a previous calibration's frames.json: the base pose and the marker start there (with "
+    "--urdf its calibrated.urdf and --base --params 'base.*': re-register a moved tracker)",
+)
 @click.option("--out", type=click.Path(path_type=Path), required=True, help="output folder")
 @bag_options
 @library_errors
@@ -107,6 +114,7 @@ def identify(
     world_link: str | None,
     prior_log_path: Path | None,
     prior_scale: str | None,
+    frames_path: Path | None,
     out: Path,
     **bag: Any,
 ) -> None:
@@ -119,13 +127,17 @@ def identify(
     scales = prior_scales(prior_scale)
     if (prior_log_path is not None or scales is not None) and model == "translations":
         raise InvalidArgument("--prior-log/--prior-scale", "need --model offsets or full")
+    if frames_path is not None and model == "translations" and not (base or marker):
+        raise InvalidArgument(
+            "--frames", "needs the full model's fit: --model offsets|full, --base or --marker"
+        )
     output_folder(out)
     nominal = Robot.from_urdf(urdf)
     log_path, joints = bag_input(nominal, frame, log_path, joints, out, bag)
     if model != "translations" or base or marker:
         identify_full_model(
             nominal, frame, log_path, model, base, marker, params, validate_path, out, world_link,
-            prior_log_path, scales,
+            prior_log_path, scales, frames_path,
         )  # fmt: skip
         return
     task = Task.create(nominal, frame, axes, joints, square=False)
@@ -229,12 +241,14 @@ def identify_full_model(
     world_link: str | None = None,
     prior_log_path: Path | None = None,
     scales: tuple[float | None, ...] | None = None,
+    frames_path: Path | None = None,
 ) -> None:
     """``identify --model offsets|full`` (:func:`adaptkin.calibration.geometric_identification.
     identify_geometry`) and its ``report.html``; with ``--validate``, the held-out RMS of the
-    calibrated model."""
+    calibrated model; with ``--frames``, the base and the marker start from that file."""
     import json
 
+    from adaptkin.calibration.frames_file import read_frames
     from adaptkin.calibration.geometric_fit import predict
     from adaptkin.calibration.geometric_identification import identify_geometry, log_arrays
     from adaptkin.io.logs import read_log
@@ -242,9 +256,10 @@ def identify_full_model(
     log = read_log(log_path, robot=nominal)
     prior_log = None if prior_log_path is None else read_log(prior_log_path, robot=nominal)
     choice = {} if scales is None else {"prior_scales": scales}
+    frames = None if frames_path is None else read_frames(frames_path)
     ident = identify_geometry(
         nominal, frame, log, model, base, marker, None if params is None else params.split(","),
-        prior_log=prior_log, **choice,  # type: ignore[arg-type]
+        prior_log=prior_log, frames=frames, **choice,  # type: ignore[arg-type]
     )  # fmt: skip
     written = ident.write(out, world_link)
     for line in ident.lines():

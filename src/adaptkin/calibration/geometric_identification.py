@@ -47,7 +47,7 @@ import numpy as np
 import pinocchio as pin
 from threadpoolctl import threadpool_limits
 
-from adaptkin.calibration.frames_file import write_frames
+from adaptkin.calibration.frames_file import Frames, write_frames
 from adaptkin.calibration.geometric_fit import (
     PRIOR_SIGMAS,
     FitSettings,
@@ -291,6 +291,7 @@ def identify_geometry(
     folds: int = 5,
     max_cv: int = 500,
     prior_log: MeasurementLog | None = None,
+    frames: Frames | None = None,
 ) -> GeometricIdentification:
     """Calibrate the full model on a log (module docstring).
 
@@ -308,6 +309,11 @@ def identify_geometry(
         max_cv: Most observations used by the cross-validation.
         prior_log: Another session of the same arm (same joints and tracker) on which to
             choose the prior scale instead of cross-validation (module docstring, step 2).
+        frames: A previous calibration's ``frames.json``
+            (:func:`adaptkin.calibration.frames_file.read_frames`): the base pose and the
+            marker start there instead of at the identity and the frame's origin. With
+            ``params=["base.*"]`` and ``robot`` its ``calibrated.urdf``, this re-registers the
+            tracker after it moved, the arm's geometry and the marker kept.
 
     Raises:
         InvalidArgument: A log without positions or too few observations for the folds.
@@ -316,22 +322,33 @@ def identify_geometry(
     # one BLAS thread: the fits' products are tall and thin, and two OpenBLAS threads made the
     # 10 001-sample benchmark of docs/performance.md 1.6 times slower even on an idle 2-core
     # machine (11.2-12.5 s against 7.1 s)
+    if frames is not None and frames.marker_frame != frame:
+        raise InvalidArgument(
+            "frames", f"its marker is in {frames.marker_frame!r}, the task frame is {frame!r}"
+        )
     with threadpool_limits(limits=1, user_api="blas"):
         return _identify(robot, frame, log, model, base, marker, params, settings or FitSettings(),
-                         prior_scales, compare, folds, max_cv, prior_log)  # fmt: skip
+                         prior_scales, compare, folds, max_cv, prior_log, frames)  # fmt: skip
 
 
 def _identify(
     robot: Robot, frame: str, log: MeasurementLog, model: str, base: bool, marker: bool,
     params: Sequence[str] | None, settings: FitSettings, prior_scales: Sequence[float | None],
     compare: bool, folds: int, max_cv: int, prior_log: MeasurementLog | None,
+    frames: Frames | None,
 ) -> GeometricIdentification:  # fmt: skip
     """:func:`identify_geometry`'s work."""
     q, x, R = log_arrays(robot, log)
     if len(q) < 2 * folds:
         raise InvalidArgument("log", f"{len(q)} measured samples; need at least {2 * folds}")
+    start: dict[str, Any] = {}
+    if frames is not None:
+        start = {"base": pin.SE3(pin.rpy.rpyToMatrix(*frames.base_rpy), frames.base_xyz),
+                 "marker": frames.marker_xyz}  # fmt: skip
     names = list(params) if params else preset_names(robot, frame, model, base, marker)
-    geometry = GeometricModel(robot, frame, names)
+    geometry = GeometricModel(robot, frame, names, **start)
+    if not any(p.kind in PRIOR_SIGMAS for p in geometry.parameters):
+        prior_scales = (None,)  # no parameter a prior acts on (the base and the marker alone)
     kind = fold_kind(q)
     stride = max(1, len(q) // max_cv)
     qc, xc, Rc = q[::stride], x[::stride], None if R is None else R[::stride]
@@ -363,7 +380,7 @@ def _identify(
                 comparison[preset] = cv[str(chosen)]
                 continue
             candidate = GeometricModel(
-                robot, frame, preset_names(robot, frame, preset, base, marker)
+                robot, frame, preset_names(robot, frame, preset, base, marker), **start
             )
             comparison[preset] = cross_validated_rms(candidate, qc, xc, Rc, final, folds, kind)
     orientation = None if R is None else final.orientation_weight
