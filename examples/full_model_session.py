@@ -12,9 +12,11 @@ while
   ``time, frame, x, y, z, qx, qy, qz, qw``), noise 0.1 mm and 1 mrad, 2 % dropouts (empty
   rows).
 
-Two sessions are written (``calibration/`` and ``validation/``, other seeds), with the nominal
-URDF (``ur5.urdf``) and the truth (``truth.json``: the tracker's pose of the URDF root, the
-marker, every parameter) to check the result against. Usage::
+Three sessions are written (``calibration/``, ``validation/`` and ``moved/``, other seeds; in
+``moved/`` the tracker stands elsewhere: moved by :data:`MOVE` in its own frame, the arm and the
+marker unchanged), with the nominal URDF (``ur5.urdf``) and the truth (``truth.json``: the
+tracker's pose of the URDF root, the marker, every parameter, and ``moved``: the root's pose
+in the moved tracker's frame and the tracker's motion) to check the result against. Usage::
 
     python examples/full_model_session.py out/session [--duration 60]
 """
@@ -43,6 +45,9 @@ Q0 = [0.0, -1.2, 1.2, -1.5, -1.5, 0.0]
 #: The tracker's pose of the URDF root: translation [m] and rotation vector [rad].
 BASE_XYZ, BASE_ROTATION = [1.5, -0.4, 0.3], [0.1, -0.05, 1.2]
 MARKER = [0.08, 0.0, 0.05]  # [m], in tool0
+#: The tracker's motion before the ``moved`` session, ``xyz`` [m] and ``rpy`` [rad]: the pose
+#: ``M`` that maps old tracker coordinates to new ones, so the root's pose becomes ``M T``.
+MOVE = {"xyz": [0.25, -0.4, 0.05], "rpy": [0.0, 0.05, 0.6]}
 
 
 def true_geometry(robot: Robot, seed: int = 0) -> tuple[GeometricModel, np.ndarray]:
@@ -109,6 +114,14 @@ def main(argv: list[str] | None = None) -> None:
     for name, seed in (("calibration", 1), ("validation", 2)):
         write_session(args.out / name, geometry, theta, args.duration, seed)
     base = geometry.base_pose(theta)
+    motion = pin.SE3(pin.rpy.rpyToMatrix(*MOVE["rpy"]), np.array(MOVE["xyz"]))
+    moved_base = motion * base
+    moved = theta.copy()  # the base's parameters: translation, then the rotation vector
+    for k, parameter in enumerate(geometry.parameters):
+        if parameter.kind == "base":
+            value = moved_base.translation if parameter.axis < 3 else pin.log3(moved_base.rotation)
+            moved[k] = value[parameter.axis % 3]
+    write_session(args.out / "moved", geometry, moved, args.duration, 3)
     truth = {
         "base": {
             "xyz": base.translation.tolist(),
@@ -117,9 +130,16 @@ def main(argv: list[str] | None = None) -> None:
         "marker": {"frame": FRAME, "xyz": MARKER},
         "theta": dict(zip(geometry.names, theta.tolist(), strict=True)),
         "latency_s": 0.020,
+        "moved": {
+            "base": {
+                "xyz": moved_base.translation.tolist(),
+                "rpy": pin.rpy.matrixToRpy(moved_base.rotation).tolist(),
+            },
+            "motion": MOVE,
+        },
     }
     (args.out / "truth.json").write_text(json.dumps(truth, indent=2))
-    print(f"wrote {args.out}/ur5.urdf, truth.json, calibration/ and validation/ "
+    print(f"wrote {args.out}/ur5.urdf, truth.json, calibration/, validation/ and moved/ "
           "(joints.csv, tracker.csv)")  # fmt: skip
 
 

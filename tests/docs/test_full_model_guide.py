@@ -11,6 +11,11 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
+import pinocchio as pin
+
+from adaptkin.calibration.frames_file import read_frames
+
 ROOT = Path(__file__).resolve().parents[2]
 PAGE = ROOT / "docs" / "calibrating-with-the-full-model.md"
 
@@ -43,6 +48,8 @@ def test_the_full_model_guide_runs_and_reaches_the_noise_floor(tmp_path: Path) -
         ["adaptkin", "convert"],
         ["adaptkin", "convert"],
         ["adaptkin", "identify"],
+        ["adaptkin", "convert"],
+        ["adaptkin", "identify"],
     ]
     outputs = [run(line, tmp_path) for line in lines]
     truth = json.loads((tmp_path / "session" / "truth.json").read_text())
@@ -50,7 +57,7 @@ def test_the_full_model_guide_runs_and_reaches_the_noise_floor(tmp_path: Path) -
         alignment = json.loads((tmp_path / "session" / f"{name}.alignment.json").read_text())
         error = abs(alignment["latency_s"] - truth["latency_s"])
         assert error < 5e-5 and error < 4 * alignment["latency_std_s"] + 1e-6, alignment
-    identify = outputs[-1]
+    identify = outputs[3]
     held_out = float(re.search(r"held-out RMS on validation.csv: ([0-9.]+) mm", identify)[1])
     noise = 1e-4 * 3**0.5 * 1e3  # [mm]: 0.1 mm per axis
     assert held_out < 1.1 * noise, identify
@@ -66,3 +73,19 @@ def test_the_full_model_guide_runs_and_reaches_the_noise_floor(tmp_path: Path) -
     assert done.returncode == 0, done.stderr[-3000:]
     reloaded = float(re.search(r"held-out RMS: ([0-9.]+) mm", done.stdout)[1])
     assert abs(reloaded - held_out) < 1e-3, (reloaded, held_out)
+    # section 5, the moved tracker: the fit is at the noise, the marker kept, and the two bases
+    # differ by the tracker's motion
+    registered = outputs[5]
+    fit = float(re.search(r"fit RMS ([0-9.]+) mm", registered)[1])
+    assert fit < 1.05 * noise and "6 of 6 parameters identified" in registered, registered
+    before = read_frames(tmp_path / "session" / "calibrated" / "frames.json")
+    after = read_frames(tmp_path / "session" / "registered" / "frames.json")
+    np.testing.assert_array_equal(after.marker_xyz, before.marker_xyz)
+
+    def pose(frames):
+        return pin.SE3(pin.rpy.rpyToMatrix(np.array(frames.base_rpy)), frames.base_xyz)
+
+    motion = pose(after) * pose(before).inverse()
+    move = truth["moved"]["motion"]
+    assert np.linalg.norm(motion.translation - move["xyz"]) < 1e-4
+    assert np.linalg.norm(pin.log3(motion.rotation.T @ pin.rpy.rpyToMatrix(*move["rpy"]))) < 1e-4
