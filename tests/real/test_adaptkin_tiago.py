@@ -10,6 +10,7 @@ the residual is the noise), and the prior search and CV must run.
 from __future__ import annotations
 
 import importlib.util
+import re
 import sys
 from pathlib import Path
 
@@ -188,3 +189,44 @@ def test_diagnostics_maps_figaroh_names(robot):
     axis = full._origins["arm_5_joint"].rotation[:, 2]
     assert names[1] == f"arm_5_joint.{'xyz'[int(np.argmax(np.abs(axis)))]}"
     assert names[2:] == module.A.model_names(robot, "wrist_ft_tool_link", "registration")
+
+
+def test_re_registration_script_keeps_the_geometry_on_a_session_in_another_frame(
+    script, robot, tmp_path, capsys
+):
+    # the arm calibrated on one session, judged on another whose tracker frame and marker body
+    # differ (examples/real/reregister_tiago.py): re-registered, the full model predicts the
+    # other session to the noise; nominal joints do not
+    frame = script.TOOL_FRAME
+    full = GeometricModel(robot, frame, script.model_names(robot, frame, "full"))
+    theta = truth_theta(full, seed=7)
+    train = synthetic_log(script, robot, full, theta, 60, seed=8)
+    other = theta.copy()
+    for k, p in enumerate(full.parameters):  # the world frame 1.3 m away, another body point
+        if p.kind == "base":
+            other[k] += (1.3, -0.2, 0.6, 0.02, -0.01, 0.8)[p.axis]
+        elif p.kind == "marker":
+            other[k] += (-0.03, 0.02, 0.01)[p.axis]
+    test = synthetic_log(script, robot, full, other, 30, seed=9)
+    train_path, test_path = tmp_path / "train.log.csv", tmp_path / "test.log.csv"
+    train.write(train_path)
+    test.write(test_path)
+    figaroh = tmp_path / "figaroh.json"  # two of FIGAROH's names, as figaroh_tiago.py writes
+    figaroh.write_text(
+        '{"models": {"full_params": {"params": {"base_px": 0.0, '
+        '"d_phiz_arm_5_joint": 0.0, "d_px_arm_4_joint": 0.0, "pEEx_1": 0.0}}}}'
+    )
+    spec = importlib.util.spec_from_file_location(
+        "reregister_tiago", SCRIPT.parent / "reregister_tiago.py"
+    )
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    module.main([str(script.default_urdf()), str(train_path), str(figaroh), str(test_path),
+                 "--marker", "--out", str(tmp_path / "out")])  # fmt: skip
+    printed = capsys.readouterr().out
+    rms = {name: float(value) for name, value in re.findall(
+        r"test.log.csv: (.+?): RMS ([0-9.]+) mm", printed)}  # fmt: skip
+    assert set(rms) == {"registration", "FIGAROH full_params", "adaptkin full (default)"}
+    assert rms["adaptkin full (default)"] < 2.0 * NOISE * 1e3 * np.sqrt(3)
+    assert rms["registration"] > 5 * rms["adaptkin full (default)"]
+    assert "FIGAROH full_params: 11 parameters fitted" in printed  # its two, base and marker

@@ -1,0 +1,118 @@
+"""TIAGo calibrations fitted on one session, judged on sessions whose tracker frame is another:
+the tracker is re-registered on each (``identify --frames``), the arm's geometry and the marker
+kept.
+
+The 2021-10-26 Qualisys sessions of figaroh-examples (protocol v2's confirmation sets, frozen
+but not evaluated there) are in the motion-capture *world* frame, not the base body's, so a
+model fitted on the protocol's training session (2021-11-30 15:44) can be scored on them only
+after the base pose (6 parameters) is fitted again on each. That is what a user does after the
+tracker moved (docs/calibrating-with-the-full-model.md, section 5). Three calibrations of the
+training session are compared, each written as ``calibrated.urdf`` + ``frames.json`` and then
+re-registered on every test session:
+
+* ``registration``: nominal joints, base and marker (9 parameters);
+* ``FIGAROH full_params``: FIGAROH's 30 parameters (names from ``figaroh_tiago.py --json``,
+  mapped as ``adaptkin_tiago_diagnostics.py`` maps them), fitted without priors: FIGAROH's own
+  fit (the same figures on the protocol's sessions, docs/real-data.md section 7);
+* ``adaptkin full (default)``: ``identify_geometry`` with the full preset, base and marker, and
+  its default prior choice (5-fold cross-validation on the training postures).
+
+Printed per test session: the RMS and the largest norm of point 1's position error [mm] after
+the re-registration. The base's six parameters are fitted on the session itself, the same for
+every calibration, so the figures compare the calibrations, not the registration. Usage::
+
+    python examples/real/reregister_tiago.py URDF TRAIN.log.csv FIGAROH.json TEST.log.csv...
+
+(logs as written by ``tiago_session_to_log.py``; docs/real-data.md, section 9).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from adaptkin_tiago_diagnostics import figaroh_names  # noqa: E402
+
+from adaptkin.calibration.frames_file import read_frames  # noqa: E402
+from adaptkin.calibration.geometric_fit import FitSettings, predict  # noqa: E402
+from adaptkin.calibration.geometric_identification import (  # noqa: E402
+    identify_geometry,
+    log_arrays,
+)
+from adaptkin.io.logs import read_log  # noqa: E402
+from adaptkin.model.geometric_model import GeometricModel  # noqa: E402
+from adaptkin.model.robot import Robot  # noqa: E402
+
+FRAME = "wrist_ft_tool_link"
+#: No posture is rejected, in training or in a re-registration (the protocol removes none).
+KEEP_ALL = FitSettings(outlier_threshold=None)
+REGISTRATION = [f"base.{a}" for a in ("x", "y", "z", "rx", "ry", "rz")] + [
+    f"marker.{a}" for a in "xyz"
+]
+
+
+def calibrations(urdf: Path, train: Path, figaroh_json: Path, out: Path) -> dict[str, Path]:
+    """Fit the three calibrations (module docstring) on ``train``; their folders by name."""
+    robot = Robot.from_urdf(urdf)
+    log = read_log(train, robot=robot)
+    fitted = json.loads(figaroh_json.read_text())["models"]["full_params"]["params"]
+    geometry = GeometricModel(robot, FRAME, REGISTRATION)
+    figaroh = figaroh_names(geometry, list(fitted))
+    runs = {
+        "registration": {"params": REGISTRATION, "prior_scales": (None,)},
+        "FIGAROH full_params": {"params": figaroh, "prior_scales": (None,)},
+        "adaptkin full (default)": {"model": "full", "base": True, "marker": True},
+    }
+    folders = {}
+    for name, options in runs.items():
+        ident = identify_geometry(robot, FRAME, log, compare=False, settings=KEEP_ALL,
+                                  **options)  # type: ignore[arg-type]  # fmt: skip
+        folder = out / name.split()[0].lower()
+        ident.write(folder)
+        folders[name] = folder
+        print(f"{name}: {len(ident.fit.fitted)} parameters fitted, train RMS "
+              f"{ident.fit.rms * 1e3:.2f} mm")  # fmt: skip
+    return folders
+
+
+def re_registered(folder: Path, test: Path, marker: bool) -> np.ndarray:
+    """Point 1's position errors (K,) [m] on ``test`` after re-registering the base (and, with
+    ``marker``, the marker)."""
+    robot = Robot.from_urdf(folder / "calibrated.urdf")
+    log = read_log(test, robot=robot)
+    params = ["base.*", "marker.*"] if marker else ["base.*"]
+    ident = identify_geometry(robot, FRAME, log, params=params, compare=False, settings=KEEP_ALL,
+                              frames=read_frames(folder / "frames.json"))  # fmt: skip
+    q, x, _ = log_arrays(robot, log)
+    x_model, _, _ = predict(ident.geometry, ident.fit.theta, q)
+    return np.linalg.norm(x_model - x, axis=1)
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("urdf", type=Path)
+    parser.add_argument("train", type=Path)
+    parser.add_argument("figaroh_json", type=Path)
+    parser.add_argument("tests", type=Path, nargs="+")
+    parser.add_argument("--out", type=Path, default=Path("out/tiago/reregistered"))
+    parser.add_argument(
+        "--marker",
+        action="store_true",
+        help="re-fit the marker too (another rigid-body definition)",
+    )
+    args = parser.parse_args(argv)
+    folders = calibrations(args.urdf, args.train, args.figaroh_json, args.out)
+    for test in args.tests:
+        for name, folder in folders.items():
+            errors = re_registered(folder, test, args.marker)
+            print(f"{test.name}: {name}: RMS {np.sqrt(np.mean(errors**2)) * 1e3:.2f} mm, "
+                  f"max {errors.max() * 1e3:.1f} mm ({errors.size} postures)")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()
