@@ -96,7 +96,8 @@ print(f"ur5_full seed {args.seed} {args.excitation}, chunk {args.chunk}, "
       f"rebuild_steps {args.rebuild_steps}")  # fmt: skip
 stride = max(1, int(round(args.every * args.rate)))
 for k in range(stride, run.t.size, stride):
-    line = f"t {run.t[k]:5.2f} s: online {held_out_rms(geometry, run.theta[k], truth, Q) * 1e3:.4f} mm"
+    online_k = held_out_rms(geometry, run.theta[k], truth, Q) * 1e3
+    line = f"t {run.t[k]:5.2f} s: online {online_k:.4f} mm"
     if args.prefixes:
         line += f", batch of the samples so far {batch_mm(k + 1):.4f} mm"
     print(line)

@@ -49,7 +49,9 @@ def test_the_full_model_guide_runs_and_reaches_the_noise_floor(tmp_path: Path) -
         ["adaptkin", "convert"],
         ["adaptkin", "identify"],
         ["adaptkin", "convert"],
+        ["adaptkin", "check"],
         ["adaptkin", "identify"],
+        ["adaptkin", "check"],
     ]
     outputs = [run(line, tmp_path) for line in lines]
     truth = json.loads((tmp_path / "session" / "truth.json").read_text())
@@ -75,7 +77,12 @@ def test_the_full_model_guide_runs_and_reaches_the_noise_floor(tmp_path: Path) -
     assert abs(reloaded - held_out) < 1e-3, (reloaded, held_out)
     # section 5, the moved tracker: the fit is at the noise, the marker kept, and the two bases
     # differ by the tracker's motion
-    registered = outputs[5]
+    registered = outputs[6]
+    before_check, after_check = (
+        float(re.search(r"position error: RMS ([0-9.]+) mm", outputs[k])[1]) for k in (5, 7)
+    )
+    assert before_check > 100.0 and after_check < 1.05 * noise, (before_check, after_check)
+    assert "WARNING: outside the calibration's joint range" in outputs[5]
     fit = float(re.search(r"fit RMS ([0-9.]+) mm", registered)[1])
     assert fit < 1.05 * noise and "6 of 6 parameters identified" in registered, registered
     before = read_frames(tmp_path / "session" / "calibrated" / "frames.json")

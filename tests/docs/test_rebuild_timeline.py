@@ -22,6 +22,6 @@ def test_it_prints_scores_rebuilds_and_the_end_ratio():
     spans = re.findall(r"rebuild from (\d+) points: ([\d.]+) s -> ([\d.]+) s", out)
     assert spans  # each ended within 20 steps of 4 ms
     assert all(float(end) - float(start) <= 20 * 0.004 + 1e-9 for _, start, end in spans)
-    online, batch, ratio = map(float, re.search(
-        r"end: online ([\d.]+) mm, batch ([\d.]+) mm, online / batch ([\d.]+)", out).groups())  # fmt: skip
+    end = re.search(r"end: online ([\d.]+) mm, batch ([\d.]+) mm, online / batch ([\d.]+)", out)
+    online, batch, ratio = map(float, end.groups())
     assert abs(online / batch - ratio) < 0.01 * ratio + 0.005

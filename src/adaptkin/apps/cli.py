@@ -1,5 +1,5 @@
 """Command line: ``adaptkin paper``, ``simulate``, ``robots``, ``identifiability``,
-``identify``, ``convert``, ``plan`` (and ``bench``, ``accuracy``, ``study``).
+``identify``, ``check``, ``convert``, ``plan`` (and ``bench``, ``accuracy``, ``study``).
 
 ``paper`` and ``simulate`` write into ``--out DIR``: ``run.npz`` (schema in
 :mod:`adaptkin.sim.run_result`), the paper's figures as PNG and a summary; ``identify`` writes its
@@ -7,9 +7,9 @@ report, results and calibrated URDFs there. Library errors are printed as one li
 status 2.
 
 The commands live in ``cli_simulate`` (paper, simulate), ``cli_robots`` (robots,
-identifiability), ``cli_identify`` (identify), ``cli_bag`` (ROS bags: identify --bag, convert),
-``cli_plan`` (plan), ``cli_studies`` (bench, accuracy) and ``cli_study`` (study); what they share
-(options, error handling) in ``cli_common``.
+identifiability), ``cli_identify`` (identify), ``cli_check`` (check), ``cli_bag`` (ROS bags:
+identify --bag, convert), ``cli_plan`` (plan), ``cli_studies`` (bench, accuracy) and
+``cli_study`` (study); what they share (options, error handling) in ``cli_common``.
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ from __future__ import annotations
 import click
 
 from adaptkin.apps.cli_bag import convert
+from adaptkin.apps.cli_check import check
 from adaptkin.apps.cli_identify import identify
 from adaptkin.apps.cli_plan import plan
 from adaptkin.apps.cli_robots import identifiability, robots
@@ -32,7 +33,8 @@ def main() -> None:
 
 
 for command in (
-    paper, robots, identifiability, simulate, identify, convert, plan, bench, accuracy, study
+    paper, robots, identifiability, simulate, identify, check, convert, plan, bench, accuracy,
+    study,
 ):  # fmt: skip
     main.add_command(command)
 
