@@ -256,3 +256,32 @@ def test_frames_of_another_task_frame_are_refused(tmp_path):
     frames = Frames(np.zeros(3), np.zeros(3), "wrist_3_link", np.zeros(3))
     with pytest.raises(InvalidArgument, match="'wrist_3_link'.*'tool0'"):
         identify_geometry(robot, "tool0", log, params=["base.*"], frames=frames)
+
+
+def test_a_pose_log_of_a_body_turned_from_the_frame_needs_the_frames_rotation():
+    # a tracked body whose axes are 90 degrees from tool0's: the full model turns the frame
+    # (its last origins' rotations) and fits to the noise; the offsets model has no parameter
+    # that can, and its residual warning says so
+    entry = get_robot("ur5")
+    robot = Robot.from_urdf(entry.urdf_path)
+    geometry = GeometricModel(robot, "tool0", preset_names(robot, "tool0", "full", True, True))
+    rng = np.random.default_rng(0)
+    theta = rng.normal(0.0, 2e-3, geometry.size)
+    for k, p in enumerate(geometry.parameters):
+        if p.kind == "base":
+            theta[k] = (1.5, -0.4, 0.3, 0.1, -0.05, 1.2)[p.axis]
+        elif p.kind == "marker":
+            theta[k] = (0.08, 0.0, 0.05)[p.axis]
+    turn = pin.exp3(np.array([0.3, 0.8, -0.5]) / np.linalg.norm([0.3, 0.8, -0.5]) * np.pi / 2)
+    angles = rng.uniform(-2.5, 2.5, (80, 6))
+    x, R, _ = predict(geometry, theta, robot.configurations(entry.joints, angles))
+    x = x + rng.normal(0.0, 1e-4, x.shape)
+    rotations = [pin.log3(Rk @ turn @ pin.exp3(rng.normal(0.0, 1e-3, 3))) for Rk in R]
+    log = MeasurementLog(np.arange(80.0), tuple(entry.joints), angles,
+                         ("x", "y", "z", "rx", "ry", "rz"), np.hstack([x, rotations]))  # fmt: skip
+    full = identify_geometry(robot, "tool0", log, prior_scales=(None,), compare=False)
+    assert full.fit.rms < 2e-4 and not full.warnings
+    offsets = identify_geometry(robot, "tool0", log, "offsets", prior_scales=(None,),
+                                compare=False)  # fmt: skip
+    assert offsets.fit.rms > 5e-3
+    assert any("axes are turned from the frame's" in w for w in offsets.warnings)

@@ -389,6 +389,12 @@ def _identify(
     named = {geometry.names[k]: text for k, text in hints.items()}
     off_branch = off_branch_motion(robot, geometry.robot_at(fit.theta), frame)
     x_fit, _, _ = predict(geometry, fit.theta, q)
-    warnings = geometric_result_warnings(fit.sigma, x - x_fit, fit.keep, x, len(fit.identified))
+    last = max((k for k, j in enumerate(geometry.chain) if j.moving), default=0)
+    tail = {j.name for j in geometry.chain[last:]}
+    unturned = R is not None and not any(
+        p.kind == "rotation" and p.owner in tail for p in geometry.parameters
+    )
+    warnings = geometric_result_warnings(fit.sigma, x - x_fit, fit.keep, x, len(fit.identified),
+                                         unturned)  # fmt: skip
     return GeometricIdentification(geometry, fit, chosen, cv, comparison, len(q), named,
                                    off_branch, how, on_log, kind, warnings)  # fmt: skip

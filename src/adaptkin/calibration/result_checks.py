@@ -138,8 +138,9 @@ def result_warnings(
 
 
 def geometric_result_warnings(
-    sigma: float, residuals: np.ndarray, keep: np.ndarray, x: np.ndarray, identified: int
-) -> list[str]:
+    sigma: float, residuals: np.ndarray, keep: np.ndarray, x: np.ndarray, identified: int,
+    unturned: bool = False,
+) -> list[str]:  # fmt: skip
     """The same checks for the full model's fit (:func:`adaptkin.calibration.
     geometric_identification.identify_geometry`), whose every logged joint is in the model:
 
@@ -156,6 +157,10 @@ def geometric_result_warnings(
         keep: Observations kept by the robust rule (K,).
         x: The measured positions (K, 3) in log order [m].
         identified: Identified combinations.
+        unturned: Orientations were logged but no selected parameter turns the task frame
+            after the last moving joint (its origin rotation or a fixed joint's below it): a
+            tracked body whose axes are turned from the frame's cannot be fitted, and the
+            residual warning names it.
 
     Raises:
         NotIdentifiable: No more position values than identified combinations.
@@ -180,6 +185,13 @@ def geometric_result_warnings(
             f"({noise * 1e3:.3g} mm estimated on the log): the model does not describe the "
             "data. Likely: a joint that moved is not in the log, or the frame, the marker or "
             "the nominal URDF are not those of the measurements"
+            + (
+                "; or the tracked body's axes are turned from the frame's, which no selected "
+                "parameter can turn (--model full, or the rotations of the last joint's origin "
+                "or of the fixed joints below it in --params)"
+                if unturned
+                else ""
+            )
         )
     rejected = int((~keep).sum())
     if keep.size and rejected > REJECTED_FRACTION * keep.size:
