@@ -38,7 +38,7 @@ from adaptkin.calibration.identifiability import (
     analyse,
     chain_parameter_names,
 )
-from adaptkin.calibration.urdf_export import calibrated_urdf_bytes, write_calibrated_urdf
+from adaptkin.calibration.urdf_export import export_urdf, export_urdf_bytes
 from adaptkin.calibration.validation import ValidationReport, validate_against_truth
 from adaptkin.control.controller import ControllerSettings
 from adaptkin.exceptions import InvalidArgument
@@ -248,40 +248,6 @@ class ArmSetup:
     def true_urdf(self) -> bytes:
         """The content :meth:`write_true_urdf` writes."""
         return export_urdf_bytes(self.nominal, self.selection, self.selection_true)
-
-
-def _patch(
-    nominal: Robot, parameters: ParameterSet, phi: np.ndarray
-) -> tuple[Path, dict[str, tuple[float, ...]]]:
-    """``nominal``'s URDF file, and joint name -> origin translation [m] of the joints of
-    ``parameters`` with ``phi`` on them."""
-    if nominal.urdf_path is None:
-        raise InvalidArgument("nominal", "was not loaded from a URDF file; nothing to patch")
-    model = parameters.apply(nominal, phi).model
-    origins = {joint: tuple(xyz.tolist()) for joint, xyz in parameters.origins(model).items()}
-    return Path(nominal.urdf_path), origins
-
-
-def export_urdf(
-    nominal: Robot, parameters: ParameterSet, phi: np.ndarray, destination: str | Path
-) -> Path:
-    """Write ``nominal``'s URDF with ``phi`` on ``parameters`` (only their joints' origins change).
-
-    Raises:
-        InvalidArgument: The nominal robot was not loaded from a URDF file.
-    """
-    source, origins = _patch(nominal, parameters, phi)
-    return write_calibrated_urdf(source, destination, origins)
-
-
-def export_urdf_bytes(nominal: Robot, parameters: ParameterSet, phi: np.ndarray) -> bytes:
-    """The content :func:`export_urdf` writes, unwritten.
-
-    Raises:
-        InvalidArgument: The nominal robot was not loaded from a URDF file.
-    """
-    source, origins = _patch(nominal, parameters, phi)
-    return calibrated_urdf_bytes(source, origins)
 
 
 def arm_experiment(

@@ -3,7 +3,9 @@
 The public entry points: :func:`write_calibrated_urdf` and :func:`calibrated_urdf_bytes` (new
 joint origins, optionally a world link), :func:`add_world_link` (a world link alone) and
 :func:`read_joint_origins`; with :func:`fold_joint_offset`, :func:`origin_matrix` and
-:data:`RIGID_TOLERANCE`, re-exported from :mod:`adaptkin.calibration.urdf_origins`. This module
+:data:`RIGID_TOLERANCE`, re-exported from :mod:`adaptkin.calibration.urdf_origins`; and, for the
+translation model, :func:`export_urdf` and :func:`export_urdf_bytes` (a URDF with a
+:class:`~adaptkin.model.parameters.ParameterSet`'s values on its joints' origins). This module
 checks the request against the source (joint names, the world link's name and the single root
 link); :mod:`adaptkin.calibration.urdf_origins` holds the values of origins and
 :mod:`adaptkin.calibration.urdf_splice` the edit of the file.
@@ -56,11 +58,15 @@ from adaptkin.calibration.urdf_splice import (
     top_level_joints,
 )
 from adaptkin.exceptions import InvalidArgument, JointNotFound, URDFError
+from adaptkin.model.parameters import ParameterSet
+from adaptkin.model.robot import Robot
 
 __all__ = [
     "RIGID_TOLERANCE",
     "add_world_link",
     "calibrated_urdf_bytes",
+    "export_urdf",
+    "export_urdf_bytes",
     "fold_joint_offset",
     "origin_matrix",
     "read_joint_origins",
@@ -264,3 +270,37 @@ def _validated_world_link(
         format_vector(finite_vector(base_rpy, "base_rpy", "[rad]")),
     )
     return WorldLink(world_link, joint, roots[0], origin)
+
+
+def _patch(
+    nominal: Robot, parameters: ParameterSet, phi: np.ndarray
+) -> tuple[Path, dict[str, tuple[float, ...]]]:
+    """``nominal``'s URDF file, and joint name -> origin translation [m] of the joints of
+    ``parameters`` with ``phi`` on them."""
+    if nominal.urdf_path is None:
+        raise InvalidArgument("nominal", "was not loaded from a URDF file; nothing to patch")
+    model = parameters.apply(nominal, phi).model
+    origins = {joint: tuple(xyz.tolist()) for joint, xyz in parameters.origins(model).items()}
+    return Path(nominal.urdf_path), origins
+
+
+def export_urdf(
+    nominal: Robot, parameters: ParameterSet, phi: np.ndarray, destination: str | Path
+) -> Path:
+    """Write ``nominal``'s URDF with ``phi`` on ``parameters`` (only their joints' origins change).
+
+    Raises:
+        InvalidArgument: The nominal robot was not loaded from a URDF file.
+    """
+    source, origins = _patch(nominal, parameters, phi)
+    return write_calibrated_urdf(source, destination, origins)
+
+
+def export_urdf_bytes(nominal: Robot, parameters: ParameterSet, phi: np.ndarray) -> bytes:
+    """The content :func:`export_urdf` writes, unwritten.
+
+    Raises:
+        InvalidArgument: The nominal robot was not loaded from a URDF file.
+    """
+    source, origins = _patch(nominal, parameters, phi)
+    return calibrated_urdf_bytes(source, origins)
