@@ -60,7 +60,7 @@ from adaptkin._kernels.state_dict import arrays_from_dict, arrays_to_dict
 from adaptkin.checks import as_vector
 from adaptkin.control.geometric_state import IDENTITY, check_identity, identity, relinearization_of
 from adaptkin.control.inputs import geometric_inputs, null_space_velocity
-from adaptkin.control.rebuild import Rebuild
+from adaptkin.control.rebuild import Rebuild, install_maps
 from adaptkin.control.relinearization import RelinearizationSettings, first_order_error
 from adaptkin.control.reservoir import Reservoir
 from adaptkin.control.settings import ControllerSettings, settings_from_json
@@ -160,10 +160,7 @@ class GeometricController:
 
     def _install(self, arrays: GeometricArrays, lin: Linearization) -> None:
         """Make ``lin`` the linearisation of ``arrays`` (and of the step, for the main arrays)."""
-        maps = lin.maps
-        for name in maps._fields:
-            setattr(arrays, name, np.array(getattr(maps, name)))
-        arrays.lin_theta = lin.theta.copy()
+        install_maps(arrays, lin)
         if arrays is self.arrays:
             self.linearization = lin
             self._struct = geometric_struct(arrays)
@@ -386,14 +383,7 @@ class GeometricController:
         self._held.append(lin)
 
     def _start_rebuild(self, lin: Linearization) -> None:
-        arrays = GeometricArrays.allocate(
-            self.arrays.estimator, self.arrays.rows, self.arrays.vcols, self.geometry.size,
-            lin.model.nv,
-        )  # fmt: skip
-        arrays.config[:] = self.arrays.config
-        self._install(arrays, lin)
-        self._pending = Rebuild(lin, arrays)
-        lin.frame_passes(self.reservoir.q[:1])  # builds (and checks) the compiled passes now
+        self._pending = Rebuild(lin, self.arrays, self.reservoir.q[:1])
 
     def _rebuild_some(self) -> None:
         """Advance the rebuild (:meth:`adaptkin.control.rebuild.Rebuild.advance`); switch the

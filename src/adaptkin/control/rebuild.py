@@ -22,7 +22,15 @@ from adaptkin._kernels.geometric_step import accumulate_points
 from adaptkin.control.reservoir import Reservoir
 from adaptkin.model.geometric_model import Linearization
 
-__all__ = ["Rebuild"]
+__all__ = ["Rebuild", "install_maps"]
+
+
+def install_maps(arrays: GeometricArrays, lin: Linearization) -> None:
+    """Make ``lin`` the linearisation of ``arrays``: its kernel maps and ``theta_L``."""
+    maps = lin.maps
+    for name in maps._fields:
+        setattr(arrays, name, np.array(getattr(maps, name)))
+    arrays.lin_theta = lin.theta.copy()
 
 
 class Rebuild:
@@ -30,8 +38,10 @@ class Rebuild:
 
     Args:
         lin: The new linearisation.
-        arrays: Kernel arrays carrying ``lin``'s maps (the task rows and weights the kernel
-            reads; the estimator's arrays are the controller's).
+        template: The controller's kernel arrays: the rebuild's own arrays share their
+            estimator and copy their task rows and configuration, with ``lin``'s maps.
+        first: A configuration (1, nq) to build ``lin``'s compiled passes on now (their
+            compile and check, not during a control step).
 
     Attributes:
         S, b: The sums so far ((p, p), (p,)).
@@ -39,13 +49,18 @@ class Rebuild:
         steps: Control steps taken so far.
     """
 
-    def __init__(self, lin: Linearization, arrays: GeometricArrays) -> None:
-        self.lin, self.arrays = lin, arrays
+    def __init__(self, lin: Linearization, template: GeometricArrays, first: np.ndarray) -> None:
         p = lin.geometry.size
+        arrays = GeometricArrays.allocate(template.estimator, template.rows, template.vcols, p,
+                                          lin.model.nv)  # fmt: skip
+        arrays.config[:] = template.config
+        install_maps(arrays, lin)
+        self.lin, self.arrays = lin, arrays
         self.S, self.b = np.zeros((p, p)), np.zeros(p)
         self.next = 0
         self.steps = 0
         self._struct = geometric_struct(arrays)
+        lin.frame_passes(first)
 
     def advance(self, reservoir: Reservoir, chunk: int, rebuild_steps: int) -> bool:
         """Sum the next reservoir points (module docstring); True once every point is in."""
