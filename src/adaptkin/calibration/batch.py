@@ -25,20 +25,19 @@ A regressor of more than :data:`LARGE_ROWS` rows (a long log at a high rate) is 
 estimate agrees with the decomposition's to about ``1e-10`` relative (singular values below
 ``sqrt(eps) s_1 ~ 1e-8 s_1`` are then round-off, not the decomposition's).
 
-* :func:`priority_map`: the estimate's freedom along the undetermined directions, used to keep
-  parameters shared with other branches of a tree at nominal where the data allow
-  (:mod:`adaptkin.model.branches`): ``phi = phi_0 + P dphi`` with ``P`` the linear map of
-  :func:`priority_map`; :func:`prefer` applies it to a :class:`SubspaceFit` (covariance
-  ``P cov P^T``).
+* :func:`priority_map`, :func:`prefer` (:mod:`adaptkin.calibration.batch_priority`,
+  re-exported): the estimate's freedom along the undetermined directions, used to keep
+  parameters shared with other branches of a tree at nominal where the data allow.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
+from adaptkin.calibration.batch_priority import prefer, priority_map
 from adaptkin.exceptions import NotIdentifiable
 
 __all__ = [
@@ -274,55 +273,6 @@ def subspace_fit(
         support=np.linalg.norm(basis, axis=1) if p else np.zeros(0),
         sigma=fit.sigma,
         keep=fit.keep,
-    )
-
-
-def priority_map(basis: np.ndarray, keys: np.ndarray) -> np.ndarray:
-    r"""The map ``P`` (p, p) that moves a change ``dphi`` in ``span(basis)`` along the undetermined
-    directions ``N`` (``basis``'s orthogonal complement) to keep high-key parameters unchanged.
-
-    Lexicographic least change: in decreasing ``keys`` (int (p,); e.g.
-    :func:`adaptkin.model.branches.branch_keys`), the norm of the change of that class's
-    parameters is minimised over what the previous classes left free, ``dphi + N c``, which
-    predicts the same data as ``dphi``. With one class, ``P`` is the projection on
-    ``span(basis)`` (the minimum-norm change, unchanged).
-    """
-    p, r = basis.shape
-    if r == p:
-        return np.eye(p)
-    N = _null_space(basis.T)  # (p, p - r)
-    C = np.zeros((N.shape[1], p))  # dphi' = (I + N C) dphi
-    Z = np.eye(N.shape[1])  # the freedom left in c
-    for key in sorted(set(int(k) for k in keys), reverse=True):
-        if Z.shape[1] == 0:
-            break
-        S = np.flatnonzero(keys == key)
-        M = N[S] @ Z
-        current = (np.eye(p) + N @ C)[S]
-        C = C - Z @ (np.linalg.pinv(M, rcond=1e-10) @ current)
-        Z = Z @ _null_space(M)
-    return (np.eye(p) + N @ C) @ (basis @ basis.T)
-
-
-def _null_space(matrix: np.ndarray, rcond: float = 1e-10) -> np.ndarray:
-    """Orthonormal basis of the null space of ``matrix`` (columns)."""
-    if matrix.shape[0] == 0:
-        return np.eye(matrix.shape[1])
-    _, s, Vt = np.linalg.svd(matrix, full_matrices=True)
-    rank = int(np.sum(s > rcond * s[0])) if s.size and s[0] > 0 else 0
-    return Vt[rank:].T
-
-
-def prefer(fit: SubspaceFit, phi0: np.ndarray, keys: np.ndarray) -> SubspaceFit:
-    """``fit`` with its change moved by :func:`priority_map` (same predictions of the data;
-    covariance ``P cov P^T``; basis, support, residuals unchanged)."""
-    P = priority_map(fit.basis, keys)
-    cov = P @ fit.cov @ P.T
-    return replace(
-        fit,
-        phi=phi0 + P @ (fit.phi - phi0),
-        cov=cov,
-        std=np.sqrt(np.maximum(np.diag(cov), 0.0)),
     )
 
 
