@@ -80,7 +80,42 @@ def screenshot(
             f"--screenshot={png_path}",
             html_path.as_uri(),
         ]
-        done = subprocess.run(command, capture_output=True, text=True, timeout=300)
-    if done.returncode != 0 or not png_path.is_file():
-        raise AdaptkinError(f"{exe} failed ({done.returncode}): {done.stderr[-500:]}")
+        for attempt in range(1, ATTEMPTS + 1):
+            try:
+                returncode, stderr = _run_group(command, TIMEOUT)
+                break
+            except subprocess.TimeoutExpired:
+                if attempt == ATTEMPTS:
+                    raise AdaptkinError(
+                        f"{exe} did not finish within {TIMEOUT:.0f} s, {ATTEMPTS} times: the "
+                        "headless browser hung (its whole process group was killed)"
+                    ) from None
+    if returncode != 0 or not png_path.is_file():
+        raise AdaptkinError(f"{exe} failed ({returncode}): {stderr[-500:]}")
     return png_path
+
+
+#: Wall-clock limit of one browser run [s], and how many runs a screenshot tries: a software-GL
+#: Chromium occasionally hangs (seen once in the test suite after 300 s), and a second run of the
+#: same page then finishes in seconds.
+TIMEOUT, ATTEMPTS = 120.0, 2
+
+
+def _run_group(command: list[str], timeout: float) -> tuple[int, str]:
+    """Run ``command`` in its own process group; on a timeout kill the whole group (Chromium's
+    renderer and GPU processes too) and raise :class:`subprocess.TimeoutExpired`."""
+    import os
+    import signal
+    import subprocess
+
+    process = subprocess.Popen(
+        command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        start_new_session=True,
+    )  # fmt: skip
+    try:
+        _, stderr = process.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        os.killpg(process.pid, signal.SIGKILL)
+        process.communicate()
+        raise
+    return process.returncode, stderr
