@@ -96,8 +96,8 @@ def screenshot(
 
 
 #: Wall-clock limit of one browser run [s], and how many runs a screenshot tries: a software-GL
-#: Chromium occasionally hangs (seen once in the test suite after 300 s), and a second run of the
-#: same page then finishes in seconds.
+#: Chromium can hang (one test-suite run failed after 332 s, probably so; a normal run of the
+#: suite's pages takes seconds), and one more run costs less than a failed suite.
 TIMEOUT, ATTEMPTS = 120.0, 2
 
 
