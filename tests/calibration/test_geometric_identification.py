@@ -12,6 +12,7 @@ from click.testing import CliRunner
 
 from adaptkin.apps.cli import main
 from adaptkin.arms.catalogue import get_robot
+from adaptkin.calibration.calibration_check import check_calibration
 from adaptkin.calibration.frames_file import Frames, read_frames
 from adaptkin.calibration.geometric_fit import predict
 from adaptkin.calibration.geometric_identification import identify_geometry, log_arrays
@@ -91,6 +92,11 @@ def test_identify_model_full_writes_a_report_with_the_comparison_and_held_out_er
     q, x, _ = log_arrays(robot, held)
     x_file = np.array([exported.frame_pose(qk, "tool0").act(np.array(marker)) for qk in q])
     assert np.sqrt(np.mean(np.sum((x_file - x) ** 2, axis=1))) < 3e-4
+    # beside a URDF rooted at the tracker, frames.json's base is the identity, so that the two
+    # files together (adaptkin check, identify --frames) do not apply the base twice
+    frames = read_frames(tmp_path / "out" / "frames.json")
+    assert np.all(frames.base_xyz == 0.0) and np.all(frames.base_rpy == 0.0)
+    assert check_calibration(exported, frames, held).rms_m < 3e-4
 
 
 def test_a_prior_log_chooses_the_prior_scale_by_its_own_rms_and_beats_cross_validation():

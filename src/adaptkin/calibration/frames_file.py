@@ -13,7 +13,9 @@ position of the measured marker on the tool. They are written next to the calibr
   ``[R, xyz; 0, 1]`` mapping root-link coordinates to measurement coordinates; ``xyz`` in [m],
   ``rpy`` in [rad] with the URDF convention ``R = Rz(yaw) @ Ry(pitch) @ Rx(roll)`` (the same
   numbers as the ``<origin>`` of the fixed joint that
-  :func:`adaptkin.calibration.urdf_export.add_world_link` writes).
+  :func:`adaptkin.calibration.urdf_export.add_world_link` writes). It is the root of the URDF
+  written beside it: a URDF rooted at the tracker link (``identify --world-link``) has the
+  identity here.
 * ``marker``: the measured point, ``xyz`` in [m] in the task frame ``frame`` (a link or frame of
   the URDF).
 

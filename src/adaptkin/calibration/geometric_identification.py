@@ -254,7 +254,9 @@ class GeometricIdentification:
     def write(self, out: str | Path, world_link: str | None = None) -> list[str]:
         """Write ``calibrated.urdf``, ``frames.json`` and ``report.json`` into ``out``; with
         ``world_link``, the URDF also gets that link as its new root, fixed at the calibrated
-        base pose (the tracker frame)."""
+        base pose (the tracker frame), and ``frames.json``'s base is then the identity: the pose
+        of *that* URDF's root in the tracker frame, so that the two files together always
+        predict the measurements (the base is not applied twice)."""
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
         geometry, theta = self.geometry, self.fit.theta
@@ -269,8 +271,9 @@ class GeometricIdentification:
                 "base_rpy": pin.rpy.matrixToRpy(base.rotation),
             }
         write_calibrated_urdf(geometry.robot.urdf_path, out / "calibrated.urdf", origins, **extra)
+        root = pin.SE3.Identity() if world_link is not None else base  # of the URDF written
         write_frames(
-            out / "frames.json", base.translation, pin.rpy.matrixToRpy(base.rotation),
+            out / "frames.json", root.translation, pin.rpy.matrixToRpy(root.rotation),
             geometry.frame, geometry.marker_position(theta),
         )  # fmt: skip
         (out / "report.json").write_text(json.dumps(self.summary(), indent=2))
