@@ -322,13 +322,13 @@ def identify_geometry(
         InvalidArgument: A log without positions or too few observations for the folds.
         NotIdentifiable: The data determine none of the selected parameters.
     """
-    # one BLAS thread: the fits' products are tall and thin, and two OpenBLAS threads made the
-    # 10 001-sample benchmark of docs/performance.md 1.6 times slower even on an idle 2-core
-    # machine (11.2-12.5 s against 7.1 s)
     if frames is not None and frames.marker_frame != frame:
         raise InvalidArgument(
             "frames", f"its marker is in {frames.marker_frame!r}, the task frame is {frame!r}"
         )
+    # one BLAS thread: the fits' products are tall and thin, and two OpenBLAS threads made the
+    # 10 001-sample benchmark of docs/performance.md 1.6 times slower even on an idle 2-core
+    # machine (11.2-12.5 s against 7.1 s)
     with threadpool_limits(limits=1, user_api="blas"):
         return _identify(robot, frame, log, model, base, marker, params, settings or FitSettings(),
                          prior_scales, compare, folds, max_cv, prior_log, frames)  # fmt: skip

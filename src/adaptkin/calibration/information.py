@@ -174,8 +174,10 @@ def fit_representatives(
     preference`: base and marker before joint offsets before origins; the measured branch's
     parameters first, :func:`~adaptkin.calibration.geometric_directions.branch_keys`), so that
     a plan reports ``base.x`` where the fit estimates it, not an equal column such as the first
-    joint origin's; for the translation model, :func:`structural_columns`. The span is that of
-    :func:`structural_columns`, so predicted held-out errors do not depend on the choice; the
+    joint origin's; for the translation model, :func:`structural_columns`. The weights (within
+    1.5 % of each other) only break ties between columns that move the measurement alike, so
+    the span is that of :func:`structural_columns` and predicted held-out errors do not depend
+    on the choice (checked on the UR5 in ``tests/calibration/test_information.py``); the
     standard deviations are of the combinations so named."""
     if not isinstance(model, GeometricJacobian):
         return structural_columns(A, rcond)
