@@ -93,6 +93,19 @@ if TYPE_CHECKING:
     help="a previous calibration's frames.json: the base pose and the marker start there (with "
     "--urdf its calibrated.urdf and --base --params 'base.*': re-register a moved tracker)",
 )
+@click.option(
+    "--session",
+    "session_paths",
+    type=click.Path(path_type=Path),
+    multiple=True,
+    help="a session's CSV log, repeated: one geometry on every session, each with its own "
+    "tracker frame (instead of --log; writes frames_<session>.json per session)",
+)
+@click.option(
+    "--session-marker",
+    is_flag=True,
+    help="with --session: a marker of its own per session (a marker body mounted again)",
+)
 @click.option("--out", type=click.Path(path_type=Path), required=True, help="output folder")
 @bag_options
 @library_errors
@@ -115,6 +128,8 @@ def identify(
     prior_log_path: Path | None,
     prior_scale: str | None,
     frames_path: Path | None,
+    session_paths: tuple[Path, ...],
+    session_marker: bool,
     out: Path,
     **bag: Any,
 ) -> None:
@@ -131,6 +146,10 @@ def identify(
         raise InvalidArgument(
             "--frames", "needs the full model's fit: --model offsets|full, --base or --marker"
         )
+    if session_paths or session_marker:
+        identify_sessions_command(urdf, frame, session_paths, session_marker, model, scales,
+                                  log_path, validate_path, frames_path, out, bag)  # fmt: skip
+        return
     output_folder(out)
     nominal = Robot.from_urdf(urdf)
     log_path, joints = bag_input(nominal, frame, log_path, joints, out, bag)
@@ -294,3 +313,39 @@ def prior_scales(text: str | None) -> tuple[float | None, ...] | None:
     if not (np.isfinite(value) and value > 0):
         raise InvalidArgument("--prior-scale", f"must be a number > 0 or 'none', got {text!r}")
     return (value,)
+
+
+def identify_sessions_command(
+    urdf: Path, frame: str, sessions: tuple[Path, ...], session_marker: bool, model: str,
+    scales: tuple[float | None, ...] | None, log_path: Path | None, validate_path: Path | None,
+    frames_path: Path | None, out: Path, bag: dict[str, Any],
+) -> None:  # fmt: skip
+    """``identify --session A --session B ...`` (:func:`adaptkin.calibration.
+    session_identification.identify_sessions`)."""
+    from adaptkin.calibration.session_identification import identify_sessions
+    from adaptkin.io.logs import read_log
+
+    others = {"--log": log_path, "--validate": validate_path, "--frames": frames_path,
+              "--bag": bag.get("bag")}  # fmt: skip
+    given = [name for name, value in others.items() if value is not None]
+    if given:
+        raise InvalidArgument(
+            "--session", f"cannot be combined with {', '.join(given)} (check each session with "
+            "adaptkin check --frames frames_<session>.json)",
+        )  # fmt: skip
+    if len(sessions) < 2:
+        raise InvalidArgument("--session", f"give two or more sessions, got {len(sessions)}")
+    names = [path.stem.removesuffix(".log") for path in sessions]
+    if len(set(names)) != len(names):
+        raise InvalidArgument("--session", f"the files' names must differ, got {names}")
+    output_folder(out)
+    nominal = Robot.from_urdf(urdf)
+    logs = [read_log(path, robot=nominal) for path in sessions]
+    choice = {} if scales is None else {"prior_scales": scales}
+    preset = "full" if model == "translations" else model
+    ident = identify_sessions(nominal, frame, logs, names, preset, session_marker,
+                              **choice)  # type: ignore[arg-type]  # fmt: skip
+    written = ident.write(out)
+    for line in ident.lines():
+        click.echo(line)
+    click.echo(f"wrote {out}/" + ", ".join(written))

@@ -1,0 +1,204 @@
+"""Full-model calibration from several session logs, one tracker frame each (``adaptkin identify
+--session A.csv --session B.csv``): :func:`identify_sessions`.
+
+The model is :class:`adaptkin.calibration.geometric_sessions.SessionGeometry` on the preset's
+parameters with the base (and, with ``marker_per_session``, the marker) per session; the fit
+starts from each session registered on its own (:func:`~adaptkin.calibration.geometric_sessions.
+registered_start`). The strength of the Gaussian priors on the shared joint kinds is chosen as
+for one log (:mod:`adaptkin.calibration.geometric_identification`, step 2): ``folds``-fold
+cross-validation over every session's observations (every ``folds``-th of each, so that each
+fold holds part of every session), the lowest held-out position RMS wins. Written:
+``calibrated.urdf`` (the shared geometry), one ``frames_<session>.json`` per session (its base
+and marker, :mod:`adaptkin.calibration.frames_file`) and ``report.json``.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+from threadpoolctl import threadpool_limits
+
+from adaptkin.calibration.frames_file import write_frames
+from adaptkin.calibration.geometric_fit import FitSettings, GeometryFit, fit_geometry, predict
+from adaptkin.calibration.geometric_identification import PRIOR_SCALES, _priors, log_arrays
+from adaptkin.calibration.geometric_sessions import (
+    SessionGeometry,
+    registered_start,
+    session_configurations,
+)
+from adaptkin.calibration.urdf_export import write_calibrated_urdf
+from adaptkin.exceptions import InvalidArgument
+from adaptkin.io.logs import MeasurementLog
+from adaptkin.model.geometric_model import GeometricModel
+from adaptkin.model.geometry_parameters import preset_names
+from adaptkin.model.robot import Robot
+
+__all__ = ["SessionIdentification", "identify_sessions"]
+
+
+@dataclass
+class SessionIdentification:
+    """What :func:`identify_sessions` produces.
+
+    Attributes:
+        sessions: The combined model.
+        fit: The final fit (combined ``theta``).
+        names: The sessions' names (file stems), in order.
+        prior_scale: The chosen prior scale (None: no prior).
+        cv_by_scale: Cross-validated RMS [m] per prior scale tried.
+        rms_by_session: Position RMS [m] of each session's observations at the fit.
+    """
+
+    sessions: SessionGeometry
+    fit: GeometryFit
+    names: list[str]
+    prior_scale: float | None
+    cv_by_scale: dict[str, float]
+    rms_by_session: list[float]
+
+    def summary(self) -> dict[str, Any]:
+        """JSON-ready results."""
+        fit, names = self.fit, self.sessions.names
+        return {
+            "sessions": self.names,
+            "parameters": names,
+            "theta": fit.theta.tolist(),
+            "std": fit.std.tolist(),
+            "identified": [names[k] for k in fit.identified],
+            "not_identified": [names[k] for k in fit.dependent],
+            "condition_number": fit.condition,
+            "residual_rms_m": fit.rms,
+            "residual_rms_m_by_session": dict(zip(self.names, self.rms_by_session, strict=True)),
+            "sigma_m": fit.sigma,
+            "rejected": int((~fit.keep).sum()),
+            "prior_scale": self.prior_scale,
+            "cross_validated_rms_m_by_prior_scale": self.cv_by_scale,
+        }
+
+    def lines(self) -> list[str]:
+        """The console summary."""
+        fit, g = self.fit, self.sessions
+        per = ", ".join(f"{n} {r * 1e3:.4f}" for n, r in zip(self.names, self.rms_by_session,
+                                                               strict=True))  # fmt: skip
+        own = "base and marker" if "marker" in g.per_session else "base"
+        return [
+            f"{len(self.names)} sessions, {own} per session: {len(fit.identified)} of "
+            f"{g.size} parameters identified (condition {fit.condition:.3g})",
+            f"fit RMS {fit.rms * 1e3:.4f} mm on {int(fit.keep.sum())} observations; by session "
+            f"[mm]: {per}; priors: "
+            + ("none" if self.prior_scale is None else f"{self.prior_scale} x default sigmas"),
+        ]
+
+    def write(self, out: str | Path) -> list[str]:
+        """Write ``calibrated.urdf``, ``frames_<session>.json`` per session and ``report.json``
+        into ``out``; returns the names written."""
+        out = Path(out)
+        out.mkdir(parents=True, exist_ok=True)
+        g, theta = self.sessions, self.fit.theta
+        geometry = g.geometry
+        assert geometry.robot.urdf_path is not None
+        first = g.session_theta(theta, 0)  # the shared geometry is every session's
+        origins = {j: o.homogeneous for j, o in geometry.origins(first).items()}
+        write_calibrated_urdf(geometry.robot.urdf_path, out / "calibrated.urdf", origins)
+        written = ["calibrated.urdf"]
+        for s, name in enumerate(self.names):
+            own = g.session_theta(theta, s)
+            base = geometry.base_pose(own)
+            write_frames(out / f"frames_{name}.json", base.translation,
+                         pin.rpy.matrixToRpy(base.rotation), geometry.frame,
+                         geometry.marker_position(own))  # fmt: skip
+            written.append(f"frames_{name}.json")
+        (out / "report.json").write_text(json.dumps(self.summary(), indent=2))
+        return [*written, "report.json"]
+
+
+def identify_sessions(
+    robot: Robot,
+    frame: str,
+    logs: Sequence[MeasurementLog],
+    names: Sequence[str],
+    model: str = "full",
+    marker_per_session: bool = False,
+    settings: FitSettings | None = None,
+    prior_scales: Sequence[float | None] = PRIOR_SCALES,
+    folds: int = 5,
+) -> SessionIdentification:
+    """Calibrate one geometry on several sessions (module docstring).
+
+    Args:
+        robot: The nominal robot (from a URDF file).
+        frame: The frame that carries the marker.
+        logs: One log per session (positions, optionally orientations, in its tracker frame).
+        names: The sessions' names (distinct; they name the ``frames_<name>.json`` files).
+        model: Preset of :data:`adaptkin.model.geometry_parameters.MODELS` (base and marker
+            always included).
+        marker_per_session: A marker of its own per session (a body mounted again).
+        settings: Fit settings (their ``priors`` are replaced by the chosen ones).
+        prior_scales: Prior scales to cross-validate; one value fixes it.
+        folds: Cross-validation folds.
+
+    Raises:
+        InvalidArgument: Fewer than two sessions, names not distinct or not one per log, a
+            session with too few observations.
+        NotIdentifiable: The data determine none of the parameters.
+    """
+    if len(logs) < 2 or len(names) != len(logs) or len(set(names)) != len(names):
+        raise InvalidArgument(
+            "logs", f"need two or more sessions with distinct names; got {list(names)}"
+        )
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _identify_sessions(robot, frame, logs, list(names), model, marker_per_session,
+                                  settings or FitSettings(), prior_scales, folds)  # fmt: skip
+
+
+def _identify_sessions(
+    robot: Robot, frame: str, logs: Sequence[MeasurementLog], names: list[str], model: str,
+    marker_per_session: bool, settings: FitSettings, prior_scales: Sequence[float | None],
+    folds: int,
+) -> SessionIdentification:  # fmt: skip
+    arrays = [log_arrays(robot, log) for log in logs]
+    for name, (q, _, _) in zip(names, arrays, strict=True):
+        if len(q) < 2 * folds:
+            raise InvalidArgument("logs", f"session {name}: {len(q)} measured samples; need "
+                                  f"at least {2 * folds}")  # fmt: skip
+    qs, xs = [a[0] for a in arrays], [a[1] for a in arrays]
+    with_R = all(a[2] is not None for a in arrays)
+    Rs = [a[2] for a in arrays] if with_R else None
+    geometry = GeometricModel(robot, frame, preset_names(robot, frame, model, True, True))
+    per_session = ("base", "marker") if marker_per_session else ("base",)
+    combined = SessionGeometry(geometry, len(logs), per_session)
+    start = registered_start(combined, qs, xs, Rs, settings)  # type: ignore[arg-type]
+    q_all, x_all = session_configurations(qs), np.vstack(xs)
+    R_all: np.ndarray | None = None if Rs is None else np.concatenate(Rs)  # type: ignore[arg-type]
+    session = np.concatenate([np.full(len(q), s) for s, q in enumerate(qs)])
+    cv: dict[str, float] = {}
+    if len(prior_scales) == 1:
+        chosen = prior_scales[0]
+    else:
+        for scale in prior_scales:
+            fit_settings = replace(settings, priors=_priors(scale))
+            squares = []
+            for k in range(folds):
+                held = np.concatenate(
+                    [np.flatnonzero(session == s)[k::folds] for s in range(len(qs))]
+                )
+                train = np.setdiff1d(np.arange(len(q_all)), held)
+                fit = fit_geometry(combined, q_all[train], x_all[train],  # type: ignore[arg-type]
+                                   None if R_all is None else R_all[train], fit_settings,
+                                   theta0=start, statistics=False)  # fmt: skip
+                x_held, _, _ = predict(combined, fit.theta, q_all[held])  # type: ignore[arg-type]
+                squares.append(np.sum((x_held - x_all[held]) ** 2, axis=1))
+            cv[str(scale)] = float(np.sqrt(np.mean(np.concatenate(squares))))
+        chosen = min(prior_scales, key=lambda s: cv[str(s)])
+    final = replace(settings, priors=_priors(chosen))
+    fit = fit_geometry(combined, q_all, x_all, R_all, final, theta0=start)  # type: ignore[arg-type]
+    x_fit, _, _ = predict(combined, fit.theta, q_all)  # type: ignore[arg-type]
+    errors = np.sum((x_fit - x_all) ** 2, axis=1)
+    rms = [float(np.sqrt(np.mean(errors[session == s]))) for s in range(len(qs))]
+    return SessionIdentification(combined, fit, names, chosen, cv, rms)
