@@ -33,7 +33,7 @@ import numpy as np
 from adaptkin.calibration.geometric_fit import FitSettings, GeometryFit, fit_geometry
 from adaptkin.exceptions import InvalidArgument
 from adaptkin.model.geometric_model import GeometricModel, Linearization, Measurement
-from adaptkin.model.geometry_parameters import GeometryParameter
+from adaptkin.model.geometry_parameters import GeometryParameter, ParameterVector
 
 __all__ = [
     "SessionGeometry",
@@ -44,7 +44,7 @@ __all__ = [
 ]
 
 
-class SessionGeometry:
+class SessionGeometry(ParameterVector):
     """``sessions`` sessions of ``geometry`` sharing all but the ``per_session`` kinds (module
     docstring).
 
@@ -84,20 +84,6 @@ class SessionGeometry:
         self.names = [p.name for p in self.parameters]
         self.robot, self.frame, self.chain = geometry.robot, geometry.frame, geometry.chain
         self.base = geometry.base
-
-    @property
-    def size(self) -> int:
-        return len(self.parameters)
-
-    def units(self) -> list[str]:
-        return [p.unit for p in self.parameters]
-
-    def check(self, theta: object, argument: str = "theta") -> np.ndarray:
-        """``theta`` as a finite float vector of :attr:`size` (raises InvalidArgument)."""
-        value = np.asarray(theta, dtype=float)
-        if value.shape != (self.size,) or not np.all(np.isfinite(value)):
-            raise InvalidArgument(argument, f"need {self.size} finite values, got {value.shape}")
-        return value
 
     def block(self, session: int) -> slice:
         """The columns of session ``session``'s own parameters (0-based)."""

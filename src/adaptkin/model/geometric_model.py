@@ -48,6 +48,7 @@ from adaptkin.model.chain_passes import JointMotion, joint_motion
 from adaptkin.model.geometry_parameters import (
     ChainJoint,
     GeometryParameter,
+    ParameterVector,
     chain_joints,
     select_parameters,
 )
@@ -57,7 +58,7 @@ from adaptkin.model.robot import Robot
 __all__ = ["GeometricModel", "Linearization", "LinearizationMaps", "Measurement"]
 
 
-class GeometricModel:
+class GeometricModel(ParameterVector):
     """A URDF arm measured by a tracker, with the selected geometric parameters.
 
     Args:
@@ -121,24 +122,6 @@ class GeometricModel:
             chain = model.supports[int(model.frames[self.frame_id].parentJoint)]
             self._motions = {int(j): joint_motion(model, int(j)) for j in list(chain)[1:]}
         return self._motions
-
-    @property
-    def size(self) -> int:
-        """Number of parameters p."""
-        return len(self.parameters)
-
-    def units(self) -> list[str]:
-        """Unit of each parameter, ``"m"`` or ``"rad"``."""
-        return [p.unit for p in self.parameters]
-
-    def check(self, theta: object, argument: str = "theta") -> np.ndarray:
-        """``theta`` as a finite (p,) array, or :class:`InvalidArgument`."""
-        array = np.asarray(theta, dtype=float)
-        if array.shape != (self.size,) or not np.all(np.isfinite(array)):
-            raise InvalidArgument(
-                argument, f"expected {self.size} finite values ({', '.join(self.names)})"
-            )
-        return array
 
     # --------------------------------------------------------------------- the parts of theta
     def _values(self, theta: np.ndarray, owner: str) -> dict[int, float]:

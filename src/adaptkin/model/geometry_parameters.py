@@ -29,6 +29,7 @@ import fnmatch
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
+import numpy as np
 import pinocchio as pin
 
 from adaptkin.exceptions import InvalidArgument, ParameterNotFound
@@ -39,6 +40,7 @@ __all__ = [
     "MODELS",
     "ChainJoint",
     "GeometryParameter",
+    "ParameterVector",
     "available_parameters",
     "chain_joints",
     "preset_names",
@@ -90,6 +92,33 @@ class GeometryParameter:
     owner: str
     axis: int
     unit: str
+
+
+class ParameterVector:
+    """What a model holding a ``parameters`` list (and their ``names``) offers about its
+    parameter vector: its size, units and the check of a vector (the full model and its
+    several-session form share it)."""
+
+    parameters: list[GeometryParameter]
+    names: list[str]
+
+    @property
+    def size(self) -> int:
+        """Number of parameters p."""
+        return len(self.parameters)
+
+    def units(self) -> list[str]:
+        """Unit of each parameter, ``"m"`` or ``"rad"``."""
+        return [p.unit for p in self.parameters]
+
+    def check(self, theta: object, argument: str = "theta") -> np.ndarray:
+        """``theta`` as a finite (p,) array, or :class:`InvalidArgument`."""
+        array = np.asarray(theta, dtype=float)
+        if array.shape != (self.size,) or not np.all(np.isfinite(array)):
+            raise InvalidArgument(
+                argument, f"expected {self.size} finite values ({', '.join(self.names)})"
+            )
+        return array
 
 
 def _joint_kind(model: pin.Model, frame: pin.Frame) -> str:
