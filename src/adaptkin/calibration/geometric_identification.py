@@ -56,7 +56,7 @@ from adaptkin.calibration.geometric_fit import (
     predict,
 )
 from adaptkin.calibration.geometric_hints import dependent_hints
-from adaptkin.calibration.result_checks import geometric_result_warnings
+from adaptkin.calibration.result_checks import geometric_result_warnings, turns_the_frame
 from adaptkin.calibration.urdf_export import write_calibrated_urdf
 from adaptkin.exceptions import InvalidArgument
 from adaptkin.io.logs import MeasurementLog
@@ -392,11 +392,7 @@ def _identify(
     named = {geometry.names[k]: text for k, text in hints.items()}
     off_branch = off_branch_motion(robot, geometry.robot_at(fit.theta), frame)
     x_fit, _, _ = predict(geometry, fit.theta, q)
-    last = max((k for k, j in enumerate(geometry.chain) if j.moving), default=0)
-    tail = {j.name for j in geometry.chain[last:]}
-    unturned = R is not None and not any(
-        p.kind == "rotation" and p.owner in tail for p in geometry.parameters
-    )
+    unturned = R is not None and not turns_the_frame(geometry)
     warnings = geometric_result_warnings(fit.sigma, x - x_fit, fit.keep, x, len(fit.identified),
                                          unturned)  # fmt: skip
     return GeometricIdentification(geometry, fit, chosen, cv, comparison, len(q), named,

@@ -33,6 +33,7 @@ import numpy as np
 from adaptkin.calibration.batch import MAD_TO_STD, SubspaceFit
 from adaptkin.exceptions import NotIdentifiable
 from adaptkin.io.logs import MeasurementLog
+from adaptkin.model.geometric_model import GeometricModel
 from adaptkin.model.task import Task
 
 __all__ = [
@@ -45,6 +46,7 @@ __all__ = [
     "geometric_result_warnings",
     "measurement_noise",
     "result_warnings",
+    "turns_the_frame",
 ]
 
 #: Measured position rows needed per identified combination.
@@ -206,3 +208,12 @@ def geometric_result_warnings(
             "freedom; record more postures or select fewer parameters"
         )
     return warnings
+
+
+def turns_the_frame(geometry: GeometricModel) -> bool:
+    """Whether a selected parameter turns the task frame after the last moving joint (that
+    joint's origin rotation, or a fixed joint's below it): what a tracked body whose axes are
+    turned from the frame's needs (``unturned`` of :func:`geometric_result_warnings`)."""
+    last = max((k for k, j in enumerate(geometry.chain) if j.moving), default=0)
+    tail = {j.name for j in geometry.chain[last:]}
+    return any(p.kind == "rotation" and p.owner in tail for p in geometry.parameters)
