@@ -342,8 +342,7 @@ def identify_sessions_command(
     nominal = Robot.from_urdf(urdf)
     logs = [read_log(path, robot=nominal) for path in sessions]
     choice = {} if scales is None else {"prior_scales": scales}
-    preset = "full" if model == "translations" else model
-    ident = identify_sessions(nominal, frame, logs, names, preset, session_marker,
+    ident = identify_sessions(nominal, frame, logs, names, model, session_marker,
                               **choice)  # type: ignore[arg-type]  # fmt: skip
     written = ident.write(out)
     for line in ident.lines():
