@@ -137,14 +137,18 @@ def cross_validated_rms(
     settings: FitSettings,
     folds: int = 5,
     kind: str = "interleaved",
+    theta0: np.ndarray | None = None,
+    held_out: Sequence[np.ndarray] | None = None,
 ) -> float:
     """Position RMS [m] on each fold's observations of the fit on the others, pooled; folds
-    of ``kind`` (:func:`fold_kind`)."""
+    of ``kind`` (:func:`fold_kind`), or the index sets ``held_out`` when given; every fit
+    starts at ``theta0`` (:func:`~adaptkin.calibration.geometric_fit.fit_geometry`'s)."""
     squares = []
-    for held in _folds(len(q), folds, kind):
+    for held in _folds(len(q), folds, kind) if held_out is None else held_out:
         train = np.setdiff1d(np.arange(len(q)), held)
         R_train = None if R is None else R[train]
-        fit = fit_geometry(geometry, q[train], x[train], R_train, settings, statistics=False)
+        fit = fit_geometry(geometry, q[train], x[train], R_train, settings, theta0,
+                           statistics=False)  # fmt: skip
         x_held, _, _ = predict(geometry, fit.theta, q[held])
         squares.append(np.sum((x_held - x[held]) ** 2, axis=1))
     return float(np.sqrt(np.mean(np.concatenate(squares))))

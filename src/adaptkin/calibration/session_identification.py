@@ -26,7 +26,12 @@ from threadpoolctl import threadpool_limits
 
 from adaptkin.calibration.frames_file import write_frames
 from adaptkin.calibration.geometric_fit import FitSettings, GeometryFit, fit_geometry, predict
-from adaptkin.calibration.geometric_identification import PRIOR_SCALES, _priors, log_arrays
+from adaptkin.calibration.geometric_identification import (
+    PRIOR_SCALES,
+    _priors,
+    cross_validated_rms,
+    log_arrays,
+)
 from adaptkin.calibration.geometric_sessions import (
     SessionGeometry,
     registered_start,
@@ -181,20 +186,17 @@ def _identify_sessions(
     if len(prior_scales) == 1:
         chosen = prior_scales[0]
     else:
+        # every folds-th observation of each session: each fold holds part of every session
+        held_out = [
+            np.concatenate([np.flatnonzero(session == s)[k::folds] for s in range(len(qs))])
+            for k in range(folds)
+        ]
         for scale in prior_scales:
             fit_settings = replace(settings, priors=_priors(scale))
-            squares = []
-            for k in range(folds):
-                held = np.concatenate(
-                    [np.flatnonzero(session == s)[k::folds] for s in range(len(qs))]
-                )
-                train = np.setdiff1d(np.arange(len(q_all)), held)
-                fit = fit_geometry(combined, q_all[train], x_all[train],  # type: ignore[arg-type]
-                                   None if R_all is None else R_all[train], fit_settings,
-                                   theta0=start, statistics=False)  # fmt: skip
-                x_held, _, _ = predict(combined, fit.theta, q_all[held])  # type: ignore[arg-type]
-                squares.append(np.sum((x_held - x_all[held]) ** 2, axis=1))
-            cv[str(scale)] = float(np.sqrt(np.mean(np.concatenate(squares))))
+            cv[str(scale)] = cross_validated_rms(
+                combined, q_all, x_all, R_all, fit_settings,  # type: ignore[arg-type]
+                theta0=start, held_out=held_out,
+            )  # fmt: skip
         chosen = min(prior_scales, key=lambda s: cv[str(s)])
     final = replace(settings, priors=_priors(chosen))
     fit = fit_geometry(combined, q_all, x_all, R_all, final, theta0=start)  # type: ignore[arg-type]
