@@ -22,6 +22,7 @@ from adaptkin.calibration.geometric_sessions import (
     session_configurations,
 )
 from adaptkin.calibration.geometric_validation import held_out_rms
+from adaptkin.calibration.session_identification import identify_sessions
 from adaptkin.exceptions import InvalidArgument
 from adaptkin.io.logs import MeasurementLog, read_log
 from adaptkin.model.geometric_model import GeometricModel
@@ -177,3 +178,16 @@ def test_identify_sessions_writes_one_urdf_and_a_frames_file_per_session(ur5, tm
         str(paths[0]), "--out", str(tmp_path / "no"),
     ])  # fmt: skip
     assert once.exit_code == 2 and "two or more sessions" in once.output
+
+
+def test_orientations_in_some_sessions_only_are_refused_by_name(ur5, tmp_path):
+    entry, robot, geometry = ur5
+    thetas = truths(geometry, [MARKERS[0]] * 3)[:2]
+    logs = [read_log(write_session(tmp_path / f"s{s}.csv", entry, robot, geometry, theta, 20, s),
+                     robot=robot) for s, theta in enumerate(thetas)]  # fmt: skip
+    first = logs[0]
+    posed = MeasurementLog(first.t, first.joints, first.q, ("x", "y", "z", "rx", "ry", "rz"),
+                           np.hstack([first.x, np.zeros((len(first.t), 3))]))  # fmt: skip
+    with pytest.raises(InvalidArgument, match=r"\['posed'\] have orientations .* \['plain'\] do"):
+        identify_sessions(robot, "tool0", [posed, logs[1]], ["posed", "plain"],
+                          prior_scales=[None])  # fmt: skip

@@ -150,7 +150,7 @@ def identify_sessions(
 
     Raises:
         InvalidArgument: Fewer than two sessions, names not distinct or not one per log, a
-            session with too few observations.
+            session with too few observations, orientations in some sessions' logs only.
         NotIdentifiable: The data determine none of the parameters.
     """
     if len(logs) < 2 or len(names) != len(logs) or len(set(names)) != len(names):
@@ -173,7 +173,13 @@ def _identify_sessions(
             raise InvalidArgument("logs", f"session {name}: {len(q)} measured samples; need "
                                   f"at least {2 * folds}")  # fmt: skip
     qs, xs = [a[0] for a in arrays], [a[1] for a in arrays]
-    with_R = all(a[2] is not None for a in arrays)
+    posed = [name for name, a in zip(names, arrays, strict=True) if a[2] is not None]
+    if posed and len(posed) < len(names):
+        others = [name for name in names if name not in posed]
+        raise InvalidArgument("logs", f"sessions {posed} have orientations (rx, ry, rz) and "
+                              f"{others} do not; give every session orientations or none "
+                              "(drop the rx, ry, rz columns to fit positions only)")  # fmt: skip
+    with_R = bool(posed)
     Rs = [a[2] for a in arrays] if with_R else None
     geometry = GeometricModel(robot, frame, preset_names(robot, frame, model, True, True))
     per_session = ("base", "marker") if marker_per_session else ("base",)
