@@ -118,3 +118,20 @@ def test_a_malformed_urdf_is_one_line(tmp_path: Path, content: bytes) -> None:
     bad.write_bytes(content)
     line = invoke(["identifiability", "--urdf", str(bad)])
     assert "URDFError" in line and "bad.urdf" in line
+
+
+def test_identify_takes_the_logs_joint_columns_when_joints_are_not_given(tmp_path: Path) -> None:
+    log = moving_log(tmp_path / "log.csv")
+    task = ["--urdf", PLANAR, "--frame", "ee_link", "--axes", "x,y"]
+    result = CliRunner().invoke(main, ["identify", *task, "--log", str(log), "--out",
+                                       str(tmp_path / "o")])  # fmt: skip
+    assert result.exit_code == 0, result.output
+    import json
+
+    assert json.loads((tmp_path / "o" / "results.json").read_text())["joints"] == [
+        "joint1", "joint2"
+    ]  # fmt: skip
+    foreign = tmp_path / "foreign.csv"
+    foreign.write_text(log.read_text().replace("joint1,joint2", "a1,a2", 1))
+    line = invoke(["identify", *task, "--log", str(foreign), "--out", str(tmp_path / "p")])
+    assert "--joints" in line and "names no joint of the URDF" in line and "a1,a2" in line

@@ -90,15 +90,6 @@ def test_window_and_record_rate_are_refused_where_they_do_not_apply(tmp_path):
         assert option in line and "translation model" in line
 
 
-def test_a_log_without_joints_named_lists_the_logs_joint_columns(tmp_path):
-    log = ur5_log(tmp_path / "log.csv", 6)
-    entry = get_robot("ur5")
-    line = one_error_line(["identify", "--urdf", str(entry.urdf_path), "--log", str(log),
-                           "--frame", "tool0", "--out", str(tmp_path / "o")])  # fmt: skip
-    assert "'--joints'" in line or "--joints" in line
-    assert f"--joints {','.join(entry.joints)} (the log's joint columns)" in line, line
-
-
 def test_perturb_angle_is_refused_on_the_translation_model(tmp_path):
     line = one_error_line([*SIMULATE, "--perturb-angle", "0.01", "--out", str(tmp_path / "o")])
     assert "--perturb-angle" in line and "--model full" in line, line

@@ -147,18 +147,27 @@ def bag_input(
     bag: dict[str, Any],
 ) -> tuple[Path, str]:
     """``identify``'s input: ``(log path, joints)``. With ``--bag``, the aligned log written to
-    ``out/aligned_log.csv`` (and ``out/alignment.json``); joints default to the bag's.
+    ``out/aligned_log.csv`` (and ``out/alignment.json``); joints default to the bag's, with
+    ``--log`` to the log's joint columns that the URDF has.
 
     Raises:
-        InvalidArgument: Both or neither of ``--log`` and ``--bag``; no ``--joints`` with ``--log``.
+        InvalidArgument: Both or neither of ``--log`` and ``--bag``; no ``--joints`` with a
+            ``--log`` whose header names no joint of the URDF.
     """
     path: Path | None = bag.get("bag")
     if (path is None) == (log_path is None):
         raise InvalidArgument("--log", "give exactly one of --log CSV and --bag PATH")
     if path is None:
-        if not joints:
-            raise InvalidArgument("--joints", f"name the logged joints used, {_logged(log_path)}")
-        return Path(str(log_path)), joints
+        if not joints and Path(str(log_path)).is_file():  # else reading the log says why
+            known = set(robot.joint_names)
+            logged = [c for c in _joint_columns(log_path) if c in known]
+            if not logged:
+                raise InvalidArgument(
+                    "--joints", "the log's header names no joint of the URDF; name the logged "
+                    f"joints used, {_logged(log_path)}"
+                )  # fmt: skip
+            joints = ",".join(logged)
+        return Path(str(log_path)), joints or ""
     options = {k: bag[k] for k in BAG_KEYS if k != "bag"}
     wanted = joints.split(",") if joints else None
     log, alignment = log_from_bag(robot, frame, path, **options, joints=wanted)
@@ -240,15 +249,20 @@ def convert(
                f"{', '.join(log.axes)}) and {report}")  # fmt: skip
 
 
-def _logged(log_path: object) -> str:
-    """What ``--joints`` could be: the log's joint columns (its header without ``t`` and the
-    measurement columns), or an example when the header cannot be read."""
+def _joint_columns(log_path: object) -> list[str]:
+    """The log's joint columns: its header without ``t`` and the measurement columns (none
+    when the header cannot be read: reading the log then says why)."""
     try:
         with open(str(log_path), encoding="utf-8") as file:
             header = [c.strip() for c in file.readline().split(",")]
     except (OSError, UnicodeDecodeError):
-        return "e.g. j1,j2"
-    columns = [c for c in header if c and c not in ("t", "x", "y", "z", "rx", "ry", "rz")]
+        return []
+    return [c for c in header if c and c not in ("t", "x", "y", "z", "rx", "ry", "rz")]
+
+
+def _logged(log_path: object) -> str:
+    """What ``--joints`` could be: the log's joint columns, or an example when there are none."""
+    columns = _joint_columns(log_path)
     return (
         f"e.g. --joints {','.join(columns)} (the log's joint columns)"
         if columns

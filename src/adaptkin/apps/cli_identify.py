@@ -32,7 +32,11 @@ if TYPE_CHECKING:
 @click.option("--log", "log_path", type=click.Path(path_type=Path), help="CSV log (or --bag)")
 @click.option("--frame", required=True, help="measured frame (e.g. tool0)")
 @click.option("--axes", default="x,y,z", show_default=True, help="measured axes")
-@click.option("--joints", help="logged joints used (any number; with --bag: default the bag's)")
+@click.option(
+    "--joints",
+    help="logged joints used (any number; default: the log's joint columns that the URDF has, "
+    "with --bag the bag's)",
+)
 @click.option(
     "--params",
     default=None,
@@ -159,10 +163,10 @@ def identify(
             prior_log_path, scales, frames_path,
         )  # fmt: skip
         return
+    log = read_log(log_path, robot=nominal)
     task = Task.create(nominal, frame, axes, joints, square=False)
     patterns = params.split(",") if params else chain_parameter_names(nominal, frame)
     parameters = ParameterSet(nominal, patterns)
-    log = read_log(log_path, robot=nominal)
     settings = IdentifySettings(window=window, stack_size=stack_size, information=information)
     ident = identify_from_log(nominal, parameters, task, log, settings)
     validation = None

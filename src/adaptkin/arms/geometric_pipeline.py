@@ -26,6 +26,7 @@ from adaptkin.arms.geometric_setup import geometric_arm_experiment
 from adaptkin.calibration.frames_file import write_frames
 from adaptkin.calibration.geometric_fit import fit_geometry
 from adaptkin.calibration.geometric_validation import held_out_rms
+from adaptkin.calibration.joint_ranges import limit_excursions, limit_lines
 from adaptkin.calibration.urdf_export import write_calibrated_urdf
 from adaptkin.model.branches import BranchMotion, off_branch_motion
 from adaptkin.model.robot import Robot
@@ -83,7 +84,13 @@ class GeometricSimulation:
             "held": [n for n in self.experiment.geometry.names
                      if n not in set(self.experiment.estimated_geometry.names)],
             "off_branch": [m.to_dict() for m in self.off_branch],
+            "joint_limits_exceeded": self.limit_excursions(),
         }  # fmt: skip
+
+    def limit_excursions(self) -> dict[str, dict[str, list[float]]]:
+        """Joints the run moved outside their URDF limits
+        (:func:`adaptkin.calibration.joint_ranges.limit_excursions`)."""
+        return limit_excursions(self.experiment.geometry.robot, self.run.q)
 
     def tracking_after(self, after: float) -> float | None:
         """The largest norm [m] of the position tracking error from ``after`` [s] on (None for
@@ -112,6 +119,10 @@ class GeometricSimulation:
                 else [f"largest position tracking error after 2 s: {tracking * 1e3:.3g} mm"]
             )
             + [f"other branch moved: {m.line()}" for m in self.off_branch]
+            + [
+                f"WARNING: the run left the URDF joint limits (a real arm stops): {line}"
+                for line in limit_lines(self.limit_excursions())
+            ]  # fmt: skip
         )
 
     def write(self, out: str | Path) -> list[str]:

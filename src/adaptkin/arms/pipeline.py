@@ -36,6 +36,7 @@ from adaptkin.arms.setup import (
     validate_setup,
 )
 from adaptkin.calibration.identifiability import IdentifiabilityReport
+from adaptkin.calibration.joint_ranges import limit_excursions
 from adaptkin.calibration.validation import ValidationReport
 from adaptkin.exceptions import InvalidArgument, NotIdentifiable
 from adaptkin.model.branches import BranchMotion, off_branch_motion
@@ -90,8 +91,11 @@ class ArmSimulation:
 
     @property
     def summary(self) -> dict[str, Any]:
-        """The run's summary (``summary.json``, :meth:`RunResult.summary`)."""
-        return self.result.summary()
+        """The run's summary (``summary.json``, :meth:`RunResult.summary`) and the joints the
+        run moved outside their URDF limits (``joint_limits_exceeded``,
+        :func:`adaptkin.calibration.joint_ranges.limit_excursions`)."""
+        excursions = limit_excursions(self.setup.nominal, self.result.q)
+        return {**self.result.summary(), "joint_limits_exceeded": excursions}
 
     def write_calibrated_urdf(self, destination: str | Path) -> Path:
         """Write :attr:`calibrated_urdf` (the nominal URDF with the final estimate) to a file;

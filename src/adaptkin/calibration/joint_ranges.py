@@ -5,7 +5,9 @@ joints moved predicts nothing about the others' origins, and a validation (or us
 them may err by millimetres without any warning from the fit. :func:`joint_ranges` records each
 joint's range over a set of configurations; :func:`range_warnings` names the joints a later set
 moves beyond the learned range, by more than ``max(margin, 10 % of the learned span)`` [rad or m],
-and those the training never moved (span below ``still``).
+and those the training never moved (span below ``still``). :func:`limit_excursions` finds where a
+run (a simulation: the velocity-level controller knows no joint limits) left the URDF's
+position limits, which a real arm would not.
 """
 
 from __future__ import annotations
@@ -14,7 +16,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-__all__ = ["joint_ranges", "range_warnings"]
+from adaptkin.model.robot import Robot
+
+__all__ = ["joint_ranges", "limit_excursions", "limit_lines", "range_warnings"]
 
 
 def joint_ranges(names: Sequence[str], values: np.ndarray) -> dict[str, tuple[float, float]]:
@@ -60,3 +64,40 @@ def range_warnings(
                 line += " (it did not move during calibration)"
             lines.append(line)
     return lines
+
+
+def limit_excursions(
+    robot: Robot, configurations: np.ndarray, tolerance: float = 1e-6
+) -> dict[str, dict[str, list[float]]]:
+    """The joints whose positions in ``configurations`` (K, nq) leave their URDF limits.
+
+    Only one-coordinate joints (revolute, prismatic) with a usable range (``upper > lower``)
+    are checked; continuous joints have none.
+
+    Returns:
+        ``{joint: {"reached": [min, max], "limits": [lower, upper]}}`` [rad or m], for each
+        joint below ``lower - tolerance`` or above ``upper + tolerance`` somewhere.
+    """
+    model, q = robot.model, np.asarray(configurations, dtype=float)
+    out = {}
+    for name in robot.one_dof_joint_names:
+        joint = model.joints[robot.joint_id(name)]
+        if joint.nq != 1:
+            continue
+        i = joint.idx_q
+        lower, upper = float(model.lowerPositionLimit[i]), float(model.upperPositionLimit[i])
+        if not upper > lower or not (np.isfinite(lower) and np.isfinite(upper)):
+            continue
+        lo, hi = float(np.nanmin(q[:, i])), float(np.nanmax(q[:, i]))
+        if lo < lower - tolerance or hi > upper + tolerance:
+            out[name] = {"reached": [lo, hi], "limits": [lower, upper]}
+    return out
+
+
+def limit_lines(excursions: dict[str, dict[str, list[float]]]) -> list[str]:
+    """One line per joint of :func:`limit_excursions`."""
+    return [
+        f"{name}: reached [{v['reached'][0]:.2f}, {v['reached'][1]:.2f}], URDF limits "
+        f"[{v['limits'][0]:.2f}, {v['limits'][1]:.2f}]"
+        for name, v in excursions.items()
+    ]
