@@ -85,7 +85,31 @@ class GeometricSimulation:
                      if n not in set(self.experiment.estimated_geometry.names)],
             "off_branch": [m.to_dict() for m in self.off_branch],
             "joint_limits_exceeded": self.limit_excursions(),
+            "sigma_min_jhat": self.conditioning(),
         }  # fmt: skip
+
+    def conditioning(self) -> dict[str, Any]:
+        """The run's closest approach to a singularity of the estimated task Jacobian: the
+        smallest ``sigma_min(Jhat)`` the controller computed and when, and the steps it damped
+        (below ``singular_threshold``). The controller computes ``sigma_min`` only on steps
+        its cheap bound does not certify above the threshold (NaN on the others)."""
+        sigma, t = self.run.sigma_min, self.run.t
+        threshold = self.experiment.settings.singular_threshold
+        computed = np.isfinite(sigma)
+        if not computed.any():
+            return {"threshold": threshold, "min": None, "t_min_s": None, "damped_steps": 0}
+        k = int(np.nanargmin(sigma))
+        return {"threshold": threshold, "min": float(sigma[k]), "t_min_s": float(t[k]),
+                "damped_steps": int(np.sum(sigma[computed] < threshold))}  # fmt: skip
+
+    def conditioning_line(self) -> str:
+        """:meth:`conditioning` for the console."""
+        c = self.conditioning()
+        if c["min"] is None or c["damped_steps"] == 0:
+            return f"sigma_min(Jhat) stayed above the damping threshold {c['threshold']:g}"
+        return (f"sigma_min(Jhat) fell below the damping threshold {c['threshold']:g} on "
+                f"{c['damped_steps']} steps (min {c['min']:.3g} at {c['t_min_s']:.2f} s): the "
+                "run passed near a singularity")  # fmt: skip
 
     def limit_excursions(self) -> dict[str, dict[str, list[float]]]:
         """Joints the run moved outside their URDF limits
@@ -118,6 +142,7 @@ class GeometricSimulation:
                 if tracking is None
                 else [f"largest position tracking error after 2 s: {tracking * 1e3:.3g} mm"]
             )
+            + [self.conditioning_line()]
             + [f"other branch moved: {m.line()}" for m in self.off_branch]
             + [
                 f"WARNING: the run left the URDF joint limits (a real arm stops): {line}"
