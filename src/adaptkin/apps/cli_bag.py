@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 import click
+import numpy as np
 
 from adaptkin.apps.cli_common import library_errors
 from adaptkin.exceptions import InvalidArgument
@@ -28,7 +29,7 @@ from adaptkin.model.robot import Robot
 
 #: The keyword names of :data:`BAG_OPTIONS` (as click passes them).
 BAG_KEYS = ("bag", "joint_states", "measurement", "child_frame", "latency", "max_latency",
-            "gap_periods")  # fmt: skip
+            "gap_periods", "clock_offset")  # fmt: skip
 
 BAG_OPTIONS = [
     click.option(
@@ -61,6 +62,13 @@ BAG_OPTIONS = [
         help="with --bag: half-width of the latency search [s]",
     ),
     click.option(
+        "--clock-offset",
+        callback=lambda _ctx, _param, value: _clock_offset(value),
+        help="the tracker's clock ahead of the robot's [s], or 'auto': found by matching the "
+        "marker's speed to the joint log's (a tracker export counted from its own start); the "
+        "latency is then searched (or --latency fixed) around it",
+    ),
+    click.option(
         "--gap-periods",
         type=float,
         default=DEFAULT_GAP_PERIODS,
@@ -88,6 +96,7 @@ def log_from_bag(
     max_latency: float = 0.5,
     gap_periods: float = DEFAULT_GAP_PERIODS,
     joints: list[str] | None = None,
+    clock_offset: float | str | None = None,
 ) -> tuple[MeasurementLog, Alignment]:
     """Read, align (estimating the latency unless given) and return the log.
 
@@ -101,14 +110,16 @@ def log_from_bag(
 
     if not measurement:
         raise InvalidArgument("--measurement", "with --bag, name the tracker's TOPIC[:FIELD]")
-    if frame is None and latency is None:
+    if frame is None and (latency is None or clock_offset == "auto"):
         raise InvalidArgument(
-            "--frame", "the latency search fits the arm: give --frame or --latency"
+            "--frame",
+            "the latency and clock-offset searches fit the arm: give --frame, or "
+            "--latency and a numeric --clock-offset",
         )
     topic, field = parse_measurement(measurement)
     recording = read_bag(bag, joint_states, topic, field, child_frame, robot, joints)
     streams = timed_streams(recording, robot, gap_periods)
-    return align_recording(robot, frame or "", streams, latency, max_latency)
+    return align_recording(robot, frame or "", streams, latency, max_latency, clock_offset)
 
 
 def log_from_csvs(
@@ -122,6 +133,7 @@ def log_from_csvs(
     max_latency: float = 0.5,
     gap_periods: float = DEFAULT_GAP_PERIODS,
     joints: list[str] | None = None,
+    clock_offset: float | str | None = None,
 ) -> tuple[MeasurementLog, Alignment]:
     """A joint log and a tracker export (:mod:`adaptkin.io.stream_csv`) aligned as a bag's
     streams (estimating the latency unless given)."""
@@ -129,13 +141,15 @@ def log_from_csvs(
     from adaptkin.io.alignment import timed_streams
     from adaptkin.io.stream_csv import read_stream_csvs
 
-    if frame is None and latency is None:
+    if frame is None and (latency is None or clock_offset == "auto"):
         raise InvalidArgument(
-            "--frame", "the latency search fits the arm: give --frame or --latency"
+            "--frame",
+            "the latency and clock-offset searches fit the arm: give --frame, or "
+            "--latency and a numeric --clock-offset",
         )
     recording = read_stream_csvs(joint_log, tracker_log, robot, joints, unit, time_unit)
     streams = timed_streams(recording, robot, gap_periods)
-    return align_recording(robot, frame or "", streams, latency, max_latency)
+    return align_recording(robot, frame or "", streams, latency, max_latency, clock_offset)
 
 
 def bag_input(
@@ -235,7 +249,8 @@ def convert(
     options = {k: bag[k] for k in BAG_KEYS if k != "bag"}
     wanted = joints.split(",") if joints else None
     if joint_log is not None and tracker_log is not None:
-        timing = {k: options[k] for k in ("latency", "max_latency", "gap_periods")}
+        timing = {k: options[k] for k in ("latency", "max_latency", "gap_periods",
+                                          "clock_offset")}  # fmt: skip
         log, alignment = log_from_csvs(robot, frame, joint_log, tracker_log, tracker_unit,
                                        time_unit, **timing, joints=wanted)  # fmt: skip
     else:
@@ -247,6 +262,23 @@ def convert(
         click.echo(line)
     click.echo(f"wrote {out} ({len(log)} samples: t, {', '.join(log.joints)}, "
                f"{', '.join(log.axes)}) and {report}")  # fmt: skip
+
+
+def _clock_offset(value: str | None) -> float | str | None:
+    """``--clock-offset``: None, ``"auto"`` or seconds.
+
+    Raises:
+        click.BadParameter: Anything else (a usage error, as for any option's type).
+    """
+    if value is None or value == "auto":
+        return value
+    try:
+        offset = float(value)
+    except ValueError:
+        offset = float("nan")
+    if not np.isfinite(offset):
+        raise click.BadParameter(f"a number of seconds or 'auto', got {value!r}")
+    return offset
 
 
 def _joint_columns(log_path: object) -> list[str]:

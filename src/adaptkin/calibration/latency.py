@@ -42,7 +42,7 @@ decimated), so that every trial is scored on the same samples.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -271,15 +271,39 @@ def align_recording(
     streams: TimedStreams,
     latency: float | None = None,
     max_latency: float = 0.5,
+    clock_offset: float | str | None = None,
 ) -> tuple[MeasurementLog, Alignment]:
     """The log of a bag's streams at the given latency, or at the estimated one if None.
 
+    With ``clock_offset`` (the tracker's clock ahead of the robot's by ``c`` [s], a number or
+    ``"auto"``: :func:`adaptkin.calibration.clock_offset.estimate_clock_offset`), the latency
+    is searched (or fixed) around ``c``: the log's latency is ``c + d``, and the alignment's
+    ``latency_search`` records the clock offset.
+
     Raises:
+        InvalidArgument: ``clock_offset`` neither a finite number nor ``"auto"``.
         LogFormatError: No overlap in time (:func:`adaptkin.io.alignment.align`).
-        NotIdentifiable: The latency cannot be estimated (:func:`estimate_latency`).
+        NotIdentifiable: The latency or the clock offset cannot be estimated.
     """
+    offset, details = 0.0, {}
+    if isinstance(clock_offset, str):
+        if clock_offset != "auto":
+            raise InvalidArgument("clock_offset", f"a number [s] or 'auto', got {clock_offset!r}")
+        from adaptkin.calibration.clock_offset import estimate_clock_offset
+
+        found = estimate_clock_offset(robot, frame, streams)
+        offset, details = found.offset, {"clock_offset": {**found.details(), "source": "estimated"}}
+    elif clock_offset is not None:
+        if not np.isfinite(clock_offset):
+            raise InvalidArgument("clock_offset", f"must be finite, got {clock_offset}")
+        offset, details = float(clock_offset), {"clock_offset": {"offset_s": float(clock_offset),
+                                                                 "source": "fixed"}}  # fmt: skip
     if latency is not None:
-        return align(streams, latency)
-    check_overlap(streams, max_latency)
-    estimate = estimate_latency(robot, frame, streams, max_latency)
-    return align(streams, estimate.latency, estimate.std, "estimated", estimate.details())
+        log, alignment = align(streams, offset + latency)
+        alignment.latency_details.update(details)
+        return log, alignment
+    shifted = replace(streams, t_measured=streams.t_measured - offset)
+    check_overlap(shifted, max_latency)
+    estimate = estimate_latency(robot, frame, shifted, max_latency)
+    return align(streams, offset + estimate.latency, estimate.std, "estimated",
+                 {**estimate.details(), **details})  # fmt: skip

@@ -239,7 +239,8 @@ def _no_overlap(streams: TimedStreams, note: str) -> LogFormatError:
             f"no overlap in time: joint states {recording.joints.topic!r} cover "
             f"{origin + first:.3f}-{origin + last:.3f} s, measurements "
             f"{recording.measurement.topic!r} {origin + tm[0]:.3f}-{origin + tm[-1]:.3f} s "
-            f"(stamps of the bag's clocks; {note})"
+            f"(stamps of the bag's clocks; {note}; a tracker counting from its own start: "
+            "--clock-offset auto finds the offset from the marker's speed)"
         ],
     )
 
@@ -312,7 +313,16 @@ class Alignment:
 
     def lines(self) -> list[str]:
         """The console summary."""
-        if self.latency_source == "fixed":
+        clock = self.latency_details.get("clock_offset")
+        if clock is not None:  # seconds to hours: the clock offset and the latency in one
+            how = (f"{clock['source']} {clock['offset_s']:.3f} s" +
+                   (f", speeds' correlation {clock['correlation']:.3f}"
+                    if "correlation" in clock else ""))  # fmt: skip
+            latency = f"clock offset + latency {self.latency:.6f} s"
+            if self.latency_source != "fixed":
+                latency += f" +- {self.latency_std * 1e3:.3f} ms"
+            latency += f" (clock offset {how})"
+        elif self.latency_source == "fixed":
             latency = f"latency {self.latency * 1e3:.3f} ms (fixed)"
         else:
             latency = (
