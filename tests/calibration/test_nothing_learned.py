@@ -8,6 +8,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 import pytest
 from click.testing import CliRunner
 
@@ -126,3 +127,19 @@ def test_the_noise_estimate_finds_the_tracker_noise_on_a_slow_log() -> None:
     smooth = np.c_[np.sin(0.5 * t), np.cos(0.3 * t), 0.1 * t]
     noisy = smooth + rng.normal(0.0, 2e-4, size=smooth.shape)
     assert measurement_noise(noisy) == pytest.approx(2e-4, rel=0.1)
+
+
+def test_a_log_in_a_tracker_frame_of_its_own_is_told_to_fit_the_base(ur5_log) -> None:
+    nominal, parameters, task, log = ur5_log
+    R = pin.rpy.rpyToMatrix(0.3, -0.2, 1.1)
+    x = log.x.copy()
+    x[:, :3] = log.x[:, :3] @ R.T + np.array([1.5, -0.4, 0.2])  # 1.1 rad turned, 1.5 m away
+    moved = MeasurementLog(log.t, log.joints, log.q, log.axes, x)
+    ident = identify_from_log(nominal, parameters, task, moved)
+    (warning,) = [w for w in ident.warnings if "far above" in w]
+    assert "a frame of their own" in warning and "--base" in warning
+    # left alone when the frame is the URDF root's; a missing joint keeps its own cause
+    joints = [j for j in task.joints if j != "wrist_2_joint"]
+    partial = Task.create(nominal, "tool0", "x,y,z", joints, square=False)
+    missing = identify_from_log(nominal, parameters, partial, log)
+    assert not any("a frame of their own" in w for w in missing.warnings)

@@ -43,7 +43,11 @@ from adaptkin.calibration.log_validation import (
     rms,
     validate_on_log,
 )
-from adaptkin.calibration.result_checks import check_sample_count, result_warnings
+from adaptkin.calibration.result_checks import (
+    check_sample_count,
+    nominal_positions,
+    result_warnings,
+)
 from adaptkin.calibration.streaming import LearningLawEstimator
 from adaptkin.estimation.windows import window_for_period
 from adaptkin.exceptions import InvalidArgument, NotIdentifiable
@@ -389,5 +393,7 @@ def identify_from_log(
         hints=hints,
         agreement=agreement,
         off_branch=off_branch_motion(robot, parameters.apply(robot, absolute_fit.phi), task.frame),
-        warnings=result_warnings(absolute_fit, absolute_residuals, log, task),
+        warnings=result_warnings(
+            absolute_fit, absolute_residuals, log, task, nominal_positions(robot, task, q_full)
+        ),  # fmt: skip
     )

@@ -21,12 +21,16 @@ writing a calibration silently:
     the estimate errs towards fewer warnings).
 
   The usual causes: a joint that moves but is not in ``--joints`` (named when the log has its
-  column), the wrong frame, axes or nominal URDF.
+  column); measurements in a tracker's frame of their own (said when a rigid transform of the
+  nominal model's positions onto the measurements leaves less than a fifth of the residual:
+  then ``--base`` is what is missing); the wrong frame, axes or nominal URDF.
 * **Many samples rejected** (a warning): more than :data:`REJECTED_FRACTION` of the samples
   rejected by the robust rule means the model, not the tracker, is wrong.
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable
 
 import numpy as np
 
@@ -34,6 +38,7 @@ from adaptkin.calibration.batch import MAD_TO_STD, SubspaceFit
 from adaptkin.exceptions import NotIdentifiable
 from adaptkin.io.logs import MeasurementLog
 from adaptkin.model.geometric_model import GeometricModel
+from adaptkin.model.robot import Robot
 from adaptkin.model.task import Task
 
 __all__ = [
@@ -45,6 +50,7 @@ __all__ = [
     "check_sample_count",
     "geometric_result_warnings",
     "measurement_noise",
+    "nominal_positions",
     "result_warnings",
     "turns_the_frame",
 ]
@@ -93,7 +99,11 @@ def measurement_noise(x: np.ndarray) -> float:
 
 
 def result_warnings(
-    fit: SubspaceFit, residuals: np.ndarray, log: MeasurementLog, task: Task
+    fit: SubspaceFit,
+    residuals: np.ndarray,
+    log: MeasurementLog,
+    task: Task,
+    nominal: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> list[str]:
     """Warnings about the absolute fit of ``log`` (module docstring); empty when it looks sane.
 
@@ -102,6 +112,9 @@ def result_warnings(
         residuals: Its residuals on every measured sample and position axis [m].
         log: The log fitted.
         task: Its task (frame, axes, joints).
+        nominal: The nominal model's positions (n, 3) [m] of the frame at the log's samples of
+            the given indices (n,), for the tracker-frame check (called only when the residual
+            is high; skipped without it).
     """
     warnings = []
     x = log.x[:, [log.axes.index(a) for a in task.axes]][:, task.position_rows]
@@ -117,12 +130,22 @@ def result_warnings(
             for k, j in enumerate(log.joints)
             if j not in task.joints and np.ptp(log.q[:, k]) > MOVING_RANGE
         ]
-        cause = (
-            f"logged joints not in --joints move: {', '.join(unlisted)}"
-            if unlisted
-            else "a joint that moved is missing from the log or from --joints, or the frame, "
-            "axes or nominal URDF are not those of the measurements"
-        )
+        framed = None if unlisted or nominal is None else _registered_rms(nominal, x)
+        if unlisted:
+            cause = f"logged joints not in --joints move: {', '.join(unlisted)}"
+        elif framed is not None and framed < 0.2 * sigma:
+            cause = (
+                "the measurements are in a frame of their own (a tracker's): a rigid transform "
+                f"of the nominal model's positions onto them leaves {framed * 1e3:.3g} mm RMS "
+                "per axis; "
+                "fit the URDF root's pose in the tracker frame too (--base; --marker for the "
+                "marker's offset on the tool)"
+            )
+        else:
+            cause = (
+                "a joint that moved is missing from the log or from --joints, or the frame, "
+                "axes or nominal URDF are not those of the measurements"
+            )
         warnings.append(
             f"the residual of the calibration is {fit.sigma * 1e3:.3g} mm std on the samples "
             f"kept, {spread * 1e3:.3g} mm RMS on all, far above the "
@@ -137,6 +160,26 @@ def result_warnings(
             f"(> {REJECTED_FRACTION:.0%}): the model, not the tracker, is probably wrong"
         )
     return warnings
+
+
+#: Most samples of the tracker-frame check.
+REGISTRATION_SAMPLES = 2000
+
+
+def _registered_rms(nominal: Callable[[np.ndarray], np.ndarray], x: np.ndarray) -> float | None:
+    """RMS per axis [m] left when the nominal positions of (at most
+    :data:`REGISTRATION_SAMPLES` evenly spaced) measured samples of ``x`` (K, 3) are mapped onto
+    their measurements by the best rigid transform (Kabsch); None unless the log measures all
+    three position axes at four samples or more."""
+    from adaptkin.calibration.geometric_registration import registration
+
+    index = np.flatnonzero(np.all(np.isfinite(x), axis=1))
+    if x.shape[1] != 3 or len(index) < 4:
+        return None
+    index = index[:: max(1, -(-len(index) // REGISTRATION_SAMPLES))]
+    a, b = nominal(index), x[index]
+    pose = registration(a, b)
+    return float(np.sqrt(np.mean((a @ pose.rotation.T + pose.translation - b) ** 2)))
 
 
 def geometric_result_warnings(
@@ -217,3 +260,13 @@ def turns_the_frame(geometry: GeometricModel) -> bool:
     last = max((k for k, j in enumerate(geometry.chain) if j.moving), default=0)
     tail = {j.name for j in geometry.chain[last:]}
     return any(p.kind == "rotation" and p.owner in tail for p in geometry.parameters)
+
+
+def nominal_positions(
+    robot: Robot, task: Task, q_full: np.ndarray
+) -> Callable[[np.ndarray], np.ndarray] | None:
+    """The nominal positions [m] of the task's frame at the log samples of given indices, for
+    :func:`result_warnings`; None unless the task measures x, y and z."""
+    if len(task.position_rows) != 3:
+        return None
+    return lambda index: np.array([robot.frame_position(q, task.frame_id) for q in q_full[index]])
