@@ -163,6 +163,10 @@ def test_identify_sessions_writes_one_urdf_and_a_frames_file_per_session(ur5, tm
     out = tmp_path / "out"
     report = json.loads((out / "report.json").read_text())
     assert report["sessions"] == ["station1", "station2"]
+    by_model = report["cross_validated_rms_m_by_model"]  # the truth has every kind of error
+    assert set(by_model) == {"translations", "offsets", "full"}
+    assert by_model["full"] < 0.5 * min(by_model["translations"], by_model["offsets"])
+    assert "cross-validated RMS by model [mm]" in result.output and "(best: full)" in result.output
     calibrated = Robot.from_urdf(out / "calibrated.urdf")
     for s, path in enumerate(paths):  # each station's frames with the one URDF: the noise
         check = check_calibration(calibrated, read_frames(out / f"frames_station{s + 1}.json"),

@@ -7,7 +7,8 @@ starts from each session registered on its own (:func:`~adaptkin.calibration.geo
 registered_start`). The strength of the Gaussian priors on the shared joint kinds is chosen as
 for one log (:mod:`adaptkin.calibration.geometric_identification`, step 2): ``folds``-fold
 cross-validation over every session's observations (every ``folds``-th of each, so that each
-fold holds part of every session), the lowest held-out position RMS wins. Written:
+fold holds part of every session), the lowest held-out position RMS wins; the model comparison
+is the cross-validated RMS of each preset on the same folds with the chosen priors. Written:
 ``calibrated.urdf`` (the shared geometry), one ``frames_<session>.json`` per session (its base
 and marker, :mod:`adaptkin.calibration.frames_file`) and ``report.json``.
 """
@@ -16,7 +17,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -41,7 +42,7 @@ from adaptkin.calibration.urdf_export import write_calibrated_urdf
 from adaptkin.exceptions import InvalidArgument
 from adaptkin.io.logs import MeasurementLog
 from adaptkin.model.geometric_model import GeometricModel
-from adaptkin.model.geometry_parameters import preset_names
+from adaptkin.model.geometry_parameters import MODELS, preset_names
 from adaptkin.model.robot import Robot
 
 __all__ = ["SessionIdentification", "identify_sessions"]
@@ -58,6 +59,8 @@ class SessionIdentification:
         prior_scale: The chosen prior scale (None: no prior).
         cv_by_scale: Cross-validated RMS [m] per prior scale tried.
         rms_by_session: Position RMS [m] of each session's observations at the fit.
+        comparison: Cross-validated RMS [m] per model preset (the same folds, the chosen
+            priors; empty when not asked).
     """
 
     sessions: SessionGeometry
@@ -66,6 +69,7 @@ class SessionIdentification:
     prior_scale: float | None
     cv_by_scale: dict[str, float]
     rms_by_session: list[float]
+    comparison: dict[str, float] = field(default_factory=dict)
 
     def summary(self) -> dict[str, Any]:
         """JSON-ready results."""
@@ -84,6 +88,7 @@ class SessionIdentification:
             "rejected": int((~fit.keep).sum()),
             "prior_scale": self.prior_scale,
             "cross_validated_rms_m_by_prior_scale": self.cv_by_scale,
+            "cross_validated_rms_m_by_model": self.comparison,
         }
 
     def lines(self) -> list[str]:
@@ -92,13 +97,21 @@ class SessionIdentification:
         per = ", ".join(f"{n} {r * 1e3:.4f}" for n, r in zip(self.names, self.rms_by_session,
                                                                strict=True))  # fmt: skip
         own = "base and marker" if "marker" in g.per_session else "base"
-        return [
+        lines = [
             f"{len(self.names)} sessions, {own} per session: {len(fit.identified)} of "
             f"{g.size} parameters identified (condition {fit.condition:.3g})",
             f"fit RMS {fit.rms * 1e3:.4f} mm on {int(fit.keep.sum())} observations; by session "
             f"[mm]: {per}; priors: "
             + ("none" if self.prior_scale is None else f"{self.prior_scale} x default sigmas"),
         ]
+        if self.comparison:
+            best = min(self.comparison, key=self.comparison.__getitem__)
+            lines.append(
+                "cross-validated RMS by model [mm] (folds across every session): "
+                + ", ".join(f"{k} {v * 1e3:.4f}" for k, v in self.comparison.items())
+                + f" (best: {best})"
+            )
+        return lines
 
     def write(self, out: str | Path) -> list[str]:
         """Write ``calibrated.urdf``, ``frames_<session>.json`` per session and ``report.json``
@@ -133,6 +146,7 @@ def identify_sessions(
     settings: FitSettings | None = None,
     prior_scales: Sequence[float | None] = PRIOR_SCALES,
     folds: int = 5,
+    compare: bool = True,
 ) -> SessionIdentification:
     """Calibrate one geometry on several sessions (module docstring).
 
@@ -147,6 +161,7 @@ def identify_sessions(
         settings: Fit settings (their ``priors`` are replaced by the chosen ones).
         prior_scales: Prior scales to cross-validate; one value fixes it.
         folds: Cross-validation folds.
+        compare: Also cross-validate every model preset (the model comparison).
 
     Raises:
         InvalidArgument: Fewer than two sessions, names not distinct or not one per log, a
@@ -159,13 +174,14 @@ def identify_sessions(
         )
     with threadpool_limits(limits=1, user_api="blas"):
         return _identify_sessions(robot, frame, logs, list(names), model, marker_per_session,
-                                  settings or FitSettings(), prior_scales, folds)  # fmt: skip
+                                  settings or FitSettings(), prior_scales, folds,
+                                  compare)  # fmt: skip
 
 
 def _identify_sessions(
     robot: Robot, frame: str, logs: Sequence[MeasurementLog], names: list[str], model: str,
     marker_per_session: bool, settings: FitSettings, prior_scales: Sequence[float | None],
-    folds: int,
+    folds: int, compare: bool,
 ) -> SessionIdentification:  # fmt: skip
     arrays = [log_arrays(robot, log) for log in logs]
     for name, (q, _, _) in zip(names, arrays, strict=True):
@@ -189,14 +205,14 @@ def _identify_sessions(
     R_all: np.ndarray | None = None if Rs is None else np.concatenate(Rs)  # type: ignore[arg-type]
     session = np.concatenate([np.full(len(q), s) for s, q in enumerate(qs)])
     cv: dict[str, float] = {}
+    # every folds-th observation of each session: each fold holds part of every session
+    held_out = [
+        np.concatenate([np.flatnonzero(session == s)[k::folds] for s in range(len(qs))])
+        for k in range(folds)
+    ]
     if len(prior_scales) == 1:
         chosen = prior_scales[0]
     else:
-        # every folds-th observation of each session: each fold holds part of every session
-        held_out = [
-            np.concatenate([np.flatnonzero(session == s)[k::folds] for s in range(len(qs))])
-            for k in range(folds)
-        ]
         for scale in prior_scales:
             fit_settings = replace(settings, priors=_priors(scale))
             cv[str(scale)] = cross_validated_rms(
@@ -206,7 +222,21 @@ def _identify_sessions(
         chosen = min(prior_scales, key=lambda s: cv[str(s)])
     final = replace(settings, priors=_priors(chosen))
     fit = fit_geometry(combined, q_all, x_all, R_all, final, theta0=start)  # type: ignore[arg-type]
+    comparison: dict[str, float] = {}
+    for preset in MODELS if compare else ():
+        if preset == model and str(chosen) in cv:  # the same model, folds and priors
+            comparison[preset] = cv[str(chosen)]
+            continue
+        other = SessionGeometry(
+            GeometricModel(robot, frame, preset_names(robot, frame, preset, True, True)),
+            len(logs), per_session,
+        )  # fmt: skip
+        comparison[preset] = cross_validated_rms(
+            other, q_all, x_all, R_all, final,  # type: ignore[arg-type]
+            theta0=registered_start(other, qs, xs, Rs, settings),  # type: ignore[arg-type]
+            held_out=held_out,
+        )  # fmt: skip
     x_fit, _, _ = predict(combined, fit.theta, q_all)  # type: ignore[arg-type]
     errors = np.sum((x_fit - x_all) ** 2, axis=1)
     rms = [float(np.sqrt(np.mean(errors[session == s]))) for s in range(len(qs))]
-    return SessionIdentification(combined, fit, names, chosen, cv, rms)
+    return SessionIdentification(combined, fit, names, chosen, cv, rms, comparison)
