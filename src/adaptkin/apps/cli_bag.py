@@ -175,6 +175,11 @@ def bag_input(
         if not joints and Path(str(log_path)).is_file():  # else reading the log says why
             known = set(robot.joint_names)
             logged = [c for c in _joint_columns(log_path) if c in known]
+            if not logged and Path(str(log_path)).suffix == ".npz":  # a simulated run.npz
+                from adaptkin.io.logs import read_log
+
+                logged = [j for j in read_log(Path(str(log_path)), robot=robot).joints
+                          if j in known]  # fmt: skip
             if not logged:
                 raise InvalidArgument(
                     "--joints", "the log's header names no joint of the URDF; name the logged "

@@ -8,7 +8,9 @@ arm on held-out configurations (:mod:`adaptkin.calibration.geometric_validation`
 draws of the task's joints within ``[-pi, pi]`` and their limits) and returns a
 :class:`GeometricSimulation`, whose :meth:`~GeometricSimulation.write` writes ``run.npz``,
 ``summary.json``, ``calibrated.urdf`` (origins ``xyz`` and ``rpy``, joint offsets folded in),
-``frames.json`` (base pose and marker) and ``true.urdf``.
+``frames.json`` (base pose and marker) and ``true.urdf``. Its ``run.npz`` holds the robot's
+one-dof ``joints`` and the measured ``axes`` too, so that ``read_log(path, robot=...)`` reads it
+as a tracker log (``adaptkin identify --log run.npz``).
 """
 
 from __future__ import annotations
@@ -155,9 +157,13 @@ class GeometricSimulation:
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
         geometry, run = self.experiment.geometry, self.run
+        task = self.experiment.task
+        axes = ["x", "y", "z"] + (["rx", "ry", "rz"] if task.has_orientation else [])
         np.savez_compressed(
             out / "run.npz", t=run.t, q=run.q, x=run.x, R=run.R, e=run.e, tau=run.tau,
             theta=run.theta, theta_true=run.theta_true, names=np.array(run.names, dtype=str),
+            joints=np.array(geometry.robot.one_dof_joint_names, dtype=str),
+            axes=np.array(axes, dtype=str),
         )  # fmt: skip
         (out / "summary.json").write_text(json.dumps(self.summary, indent=2))
         source = geometry.robot.urdf_path

@@ -15,7 +15,9 @@ The measurement columns are any non-empty subset of ``x, y, z, rx, ry, rz`` (the
 An empty cell (or ``nan``) in a measurement column means *missing measurement* (the tracker lost
 the target): it is read as NaN, and estimators skip the sample. Joint positions and time must
 always be present and finite. Reading also accepts the ``run.npz`` schema of
-:mod:`adaptkin.sim.run_result` (a simulated run).
+:mod:`adaptkin.sim.run_result` (a simulated run) and the ``run.npz`` of ``simulate --model``
+(:mod:`adaptkin.arms.geometric_pipeline`: full configurations, measured point and orientation;
+with the robot given).
 
 Every problem found while reading is collected, with its line number in the file (the header is
 line 1), and raised together as one :class:`~adaptkin.exceptions.LogFormatError`. A last row
@@ -319,6 +321,10 @@ def _read_run(
     angle, by :meth:`adaptkin.model.robot.Robot.joint_positions`)."""
     from adaptkin.sim.run_result import RunResult
 
+    with np.load(path) as stored:
+        geometric = "theta_true" in stored.files and "x_desired" not in stored.files
+    if geometric:
+        return _read_geometric_run(path, joints, axes, robot, min_samples)
     try:
         run = RunResult.load(path)
     except (InvalidArgument, OSError, ValueError) as error:
@@ -350,3 +356,49 @@ def _read_run(
     return MeasurementLog(
         run.t.copy(), tuple(want_joints), q.copy(), tuple(want_axes), x.copy(), path
     )
+
+
+def _read_geometric_run(
+    path: Path,
+    joints: Sequence[str] | None,
+    axes: Sequence[str] | None,
+    robot: Robot | None,
+    min_samples: int,
+) -> MeasurementLog:
+    """The ``run.npz`` of ``simulate --model offsets|full``
+    (:class:`adaptkin.arms.geometric_pipeline.GeometricSimulation`) as a log: every joint of
+    ``joints`` (its ``joints`` entry, the robot's one-dof joints), the measured point
+    ``x, y, z`` and, when the run's task had them, the measured orientation as rotation vectors
+    ``rx, ry, rz`` (``log3(R)``)."""
+    problems = []
+    with np.load(path) as stored:
+        data = {k: stored[k] for k in stored.files}
+    for key in ("t", "q", "x", "R"):
+        if key not in data:
+            problems.append(f"not a run.npz of simulate --model: lacks {key!r}")
+    if robot is None:
+        problems.append("q holds full configurations: pass the robot to pick the joints")
+    if problems:
+        raise LogFormatError(str(path), problems)
+    assert robot is not None
+    run_joints = [str(j) for j in data.get("joints", robot.one_dof_joint_names)]
+    run_axes = [str(a) for a in data.get("axes", ["x", "y", "z"])]
+    want_joints = list(joints) if joints is not None else run_joints
+    want_axes = list(axes) if axes is not None else run_axes
+    for what, wanted, have in (("joints", want_joints, run_joints), ("axes", want_axes, run_axes)):
+        missing = [w for w in wanted if w not in have]
+        if missing:
+            problems.append(f"run has {what} {have}, missing {missing}")
+    t = np.asarray(data["t"], dtype=float)
+    if len(t) < min_samples:
+        problems.append(f"{len(t)} samples; at least {min_samples} are needed")
+    if problems:
+        raise LogFormatError(str(path), problems)
+    import pinocchio as pin
+
+    q = robot.joint_positions(want_joints, np.asarray(data["q"], dtype=float))
+    vectors = np.array([pin.log3(R) for R in np.asarray(data["R"], dtype=float)])
+    columns = {"x": data["x"][:, 0], "y": data["x"][:, 1], "z": data["x"][:, 2],
+               "rx": vectors[:, 0], "ry": vectors[:, 1], "rz": vectors[:, 2]}  # fmt: skip
+    x = np.stack([columns[a] for a in want_axes], axis=1)
+    return MeasurementLog(t.copy(), tuple(want_joints), q, tuple(want_axes), x, path)

@@ -67,7 +67,7 @@ class Linearization:
         self.robot = geometry.robot_at(theta)
         model = self.robot.model
         self.model, self.data = model, model.createData()
-        self.frame_id = model.getFrameId(geometry.frame)
+        self.frame_id = self.robot.frame_id(geometry.frame)  # a link named as a joint: the link
         # checked once: has_mimic walks the joints (about 13 us), too slow for every step
         self._mimic = has_mimic(model)
         self._chain: ChainPasses | None = None  # built at the first evaluate_many
