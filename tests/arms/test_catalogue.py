@@ -143,3 +143,30 @@ def test_resolve_package_uri_leaves_other_names_unchanged(tmp_path: Path) -> Non
     (tmp_path / "pkg").mkdir()
     (tmp_path / "pkg" / "a.stl").write_text("solid a\nendsolid a\n")
     assert resolve_package_uri("package://pkg/a.stl", [tmp_path]) == str(tmp_path / "pkg" / "a.stl")
+
+
+@pytest.mark.parametrize("name", robot_names())
+def test_the_full_model_at_zero_is_the_urdf_on_every_end_effector_frame(name: str) -> None:
+    """Every catalogue frame through the full model (base, marker; the frame looked up as the
+    robot does, a link before a joint of the same name): at theta = 0 its prediction is the
+    URDF's forward kinematics, and its Jacobian that of finite differences."""
+    import numpy as np
+
+    from adaptkin.model.geometric_model import GeometricModel
+    from adaptkin.model.geometry_parameters import preset_names
+    from adaptkin.model.robot import Robot
+
+    entry = get_robot(name)
+    robot = Robot.from_urdf(entry.urdf_path)
+    rng = np.random.default_rng(0)
+    q = robot.configurations(entry.joints, rng.uniform(-1.0, 1.0, (3, len(entry.joints))))
+    for frame in entry.end_effector_frames:
+        geometry = GeometricModel(robot, frame, preset_names(robot, frame, "full", True, True))
+        x, _, Y = geometry.linearize(np.zeros(geometry.size)).evaluate_many(q)
+        fid = robot.frame_id(frame)
+        np.testing.assert_allclose(x, [robot.frame_position(c, fid) for c in q], atol=1e-12)
+        h, k = 1e-7, int(rng.integers(geometry.size))
+        step = np.zeros(geometry.size)
+        step[k] = h
+        x_h, _, _ = geometry.linearize(step).evaluate_many(q)
+        np.testing.assert_allclose(Y[:, :3, k], (x_h - x) / h, atol=1e-5)
