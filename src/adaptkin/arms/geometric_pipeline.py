@@ -146,11 +146,21 @@ class GeometricSimulation:
             )
             + [self.conditioning_line()]
             + [f"other branch moved: {m.line()}" for m in self.off_branch]
-            + [
-                f"WARNING: the run left the URDF joint limits (a real arm stops): {line}"
-                for line in limit_lines(self.limit_excursions())
-            ]  # fmt: skip
+            + self.limit_warnings()
         )
+
+    def limit_warnings(self) -> list[str]:
+        """One line per joint the run moved outside its URDF limits, and why that happens
+        with the base estimated."""
+        lines = [f"WARNING: the run left the URDF joint limits (a real arm stops): {line}"
+                 for line in limit_lines(self.limit_excursions())]  # fmt: skip
+        if lines and any(p.kind == "base" for p in self.experiment.geometry.parameters):
+            lines.append(
+                "  the true base is drawn 10 x --perturb (and --perturb-angle) from the nominal, "
+                "and the desired path, planned on the nominal, moves with it: on a small arm "
+                "try a smaller --perturb"
+            )
+        return lines
 
     def write(self, out: str | Path) -> list[str]:
         """Write the files (module docstring) into ``out``; returns their names."""
