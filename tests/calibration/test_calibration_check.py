@@ -108,3 +108,33 @@ def test_the_command_prints_writes_json_and_refuses_an_unknown_frame(calibrated,
     with pytest.raises(FrameNotFound):
         check_calibration(Robot.from_urdf(folder / "calibrated.urdf"), read_frames(wrong),
                           pose_log(entry, geometry, theta, 5, 6))  # fmt: skip
+
+
+def test_a_log_in_the_root_frame_is_checked_with_frame_alone(tmp_path):
+    """A translation-model calibration (no frames.json): --frame F, the log measuring F's origin
+    in the URDF root's frame; the same figures as an identity frames.json gives."""
+    entry = get_robot("ur5")
+    robot = Robot.from_urdf(entry.urdf_path)
+    geometry = GeometricModel(robot, "tool0", preset_names(robot, "tool0", "translations"))
+    theta = np.random.default_rng(3).normal(0.0, 2e-3, geometry.size)
+    (tmp_path / "calibrated.urdf").write_text(geometry.urdf_text(theta))
+    log = pose_log(entry, geometry, theta, 60, 7).write(tmp_path / "held_out.csv")
+    common = ["check", "--urdf", str(tmp_path / "calibrated.urdf"), "--log", str(log)]
+    result = CliRunner().invoke(main, [*common, "--frame", "tool0", "--json",
+                                       str(tmp_path / "a.json")])  # fmt: skip
+    assert result.exit_code == 0, result.output
+    identity = write_frames(tmp_path / "frames.json", np.zeros(3), np.zeros(3), "tool0",
+                            np.zeros(3))  # fmt: skip
+    same = CliRunner().invoke(main, [*common, "--frames", str(identity), "--json",
+                                     str(tmp_path / "b.json")])  # fmt: skip
+    a, b = (json.loads((tmp_path / f).read_text()) for f in ("a.json", "b.json"))
+    assert a == b and a["rms_m"] == pytest.approx(NOISE * np.sqrt(3), rel=0.25)
+    nominal = CliRunner().invoke(main, ["check", "--urdf", str(entry.urdf_path), "--log",
+                                        str(log), "--frame", "tool0"])  # fmt: skip
+    assert nominal.exit_code == 0 and "position error: RMS" in nominal.output
+    for wrong in ([], ["--frame", "tool0", "--frames", str(identity)]):
+        refused = CliRunner().invoke(main, [*common, *wrong])
+        assert refused.exit_code == 2 and "--frame" in refused.output
+    unknown = CliRunner().invoke(main, [*common, "--frame", "no_such_link"])
+    assert unknown.exit_code == 2 and "no_such_link" in unknown.output
+    assert same.exit_code == 0

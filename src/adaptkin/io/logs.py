@@ -33,6 +33,7 @@ import csv
 import io
 import math
 import warnings
+import zipfile
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -321,8 +322,11 @@ def _read_run(
     angle, by :meth:`adaptkin.model.robot.Robot.joint_positions`)."""
     from adaptkin.sim.run_result import RunResult
 
-    with np.load(path) as stored:
-        geometric = "theta_true" in stored.files and "x_desired" not in stored.files
+    try:
+        with np.load(path) as stored:
+            geometric = "theta_true" in stored.files and "x_desired" not in stored.files
+    except (OSError, ValueError, zipfile.BadZipFile) as error:  # truncated, not an npz
+        raise LogFormatError(str(path), [f"not a run.npz: {error}"]) from None
     if geometric:
         return _read_geometric_run(path, joints, axes, robot, min_samples)
     try:
