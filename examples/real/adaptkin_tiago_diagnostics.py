@@ -51,10 +51,14 @@ from adaptkin.model.robot import Robot  # noqa: E402
 
 
 def figaroh_names(geometry: GeometricModel, figaroh_params: list[str]) -> list[str]:
-    """FIGAROH's ``full_params`` names as adaptkin names (module docstring, point 1)."""
+    """FIGAROH's parameter names as adaptkin names (module docstring, point 1; the joint offsets
+    ``offsetR<a>_<joint>`` of its ``joint_offset`` level as ``<joint>.offset``)."""
     out = []
     for name in figaroh_params:
         if name.startswith(("base_", "pEE")):
+            continue
+        if name.startswith("offset"):  # "offsetRZ_arm_2_joint": the joint's zero offset
+            out.append(f"{name.split('_', 1)[1]}.offset")
             continue
         kind, joint = name[2:].split("_", 1)  # "px_arm_2_joint" -> ("px", "arm_2_joint")
         axis = kind[-1]

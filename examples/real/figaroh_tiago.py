@@ -41,7 +41,8 @@ Usage (from the repository root; the data directory holds figaroh-examples' post
 Options: ``--urdf`` (default: example-robot-data's ``tiago.urdf``; figaroh-examples uses
 ``tiago_48_schunk.urdf``, the same arm geometry up to the torso and arm_1 placements, which the
 base absorbs), ``--models``, ``--point``, ``--outlier-threshold`` (FIGAROH's sample exclusion, off
-by default: no posture is dropped), ``--json``.
+by default: no posture is dropped), ``--json``, ``--base-body b`` (the point in the frame of the
+base body whose pose columns are ``xb, ..., phizb``: the Vicon and OptiTrack sessions).
 """
 
 from __future__ import annotations
@@ -261,6 +262,9 @@ def main(argv=None) -> dict:
     parser.add_argument("--models", default=",".join(MODELS), help=f"subset of {MODELS}")
     parser.add_argument("--outlier-threshold", type=float, default=None, help="[m]; off if unset")
     parser.add_argument("--json", type=Path, default=None, help="write the figures here")
+    parser.add_argument(
+        "--base-body", default=None, help="suffix of a base body's pose columns: point in its frame"
+    )
     args = parser.parse_args(argv)
     models = [m.strip() for m in args.models.split(",") if m.strip()]
     unknown = [m for m in models if m not in MODELS]
@@ -273,8 +277,10 @@ def main(argv=None) -> dict:
     logging.getLogger("calibration").setLevel(logging.ERROR)
     urdf = args.urdf or default_urdf()
     robot_model = pin.buildModelFromUrdf(str(urdf))  # kinematics only: meshes are not needed
-    train = read_static_postures(args.train, point=args.point, joints=JOINTS)
-    tests = [read_static_postures(p, point=args.point, joints=JOINTS) for p in args.test]
+    train = read_static_postures(args.train, point=args.point, joints=JOINTS,
+                                 base_body=args.base_body)  # fmt: skip
+    tests = [read_static_postures(p, point=args.point, joints=JOINTS, base_body=args.base_body)
+             for p in args.test]  # fmt: skip
     names = [p.stem.removeprefix("qualisys_").removesuffix("_static_postures") for p in args.test]
     print(
         f"FIGAROH {importlib.metadata.version('figaroh')}, Pinocchio {pin.__version__}; "

@@ -23,7 +23,10 @@ every calibration, so the figures compare the calibrations, not the registration
 
     python examples/real/reregister_tiago.py URDF TRAIN.log.csv FIGAROH.json TEST.log.csv...
 
-(logs as written by ``tiago_session_to_log.py``; docs/real-data.md, section 9).
+(logs as written by ``tiago_session_to_log.py``; docs/real-data.md, section 9). ``--marker``
+re-fits the marker too (another rigid-body definition); ``--keep-base`` with it re-fits the
+marker only, for test sessions in the training session's frame (the Vicon sessions written in
+their base body's frame, docs/real-data.md section 11).
 """
 
 from __future__ import annotations
@@ -56,23 +59,26 @@ REGISTRATION = [f"base.{a}" for a in ("x", "y", "z", "rx", "ry", "rz")] + [
 ]
 
 
-def calibrations(urdf: Path, train: Path, figaroh_json: Path, out: Path) -> dict[str, Path]:
-    """Fit the three calibrations (module docstring) on ``train``; their folders by name."""
+def calibrations(
+    urdf: Path, train: Path, figaroh_json: Path, out: Path,
+    figaroh_models: tuple[str, ...] = ("full_params",),
+) -> dict[str, Path]:  # fmt: skip
+    """Fit the calibrations (module docstring; one per FIGAROH class of ``figaroh_models``) on
+    ``train``; their folders by name."""
     robot = Robot.from_urdf(urdf)
     log = read_log(train, robot=robot)
-    fitted = json.loads(figaroh_json.read_text())["models"]["full_params"]["params"]
+    models = json.loads(figaroh_json.read_text())["models"]
     geometry = GeometricModel(robot, FRAME, REGISTRATION)
-    figaroh = figaroh_names(geometry, list(fitted))
-    runs = {
-        "registration": {"params": REGISTRATION, "prior_scales": (None,)},
-        "FIGAROH full_params": {"params": figaroh, "prior_scales": (None,)},
-        "adaptkin full (default)": {"model": "full", "base": True, "marker": True},
-    }
+    runs: dict[str, dict] = {"registration": {"params": REGISTRATION, "prior_scales": (None,)}}
+    for model in figaroh_models:
+        names = figaroh_names(geometry, list(models[model]["params"]))
+        runs[f"FIGAROH {model}"] = {"params": names, "prior_scales": (None,)}
+    runs["adaptkin full (default)"] = {"model": "full", "base": True, "marker": True}
     folders = {}
     for name, options in runs.items():
         ident = identify_geometry(robot, FRAME, log, compare=False, settings=KEEP_ALL,
                                   **options)  # type: ignore[arg-type]  # fmt: skip
-        folder = out / name.split()[0].lower()
+        folder = out / name.split(" (")[0].lower().replace(" ", "_").replace("+", "_")
         ident.write(folder)
         folders[name] = folder
         print(f"{name}: {len(ident.fit.fitted)} parameters fitted, train RMS "
@@ -80,12 +86,14 @@ def calibrations(urdf: Path, train: Path, figaroh_json: Path, out: Path) -> dict
     return folders
 
 
-def re_registered(folder: Path, test: Path, marker: bool) -> np.ndarray:
-    """Point 1's position errors (K,) [m] on ``test`` after re-registering the base (and, with
-    ``marker``, the marker)."""
+def re_registered(folder: Path, test: Path, marker: bool, base: bool = True) -> np.ndarray:
+    """Point 1's position errors (K,) [m] on ``test`` after re-registering the base (unless not
+    ``base``) and, with ``marker``, the marker."""
     robot = Robot.from_urdf(folder / "calibrated.urdf")
     log = read_log(test, robot=robot)
-    params = ["base.*", "marker.*"] if marker else ["base.*"]
+    params = (["base.*"] if base else []) + (["marker.*"] if marker else [])
+    if not params:
+        raise ValueError("re-register the base, the marker or both")
     ident = identify_geometry(robot, FRAME, log, params=params, compare=False, settings=KEEP_ALL,
                               frames=read_frames(folder / "frames.json"))  # fmt: skip
     q, x, _ = log_arrays(robot, log)
@@ -105,11 +113,25 @@ def main(argv: list[str] | None = None) -> None:
         action="store_true",
         help="re-fit the marker too (another rigid-body definition)",
     )
+    parser.add_argument(
+        "--keep-base",
+        action="store_true",
+        help="with --marker: re-fit the marker only (the test sessions share the training "
+        "session's frame, e.g. a base body's)",
+    )
+    parser.add_argument(
+        "--figaroh-models",
+        default="full_params",
+        help="FIGAROH classes of the json to calibrate with, comma-separated",
+    )
     args = parser.parse_args(argv)
-    folders = calibrations(args.urdf, args.train, args.figaroh_json, args.out)
+    if args.keep_base and not args.marker:
+        parser.error("--keep-base re-fits the marker only: give --marker too")
+    chosen = tuple(m.strip() for m in args.figaroh_models.split(",") if m.strip())
+    folders = calibrations(args.urdf, args.train, args.figaroh_json, args.out, chosen)
     for test in args.tests:
         for name, folder in folders.items():
-            errors = re_registered(folder, test, args.marker)
+            errors = re_registered(folder, test, args.marker, base=not args.keep_base)
             print(f"{test.name}: {name}: RMS {np.sqrt(np.mean(errors**2)) * 1e3:.2f} mm, "
                   f"max {errors.max() * 1e3:.1f} mm ({errors.size} postures)")  # fmt: skip
 

@@ -7,7 +7,10 @@ point of the hand's rigid body in the tracker frame [m] (the Qualisys ``base_fra
 the URDF root frame: a fit estimates the frame). Where the files come from: docs/real-data.md::
 
     python examples/real/tiago_session_to_log.py OUT_DIR SESSION.csv [SESSION.csv ...] \\
-        [--point 1] [--urdf tiago.urdf]
+        [--point 1] [--urdf tiago.urdf] [--base-body b]
+
+(``--base-body b``: the Vicon and OptiTrack sessions' ``xb, ..., phizb`` columns, the pose of a
+body on the mobile base; the point is then written in that body's frame.)
 
 writes ``OUT_DIR/<session stem>.log.csv`` for each session and prints a line per file.
 """
@@ -40,6 +43,11 @@ def main(argv=None) -> list[Path]:
     parser.add_argument("sessions", type=Path, nargs="+")
     parser.add_argument("--point", type=int, default=1, help="tracked point (x<k>,y<k>,z<k>)")
     parser.add_argument("--urdf", type=Path, default=None, help="default: example-robot-data's")
+    parser.add_argument(
+        "--base-body",
+        default=None,
+        help="suffix b of the base body's pose columns (xb, ..., phizb): the point in its frame",
+    )
     args = parser.parse_args(argv)
     robot = Robot.from_urdf(args.urdf or default_urdf())
     missing = [j for j in JOINTS if j not in robot.one_dof_joint_names]
@@ -48,7 +56,8 @@ def main(argv=None) -> list[Path]:
     written = []
     for source in args.sessions:
         target = args.out_dir / f"{source.stem}.log.csv"
-        log = convert_static_postures(source, target, point=args.point, joints=JOINTS)
+        log = convert_static_postures(source, target, point=args.point, joints=JOINTS,
+                                      base_body=args.base_body)  # fmt: skip
         span = np.ptp(log.x[log.measured], axis=0) * 1e3
         print(
             f"{target}: {len(log)} postures, {int(log.measured.sum())} measured, "

@@ -182,13 +182,15 @@ def test_diagnostics_maps_figaroh_names(robot):
         robot, "wrist_ft_tool_link", "full"
     ))  # fmt: skip
     names = module.figaroh_names(
-        full, ["base_px", "d_phiy_arm_1_joint", "d_pz_arm_5_joint", "pEEx_1"]
-    )
+        full, ["base_px", "d_phiy_arm_1_joint", "d_pz_arm_5_joint", "offsetRZ_arm_2_joint",
+               "pEEx_1"]
+    )  # fmt: skip
     assert names[0] == "arm_1_joint.ry"
     # a joint-frame translation becomes the parent-frame one along the same direction
     axis = full._origins["arm_5_joint"].rotation[:, 2]
     assert names[1] == f"arm_5_joint.{'xyz'[int(np.argmax(np.abs(axis)))]}"
-    assert names[2:] == module.A.model_names(robot, "wrist_ft_tool_link", "registration")
+    assert names[2] == "arm_2_joint.offset"  # joint_offset's names: the zero offset
+    assert names[3:] == module.A.model_names(robot, "wrist_ft_tool_link", "registration")
 
 
 def test_re_registration_script_keeps_the_geometry_on_a_session_in_another_frame(
@@ -214,7 +216,8 @@ def test_re_registration_script_keeps_the_geometry_on_a_session_in_another_frame
     figaroh = tmp_path / "figaroh.json"  # two of FIGAROH's names, as figaroh_tiago.py writes
     figaroh.write_text(
         '{"models": {"full_params": {"params": {"base_px": 0.0, '
-        '"d_phiz_arm_5_joint": 0.0, "d_px_arm_4_joint": 0.0, "pEEx_1": 0.0}}}}'
+        '"d_phiz_arm_5_joint": 0.0, "d_px_arm_4_joint": 0.0, "pEEx_1": 0.0}}, '
+        '"joint_offset": {"params": {"offsetRZ_arm_4_joint": 0.0}}}}'
     )
     spec = importlib.util.spec_from_file_location(
         "reregister_tiago", SCRIPT.parent / "reregister_tiago.py"
@@ -230,3 +233,23 @@ def test_re_registration_script_keeps_the_geometry_on_a_session_in_another_frame
     assert rms["adaptkin full (default)"] < 2.0 * NOISE * 1e3 * np.sqrt(3)
     assert rms["registration"] > 5 * rms["adaptkin full (default)"]
     assert "FIGAROH full_params: 11 parameters fitted" in printed  # its two, base and marker
+    # the marker body mounted again, the frame the same (a base body's): --keep-base re-fits
+    # the marker only; every FIGAROH class asked for is a calibration of its own
+    moved = theta.copy()
+    for k, p in enumerate(full.parameters):
+        if p.kind == "marker":
+            moved[k] += (0.02, -0.01, 0.015)[p.axis]
+    synthetic_log(script, robot, full, moved, 30, seed=10).write(test_path)
+    module.main([str(script.default_urdf()), str(train_path), str(figaroh), str(test_path),
+                 "--marker", "--keep-base", "--figaroh-models", "full_params,joint_offset",
+                 "--out", str(tmp_path / "kept")])  # fmt: skip
+    printed = capsys.readouterr().out
+    rms = {name: float(value) for name, value in re.findall(
+        r"test.log.csv: (.+?): RMS ([0-9.]+) mm", printed)}  # fmt: skip
+    assert set(rms) == {"registration", "FIGAROH full_params", "FIGAROH joint_offset",
+                        "adaptkin full (default)"}  # fmt: skip
+    assert rms["adaptkin full (default)"] < 2.0 * NOISE * 1e3 * np.sqrt(3)
+    assert "FIGAROH joint_offset: 10 parameters fitted" in printed  # one offset, base, marker
+    with pytest.raises(SystemExit):
+        module.main([str(script.default_urdf()), str(train_path), str(figaroh), str(test_path),
+                     "--keep-base", "--out", str(tmp_path / "no")])  # fmt: skip

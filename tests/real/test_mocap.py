@@ -108,3 +108,26 @@ def test_too_few_postures_and_bad_point_number(tmp_path):
     with pytest.raises(InvalidArgument):
         read_static_postures(session(tmp_path), point=0)
     assert problems(tmp_path / "absent.csv") == ["file not found"]
+
+
+def test_a_base_body_pose_puts_the_point_in_its_frame_posture_by_posture(tmp_path, planar):
+    import pinocchio as pin
+
+    rng = np.random.default_rng(4)
+    in_base = rng.uniform(-1, 1, (4, 3))  # the point in the base body's frame
+    poses = np.hstack([rng.uniform(-2, 2, (4, 3)), rng.uniform(-0.5, 0.5, (4, 3))])
+    header = HEADER + ",xb,yb,zb,phixb,phiyb,phizb,n_window,pose_std_deg"
+    rows = []
+    for k in range(4):  # the world-frame point the tracker reports, then the body's pose
+        p = pin.rpy.rpyToMatrix(*poses[k, 3:]) @ in_base[k] + poses[k, :3]
+        cells = [*p, *p, 0.1 * k, -0.1 * k, 1.0, 2.0, 0.3, *poses[k], 500, 0.1]
+        rows.append(",".join(repr(float(c)) for c in cells))
+    rows[3] = rows[3].replace(repr(float(poses[3, 5])), "nan")  # the body lost: not measured
+    path = session(tmp_path, rows=rows, header=header)
+    log = read_static_postures(path, robot=planar, base_body="b")
+    np.testing.assert_allclose(log.x[:3], in_base[:3], atol=1e-12)
+    assert log.measured.tolist() == [True, True, True, False]
+    assert log.joints == ("joint1", "joint2")  # the pose and bookkeeping columns are not joints
+    world = read_static_postures(path, joints=("joint1", "joint2"))
+    assert not np.allclose(world.x[:3], in_base[:3])
+    assert any("missing base-body columns ['xc'" in p for p in problems(path, base_body="c"))

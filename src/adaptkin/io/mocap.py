@@ -11,6 +11,9 @@ column                       meaning [unit]
 ===========================  =================================================================
 ``x<k>, y<k>, z<k>``         point ``k`` (1, 2, ...) of the tracked body, tracker frame [m]
 ``<urdf joint name>``        one column per logged joint: position [rad] (prismatic: [m])
+``x<b> ... phiz<b>``         optional: the pose of a tracked body on the robot's base (a mobile
+                             base), tracker frame [m] and roll-pitch-yaw [rad]
+                             (``R = Rz(phiz) Ry(phiy) Rx(phix)``), read with ``base_body="b"``
 anything in ``IGNORED``      bookkeeping (averaging window, noise, provenance): not read
 ===========================  =================================================================
 
@@ -19,7 +22,10 @@ anything in ``IGNORED``      bookkeeping (averaging window, noise, provenance): 
 the postures are independent, there is no time axis) and axes ``x, y, z``;
 :func:`convert_static_postures` writes that log as adaptkin's CSV (``t,<joints>,x,y,z``). The
 tracker frame is *not* the URDF root frame: the fit must estimate the frame (``base``) and the
-point's offset on the last link (``marker``).
+point's offset on the last link (``marker``). With ``base_body``, the point is expressed in that
+body's frame instead, posture by posture, ``x = R_b^T (p - t_b)``: a mobile robot that moved
+between postures or sessions keeps one frame (the body's pose on the robot is still estimated,
+as ``base``), and sessions whose world frames differ share it.
 
 Every problem found is collected, with its line number (the header is line 1), and raised
 together as one :class:`~adaptkin.exceptions.LogFormatError`. An empty point cell (or ``nan``)
@@ -49,7 +55,16 @@ IGNORED = (
     "shipped_row",
     "points_in_base_frame",
     "session_id",
+    "n_window",
+    "n_live",
+    "n_base_live",
+    "pose_std_mm",
+    "pose_std_deg",
+    "rigid_body_def",
 )
+
+#: The pose columns of a body, before its suffix: position [m], roll-pitch-yaw [rad].
+POSE_AXES = ("x", "y", "z", "phix", "phiy", "phiz")
 
 #: A point (or orientation) column: ``x1``, ``phiz2``, ...
 _POINT_COLUMN = re.compile(r"^(x|y|z|phix|phiy|phiz)(\d+)$")
@@ -59,6 +74,19 @@ def _point_numbers(header: Sequence[str]) -> list[int]:
     """Numbers ``k`` of the points with a complete ``x<k>, y<k>, z<k>`` in the header."""
     found = {int(m.group(2)) for h in header if (m := _POINT_COLUMN.match(h))}
     return sorted(k for k in found if all(f"{a}{k}" in header for a in "xyz"))
+
+
+def _in_body_frame(x: np.ndarray, body: np.ndarray) -> np.ndarray:
+    """Points ``x`` (K, 3) in the frames of the body poses ``body`` (K, 6: position, rpy):
+    ``R_b^T (x - t_b)``; NaN where the pose is missing."""
+    import pinocchio as pin
+
+    out = np.full_like(x, np.nan)
+    for k in range(len(x)):
+        if np.all(np.isfinite(body[k])):
+            R = pin.rpy.rpyToMatrix(*body[k, 3:])
+            out[k] = R.T @ (x[k] - body[k, :3])
+    return out
 
 
 def _joint_columns(
@@ -92,6 +120,7 @@ def read_static_postures(
     joints: Sequence[str] | None = None,
     robot: Robot | None = None,
     min_postures: int = 2,
+    base_body: str | None = None,
 ) -> MeasurementLog:
     """Read one point of a static-posture session as a measurement log.
 
@@ -104,10 +133,13 @@ def read_static_postures(
             names (URDF names); another column is reported, so a renamed joint is not dropped
             silently.
         min_postures: Fewest rows accepted.
+        base_body: Suffix ``b`` of the pose columns ``x<b>, ..., phiz<b>`` of a body on the
+            robot's base: the point is expressed in that body's frame (module docstring; a row
+            whose body pose is missing is a missing measurement).
 
     Returns:
         The log: ``t`` the posture index (float), ``q`` the joints [rad, m], ``x`` the point in
-        the tracker frame [m] (NaN rows: point not seen), ``path`` the file.
+        the tracker frame, or the base body's [m] (NaN rows: point not seen), ``path`` the file.
 
     Raises:
         LogFormatError: Every problem found, with line numbers: missing point or joint columns,
@@ -138,7 +170,12 @@ def read_static_postures(
             f"line 1: missing point columns {missing_axes}; points in this file: "
             f"{_point_numbers(header)}"
         )
-    joint_names, joint_problems = _joint_columns(header, joints, robot)
+    pose = [] if base_body is None else [f"{a}{base_body}" for a in POSE_AXES]
+    missing_pose = [c for c in pose if c not in header]
+    if missing_pose:
+        problems.append(f"line 1: missing base-body columns {missing_pose}")
+    joint_names, joint_problems = _joint_columns([h for h in header if h not in pose], joints,
+                                                 robot)  # fmt: skip
     problems += joint_problems
     if not joint_names and not joint_problems:
         problems.append("line 1: no joint columns")
@@ -151,6 +188,7 @@ def read_static_postures(
     K = len(data)
     q = np.full((K, len(joint_names)), np.nan)
     x = np.full((K, 3), np.nan)
+    body = np.full((K, len(pose)), np.nan)
     for k, (row, line) in enumerate(zip(data, lines, strict=True)):
         if len(row) != len(header):
             problems.append(f"line {line}: {len(row)} cells, the header has {len(header)}")
@@ -166,6 +204,13 @@ def read_static_postures(
                 problems.append(f"line {line}: joint {name!r} is not finite: {text!r}")
                 continue
             q[k, j] = value
+        for a, name in enumerate(pose):
+            text = row[col[name]].strip()
+            if text and text.lower() != "nan":
+                try:
+                    body[k, a] = float(text)
+                except ValueError:
+                    problems.append(f"line {line}: column {name!r} is not a number: {text!r}")
         for a, name in enumerate(axes):
             text = row[col[name]].strip()
             if text == "" or text.lower() == "nan":
@@ -179,6 +224,8 @@ def read_static_postures(
                 problems.append(f"line {line}: column {name!r} is not finite: {text!r}")
                 continue
             x[k, a] = value
+    if pose:
+        x = _in_body_frame(x, body)
     # a point seen on some axes only is not a measurement
     x[~np.all(np.isfinite(x), axis=1)] = np.nan
     if K < min_postures:
@@ -198,12 +245,14 @@ def convert_static_postures(
     point: int = 1,
     joints: Sequence[str] | None = None,
     robot: Robot | None = None,
+    base_body: str | None = None,
 ) -> MeasurementLog:
     """Read a static-posture session and write it as adaptkin's log CSV (``t,<joints>,x,y,z``).
 
     Arguments as :func:`read_static_postures`; ``target`` is the CSV to write (overwritten).
     Returns the log that was written (its ``path`` is the source file).
     """
-    log = read_static_postures(source, point=point, joints=joints, robot=robot)
+    log = read_static_postures(source, point=point, joints=joints, robot=robot,
+                               base_body=base_body)  # fmt: skip
     log.write(target)
     return log
