@@ -354,9 +354,7 @@ def _read_run(
     elif robot is not None:
         q = robot.joint_positions(want_joints, run.q)
     x = run.x[:, [run_axes.index(a) for a in want_axes]]
-    bad = np.flatnonzero(np.diff(run.t) <= 0)
-    if bad.size:
-        raise LogFormatError(str(path), [f"time does not increase at samples {bad[:10] + 1}"])
+    _check_increasing(path, run.t)
     return MeasurementLog(
         run.t.copy(), tuple(want_joints), q.copy(), tuple(want_axes), x.copy(), path
     )
@@ -405,4 +403,12 @@ def _read_geometric_run(
     columns = {"x": data["x"][:, 0], "y": data["x"][:, 1], "z": data["x"][:, 2],
                "rx": vectors[:, 0], "ry": vectors[:, 1], "rz": vectors[:, 2]}  # fmt: skip
     x = np.stack([columns[a] for a in want_axes], axis=1)
+    _check_increasing(path, t)
     return MeasurementLog(t.copy(), tuple(want_joints), q, tuple(want_axes), x, path)
+
+
+def _check_increasing(path: Path, t: np.ndarray) -> None:
+    """A run's times must increase (the first ten samples where they do not are named)."""
+    bad = np.flatnonzero(np.diff(t) <= 0)
+    if bad.size:
+        raise LogFormatError(str(path), [f"time does not increase at samples {bad[:10] + 1}"])
