@@ -148,7 +148,8 @@ def test_prior_options_are_checked_before_anything_runs(tmp_path):
 
 
 def test_a_motion_is_cross_validated_by_contiguous_stretches_and_postures_interleaved():
-    from adaptkin.calibration.geometric_identification import _folds, fold_kind
+    from adaptkin.calibration.geometric_cross_validation import fold_kind
+    from adaptkin.calibration.geometric_cross_validation import folds_of as _folds
 
     entry = get_robot("ur5")
     robot = Robot.from_urdf(entry.urdf_path)

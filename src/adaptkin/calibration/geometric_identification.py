@@ -48,6 +48,13 @@ import pinocchio as pin
 from threadpoolctl import threadpool_limits
 
 from adaptkin.calibration.frames_file import Frames, write_frames
+from adaptkin.calibration.geometric_cross_validation import (
+    MOTION_STEP_RATIO,
+    PRIOR_SCALES,
+    cross_validated_rms,
+    fold_kind,
+    prior_sigmas,
+)
 from adaptkin.calibration.geometric_fit import (
     PRIOR_SIGMAS,
     FitSettings,
@@ -74,9 +81,6 @@ __all__ = [
     "log_arrays",
 ]
 
-#: Prior scales tried by default (None: no prior), in units of :data:`PRIOR_SIGMAS`.
-PRIOR_SCALES: tuple[float | None, ...] = (None, 10.0, 3.0, 1.0, 0.3)
-
 
 def log_arrays(
     robot: Robot, log: MeasurementLog, joints: Sequence[str] | None = None
@@ -101,61 +105,6 @@ def log_arrays(
         vectors = log.x[measured][:, [log.axes.index(a) for a in ("rx", "ry", "rz")]]
         R = np.array([pin.exp3(v) for v in vectors])
     return q, x, R
-
-
-#: A log whose successive samples are closer in joint space (median step) than this fraction
-#: of the samples' spread (RMS distance from their mean) is a motion: a time series.
-MOTION_STEP_RATIO = 0.1
-
-
-def fold_kind(q: np.ndarray) -> str:
-    """How to cross-validate the observations ``q`` (K, nq), in log order: ``"blocked"`` (the
-    folds are contiguous stretches of the log) for a motion (:data:`MOTION_STEP_RATIO`), whose
-    neighbouring samples are nearly the same configuration, so that interleaved folds would
-    score interpolation between them rather than the calibration's use elsewhere; otherwise
-    ``"interleaved"`` (every ``folds``-th observation), for independent static postures."""
-    if len(q) < 3:
-        return "interleaved"
-    steps = np.linalg.norm(np.diff(q, axis=0), axis=1)
-    spread = float(np.sqrt(np.mean(np.sum((q - q.mean(axis=0)) ** 2, axis=1))))
-    motion = spread > 0 and float(np.median(steps)) < MOTION_STEP_RATIO * spread
-    return "blocked" if motion else "interleaved"
-
-
-def _folds(K: int, folds: int, kind: str = "interleaved") -> list[np.ndarray]:
-    order = np.arange(K)
-    if kind == "blocked":
-        return list(np.array_split(order, folds))
-    return [order[k::folds] for k in range(folds)]
-
-
-def cross_validated_rms(
-    geometry: GeometricModel,
-    q: np.ndarray,
-    x: np.ndarray,
-    R: np.ndarray | None,
-    settings: FitSettings,
-    folds: int = 5,
-    kind: str = "interleaved",
-    theta0: np.ndarray | None = None,
-    held_out: Sequence[np.ndarray] | None = None,
-) -> float:
-    """Position RMS [m] on each fold's observations of the fit on the others, pooled; folds
-    of ``kind`` (:func:`fold_kind`), or the index sets ``held_out`` when given; every fit
-    starts at ``theta0`` (:func:`~adaptkin.calibration.geometric_fit.fit_geometry`'s)."""
-    squares = []
-    for held in _folds(len(q), folds, kind) if held_out is None else held_out:
-        train = np.setdiff1d(np.arange(len(q)), held)
-        R_train = None if R is None else R[train]
-        fit = fit_geometry(geometry, q[train], x[train], R_train, settings, theta0,
-                           statistics=False)  # fmt: skip
-        x_held, _, _ = predict(geometry, fit.theta, q[held])
-        squares.append(np.sum((x_held - x[held]) ** 2, axis=1))
-    return float(np.sqrt(np.mean(np.concatenate(squares))))
-
-
-def _priors(scale: float | None) -> dict[str, float] | None:
-    return None if scale is None else {k: scale * v for k, v in PRIOR_SIGMAS.items()}
 
 
 @dataclass
@@ -368,17 +317,17 @@ def _identify(
     elif prior_log is not None:
         qv, xv, _ = log_arrays(robot, prior_log)
         for scale in prior_scales:
-            one = fit_geometry(geometry, q, x, R, replace(settings, priors=_priors(scale)))
+            one = fit_geometry(geometry, q, x, R, replace(settings, priors=prior_sigmas(scale)))
             full_fits[str(scale)] = one
             x_model, _, _ = predict(geometry, one.theta, qv)
             on_log[str(scale)] = float(np.sqrt(np.mean(np.sum((x_model - xv) ** 2, axis=1))))
         chosen, how = min(prior_scales, key=lambda s: on_log[str(s)]), "chosen on the prior log"
     else:
         for scale in prior_scales:
-            fit_settings = replace(settings, priors=_priors(scale))
+            fit_settings = replace(settings, priors=prior_sigmas(scale))
             cv[str(scale)] = cross_validated_rms(geometry, qc, xc, Rc, fit_settings, folds, kind)
         chosen = min(prior_scales, key=lambda s: cv[str(s)])
-    final = replace(settings, priors=_priors(chosen))
+    final = replace(settings, priors=prior_sigmas(chosen))
     fit = full_fits.get(str(chosen)) or fit_geometry(geometry, q, x, R, final)
     comparison: dict[str, float] = {}
     if compare and not params:

@@ -26,13 +26,13 @@ import pinocchio as pin
 from threadpoolctl import threadpool_limits
 
 from adaptkin.calibration.frames_file import write_frames
-from adaptkin.calibration.geometric_fit import FitSettings, GeometryFit, fit_geometry, predict
-from adaptkin.calibration.geometric_identification import (
+from adaptkin.calibration.geometric_cross_validation import (
     PRIOR_SCALES,
-    _priors,
     cross_validated_rms,
-    log_arrays,
+    prior_sigmas,
 )
+from adaptkin.calibration.geometric_fit import FitSettings, GeometryFit, fit_geometry, predict
+from adaptkin.calibration.geometric_identification import log_arrays
 from adaptkin.calibration.geometric_sessions import (
     SessionGeometry,
     registered_start,
@@ -214,13 +214,13 @@ def _identify_sessions(
         chosen = prior_scales[0]
     else:
         for scale in prior_scales:
-            fit_settings = replace(settings, priors=_priors(scale))
+            fit_settings = replace(settings, priors=prior_sigmas(scale))
             cv[str(scale)] = cross_validated_rms(
                 combined, q_all, x_all, R_all, fit_settings,  # type: ignore[arg-type]
                 theta0=start, held_out=held_out,
             )  # fmt: skip
         chosen = min(prior_scales, key=lambda s: cv[str(s)])
-    final = replace(settings, priors=_priors(chosen))
+    final = replace(settings, priors=prior_sigmas(chosen))
     fit = fit_geometry(combined, q_all, x_all, R_all, final, theta0=start)  # type: ignore[arg-type]
     comparison: dict[str, float] = {}
     for preset in MODELS if compare else ():

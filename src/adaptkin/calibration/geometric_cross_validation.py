@@ -1,0 +1,90 @@
+r"""Cross-validation of the full model's batch fit: the folds, the pooled held-out RMS, and the
+prior scales it chooses among (:mod:`adaptkin.calibration.geometric_identification`, step 2;
+:mod:`adaptkin.calibration.session_identification`).
+
+``cross_validated_rms`` fits the model on every fold's complement
+(:func:`adaptkin.calibration.geometric_fit.fit_geometry`, statistics off) and pools the squared
+position errors [m^2] of each fold's observations at that fit: the RMS of the norm of the
+position error over all held-out observations [m]. Folds are contiguous stretches of a motion
+log (:func:`fold_kind`: successive samples nearly the same configuration), every ``folds``-th
+observation for static postures, or index sets given by the caller (sessions: each fold holds
+part of every session). The priors of a scale are ``sigma_kind = scale * PRIOR_SIGMAS[kind]``
+(:func:`prior_sigmas`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from adaptkin.calibration.geometric_fit import PRIOR_SIGMAS, FitSettings, fit_geometry, predict
+from adaptkin.model.geometric_model import GeometricModel
+
+__all__ = [
+    "MOTION_STEP_RATIO",
+    "PRIOR_SCALES",
+    "cross_validated_rms",
+    "fold_kind",
+    "folds_of",
+    "prior_sigmas",
+]
+
+#: Prior scales tried by default (None: no prior), in units of :data:`PRIOR_SIGMAS`.
+PRIOR_SCALES: tuple[float | None, ...] = (None, 10.0, 3.0, 1.0, 0.3)
+
+#: A log whose successive samples are closer in joint space (median step) than this fraction
+#: of the samples' spread (RMS distance from their mean) is a motion: a time series.
+MOTION_STEP_RATIO = 0.1
+
+
+def fold_kind(q: np.ndarray) -> str:
+    """How to cross-validate the observations ``q`` (K, nq), in log order: ``"blocked"`` (the
+    folds are contiguous stretches of the log) for a motion (:data:`MOTION_STEP_RATIO`), whose
+    neighbouring samples are nearly the same configuration, so that interleaved folds would
+    score interpolation between them rather than the calibration's use elsewhere; otherwise
+    ``"interleaved"`` (every ``folds``-th observation), for independent static postures."""
+    if len(q) < 3:
+        return "interleaved"
+    steps = np.linalg.norm(np.diff(q, axis=0), axis=1)
+    spread = float(np.sqrt(np.mean(np.sum((q - q.mean(axis=0)) ** 2, axis=1))))
+    motion = spread > 0 and float(np.median(steps)) < MOTION_STEP_RATIO * spread
+    return "blocked" if motion else "interleaved"
+
+
+def folds_of(K: int, folds: int, kind: str = "interleaved") -> list[np.ndarray]:
+    """The held-out index sets of ``folds`` folds of ``K`` observations, of ``kind``."""
+    order = np.arange(K)
+    if kind == "blocked":
+        return list(np.array_split(order, folds))
+    return [order[k::folds] for k in range(folds)]
+
+
+def cross_validated_rms(
+    geometry: GeometricModel,
+    q: np.ndarray,
+    x: np.ndarray,
+    R: np.ndarray | None,
+    settings: FitSettings,
+    folds: int = 5,
+    kind: str = "interleaved",
+    theta0: np.ndarray | None = None,
+    held_out: Sequence[np.ndarray] | None = None,
+) -> float:
+    """Position RMS [m] on each fold's observations of the fit on the others, pooled; folds
+    of ``kind`` (:func:`fold_kind`), or the index sets ``held_out`` when given; every fit
+    starts at ``theta0`` (:func:`~adaptkin.calibration.geometric_fit.fit_geometry`'s)."""
+    squares = []
+    for held in folds_of(len(q), folds, kind) if held_out is None else held_out:
+        train = np.setdiff1d(np.arange(len(q)), held)
+        R_train = None if R is None else R[train]
+        fit = fit_geometry(geometry, q[train], x[train], R_train, settings, theta0,
+                           statistics=False)  # fmt: skip
+        x_held, _, _ = predict(geometry, fit.theta, q[held])
+        squares.append(np.sum((x_held - x[held]) ** 2, axis=1))
+    return float(np.sqrt(np.mean(np.concatenate(squares))))
+
+
+def prior_sigmas(scale: float | None) -> dict[str, float] | None:
+    """The Gaussian priors of a scale: ``scale * PRIOR_SIGMAS`` per kind (None: no prior)."""
+    return None if scale is None else {k: scale * v for k, v in PRIOR_SIGMAS.items()}
