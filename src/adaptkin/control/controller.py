@@ -52,12 +52,12 @@ from adaptkin.control.inputs import (
     task_vector,
 )
 from adaptkin.control.settings import ControllerSettings, settings_from_json
-from adaptkin.control.state import controller_state, restore_controller
+from adaptkin.control.state import SavedState
 from adaptkin.estimation.estimator import Estimator
 from adaptkin.estimation.history_stack import HistoryStack, InformationSum
 from adaptkin.estimation.robust import ResidualGate
 from adaptkin.exceptions import InvalidArgument, StateFileError
-from adaptkin.io.state_file import read_state_file, write_state_file
+from adaptkin.io.state_file import read_state_file
 from adaptkin.model.parameters import ParameterSet
 from adaptkin.model.regressor import KinematicRegressor, Kinematics
 from adaptkin.model.robot import Robot
@@ -69,8 +69,9 @@ __all__ = ["AdaptiveController", "ControllerSettings"]
 _ndarray, _float64, _SHAPE_3x3 = np.ndarray, np.dtype(np.float64), (3, 3)
 
 
-class AdaptiveController:
-    """Streaming adaptive kinematic controller and estimator.
+class AdaptiveController(SavedState):
+    """Streaming adaptive kinematic controller and estimator (saved and restored bit for bit:
+    :class:`adaptkin.control.state.SavedState`).
 
     Args:
         robot: The nominal robot: the structure, and ``phi_0`` at which regressors are expanded.
@@ -371,21 +372,6 @@ class AdaptiveController:
         return float(0.5 * e @ e + 0.5 * phi_tilde @ (phi_tilde / self.adaptation_gain))
 
     # ----------------------------------------------------------------- state
-    def state_dict(self) -> dict[str, np.ndarray]:
-        """Everything needed to resume bit for bit (:func:`adaptkin.control.state.
-        controller_state`): every field of the typed state, the settings and names."""
-        return controller_state(self)
-
-    def load_state_dict(self, state: dict[str, np.ndarray]) -> None:
-        """Restore a :meth:`state_dict` of a controller with the same names and settings
-        (:func:`adaptkin.control.state.restore_controller`; raises :class:`InvalidArgument`
-        and changes nothing when it does not fit)."""
-        restore_controller(self, state)
-
-    def save(self, path: str | Path) -> Path:
-        """Write :meth:`state_dict` to an ``.npz`` file (exact floats)."""
-        return write_state_file(path, self.state_dict())
-
     @classmethod
     def load(
         cls, path: str | Path, robot: Robot, parameters: ParameterSet, task: Task

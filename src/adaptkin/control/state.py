@@ -8,6 +8,7 @@ controller it may be loaded into.
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -15,11 +16,12 @@ import numpy as np
 from adaptkin._kernels.state_dict import arrays_from_dict, arrays_to_dict
 from adaptkin.control.settings import settings_json
 from adaptkin.exceptions import InvalidArgument
+from adaptkin.io.state_file import write_state_file
 
 if TYPE_CHECKING:
     from adaptkin.control.controller import AdaptiveController
 
-__all__ = ["STATE_FORMAT", "controller_state", "restore_controller"]
+__all__ = ["STATE_FORMAT", "SavedState", "controller_state", "restore_controller"]
 
 #: ``format`` entry of a saved controller state.
 STATE_FORMAT = "adaptkin.controller/2"
@@ -68,3 +70,24 @@ def restore_controller(controller: AdaptiveController, state: dict[str, np.ndarr
         raise InvalidArgument("state", "; ".join(problems))
     controller.estimator.load_state_dict(arrays_to_dict(controller.arrays.estimator))
     controller.rebuild_kernel_state()
+
+
+class SavedState:
+    """:class:`~adaptkin.control.controller.AdaptiveController`'s state methods: the state as a
+    dict of arrays, restored into a controller of the same names and settings, and written to
+    an ``.npz`` file."""
+
+    def state_dict(self: AdaptiveController) -> dict[str, np.ndarray]:  # type: ignore[misc]
+        """Everything needed to resume bit for bit (:func:`controller_state`): every field of
+        the typed state, the settings and names."""
+        return controller_state(self)
+
+    def load_state_dict(self: AdaptiveController, state: dict[str, np.ndarray]) -> None:  # type: ignore[misc]  # noqa: E501
+        """Restore a :meth:`state_dict` of a controller with the same names and settings
+        (:func:`restore_controller`; raises :class:`~adaptkin.exceptions.InvalidArgument` and
+        changes nothing when it does not fit)."""
+        restore_controller(self, state)
+
+    def save(self: AdaptiveController, path: str | Path) -> Path:  # type: ignore[misc]
+        """Write :meth:`state_dict` to an ``.npz`` file (exact floats)."""
+        return write_state_file(path, self.state_dict())
