@@ -131,3 +131,31 @@ def test_a_base_body_pose_puts_the_point_in_its_frame_posture_by_posture(tmp_pat
     world = read_static_postures(path, joints=("joint1", "joint2"))
     assert not np.allclose(world.x[:3], in_base[:3])
     assert any("missing base-body columns ['xc'" in p for p in problems(path, base_body="c"))
+
+
+def test_convert_postures_writes_the_log_and_says_how_to_read_a_base_body(tmp_path):
+    from click.testing import CliRunner
+
+    from adaptkin.apps.cli import main
+
+    urdf = str(robot_path("planar_2link"))
+    out = tmp_path / "log.csv"
+    result = CliRunner().invoke(main, ["convert", "--urdf", urdf, "--postures",
+                                       str(session(tmp_path)), "--point", "2",
+                                       "--out", str(out)])  # fmt: skip
+    assert result.exit_code == 0, result.output
+    assert "3 postures, 3 measured" in result.output
+    log = read_log(out)
+    assert np.array_equal(log.x[1], [0.41, -0.09, 0.31]) and log.joints == ("joint1", "joint2")
+    with_body = session(tmp_path, rows=[r + ",0,0,0,0,0,0" for r in ROWS],
+                        header=HEADER + ",xb,yb,zb,phixb,phiyb,phizb", name="body.csv")  # fmt: skip
+    refused = CliRunner().invoke(main, ["convert", "--urdf", urdf, "--postures", str(with_body),
+                                        "--out", str(out)])  # fmt: skip
+    assert refused.exit_code == 2 and "--base-body b" in refused.output
+    read = CliRunner().invoke(main, ["convert", "--urdf", urdf, "--postures", str(with_body),
+                                     "--base-body", "b", "--out", str(out)])  # fmt: skip
+    assert read.exit_code == 0, read.output  # the identity pose: the same points
+    assert np.array_equal(read_log(out).x[0], [0.5, 0.25, 0.125])
+    both = CliRunner().invoke(main, ["convert", "--urdf", urdf, "--postures", str(with_body),
+                                     "--joint-log", str(out), "--out", str(out)])  # fmt: skip
+    assert both.exit_code == 2 and "--postures" in both.output

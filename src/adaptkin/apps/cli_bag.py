@@ -228,6 +228,16 @@ def bag_input(
     show_default=True,
     help="with --joint-log: unit of both files' time column",
 )
+@click.option(
+    "--postures",
+    type=click.Path(path_type=Path),
+    help="instead of --bag or --joint-log: a static-posture session (one row per posture: "
+    "x<k>, y<k>, z<k> of the tracked points and the joints, FIGAROH's layout)",
+)
+@click.option("--point", type=int, default=1, show_default=True,
+              help="with --postures: the tracked point k read")  # fmt: skip
+@click.option("--base-body", help="with --postures: suffix b of a base body's pose columns "
+              "(xb, ..., phizb): the point in that body's frame, posture by posture")  # fmt: skip
 @click.option("--out", type=click.Path(path_type=Path), required=True, help="CSV log to write")
 @library_errors
 def convert(
@@ -238,11 +248,28 @@ def convert(
     tracker_log: Path | None,
     tracker_unit: str,
     time_unit: str,
+    postures: Path | None,
+    point: int,
+    base_body: str | None,
     out: Path,
     **bag: Any,
 ) -> None:
-    """Convert a ROS bag, or a joint log and a tracker export on two clocks, to an aligned CSV
-    log (and OUT.alignment.json)."""
+    """Convert a ROS bag, a joint log and a tracker export on two clocks, or a static-posture
+    session to an aligned CSV log (and OUT.alignment.json for the first two)."""
+    if postures is not None:
+        if joint_log is not None or tracker_log is not None or bag["bag"] is not None:
+            raise InvalidArgument("--postures", "give one of --postures, --bag, --joint-log")
+        from adaptkin.io.mocap import convert_static_postures
+
+        robot = Robot.from_urdf(urdf)
+        log = convert_static_postures(postures, out, point=point,
+                                      joints=joints.split(",") if joints else None,
+                                      robot=robot, base_body=base_body)  # fmt: skip
+        click.echo(f"wrote {out} ({len(log)} postures, {int(log.measured.sum())} measured: t, "
+                   f"{', '.join(log.joints)}, x, y, z)")  # fmt: skip
+        return
+    if base_body is not None:
+        raise InvalidArgument("--base-body", "goes with --postures")
     csvs = joint_log is not None or tracker_log is not None
     if csvs and (joint_log is None or tracker_log is None):
         raise InvalidArgument("--joint-log", "give both --joint-log and --tracker-log")

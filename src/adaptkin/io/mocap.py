@@ -106,9 +106,16 @@ def _joint_columns(
         valid = robot.one_dof_joint_names
         unknown = [c for c in candidates if c not in valid]
         if unknown:
+            bodies = sorted({c[1:] for c in unknown if c.startswith("x")
+                             and all(f"{a}{c[1:]}" in unknown for a in POSE_AXES)})  # fmt: skip
             problems.append(
                 f"line 1: columns {unknown} are neither point columns (x1, y1, z1, ...), "
                 f"bookkeeping {list(IGNORED)}, nor 1-DoF joints of {robot.name!r}: {valid}"
+                + "".join(
+                    f"; {', '.join(a + b for a in POSE_AXES)} look like a base body's "
+                    f"pose: read them with base_body={b!r} (--base-body {b})"
+                    for b in bodies
+                )  # fmt: skip
             )
         return [c for c in candidates if c in valid], problems
     return candidates, problems
