@@ -13,7 +13,9 @@ batch fit held out and 7 times within the range)::
     python examples/online_vs_batch.py tests/data/test_odd_gantry.urdf tool --axes x,y,z --seed 0
 
 ``--rebuild-steps N`` and ``--min-interval S`` change the controller's
-:class:`adaptkin.control.relinearization.RelinearizationSettings`.
+:class:`adaptkin.control.relinearization.RelinearizationSettings`; ``--online-parameters
+identifiable`` has it estimate only the columns the task identifies (``simulate
+--online-parameters``).
 """
 
 from __future__ import annotations
@@ -47,11 +49,13 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
     parser.add_argument(
         "--min-interval", type=float, default=None, help="[s] RelinearizationSettings"
     )
+    parser.add_argument("--online-parameters", default="all", choices=("all", "identifiable"))
     args = parser.parse_args(argv)
     robot = Robot.from_urdf(args.urdf)
     experiment = geometric_arm_experiment(
         robot, args.frame, args.axes, None, "full", True, True, None, args.perturb,
         args.perturb_angle, args.seed, args.duration, args.rate, args.noise,
+        online_parameters=args.online_parameters,
     )  # fmt: skip
     changed = {k: v for k, v in (("rebuild_steps", args.rebuild_steps),
                                  ("min_interval", args.min_interval)) if v is not None}  # fmt: skip
@@ -83,7 +87,8 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
         out[name], out[f"{name} online"] = online / batch, online
         print(f"{name}: online {online * 1e3:.4f} mm, batch on the run {batch * 1e3:.4f} mm, "
               f"ratio {online / batch:.2f}")  # fmt: skip
-    print(f"{run.relinearizations} re-linearisations")
+    print(f"{run.relinearizations} re-linearisations, {len(experiment.estimated_geometry.names)} "
+          f"of {geometry.size} parameters estimated online")  # fmt: skip
     return out
 
 

@@ -94,3 +94,10 @@ def test_perturb_angle_is_refused_on_the_translation_model(tmp_path):
     line = one_error_line([*SIMULATE, "--perturb-angle", "0.01", "--out", str(tmp_path / "o")])
     assert "--perturb-angle" in line and "--model full" in line, line
     assert not (tmp_path / "o").exists()
+
+
+def test_online_parameters_is_refused_on_the_translation_model(tmp_path):
+    line = one_error_line([*SIMULATE, "--online-parameters", "identifiable", "--out",
+                           str(tmp_path / "o")])  # fmt: skip
+    assert "--online-parameters" in line and "--model full" in line, line
+    assert not (tmp_path / "o").exists()

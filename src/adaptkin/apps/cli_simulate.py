@@ -110,6 +110,15 @@ def parse_bounds(text: str | None) -> tuple[float, float] | None:
     "that series adapted during the run towards what the estimator's information lacks "
     "(docs/method.md)",
 )
+@click.option(
+    "--online-parameters",
+    type=click.Choice(["all", "identifiable"]),
+    default="all",
+    show_default=True,
+    help="with --model offsets|full: what the controller estimates: every selected parameter, "
+    "or only the columns the task identifies (the others held at nominal, as the batch fit "
+    "holds them; docs/full-geometry.md)",
+)
 @click.option("--q0", help="initial active-joint positions [rad], comma-separated")
 @click.option("--bounds", help="LO:HI [m] for every parameter (default: initial +- 0.2 m)")
 @click.option(
@@ -160,6 +169,7 @@ def simulate(
     perturb: float,
     trajectory: str,
     excitation: str,
+    online_parameters: str,
     q0: str | None,
     bounds: str | None,
     paper_stack: bool,
@@ -202,7 +212,10 @@ def simulate(
             "--q0": q0, "--bounds": bounds, "--paper-stack": paper_stack, "--window": window,
             "--record-rate": record_rate,
         })  # fmt: skip
-    elif given_on_command_line("perturb_angle"):  # the translation model has no rotations
+    elif given_on_command_line("online_parameters"):
+        raise InvalidArgument("--online-parameters", "chooses what the full model's controller "
+                              "estimates: add --model full (or offsets)")  # fmt: skip
+    if not full_model and given_on_command_line("perturb_angle"):  # no rotations to perturb
         raise InvalidArgument(
             "--perturb-angle", "perturbs origin rotations and joint offsets: add --model full "
             "(or offsets) to estimate them; the translation model's true arm moves by --perturb"
@@ -220,7 +233,7 @@ def simulate(
         simulate_full_model(
             nominal, frame, axes, joints, params, model, base, marker, perturb, perturb_angle,
             duration, rate, noise, seed, out, excitation, not no_plots, svg, view, html, still,
-            error_scale,
+            error_scale, online_parameters,
         )  # fmt: skip
         return
     true_robot = None if true_urdf is None else Robot.from_urdf(true_urdf, package_dirs)

@@ -85,6 +85,7 @@ def simulate_full_model(
     html: Path | None = None,
     still: float | None = None,
     error_scale: float = 1.0,
+    online_parameters: str = "all",
 ) -> None:
     """``simulate --model offsets|full`` (module docstring); the view options as
     :func:`adaptkin.apps.cli_views.run_and_write`'s."""
@@ -97,7 +98,7 @@ def simulate_full_model(
     experiment = geometric_arm_experiment(
         nominal, frame, axes, joints, model, base, marker,
         None if params is None else params.split(","), perturb, perturb_angle, seed, duration,
-        rate, noise, excitation=excitation,
+        rate, noise, excitation=excitation, online_parameters=online_parameters,
     )  # fmt: skip
     live = start_views(experiment, out, view, None, None, error_scale) if view else None
     simulation = with_progress(

@@ -207,6 +207,7 @@ def simulate_geometry(
     seed: int = 0,
     batch: bool = True,
     excitation: str = "default",
+    online_parameters: str = "all",
 ) -> GeometricSimulation:
     """Run the pipeline (module docstring); arguments as
     :func:`adaptkin.arms.geometric_setup.geometric_arm_experiment`. With ``batch``, also the
@@ -215,7 +216,7 @@ def simulate_geometry(
     ``designed`` or ``active``."""
     experiment = geometric_arm_experiment(
         nominal, frame, axes, joints, model, base, marker, params, perturb, perturb_angle, seed,
-        duration, rate, noise_std, excitation=excitation,
+        duration, rate, noise_std, excitation=excitation, online_parameters=online_parameters,
     )  # fmt: skip
     return run_geometry(experiment, batch)
 

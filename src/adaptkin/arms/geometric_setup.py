@@ -21,11 +21,12 @@ from adaptkin.arms.active_information import GeometricSource
 from adaptkin.arms.excitation_geometric import GeometricInformation
 from adaptkin.arms.excitations import build_excitation
 from adaptkin.arms.setup import ARM_SETTINGS, default_frame, default_joints
-from adaptkin.calibration.geometric_identifiability import held_shared
+from adaptkin.calibration.geometric_identifiability import held_dependent, held_shared
 from adaptkin.calibration.identifiability import analyse, random_configurations
 from adaptkin.calibration.posture_prior import prior_std
 from adaptkin.control.geometric_controller import RelinearizationSettings
 from adaptkin.control.settings import ControllerSettings
+from adaptkin.exceptions import InvalidArgument
 from adaptkin.model.geometric_model import GeometricModel
 from adaptkin.model.geometry_parameters import preset_names
 from adaptkin.model.parameters import ParameterSet
@@ -34,7 +35,10 @@ from adaptkin.model.starts import choose_start
 from adaptkin.model.task import Task, parse_axes, parse_names
 from adaptkin.sim.geometric_experiment import GeometricExperiment
 
-__all__ = ["geometric_arm_experiment", "perturbation"]
+__all__ = ["ONLINE_PARAMETERS", "geometric_arm_experiment", "perturbation"]
+
+#: Which parameters the online controller estimates (:func:`geometric_arm_experiment`).
+ONLINE_PARAMETERS = ("all", "identifiable")
 
 
 def perturbation(
@@ -68,6 +72,7 @@ def geometric_arm_experiment(
     settings: ControllerSettings = ARM_SETTINGS,
     relinearization: RelinearizationSettings | None = None,
     excitation: str = "default",
+    online_parameters: str = "all",
 ) -> GeometricExperiment:
     """Build a full-model online calibration experiment on any arm.
 
@@ -94,12 +99,18 @@ def geometric_arm_experiment(
             estimate: :class:`adaptkin.arms.active_information.GeometricSource` on the
             estimated parameters).
 
-    On a tree, the parameters shared with other branches that the task leaves dependent
-    (:func:`adaptkin.calibration.geometric_identifiability.held_shared`, on 200 seeded
-    configurations of the task's joints) are held at nominal: the experiment's ``estimated``.
+        online_parameters: ``all`` (default): the controller estimates every selected
+            parameter but, on a tree, those shared with other branches that the task leaves
+            dependent (:func:`adaptkin.calibration.geometric_identifiability.held_shared`);
+            ``identifiable``: only the columns the task identifies at the nominal with a
+            generic marker (:func:`~adaptkin.calibration.geometric_identifiability.
+            held_dependent`), as the batch fit holds the others.
+
+    The parameters held, on 200 seeded configurations of the task's joints, stay at nominal:
+    the experiment's ``estimated`` is the rest.
 
     Raises:
-        InvalidArgument: An unknown ``excitation``.
+        InvalidArgument: An unknown ``excitation`` or ``online_parameters``.
     """
     frame = default_frame(nominal) if frame is None else frame
     parsed_axes = parse_axes(axes)
@@ -118,7 +129,11 @@ def geometric_arm_experiment(
         translations = ParameterSet(
             nominal, analyse(nominal, translations, task, seed=seed).base_parameters
         )
-    held = held_shared(
+    if online_parameters not in ONLINE_PARAMETERS:
+        raise InvalidArgument(
+            "online_parameters", f"one of {ONLINE_PARAMETERS}, got {online_parameters!r}"
+        )
+    held = (held_dependent if online_parameters == "identifiable" else held_shared)(
         geometry,
         random_configurations(nominal, task, 200, seed),
         0.1 if task.has_orientation else None,

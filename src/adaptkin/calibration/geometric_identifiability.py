@@ -32,7 +32,19 @@ from adaptkin.calibration.geometric_hints import dependent_hints, stacked_jacobi
 from adaptkin.exceptions import InvalidArgument
 from adaptkin.model.geometric_model import GeometricModel
 
-__all__ = ["GeometricIdentifiability", "analyse_geometry", "combination_text", "held_shared"]
+__all__ = [
+    "GENERIC_MARKER",
+    "GeometricIdentifiability",
+    "analyse_geometry",
+    "combination_text",
+    "held_dependent",
+    "held_shared",
+]
+
+#: Offset [m] of every marker parameter at which :func:`held_dependent` analyses the model: a
+#: generic point, so that directions seen only through a marker offset count as identifiable
+#: (at the nominal marker, on the task frame's origin, they look dependent).
+GENERIC_MARKER = 0.03
 
 
 @dataclass(frozen=True)
@@ -146,3 +158,25 @@ def held_shared(
     weights = preference(geometry, still_joints(geometry, q))
     _, dependent, _, _ = identifiable_columns(J, rcond, weights, keys)
     return [geometry.names[k] for k in dependent if keys[k] > 0]
+
+
+def held_dependent(
+    geometry: GeometricModel,
+    q: np.ndarray,
+    orientation: float | None = None,
+    rcond: float = 1e-6,
+) -> list[str]:
+    """Every parameter that measurements on ``q`` (K, nq) leave dependent, the measured
+    branch's own and base and marker chosen first as the batch fit does, analysed at the
+    nominal model with the marker parameters at :data:`GENERIC_MARKER`: what an online
+    calibration holds at nominal when it estimates only the identified columns
+    (``simulate --online-parameters identifiable``). On a serial chain this includes
+    structurally unidentifiable parameters that :func:`held_shared` leaves estimated."""
+    theta = np.zeros(geometry.size)
+    for k, parameter in enumerate(geometry.parameters):
+        if parameter.kind == "marker":
+            theta[k] = GENERIC_MARKER
+    J = stacked_jacobian(geometry, theta, q, orientation)
+    weights = preference(geometry, still_joints(geometry, q))
+    _, dependent, _, _ = identifiable_columns(J, rcond, weights, branch_keys(geometry))
+    return [geometry.names[k] for k in dependent]

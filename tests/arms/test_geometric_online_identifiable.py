@@ -1,0 +1,49 @@
+"""--online-parameters identifiable: the controller estimates only what the task identifies.
+
+On the test gantry arm (tests/data/test_odd_gantry.urdf) with a 3-joint position task, most of
+the full model's 63 parameters are structurally unidentifiable; estimated online anyway (the
+default), the estimate wanders along those directions and seed 0 ends 6.99 times its batch fit
+within the run's joint range (docs/full-geometry.md). Holding them at nominal, as the batch fit
+does, the online estimate is the batch fit's, in the range and held out.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from adaptkin.arms.geometric_pipeline import simulate_geometry
+from adaptkin.calibration.geometric_fit import fit_geometry
+from adaptkin.calibration.geometric_validation import held_out_rms
+from adaptkin.exceptions import InvalidArgument
+from adaptkin.model.robot import Robot
+
+ARM = Path(__file__).parents[1] / "data" / "test_odd_gantry.urdf"
+
+
+def test_the_identifiable_columns_alone_end_at_the_batch_fit():
+    nominal = Robot.from_urdf(ARM)
+    simulation = simulate_geometry(nominal, "tool", "x,y,z", None, "full", True, True, None,
+                                   0.002, 0.005, 20.0, 1000.0, 1e-4, 0, batch=True,
+                                   online_parameters="identifiable")  # fmt: skip
+    experiment, run = simulation.experiment, simulation.run
+    geometry, task = experiment.geometry, experiment.task
+    assert len(experiment.estimated_geometry.names) == 13  # of 63: three joints move
+    held = simulation.held_out
+    assert held["online"] < 1.5 * held["batch"]
+    active = np.array([task.active(q) for q in run.q])
+    rng = np.random.default_rng(1)
+    within = np.array([task.configuration(rng.uniform(active.min(0), active.max(0)))
+                       for _ in range(200)])  # fmt: skip
+    fit = fit_geometry(geometry, run.q, run.x, None)
+    online = held_out_rms(geometry, run.theta[-1], run.theta_true, within)
+    assert online < 1.2 * held_out_rms(geometry, fit.theta, run.theta_true, within)
+    assert online < 5e-6  # [m]: the noise (0.1 mm) averaged over the run
+
+
+def test_an_unknown_choice_is_refused():
+    with pytest.raises(InvalidArgument, match="online_parameters"):
+        simulate_geometry(Robot.from_urdf(ARM), "tool", "x,y,z", duration=0.1,
+                          online_parameters="some")  # fmt: skip
