@@ -45,29 +45,20 @@ def read_run_log(
 
     try:
         with np.load(path) as stored:
-            geometric = "theta_true" in stored.files and "x_desired" not in stored.files
+            data = {k: stored[k] for k in stored.files}
     except (OSError, ValueError, zipfile.BadZipFile) as error:  # truncated, not an npz
         raise LogFormatError(str(path), [f"not a run.npz: {error}"]) from None
-    if geometric:
-        return _read_geometric_run(path, joints, axes, robot, min_samples)
+    if "theta_true" in data and "x_desired" not in data:
+        return _read_geometric_run(path, data, joints, axes, robot, min_samples)
     try:
         run = RunResult.load(path)
     except (InvalidArgument, OSError, ValueError) as error:
         raise LogFormatError(str(path), [f"not a run.npz: {error}"]) from error
-    problems = []
     run_joints, run_axes = list(run.joints), list(run.axes)
-    want_joints = list(joints) if joints is not None else run_joints
-    want_axes = list(axes) if axes is not None else run_axes
-    missing = [j for j in want_joints if j not in run_joints]
-    if missing:
-        problems.append(f"run has joints {run_joints}, missing {missing}")
-    missing = [a for a in want_axes if a not in run_axes]
-    if missing:
-        problems.append(f"run has axes {run_axes}, missing {missing}")
+    want_joints, want_axes, problems = _selection(run_joints, run_axes, joints, axes,
+                                                  len(run.t), min_samples)  # fmt: skip
     if run.q.shape[1] != len(run_joints) and robot is None:
         problems.append("q holds full configurations: pass the robot to pick the joints")
-    if len(run.t) < min_samples:
-        problems.append(f"{len(run.t)} samples; at least {min_samples} are needed")
     if problems:
         raise LogFormatError(str(path), problems)
     if run.q.shape[1] == len(run_joints):
@@ -81,8 +72,31 @@ def read_run_log(
     )
 
 
+def _selection(
+    run_joints: list[str],
+    run_axes: list[str],
+    joints: Sequence[str] | None,
+    axes: Sequence[str] | None,
+    samples: int,
+    min_samples: int,
+) -> tuple[list[str], list[str], list[str]]:
+    """``(joints, axes, problems)``: the joints and axes asked for (default: the run's), and
+    what the run lacks of them or of samples."""
+    want_joints = list(joints) if joints is not None else run_joints
+    want_axes = list(axes) if axes is not None else run_axes
+    problems = []
+    for what, wanted, have in (("joints", want_joints, run_joints), ("axes", want_axes, run_axes)):
+        missing = [w for w in wanted if w not in have]
+        if missing:
+            problems.append(f"run has {what} {have}, missing {missing}")
+    if samples < min_samples:
+        problems.append(f"{samples} samples; at least {min_samples} are needed")
+    return want_joints, want_axes, problems
+
+
 def _read_geometric_run(
     path: Path,
+    data: dict[str, np.ndarray],
     joints: Sequence[str] | None,
     axes: Sequence[str] | None,
     robot: Robot | None,
@@ -94,8 +108,6 @@ def _read_geometric_run(
     ``x, y, z`` and, when the run's task had them, the measured orientation as rotation vectors
     ``rx, ry, rz`` (``log3(R)``)."""
     problems = []
-    with np.load(path) as stored:
-        data = {k: stored[k] for k in stored.files}
     for key in ("t", "q", "x", "R"):
         if key not in data:
             problems.append(f"not a run.npz of simulate --model: lacks {key!r}")
@@ -106,15 +118,9 @@ def _read_geometric_run(
     assert robot is not None
     run_joints = [str(j) for j in data.get("joints", robot.one_dof_joint_names)]
     run_axes = [str(a) for a in data.get("axes", ["x", "y", "z"])]
-    want_joints = list(joints) if joints is not None else run_joints
-    want_axes = list(axes) if axes is not None else run_axes
-    for what, wanted, have in (("joints", want_joints, run_joints), ("axes", want_axes, run_axes)):
-        missing = [w for w in wanted if w not in have]
-        if missing:
-            problems.append(f"run has {what} {have}, missing {missing}")
     t = np.asarray(data["t"], dtype=float)
-    if len(t) < min_samples:
-        problems.append(f"{len(t)} samples; at least {min_samples} are needed")
+    want_joints, want_axes, problems = _selection(run_joints, run_axes, joints, axes, len(t),
+                                                  min_samples)  # fmt: skip
     if problems:
         raise LogFormatError(str(path), problems)
     import pinocchio as pin
