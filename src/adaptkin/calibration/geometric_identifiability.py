@@ -154,10 +154,21 @@ def held_shared(
     keys = branch_keys(geometry)
     if not keys.any():
         return []
-    J = stacked_jacobian(geometry, np.zeros(geometry.size), q, orientation)
-    weights = preference(geometry, still_joints(geometry, q))
-    _, dependent, _, _ = identifiable_columns(J, rcond, weights, keys)
+    dependent = _dependent(geometry, np.zeros(geometry.size), q, orientation, rcond)
     return [geometry.names[k] for k in dependent if keys[k] > 0]
+
+
+def _dependent(
+    geometry: GeometricModel, theta: np.ndarray, q: np.ndarray, orientation: float | None,
+    rcond: float,
+) -> list[int]:  # fmt: skip
+    """The columns measurements on ``q`` leave dependent at ``theta``, with the batch fit's
+    preferences (:func:`~adaptkin.calibration.geometric_directions.preference`,
+    :func:`~adaptkin.calibration.geometric_directions.branch_keys`)."""
+    J = stacked_jacobian(geometry, theta, q, orientation)
+    weights = preference(geometry, still_joints(geometry, q))
+    _, dependent, _, _ = identifiable_columns(J, rcond, weights, branch_keys(geometry))
+    return list(dependent)
 
 
 def held_dependent(
@@ -176,7 +187,4 @@ def held_dependent(
     for k, parameter in enumerate(geometry.parameters):
         if parameter.kind == "marker":
             theta[k] = GENERIC_MARKER
-    J = stacked_jacobian(geometry, theta, q, orientation)
-    weights = preference(geometry, still_joints(geometry, q))
-    _, dependent, _, _ = identifiable_columns(J, rcond, weights, branch_keys(geometry))
-    return [geometry.names[k] for k in dependent]
+    return [geometry.names[k] for k in _dependent(geometry, theta, q, orientation, rcond)]
