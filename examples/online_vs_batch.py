@@ -64,10 +64,11 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
     )
     controller = experiment.controller()
     rebuilding: list[bool] = []
-    simulation = run_geometry(experiment, batch=False)  # its held-out set (the same seeded run)
-    run = experiment.run(
-        controller=controller, callback=lambda t, q, theta: rebuilding.append(controller.rebuilding)
-    )
+    simulation = run_geometry(
+        experiment, batch=False, controller=controller,
+        callback=lambda t, q, theta: rebuilding.append(controller.rebuilding),
+    )  # fmt: skip
+    run = simulation.run
     geometry, task = experiment.geometry, experiment.task
     active = np.array([task.active(q) for q in run.q])
     rng = np.random.default_rng(1)

@@ -30,6 +30,7 @@ from adaptkin.calibration.geometric_fit import fit_geometry
 from adaptkin.calibration.geometric_validation import held_out_rms
 from adaptkin.calibration.joint_ranges import limit_excursions, limit_lines
 from adaptkin.calibration.urdf_export import write_calibrated_urdf
+from adaptkin.control.geometric_controller import GeometricController
 from adaptkin.model.branches import BranchMotion, off_branch_motion
 from adaptkin.model.robot import Robot
 from adaptkin.sim.geometric_experiment import GeometricExperiment, GeometricRun
@@ -225,10 +226,12 @@ def run_geometry(
     experiment: GeometricExperiment,
     batch: bool = True,
     callback: Callable[[float, np.ndarray, np.ndarray], None] | None = None,
+    controller: GeometricController | None = None,
 ) -> GeometricSimulation:
     """Run a built experiment and score it (the second half of :func:`simulate_geometry`;
-    ``callback`` as :meth:`GeometricExperiment.run`'s, e.g. a live view)."""
-    run = experiment.run(callback=callback)
+    ``callback`` and ``controller`` as :meth:`GeometricExperiment.run`'s, e.g. a live view, a
+    controller the caller reads during the run)."""
+    run = experiment.run(controller=controller, callback=callback)
     seed, nominal = experiment.seed, experiment.geometry.robot
     rng = np.random.default_rng(seed + HELD_OUT_SEED)
     task = experiment.task
