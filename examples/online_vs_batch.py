@@ -7,15 +7,15 @@ whole ranges, where weakly determined directions extrapolate; this also scores i
 configurations within the range the run covered (200 seeded draws), where the batch fit of the
 run is at the noise's average. Printed every ``--every`` seconds: the online estimate's RMS
 [mm] on both sets and whether a rebuild is in progress; at the end the batch fit's and the
-ratios. Run (the arm of ``tests/data/test_odd_gantry.urdf``, where seed 0 ends 1.6 times its
-batch fit held out and 7 times within the range)::
+ratios. Run (the arm of ``tests/data/test_odd_gantry.urdf``, where with ``--online-parameters
+all`` seed 0 ends 1.6 times its batch fit held out and 7 times within the range)::
 
     python examples/online_vs_batch.py tests/data/test_odd_gantry.urdf tool --axes x,y,z --seed 0
 
 ``--rebuild-steps N`` and ``--min-interval S`` change the controller's
-:class:`adaptkin.control.relinearization.RelinearizationSettings`; ``--online-parameters
-identifiable`` has it estimate only the columns the task identifies (``simulate
---online-parameters``).
+:class:`adaptkin.control.relinearization.RelinearizationSettings`; ``--online-parameters``
+chooses what it estimates: ``identifiable`` (default, as ``simulate``) only the columns the
+task identifies, ``all`` every selected parameter.
 """
 
 from __future__ import annotations
@@ -49,7 +49,9 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
     parser.add_argument(
         "--min-interval", type=float, default=None, help="[s] RelinearizationSettings"
     )
-    parser.add_argument("--online-parameters", default="all", choices=("all", "identifiable"))
+    parser.add_argument(
+        "--online-parameters", default="identifiable", choices=("identifiable", "all")
+    )
     args = parser.parse_args(argv)
     robot = Robot.from_urdf(args.urdf)
     experiment = geometric_arm_experiment(

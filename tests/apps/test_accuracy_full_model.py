@@ -9,7 +9,7 @@ from adaptkin.apps.accuracy_geometric import geometric_accuracy_run
 
 
 def test_the_full_model_row_scores_the_batch_fit_on_the_same_run():
-    row = geometric_accuracy_run("ur5_full", 0.0, 0, 3.0, rate=500.0)  # noise-free, short
+    row = geometric_accuracy_run("ur5_full", 0.0, 0, 5.0, rate=500.0)  # noise-free, short
     assert row["heldout_rms_nominal_mm"] > 1.0
     assert row["heldout_rms_batch_mm"] < 1e-9  # [mm]: the fit is exact on noise-free samples
     assert row["heldout_rms_online_mm"] < 1e-3

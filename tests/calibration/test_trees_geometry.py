@@ -120,8 +120,13 @@ def test_simulated_full_model_leaves_the_right_arm_alone(torso) -> None:
         params=["waist.*", "left_*"],
     )  # fmt: skip
     held = simulation.summary["held"]
-    assert held and all(n.startswith("waist") for n in held)
+    # the shared parameters the left arm's task leaves dependent are held (with the left arm's
+    # own dependent columns: the controller estimates the identified columns only)
     geometry = simulation.experiment.geometry
+    shared = held_shared(
+        geometry, random_configurations(nominal, simulation.experiment.task, 200, 0)
+    )
+    assert shared and all(n.startswith("waist") for n in shared) and set(shared) <= set(held)
     assert np.all(simulation.run.theta[:, [geometry.names.index(n) for n in held]] == 0.0)
     calibrated = geometry.robot_at(simulation.run.theta_final)
     assert largest_difference(calibrated, nominal, "right_tool") < 1e-9

@@ -75,7 +75,9 @@ def check_run(sim, tracking_mm):
     # configurations of all the joints, each within its limits
     assert sim.held_out["online"] < 1e-6, sim.held_out  # [m]: 0.001 mm
     assert sim.held_out["nominal"] > 1e-3
-    after = run.t >= 2.0
+    # after the learning transient (about 2.5 s here: the controller estimates only the
+    # identified columns, so dependent ones no longer add gain along their combinations)
+    after = run.t >= 3.0
     assert np.max(np.linalg.norm(run.e[after][:, :3], axis=1)) < tracking_mm * 1e-3
     moved = np.ptp(run.q, axis=0)
     return moved

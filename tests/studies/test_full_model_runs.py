@@ -26,7 +26,8 @@ def test_a_full_model_run_converges_and_repeats():
     # noise-free: the held-out error of the online estimate far below the nominal model's
     assert row["heldout_nominal_mm"] > 5.0 and row["heldout_rms_mm"] < 1e-3
     assert math.isfinite(row["time_to_100um_s"]) and row["time_to_100um_s"] < 3.0
-    assert row["n_params"] > 30 and math.isnan(row["lambda_min_final"])
+    # a 6R arm measured in 6-D pose, no base: 4 per revolute joint + 6 identified, estimated
+    assert row["n_params"] == 30 and math.isnan(row["lambda_min_final"])
     again = run_one(run)
     assert again["heldout_rms_mm"] == row["heldout_rms_mm"]  # a pure function of the spec
 

@@ -112,12 +112,12 @@ def parse_bounds(text: str | None) -> tuple[float, float] | None:
 )
 @click.option(
     "--online-parameters",
-    type=click.Choice(["all", "identifiable"]),
-    default="all",
+    type=click.Choice(["identifiable", "all"]),
+    default="identifiable",
     show_default=True,
-    help="with --model offsets|full: what the controller estimates: every selected parameter, "
-    "or only the columns the task identifies (the others held at nominal, as the batch fit "
-    "holds them; docs/full-geometry.md)",
+    help="with --model offsets|full: what the controller estimates: only the columns the task "
+    "identifies (the others held at nominal, as the batch fit holds them), or every selected "
+    "parameter (docs/full-geometry.md)",
 )
 @click.option("--q0", help="initial active-joint positions [rad], comma-separated")
 @click.option("--bounds", help="LO:HI [m] for every parameter (default: initial +- 0.2 m)")

@@ -85,7 +85,7 @@ def simulate_full_model(
     html: Path | None = None,
     still: float | None = None,
     error_scale: float = 1.0,
-    online_parameters: str = "all",
+    online_parameters: str = "identifiable",
 ) -> None:
     """``simulate --model offsets|full`` (module docstring); the view options as
     :func:`adaptkin.apps.cli_views.run_and_write`'s."""

@@ -208,7 +208,7 @@ def simulate_geometry(
     seed: int = 0,
     batch: bool = True,
     excitation: str = "default",
-    online_parameters: str = "all",
+    online_parameters: str = "identifiable",
 ) -> GeometricSimulation:
     """Run the pipeline (module docstring); arguments as
     :func:`adaptkin.arms.geometric_setup.geometric_arm_experiment`. With ``batch``, also the

@@ -72,7 +72,7 @@ def geometric_arm_experiment(
     settings: ControllerSettings = ARM_SETTINGS,
     relinearization: RelinearizationSettings | None = None,
     excitation: str = "default",
-    online_parameters: str = "all",
+    online_parameters: str = "identifiable",
 ) -> GeometricExperiment:
     """Build a full-model online calibration experiment on any arm.
 
@@ -99,12 +99,14 @@ def geometric_arm_experiment(
             estimate: :class:`adaptkin.arms.active_information.GeometricSource` on the
             estimated parameters).
 
-        online_parameters: ``all`` (default): the controller estimates every selected
-            parameter but, on a tree, those shared with other branches that the task leaves
-            dependent (:func:`adaptkin.calibration.geometric_identifiability.held_shared`);
-            ``identifiable``: only the columns the task identifies at the nominal with a
-            generic marker (:func:`~adaptkin.calibration.geometric_identifiability.
-            held_dependent`), as the batch fit holds the others.
+        online_parameters: ``identifiable`` (default): the controller estimates only the
+            columns the task identifies at the nominal with a generic marker
+            (:func:`~adaptkin.calibration.geometric_identifiability.held_dependent`), as the
+            batch fit holds the others; ``all``: every selected parameter but, on a tree,
+            those shared with other branches that the task leaves dependent
+            (:func:`adaptkin.calibration.geometric_identifiability.held_shared`), so the
+            structurally unidentifiable directions of a serial chain are estimated too and
+            can wander under repeated re-linearisation (docs/full-geometry.md).
 
     The parameters held, on 200 seeded configurations of the task's joints, stay at nominal:
     the experiment's ``estimated`` is the rest.

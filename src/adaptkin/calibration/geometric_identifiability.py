@@ -34,6 +34,7 @@ from adaptkin.model.geometric_model import GeometricModel
 
 __all__ = [
     "GENERIC_MARKER",
+    "GENERIC_TRANSLATION",
     "GeometricIdentifiability",
     "analyse_geometry",
     "combination_text",
@@ -45,6 +46,14 @@ __all__ = [
 #: generic point, so that directions seen only through a marker offset count as identifiable
 #: (at the nominal marker, on the task frame's origin, they look dependent).
 GENERIC_MARKER = 0.03
+
+#: Standard deviation [m] of the seeded translations of every joint origin at which
+#: :func:`held_dependent` analyses the model: a generic arm near the nominal, so that
+#: directions the nominal's special geometry hides and any real arm's machining error opens
+#: (the offset of a last joint whose axis passes through the nominal tool point) count as
+#: identifiable. Rotations stay nominal: they separate directions only at second order (an
+#: origin rotation about a joint's axis and the joint's offset), which the batch fit holds too.
+GENERIC_TRANSLATION = 1e-3
 
 
 @dataclass(frozen=True)
@@ -160,14 +169,23 @@ def held_shared(
 
 def _dependent(
     geometry: GeometricModel, theta: np.ndarray, q: np.ndarray, orientation: float | None,
-    rcond: float,
+    rcond: float, opened: np.ndarray | None = None,
 ) -> list[int]:  # fmt: skip
     """The columns measurements on ``q`` leave dependent at ``theta``, with the batch fit's
     preferences (:func:`~adaptkin.calibration.geometric_directions.preference`,
-    :func:`~adaptkin.calibration.geometric_directions.branch_keys`)."""
+    :func:`~adaptkin.calibration.geometric_directions.branch_keys`). With ``opened`` (a
+    nearby ``theta``), the columns identified at ``theta`` are kept as they are and those
+    that become identified at ``opened`` only are added after them."""
     J = stacked_jacobian(geometry, theta, q, orientation)
     weights = preference(geometry, still_joints(geometry, q))
-    _, dependent, _, _ = identifiable_columns(J, rcond, weights, branch_keys(geometry))
+    keys = branch_keys(geometry)
+    identified, dependent, _, _ = identifiable_columns(J, rcond, weights, keys)
+    if opened is None or not dependent:
+        return list(dependent)
+    later = np.asarray(keys).copy()  # the representatives chosen at theta first, in any class
+    later[dependent] += int(later.max()) + 1
+    J = stacked_jacobian(geometry, opened, q, orientation)
+    _, dependent, _, _ = identifiable_columns(J, rcond, weights, later)
     return list(dependent)
 
 
@@ -177,14 +195,25 @@ def held_dependent(
     orientation: float | None = None,
     rcond: float = 1e-6,
 ) -> list[str]:
-    """Every parameter that measurements on ``q`` (K, nq) leave dependent, the measured
-    branch's own and base and marker chosen first as the batch fit does, analysed at the
-    nominal model with the marker parameters at :data:`GENERIC_MARKER`: what an online
-    calibration holds at nominal when it estimates only the identified columns
-    (``simulate --online-parameters identifiable``). On a serial chain this includes
-    structurally unidentifiable parameters that :func:`held_shared` leaves estimated."""
+    """Every parameter that measurements on ``q`` (K, nq) leave dependent on a generic arm
+    near the nominal: what an online calibration holds at nominal when it estimates only the
+    identified columns (``simulate --online-parameters identifiable``).
+
+    The representatives are chosen as the batch fit chooses them (the measured branch's own,
+    and base and marker, first) at the nominal model with the marker parameters at
+    :data:`GENERIC_MARKER`; then the directions that the joint-origin translations seeded at
+    :data:`GENERIC_TRANSLATION` open are added (exact duplicates, such as a joint's offset
+    and its origin's rotation about the joint axis, stay duplicates there). On a serial chain
+    this includes structurally unidentifiable parameters that :func:`held_shared` leaves
+    estimated."""
     theta = np.zeros(geometry.size)
+    rng = np.random.default_rng(0)  # the same generic arm for every call
     for k, parameter in enumerate(geometry.parameters):
         if parameter.kind == "marker":
             theta[k] = GENERIC_MARKER
-    return [geometry.names[k] for k in _dependent(geometry, theta, q, orientation, rcond)]
+    opened = theta.copy()
+    for k, parameter in enumerate(geometry.parameters):
+        if parameter.kind == "translation":
+            opened[k] = GENERIC_TRANSLATION * rng.standard_normal()
+    dependent = _dependent(geometry, theta, q, orientation, rcond, opened)
+    return [geometry.names[k] for k in dependent]
