@@ -53,6 +53,7 @@ __all__ = [
     "identifiable_columns",
     "identified_columns",
     "informative_columns",
+    "pivot_keys",
     "pivoted_columns",
     "preference",
     "relative_combinations",
@@ -133,6 +134,28 @@ def branch_keys(geometry: GeometricModel) -> np.ndarray:
     """Per column, the number of end links off the measured branch it moves (int (p,); all 0
     on a serial chain): :func:`adaptkin.model.branches.geometry_branch_keys`."""
     return geometry_branch_keys(geometry.robot, geometry.parameters, geometry.frame)
+
+
+def pivot_keys(geometry: GeometricModel, still: Iterable[str] = ()) -> np.ndarray:
+    """The pivot classes (int (p,)) of the batch fit's and the identifiability analysis'
+    pivoted QR: :func:`branch_keys`, and within each branch class the origin rotations and
+    offsets of the joints in ``still`` after every other column.
+
+    With a joint still in the data, the rigid rest of the chain is seen as a point (or a frame)
+    and its rotations' columns are combinations of the translations' to first order only
+    where the point is measured; ties broken by :func:`preference` do not keep a rotation from
+    being chosen for a translation's direction when the columns are merely close (numerically,
+    or after the base and marker moved). Carrying that direction, the rotation makes the fit
+    nonlinear where it need not be: on the test gantry arm (tests/data/test_odd_gantry.urdf),
+    one joint locked, Levenberg-Marquardt drove the locked joint's origin rotation to -0.98
+    rad, and held out, with the joint moving, the fit was 1.48 mm off. In a later class they
+    are chosen only for what no other column carries (a 6-D pose task's orientation)."""
+    keys = 2 * np.asarray(branch_keys(geometry), dtype=int)
+    still = set(still)
+    for k, parameter in enumerate(geometry.parameters):
+        if parameter.owner in still and parameter.kind in ("rotation", "offset"):
+            keys[k] += 1
+    return keys
 
 
 def _class_pivots(A: np.ndarray, rcond: float, keys: np.ndarray) -> list[int]:

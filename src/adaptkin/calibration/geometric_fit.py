@@ -20,7 +20,9 @@ the residual standard deviation so that ``sigma_kind`` reads in parameter units.
    :func:`~adaptkin.calibration.geometric_directions.preference`; on a tree, the measured
    branch's own columns first, :func:`~adaptkin.calibration.geometric_directions.branch_keys`,
    so that parameters shared with other branches stay dependent, held at their start, when
-   local ones carry their direction); columns whose pivot falls
+   local ones carry their direction; the origin rotations and offsets of joints that do not
+   move in the data after every other column,
+   :func:`~adaptkin.calibration.geometric_directions.pivot_keys`); columns whose pivot falls
    below ``rcond`` times the largest are not identifiable from these data on their own, and
    each is reported with the identified columns it moves with (:attr:`GeometryFit.
    combinations`). At a solution far from the start the numerical rank can grow, and the
@@ -66,11 +68,11 @@ import numpy as np
 
 from adaptkin.calibration.batch import MAD_TO_STD
 from adaptkin.calibration.geometric_directions import (
-    branch_keys,
     condition_number,
     identifiable_columns,
     identified_columns,
     informative_columns,
+    pivot_keys,
     preference,
     relative_combinations,
     still_joints,
@@ -230,9 +232,10 @@ def fit_geometry(
     start = theta.copy()
     r, J = residuals(geometry, theta, *data)
     m = r.shape[1]
-    weights = preference(geometry, still_joints(geometry, q))
+    still = still_joints(geometry, q)
+    weights = preference(geometry, still)
     priored = bool(np.any(np.isfinite(sigmas)))
-    keys = branch_keys(geometry)
+    keys = pivot_keys(geometry, still)
     identified = identified_columns(J.reshape(K * m, p), s.rcond, weights, keys)
     if not identified:
         raise NotIdentifiable("the data determine none of the selected parameters", geometry.names)
@@ -262,7 +265,7 @@ def fit_geometry(
             keep = new_keep
         # step 2 again at the solution: directions that its distance from the start opens
         grown = _grown(geometry, theta, data, keep, sigmas, prior_mean, s, identified, r, J,
-                       weights)  # fmt: skip
+                       weights, keys)  # fmt: skip
         if grown is None:
             break
         identified, (theta, r, J, steps) = grown
@@ -292,7 +295,7 @@ def fit_geometry(
 def _grown(
     geometry: GeometricModel, theta: np.ndarray, data: tuple, keep: np.ndarray,
     sigmas: np.ndarray, prior_mean: np.ndarray, s: FitSettings, identified: list[int],
-    r: np.ndarray, J: np.ndarray, weights: np.ndarray,
+    r: np.ndarray, J: np.ndarray, weights: np.ndarray, keys: np.ndarray,
 ) -> tuple[list[int], tuple[np.ndarray, np.ndarray, np.ndarray, int]] | None:  # fmt: skip
     """Step 2 redone at a solution ``theta`` (module docstring; ``r``, ``J`` its residuals and
     Jacobian, as the last Levenberg-Marquardt pass left them): when the identified set grows
@@ -302,7 +305,7 @@ def _grown(
     from scipy.stats import chi2
 
     p = geometry.size
-    again = identified_columns(J[keep].reshape(-1, p), s.rcond, weights, branch_keys(geometry))
+    again = identified_columns(J[keep].reshape(-1, p), s.rcond, weights, keys)
     if len(again) <= len(identified):
         return None
     trial = levenberg_marquardt(geometry, theta, data, keep, sigmas, prior_mean, s, again)

@@ -25,6 +25,7 @@ import numpy as np
 from adaptkin.calibration.geometric_directions import (
     branch_keys,
     identifiable_columns,
+    pivot_keys,
     preference,
     still_joints,
 )
@@ -130,8 +131,9 @@ def analyse_geometry(
         raise InvalidArgument("q", f"need configurations (K >= 1, {nq}), got {q.shape}")
     theta = np.zeros(geometry.size) if theta is None else geometry.check(theta)
     J = stacked_jacobian(geometry, theta, q, orientation)
+    still = still_joints(geometry, q)
     identified, dependent, combinations, condition = identifiable_columns(
-        J, rcond, preference(geometry, still_joints(geometry, q)), branch_keys(geometry)
+        J, rcond, preference(geometry, still), pivot_keys(geometry, still)
     )
     hints = dependent_hints(geometry, theta, q, identified, dependent, orientation, rcond, seed)
     names = geometry.names
@@ -177,8 +179,9 @@ def _dependent(
     nearby ``theta``), the columns identified at ``theta`` are kept as they are and those
     that become identified at ``opened`` only are added after them."""
     J = stacked_jacobian(geometry, theta, q, orientation)
-    weights = preference(geometry, still_joints(geometry, q))
-    keys = branch_keys(geometry)
+    still = still_joints(geometry, q)
+    weights = preference(geometry, still)
+    keys = pivot_keys(geometry, still)
     identified, dependent, _, _ = identifiable_columns(J, rcond, weights, keys)
     if opened is None or not dependent:
         return list(dependent)
