@@ -15,7 +15,10 @@ and an excitation (UR5, 6-D pose task, the full model, 1 kHz, 0.1 mm and 1 mrad 
 
 ``--rebuild-steps N`` and ``--chunk N`` set :class:`adaptkin.control.relinearization.
 RelinearizationSettings`; ``--rebuild-steps 1000000000`` gives the rule before
-``rebuild_steps`` existed (``chunk`` points a step, however many the reservoir holds). Run::
+``rebuild_steps`` existed (``chunk`` points a step, however many the reservoir holds).
+``--online-parameters all`` has the controller estimate every parameter but ``world_joint.*``
+(the default before session 9, under which ``rebuild_steps`` was chosen; docs/full-geometry.md)
+instead of the identified columns only. Run::
 
     python examples/rebuild_timeline.py --seed 0 --excitation designed --prefixes
     python examples/rebuild_timeline.py --seed 0 --excitation designed --rebuild-steps 1000000000
@@ -47,6 +50,7 @@ parser.add_argument("--every", type=float, default=0.5, help="time between score
 parser.add_argument("--rebuild-steps", type=int, default=RelinearizationSettings.rebuild_steps)
 parser.add_argument("--chunk", type=int, default=RelinearizationSettings.chunk)
 parser.add_argument("--prefixes", action="store_true", help="also fit the samples up to each t")
+parser.add_argument("--online-parameters", default="identifiable", choices=("identifiable", "all"))
 args = parser.parse_args()
 
 robot_name, frame, axes, joints = CASES["ur5_full"]
@@ -55,7 +59,7 @@ settings = RelinearizationSettings(chunk=args.chunk, rebuild_steps=args.rebuild_
 experiment = geometric_arm_experiment(
     nominal, frame, axes, joints, GEOMETRIC_CASES["ur5_full"], seed=args.seed,
     duration=args.duration, rate=args.rate, noise_std=1e-4, excitation=args.excitation,
-    relinearization=settings,
+    relinearization=settings, online_parameters=args.online_parameters,
 )  # fmt: skip
 rebuilds: list[list[float]] = []  # [start s, end s (NaN: still running), reservoir points]
 

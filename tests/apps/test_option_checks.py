@@ -101,3 +101,10 @@ def test_online_parameters_is_refused_on_the_translation_model(tmp_path):
                            str(tmp_path / "o")])  # fmt: skip
     assert "--online-parameters" in line and "--model full" in line, line
     assert not (tmp_path / "o").exists()
+
+
+def test_online_parameters_is_refused_on_accuracy_without_a_full_model_case(tmp_path):
+    line = one_error_line(["accuracy", "--cases", "ur5_pose6", "--online-parameters", "all",
+                           "--json", str(tmp_path / "a.json")])  # fmt: skip
+    assert "--online-parameters" in line and "ur5_full" in line, line
+    assert not (tmp_path / "a.json").exists()

@@ -184,10 +184,12 @@ def accuracy_study(
     estimators: tuple[str, ...] = ("stack", "sum"),
     excitations: tuple[str, ...] = ("default",),
     progress: Callable[[str], None] | None = None,
+    online_parameters: str = "identifiable",
 ) -> list[dict[str, Any]]:
     """Every (case, estimator, excitation, noise, seed) run of :func:`accuracy_run`; a
     full-model case (``ur5_full``) runs
-    :func:`adaptkin.apps.accuracy_geometric.geometric_accuracy_run` (information sum only).
+    :func:`adaptkin.apps.accuracy_geometric.geometric_accuracy_run` (information sum only,
+    ``online_parameters`` as :func:`adaptkin.arms.geometric_setup.geometric_arm_experiment`'s).
     ``progress`` is told each run (``"3/24 ur5_pose6 sum default noise 0.10 mm seed 0"``) before
     it starts."""
     from adaptkin.arms.excitations import EXCITATIONS
@@ -219,7 +221,9 @@ def accuracy_study(
                 f"seed {seed}"
             )
         if name in GEOMETRIC_CASES:
-            rows.append(geometric_accuracy_run(name, noise, seed, duration, rate, excitation))
+            rows.append(geometric_accuracy_run(
+                name, noise, seed, duration, rate, excitation, online_parameters
+            ))  # fmt: skip
         else:
             rows.append(accuracy_run(name, noise, seed, duration, rate, estimator, excitation))
     return rows

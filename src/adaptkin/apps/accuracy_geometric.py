@@ -52,11 +52,13 @@ def geometric_accuracy_run(
     duration: float,
     rate: float = 1000.0,
     excitation: str = "default",
+    online_parameters: str = "identifiable",
 ) -> dict[str, Any]:
     """One seeded full-model run of case ``name`` of
     :data:`adaptkin.arms.cases.GEOMETRIC_CASES`: the online estimate's held-out RMS at the end
     and the time it is within 0.1 mm, and the batch fit's on the same samples (keys as
-    :func:`adaptkin.apps.accuracy.accuracy_run`).
+    :func:`adaptkin.apps.accuracy.accuracy_run`, and ``online_parameters`` and ``n_estimated``,
+    the parameters the controller estimated).
 
     Raises:
         InvalidArgument: ``name`` is not a full-model case.
@@ -69,7 +71,7 @@ def geometric_accuracy_run(
     nominal = load_robot(robot_name)
     experiment = geometric_arm_experiment(
         nominal, frame, axes, joints, GEOMETRIC_CASES[name], seed=seed, duration=duration,
-        rate=rate, noise_std=noise_std, excitation=excitation,
+        rate=rate, noise_std=noise_std, excitation=excitation, online_parameters=online_parameters,
     )  # fmt: skip
     start = time.perf_counter()
     run = experiment.run()
@@ -94,6 +96,8 @@ def geometric_accuracy_run(
         "seed": seed,
         "duration_s": duration,
         "n_params": geometry.size,
+        "online_parameters": online_parameters,
+        "n_estimated": len(experiment.columns),
         "estimator": "sum",
         "excitation": excitation,
         "param_error_online_m": float(np.abs(run.theta[-1] - truth).max()),

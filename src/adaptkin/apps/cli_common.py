@@ -241,3 +241,11 @@ def with_progress(run: Callable[[Callable[[float], None]], T]) -> T:
     with Progress(console=progress_console, transient=True) as progress:
         bar = progress.add_task("simulating", total=1.0)
         return run(lambda f: progress.update(bar, completed=f))
+
+
+def given_on_command_line(name: str) -> bool:
+    """Whether the current command's parameter ``name`` was given (not its default)."""
+    context = click.get_current_context(silent=True)
+    if context is None:
+        return False
+    return context.get_parameter_source(name) == click.core.ParameterSource.COMMANDLINE

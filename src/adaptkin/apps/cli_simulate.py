@@ -16,6 +16,7 @@ import numpy as np
 
 from adaptkin.apps.cli_common import (
     console,
+    given_on_command_line,
     library_errors,
     output_folder,
     parse_floats,
@@ -319,11 +320,3 @@ def check_bounds(setup: ArmSetup, text: str | None) -> None:
         raise InvalidArgument(
             "--bounds", f"{text!r} does not hold the initial estimate ({error})"
         ) from None
-
-
-def given_on_command_line(name: str) -> bool:
-    """Whether the current command's parameter ``name`` was given (not its default)."""
-    context = click.get_current_context(silent=True)
-    if context is None:
-        return False
-    return context.get_parameter_source(name) == click.core.ParameterSource.COMMANDLINE

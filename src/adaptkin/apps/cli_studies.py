@@ -12,7 +12,14 @@ from typing import Any
 
 import click
 
-from adaptkin.apps.cli_common import console, library_errors, parse_floats, stages
+from adaptkin.apps.cli_common import (
+    console,
+    given_on_command_line,
+    library_errors,
+    parse_floats,
+    stages,
+)
+from adaptkin.exceptions import InvalidArgument
 
 
 def _write_json(path: Path, content: Any) -> None:
@@ -83,6 +90,13 @@ def bench(
     help="comma-separated cases (default ur5_pose6,panda_pos3; also ur5_full, the full model)",
 )
 @click.option("--noise-levels", default=None, help="comma-separated noise levels [mm]")
+@click.option(
+    "--online-parameters",
+    type=click.Choice(["identifiable", "all"]),
+    default="identifiable",
+    show_default=True,
+    help="full-model cases (ur5_full): what the controller estimates, as simulate's option",
+)
 @click.option("--peer", is_flag=True, help="also FIGAROH on static UR5 postures (bench extra)")
 @click.option(
     "--markdown",
@@ -100,6 +114,7 @@ def accuracy(
     excitations: str,
     cases: str | None,
     noise_levels: str | None,
+    online_parameters: str,
     peer: bool,
     markdown_path: Path | None,
 ) -> None:
@@ -116,6 +131,13 @@ def accuracy(
     names = tuple(e.strip() for e in estimators.split(",") if e.strip())
     kinds = tuple(e.strip() for e in excitations.split(",") if e.strip())
     chosen = ACCURACY_CASES if cases is None else tuple(c.strip() for c in cases.split(","))
+    from adaptkin.arms.cases import GEOMETRIC_CASES
+
+    if given_on_command_line("online_parameters") and not set(chosen) & set(GEOMETRIC_CASES):
+        raise InvalidArgument(
+            "--online-parameters", "chooses what the full model's controller estimates: add a "
+            f"full-model case to --cases ({', '.join(GEOMETRIC_CASES)})"
+        )  # fmt: skip
     parsed = parse_floats(noise_levels, "--noise-levels")
     levels = NOISE_LEVELS if parsed is None else tuple(float(v) * 1e-3 for v in parsed)
     if peer:  # the extras first: not three minutes of runs, then an ImportError
@@ -126,12 +148,12 @@ def accuracy(
         if quick:
             rows = accuracy_study(
                 chosen, (0.0, 1e-4), seeds=(0,), duration=2.0, rate=500.0, estimators=names,
-                excitations=kinds, progress=stage,
+                excitations=kinds, progress=stage, online_parameters=online_parameters,
             )  # fmt: skip
         else:
             rows = accuracy_study(
                 chosen, levels, seeds=tuple(range(seeds)), duration=duration, estimators=names,
-                excitations=kinds, progress=stage,
+                excitations=kinds, progress=stage, online_parameters=online_parameters,
             )  # fmt: skip
     summary = summarise(rows)
     console.print(accuracy_table(summary), width=max(console.width, 160))
