@@ -8,14 +8,16 @@ configurations within the range the run covered (200 seeded draws), where the ba
 run is at the noise's average. Printed every ``--every`` seconds: the online estimate's RMS
 [mm] on both sets and whether a rebuild is in progress; at the end the batch fit's and the
 ratios. Run (the arm of ``tests/data/test_odd_gantry.urdf``, where with ``--online-parameters
-all`` seed 0 ends 1.6 times its batch fit held out and 7 times within the range)::
+all`` seed 0 ends 1.3 times its batch fit held out and 8.5 times within the range)::
 
     python examples/online_vs_batch.py tests/data/test_odd_gantry.urdf tool --axes x,y,z --seed 0
 
 ``--rebuild-steps N`` and ``--min-interval S`` change the controller's
 :class:`adaptkin.control.relinearization.RelinearizationSettings`; ``--online-parameters``
 chooses what it estimates: ``identifiable`` (default, as ``simulate``) only the columns the
-task identifies, ``all`` every selected parameter.
+task identifies, ``all`` every selected parameter; ``--registration-postures 0`` starts the
+controller at the nominal base instead of a registration of the tracker frame (the runs of
+docs/full-geometry.md's table before session 9).
 """
 
 from __future__ import annotations
@@ -52,12 +54,17 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
     parser.add_argument(
         "--online-parameters", default="identifiable", choices=("identifiable", "all")
     )
+    parser.add_argument(
+        "--registration-postures", type=int, default=12,
+        help="static postures of the tracker registration the run starts from (0: none)",
+    )  # fmt: skip
     args = parser.parse_args(argv)
     robot = Robot.from_urdf(args.urdf)
     experiment = geometric_arm_experiment(
         robot, args.frame, args.axes, None, "full", True, True, None, args.perturb,
         args.perturb_angle, args.seed, args.duration, args.rate, args.noise,
         online_parameters=args.online_parameters,
+        registration_postures=args.registration_postures,
     )  # fmt: skip
     changed = {k: v for k, v in (("rebuild_steps", args.rebuild_steps),
                                  ("min_interval", args.min_interval)) if v is not None}  # fmt: skip

@@ -3,7 +3,7 @@
 
 On the test gantry arm (tests/data/test_odd_gantry.urdf) with a 3-joint position task, most of
 the full model's 63 parameters are structurally unidentifiable; estimated online anyway
-(``--online-parameters all``), the estimate wanders along those directions and seed 0 ends 6.99
+(``--online-parameters all``), the estimate wanders along those directions and seed 0 ends 8.49
 times its batch fit within the run's joint range (docs/full-geometry.md). Holding them at
 nominal, as the batch fit does, the online estimate is the batch fit's, in the range and held
 out. What is held is analysed on a generic arm near the nominal: the directions the nominal's

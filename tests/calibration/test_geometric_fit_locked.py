@@ -24,8 +24,10 @@ ARM = Path(__file__).parents[1] / "data" / "test_odd_gantry.urdf"
 
 def test_locked_joints_rotations_are_not_chosen_for_a_translation_direction():
     nominal = Robot.from_urdf(ARM)
+    # the run of the report: the controller started at the nominal base, no registration
     simulation = simulate_geometry(nominal, "tool", "x,y,z", None, "full", True, True, None,
-                                   0.002, 0.005, 20.0, 1000.0, 1e-4, 2, batch=True)  # fmt: skip
+                                   0.002, 0.005, 20.0, 1000.0, 1e-4, 2, batch=True,
+                                   registration_postures=0)  # fmt: skip
     geometry, run = simulation.experiment.geometry, simulation.run
     still = still_joints(geometry, run.q)
     assert still == ["j1", "j4", "j5"]

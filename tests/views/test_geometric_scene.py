@@ -3,7 +3,7 @@
 The run: the UR5's 6-D pose task, 2 s at 250 Hz without noise, estimating the base pose, the
 marker and three chain parameters (two joint offsets, one origin translation), all identified by
 the run (each reaches its true value to round-off), so that the ghost must coincide with the true
-arm at the end.
+arm at the end; it starts at the nominal model (no registration of the base before the run).
 """
 
 from __future__ import annotations
@@ -32,8 +32,17 @@ PARAMS = [
 def full_run():
     """(experiment, run, result) of the module docstring's run."""
     nominal = Robot.from_catalogue("ur5")
+    # no registration before the run: the estimate starts at the nominal base, centimetres
+    # off, so that the ghost visibly stands apart from the true arm at the start
     experiment = geometric_arm_experiment(
-        nominal, None, "x,y,z,rx,ry,rz", None, params=PARAMS, duration=2.0, rate=250.0
+        nominal,
+        None,
+        "x,y,z,rx,ry,rz",
+        None,
+        params=PARAMS,
+        duration=2.0,
+        rate=250.0,
+        registration_postures=0,
     )
     run = experiment.run()
     return experiment, run, geometric_run_result(experiment, run)

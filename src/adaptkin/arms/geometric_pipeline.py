@@ -155,7 +155,8 @@ class GeometricSimulation:
         with the base estimated."""
         lines = [f"WARNING: the run left the URDF joint limits (a real arm stops): {line}"
                  for line in limit_lines(self.limit_excursions())]  # fmt: skip
-        if lines and any(p.kind == "base" for p in self.experiment.geometry.parameters):
+        based = any(p.kind == "base" for p in self.experiment.geometry.parameters)
+        if lines and based and self.experiment.theta_initial is None:
             lines.append(
                 "  the true base is drawn 10 x --perturb (and --perturb-angle) from the nominal, "
                 "and the desired path, planned on the nominal, moves with it: on a small arm "
@@ -209,6 +210,7 @@ def simulate_geometry(
     batch: bool = True,
     excitation: str = "default",
     online_parameters: str = "identifiable",
+    registration_postures: int = 12,
 ) -> GeometricSimulation:
     """Run the pipeline (module docstring); arguments as
     :func:`adaptkin.arms.geometric_setup.geometric_arm_experiment`. With ``batch``, also the
@@ -218,6 +220,7 @@ def simulate_geometry(
     experiment = geometric_arm_experiment(
         nominal, frame, axes, joints, model, base, marker, params, perturb, perturb_angle, seed,
         duration, rate, noise_std, excitation=excitation, online_parameters=online_parameters,
+        registration_postures=registration_postures,
     )  # fmt: skip
     return run_geometry(experiment, batch)
 

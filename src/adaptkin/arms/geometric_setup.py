@@ -9,6 +9,14 @@ arms do (:mod:`adaptkin.arms.setup`; the designed one for the full model's infor
 nominal model, the active one choosing its deviations from the controller's re-linearised
 information at its current estimate), and returns a
 :class:`adaptkin.sim.geometric_experiment.GeometricExperiment`.
+
+With the base pose estimated (all six ``base.*``), the run starts as a calibration of a real arm
+does: the tracker frame (and the marker, when estimated) is first registered on
+``registration_postures`` static postures of the task's joints measured on the true arm with
+the run's noise, at the nominal joints (:func:`initial_registration`, the batch fit's first
+step); the controller starts from that estimate and the desired path is planned through it, so
+the arm moves as the nominal excitation says instead of following a path displaced by the
+unknown base (which drove small arms past their joint limits).
 """
 
 from __future__ import annotations
@@ -16,11 +24,13 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+import pinocchio as pin
 
 from adaptkin.arms.active_information import GeometricSource
 from adaptkin.arms.excitation_geometric import GeometricInformation
 from adaptkin.arms.excitations import build_excitation
 from adaptkin.arms.setup import ARM_SETTINGS, default_frame, default_joints
+from adaptkin.calibration.geometric_fit import FitSettings, fit_geometry
 from adaptkin.calibration.geometric_identifiability import held_dependent, held_shared
 from adaptkin.calibration.identifiability import analyse, random_configurations
 from adaptkin.calibration.posture_prior import prior_std
@@ -35,7 +45,16 @@ from adaptkin.model.starts import choose_start
 from adaptkin.model.task import Task, parse_axes, parse_names
 from adaptkin.sim.geometric_experiment import GeometricExperiment
 
-__all__ = ["ONLINE_PARAMETERS", "geometric_arm_experiment", "perturbation"]
+__all__ = [
+    "ONLINE_PARAMETERS",
+    "REGISTRATION_SEED",
+    "geometric_arm_experiment",
+    "initial_registration",
+    "perturbation",
+]
+
+#: Offset of the registration postures' seed (and their noise's) from the run's seed.
+REGISTRATION_SEED = 5000
 
 #: Which parameters the online controller estimates (:func:`geometric_arm_experiment`).
 ONLINE_PARAMETERS = ("all", "identifiable")
@@ -52,6 +71,61 @@ def perturbation(
     for k in range(geometry.size):
         theta[k] = rng.normal(0.0, std[k])
     return theta
+
+
+def initial_registration(
+    geometry: GeometricModel,
+    theta_true: np.ndarray,
+    task: Task,
+    postures: int,
+    noise_std: float,
+    seed: int,
+    estimated: Sequence[str] | None = None,
+) -> np.ndarray | None:
+    """A start estimate from a registration of the tracker frame (module docstring).
+
+    The base and marker parameters alone are fitted
+    (:func:`adaptkin.calibration.geometric_fit.fit_geometry`: rigid registration, then
+    Gauss-Newton; every joint parameter nominal) on ``postures`` seeded static postures of
+    ``task``'s joints within their limits, measured on the true arm ``theta_true`` with
+    ``noise_std`` [m] per axis (and ``noise_std / 0.1`` [rad] on a pose task). When the
+    controller estimates only ``estimated``, that registration is then expressed in those
+    parameters, the others at nominal: their least-squares fit to the registered model's
+    predictions on 200 configurations of the task (a held base parameter's direction is carried
+    by the identified one it moves with).
+
+    Returns:
+        The start (p,), zero on every parameter not estimated; ``None`` when the model does not
+        estimate all six base parameters or ``postures`` is 0.
+    """
+    if postures <= 0 or sum(par.kind == "base" for par in geometry.parameters) < 6:
+        return None
+    frame = [n for n, par in zip(geometry.names, geometry.parameters, strict=True)
+             if par.kind in ("base", "marker")]  # fmt: skip
+    orientation = task.has_orientation
+    q = random_configurations(geometry.robot, task, postures, seed + REGISTRATION_SEED)
+    rng = np.random.default_rng(seed + REGISTRATION_SEED)
+    x, R = geometry.linearize(theta_true).evaluate_many(q)[:2]
+    x = x + rng.normal(0.0, noise_std, x.shape)
+    if orientation and noise_std > 0:
+        R = np.array([pin.exp3(rng.normal(0.0, noise_std / 0.1, 3)) @ Rk for Rk in R])
+    plain = FitSettings(outlier_threshold=None)
+    registration = GeometricModel(geometry.robot, geometry.frame, frame)
+    fit = fit_geometry(registration, q, x, R if orientation else None, plain, statistics=False)
+    theta = np.zeros(geometry.size)
+    for name, value in zip(frame, fit.theta, strict=True):
+        theta[geometry.names.index(name)] = value
+    if estimated is None or set(frame) <= set(estimated):
+        return theta
+    # the registered model in the controller's parameters: fit to its predictions
+    Q = random_configurations(geometry.robot, task, 200, seed + REGISTRATION_SEED + 1)
+    xs, Rs = geometry.linearize(theta).evaluate_many(Q)[:2]
+    own = GeometricModel(geometry.robot, geometry.frame, list(estimated))
+    projected = fit_geometry(own, Q, xs, Rs if orientation else None, plain, statistics=False)
+    out = np.zeros(geometry.size)
+    for name, value in zip(own.names, projected.theta, strict=True):
+        out[geometry.names.index(name)] = value
+    return out
 
 
 def geometric_arm_experiment(
@@ -73,6 +147,7 @@ def geometric_arm_experiment(
     relinearization: RelinearizationSettings | None = None,
     excitation: str = "default",
     online_parameters: str = "identifiable",
+    registration_postures: int = 12,
 ) -> GeometricExperiment:
     """Build a full-model online calibration experiment on any arm.
 
@@ -107,6 +182,10 @@ def geometric_arm_experiment(
             (:func:`adaptkin.calibration.geometric_identifiability.held_shared`), so the
             structurally unidentifiable directions of a serial chain are estimated too and
             can wander under repeated re-linearisation (docs/full-geometry.md).
+
+        registration_postures: With all six base parameters estimated, the static postures
+            of the registration the run starts from (:func:`initial_registration`); 0: the
+            controller starts at the nominal base and the desired path is planned there.
 
     The parameters held, on 200 seeded configurations of the task's joints, stay at nominal:
     the experiment's ``estimated`` is the rest.
@@ -154,10 +233,15 @@ def geometric_arm_experiment(
         excitation, nominal, translations, task, q0, duration, seed=seed, rate=rate,
         information=information, active_source=source,
     )  # fmt: skip
+    theta_true = perturbation(geometry, perturb, perturb_angle, seed)
+    start = initial_registration(
+        geometry, theta_true, task, registration_postures, noise_std, seed, estimated
+    )
     return GeometricExperiment(
         estimated=estimated,
         geometry=geometry,
-        theta_true=perturbation(geometry, perturb, perturb_angle, seed),
+        theta_true=theta_true,
+        theta_initial=start,
         task=task,
         excitation=trajectory,  # type: ignore[arg-type]  # a joint excitation: joint_sample
         settings=settings,

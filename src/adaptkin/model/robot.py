@@ -203,6 +203,23 @@ class Robot:
         """The neutral configuration, shape (nq,)."""
         return pin.neutral(self.model)
 
+    def rest(self) -> np.ndarray:
+        """The neutral configuration (nq,), but every one-coordinate joint whose neutral value
+        (0) lies outside its URDF position limits at the middle of its range: where a task's
+        locked joints stand by default (the Kinova Jaco2's joint 2 is limited to
+        [0.82, 5.46] rad, and at 0 the arm would pass through itself)."""
+        q = self.neutral()
+        model = self.model
+        for joint_id in range(1, model.njoints):
+            joint = model.joints[joint_id]
+            if joint.nq != 1:
+                continue
+            i = joint.idx_q
+            lower, upper = model.lowerPositionLimit[i], model.upperPositionLimit[i]
+            if np.isfinite(lower) and np.isfinite(upper) and not lower <= q[i] <= upper:
+                q[i] = 0.5 * (lower + upper)
+        return q
+
     def check_configuration(self, q: object, argument: str = "q") -> np.ndarray:
         """Convert a configuration to a float array of shape (nq,), or raise.
 

@@ -90,7 +90,8 @@ class Task:
             frame: End-effector frame (a URDF link or fixed-joint name).
             axes: Task axes, e.g. ``"x,y"``.
             joints: Active joints, as many as axes when ``square``.
-            q_locked: Configuration (nq,) for the locked joints; default: neutral.
+            q_locked: Configuration (nq,) for the locked joints; default:
+                :meth:`~adaptkin.model.robot.Robot.rest` (neutral, within the URDF limits).
             square: Require as many joints as axes (needed by control law (6)).
 
         Raises:
@@ -141,7 +142,7 @@ class Task:
                     + ", ".join(model.names[j] for j in model.supports[parent_joint][1:])
                 )
         if q_locked is None:
-            q = robot.neutral()
+            q = robot.rest()
         else:
             q = robot.check_configuration(q_locked, "q_locked")
         q.setflags(write=False)

@@ -89,10 +89,12 @@ class GeometricExperiment:
             (the orientation weight's ratio).
         orientation_weight: ``w_R`` [m/rad] of the controller's information.
         seed: Seed of the noise.
-        theta_initial: Initial estimate (p,); default zero.
+        theta_initial: Initial estimate (p,); default zero. The desired path is the
+            excitation's joints through the model at this estimate (what the user knows
+            when planning: a tracker registration), so it starts where the arm is.
         estimated: The parameters the controller estimates (a subset of ``geometry.names``);
-            the others are held at ``theta_initial`` (on a tree, those shared with other
-            branches that the data leave dependent,
+            the others are held at nominal, zero in ``theta_initial`` (on a tree, those
+            shared with other branches that the data leave dependent,
             :func:`adaptkin.calibration.geometric_identifiability.held_shared`). Default: all.
         null_gain: ``K_n`` [1/s] of the null-space motion of a redundant task.
     """
@@ -126,6 +128,16 @@ class GeometricExperiment:
                 raise InvalidArgument(name, f"must be > 0, got {getattr(self, name)}")
         if not (np.isfinite(self.noise_std) and self.noise_std >= 0):
             raise InvalidArgument("noise_std", f"must be >= 0 m, got {self.noise_std}")
+        if self.theta_initial is not None:
+            self.theta_initial = self.geometry.check(self.theta_initial, "theta_initial")
+            estimated = set(self.columns)
+            held = [n for k, n in enumerate(names)
+                    if k not in estimated and self.theta_initial[k] != 0.0]  # fmt: skip
+            if held:
+                raise InvalidArgument(
+                    "theta_initial", "the controller's model holds the parameters it does not "
+                    f"estimate at nominal; theta_initial must be 0 on them, not on {held}"
+                )  # fmt: skip
 
     @property
     def columns(self) -> np.ndarray:
@@ -142,12 +154,18 @@ class GeometricExperiment:
         names = [self.geometry.names[k] for k in self.columns]
         return GeometricModel(self.geometry.robot, self.geometry.frame, names)
 
+    @property
+    def planned_theta(self) -> np.ndarray:
+        """The estimate (p,) the desired path is planned through: ``theta_initial``, or the
+        nominal (zero)."""
+        if self.theta_initial is None:
+            return np.zeros(self.geometry.size)
+        return np.array(self.theta_initial, dtype=float)
+
     def full_theta(self, theta: np.ndarray) -> np.ndarray:
         """An estimate of :attr:`estimated_geometry` as ``geometry``'s vector (p,), the held
-        parameters at ``theta_initial``."""
-        out = np.zeros(self.geometry.size) if self.theta_initial is None else (
-            np.array(self.theta_initial, dtype=float)
-        )  # fmt: skip
+        parameters at nominal (zero), as the controller's model holds them."""
+        out = np.zeros(self.geometry.size)
         out[self.columns] = theta
         return out
 
@@ -180,7 +198,7 @@ class GeometricExperiment:
         task, geometry = self.task, self.geometry
         full = self.estimated is None
         truth = geometry.linearize(self.theta_true)
-        nominal = geometry.linearize(np.zeros(geometry.size))
+        planned = geometry.linearize(self.planned_theta)
         model = truth.model
         dt = 1.0 / self.rate
         steps = int(round(self.duration * self.rate)) + 1
@@ -212,7 +230,7 @@ class GeometricExperiment:
             if sigma_R > 0:
                 R = pin.exp3(rng.normal(0.0, sigma_R, 3)) @ R
             q_exc, qdot_exc = self.excitation.joint_sample(t)
-            desired = nominal.evaluate(task.configuration(q_exc))
+            desired = planned.evaluate(task.configuration(q_exc))
             xd = np.array([desired.x[r] if r < 3 else 0.0 for r in rows])
             xd_dot = desired.J[rows][:, v] @ qdot_exc
             z = (

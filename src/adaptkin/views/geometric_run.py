@@ -7,8 +7,9 @@ convention as the translation model's record:
 
 - ``x``: the measured marker ``(K, m)`` on the task's axes [m], and on orientation axes the
   rotation vector ``log3(R)`` of the measured orientation [rad] (measurement frame);
-- ``x_desired``: the desired point, the excitation ``q_exc(t)`` through the nominal model
-  (``theta = 0``, as the experiment computes it), and ``log3(R_d)`` on orientation axes;
+- ``x_desired``: the desired point, the excitation ``q_exc(t)`` through the model at
+  :attr:`~adaptkin.sim.geometric_experiment.GeometricExperiment.planned_theta` (the initial
+  estimate, as the experiment computes it), and ``log3(R_d)`` on orientation axes;
 - ``e``: the controller's tracking error (4), ``x_d - x_hat`` on position axes (``x_hat`` the
   estimated model's point at the measured configuration) and ``log3(R_d R_hat^T)`` on
   orientation axes [m, rad];
@@ -45,7 +46,7 @@ def geometric_run_result(experiment: Any, run: Any) -> RunResult:
     K = len(run.t)
     q_exc = np.array([task.configuration(experiment.excitation.joint_sample(float(t))[0])
                       for t in run.t])  # fmt: skip
-    x_d, R_d, _ = geometry.linearize(np.zeros(geometry.size)).evaluate_many(q_exc)
+    x_d, R_d, _ = geometry.linearize(experiment.planned_theta).evaluate_many(q_exc)
     x = np.empty((K, len(rows)))
     x_desired = np.empty((K, len(rows)))
     for column, row in enumerate(rows):
@@ -57,11 +58,7 @@ def geometric_run_result(experiment: Any, run: Any) -> RunResult:
         for column, row in enumerate(rows):
             if row >= 3:
                 x[:, column], x_desired[:, column] = log_R[:, row - 3], log_R_d[:, row - 3]
-    initial = (
-        np.zeros(geometry.size)
-        if experiment.theta_initial is None
-        else np.array(experiment.theta_initial, dtype=float)
-    )
+    initial = experiment.planned_theta
     return RunResult(
         t=run.t,
         x=x,

@@ -13,7 +13,8 @@ paths, camera, animation, overlay), with the full model's parameters
 - ``markers/measured``: the true marker ``x = R_b (oMf m) + t_b`` (the point the tracker
   measures, without its noise) and ``markers/estimate`` (ghost colour): the ghost's marker, the
   point the estimated model predicts;
-- ``paths/desired``: the desired path, the excitation through the nominal model
+- ``paths/desired``: the desired path, the excitation through the model at the initial
+  estimate (the run's)
   (:mod:`adaptkin.sim.geometric_experiment`); ``paths/measured``: the true marker's path.
 
 Frames: the world frame is the measurement (tracker) frame. Without base parameters ``T_b`` is

@@ -190,11 +190,11 @@ def _reach(scene: ComparisonScene, q: np.ndarray) -> np.ndarray:
 
 class _GeometricDesired:
     """The task vector a full-model run tracks at time ``t``: the excitation ``q_exc(t)``
-    through the nominal model (:mod:`adaptkin.sim.geometric_experiment`); orientation rows 0."""
+    through the model at the experiment's ``planned_theta`` (its initial estimate,
+    :mod:`adaptkin.sim.geometric_experiment`); orientation rows 0."""
 
     def __init__(self, experiment: Any) -> None:
-        geometry = experiment.geometry
-        self.nominal = geometry.linearize(np.zeros(geometry.size))
+        self.planned = experiment.geometry.linearize(experiment.planned_theta)
         self.task, self.excitation = experiment.task, experiment.excitation
         self.rows = [r if r < 3 else None for r in experiment.task.rows]
 
@@ -202,7 +202,7 @@ class _GeometricDesired:
         """The task vectors (K, m) at the times (K,) [s]."""
         q = np.array([self.task.configuration(self.excitation.joint_sample(float(t))[0])
                       for t in times]).reshape(len(times), -1)  # fmt: skip
-        x = self.nominal.evaluate_many(q)[0] if len(q) else np.zeros((0, 3))
+        x = self.planned.evaluate_many(q)[0] if len(q) else np.zeros((0, 3))
         return np.array([[0.0 if r is None else x[k, r] for r in self.rows]
                          for k in range(len(q))]).reshape(len(q), len(self.rows))  # fmt: skip
 
