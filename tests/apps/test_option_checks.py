@@ -108,3 +108,10 @@ def test_online_parameters_is_refused_on_accuracy_without_a_full_model_case(tmp_
                            "--json", str(tmp_path / "a.json")])  # fmt: skip
     assert "--online-parameters" in line and "ur5_full" in line, line
     assert not (tmp_path / "a.json").exists()
+
+
+def test_registration_postures_is_refused_without_the_base(tmp_path):
+    line = one_error_line([*SIMULATE, "--model", "full", "--registration-postures", "0",
+                           "--out", str(tmp_path / "o")])  # fmt: skip
+    assert "--registration-postures" in line and "--base" in line, line
+    assert not (tmp_path / "o").exists()

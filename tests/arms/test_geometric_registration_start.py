@@ -4,7 +4,7 @@ path is planned through it.
 
 Before, the controller started at the nominal base while the true base was drawn 10 x
 ``--perturb`` away, and the desired path, planned on the nominal, moved with the true base: on
-the SO-ARM101 the run drove ``shoulder_lift`` to -3.0 rad (limit -1.75).
+the SO-ARM101 the run drove ``shoulder_lift`` to -4.70 rad (limits +-1.75; 10 s at 1 kHz).
 """
 
 from __future__ import annotations

@@ -120,6 +120,14 @@ def parse_bounds(text: str | None) -> tuple[float, float] | None:
     "identifies (the others held at nominal, as the batch fit holds them), or every selected "
     "parameter (docs/full-geometry.md)",
 )
+@click.option(
+    "--registration-postures",
+    type=click.IntRange(min=0),
+    default=12,
+    show_default=True,
+    help="with --model offsets|full --base: the static postures of the tracker registration "
+    "the run starts from and plans its path through (0: start at the nominal base)",
+)
 @click.option("--q0", help="initial active-joint positions [rad], comma-separated")
 @click.option("--bounds", help="LO:HI [m] for every parameter (default: initial +- 0.2 m)")
 @click.option(
@@ -171,6 +179,7 @@ def simulate(
     trajectory: str,
     excitation: str,
     online_parameters: str,
+    registration_postures: int,
     q0: str | None,
     bounds: str | None,
     paper_stack: bool,
@@ -216,6 +225,9 @@ def simulate(
     elif given_on_command_line("online_parameters"):
         raise InvalidArgument("--online-parameters", "chooses what the full model's controller "
                               "estimates: add --model full (or offsets)")  # fmt: skip
+    if given_on_command_line("registration_postures") and not base:
+        raise InvalidArgument("--registration-postures", "registers the tracker frame the base "
+                              "pose is estimated in: add --base (with --model full)")  # fmt: skip
     if not full_model and given_on_command_line("perturb_angle"):  # no rotations to perturb
         raise InvalidArgument(
             "--perturb-angle", "perturbs origin rotations and joint offsets: add --model full "
@@ -234,7 +246,7 @@ def simulate(
         simulate_full_model(
             nominal, frame, axes, joints, params, model, base, marker, perturb, perturb_angle,
             duration, rate, noise, seed, out, excitation, not no_plots, svg, view, html, still,
-            error_scale, online_parameters,
+            error_scale, online_parameters, registration_postures,
         )  # fmt: skip
         return
     true_robot = None if true_urdf is None else Robot.from_urdf(true_urdf, package_dirs)

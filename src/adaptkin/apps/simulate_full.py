@@ -86,6 +86,7 @@ def simulate_full_model(
     still: float | None = None,
     error_scale: float = 1.0,
     online_parameters: str = "identifiable",
+    registration_postures: int = 12,
 ) -> None:
     """``simulate --model offsets|full`` (module docstring); the view options as
     :func:`adaptkin.apps.cli_views.run_and_write`'s."""
@@ -99,6 +100,7 @@ def simulate_full_model(
         nominal, frame, axes, joints, model, base, marker,
         None if params is None else params.split(","), perturb, perturb_angle, seed, duration,
         rate, noise, excitation=excitation, online_parameters=online_parameters,
+        registration_postures=registration_postures,
     )  # fmt: skip
     live = start_views(experiment, out, view, None, None, error_scale) if view else None
     simulation = with_progress(
