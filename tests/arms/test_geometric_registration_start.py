@@ -40,6 +40,8 @@ def test_a_small_arm_stays_within_its_limits_and_starts_near_the_true_base():
     assert first < 0.1 * np.linalg.norm(runs[0].run.e[0])  # the path starts where the arm is
     held = runs[12].held_out
     assert held["online"] < 1.5 * held["batch"], held  # as good as the batch fit of the run
+    assert "start" not in runs[0].held_out and held["start"] < 0.1 * held["nominal"]  # reported
+    assert any("start (the tracker registration)" in line for line in runs[12].lines())
 
 
 def test_a_start_in_the_controllers_parameters_converges_noise_free():

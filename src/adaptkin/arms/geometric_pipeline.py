@@ -48,7 +48,8 @@ class GeometricSimulation:
     Attributes:
         experiment: The experiment that ran.
         run: Its record.
-        held_out: ``{"nominal": rms, "online": rms}`` [m] against the true arm.
+        held_out: ``{"nominal": rms, "online": rms}`` [m] against the true arm, with
+            ``"start"`` (the initial estimate, a tracker registration) and ``"batch"`` when there.
         off_branch: End links off the measured branch that the online estimate moves
             (:func:`adaptkin.model.branches.off_branch_motion`; ``summary.json: off_branch``):
             empty unless a parameter shared with other branches of a tree was estimated.
@@ -137,7 +138,13 @@ class GeometricSimulation:
                 f"{len(self.experiment.geometry.names)} parameters, "
                 f"{self.run.relinearizations} re-linearisations",
                 f"held-out RMS vs the true arm ({HELD_OUT} configurations): nominal "
-                f"{h['nominal'] * 1e3:.4f} mm, online {h['online'] * 1e3:.3g} mm"
+                f"{h['nominal'] * 1e3:.4f} mm, "
+                + (
+                    f"start (the tracker registration) {h['start'] * 1e3:.3g} mm, "
+                    if "start" in h
+                    else ""
+                )
+                + f"online {h['online'] * 1e3:.3g} mm"
                 + (f", batch on the same run {h['batch'] * 1e3:.3g} mm" if "batch" in h else ""),
             ]
             + (
@@ -251,6 +258,10 @@ def run_geometry(
         "nominal": held_out_rms(experiment.geometry, zero, experiment.theta_true, Q),
         "online": held_out_rms(experiment.geometry, run.theta_final, experiment.theta_true, Q),
     }
+    if experiment.theta_initial is not None:  # where the run started (a tracker registration)
+        held_out["start"] = held_out_rms(
+            experiment.geometry, experiment.planned_theta, experiment.theta_true, Q
+        )
     if batch:
         R = run.R if experiment.task.has_orientation else None
         fit = fit_geometry(experiment.geometry, run.q, run.x, R)
