@@ -54,6 +54,7 @@ __all__ = [
     "identified_columns",
     "informative_columns",
     "pivot_keys",
+    "pivot_order",
     "pivoted_columns",
     "preference",
     "relative_combinations",
@@ -156,6 +157,15 @@ def pivot_keys(geometry: GeometricModel, still: Iterable[str] = ()) -> np.ndarra
         if parameter.owner in still and parameter.kind in ("rotation", "offset"):
             keys[k] += 1
     return keys
+
+
+def pivot_order(geometry: GeometricModel, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The batch fit's ``(weights, keys)`` for the pivoted QR of measurements on ``q`` (K, nq):
+    :func:`preference` and :func:`pivot_keys` with the joints :func:`still_joints` finds in
+    ``q``. What :func:`identifiable_columns` takes wherever a set of columns must be the one
+    :func:`adaptkin.calibration.geometric_fit.fit_geometry` would choose."""
+    still = still_joints(geometry, q)
+    return preference(geometry, still), pivot_keys(geometry, still)
 
 
 def _class_pivots(A: np.ndarray, rcond: float, keys: np.ndarray) -> list[int]:

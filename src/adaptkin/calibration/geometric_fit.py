@@ -72,10 +72,8 @@ from adaptkin.calibration.geometric_directions import (
     identifiable_columns,
     identified_columns,
     informative_columns,
-    pivot_keys,
-    preference,
+    pivot_order,
     relative_combinations,
-    still_joints,
 )
 from adaptkin.calibration.geometric_lm import covariance, levenberg_marquardt, predict, residuals
 from adaptkin.calibration.geometric_registration import registered, registration
@@ -232,10 +230,8 @@ def fit_geometry(
     start = theta.copy()
     r, J = residuals(geometry, theta, *data)
     m = r.shape[1]
-    still = still_joints(geometry, q)
-    weights = preference(geometry, still)
+    weights, keys = pivot_order(geometry, q)
     priored = bool(np.any(np.isfinite(sigmas)))
-    keys = pivot_keys(geometry, still)
     identified = identified_columns(J.reshape(K * m, p), s.rcond, weights, keys)
     if not identified:
         raise NotIdentifiable("the data determine none of the selected parameters", geometry.names)

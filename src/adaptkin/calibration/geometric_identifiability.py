@@ -25,9 +25,8 @@ import numpy as np
 from adaptkin.calibration.geometric_directions import (
     branch_keys,
     identifiable_columns,
-    pivot_keys,
-    preference,
-    still_joints,
+    identified_columns,
+    pivot_order,
 )
 from adaptkin.calibration.geometric_hints import dependent_hints, stacked_jacobian
 from adaptkin.exceptions import InvalidArgument
@@ -131,9 +130,8 @@ def analyse_geometry(
         raise InvalidArgument("q", f"need configurations (K >= 1, {nq}), got {q.shape}")
     theta = np.zeros(geometry.size) if theta is None else geometry.check(theta)
     J = stacked_jacobian(geometry, theta, q, orientation)
-    still = still_joints(geometry, q)
     identified, dependent, combinations, condition = identifiable_columns(
-        J, rcond, preference(geometry, still), pivot_keys(geometry, still)
+        J, rcond, *pivot_order(geometry, q)
     )
     hints = dependent_hints(geometry, theta, q, identified, dependent, orientation, rcond, seed)
     names = geometry.names
@@ -174,22 +172,21 @@ def _dependent(
     rcond: float, opened: np.ndarray | None = None,
 ) -> list[int]:  # fmt: skip
     """The columns measurements on ``q`` leave dependent at ``theta``, with the batch fit's
-    preferences (:func:`~adaptkin.calibration.geometric_directions.preference`,
-    :func:`~adaptkin.calibration.geometric_directions.branch_keys`). With ``opened`` (a
+    pivot order (:func:`~adaptkin.calibration.geometric_directions.pivot_order`). With
+    ``opened`` (a
     nearby ``theta``), the columns identified at ``theta`` are kept as they are and those
     that become identified at ``opened`` only are added after them."""
+    weights, keys = pivot_order(geometry, q)
     J = stacked_jacobian(geometry, theta, q, orientation)
-    still = still_joints(geometry, q)
-    weights = preference(geometry, still)
-    keys = pivot_keys(geometry, still)
-    identified, dependent, _, _ = identifiable_columns(J, rcond, weights, keys)
+    identified = identified_columns(J, rcond, weights, keys)
+    dependent = sorted(set(range(geometry.size)) - set(identified))
     if opened is None or not dependent:
-        return list(dependent)
+        return dependent
     later = np.asarray(keys).copy()  # the representatives chosen at theta first, in any class
     later[dependent] += int(later.max()) + 1
     J = stacked_jacobian(geometry, opened, q, orientation)
-    _, dependent, _, _ = identifiable_columns(J, rcond, weights, later)
-    return list(dependent)
+    identified = identified_columns(J, rcond, weights, later)
+    return sorted(set(range(geometry.size)) - set(identified))
 
 
 def held_dependent(
@@ -209,14 +206,12 @@ def held_dependent(
     and its origin's rotation about the joint axis, stay duplicates there). On a serial chain
     this includes structurally unidentifiable parameters that :func:`held_shared` leaves
     estimated."""
-    theta = np.zeros(geometry.size)
-    rng = np.random.default_rng(0)  # the same generic arm for every call
-    for k, parameter in enumerate(geometry.parameters):
-        if parameter.kind == "marker":
-            theta[k] = GENERIC_MARKER
-    opened = theta.copy()
-    for k, parameter in enumerate(geometry.parameters):
-        if parameter.kind == "translation":
-            opened[k] = GENERIC_TRANSLATION * rng.standard_normal()
+    kinds = np.array([parameter.kind for parameter in geometry.parameters])
+    theta = np.where(kinds == "marker", GENERIC_MARKER, 0.0)
+    translations = kinds == "translation"
+    opened = theta.copy()  # the same generic arm for every call
+    opened[translations] = GENERIC_TRANSLATION * np.random.default_rng(0).standard_normal(
+        int(translations.sum())
+    )
     dependent = _dependent(geometry, theta, q, orientation, rcond, opened)
     return [geometry.names[k] for k in dependent]
