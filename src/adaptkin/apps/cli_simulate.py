@@ -27,7 +27,7 @@ from adaptkin.apps.cli_common import (
 )
 from adaptkin.apps.cli_views import finish_views, run_and_write, start_views
 from adaptkin.apps.simulate_full import check_full_model_options, simulate_full_model
-from adaptkin.calibration.joint_ranges import limit_lines
+from adaptkin.calibration.joint_ranges import limit_warnings
 from adaptkin.exceptions import InvalidArgument
 from adaptkin.model.robot import Robot
 from adaptkin.sim.presets import paper_experiment
@@ -294,10 +294,8 @@ def simulate(
     )
     for line in simulation.validation.lines():
         console.print(line)
-    for line in limit_lines(simulation.summary["joint_limits_exceeded"]):
-        console.print(
-            f"WARNING: the run left the URDF joint limits (a real arm would stop): {line}"
-        )
+    for line in limit_warnings(simulation.summary["joint_limits_exceeded"]):
+        console.print(line)
     write_report_html(simulation, out)
     for motion in simulation.off_branch:
         console.print(f"the calibration moves {motion.line()} (off the measured chain)")

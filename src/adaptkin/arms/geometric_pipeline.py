@@ -28,7 +28,7 @@ from adaptkin.arms.geometric_setup import geometric_arm_experiment
 from adaptkin.calibration.frames_file import write_frames
 from adaptkin.calibration.geometric_fit import fit_geometry
 from adaptkin.calibration.geometric_validation import held_out_rms
-from adaptkin.calibration.joint_ranges import limit_excursions, limit_lines
+from adaptkin.calibration.joint_ranges import limit_excursions, limit_warnings
 from adaptkin.calibration.urdf_export import write_calibrated_urdf
 from adaptkin.control.geometric_controller import GeometricController
 from adaptkin.model.branches import BranchMotion, off_branch_motion
@@ -160,8 +160,7 @@ class GeometricSimulation:
     def limit_warnings(self) -> list[str]:
         """One line per joint the run moved outside its URDF limits, and why that happens
         with the base estimated."""
-        lines = [f"WARNING: the run left the URDF joint limits (a real arm stops): {line}"
-                 for line in limit_lines(self.limit_excursions())]  # fmt: skip
+        lines = limit_warnings(self.limit_excursions())
         based = any(p.kind == "base" for p in self.experiment.geometry.parameters)
         if lines and based and self.experiment.theta_initial is None:
             lines.append(

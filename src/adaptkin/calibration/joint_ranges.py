@@ -18,7 +18,7 @@ import numpy as np
 
 from adaptkin.model.robot import Robot
 
-__all__ = ["joint_ranges", "limit_excursions", "limit_lines", "range_warnings"]
+__all__ = ["joint_ranges", "limit_excursions", "limit_lines", "limit_warnings", "range_warnings"]
 
 
 def joint_ranges(names: Sequence[str], values: np.ndarray) -> dict[str, tuple[float, float]]:
@@ -101,3 +101,10 @@ def limit_lines(excursions: dict[str, dict[str, list[float]]]) -> list[str]:
         f"[{v['limits'][0]:.2f}, {v['limits'][1]:.2f}]"
         for name, v in excursions.items()
     ]
+
+
+def limit_warnings(excursions: dict[str, dict[str, list[float]]]) -> list[str]:
+    """The console warnings of a simulated run's :func:`limit_excursions` (the simulated
+    controller knows no limits; a real arm stops at them)."""
+    return [f"WARNING: the run left the URDF joint limits (a real arm stops): {line}"
+            for line in limit_lines(excursions)]  # fmt: skip
