@@ -112,9 +112,7 @@ def initial_registration(
     plain = FitSettings(outlier_threshold=None)
     registration = GeometricModel(geometry.robot, geometry.frame, frame)
     fit = fit_geometry(registration, q, x, R if orientation else None, plain, statistics=False)
-    theta = np.zeros(geometry.size)
-    for name, value in zip(frame, fit.theta, strict=True):
-        theta[geometry.names.index(name)] = value
+    theta = _scattered(geometry, frame, fit.theta)
     if estimated is None or set(frame) <= set(estimated):
         return theta
     # the registered model in the controller's parameters: fit to its predictions
@@ -122,9 +120,13 @@ def initial_registration(
     xs, Rs = geometry.linearize(theta).evaluate_many(Q)[:2]
     own = GeometricModel(geometry.robot, geometry.frame, list(estimated))
     projected = fit_geometry(own, Q, xs, Rs if orientation else None, plain, statistics=False)
+    return _scattered(geometry, own.names, projected.theta)
+
+
+def _scattered(geometry: GeometricModel, names: Sequence[str], values: np.ndarray) -> np.ndarray:
+    """``geometry``'s vector (p,) with ``values`` at ``names``, zero elsewhere."""
     out = np.zeros(geometry.size)
-    for name, value in zip(own.names, projected.theta, strict=True):
-        out[geometry.names.index(name)] = value
+    out[[geometry.names.index(name) for name in names]] = values
     return out
 
 
@@ -175,7 +177,7 @@ def geometric_arm_experiment(
             estimated parameters).
 
         online_parameters: ``identifiable`` (default): the controller estimates only the
-            columns the task identifies at the nominal with a generic marker
+            columns the task identifies on a generic arm near the nominal
             (:func:`~adaptkin.calibration.geometric_identifiability.held_dependent`), as the
             batch fit holds the others; ``all``: every selected parameter but, on a tree,
             those shared with other branches that the task leaves dependent
