@@ -159,3 +159,57 @@ def test_convert_postures_writes_the_log_and_says_how_to_read_a_base_body(tmp_pa
     both = CliRunner().invoke(main, ["convert", "--urdf", urdf, "--postures", str(with_body),
                                      "--joint-log", str(out), "--out", str(out)])  # fmt: skip
     assert both.exit_code == 2 and "--postures" in both.output
+
+
+def test_a_6d_session_reads_the_orientation_as_a_rotation_vector(tmp_path, planar):
+    """``phix1..phiz1`` (roll-pitch-yaw, R = Rz Ry Rx) become ``rx, ry, rz`` with exp3(r) = R,
+    in the tracker frame, and with a base body in that body's frame (R_b^T R)."""
+    import pinocchio as pin
+
+    rng = np.random.default_rng(5)
+    rpy = rng.uniform(-1.2, 1.2, (4, 3))
+    body = np.hstack([rng.uniform(-2, 2, (4, 3)), rng.uniform(-0.5, 0.5, (4, 3))])
+    header = "x1,y1,z1,phix1,phiy1,phiz1,joint1,joint2,xb,yb,zb,phixb,phiyb,phizb"
+    rows = [",".join(repr(float(c)) for c in [0.1 * k, 0.2, 0.3, *rpy[k], 0.1, 0.2, *body[k]])
+            for k in range(4)]  # fmt: skip
+    rows[2] = rows[2].replace(repr(float(rpy[2, 1])), "", 1)  # an angle lost: not measured
+    path = session(tmp_path, rows=rows, header=header)
+    log = read_static_postures(path, joints=("joint1", "joint2"), orientation=True)
+    assert log.axes == ("x", "y", "z", "rx", "ry", "rz")
+    assert log.measured.tolist() == [True, True, False, True]
+    for k in (0, 1, 3):
+        R = pin.rpy.rpyToMatrix(*rpy[k])
+        np.testing.assert_allclose(pin.exp3(log.x[k, 3:]), R, atol=1e-12)
+        np.testing.assert_allclose(log.x[k, :3], [0.1 * k, 0.2, 0.3], atol=0)
+        in_body = read_static_postures(path, robot=planar, orientation=True, base_body="b")
+        Rb = pin.rpy.rpyToMatrix(*body[k, 3:])
+        np.testing.assert_allclose(pin.exp3(in_body.x[k, 3:]), Rb.T @ R, atol=1e-12)
+        np.testing.assert_allclose(in_body.x[k, :3], Rb.T @ (log.x[k, :3] - body[k, :3]),
+                                   atol=1e-12)  # fmt: skip
+    assert read_static_postures(path, robot=planar, base_body="b").axes == ("x", "y", "z")
+    assert read_static_postures(path, robot=planar, base_body="b").measured.all()
+    missing = problems(session(tmp_path, name="points.csv"), orientation=True)
+    assert any("orientation asked, missing columns ['phix1', 'phiy1', 'phiz1']" in p
+               and "bodies with 'phix<k>' in this file: none" in p for p in missing)  # fmt: skip
+
+
+def test_convert_postures_with_orientation_writes_a_pose_log(tmp_path):
+    from click.testing import CliRunner
+
+    from adaptkin.apps.cli import main
+
+    urdf = str(robot_path("planar_2link"))
+    header = "x1,y1,z1,phix1,phiy1,phiz1,joint1,joint2"
+    path = session(tmp_path, rows=["0.5,0.2,0.1,0.3,-0.2,0.1,0.1,-0.2", "0.4,0,0,0,0,0,0.3,0.4"],
+                   header=header)  # fmt: skip
+    out = tmp_path / "pose.csv"
+    result = CliRunner().invoke(main, ["convert", "--urdf", urdf, "--postures", str(path),
+                                       "--orientation", "--out", str(out)])  # fmt: skip
+    assert result.exit_code == 0, result.output
+    assert "x, y, z, rx, ry, rz" in result.output
+    assert out.read_text().splitlines()[0] == "t,joint1,joint2,x,y,z,rx,ry,rz"
+    np.testing.assert_allclose(read_log(out).x[1], [0.4, 0, 0, 0, 0, 0], atol=1e-15)
+    refused = CliRunner().invoke(main, ["convert", "--urdf", urdf, "--joint-log", str(out),
+                                        "--tracker-log", str(out), "--orientation",
+                                        "--out", str(out)])  # fmt: skip
+    assert refused.exit_code == 2 and "--orientation" in refused.output

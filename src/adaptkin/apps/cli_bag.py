@@ -238,6 +238,9 @@ def bag_input(
               help="with --postures: the tracked point k read")  # fmt: skip
 @click.option("--base-body", help="with --postures: suffix b of a base body's pose columns "
               "(xb, ..., phizb): the point in that body's frame, posture by posture")  # fmt: skip
+@click.option("--orientation", is_flag=True, help="with --postures: also the tracked body's "
+              "orientation phix<k>, phiy<k>, phiz<k> (roll-pitch-yaw): a 6-D pose log with "
+              "rx, ry, rz (rotation vector)")  # fmt: skip
 @click.option("--out", type=click.Path(path_type=Path), required=True, help="CSV log to write")
 @library_errors
 def convert(
@@ -251,6 +254,7 @@ def convert(
     postures: Path | None,
     point: int,
     base_body: str | None,
+    orientation: bool,
     out: Path,
     **bag: Any,
 ) -> None:
@@ -264,12 +268,16 @@ def convert(
         robot = Robot.from_urdf(urdf)
         log = convert_static_postures(postures, out, point=point,
                                       joints=joints.split(",") if joints else None,
-                                      robot=robot, base_body=base_body)  # fmt: skip
+                                      robot=robot, base_body=base_body,
+                                      orientation=orientation)  # fmt: skip
         click.echo(f"wrote {out} ({len(log)} postures, {int(log.measured.sum())} measured: t, "
-                   f"{', '.join(log.joints)}, x, y, z)")  # fmt: skip
+                   f"{', '.join(log.joints)}, {', '.join(log.axes)})")  # fmt: skip
         return
     if base_body is not None:
         raise InvalidArgument("--base-body", "goes with --postures")
+    if orientation:
+        raise InvalidArgument("--orientation", "goes with --postures (other sources carry the "
+                              "tracker's orientation columns themselves)")  # fmt: skip
     csvs = joint_log is not None or tracker_log is not None
     if csvs and (joint_log is None or tracker_log is None):
         raise InvalidArgument("--joint-log", "give both --joint-log and --tracker-log")

@@ -10,6 +10,10 @@ of ``figaroh-examples``, see ``docs/real-data.md``):
 column                       meaning [unit]
 ===========================  =================================================================
 ``x<k>, y<k>, z<k>``         point ``k`` (1, 2, ...) of the tracked body, tracker frame [m]
+``phix<k> ... phiz<k>``      optional: the orientation of the tracked body ``k`` (a 6-D
+                             sensor: a camera on the flange, a marker triad), roll-pitch-yaw
+                             [rad], ``R = Rz(phiz) Ry(phiy) Rx(phix)``, read with
+                             ``orientation=True``
 ``<urdf joint name>``        one column per logged joint: position [rad] (prismatic: [m])
 ``x<b> ... phiz<b>``         optional: the pose of a tracked body on the robot's base (a mobile
                              base), tracker frame [m] and roll-pitch-yaw [rad]
@@ -19,11 +23,13 @@ anything in ``IGNORED``      bookkeeping (averaging window, noise, provenance): 
 
 :func:`read_static_postures` returns one point's positions as a
 :class:`~adaptkin.io.logs.MeasurementLog` with ``t`` the posture index (0, 1, 2, ... as float:
-the postures are independent, there is no time axis) and axes ``x, y, z``;
-:func:`convert_static_postures` writes that log as adaptkin's CSV (``t,<joints>,x,y,z``). The
-tracker frame is *not* the URDF root frame: the fit must estimate the frame (``base``) and the
-point's offset on the last link (``marker``). With ``base_body``, the point is expressed in that
-body's frame instead, posture by posture, ``x = R_b^T (p - t_b)``: a mobile robot that moved
+the postures are independent, there is no time axis) and axes ``x, y, z`` (with
+``orientation=True`` also ``rx, ry, rz``: the orientation as a rotation vector, ``R =
+exp3(r)``, so that the fit uses its ``log3`` residual); :func:`convert_static_postures` writes
+that log as adaptkin's CSV (``t,<joints>,x,y,z[,rx,ry,rz]``). The tracker frame is *not* the
+URDF root frame: the fit must estimate the frame (``base``) and the point's offset on the last
+link (``marker``). With ``base_body``, the point is expressed in that body's frame instead,
+posture by posture, ``x = R_b^T (p - t_b)`` (and ``R = R_b^T R_p``): a mobile robot that moved
 between postures or sessions keeps one frame (the body's pose on the robot is still estimated,
 as ``base``), and sessions whose world frames differ share it.
 
@@ -76,16 +82,22 @@ def _point_numbers(header: Sequence[str]) -> list[int]:
     return sorted(k for k in found if all(f"{a}{k}" in header for a in "xyz"))
 
 
-def _in_body_frame(x: np.ndarray, body: np.ndarray) -> np.ndarray:
-    """Points ``x`` (K, 3) in the frames of the body poses ``body`` (K, 6: position, rpy):
-    ``R_b^T (x - t_b)``; NaN where the pose is missing."""
+def _measurements(x: np.ndarray, body: np.ndarray | None) -> np.ndarray:
+    """The read cells ``x`` (K, 3: a position; or K, 6: position and roll-pitch-yaw) as log
+    columns: positions, then (K, 6) the orientation as a rotation vector ``log3(R)``; in the
+    frames of the body poses ``body`` (K, 6: position, rpy) when given, ``R_b^T (x - t_b)`` and
+    ``R_b^T R``. NaN where a cell or the body's pose is missing."""
     import pinocchio as pin
 
     out = np.full_like(x, np.nan)
     for k in range(len(x)):
-        if np.all(np.isfinite(body[k])):
-            R = pin.rpy.rpyToMatrix(*body[k, 3:])
-            out[k] = R.T @ (x[k] - body[k, :3])
+        if not np.all(np.isfinite(x[k])) or (body is not None and not np.all(np.isfinite(body[k]))):
+            continue
+        Rb, tb = (np.eye(3), np.zeros(3)) if body is None else (
+            pin.rpy.rpyToMatrix(*body[k, 3:]), body[k, :3])  # fmt: skip
+        out[k, :3] = Rb.T @ (x[k, :3] - tb)
+        if x.shape[1] == 6:
+            out[k, 3:] = pin.log3(Rb.T @ pin.rpy.rpyToMatrix(*x[k, 3:]))
     return out
 
 
@@ -128,6 +140,7 @@ def read_static_postures(
     robot: Robot | None = None,
     min_postures: int = 2,
     base_body: str | None = None,
+    orientation: bool = False,
 ) -> MeasurementLog:
     """Read one point of a static-posture session as a measurement log.
 
@@ -143,10 +156,14 @@ def read_static_postures(
         base_body: Suffix ``b`` of the pose columns ``x<b>, ..., phiz<b>`` of a body on the
             robot's base: the point is expressed in that body's frame (module docstring; a row
             whose body pose is missing is a missing measurement).
+        orientation: Also read the body's orientation ``phix<point>, phiy<point>,
+            phiz<point>`` (roll-pitch-yaw [rad]): a 6-D pose log, axes ``x, y, z, rx, ry, rz``
+            (rotation vector [rad], in the same frame as the point).
 
     Returns:
         The log: ``t`` the posture index (float), ``q`` the joints [rad, m], ``x`` the point in
-        the tracker frame, or the base body's [m] (NaN rows: point not seen), ``path`` the file.
+        the tracker frame, or the base body's [m] (NaN rows: point not seen), with
+        ``orientation`` then its rotation vector [rad], ``path`` the file.
 
     Raises:
         LogFormatError: Every problem found, with line numbers: missing point or joint columns,
@@ -169,13 +186,22 @@ def read_static_postures(
     repeated = sorted({h for h in header if header.count(h) > 1})
     if repeated:
         raise LogFormatError(str(path), [f"line 1: repeated columns {repeated}"])
-    axes = [f"x{point}", f"y{point}", f"z{point}"]
+    axes = [f"{a}{point}" for a in (POSE_AXES if orientation else POSE_AXES[:3])]
     problems: list[str] = []
-    missing_axes = [a for a in axes if a not in header]
+    missing_axes = [a for a in axes[:3] if a not in header]
     if missing_axes:
         problems.append(
             f"line 1: missing point columns {missing_axes}; points in this file: "
             f"{_point_numbers(header)}"
+        )
+    missing_angles = [a for a in axes[3:] if a not in header]
+    if missing_angles:
+        angles = sorted({int(m.group(2)) for h in header if (m := _POINT_COLUMN.match(h))
+                         and m.group(1) == "phix"})  # fmt: skip
+        problems.append(
+            f"line 1: orientation asked, missing columns {missing_angles}; bodies with "
+            f"'phix<k>' in this file: {angles or 'none'} (without orientation only "
+            f"x{point}, y{point}, z{point} are read)"
         )
     pose = [] if base_body is None else [f"{a}{base_body}" for a in POSE_AXES]
     missing_pose = [c for c in pose if c not in header]
@@ -194,7 +220,7 @@ def read_static_postures(
     lines = [k + 2 for k, row in enumerate(rows[1:]) if any(cell.strip() for cell in row)]
     K = len(data)
     q = np.full((K, len(joint_names)), np.nan)
-    x = np.full((K, 3), np.nan)
+    x = np.full((K, len(axes)), np.nan)
     body = np.full((K, len(pose)), np.nan)
     for k, (row, line) in enumerate(zip(data, lines, strict=True)):
         if len(row) != len(header):
@@ -231,10 +257,8 @@ def read_static_postures(
                 problems.append(f"line {line}: column {name!r} is not finite: {text!r}")
                 continue
             x[k, a] = value
-    if pose:
-        x = _in_body_frame(x, body)
     # a point seen on some axes only is not a measurement
-    x[~np.all(np.isfinite(x), axis=1)] = np.nan
+    x = _measurements(x, body if pose else None)
     if K < min_postures:
         problems.append(f"{K} postures; at least {min_postures} are needed")
     if problems:
@@ -243,7 +267,8 @@ def read_static_postures(
             shown.append(f"... and {len(problems) - MAX_PROBLEMS} more problems")
         raise LogFormatError(str(path), shown)
     t = np.arange(K, dtype=float)
-    return MeasurementLog(t, tuple(joint_names), q, ("x", "y", "z"), x, path)
+    names = ("x", "y", "z", "rx", "ry", "rz")[: len(axes)]
+    return MeasurementLog(t, tuple(joint_names), q, names, x, path)
 
 
 def convert_static_postures(
@@ -253,13 +278,15 @@ def convert_static_postures(
     joints: Sequence[str] | None = None,
     robot: Robot | None = None,
     base_body: str | None = None,
+    orientation: bool = False,
 ) -> MeasurementLog:
-    """Read a static-posture session and write it as adaptkin's log CSV (``t,<joints>,x,y,z``).
+    """Read a static-posture session and write it as adaptkin's log CSV
+    (``t,<joints>,x,y,z[,rx,ry,rz]``).
 
     Arguments as :func:`read_static_postures`; ``target`` is the CSV to write (overwritten).
     Returns the log that was written (its ``path`` is the source file).
     """
     log = read_static_postures(source, point=point, joints=joints, robot=robot,
-                               base_body=base_body)  # fmt: skip
+                               base_body=base_body, orientation=orientation)  # fmt: skip
     log.write(target)
     return log
