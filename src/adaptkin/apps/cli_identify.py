@@ -91,6 +91,12 @@ if TYPE_CHECKING:
     "sigmas, or 'none') instead of choosing it",
 )
 @click.option(
+    "--orientation-weight",
+    help="with --model offsets|full and a 6-D pose log: the noise ratio sigma_position / "
+    "sigma_orientation [m/rad] that weighs orientation rows (default 0.1: 1 mrad as 0.1 mm), or "
+    "'auto': estimated from the log's residuals",
+)
+@click.option(
     "--frames",
     "frames_path",
     type=click.Path(path_type=Path),
@@ -131,6 +137,7 @@ def identify(
     world_link: str | None,
     prior_log_path: Path | None,
     prior_scale: str | None,
+    orientation_weight: str | None,
     frames_path: Path | None,
     session_paths: tuple[Path, ...],
     session_marker: bool,
@@ -146,6 +153,10 @@ def identify(
     scales = prior_scales(prior_scale)
     if (prior_log_path is not None or scales is not None) and model == "translations":
         raise InvalidArgument("--prior-log/--prior-scale", "need --model offsets or full")
+    weight = weight_option(orientation_weight)
+    if weight is not None and (session_paths or (model == "translations" and not (base or marker))):
+        raise InvalidArgument("--orientation-weight", "goes with one --log and --model offsets|"
+                              "full, --base or --marker (the full model's batch fit)")  # fmt: skip
     if frames_path is not None and model == "translations" and not (base or marker):
         raise InvalidArgument(
             "--frames", "needs the full model's fit: --model offsets|full, --base or --marker"
@@ -160,7 +171,7 @@ def identify(
     if model != "translations" or base or marker:
         identify_full_model(
             nominal, frame, log_path, model, base, marker, params, validate_path, out, world_link,
-            prior_log_path, scales, frames_path,
+            prior_log_path, scales, frames_path, weight,
         )  # fmt: skip
         return
     log = read_log(log_path, robot=nominal)
@@ -265,6 +276,7 @@ def identify_full_model(
     prior_log_path: Path | None = None,
     scales: tuple[float | None, ...] | None = None,
     frames_path: Path | None = None,
+    orientation_weight: float | str | None = None,
 ) -> None:
     """``identify --model offsets|full`` (:func:`adaptkin.calibration.geometric_identification.
     identify_geometry`) and its ``report.html``; with ``--validate``, the held-out RMS of the
@@ -282,7 +294,8 @@ def identify_full_model(
     frames = None if frames_path is None else read_frames(frames_path)
     ident = identify_geometry(
         nominal, frame, log, model, base, marker, None if params is None else params.split(","),
-        prior_log=prior_log, frames=frames, **choice,  # type: ignore[arg-type]
+        prior_log=prior_log, frames=frames, orientation_weight=orientation_weight,
+        **choice,  # type: ignore[arg-type]
     )  # fmt: skip
     written = ident.write(out, world_link)
     for line in ident.lines():
@@ -294,14 +307,39 @@ def identify_full_model(
     written.append("report.html")
     if validate_path is not None:
         assert held_out is not None
-        q, x, _ = log_arrays(nominal, held_out)
-        x_model, _, _ = predict(ident.geometry, ident.fit.theta, q)
+        q, x, R = log_arrays(nominal, held_out)
+        x_model, R_model, _ = predict(ident.geometry, ident.fit.theta, q)
         rms = float(np.sqrt(np.mean(np.sum((x_model - x) ** 2, axis=1))))
-        click.echo(f"held-out RMS on {validate_path.name}: {rms * 1e3:.4f} mm ({len(q)} samples)")
+        angle = ""
         report = json.loads((out / "report.json").read_text())
+        if R is not None:
+            import pinocchio as pin
+
+            errors = [
+                np.linalg.norm(pin.log3(Rk.T @ Rm)) for Rk, Rm in zip(R, R_model, strict=True)
+            ]
+            report["held_out_orientation_rms_rad"] = float(np.sqrt(np.mean(np.square(errors))))
+            angle = f", orientation {report['held_out_orientation_rms_rad'] * 1e3:.4f} mrad"
+        click.echo(f"held-out RMS on {validate_path.name}: {rms * 1e3:.4f} mm{angle} ({len(q)} "
+                   "samples)")  # fmt: skip
         report["held_out_rms_m"] = rms
         (out / "report.json").write_text(json.dumps(report, indent=2))
     click.echo(f"wrote {out}/" + ", ".join(written))
+
+
+def weight_option(text: str | None) -> float | str | None:
+    """``--orientation-weight``: None (the default), ``"auto"`` or a ratio > 0 [m/rad]."""
+    if text is None or text.strip().lower() == "auto":
+        return None if text is None else "auto"
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not (np.isfinite(value) and value > 0):
+        raise InvalidArgument(
+            "--orientation-weight", f"must be a number > 0 [m/rad] or 'auto', got {text!r}"
+        )
+    return value
 
 
 def prior_scales(text: str | None) -> tuple[float | None, ...] | None:

@@ -22,7 +22,13 @@ motion; positions ``x, y, z`` [m] in the tracker frame and, for 6-D pose logs, t
    (:func:`adaptkin.calibration.geometric_hints.dependent_hints`);
 5. on a tree, lists the end links off the measured branch that the calibrated URDF moves
    (:func:`adaptkin.model.branches.off_branch_motion`; empty unless a shared parameter had to
-   carry a direction: the fit takes the measured branch's own parameters first).
+   carry a direction: the fit takes the measured branch's own parameters first);
+6. for a 6-D pose log, reads the noise ratio of position and orientation rows off the final
+   fit's residuals (:func:`adaptkin.calibration.noise_ratio.residual_ratio`) and warns when the
+   stated orientation weight is more than ``WEIGHT_MISMATCH`` times off it; with
+   ``orientation_weight="auto"`` the weight is first estimated on the log
+   (:func:`adaptkin.calibration.noise_ratio.estimate_orientation_weight`: plain fits of the
+   selected model until the ratio settles) and used for every fit that follows.
 
 Cross-validation folds are contiguous stretches of the log when it is a motion (successive
 samples nearly the same configuration: :func:`fold_kind`), so that a fold is scored on
@@ -63,6 +69,11 @@ from adaptkin.calibration.geometric_fit import (
     predict,
 )
 from adaptkin.calibration.geometric_hints import dependent_hints
+from adaptkin.calibration.noise_ratio import (
+    NoiseRatio,
+    estimate_orientation_weight,
+    residual_ratio,
+)
 from adaptkin.calibration.result_checks import geometric_result_warnings, turns_the_frame
 from adaptkin.calibration.urdf_export import write_calibrated_urdf
 from adaptkin.exceptions import InvalidArgument
@@ -74,12 +85,16 @@ from adaptkin.model.robot import Robot
 
 __all__ = [
     "MOTION_STEP_RATIO",
+    "WEIGHT_MISMATCH",
     "GeometricIdentification",
     "cross_validated_rms",
     "fold_kind",
     "identify_geometry",
     "log_arrays",
 ]
+
+#: A stated orientation weight more than this factor off the fit's residual ratio is warned of.
+WEIGHT_MISMATCH = 3.0
 
 
 def log_arrays(
@@ -121,6 +136,11 @@ class GeometricIdentification:
             (contiguous stretches of a motion) or ``"interleaved"`` (static postures).
         warnings: What makes the calibration doubtful
             (:func:`adaptkin.calibration.result_checks.geometric_result_warnings`).
+        orientation_weight: ``w_R`` [m/rad] of the orientation rows of every fit; None for a
+            position log.
+        noise_ratio: For a pose log, the noise of position and orientation rows read off the
+            final fit's residuals (with ``weight_estimated``, the estimate the fits used).
+        weight_estimated: ``orientation_weight`` was estimated (``"auto"``), not stated.
         comparison: Cross-validated RMS [m] per model preset (with the chosen priors).
         observations: Measured samples used.
         hints: For each parameter the data leave dependent, which data would make it
@@ -142,6 +162,9 @@ class GeometricIdentification:
     prior_log_rms_by_scale: dict[str, float] = field(default_factory=dict)
     folds: str = "interleaved"
     warnings: list[str] = field(default_factory=list)
+    orientation_weight: float | None = None
+    noise_ratio: NoiseRatio | None = None
+    weight_estimated: bool = False
 
     def summary(self) -> dict[str, Any]:
         """JSON-ready results."""
@@ -172,6 +195,9 @@ class GeometricIdentification:
             "cross_validated_rms_m_by_prior_scale": self.cv_by_scale,
             "cross_validated_rms_m_by_model": self.comparison,
             "off_branch": [m.to_dict() for m in self.off_branch],
+            "orientation_weight_m_per_rad": self.orientation_weight,
+            "orientation_weight_estimated": self.weight_estimated,
+            "noise_ratio": None if self.noise_ratio is None else self.noise_ratio.to_dict(),
         }
 
     def lines(self) -> list[str]:
@@ -187,6 +213,15 @@ class GeometricIdentification:
             + ("none" if self.prior_scale is None else f"{self.prior_scale} x default sigmas")
             + f" ({self.prior_choice})",
         ]
+        if self.noise_ratio is not None and self.orientation_weight is not None:
+            n = self.noise_ratio
+            out.append(
+                f"orientation rows weighted {self.orientation_weight:.3g} m/rad ("
+                + ("estimated" if self.weight_estimated else "stated")
+                + f"); the fit's residuals: positions {n.sigma_position * 1e3:.3g} mm, "
+                f"orientations {n.sigma_orientation * 1e3:.3g} mrad per component, a ratio of "
+                f"{n.weight:.3g} m/rad"
+            )
         if fit.weak:
             out.append(
                 f"{len(fit.weak)} identifiable but held at the prior mean (the data determine "
@@ -248,6 +283,7 @@ def identify_geometry(
     max_cv: int = 500,
     prior_log: MeasurementLog | None = None,
     frames: Frames | None = None,
+    orientation_weight: float | str | None = None,
 ) -> GeometricIdentification:
     """Calibrate the full model on a log (module docstring).
 
@@ -270,9 +306,14 @@ def identify_geometry(
             marker start there instead of at the identity and the frame's origin. With
             ``params=["base.*"]`` and ``robot`` its ``calibrated.urdf``, this re-registers the
             tracker after it moved, the arm's geometry and the marker kept.
+        orientation_weight: ``w_R`` [m/rad] of a pose log's orientation rows, the noise ratio
+            ``sigma_position / sigma_orientation`` (default: ``settings``', 0.1); ``"auto"``
+            estimates it from the log (module docstring, step 6).
 
     Raises:
-        InvalidArgument: A log without positions or too few observations for the folds.
+        InvalidArgument: A log without positions or too few observations for the folds;
+            ``orientation_weight`` not > 0 and not ``"auto"``, or ``"auto"`` for a log without
+            orientations.
         NotIdentifiable: The data determine none of the selected parameters.
     """
     if frames is not None and frames.marker_frame != frame:
@@ -282,19 +323,29 @@ def identify_geometry(
     # one BLAS thread: the fits' products are tall and thin, and two OpenBLAS threads made the
     # 10 001-sample benchmark of docs/performance.md 1.6 times slower even on an idle 2-core
     # machine (11.2-12.5 s against 7.1 s)
+    settings = settings or FitSettings()
+    estimate = orientation_weight == "auto"
+    if orientation_weight is not None and not estimate:
+        if isinstance(orientation_weight, str) or not float(orientation_weight) > 0:
+            raise InvalidArgument("orientation_weight", "a noise ratio > 0 [m/rad] or 'auto', "
+                                  f"got {orientation_weight!r}")  # fmt: skip
+        settings = replace(settings, orientation_weight=float(orientation_weight))
     with threadpool_limits(limits=1, user_api="blas"):
-        return _identify(robot, frame, log, model, base, marker, params, settings or FitSettings(),
-                         prior_scales, compare, folds, max_cv, prior_log, frames)  # fmt: skip
+        return _identify(robot, frame, log, model, base, marker, params, settings, prior_scales,
+                         compare, folds, max_cv, prior_log, frames, estimate)  # fmt: skip
 
 
 def _identify(
     robot: Robot, frame: str, log: MeasurementLog, model: str, base: bool, marker: bool,
     params: Sequence[str] | None, settings: FitSettings, prior_scales: Sequence[float | None],
     compare: bool, folds: int, max_cv: int, prior_log: MeasurementLog | None,
-    frames: Frames | None,
+    frames: Frames | None, estimate_weight: bool,
 ) -> GeometricIdentification:  # fmt: skip
     """:func:`identify_geometry`'s work."""
     q, x, R = log_arrays(robot, log)
+    if estimate_weight and R is None:
+        raise InvalidArgument("orientation_weight", "'auto' needs a 6-D pose log (rx, ry, rz "
+                              f"columns); this one has {', '.join(log.axes)}")  # fmt: skip
     if len(q) < 2 * folds:
         raise InvalidArgument("log", f"{len(q)} measured samples; need at least {2 * folds}")
     start: dict[str, Any] = {}
@@ -303,6 +354,10 @@ def _identify(
                  "marker": frames.marker_xyz}  # fmt: skip
     names = list(params) if params else preset_names(robot, frame, model, base, marker)
     geometry = GeometricModel(robot, frame, names, **start)
+    estimated = None
+    if estimate_weight:
+        estimated = estimate_orientation_weight(geometry, q, x, R, settings)
+        settings = replace(settings, orientation_weight=estimated.weight)
     if not any(p.kind in PRIOR_SIGMAS for p in geometry.parameters):
         prior_scales = (None,)  # no parameter a prior acts on (the base and the marker alone)
     kind = fold_kind(q)
@@ -348,5 +403,18 @@ def _identify(
     unturned = R is not None and not turns_the_frame(geometry)
     warnings = geometric_result_warnings(fit.sigma, x - x_fit, fit.keep, x, len(fit.identified),
                                          unturned)  # fmt: skip
+    ratio = estimated
+    if R is not None and ratio is None:
+        ratio = residual_ratio(geometry, fit, q, x, R, final.orientation_weight)
+        w = final.orientation_weight
+        if max(ratio.weight / w, w / ratio.weight) > WEIGHT_MISMATCH:
+            warnings.append(
+                f"orientation rows weighted {w:.3g} m/rad, but the fit's residuals have "
+                f"{ratio.weight:.3g} m/rad (positions {ratio.sigma_position * 1e3:.3g} mm, "
+                f"orientations {ratio.sigma_orientation * 1e3:.3g} mrad per component): one kind "
+                f"of row is underweighted; state --orientation-weight {ratio.weight:.2g}, or auto"
+            )  # fmt: skip
     return GeometricIdentification(geometry, fit, chosen, cv, comparison, len(q), named,
-                                   off_branch, how, on_log, kind, warnings)  # fmt: skip
+                                   off_branch, how, on_log, kind, warnings,
+                                   None if R is None else final.orientation_weight, ratio,
+                                   estimated is not None)  # fmt: skip
