@@ -1,0 +1,198 @@
+"""FIGAROH's batch calibration of the UR10 hand-eye session, on the same 5 folds as adaptkin's.
+
+The data and the folds are those of ``examples/real/ur10_hand_eye.py`` (``docs/real-data.md``,
+section 12): 23 postures of a camera on the UR10's flange in a board's frame, a seeded 5-fold
+split of the rows. Each fold's training rows are fitted by FIGAROH 1.0.2's ``BaseCalibration``
+(frames unknown, started at FIGAROH's closed-form guess, ``scipy`` Levenberg-Marquardt) for three
+model classes, FIGAROH's names:
+
+======================  ============================================================================
+``registration``        the 12 frame parameters (base 6-D, tool 6-D): level ``full_params`` with
+                        every joint parameter dropped
+``joint_offset``        FIGAROH level ``joint_offset`` (frames + the offsets it keeps)
+``full_params``         FIGAROH level ``full_params``: structural QR selection over 6 parameters per
+                        joint origin, + frames
+======================  ============================================================================
+
+The cost is FIGAROH's SE(3) log-map residual (``_compute_logmap_residuals``: position in the
+measured frame, orientation the angle-axis vector of ``R_meas^T R_est``), orientation rows
+times ``--orientation-weight`` (default 0.5, the weight of figaroh-examples' UR10 cost), no
+regularisation, no outlier exclusion. The held-out rows are predicted with FIGAROH's own forward
+kinematics at the fitted values (frames carried over) and scored as adaptkin's are: RMS over
+postures of the position error norm [mm] and of the geodesic orientation error [deg].
+
+Usage::
+
+    python examples/real/figaroh_ur10.py URDF calibration.csv [--orientation-weight 0.5]
+        [--models registration,joint_offset,full_params] [--json out.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import importlib.metadata
+import io
+import json
+import logging
+import tempfile
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+MODELS = ("registration", "joint_offset", "full_params")
+JOINTS = ("shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint",
+          "wrist_2_joint", "wrist_3_joint")  # fmt: skip
+POSE = ("x1", "y1", "z1", "phix1", "phiy1", "phiz1")
+
+
+def protocol_folds(count: int, k: int = 5, seed: int = 0) -> list[np.ndarray]:
+    """The held-out rows of each fold (as ``ur10_hand_eye.protocol_folds``)."""
+    order = np.random.default_rng(seed).permutation(count)
+    return [np.sort(part) for part in np.array_split(order, k)]
+
+
+def read_rows(path: Path) -> tuple[list[str], np.ndarray]:
+    """The CSV's header and its rows as floats."""
+    lines = [line for line in path.read_text().splitlines() if line.strip()]
+    header = [h.strip() for h in lines[0].split(",")]
+    return header, np.array([[float(c) for c in line.split(",")] for line in lines[1:]])
+
+
+def config(path: Path, level: str, data_file: Path) -> Path:
+    """A FIGAROH 1.x unified config (schema 2.0): 6-D measurement of wrist_3_link's tool."""
+    import yaml
+
+    calibration = {
+        "enabled": True,
+        "parameters": {
+            "calibration_level": level,
+            "include_non_geometric": False,
+            "outlier_threshold": None,
+        },  # fmt: skip
+        "kinematics": {"base_frame": "universe", "tool_frame": "wrist_3_link"},
+        "measurements": {
+            "markers": [
+                {"name": "camera", "reference_joint": "wrist_3_joint", "measurable_dof": [True] * 6}
+            ],  # fmt: skip
+            "poses": {"base_pose": [0.0] * 6, "tool_pose": [0.0] * 6},
+        },
+        "data": {"source_file": str(data_file), "validation_data_file": ""},
+    }
+    document = {
+        "_metadata": {"schema_version": "2.0", "config_type": "robot_configuration"},
+        "robot": {"name": "ur10", "properties": {"joints": {"active_joints": list(JOINTS)}}},
+        "tasks": {"calibration": calibration},
+    }
+    path.write_text(yaml.safe_dump(document, sort_keys=False))
+    return path
+
+
+def calibration_class(weight: float):
+    """BaseCalibration whose cost is the log-map residual, orientation rows times ``weight``."""
+    from figaroh.calibration import BaseCalibration
+    from figaroh.calibration.calibration_tools import calc_updated_fkm
+
+    class HandEyeCalibration(BaseCalibration):
+        def cost_function(self, var):
+            estimate = calc_updated_fkm(self.model, self.data, var, self.q_measured,
+                                        self.calib_config)  # fmt: skip
+            r = self._compute_logmap_residuals(self.PEE_measured, estimate)
+            n = self.calib_config["NbSample"]
+            r = r.copy()
+            r[3 * n :] *= weight  # DOF-major: x, y, z, then the three orientation components
+            return r
+
+    return HandEyeCalibration
+
+
+def fit(robot_model, model: str, header, rows: np.ndarray, work: Path, weight: float):
+    """FIGAROH fit of one model class on ``rows`` (FIGAROH's CSV layout)."""
+    import pinocchio as pin
+    from figaroh.calibration.calibration_tools import drop_calibration_parameters
+
+    data_file = work / "train.csv"
+    lines = [",".join(header), *(",".join(repr(float(v)) for v in row) for row in rows)]
+    data_file.write_text("\n".join(lines) + "\n")
+    level = "joint_offset" if model == "joint_offset" else "full_params"
+    path = config(work / f"{model}.yaml", level, data_file)
+    with contextlib.redirect_stdout(io.StringIO()), warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        calib = calibration_class(weight)(pin.RobotWrapper(robot_model.copy()), str(path))
+        cfg = calib.calib_config
+        cfg["known_baseframe"] = False
+        cfg["known_tipframe"] = False
+        calib.initialize()
+        if model == "registration":
+            frames = calib._frame_param_names()
+            drop_calibration_parameters(cfg, [n for n in cfg["param_name"] if n not in frames])
+        calib.solve(enable_logging=False, plotting=False, save_results=False)
+    return calib
+
+
+def pose_errors(calib, header, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Position error norms [mm] and geodesic orientation errors [deg] of ``rows``."""
+    import pinocchio as pin
+    from figaroh.calibration.calibration_tools import calc_updated_fkm
+
+    cfg = dict(calib.calib_config, NbSample=len(rows))
+    q = np.tile(np.asarray(cfg["q0"], dtype=float), (len(rows), 1))
+    q[:, cfg["config_idx"]] = rows[:, [header.index(j) for j in JOINTS]]
+    predicted = calc_updated_fkm(calib.model, calib.data, calib.LM_result.x, q, cfg)
+    predicted = np.asarray(predicted).reshape(6, -1).T
+    measured = rows[:, [header.index(c) for c in POSE]]
+    position = np.linalg.norm(predicted[:, :3] - measured[:, :3], axis=1) * 1e3
+    angles = [np.linalg.norm(pin.log3(pin.rpy.rpyToMatrix(*m[3:]).T @ pin.rpy.rpyToMatrix(*p[3:])))
+              for m, p in zip(measured, predicted, strict=True)]  # fmt: skip
+    return position, np.degrees(angles)
+
+
+def main(argv: list[str] | None = None) -> list[dict]:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("urdf", type=Path)
+    parser.add_argument("data", type=Path, help="figaroh-examples' ur10 data/calibration.csv")
+    parser.add_argument("--orientation-weight", type=float, default=0.5)
+    parser.add_argument("--models", default=",".join(MODELS))
+    parser.add_argument("--json", type=Path)
+    args = parser.parse_args(argv)
+    import pinocchio as pin
+
+    logging.getLogger("figaroh").setLevel(logging.ERROR)
+    robot_model = pin.buildModelFromUrdf(str(args.urdf))  # kinematics only
+    header, table = read_rows(args.data)
+    print(f"FIGAROH {importlib.metadata.version('figaroh')}, Pinocchio {pin.__version__}; "
+          f"{args.data.name}: {len(table)} postures; orientation weight "
+          f"{args.orientation_weight} m/rad; pooled RMS (max) over the 5 folds' held-out "
+          "rows")  # fmt: skip
+    results = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for model in args.models.split(","):
+            position, orientation, counts = [], [], set()
+            for held in protocol_folds(len(table)):
+                train = np.setdiff1d(np.arange(len(table)), held)
+                calib = fit(robot_model, model, header, table[train], Path(tmp),
+                            args.orientation_weight)  # fmt: skip
+                counts.add(len(calib.LM_result.x))
+                p, o = pose_errors(calib, header, table[held])
+                position += list(p)
+                orientation += list(o)
+            p, o = np.array(position), np.array(orientation)
+            result = {"model": model, "parameters": sorted(counts),
+                      "position_rms_mm": float(np.sqrt(np.mean(p**2))),
+                      "position_max_mm": float(p.max()),
+                      "orientation_rms_deg": float(np.sqrt(np.mean(o**2))),
+                      "orientation_max_deg": float(o.max())}  # fmt: skip
+            results.append(result)
+            print(f"  {model:14s} {result['parameters']} parameters: position "
+                  f"{result['position_rms_mm']:.3f} ({result['position_max_mm']:.1f}) mm, "
+                  f"orientation {result['orientation_rms_deg']:.3f} "
+                  f"({result['orientation_max_deg']:.2f}) deg", flush=True)  # fmt: skip
+    if args.json is not None:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(results, indent=2))
+    return results
+
+
+if __name__ == "__main__":
+    main()
