@@ -21,10 +21,18 @@ regularisation, no outlier exclusion. The held-out rows are predicted with FIGAR
 kinematics at the fitted values (frames carried over) and scored as adaptkin's are: RMS over
 postures of the position error norm [mm] and of the geodesic orientation error [deg].
 
+With ``--adaptkin-refit``, each fold's ``full_params`` names are also mapped to adaptkin's
+(``d_p<a>_<joint>``, a translation along the joint frame's axis ``a``, to the parent-frame
+translation along the same axis; ``d_phi<a>_<joint>`` to ``<joint>.r<a>``; the 6-D tool frame to
+``marker.*`` and the rotations of ``--tool-joint``'s origin, in ``tool0``) and fitted by
+:func:`adaptkin.calibration.geometric_fit.fit_geometry` at the same weight: the same figure
+means the two solvers agree, and a difference from adaptkin's own full model is the choice of
+parameters, not the solver.
+
 Usage::
 
     python examples/real/figaroh_ur10.py URDF calibration.csv [--orientation-weight 0.5]
-        [--models registration,joint_offset,full_params] [--json out.json]
+        [--models registration,joint_offset,full_params] [--adaptkin-refit] [--json out.json]
 """
 
 from __future__ import annotations
@@ -40,6 +48,7 @@ import warnings
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 
 MODELS = ("registration", "joint_offset", "full_params")
 JOINTS = ("shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint",
@@ -109,7 +118,6 @@ def calibration_class(weight: float):
 
 def fit(robot_model, model: str, header, rows: np.ndarray, work: Path, weight: float):
     """FIGAROH fit of one model class on ``rows`` (FIGAROH's CSV layout)."""
-    import pinocchio as pin
     from figaroh.calibration.calibration_tools import drop_calibration_parameters
 
     data_file = work / "train.csv"
@@ -133,7 +141,6 @@ def fit(robot_model, model: str, header, rows: np.ndarray, work: Path, weight: f
 
 def pose_errors(calib, header, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Position error norms [mm] and geodesic orientation errors [deg] of ``rows``."""
-    import pinocchio as pin
     from figaroh.calibration.calibration_tools import calc_updated_fkm
 
     cfg = dict(calib.calib_config, NbSample=len(rows))
@@ -148,15 +155,72 @@ def pose_errors(calib, header, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray
     return position, np.degrees(angles)
 
 
+def adaptkin_names(geometry, figaroh_params: list[str], tool_joint: str) -> list[str]:
+    """FIGAROH's ``full_params`` names as adaptkin's (module docstring)."""
+    out = []
+    for name in figaroh_params:
+        if name.startswith(("base_", "pEE", "phiEE")):
+            continue
+        kind, joint = name[2:].split("_", 1)  # "px_elbow_joint" -> ("px", "elbow_joint")
+        axis = kind[-1]
+        if kind.startswith("phi"):
+            out.append(f"{joint}.r{axis}")
+            continue
+        direction = geometry._origins[joint].rotation[:, "xyz".index(axis)]
+        j = int(np.argmax(np.abs(direction)))
+        if abs(direction[j]) < 1 - 1e-9:
+            raise ValueError(f"{name}: joint-frame axis not along a parent axis ({direction})")
+        out.append(f"{joint}.{'xyz'[j]}")
+    return [*out, "base.*", "marker.*", *(f"{tool_joint}.r{a}" for a in "xyz")]
+
+
+def adaptkin_refit(args, header, table, names_by_fold) -> dict:
+    """FIGAROH's per-fold sets fitted by adaptkin's ``fit_geometry`` (module docstring)."""
+    from adaptkin.calibration.geometric_fit import FitSettings, fit_geometry, predict
+    from adaptkin.model.geometric_model import GeometricModel
+    from adaptkin.model.geometry_parameters import preset_names
+    from adaptkin.model.robot import Robot
+
+    robot = Robot.from_urdf(args.urdf)
+    full = GeometricModel(robot, "tool0", preset_names(robot, "tool0", "full", True, True))
+    joints = [header.index(j) for j in JOINTS]
+    pose = [header.index(c) for c in POSE]
+    settings = FitSettings(orientation_weight=args.orientation_weight, outlier_threshold=None)
+    position, orientation = [], []
+    for held, names in zip(protocol_folds(len(table)), names_by_fold, strict=True):
+        train = np.setdiff1d(np.arange(len(table)), held)
+        geometry = GeometricModel(robot, "tool0", adaptkin_names(full, names, args.tool_joint))
+
+        def arrays(index):
+            q = robot.configurations(JOINTS, table[index][:, joints])
+            m = table[index][:, pose]
+            return q, m[:, :3], np.array([pin.rpy.rpyToMatrix(*r) for r in m[:, 3:]])
+
+        fit = fit_geometry(geometry, *arrays(train), settings=settings)
+        q, x, R = arrays(held)
+        x_model, R_model, _ = predict(geometry, fit.theta, q)
+        position += list(np.linalg.norm(x_model - x, axis=1) * 1e3)
+        angles = [pin.log3(a.T @ b) for a, b in zip(R, R_model, strict=True)]
+        orientation += list(np.degrees(np.linalg.norm(angles, axis=1)))
+    p, o = np.array(position), np.array(orientation)
+    return {"position_rms_mm": float(np.sqrt(np.mean(p**2))),
+            "orientation_rms_deg": float(np.sqrt(np.mean(o**2)))}  # fmt: skip
+
+
 def main(argv: list[str] | None = None) -> list[dict]:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("urdf", type=Path)
     parser.add_argument("data", type=Path, help="figaroh-examples' ur10 data/calibration.csv")
     parser.add_argument("--orientation-weight", type=float, default=0.5)
     parser.add_argument("--models", default=",".join(MODELS))
+    parser.add_argument(
+        "--adaptkin-refit", action="store_true", help="also fit FIGAROH's sets with adaptkin"
+    )
+    parser.add_argument(
+        "--tool-joint", default="flange-tool0", help="with --adaptkin-refit: turns the camera"
+    )
     parser.add_argument("--json", type=Path)
     args = parser.parse_args(argv)
-    import pinocchio as pin
 
     logging.getLogger("figaroh").setLevel(logging.ERROR)
     robot_model = pin.buildModelFromUrdf(str(args.urdf))  # kinematics only
@@ -168,12 +232,13 @@ def main(argv: list[str] | None = None) -> list[dict]:
     results = []
     with tempfile.TemporaryDirectory() as tmp:
         for model in args.models.split(","):
-            position, orientation, counts = [], [], set()
+            position, orientation, counts, names = [], [], set(), []
             for held in protocol_folds(len(table)):
                 train = np.setdiff1d(np.arange(len(table)), held)
                 calib = fit(robot_model, model, header, table[train], Path(tmp),
                             args.orientation_weight)  # fmt: skip
                 counts.add(len(calib.LM_result.x))
+                names.append(list(calib.calib_config["param_name"]))
                 p, o = pose_errors(calib, header, table[held])
                 position += list(p)
                 orientation += list(o)
@@ -183,11 +248,18 @@ def main(argv: list[str] | None = None) -> list[dict]:
                       "position_max_mm": float(p.max()),
                       "orientation_rms_deg": float(np.sqrt(np.mean(o**2))),
                       "orientation_max_deg": float(o.max())}  # fmt: skip
+            if model == "full_params" and args.adaptkin_refit:
+                result["adaptkin_refit"] = adaptkin_refit(args, header, table, names)
             results.append(result)
             print(f"  {model:14s} {result['parameters']} parameters: position "
                   f"{result['position_rms_mm']:.3f} ({result['position_max_mm']:.1f}) mm, "
                   f"orientation {result['orientation_rms_deg']:.3f} "
                   f"({result['orientation_max_deg']:.2f}) deg", flush=True)  # fmt: skip
+            if "adaptkin_refit" in result:
+                refit = result["adaptkin_refit"]
+                print(f"  {'':14s} the same sets fitted by adaptkin's fit_geometry: position "
+                      f"{refit['position_rms_mm']:.3f} mm, orientation "
+                      f"{refit['orientation_rms_deg']:.3f} deg")  # fmt: skip
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(results, indent=2))

@@ -4,8 +4,9 @@ example-robot-data's UR10 with a known full-model error, a board frame far from 
 camera off ``tool0`` and turned from its axes, 23 postures in FIGAROH's 6-D layout (``x1 ...
 phiz1``, roll-pitch-yaw) with small noise: the protocol's folds must cover every row once; the
 full model (adaptkin's, and FIGAROH's ``full_params``) must predict the held-out rows to the
-noise while the registration cannot; the noise ratio estimated must be the one simulated; and the
-two tools' registrations, the same 12-parameter model at the same weight, must agree.
+noise while the registration cannot; the noise ratio estimated must be the one simulated; the
+two tools' registrations, the same 12-parameter model at the same weight, must agree, and so must
+FIGAROH's full_params sets fitted by either solver.
 """
 
 from __future__ import annotations
@@ -91,16 +92,20 @@ def test_adaptkin_full_model_predicts_held_out_poses_to_the_noise(session, capsy
     assert [len(f["held_out_rows"]) for f in full["folds"]] == [5, 5, 5, 4, 4]
 
 
-def test_figaroh_on_the_same_folds_agrees_on_the_registration(session):
+def test_figaroh_on_the_same_folds_agrees_with_adaptkin(session):
     pytest.importorskip("figaroh")
     entry, path = session
     figaroh = load("figaroh_ur10").main([str(entry.urdf_path), str(path), "--models",
-                                         "registration,full_params"])  # fmt: skip
+                                         "registration,full_params", "--adaptkin-refit",
+                                         "--tool-joint", TOOL_JOINT])  # fmt: skip
     ours = load("ur10_hand_eye").main([str(entry.urdf_path), str(path), "--models",
                                        "registration", "--weights", "0.5", "--tool-joint",
                                        TOOL_JOINT, "--prior-scale", "none"])  # fmt: skip
     by = {r["model"]: r for r in figaroh}
     assert by["full_params"]["position_rms_mm"] < 0.1
+    refit = by["full_params"]["adaptkin_refit"]  # FIGAROH's sets, adaptkin's solver
+    assert refit["position_rms_mm"] == pytest.approx(by["full_params"]["position_rms_mm"],
+                                                     rel=1e-3)  # fmt: skip
     assert by["registration"]["position_rms_mm"] > 1.0
     assert by["registration"]["position_rms_mm"] == pytest.approx(ours[0]["position_rms_mm"],
                                                                   rel=1e-5)  # fmt: skip
