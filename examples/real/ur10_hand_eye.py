@@ -91,6 +91,16 @@ def pose_errors(robot, ident, log: MeasurementLog) -> tuple[np.ndarray, np.ndarr
     return np.linalg.norm(x_model - x, axis=1) * 1e3, np.degrees(angles)
 
 
+def least_determined(ident) -> tuple[str, float]:
+    """The fitted translation parameter with the largest standard deviation [m]: the
+    representative of the direction the training rows determine worst."""
+    fit, parameters = ident.fit, ident.geometry.parameters
+    translations = [k for k in fit.fitted if parameters[k].kind in ("translation", "base", "marker")
+                    and parameters[k].axis < 3]  # fmt: skip
+    k = max(translations, key=lambda j: fit.std[j])
+    return ident.geometry.names[k], float(fit.std[k])
+
+
 def held_out(
     robot: Robot, log: MeasurementLog, model: str, weight: float | str, frame: str = FRAME,
     tool_joint: str = TOOL_JOINT, prior_scales: tuple | None = None,
@@ -115,6 +125,8 @@ def held_out(
             "orientation_weight": ident.orientation_weight,
             "train_position_rms_mm": ident.fit.rms * 1e3,
             "weight_warning": any("orientation rows weighted" in w for w in ident.warnings),
+            "condition": ident.fit.condition,
+            "least_determined": least_determined(ident),
         })  # fmt: skip
     p, o = np.array(position), np.array(orientation)
     return {
@@ -166,7 +178,12 @@ def main(argv: list[str] | None = None) -> list[dict]:
                 f"{result['orientation_rms_deg']:.3f} ({result['orientation_max_deg']:.2f}) deg"
                 f" | identified {result['folds'][0]['identified']}, weights used {used}, "
                 f"prior scales {chosen}, weight warned of in {warned} of 5 folds, "
-                f"{result['seconds']:.0f} s",
+                f"condition {min(f['condition'] for f in result['folds']):.0f}-"
+                f"{max(f['condition'] for f in result['folds']):.0f}, least determined "
+                + ", ".join(sorted({f["least_determined"][0] for f in result["folds"]}))
+                + " +-"
+                + "/".join(f"{f['least_determined'][1] * 1e3:.0f}" for f in result["folds"])
+                + f" mm, {result['seconds']:.0f} s",
                 flush=True,
             )
     if args.json is not None:
