@@ -13,6 +13,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from adaptkin.arms.geometric_pipeline import simulate_geometry
 from adaptkin.calibration.geometric_directions import branch_keys, pivot_keys, still_joints
@@ -22,12 +23,21 @@ from adaptkin.model.robot import Robot
 ARM = Path(__file__).parents[1] / "data" / "test_odd_gantry.urdf"
 
 
-def test_locked_joints_rotations_are_not_chosen_for_a_translation_direction():
+@pytest.fixture(scope="module")
+def simulation():
     nominal = Robot.from_urdf(ARM)
     # the run of the report: the controller started at the nominal base, no registration
-    simulation = simulate_geometry(nominal, "tool", "x,y,z", None, "full", True, True, None,
-                                   0.002, 0.005, 20.0, 1000.0, 1e-4, 2, batch=True,
-                                   registration_postures=0)  # fmt: skip
+    return simulate_geometry(nominal, "tool", "x,y,z", None, "full", True, True, None, 0.002,
+                             0.005, 20.0, 1000.0, 1e-4, 2, batch=True,
+                             registration_postures=0)  # fmt: skip
+
+
+def still_rotations(geometry, columns, still):
+    return [geometry.names[k] for k in columns if geometry.parameters[k].owner in still
+            and geometry.parameters[k].kind in ("rotation", "offset")]  # fmt: skip
+
+
+def test_locked_joints_rotations_are_not_chosen_for_a_translation_direction(simulation):
     geometry, run = simulation.experiment.geometry, simulation.run
     still = still_joints(geometry, run.q)
     assert still == ["j1", "j4", "j5"]
@@ -43,3 +53,34 @@ def test_locked_joints_rotations_are_not_chosen_for_a_translation_direction():
     held = simulation.held_out  # [m], the run's held-out configurations
     assert held["batch"] < 1e-4 and held["batch"] < 1.5 * held["online"], held
     assert np.abs(fit.theta).max() < 0.2  # [rad, m]: no parameter far from a plausible error
+
+
+def test_the_report_and_the_plans_name_the_combinations_as_the_fit_does(simulation):
+    """``simulate``'s report and a posture plan's representatives pivot in the fit's order on
+    their configurations: with the still joints' rotations last, as the fit, not as the tie
+    order alone, which picks some of them here."""
+    from adaptkin.arms.geometric_simulation_report import geometric_simulation_report
+    from adaptkin.calibration.geometric_directions import (
+        identified_columns,
+        pivot_order,
+        preference,
+    )
+    from adaptkin.calibration.geometric_hints import stacked_jacobian
+    from adaptkin.calibration.information import GeometricJacobian, fit_representatives
+
+    geometry, run = simulation.experiment.geometry, simulation.run
+    still = still_joints(geometry, run.q)
+    J = stacked_jacobian(geometry, run.theta_final, run.q[::100], None)
+    old = identified_columns(J, 1e-6, preference(geometry), branch_keys(geometry))
+    assert still_rotations(geometry, old, still)  # what the tie order alone chooses here
+    new = identified_columns(J, 1e-6, *pivot_order(geometry, run.q[::100]))
+    assert still_rotations(geometry, new, still) == [] and len(new) == len(old)
+    report = geometric_simulation_report(simulation)
+    dependent = {line.split(":")[0] for line in report.identifiability if ": moves with" in line}
+    locked = set(still_rotations(geometry, range(geometry.size), still))
+    assert locked and locked <= dependent  # none of them a representative in the report
+    model = GeometricJacobian(geometry, run.theta_final)
+    A = model.jacobians(run.q[::100])
+    with_q = fit_representatives(model, A, q=run.q[::100])
+    assert still_rotations(geometry, with_q, still) == []
+    assert still_rotations(geometry, fit_representatives(model, A), still)

@@ -25,9 +25,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from adaptkin.calibration.geometric_directions import (
-    branch_keys,
     identifiable_columns,
-    preference,
+    pivot_order,
 )
 from adaptkin.calibration.geometric_fit import predict
 from adaptkin.calibration.geometric_hints import stacked_jacobian
@@ -62,8 +61,9 @@ def geometric_simulation_report(
     rows = np.unique(np.linspace(0, len(run.t) - 1, min(jacobian_samples, len(run.t))).astype(int))
     orientation = experiment.orientation_weight if task.has_orientation else None
     J = stacked_jacobian(geometry, theta, run.q[rows], orientation)
+    # the batch fit's pivot order on the run's configurations: a task's locked joints are still
     identified, dependent, combinations, condition = identifiable_columns(
-        J, 1e-6, preference(geometry), branch_keys(geometry)
+        J, 1e-6, *pivot_order(geometry, run.q[rows])
     )
     names = geometry.names
     lines = simulation.lines() + [

@@ -48,6 +48,7 @@ import numpy as np
 from adaptkin.calibration.geometric_directions import (
     branch_keys,
     identified_columns,
+    pivot_order,
     preference,
     visible,
 )
@@ -165,14 +166,16 @@ def structural_columns(A: np.ndarray, rcond: float = 1e-6) -> np.ndarray:
 
 
 def fit_representatives(
-    model: MeasurementJacobian, A: np.ndarray, rcond: float = 1e-6
+    model: MeasurementJacobian, A: np.ndarray, rcond: float = 1e-6, q: np.ndarray | None = None
 ) -> np.ndarray:
     """The identified columns (sorted) of a stack ``A`` (K, m, p) or (rows, p), each
     combination named by the parameter the batch fit would move for it: for the full
     geometric model, the pivoted QR with :func:`adaptkin.calibration.geometric_fit.
     fit_geometry`'s tie-breaking (:func:`~adaptkin.calibration.geometric_directions.
     preference`: base and marker before joint offsets before origins; the measured branch's
-    parameters first, :func:`~adaptkin.calibration.geometric_directions.branch_keys`), so that
+    parameters first, :func:`~adaptkin.calibration.geometric_directions.branch_keys`; with the
+    configurations ``q`` (K, nq) the stack is over, the rotations and offsets of joints still in
+    them last, :func:`~adaptkin.calibration.geometric_directions.pivot_order`), so that
     a plan reports ``base.x`` where the fit estimates it, not an equal column such as the first
     joint origin's; for the translation model, :func:`structural_columns`. The weights (within
     1.5 % of each other) only break ties between columns that move the measurement alike, so
@@ -183,7 +186,9 @@ def fit_representatives(
         return structural_columns(A, rcond)
     geometry = model.geometry
     J = A.reshape(-1, A.shape[-1])
-    chosen = identified_columns(J, rcond, preference(geometry), branch_keys(geometry))
+    weights, keys = (preference(geometry), branch_keys(geometry)) if q is None else pivot_order(
+        geometry, np.asarray(q, dtype=float))  # fmt: skip
+    chosen = identified_columns(J, rcond, weights, keys)
     return np.array(sorted(int(k) for k in chosen), dtype=int)
 
 
@@ -353,7 +358,7 @@ def predict_accuracy(
     if columns is None:
         p = A.shape[-1]
         reference = np.vstack([A.reshape(-1, p), J_held_full.reshape(-1, p)])
-        columns = fit_representatives(model, reference, rcond)
+        columns = fit_representatives(model, reference, rcond, np.vstack([Q, Q_held]))
     columns = np.asarray(columns, dtype=int)
     B = information_blocks(A, columns, noise_std, orientation_noise, model.orientation_rows)
     M = np.einsum("kmi,kmj->ij", B, B)

@@ -224,7 +224,7 @@ def plan_postures(
     Q = Q_cand[design.indices]
     # the design's criterion does not depend on which parameter names a combination (a change
     # of representatives scales det M by a constant); the report names them as the fit would
-    reported = fit_representatives(model, A)
+    reported = fit_representatives(model, A, q=Q_cand)
 
     def predicted(Qd: np.ndarray) -> AccuracyPrediction:
         return predict_accuracy(model, Qd, noise_std, Q_held, reported, orientation_noise)
