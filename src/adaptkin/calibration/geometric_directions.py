@@ -117,16 +117,17 @@ def preference(geometry: GeometricModel, still: Iterable[str] = ()) -> np.ndarra
     ])  # fmt: skip
 
 
-def still_joints(geometry: GeometricModel, q: np.ndarray) -> list[str]:
+def still_joints(geometry: GeometricModel, q: np.ndarray, threshold: float = 1e-12) -> list[str]:
     """The chain's moving joints that do not move in the configurations ``q`` (K, nq) (every
-    position slot's range below 1e-12): the ``still`` of :func:`preference`."""
+    position slot's range at most ``threshold`` [rad or m]; the default 1e-12: exactly still,
+    the ``still`` of :func:`preference`; the dependent parameters' hints use a wider one)."""
     q = np.asarray(q, dtype=float)
     model = geometry.robot.model
     out = []
     for joint in geometry.chain:
         if joint.moving:
             jm = model.joints[joint.joint_id]
-            if np.ptp(q[:, jm.idx_q : jm.idx_q + jm.nq], axis=0).max(initial=0.0) <= 1e-12:
+            if np.ptp(q[:, jm.idx_q : jm.idx_q + jm.nq], axis=0).max(initial=0.0) <= threshold:
                 out.append(joint.name)
     return out
 

@@ -31,7 +31,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from adaptkin.calibration.geometric_directions import pivoted_columns, visible
+from adaptkin.calibration.geometric_directions import pivoted_columns, still_joints, visible
 from adaptkin.model.geometric_model import GeometricModel
 
 __all__ = ["dependent_hints", "stacked_jacobian"]
@@ -112,20 +112,6 @@ def _random_configurations(geometry: GeometricModel, q: np.ndarray, count: int, 
     return out
 
 
-def _still_joints(geometry: GeometricModel, q: np.ndarray) -> list[tuple[str, int]]:
-    """``(name, Pinocchio index)`` of the moving chain joints that do not move in ``q``."""
-    model = geometry.robot.model
-    still = []
-    for joint in geometry.chain:
-        if not joint.moving:
-            continue
-        j = model.joints[joint.joint_id]
-        values = q[:, j.idx_q : j.idx_q + j.nq]
-        if np.max(np.ptp(values, axis=0)) < STILL:
-            still.append((joint.name, joint.joint_id))
-    return still
-
-
 def dependent_hints(
     geometry: GeometricModel,
     theta: np.ndarray,
@@ -158,7 +144,8 @@ def dependent_hints(
     J_random = stacked_jacobian(
         geometry, theta, _random_configurations(geometry, q, 200, seed), orientation
     )
-    still = _still_joints(geometry, q)
+    ids = {joint.name: joint.joint_id for joint in geometry.chain}
+    still = [(name, ids[name]) for name in still_joints(geometry, q, STILL)]
     J_joint = {
         name: stacked_jacobian(
             geometry,
