@@ -50,12 +50,16 @@ from adaptkin.model.geometry_parameters import chain_joints  # noqa: E402
 from adaptkin.model.robot import Robot  # noqa: E402
 
 
-def figaroh_names(geometry: GeometricModel, figaroh_params: list[str]) -> list[str]:
+def figaroh_names(
+    geometry: GeometricModel, figaroh_params: list[str], frames: list[str] | None = None
+) -> list[str]:
     """FIGAROH's parameter names as adaptkin names (module docstring, point 1; the joint offsets
-    ``offsetR<a>_<joint>`` of its ``joint_offset`` level as ``<joint>.offset``)."""
+    ``offsetR<a>_<joint>`` of its ``joint_offset`` level as ``<joint>.offset``), then adaptkin's
+    names for FIGAROH's base and tool frames: ``frames``, by default the TIAGo registration's
+    (base and marker)."""
     out = []
     for name in figaroh_params:
-        if name.startswith(("base_", "pEE")):
+        if name.startswith(("base_", "pEE", "phiEE")):
             continue
         if name.startswith("offset"):  # "offsetRZ_arm_2_joint": the joint's zero offset
             out.append(f"{name.split('_', 1)[1]}.offset")
@@ -70,7 +74,9 @@ def figaroh_names(geometry: GeometricModel, figaroh_params: list[str]) -> list[s
         if abs(direction[j]) < 1 - 1e-9:
             raise ValueError(f"{name}: joint-frame axis not along a parent axis ({direction})")
         out.append(f"{joint}.{'xyz'[j]}")
-    return out + A.model_names(geometry.robot, geometry.frame, "registration")
+    if frames is None:
+        frames = A.model_names(geometry.robot, geometry.frame, "registration")
+    return out + list(frames)
 
 
 def main(argv=None) -> None:

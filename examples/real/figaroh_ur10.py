@@ -1,10 +1,11 @@
 """FIGAROH's batch calibration of the UR10 hand-eye session, on the same 5 folds as adaptkin's.
 
-The data and the folds are those of ``examples/real/ur10_hand_eye.py`` (``docs/real-data.md``,
-section 12): 23 postures of a camera on the UR10's flange in a board's frame, a seeded 5-fold
-split of the rows. Each fold's training rows are fitted by FIGAROH 1.0.2's ``BaseCalibration``
-(frames unknown, started at FIGAROH's closed-form guess, ``scipy`` Levenberg-Marquardt) for three
-model classes, FIGAROH's names:
+The data and the folds (``ur10_hand_eye.protocol_folds``) are those of
+``examples/real/ur10_hand_eye.py`` (``docs/real-data.md``, section 12): 23 postures of a camera
+on the UR10's flange in a board's frame, a seeded 5-fold split of the rows. Each fold's
+training rows are fitted by FIGAROH 1.0.2's ``BaseCalibration`` (frames unknown, started at
+FIGAROH's closed-form guess, ``scipy`` Levenberg-Marquardt) for three model classes, FIGAROH's
+names:
 
 ======================  ============================================================================
 ``registration``        the 12 frame parameters (base 6-D, tool 6-D): level ``full_params`` with
@@ -43,6 +44,7 @@ import importlib.metadata
 import io
 import json
 import logging
+import sys
 import tempfile
 import warnings
 from pathlib import Path
@@ -50,16 +52,15 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from adaptkin_tiago_diagnostics import figaroh_names  # noqa: E402
+from ur10_hand_eye import protocol_folds  # noqa: E402
+
 MODELS = ("registration", "joint_offset", "full_params")
 JOINTS = ("shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint",
           "wrist_2_joint", "wrist_3_joint")  # fmt: skip
 POSE = ("x1", "y1", "z1", "phix1", "phiy1", "phiz1")
-
-
-def protocol_folds(count: int, k: int = 5, seed: int = 0) -> list[np.ndarray]:
-    """The held-out rows of each fold (as ``ur10_hand_eye.protocol_folds``)."""
-    order = np.random.default_rng(seed).permutation(count)
-    return [np.sort(part) for part in np.array_split(order, k)]
 
 
 def read_rows(path: Path) -> tuple[list[str], np.ndarray]:
@@ -155,25 +156,6 @@ def pose_errors(calib, header, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray
     return position, np.degrees(angles)
 
 
-def adaptkin_names(geometry, figaroh_params: list[str], tool_joint: str) -> list[str]:
-    """FIGAROH's ``full_params`` names as adaptkin's (module docstring)."""
-    out = []
-    for name in figaroh_params:
-        if name.startswith(("base_", "pEE", "phiEE")):
-            continue
-        kind, joint = name[2:].split("_", 1)  # "px_elbow_joint" -> ("px", "elbow_joint")
-        axis = kind[-1]
-        if kind.startswith("phi"):
-            out.append(f"{joint}.r{axis}")
-            continue
-        direction = geometry._origins[joint].rotation[:, "xyz".index(axis)]
-        j = int(np.argmax(np.abs(direction)))
-        if abs(direction[j]) < 1 - 1e-9:
-            raise ValueError(f"{name}: joint-frame axis not along a parent axis ({direction})")
-        out.append(f"{joint}.{'xyz'[j]}")
-    return [*out, "base.*", "marker.*", *(f"{tool_joint}.r{a}" for a in "xyz")]
-
-
 def adaptkin_refit(args, header, table, names_by_fold) -> dict:
     """FIGAROH's per-fold sets fitted by adaptkin's ``fit_geometry`` (module docstring)."""
     from adaptkin.calibration.geometric_fit import FitSettings, fit_geometry, predict
@@ -189,7 +171,8 @@ def adaptkin_refit(args, header, table, names_by_fold) -> dict:
     position, orientation = [], []
     for held, names in zip(protocol_folds(len(table)), names_by_fold, strict=True):
         train = np.setdiff1d(np.arange(len(table)), held)
-        geometry = GeometricModel(robot, "tool0", adaptkin_names(full, names, args.tool_joint))
+        frames = ["base.*", "marker.*", *(f"{args.tool_joint}.r{a}" for a in "xyz")]
+        geometry = GeometricModel(robot, "tool0", figaroh_names(full, names, frames))
 
         def arrays(index):
             q = robot.configurations(JOINTS, table[index][:, joints])

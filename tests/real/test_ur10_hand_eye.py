@@ -71,8 +71,7 @@ def test_the_folds_hold_every_posture_out_once():
     folds = load("ur10_hand_eye").protocol_folds(23)
     assert [len(f) for f in folds] == [5, 5, 5, 4, 4]
     assert sorted(np.concatenate(folds).tolist()) == list(range(23))
-    assert all(np.array_equal(a, b) for a, b in
-               zip(folds, load("figaroh_ur10").protocol_folds(23), strict=True))  # fmt: skip
+    assert folds[0].tolist() == sorted(np.random.default_rng(0).permutation(23)[:5].tolist())
 
 
 def test_adaptkin_full_model_predicts_held_out_poses_to_the_noise(session, capsys):
