@@ -136,3 +136,17 @@ def test_cli_orientation_weight(tmp_path, ur5):
                                              str(path), "--frame", "tool0", "--orientation-weight",
                                              "auto", "--out", str(tmp_path / "c")])  # fmt: skip
     assert translations.exit_code == 2 and "--orientation-weight" in translations.output
+
+
+def test_noise_free_poses_have_no_ratio_to_read_or_warn_of(ur5):
+    entry, robot, geometry = ur5
+    q, x, R, angles = poses(ur5, 40, 4)
+    x, R, _ = predict(geometry, np.zeros(geometry.size), q)  # the nominal arm, exactly
+    log = MeasurementLog(np.arange(40.0), tuple(entry.joints), angles,
+                         ("x", "y", "z", "rx", "ry", "rz"),
+                         np.hstack([x, [pin.log3(Rk) for Rk in R]]))  # fmt: skip
+    exact = identify_geometry(robot, "tool0", log, prior_scales=(None,), compare=False)
+    assert exact.fit.rms < 1e-9 and exact.noise_ratio is None and exact.warnings == []
+    with pytest.raises(InvalidArgument, match="noise-free data have no noise ratio"):
+        identify_geometry(robot, "tool0", log, prior_scales=(None,), compare=False,
+                          orientation_weight="auto")  # fmt: skip

@@ -70,6 +70,7 @@ from adaptkin.calibration.geometric_fit import (
 )
 from adaptkin.calibration.geometric_hints import dependent_hints
 from adaptkin.calibration.noise_ratio import (
+    ROUND_OFF,
     NoiseRatio,
     estimate_orientation_weight,
     residual_ratio,
@@ -320,9 +321,6 @@ def identify_geometry(
         raise InvalidArgument(
             "frames", f"its marker is in {frames.marker_frame!r}, the task frame is {frame!r}"
         )
-    # one BLAS thread: the fits' products are tall and thin, and two OpenBLAS threads made the
-    # 10 001-sample benchmark of docs/performance.md 1.6 times slower even on an idle 2-core
-    # machine (11.2-12.5 s against 7.1 s)
     settings = settings or FitSettings()
     estimate = orientation_weight == "auto"
     if orientation_weight is not None and not estimate:
@@ -330,9 +328,29 @@ def identify_geometry(
             raise InvalidArgument("orientation_weight", "a noise ratio > 0 [m/rad] or 'auto', "
                                   f"got {orientation_weight!r}")  # fmt: skip
         settings = replace(settings, orientation_weight=float(orientation_weight))
+    # one BLAS thread: the fits' products are tall and thin, and two OpenBLAS threads made the
+    # 10 001-sample benchmark of docs/performance.md 1.6 times slower even on an idle 2-core
+    # machine (11.2-12.5 s against 7.1 s)
     with threadpool_limits(limits=1, user_api="blas"):
         return _identify(robot, frame, log, model, base, marker, params, settings, prior_scales,
                          compare, folds, max_cv, prior_log, frames, estimate)  # fmt: skip
+
+
+def _residual_ratio(
+    geometry: GeometricModel, fit: GeometryFit, q: np.ndarray, x: np.ndarray, R: np.ndarray,
+    weight: float,
+) -> NoiseRatio | None:  # fmt: skip
+    """The final fit's noise ratio for the report and the weight warning; None when a kind of
+    row is fitted to round-off (noise-free data: no ratio to read, nothing to warn of)."""
+    if weight <= 0:
+        return None
+    try:
+        ratio = residual_ratio(geometry, fit, q, x, R, weight)
+    except InvalidArgument:
+        return None
+    if min(ratio.sigma_position, ratio.sigma_orientation) < ROUND_OFF:
+        return None
+    return ratio
 
 
 def _identify(
@@ -405,9 +423,9 @@ def _identify(
                                          unturned)  # fmt: skip
     ratio = estimated
     if R is not None and ratio is None:
-        ratio = residual_ratio(geometry, fit, q, x, R, final.orientation_weight)
+        ratio = _residual_ratio(geometry, fit, q, x, R, final.orientation_weight)
         w = final.orientation_weight
-        if max(ratio.weight / w, w / ratio.weight) > WEIGHT_MISMATCH:
+        if ratio is not None and max(ratio.weight / w, w / ratio.weight) > WEIGHT_MISMATCH:
             warnings.append(
                 f"orientation rows weighted {w:.3g} m/rad, but the fit's residuals have "
                 f"{ratio.weight:.3g} m/rad (positions {ratio.sigma_position * 1e3:.3g} mm, "

@@ -44,7 +44,10 @@ from adaptkin.calibration.geometric_lm import residuals
 from adaptkin.exceptions import InvalidArgument
 from adaptkin.model.geometric_model import GeometricModel
 
-__all__ = ["NoiseRatio", "estimate_orientation_weight", "residual_ratio"]
+__all__ = ["ROUND_OFF", "NoiseRatio", "estimate_orientation_weight", "residual_ratio"]
+
+#: Residual noise below this [m or rad] per component is round-off: no ratio is read off it.
+ROUND_OFF = 1e-9
 
 
 @dataclass(frozen=True)
@@ -126,9 +129,9 @@ def estimate_orientation_weight(
     starting from ``settings.orientation_weight``.
 
     Raises:
-        InvalidArgument: No orientations (``R`` None), or a fit without residual in one kind of
-            row; the weight not settling within ``max_iterations`` fits (the ratio it reached
-            is named).
+        InvalidArgument: No orientations (``R`` None), or a fit that leaves one kind of row
+            only round-off (below ``ROUND_OFF``: noise-free data); the weight not settling
+            within ``max_iterations`` fits (the ratio it reached is named).
     """
     if R is None:
         raise InvalidArgument(
@@ -140,6 +143,13 @@ def estimate_orientation_weight(
         fit = fit_geometry(geometry, q, x, R, replace(s, orientation_weight=weight),
                            statistics=False)  # fmt: skip
         ratio = residual_ratio(geometry, fit, q, x, R, weight)
+        if min(ratio.sigma_position, ratio.sigma_orientation) < ROUND_OFF:
+            raise InvalidArgument(
+                "orientation_weight", "the fit leaves only round-off residuals (positions "
+                f"{ratio.sigma_position:.3g} m, orientations {ratio.sigma_orientation:.3g} rad "
+                "per component): noise-free data have no noise ratio to estimate; state the "
+                "weight instead"
+            )  # fmt: skip
         if abs(ratio.weight - weight) <= tolerance * weight:
             return replace(ratio, iterations=iteration)
         weight = ratio.weight
