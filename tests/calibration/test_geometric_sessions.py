@@ -195,3 +195,35 @@ def test_orientations_in_some_sessions_only_are_refused_by_name(ur5, tmp_path):
     with pytest.raises(InvalidArgument, match=r"\['posed'\] have orientations .* \['plain'\] do"):
         identify_sessions(robot, "tool0", [posed, logs[1]], ["posed", "plain"],
                           prior_scales=[None])  # fmt: skip
+
+
+def test_pose_sessions_take_a_stated_orientation_weight_and_refuse_auto(ur5, tmp_path):
+    entry, robot, geometry = ur5
+    thetas = truths(geometry, [MARKERS[0]] * 3)[:2]
+    paths = []
+    for s, theta in enumerate(thetas):
+        rng = np.random.default_rng(20 + s)
+        angles = rng.uniform(-2.5, 2.5, (30, 6))
+        x, R, _ = predict(geometry, theta, robot.configurations(entry.joints, angles))
+        rotations = [pin.log3(Rk @ pin.exp3(rng.normal(0.0, 2e-4, 3))) for Rk in R]
+        measured = np.hstack([x + rng.normal(0.0, NOISE, x.shape), rotations])
+        log = MeasurementLog(np.arange(30.0), tuple(entry.joints), angles,
+                             ("x", "y", "z", "rx", "ry", "rz"), measured)  # fmt: skip
+        paths.append(log.write(tmp_path / f"pose{s}.csv"))
+    args = ["identify", "--urdf", str(entry.urdf_path), "--frame", "tool0", "--model", "full",
+            "--session", str(paths[0]), "--session", str(paths[1]),
+            "--prior-scale", "none"]  # fmt: skip
+    for weight, expected in ((None, 0.1), ("0.5", 0.5)):
+        extra = [] if weight is None else ["--orientation-weight", weight]
+        out = tmp_path / f"out{expected}"
+        result = CliRunner().invoke(main, [*args, *extra, "--out", str(out)])
+        assert result.exit_code == 0, result.output
+        report = json.loads((out / "report.json").read_text())
+        assert report["orientation_weight_m_per_rad"] == expected
+    refused = CliRunner().invoke(main, [*args, "--orientation-weight", "auto", "--out",
+                                        str(tmp_path / "auto")])  # fmt: skip
+    assert refused.exit_code == 2 and "'auto' goes with one --log" in refused.output
+    positions = identify_sessions(robot, "tool0", [read_log(write_session(
+        tmp_path / f"p{s}.csv", entry, robot, geometry, theta, 20, s), robot=robot)
+        for s, theta in enumerate(thetas)], ["a", "b"], prior_scales=[None])  # fmt: skip
+    assert positions.orientation_weight is None

@@ -154,16 +154,25 @@ def identify(
     if (prior_log_path is not None or scales is not None) and model == "translations":
         raise InvalidArgument("--prior-log/--prior-scale", "need --model offsets or full")
     weight = weight_option(orientation_weight)
-    if weight is not None and (session_paths or (model == "translations" and not (base or marker))):
-        raise InvalidArgument("--orientation-weight", "goes with one --log and --model offsets|"
-                              "full, --base or --marker (the full model's batch fit)")  # fmt: skip
+    if weight == "auto" and session_paths:
+        raise InvalidArgument("--orientation-weight", "'auto' goes with one --log: estimate the "
+                              "ratio on one session, then state it for --session")  # fmt: skip
+    if (
+        weight is not None
+        and not session_paths
+        and model == "translations"
+        and not (base or marker)
+    ):
+        raise InvalidArgument("--orientation-weight", "goes with --model offsets|full, --base or "
+                              "--marker (the full model's batch fit) or --session")  # fmt: skip
     if frames_path is not None and model == "translations" and not (base or marker):
         raise InvalidArgument(
             "--frames", "needs the full model's fit: --model offsets|full, --base or --marker"
         )
     if session_paths or session_marker:
         identify_sessions_command(urdf, frame, session_paths, session_marker, model, scales,
-                                  log_path, validate_path, frames_path, out, bag)  # fmt: skip
+                                  log_path, validate_path, frames_path, out, bag,
+                                  weight if isinstance(weight, float) else None)  # fmt: skip
         return
     output_folder(out)
     nominal = Robot.from_urdf(urdf)
@@ -360,10 +369,11 @@ def prior_scales(text: str | None) -> tuple[float | None, ...] | None:
 def identify_sessions_command(
     urdf: Path, frame: str, sessions: tuple[Path, ...], session_marker: bool, model: str,
     scales: tuple[float | None, ...] | None, log_path: Path | None, validate_path: Path | None,
-    frames_path: Path | None, out: Path, bag: dict[str, Any],
+    frames_path: Path | None, out: Path, bag: dict[str, Any], weight: float | None = None,
 ) -> None:  # fmt: skip
     """``identify --session A --session B ...`` (:func:`adaptkin.calibration.
     session_identification.identify_sessions`)."""
+    from adaptkin.calibration.geometric_fit import FitSettings
     from adaptkin.calibration.session_identification import identify_sessions
     from adaptkin.io.logs import read_log
 
@@ -384,7 +394,8 @@ def identify_sessions_command(
     nominal = Robot.from_urdf(urdf)
     logs = [read_log(path, robot=nominal) for path in sessions]
     choice = {} if scales is None else {"prior_scales": scales}
-    ident = identify_sessions(nominal, frame, logs, names, model, session_marker,
+    settings = None if weight is None else FitSettings(orientation_weight=weight)
+    ident = identify_sessions(nominal, frame, logs, names, model, session_marker, settings,
                               **choice)  # type: ignore[arg-type]  # fmt: skip
     written = ident.write(out)
     for line in ident.lines():

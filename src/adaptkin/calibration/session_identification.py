@@ -61,6 +61,8 @@ class SessionIdentification:
         rms_by_session: Position RMS [m] of each session's observations at the fit.
         comparison: Cross-validated RMS [m] per model preset (the same folds, the chosen
             priors; empty when not asked).
+        orientation_weight: ``w_R`` [m/rad] of the orientation rows (the settings' stated
+            noise ratio); None for position logs.
     """
 
     sessions: SessionGeometry
@@ -70,6 +72,7 @@ class SessionIdentification:
     cv_by_scale: dict[str, float]
     rms_by_session: list[float]
     comparison: dict[str, float] = field(default_factory=dict)
+    orientation_weight: float | None = None
 
     def summary(self) -> dict[str, Any]:
         """JSON-ready results."""
@@ -84,6 +87,7 @@ class SessionIdentification:
             "condition_number": fit.condition,
             "residual_rms_m": fit.rms,
             "residual_rms_m_by_session": dict(zip(self.names, self.rms_by_session, strict=True)),
+            "orientation_weight_m_per_rad": self.orientation_weight,
             "sigma_m": fit.sigma,
             "rejected": int((~fit.keep).sum()),
             "prior_scale": self.prior_scale,
@@ -239,4 +243,5 @@ def _identify_sessions(
     x_fit, _, _ = predict(combined, fit.theta, q_all)  # type: ignore[arg-type]
     errors = np.sum((x_fit - x_all) ** 2, axis=1)
     rms = [float(np.sqrt(np.mean(errors[session == s]))) for s in range(len(qs))]
-    return SessionIdentification(combined, fit, names, chosen, cv, rms, comparison)
+    weight = None if R_all is None else final.orientation_weight
+    return SessionIdentification(combined, fit, names, chosen, cv, rms, comparison, weight)
