@@ -55,7 +55,9 @@ import pinocchio as pin
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from adaptkin_tiago_diagnostics import figaroh_names  # noqa: E402
-from ur10_hand_eye import protocol_folds  # noqa: E402
+from ur10_hand_eye import pose_errors, protocol_folds, rows  # noqa: E402
+
+from adaptkin.calibration.geometric_validation import orientation_errors  # noqa: E402
 
 MODELS = ("registration", "joint_offset", "full_params")
 JOINTS = ("shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint",
@@ -140,51 +142,46 @@ def fit(robot_model, model: str, header, rows: np.ndarray, work: Path, weight: f
     return calib
 
 
-def pose_errors(calib, header, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Position error norms [mm] and geodesic orientation errors [deg] of ``rows``."""
+def figaroh_pose_errors(calib, header, table: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Position error norms [mm] and geodesic orientation errors [deg] of the rows ``table``
+    (FIGAROH's layout), FIGAROH's model at its fitted values."""
     from figaroh.calibration.calibration_tools import calc_updated_fkm
 
-    cfg = dict(calib.calib_config, NbSample=len(rows))
-    q = np.tile(np.asarray(cfg["q0"], dtype=float), (len(rows), 1))
-    q[:, cfg["config_idx"]] = rows[:, [header.index(j) for j in JOINTS]]
+    cfg = dict(calib.calib_config, NbSample=len(table))
+    q = np.tile(np.asarray(cfg["q0"], dtype=float), (len(table), 1))
+    q[:, cfg["config_idx"]] = table[:, [header.index(j) for j in JOINTS]]
     predicted = calc_updated_fkm(calib.model, calib.data, calib.LM_result.x, q, cfg)
     predicted = np.asarray(predicted).reshape(6, -1).T
-    measured = rows[:, [header.index(c) for c in POSE]]
+    measured = table[:, [header.index(c) for c in POSE]]
     position = np.linalg.norm(predicted[:, :3] - measured[:, :3], axis=1) * 1e3
-    angles = [np.linalg.norm(pin.log3(pin.rpy.rpyToMatrix(*m[3:]).T @ pin.rpy.rpyToMatrix(*p[3:])))
-              for m, p in zip(measured, predicted, strict=True)]  # fmt: skip
-    return position, np.degrees(angles)
+    R_measured, R_model = (
+        [pin.rpy.rpyToMatrix(*r) for r in a[:, 3:]] for a in (measured, predicted)
+    )
+    return position, np.degrees(orientation_errors(R_measured, R_model))
 
 
-def adaptkin_refit(args, header, table, names_by_fold) -> dict:
+def adaptkin_refit(args, names_by_fold) -> dict:
     """FIGAROH's per-fold sets fitted by adaptkin's ``fit_geometry`` (module docstring)."""
-    from adaptkin.calibration.geometric_fit import FitSettings, fit_geometry, predict
+    from adaptkin.calibration.geometric_fit import FitSettings, fit_geometry
+    from adaptkin.calibration.geometric_identification import log_arrays
+    from adaptkin.io.mocap import read_static_postures
     from adaptkin.model.geometric_model import GeometricModel
     from adaptkin.model.geometry_parameters import preset_names
     from adaptkin.model.robot import Robot
 
     robot = Robot.from_urdf(args.urdf)
+    log = read_static_postures(args.data, robot=robot, orientation=True)
     full = GeometricModel(robot, "tool0", preset_names(robot, "tool0", "full", True, True))
-    joints = [header.index(j) for j in JOINTS]
-    pose = [header.index(c) for c in POSE]
     settings = FitSettings(orientation_weight=args.orientation_weight, outlier_threshold=None)
+    frames = ["base.*", "marker.*", *(f"{args.tool_joint}.r{a}" for a in "xyz")]
     position, orientation = [], []
-    for held, names in zip(protocol_folds(len(table)), names_by_fold, strict=True):
-        train = np.setdiff1d(np.arange(len(table)), held)
-        frames = ["base.*", "marker.*", *(f"{args.tool_joint}.r{a}" for a in "xyz")]
+    for held, names in zip(protocol_folds(len(log)), names_by_fold, strict=True):
+        train = np.setdiff1d(np.arange(len(log)), held)
         geometry = GeometricModel(robot, "tool0", figaroh_names(full, names, frames))
-
-        def arrays(index):
-            q = robot.configurations(JOINTS, table[index][:, joints])
-            m = table[index][:, pose]
-            return q, m[:, :3], np.array([pin.rpy.rpyToMatrix(*r) for r in m[:, 3:]])
-
-        fit = fit_geometry(geometry, *arrays(train), settings=settings)
-        q, x, R = arrays(held)
-        x_model, R_model, _ = predict(geometry, fit.theta, q)
-        position += list(np.linalg.norm(x_model - x, axis=1) * 1e3)
-        angles = [pin.log3(a.T @ b) for a, b in zip(R, R_model, strict=True)]
-        orientation += list(np.degrees(np.linalg.norm(angles, axis=1)))
+        fit = fit_geometry(geometry, *log_arrays(robot, rows(log, train)), settings=settings)
+        p, o = pose_errors(robot, geometry, fit.theta, rows(log, held))
+        position += list(p)
+        orientation += list(o)
     p, o = np.array(position), np.array(orientation)
     return {"position_rms_mm": float(np.sqrt(np.mean(p**2))),
             "orientation_rms_deg": float(np.sqrt(np.mean(o**2)))}  # fmt: skip
@@ -222,7 +219,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
                             args.orientation_weight)  # fmt: skip
                 counts.add(len(calib.LM_result.x))
                 names.append(list(calib.calib_config["param_name"]))
-                p, o = pose_errors(calib, header, table[held])
+                p, o = figaroh_pose_errors(calib, header, table[held])
                 position += list(p)
                 orientation += list(o)
             p, o = np.array(position), np.array(orientation)
@@ -232,7 +229,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
                       "orientation_rms_deg": float(np.sqrt(np.mean(o**2))),
                       "orientation_max_deg": float(o.max())}  # fmt: skip
             if model == "full_params" and args.adaptkin_refit:
-                result["adaptkin_refit"] = adaptkin_refit(args, header, table, names)
+                result["adaptkin_refit"] = adaptkin_refit(args, names)
             results.append(result)
             print(f"  {model:14s} {result['parameters']} parameters: position "
                   f"{result['position_rms_mm']:.3f} ({result['position_max_mm']:.1f}) mm, "

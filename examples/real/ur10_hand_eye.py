@@ -47,10 +47,10 @@ import time
 from pathlib import Path
 
 import numpy as np
-import pinocchio as pin
 
 from adaptkin.calibration.geometric_fit import predict
 from adaptkin.calibration.geometric_identification import identify_geometry, log_arrays
+from adaptkin.calibration.geometric_validation import orientation_errors
 from adaptkin.io.logs import MeasurementLog
 from adaptkin.io.mocap import read_static_postures
 from adaptkin.model.geometry_parameters import preset_names
@@ -83,12 +83,12 @@ def model_arguments(robot: Robot, model: str, frame: str, tool_joint: str) -> di
     return {"model": "full"}
 
 
-def pose_errors(robot, ident, log: MeasurementLog) -> tuple[np.ndarray, np.ndarray]:
-    """Position error norms [mm] and geodesic orientation errors [deg] of ``log``'s rows."""
+def pose_errors(robot, geometry, theta, log: MeasurementLog) -> tuple[np.ndarray, np.ndarray]:
+    """Position error norms [mm] and geodesic orientation errors [deg] of ``log``'s rows,
+    the model ``geometry`` at ``theta``."""
     q, x, R = log_arrays(robot, log)
-    x_model, R_model, _ = predict(ident.geometry, ident.fit.theta, q)
-    angles = [np.linalg.norm(pin.log3(Rk.T @ Rm)) for Rk, Rm in zip(R, R_model, strict=True)]
-    return np.linalg.norm(x_model - x, axis=1) * 1e3, np.degrees(angles)
+    x_model, R_model, _ = predict(geometry, theta, q)
+    return np.linalg.norm(x_model - x, axis=1) * 1e3, np.degrees(orientation_errors(R, R_model))
 
 
 def least_determined(ident) -> tuple[str, float]:
@@ -116,7 +116,7 @@ def held_out(
             options["prior_scales"] = prior_scales
         ident = identify_geometry(robot, frame, rows(log, train), compare=False,
                                   orientation_weight=weight, **options)  # fmt: skip
-        p, o = pose_errors(robot, ident, rows(log, held))
+        p, o = pose_errors(robot, ident.geometry, ident.fit.theta, rows(log, held))
         position += list(p)
         orientation += list(o)
         folds.append({

@@ -295,6 +295,7 @@ def identify_full_model(
     from adaptkin.calibration.frames_file import read_frames
     from adaptkin.calibration.geometric_fit import predict
     from adaptkin.calibration.geometric_identification import identify_geometry, log_arrays
+    from adaptkin.calibration.geometric_validation import orientation_errors
     from adaptkin.io.logs import read_log
 
     log = read_log(log_path, robot=nominal)
@@ -322,12 +323,8 @@ def identify_full_model(
         angle = ""
         report = json.loads((out / "report.json").read_text())
         if R is not None:
-            import pinocchio as pin
-
-            errors = [
-                np.linalg.norm(pin.log3(Rk.T @ Rm)) for Rk, Rm in zip(R, R_model, strict=True)
-            ]
-            report["held_out_orientation_rms_rad"] = float(np.sqrt(np.mean(np.square(errors))))
+            errors = orientation_errors(R, R_model)
+            report["held_out_orientation_rms_rad"] = float(np.sqrt(np.mean(errors**2)))
             angle = f", orientation {report['held_out_orientation_rms_rad'] * 1e3:.4f} mrad"
         click.echo(f"held-out RMS on {validate_path.name}: {rms * 1e3:.4f} mm{angle} ({len(q)} "
                    "samples)")  # fmt: skip

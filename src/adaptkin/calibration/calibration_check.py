@@ -28,6 +28,7 @@ import pinocchio as pin
 
 from adaptkin.calibration.frames_file import Frames
 from adaptkin.calibration.geometric_identification import log_arrays
+from adaptkin.calibration.geometric_validation import orientation_errors
 from adaptkin.calibration.joint_ranges import joint_ranges, range_warnings
 from adaptkin.exceptions import LogFormatError
 from adaptkin.io.logs import MeasurementLog
@@ -127,8 +128,7 @@ def check_calibration(
         worst=[(float(times[k]), float(norms[k])) for k in order],
     )  # fmt: skip
     if R is not None:
-        pairs = zip(R, poses, strict=True)
-        angles = np.array([np.linalg.norm(pin.log3(Rk @ pose.rotation.T)) for Rk, pose in pairs])
+        angles = orientation_errors(R, np.array([pose.rotation for pose in poses]))
         check.orientation_rms_rad = float(np.sqrt(np.mean(angles**2)))
         check.orientation_max_rad = float(angles.max())
     if reference is not None:

@@ -3,6 +3,8 @@ configurations.
 
 * :func:`held_out_rms`: RMS over configurations of ``|x(q; theta_a) - x(q; theta_b)|`` [m], the
   measured point of two models (estimate and truth) in the measurement frame;
+* :func:`orientation_errors`: ``|log3(R_a R_b^T)|`` [rad] pair by pair, the angle of the
+  rotation from one orientation to the other (the same as ``|log3(R_a^T R_b)|``);
 * :func:`prediction_errors`: the largest difference of the two models' predictions of every
   measured quantity: the point [m] and the orientation ``|log3(R_a R_b^T)|`` [rad]. For a
   nonlinear model this is what "every identifiable combination converges" means: the
@@ -19,7 +21,7 @@ import pinocchio as pin
 from adaptkin.calibration.geometric_fit import predict
 from adaptkin.model.geometric_model import GeometricModel
 
-__all__ = ["held_out_rms", "prediction_errors"]
+__all__ = ["held_out_rms", "orientation_errors", "prediction_errors"]
 
 
 def held_out_rms(
@@ -32,6 +34,13 @@ def held_out_rms(
     return float(np.sqrt(np.mean(np.sum((xa - xb) ** 2, axis=1))))
 
 
+def orientation_errors(R_a: np.ndarray, R_b: np.ndarray) -> np.ndarray:
+    """``|log3(R_a[k] R_b[k]^T)|`` (K,) [rad] of two stacks of rotations (K, 3, 3)."""
+    return np.array(
+        [np.linalg.norm(pin.log3(a @ b.T)) for a, b in zip(R_a, R_b, strict=True)], dtype=float
+    )
+
+
 def prediction_errors(
     geometry: GeometricModel, theta_a: np.ndarray, theta_b: np.ndarray, q: np.ndarray
 ) -> tuple[float, float]:
@@ -39,5 +48,4 @@ def prediction_errors(
     configurations ``q`` (K, nq)."""
     xa, Ra, _ = predict(geometry, np.asarray(theta_a, dtype=float), q)
     xb, Rb, _ = predict(geometry, np.asarray(theta_b, dtype=float), q)
-    orientation = max(float(np.linalg.norm(pin.log3(a @ b.T))) for a, b in zip(Ra, Rb, strict=True))
-    return float(np.max(np.abs(xa - xb))), orientation
+    return float(np.max(np.abs(xa - xb))), float(orientation_errors(Ra, Rb).max())
