@@ -25,8 +25,9 @@ motion; positions ``x, y, z`` [m] in the tracker frame and, for 6-D pose logs, t
    carry a direction: the fit takes the measured branch's own parameters first);
 6. for a 6-D pose log, reads the noise ratio of position and orientation rows off the final
    fit's residuals (:func:`adaptkin.calibration.noise_ratio.residual_ratio`) and warns when the
-   stated orientation weight is more than ``WEIGHT_MISMATCH`` times off it; with
-   ``orientation_weight="auto"`` the weight is first estimated on the log
+   stated orientation weight is more than :data:`~adaptkin.calibration.noise_ratio.
+   WEIGHT_MISMATCH` times off it (:meth:`~adaptkin.calibration.noise_ratio.NoiseRatio.
+   weight_warning`); with ``orientation_weight="auto"`` the weight is first estimated on the log
    (:func:`adaptkin.calibration.noise_ratio.estimate_orientation_weight`: plain fits of the
    selected model until the ratio settles) and used for every fit that follows.
 
@@ -70,7 +71,6 @@ from adaptkin.calibration.geometric_fit import (
 )
 from adaptkin.calibration.geometric_hints import dependent_hints
 from adaptkin.calibration.noise_ratio import (
-    ROUND_OFF,
     NoiseRatio,
     estimate_orientation_weight,
     residual_ratio,
@@ -86,16 +86,12 @@ from adaptkin.model.robot import Robot
 
 __all__ = [
     "MOTION_STEP_RATIO",
-    "WEIGHT_MISMATCH",
     "GeometricIdentification",
     "cross_validated_rms",
     "fold_kind",
     "identify_geometry",
     "log_arrays",
 ]
-
-#: A stated orientation weight more than this factor off the fit's residual ratio is warned of.
-WEIGHT_MISMATCH = 3.0
 
 
 def log_arrays(
@@ -215,14 +211,7 @@ class GeometricIdentification:
             + f" ({self.prior_choice})",
         ]
         if self.noise_ratio is not None and self.orientation_weight is not None:
-            n = self.noise_ratio
-            out.append(
-                f"orientation rows weighted {self.orientation_weight:.3g} m/rad ("
-                + ("estimated" if self.weight_estimated else "stated")
-                + f"); the fit's residuals: positions {n.sigma_position * 1e3:.3g} mm, "
-                f"orientations {n.sigma_orientation * 1e3:.3g} mrad per component, a ratio of "
-                f"{n.weight:.3g} m/rad"
-            )
+            out.append(self.noise_ratio.line(self.orientation_weight, self.weight_estimated))
         if fit.weak:
             out.append(
                 f"{len(fit.weak)} identifiable but held at the prior mean (the data determine "
@@ -336,23 +325,6 @@ def identify_geometry(
                          compare, folds, max_cv, prior_log, frames, estimate)  # fmt: skip
 
 
-def _residual_ratio(
-    geometry: GeometricModel, fit: GeometryFit, q: np.ndarray, x: np.ndarray, R: np.ndarray,
-    weight: float,
-) -> NoiseRatio | None:  # fmt: skip
-    """The final fit's noise ratio for the report and the weight warning; None when a kind of
-    row is fitted to round-off (noise-free data: no ratio to read, nothing to warn of)."""
-    if weight <= 0:
-        return None
-    try:
-        ratio = residual_ratio(geometry, fit, q, x, R, weight)
-    except InvalidArgument:
-        return None
-    if min(ratio.sigma_position, ratio.sigma_orientation) < ROUND_OFF:
-        return None
-    return ratio
-
-
 def _identify(
     robot: Robot, frame: str, log: MeasurementLog, model: str, base: bool, marker: bool,
     params: Sequence[str] | None, settings: FitSettings, prior_scales: Sequence[float | None],
@@ -423,15 +395,12 @@ def _identify(
                                          unturned)  # fmt: skip
     ratio = estimated
     if R is not None and ratio is None:
-        ratio = _residual_ratio(geometry, fit, q, x, R, final.orientation_weight)
-        w = final.orientation_weight
-        if ratio is not None and max(ratio.weight / w, w / ratio.weight) > WEIGHT_MISMATCH:
-            warnings.append(
-                f"orientation rows weighted {w:.3g} m/rad, but the fit's residuals have "
-                f"{ratio.weight:.3g} m/rad (positions {ratio.sigma_position * 1e3:.3g} mm, "
-                f"orientations {ratio.sigma_orientation * 1e3:.3g} mrad per component): one kind "
-                f"of row is underweighted; state --orientation-weight {ratio.weight:.2g}, or auto"
-            )  # fmt: skip
+        try:  # the final fit's ratio, for the report and the weight warning
+            ratio = residual_ratio(geometry, fit, q, x, R, final.orientation_weight)
+        except InvalidArgument:  # noise-free data, or unweighted orientation rows: none to read
+            ratio = None
+        warning = None if ratio is None else ratio.weight_warning(final.orientation_weight)
+        warnings += [] if warning is None else [warning]
     return GeometricIdentification(geometry, fit, chosen, cv, comparison, len(q), named,
                                    off_branch, how, on_log, kind, warnings,
                                    None if R is None else final.orientation_weight, ratio,

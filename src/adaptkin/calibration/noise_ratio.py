@@ -44,10 +44,18 @@ from adaptkin.calibration.geometric_lm import residuals
 from adaptkin.exceptions import InvalidArgument
 from adaptkin.model.geometric_model import GeometricModel
 
-__all__ = ["ROUND_OFF", "NoiseRatio", "estimate_orientation_weight", "residual_ratio"]
+__all__ = [
+    "ROUND_OFF",
+    "WEIGHT_MISMATCH",
+    "NoiseRatio",
+    "estimate_orientation_weight",
+    "residual_ratio",
+]
 
 #: Residual noise below this [m or rad] per component is round-off: no ratio is read off it.
 ROUND_OFF = 1e-9
+#: A stated orientation weight more than this factor off the residuals' ratio is warned of.
+WEIGHT_MISMATCH = 3.0
 
 
 @dataclass(frozen=True)
@@ -75,6 +83,28 @@ class NoiseRatio:
             "iterations": self.iterations,
         }
 
+    def line(self, weight: float, estimated: bool) -> str:
+        """The console line of a fit with orientation weight ``weight`` [m/rad]."""
+        return (
+            f"orientation rows weighted {weight:.3g} m/rad ("
+            + ("estimated" if estimated else "stated")
+            + f"); the fit's residuals: positions {self.sigma_position * 1e3:.3g} mm, "
+            f"orientations {self.sigma_orientation * 1e3:.3g} mrad per component, a ratio of "
+            f"{self.weight:.3g} m/rad"
+        )
+
+    def weight_warning(self, weight: float) -> str | None:
+        """The warning for a stated ``weight`` [m/rad] more than ``WEIGHT_MISMATCH`` times off
+        this ratio; None when it is within."""
+        if max(self.weight / weight, weight / self.weight) <= WEIGHT_MISMATCH:
+            return None
+        return (
+            f"orientation rows weighted {weight:.3g} m/rad, but the fit's residuals have "
+            f"{self.weight:.3g} m/rad (positions {self.sigma_position * 1e3:.3g} mm, "
+            f"orientations {self.sigma_orientation * 1e3:.3g} mrad per component): one kind "
+            f"of row is underweighted; state --orientation-weight {self.weight:.2g}, or auto"
+        )
+
 
 def residual_ratio(
     geometry: GeometricModel,
@@ -85,7 +115,12 @@ def residual_ratio(
     weight: float,
 ) -> NoiseRatio:
     """The noise of each kind of row in ``fit`` (fitted with orientation weight ``weight``
-    [m/rad]) on its kept observations (module docstring)."""
+    [m/rad]) on its kept observations (module docstring).
+
+    Raises:
+        InvalidArgument: ``weight`` not > 0, or a kind of row fitted to round-off (below
+            ``ROUND_OFF``: noise-free data have no ratio to read).
+    """
     if not weight > 0:
         raise InvalidArgument(
             "weight", f"must be > 0 [m/rad] to read orientation rows, got {weight}"
@@ -106,11 +141,11 @@ def residual_ratio(
     dof_R = max(3 * K - float(leverage[:, 3:].sum()), 1.0)
     sigma_p = float(np.sqrt(np.sum(r[:, :3] ** 2) / dof_p))
     sigma_R = float(np.sqrt(np.sum((r[:, 3:] / weight) ** 2) / dof_R))
-    if not (sigma_p > 0 and sigma_R > 0):
+    if min(sigma_p, sigma_R) < ROUND_OFF:
         raise InvalidArgument(
-            "log", "the fit leaves no residual in one kind of row (positions "
-            f"{sigma_p:.3g} m, orientations {sigma_R:.3g} rad): no noise ratio to read; "
-            "state the orientation weight instead"
+            "orientation_weight", "the fit leaves only round-off residuals (positions "
+            f"{sigma_p:.3g} m, orientations {sigma_R:.3g} rad per component): noise-free data "
+            "have no noise ratio to read; state the weight instead"
         )  # fmt: skip
     return NoiseRatio(sigma_p / sigma_R, sigma_p, sigma_R)
 
@@ -143,13 +178,6 @@ def estimate_orientation_weight(
         fit = fit_geometry(geometry, q, x, R, replace(s, orientation_weight=weight),
                            statistics=False)  # fmt: skip
         ratio = residual_ratio(geometry, fit, q, x, R, weight)
-        if min(ratio.sigma_position, ratio.sigma_orientation) < ROUND_OFF:
-            raise InvalidArgument(
-                "orientation_weight", "the fit leaves only round-off residuals (positions "
-                f"{ratio.sigma_position:.3g} m, orientations {ratio.sigma_orientation:.3g} rad "
-                "per component): noise-free data have no noise ratio to estimate; state the "
-                "weight instead"
-            )  # fmt: skip
         if abs(ratio.weight - weight) <= tolerance * weight:
             return replace(ratio, iterations=iteration)
         weight = ratio.weight
