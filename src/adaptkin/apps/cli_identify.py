@@ -335,32 +335,32 @@ def identify_full_model(
 
 def weight_option(text: str | None) -> float | str | None:
     """``--orientation-weight``: None (the default), ``"auto"`` or a ratio > 0 [m/rad]."""
-    if text is None or text.strip().lower() == "auto":
-        return None if text is None else "auto"
-    try:
-        value = float(text)
-    except ValueError:
-        value = float("nan")
-    if not (np.isfinite(value) and value > 0):
-        raise InvalidArgument(
-            "--orientation-weight", f"must be a number > 0 [m/rad] or 'auto', got {text!r}"
-        )
-    return value
+    return positive_or_word(text, "auto", "--orientation-weight", " [m/rad]")
 
 
 def prior_scales(text: str | None) -> tuple[float | None, ...] | None:
     """``--prior-scale``: None (choose), or the one scale (``none``: no prior)."""
-    if text is None:
-        return None
-    if text.strip().lower() == "none":
-        return (None,)
+    value = positive_or_word(text, "none", "--prior-scale")
+    return None if value is None else ((None,) if value == "none" else (float(value),))
+
+
+def positive_or_word(
+    text: str | None, word: str, option: str, unit: str = ""
+) -> float | str | None:
+    """An option's value: None when not given, ``word`` (any case), or a finite number > 0.
+
+    Raises:
+        InvalidArgument: Anything else, naming ``option`` and what is valid.
+    """
+    if text is None or text.strip().lower() == word:
+        return None if text is None else word
     try:
         value = float(text)
     except ValueError:
         value = float("nan")
     if not (np.isfinite(value) and value > 0):
-        raise InvalidArgument("--prior-scale", f"must be a number > 0 or 'none', got {text!r}")
-    return (value,)
+        raise InvalidArgument(option, f"must be a number > 0{unit} or '{word}', got {text!r}")
+    return value
 
 
 def identify_sessions_command(
