@@ -15,7 +15,12 @@ the residual standard deviation so that ``sigma_kind`` reads in parameter units.
    that Gauss-Newton starts in its basin even when the tracker is metres away and turned; then
    the base and the marker are fitted together at the nominal joints (Gauss-Newton on those
    parameters alone), so that the next step sees the marker where it is.
-2. **Base parameters** at that start: QR with column pivoting of the stacked Jacobian (columns
+2. **Base parameters** at that start, with the marker at its prior mean (so that the first pass
+   moves only what the model's own geometry opens, not what the registered marker estimate
+   opens: on a real arm, a marker 68 mm off the last joint's axis makes that axis' tilt towards
+   it identifiable, but only through the offset, and the first pass fitted it to 110 mrad; it
+   joins, if at all, at the solution, under the likelihood-ratio test below): QR with column
+   pivoting of the stacked Jacobian (columns
    scaled to unit norm; exact duplicates resolved by
    :func:`~adaptkin.calibration.geometric_directions.preference`; on a tree, the measured
    branch's own columns first, :func:`~adaptkin.calibration.geometric_directions.branch_keys`,
@@ -31,7 +36,8 @@ the residual standard deviation so that ``sigma_kind`` reads in parameter units.
    point, once the fitted tool origins put the point 7 mm off that axis), or separated only by
    second-order effects (an origin rotation about a joint's axis and the joint's offset, once
    the origin has other rotations), whose fit drifts to absurd values without lowering the
-   residual. So the larger set is fitted from the solution and kept only when the residual
+   residual. The larger set keeps the identified columns (pivoted first) and adds to them;
+   it is fitted from the solution and kept only when the residual
    sum of squares falls by more than the noise explains (a likelihood-ratio test: more than
    the 0.999 quantile of chi-square with one degree of freedom per added direction, times the
    residual variance per row); then steps 3-5 run again on it (at most twice). What the
@@ -232,7 +238,8 @@ def fit_geometry(
     m = r.shape[1]
     weights, keys = pivot_order(geometry, q)
     priored = bool(np.any(np.isfinite(sigmas)))
-    identified = identified_columns(J.reshape(K * m, p), s.rcond, weights, keys)
+    identified = identified_columns(_at_nominal_marker(geometry, theta, prior_mean, data, J),
+                                    s.rcond, weights, keys)  # fmt: skip
     if not identified:
         raise NotIdentifiable("the data determine none of the selected parameters", geometry.names)
     fitted, iterations = list(identified), 0
@@ -288,6 +295,21 @@ def fit_geometry(
     )  # fmt: skip
 
 
+def _at_nominal_marker(
+    geometry: GeometricModel, theta: np.ndarray, prior_mean: np.ndarray, data: tuple,
+    J: np.ndarray,
+) -> np.ndarray:  # fmt: skip
+    """The stacked Jacobian of step 2 (module docstring): at ``theta`` with the marker back at
+    its prior mean, so that only the model's own geometry (not a marker estimate) decides which
+    columns the first pass moves; ``J`` (at ``theta``) when that changes nothing."""
+    marker = [k for k, par in enumerate(geometry.parameters) if par.kind == "marker"]
+    if not marker or np.array_equal(theta[marker], prior_mean[marker]):
+        return J.reshape(-1, geometry.size)
+    nominal = theta.copy()
+    nominal[marker] = prior_mean[marker]
+    return residuals(geometry, nominal, *data)[1].reshape(-1, geometry.size)
+
+
 def _grown(
     geometry: GeometricModel, theta: np.ndarray, data: tuple, keep: np.ndarray,
     sigmas: np.ndarray, prior_mean: np.ndarray, s: FitSettings, identified: list[int],
@@ -301,8 +323,10 @@ def _grown(
     from scipy.stats import chi2
 
     p = geometry.size
-    again = identified_columns(J[keep].reshape(-1, p), s.rcond, weights, keys)
-    if len(again) <= len(identified):
+    first = np.isin(np.arange(p), identified)  # the identified columns keep their place
+    shifted = np.where(first, keys, keys + int(np.max(keys)) + 1)
+    again = identified_columns(J[keep].reshape(-1, p), s.rcond, weights, shifted)
+    if len(again) <= len(identified) or not first[again].sum() == len(identified):
         return None
     trial = levenberg_marquardt(geometry, theta, data, keep, sigmas, prior_mean, s, again)
     before, after = r[keep].ravel(), trial[1][keep].ravel()
