@@ -46,6 +46,10 @@ def test_a_direction_the_nominal_does_not_see_is_fitted(geometry):
     fit = fit_geometry(geometry, q, x, settings=FitSettings(outlier_threshold=None))
     assert len(fit.identified) > len(at_nominal)
     assert held_out_rms(geometry, fit.theta, theta_true, held) < 1e-9  # [m]
+    # the grown set adds to the first pass's columns: none of them turns dependent after it
+    # moved, and every dependent column is where it started
+    assert set(at_nominal) <= {geometry.names[k] for k in fit.identified}
+    assert np.all(fit.theta[fit.dependent] == 0.0)
 
 
 def test_noise_alone_does_not_grow_the_model(geometry):

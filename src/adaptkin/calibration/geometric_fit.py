@@ -15,12 +15,7 @@ the residual standard deviation so that ``sigma_kind`` reads in parameter units.
    that Gauss-Newton starts in its basin even when the tracker is metres away and turned; then
    the base and the marker are fitted together at the nominal joints (Gauss-Newton on those
    parameters alone), so that the next step sees the marker where it is.
-2. **Base parameters** at that start, with the marker at its prior mean (so that the first pass
-   moves only what the model's own geometry opens, not what the registered marker estimate
-   opens: on a real arm, a marker 68 mm off the last joint's axis makes that axis' tilt towards
-   it identifiable, but only through the offset, and the first pass fitted it to 110 mrad; it
-   joins, if at all, at the solution, under the likelihood-ratio test below): QR with column
-   pivoting of the stacked Jacobian (columns
+2. **Base parameters** at that start: QR with column pivoting of the stacked Jacobian (columns
    scaled to unit norm; exact duplicates resolved by
    :func:`~adaptkin.calibration.geometric_directions.preference`; on a tree, the measured
    branch's own columns first, :func:`~adaptkin.calibration.geometric_directions.branch_keys`,
@@ -238,8 +233,7 @@ def fit_geometry(
     m = r.shape[1]
     weights, keys = pivot_order(geometry, q)
     priored = bool(np.any(np.isfinite(sigmas)))
-    identified = identified_columns(_at_nominal_marker(geometry, theta, prior_mean, data, J),
-                                    s.rcond, weights, keys)  # fmt: skip
+    identified = identified_columns(J.reshape(K * m, p), s.rcond, weights, keys)
     if not identified:
         raise NotIdentifiable("the data determine none of the selected parameters", geometry.names)
     fitted, iterations = list(identified), 0
@@ -293,21 +287,6 @@ def fit_geometry(
         condition=condition, sigma=sigma, rms=rms, keep=keep, iterations=iterations,
         names=list(geometry.names), fitted=fitted, weak=weak,
     )  # fmt: skip
-
-
-def _at_nominal_marker(
-    geometry: GeometricModel, theta: np.ndarray, prior_mean: np.ndarray, data: tuple,
-    J: np.ndarray,
-) -> np.ndarray:  # fmt: skip
-    """The stacked Jacobian of step 2 (module docstring): at ``theta`` with the marker back at
-    its prior mean, so that only the model's own geometry (not a marker estimate) decides which
-    columns the first pass moves; ``J`` (at ``theta``) when that changes nothing."""
-    marker = [k for k, par in enumerate(geometry.parameters) if par.kind == "marker"]
-    if not marker or np.array_equal(theta[marker], prior_mean[marker]):
-        return J.reshape(-1, geometry.size)
-    nominal = theta.copy()
-    nominal[marker] = prior_mean[marker]
-    return residuals(geometry, nominal, *data)[1].reshape(-1, geometry.size)
 
 
 def _grown(
