@@ -108,3 +108,48 @@ def test_presets_grow_from_translations_to_offsets_to_full():
     full = preset_names(robot, "tool", "full", base=True, marker=True)
     assert sizes == [6 * 3, 6 * 3 + 4]  # 6 chain joints (2 fixed), 4 moving joints
     assert len(full) == 6 * 6 + 4 + 6 + 3
+
+
+def _tiago_urdf() -> Path:
+    """example-robot-data's TIAGo (a dependency of adaptkin)."""
+    import importlib.metadata
+
+    share = importlib.metadata.distribution("example-robot-data").locate_file(
+        "cmeel.prefix/share/example-robot-data/robots"
+    )
+    return Path(str(share)) / "tiago_description" / "robots" / "tiago.urdf"
+
+
+@pytest.mark.parametrize(
+    "urdf, frame",
+    [
+        (get_robot("ur5").urdf_path, "tool0"),
+        (TILTED, "tool"),
+        # a mimic finger below a fixed tool joint: changing that origin moves the other finger
+        (Path(__file__).parents[1] / "data" / "test_mimic_gripper.urdf", "left_finger"),
+        (None, "wrist_ft_tool_link"),  # a tree with fixed joints on and off the chain
+    ],
+)
+def test_robot_at_places_every_joint_and_frame_as_the_rebuilt_urdf_does(urdf, frame):
+    """``robot_at`` writes the origins into a copy of the nominal model; Pinocchio's model built
+    from the edited URDF text is the reference, every joint and frame placement."""
+    robot = Robot.from_urdf(urdf if urdf is not None else _tiago_urdf())
+    geometry = GeometricModel(robot, frame, preset_names(robot, frame, "full", True, True))
+    rng = np.random.default_rng(3)
+    for _ in range(3):
+        theta = rng.normal(0.0, 0.05, geometry.size)
+        fast = geometry.robot_at(theta).model
+        built = pin.buildModelFromXML(geometry.urdf_text(theta), mimic=True)
+        assert [f.name for f in fast.frames] == [f.name for f in built.frames]
+        pairs = list(zip(fast.jointPlacements, built.jointPlacements, strict=True))
+        frames = zip(fast.frames, built.frames, strict=True)
+        pairs += [(a.placement, b.placement) for a, b in frames]
+        worst = max(float(np.max(np.abs(a.homogeneous - b.homogeneous))) for a, b in pairs)
+        assert worst < 1e-12
+        # and the origins moved: the nominal model is not what came back
+        nominal = robot.model
+        moved = max(
+            float(np.max(np.abs(a.homogeneous - b.homogeneous)))
+            for a, b in zip(fast.jointPlacements, nominal.jointPlacements, strict=True)
+        )
+        assert moved > 1e-3

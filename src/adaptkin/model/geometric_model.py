@@ -105,6 +105,7 @@ class GeometricModel(ParameterVector):
             if joint.moving:
                 S = np.asarray(data.joints[joint.joint_id].S).reshape(6)
                 self._axes[joint.name] = S[:3] if joint.kind == "prismatic" else S[3:]
+        self._locals, self._joint_frames = _frame_locals(model)
         self._tree = etree.parse(str(robot.urdf_path))
         self._motions: dict[int, JointMotion | None] | None = None
         self._columns = {
@@ -188,8 +189,21 @@ class GeometricModel(ParameterVector):
         return etree.tostring(root, encoding="unicode")
 
     def robot_at(self, theta: object) -> Robot:
-        """The robot whose URDF origins carry ``theta`` (base and marker are not in it)."""
-        model = pin.buildModelFromXML(self.urdf_text(theta), mimic=True)
+        """The robot whose URDF origins carry ``theta`` (base and marker are not in it).
+
+        Kinematically the model Pinocchio builds from :meth:`urdf_text` (every joint placement
+        and frame placement, to round-off; ``tests/model/test_geometric_model.py``), made by
+        writing the changed origins into a copy of the nominal model instead of parsing the
+        URDF again; the inertias stay the nominal model's (Pinocchio merges the inertias of
+        fixed links into their parent joint with the fixed origins, which the kinematics never
+        reads)."""
+        origins = self.origins(theta)
+        model = pin.Model(self.robot.model)
+        if origins:
+            local = list(self._locals)
+            for name, origin in origins.items():
+                local[self._joint_frames[name]] = origin
+            _place_frames(model, local)
         return Robot(model, None, self.robot.package_dirs, self.robot.name)
 
     def linearize(self, theta: object) -> Linearization:
@@ -201,3 +215,38 @@ class GeometricModel(ParameterVector):
         :class:`Linearization` for many configurations)."""
         m = self.linearize(theta).evaluate(q)
         return m.x, m.R
+
+
+def _frame_locals(model: pin.Model) -> tuple[list[pin.SE3], dict[str, int]]:
+    """Each frame's placement relative to its parent frame in the nominal ``model`` (for a
+    moving joint's frame: its joint placement relative to the parent frame, the URDF origin),
+    and the frame index of every URDF joint (a ``JOINT`` or ``FIXED_JOINT`` frame) by name.
+
+    Pinocchio's URDF parser adds frames parents first: the child link's ``BODY`` frame after
+    the joint's frame, a joint's frame after its parent link's ``BODY`` frame."""
+    local = [pin.SE3.Identity() for _ in range(model.nframes)]
+    joints: dict[str, int] = {}
+    for i in range(1, model.nframes):
+        f = model.frames[i]
+        parent = model.frames[int(f.parentFrame)].placement
+        if f.type == pin.FrameType.JOINT:
+            local[i] = parent.inverse() * model.jointPlacements[int(f.parentJoint)]
+            joints[f.name] = i
+        else:
+            local[i] = parent.inverse() * f.placement
+            if f.type == pin.FrameType.FIXED_JOINT:
+                joints[f.name] = i
+    return local, joints
+
+
+def _place_frames(model: pin.Model, local: list[pin.SE3]) -> None:
+    """Write the placements that ``local`` (:func:`_frame_locals`, some origins changed)
+    implies into ``model``: frame ``i`` at ``placement(parent frame) * local[i]`` in its parent
+    joint, a moving joint's placement at that product and its frame at the identity."""
+    for i in range(1, model.nframes):
+        f = model.frames[i]
+        placed = model.frames[int(f.parentFrame)].placement * local[i]
+        if f.type == pin.FrameType.JOINT:
+            model.jointPlacements[int(f.parentJoint)] = placed
+        else:
+            f.placement = placed
