@@ -1,6 +1,7 @@
-"""The batch fit redoes its identifiability analysis at the solution: a direction invisible at
-the nominal model (the last joint's offset, with the tool point on that joint's axis) but real
-at the truth (the tool 5 mm off the axis) is fitted; a column of round-off never is."""
+"""The batch fit redoes its identifiability analysis at the solution: directions invisible at
+the nominal model (the tilts of the last joint's axis, with the tool point on that axis) but
+real at the truth (the tool 5 mm off the axis, the axis tilted) are fitted; a column of
+round-off never is, and neither is a direction the data do not need."""
 
 from __future__ import annotations
 
@@ -27,21 +28,24 @@ def geometry(tmp_path_factory):
     return GeometricModel(robot, "tool", preset_names(robot, "tool", "full"))
 
 
-def truth(geometry, off_axis):
+def truth(geometry, off_axis, tilt=0.0):
     theta = np.zeros(geometry.size)
     rng = np.random.default_rng(3)
     for k, name in enumerate(geometry.names):
         if name.startswith("j2.") or name == "j3.offset":
             theta[k] = rng.uniform(-0.005, 0.005)
     theta[geometry.names.index("tool_joint.x")] = off_axis  # [m] off j3's axis (tool frame x)
+    theta[geometry.names.index("j3.rx")] = tilt  # [rad] a tilt of j3's axis
+    theta[geometry.names.index("j3.ry")] = -0.5 * tilt
     return theta
 
 
 def test_a_direction_the_nominal_does_not_see_is_fitted(geometry):
     q, held = configurations(geometry.robot, 80, 0), configurations(geometry.robot, 200, 1)
     at_nominal = analyse_geometry(geometry, q).base_parameters
-    assert "j3.offset" not in at_nominal  # the tool point is on j3's axis
-    theta_true = truth(geometry, 0.005)
+    # the tool point is on j3's axis: its offset and tilts are not seen there
+    assert not {"j3.offset", "j3.rx", "j3.ry"} & set(at_nominal)
+    theta_true = truth(geometry, 0.005, tilt=0.004)
     x, _, _ = predict(geometry, theta_true, q)
     fit = fit_geometry(geometry, q, x, settings=FitSettings(outlier_threshold=None))
     assert len(fit.identified) > len(at_nominal)
@@ -50,6 +54,19 @@ def test_a_direction_the_nominal_does_not_see_is_fitted(geometry):
     # moved, and every dependent column is where it started
     assert set(at_nominal) <= {geometry.names[k] for k in fit.identified}
     assert np.all(fit.theta[fit.dependent] == 0.0)
+
+
+def test_a_direction_the_data_do_not_need_is_not_added(geometry):
+    """j3's offset with the tool point off its axis is, for a point, a change of the tool's
+    origin (``R_z(offset) p - p``): the first pass's columns fit the truth exactly, the tilts
+    that open at the solution lower the residual by round-off only, and none is added."""
+    q, held = configurations(geometry.robot, 80, 0), configurations(geometry.robot, 200, 1)
+    at_nominal = analyse_geometry(geometry, q).base_parameters
+    theta_true = truth(geometry, 0.005)
+    x, _, _ = predict(geometry, theta_true, q)
+    fit = fit_geometry(geometry, q, x, settings=FitSettings(outlier_threshold=None))
+    assert {geometry.names[k] for k in fit.identified} == set(at_nominal)
+    assert held_out_rms(geometry, fit.theta, theta_true, held) < 1e-9  # [m]
 
 
 def test_noise_alone_does_not_grow_the_model(geometry):

@@ -57,8 +57,9 @@ def test_locked_joints_rotations_are_not_chosen_for_a_translation_direction(simu
 
 def test_the_report_and_the_plans_name_the_combinations_as_the_fit_does(simulation):
     """``simulate``'s report and a posture plan's representatives pivot in the fit's order on
-    their configurations: with the still joints' rotations last, as the fit, not as the tie
-    order alone, which picks some of them here."""
+    their configurations: with the still joints' rotations last, as the fit, although they
+    can represent directions of these data (a tie order that leans towards them picks some;
+    which the plain tie order picks is decided by round-off)."""
     from adaptkin.arms.geometric_simulation_report import geometric_simulation_report
     from adaptkin.calibration.geometric_directions import (
         identified_columns,
@@ -71,8 +72,10 @@ def test_the_report_and_the_plans_name_the_combinations_as_the_fit_does(simulati
     geometry, run = simulation.experiment.geometry, simulation.run
     still = still_joints(geometry, run.q)
     J = stacked_jacobian(geometry, run.theta_final, run.q[::100], None)
-    old = identified_columns(J, 1e-6, preference(geometry), branch_keys(geometry))
-    assert still_rotations(geometry, old, still)  # what the tie order alone chooses here
+    leaning = set(still_rotations(geometry, range(geometry.size), still))
+    towards = np.array([1.01 if name in leaning else 1.0 for name in geometry.names])
+    old = identified_columns(J, 1e-6, preference(geometry) * towards, branch_keys(geometry))
+    assert still_rotations(geometry, old, still)  # they can be representatives here
     new = identified_columns(J, 1e-6, *pivot_order(geometry, run.q[::100]))
     assert still_rotations(geometry, new, still) == [] and len(new) == len(old)
     report = geometric_simulation_report(simulation)
@@ -83,4 +86,4 @@ def test_the_report_and_the_plans_name_the_combinations_as_the_fit_does(simulati
     A = model.jacobians(run.q[::100])
     with_q = fit_representatives(model, A, q=run.q[::100])
     assert still_rotations(geometry, with_q, still) == []
-    assert still_rotations(geometry, fit_representatives(model, A), still)
+    assert len(fit_representatives(model, A)) == len(with_q)  # the same rank, other names

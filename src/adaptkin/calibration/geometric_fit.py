@@ -31,11 +31,12 @@ the residual standard deviation so that ``sigma_kind`` reads in parameter units.
    point, once the fitted tool origins put the point 7 mm off that axis), or separated only by
    second-order effects (an origin rotation about a joint's axis and the joint's offset, once
    the origin has other rotations), whose fit drifts to absurd values without lowering the
-   residual. The larger set keeps the identified columns (pivoted first) and adds to them;
-   it is fitted from the solution and kept only when the residual
-   sum of squares falls by more than the noise explains (a likelihood-ratio test: more than
-   the 0.999 quantile of chi-square with one degree of freedom per added direction, times the
-   residual variance per row); then steps 3-5 run again on it (at most twice). What the
+   residual. The larger set keeps the identified columns (pivoted first) and adds to them,
+   one direction at a time in pivot order: each is fitted from the last accepted solution and
+   kept only when the residual sum of squares falls by more than the noise explains (a
+   likelihood-ratio test: more than the 0.999 quantile of chi-square with one degree of
+   freedom, times the residual variance per row, floored at round-off); then steps 3-5 run
+   again on it (at most twice). What the
    columns move with and the condition number are recomputed at the solution for the
    report.
 3. **Which columns to fit.** Without priors, the identified ones. With priors, the
@@ -90,6 +91,10 @@ __all__ = [
     "predict",
     "registration",
 ]
+
+#: A residual per row below this [m or rad x m/rad] is round-off: the floor of the noise in the
+#: likelihood-ratio test of directions that open at the solution.
+ROUND_OFF_ROW = 1e-12
 
 #: Default prior standard deviations per kind [m or rad], used when priors are on.
 PRIOR_SIGMAS: dict[str, float] = {
@@ -296,9 +301,14 @@ def _grown(
 ) -> tuple[list[int], tuple[np.ndarray, np.ndarray, np.ndarray, int]] | None:  # fmt: skip
     """Step 2 redone at a solution ``theta`` (module docstring; ``r``, ``J`` its residuals and
     Jacobian, as the last Levenberg-Marquardt pass left them): when the identified set grows
-    there, the fit on the larger set from ``theta``, kept only if the residual sum of squares
-    falls by more than the noise explains (likelihood ratio, chi-square at 0.999 with one
-    degree of freedom per added direction); else None."""
+    there, the new directions are tried one at a time in pivot order (the best determined
+    first), each fitted from the last accepted solution and kept only if the residual sum of
+    squares falls by more than the noise explains (likelihood ratio, chi-square at 0.999 with
+    one degree of freedom; the residual variance per row floored at ``ROUND_OFF_ROW**2``, below
+    which a residual is round-off). One at a time, so that a direction separated only by
+    second-order effects, whose fit does not lower the residual, is not let in by, nor keeps
+    out, a real one. The larger set and its fit (its steps the sum over the trials); else
+    None."""
     from scipy.stats import chi2
 
     p = geometry.size
@@ -307,13 +317,22 @@ def _grown(
     again = identified_columns(J[keep].reshape(-1, p), s.rcond, weights, shifted)
     if len(again) <= len(identified) or not first[again].sum() == len(identified):
         return None
-    trial = levenberg_marquardt(geometry, theta, data, keep, sigmas, prior_mean, s, again)
-    before, after = r[keep].ravel(), trial[1][keep].ravel()
-    noise = float(after @ after) / max(after.size - len(again), 1)
-    drop = float(before @ before - after @ after)
-    if drop <= chi2.ppf(0.999, len(again) - len(identified)) * max(noise, 1e-300):
+    threshold = float(chi2.ppf(0.999, 1))
+    current, accepted, steps = list(identified), None, 0
+    before = r[keep].ravel()
+    for column in again[len(identified) :]:
+        start = theta if accepted is None else accepted[0]
+        trial = levenberg_marquardt(
+            geometry, start, data, keep, sigmas, prior_mean, s, current + [column]
+        )
+        steps += trial[3]
+        after = trial[1][keep].ravel()
+        noise = max(float(after @ after) / max(after.size - len(current) - 1, 1), ROUND_OFF_ROW**2)
+        if float(before @ before - after @ after) > threshold * noise:
+            current, accepted, before = current + [column], trial, after
+    if accepted is None:
         return None
-    return again, trial
+    return current, (accepted[0], accepted[1], accepted[2], steps)
 
 
 def _informative(
