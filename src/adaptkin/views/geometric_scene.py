@@ -53,8 +53,9 @@ __all__ = ["GeometricScene", "PlacementCopy"]
 class PlacementCopy:
     """Copies every joint placement and frame placement of a model of the same URDF.
 
-    ``robot_at(theta)`` builds a new Pinocchio model from the edited URDF; this writes its
-    placements into a model of the nominal URDF that keeps its meshes and data. Joints are
+    ``robot_at(theta)`` returns a new Pinocchio model with the estimate's origins; this writes
+    its placements into the viewer's model of the nominal URDF, which keeps its meshes and
+    data. Joints are
     matched by name, frames by name and type, once.
 
     Args:
