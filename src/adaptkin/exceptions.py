@@ -68,10 +68,18 @@ class JointNotFound(NameNotFound):
 
 
 class ParameterNotFound(NameNotFound):
-    """A parameter name or pattern matches no geometric parameter."""
+    """A parameter name or pattern matches no geometric parameter.
 
-    def __init__(self, name: str, valid: Iterable[str]) -> None:
+    Attributes:
+        hint: What would make the name valid, when it is known (also in the message).
+    """
+
+    def __init__(self, name: str, valid: Iterable[str], hint: str = "") -> None:
         super().__init__("parameter", name, valid)
+        self.hint = hint
+        if hint:
+            self.args = (f"unknown parameter {name!r}: {hint}; valid parameters: "
+                         f"{_listing(self.valid)}",)  # fmt: skip
 
 
 class RobotNotFound(NameNotFound):

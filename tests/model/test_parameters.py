@@ -38,6 +38,26 @@ def test_unknown_pattern_is_an_error_listing_valid_names(planar):
     assert isinstance(caught.value, AdaptkinError)
 
 
+@pytest.mark.parametrize(
+    "pattern, flag",
+    [("base.*", "--base"), ("marker.x", "--marker"), ("joint1.rx", "--model offsets|full"),
+     ("joint1.offset", "--model offsets|full")],
+)  # fmt: skip
+def test_a_full_model_name_says_which_model_has_it(planar, pattern, flag):
+    """The translation-only model refuses the full model's names and says where they are."""
+    with pytest.raises(ParameterNotFound) as caught:
+        ParameterSet(planar, [pattern])
+    message = str(caught.value)
+    assert caught.value.hint and flag in caught.value.hint and flag in message
+    assert "full geometric model" in message and "ee_joint.x" in message
+
+
+def test_an_unknown_translation_name_has_no_hint(planar):
+    with pytest.raises(ParameterNotFound) as caught:
+        ParameterSet(planar, ["joint9.x"])
+    assert caught.value.hint == "" and "full geometric model" not in str(caught.value)
+
+
 def test_empty_selection_is_an_error(planar):
     with pytest.raises(InvalidArgument):
         ParameterSet(planar, [" "])

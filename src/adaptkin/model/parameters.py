@@ -197,7 +197,7 @@ class ParameterSet:
         for pattern in patterns:
             matched = fnmatch.filter(names, pattern)
             if not matched:
-                raise ParameterNotFound(pattern, names)
+                raise ParameterNotFound(pattern, names, _full_model_hint(pattern))
             chosen.update(matched)
         self.parameters: tuple[GeometricParameter, ...] = tuple(
             p for p in candidates if p.name in chosen
@@ -299,3 +299,16 @@ class ParameterSet:
                 value = _read_one(model, parameter)
                 result.setdefault(parameter.joint, np.zeros(3))[parameter.axis] = value
         return result
+
+
+def _full_model_hint(pattern: str) -> str:
+    """What to say of a name of the full geometric model asked of this translation-only one."""
+    owner, _, kind = pattern.rpartition(".")
+    flag = {"base": "--base", "marker": "--marker"}.get(owner, "--model offsets|full")
+    if owner in ("base", "marker") or kind in ("rx", "ry", "rz", "offset"):
+        return (
+            "a parameter of the full geometric model (adaptkin.model.geometric_model; on the "
+            f"command line add {flag}, which selects that model for --params too); this "
+            "translation-only model has <joint>.x|y|z only"
+        )
+    return ""
