@@ -7,6 +7,8 @@ import pinocchio as pin
 import pytest
 
 from adaptkin.arms.catalogue import get_robot
+from adaptkin.model.geometric_model import GeometricModel
+from adaptkin.model.geometry_parameters import preset_names
 from adaptkin.model.robot import Robot
 from adaptkin.sim.presets import robot_path
 
@@ -49,3 +51,13 @@ def random_configurations(robot: Robot, count: int, seed: int) -> list[np.ndarra
                 q[i : i + 2] = np.cos(angle), np.sin(angle)
         out.append(q)
     return out
+
+
+@pytest.fixture(scope="module")
+def ur5_full_model():
+    """The UR5's catalogue entry, its robot, and the full model on ``tool0`` with base and
+    marker (every origin component and offset of the chain): ``(entry, robot, geometry)``."""
+    entry = get_robot("ur5")
+    robot = Robot.from_urdf(entry.urdf_path)
+    geometry = GeometricModel(robot, "tool0", preset_names(robot, "tool0", "full", True, True))
+    return entry, robot, geometry

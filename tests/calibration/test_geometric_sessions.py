@@ -12,7 +12,6 @@ import pytest
 from click.testing import CliRunner
 
 from adaptkin.apps.cli import main
-from adaptkin.arms.catalogue import get_robot
 from adaptkin.calibration.calibration_check import check_calibration
 from adaptkin.calibration.frames_file import read_frames
 from adaptkin.calibration.geometric_fit import FitSettings, fit_geometry, predict
@@ -26,7 +25,6 @@ from adaptkin.calibration.session_identification import identify_sessions
 from adaptkin.exceptions import InvalidArgument
 from adaptkin.io.logs import MeasurementLog, read_log
 from adaptkin.model.geometric_model import GeometricModel
-from adaptkin.model.geometry_parameters import preset_names
 from adaptkin.model.robot import Robot
 
 NOISE = 1e-4  # [m] per axis
@@ -34,14 +32,6 @@ BASES = [(1.5, -0.4, 0.3, 0.1, -0.05, 1.2), (0.2, 1.4, 0.1, -0.1, 0.05, -2.0),
          (-1.0, -1.0, 0.5, 0.0, 0.2, 0.7)]  # fmt: skip
 MARKERS = [(0.08, 0.0, 0.05), (0.05, 0.03, 0.06), (0.08, -0.02, 0.04)]
 KEEP_ALL = FitSettings(outlier_threshold=None)
-
-
-@pytest.fixture(scope="module")
-def ur5():
-    entry = get_robot("ur5")
-    robot = Robot.from_urdf(entry.urdf_path)
-    geometry = GeometricModel(robot, "tool0", preset_names(robot, "tool0", "full", True, True))
-    return entry, robot, geometry
 
 
 def truths(geometry, markers, seed=0):
@@ -71,8 +61,8 @@ def sessions(entry, robot, geometry, thetas, count, seed):
     return qs, xs
 
 
-def test_the_combined_jacobian_is_the_finite_difference_of_its_predictions(ur5):
-    entry, robot, geometry = ur5
+def test_the_combined_jacobian_is_the_finite_difference_of_its_predictions(ur5_full_model):
+    entry, robot, geometry = ur5_full_model
     combined = SessionGeometry(geometry, 3, ("base", "marker"))
     thetas = truths(geometry, MARKERS)
     theta = combined.combined(thetas)
@@ -94,8 +84,8 @@ def test_the_combined_jacobian_is_the_finite_difference_of_its_predictions(ur5):
     assert combined.names.count("base.x@2") == 1 and "marker.z@3" in combined.names
 
 
-def test_a_pooled_fit_predicts_every_session_better_than_its_own_fit(ur5):
-    entry, robot, geometry = ur5
+def test_a_pooled_fit_predicts_every_session_better_than_its_own_fit(ur5_full_model):
+    entry, robot, geometry = ur5_full_model
     thetas = truths(geometry, [MARKERS[0]] * 3)  # one marker, three tracker stations
     qs, xs = sessions(entry, robot, geometry, thetas, 25, seed=2)
     combined, fit = fit_sessions(geometry, qs, xs, settings=KEEP_ALL)
@@ -108,8 +98,8 @@ def test_a_pooled_fit_predicts_every_session_better_than_its_own_fit(ur5):
         assert pooled < 3e-4 and pooled < 0.6 * own, (s, pooled, own)
 
 
-def test_a_marker_per_session_is_fitted_when_asked(ur5):
-    entry, robot, geometry = ur5
+def test_a_marker_per_session_is_fitted_when_asked(ur5_full_model):
+    entry, robot, geometry = ur5_full_model
     thetas = truths(geometry, MARKERS)  # the marker body mounted again each time
     qs, xs = sessions(entry, robot, geometry, thetas, 25, seed=4)
     _, shared = fit_sessions(geometry, qs, xs, settings=KEEP_ALL)
@@ -127,8 +117,8 @@ def test_a_marker_per_session_is_fitted_when_asked(ur5):
         assert held_out_rms(geometry, theta, thetas[s], held) < 3e-4
 
 
-def test_refusals(ur5):
-    entry, robot, geometry = ur5
+def test_refusals(ur5_full_model):
+    entry, robot, geometry = ur5_full_model
     with pytest.raises(InvalidArgument, match="no marker"):
         SessionGeometry(GeometricModel(robot, "tool0", ["base.*"]), 2, ("base", "marker"))
     with pytest.raises(InvalidArgument, match="'base' and 'marker' only"):
@@ -148,8 +138,8 @@ def write_session(path, entry, robot, geometry, theta, count, seed):
     return log.write(path)
 
 
-def test_identify_sessions_writes_one_urdf_and_a_frames_file_per_session(ur5, tmp_path):
-    entry, robot, geometry = ur5
+def test_identify_sessions_writes_one_urdf_and_a_frames_file_per_session(ur5_full_model, tmp_path):
+    entry, robot, geometry = ur5_full_model
     thetas = truths(geometry, [MARKERS[0]] * 3)[:2]
     paths = [write_session(tmp_path / f"station{s + 1}.csv", entry, robot, geometry, theta,
                            40, 10 + s) for s, theta in enumerate(thetas)]  # fmt: skip
@@ -184,8 +174,8 @@ def test_identify_sessions_writes_one_urdf_and_a_frames_file_per_session(ur5, tm
     assert once.exit_code == 2 and "two or more sessions" in once.output
 
 
-def test_orientations_in_some_sessions_only_are_refused_by_name(ur5, tmp_path):
-    entry, robot, geometry = ur5
+def test_orientations_in_some_sessions_only_are_refused_by_name(ur5_full_model, tmp_path):
+    entry, robot, geometry = ur5_full_model
     thetas = truths(geometry, [MARKERS[0]] * 3)[:2]
     logs = [read_log(write_session(tmp_path / f"s{s}.csv", entry, robot, geometry, theta, 20, s),
                      robot=robot) for s, theta in enumerate(thetas)]  # fmt: skip
@@ -197,8 +187,8 @@ def test_orientations_in_some_sessions_only_are_refused_by_name(ur5, tmp_path):
                           prior_scales=[None])  # fmt: skip
 
 
-def test_pose_sessions_take_a_stated_orientation_weight_and_refuse_auto(ur5, tmp_path):
-    entry, robot, geometry = ur5
+def test_pose_sessions_take_a_stated_orientation_weight_and_refuse_auto(ur5_full_model, tmp_path):
+    entry, robot, geometry = ur5_full_model
     thetas = truths(geometry, [MARKERS[0]] * 3)[:2]
     paths = []
     for s, theta in enumerate(thetas):

@@ -12,32 +12,20 @@ import pytest
 from click.testing import CliRunner
 
 from adaptkin.apps.cli import main
-from adaptkin.arms.catalogue import get_robot
 from adaptkin.calibration.geometric_fit import FitSettings, fit_geometry, predict
 from adaptkin.calibration.geometric_identification import identify_geometry
 from adaptkin.calibration.geometric_lm import residuals
 from adaptkin.calibration.noise_ratio import estimate_orientation_weight, residual_ratio
 from adaptkin.exceptions import InvalidArgument
 from adaptkin.io.logs import MeasurementLog
-from adaptkin.model.geometric_model import GeometricModel
-from adaptkin.model.geometry_parameters import preset_names
-from adaptkin.model.robot import Robot
 
 SIGMA_P, SIGMA_R = 5e-4, 1e-3  # [m], [rad] per component: a ratio of 0.5 m/rad
 
 
-@pytest.fixture(scope="module")
-def ur5():
-    entry = get_robot("ur5")
-    robot = Robot.from_urdf(entry.urdf_path)
-    geometry = GeometricModel(robot, "tool0", preset_names(robot, "tool0", "full", True, True))
-    return entry, robot, geometry
-
-
-def poses(ur5, count, seed, sigma_r=SIGMA_R):
+def poses(ur5_full_model, count, seed, sigma_r=SIGMA_R):
     """Postures of a perturbed UR5 measured with SIGMA_P, ``sigma_r`` noise: (q, x, R,
     angles)."""
-    entry, robot, geometry = ur5
+    entry, robot, geometry = ur5_full_model
     rng = np.random.default_rng(seed)
     theta = rng.normal(0.0, 2e-3, geometry.size)
     angles = rng.uniform(-2.5, 2.5, (count, 6))
@@ -48,9 +36,9 @@ def poses(ur5, count, seed, sigma_r=SIGMA_R):
     return q, x, R, angles
 
 
-def test_the_estimated_weight_is_the_noise_ratio_from_any_start(ur5):
-    geometry = ur5[2]
-    q, x, R, _ = poses(ur5, 150, 0)
+def test_the_estimated_weight_is_the_noise_ratio_from_any_start(ur5_full_model):
+    geometry = ur5_full_model[2]
+    q, x, R, _ = poses(ur5_full_model, 150, 0)
     for start in (0.1, 5.0):
         ratio = estimate_orientation_weight(
             geometry, q, x, R, FitSettings(orientation_weight=start)
@@ -61,13 +49,13 @@ def test_the_estimated_weight_is_the_noise_ratio_from_any_start(ur5):
         assert 1 <= ratio.iterations <= 6
 
 
-def test_each_kind_of_row_keeps_its_degrees_of_freedom(ur5):
+def test_each_kind_of_row_keeps_its_degrees_of_freedom(ur5_full_model):
     # 20 postures, 60 rows of each kind, 30 fitted columns: dividing by the rows would read
     # both noises about 15 % low; the leverage split gives them back
-    geometry = ur5[2]
+    geometry = ur5_full_model[2]
     ours, rows = [], []
     for seed in range(12):
-        q, x, R, _ = poses(ur5, 20, seed)
+        q, x, R, _ = poses(ur5_full_model, 20, seed)
         fit = fit_geometry(geometry, q, x, R, FitSettings(orientation_weight=0.5), statistics=False)
         ratio = residual_ratio(geometry, fit, q, x, R, 0.5)
         r, _ = residuals(geometry, fit.theta, q, x, R, 0.5)
@@ -81,10 +69,12 @@ def test_each_kind_of_row_keeps_its_degrees_of_freedom(ur5):
     assert np.all(rows_rms < 0.9 * np.array([SIGMA_P, SIGMA_R]))
 
 
-def test_identify_warns_of_a_stated_weight_far_from_the_data_and_auto_uses_the_estimate(ur5):
-    entry, robot, _ = ur5
+def test_identify_warns_of_a_stated_weight_far_from_the_data_and_auto_uses_the_estimate(
+    ur5_full_model,
+):
+    entry, robot, _ = ur5_full_model
     # orientation noise 100 times smaller than the default ratio (0.1 m/rad) assumes
-    q, x, R, angles = poses(ur5, 60, 1, sigma_r=0.5e-4)
+    q, x, R, angles = poses(ur5_full_model, 60, 1, sigma_r=0.5e-4)
     log = MeasurementLog(np.arange(60.0), tuple(entry.joints), angles,
                          ("x", "y", "z", "rx", "ry", "rz"),
                          np.hstack([x, [pin.log3(Rk) for Rk in R]]))  # fmt: skip
@@ -112,9 +102,9 @@ def test_identify_warns_of_a_stated_weight_far_from_the_data_and_auto_uses_the_e
                              compare=False).noise_ratio is None  # fmt: skip
 
 
-def test_cli_orientation_weight(tmp_path, ur5):
-    entry, _, _ = ur5
-    q, x, R, angles = poses(ur5, 30, 3)
+def test_cli_orientation_weight(tmp_path, ur5_full_model):
+    entry, _, _ = ur5_full_model
+    q, x, R, angles = poses(ur5_full_model, 30, 3)
     log = MeasurementLog(np.arange(30.0), tuple(entry.joints), angles,
                          ("x", "y", "z", "rx", "ry", "rz"),
                          np.hstack([x, [pin.log3(Rk) for Rk in R]]))  # fmt: skip
@@ -138,9 +128,9 @@ def test_cli_orientation_weight(tmp_path, ur5):
     assert translations.exit_code == 2 and "--orientation-weight" in translations.output
 
 
-def test_noise_free_poses_have_no_ratio_to_read_or_warn_of(ur5):
-    entry, robot, geometry = ur5
-    q, x, R, angles = poses(ur5, 40, 4)
+def test_noise_free_poses_have_no_ratio_to_read_or_warn_of(ur5_full_model):
+    entry, robot, geometry = ur5_full_model
+    q, x, R, angles = poses(ur5_full_model, 40, 4)
     x, R, _ = predict(geometry, np.zeros(geometry.size), q)  # the nominal arm, exactly
     log = MeasurementLog(np.arange(40.0), tuple(entry.joints), angles,
                          ("x", "y", "z", "rx", "ry", "rz"),
