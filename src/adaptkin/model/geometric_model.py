@@ -95,17 +95,15 @@ class GeometricModel(ParameterVector):
         model = robot.model
         data = model.createData()
         pin.forwardKinematics(model, data, pin.neutral(model))
-        self._origins: dict[str, pin.SE3] = {}
+        # every frame relative to its parent frame; a chain joint's entry is its URDF origin
+        self._locals = _frame_locals(model)
+        self._origins = {joint.name: self._locals[joint.frame_id] for joint in self.chain}
+        self._frame_of = {joint.name: joint.frame_id for joint in self.chain}
         self._axes: dict[str, np.ndarray] = {}
         for joint in self.chain:
-            f = model.frames[joint.frame_id]
-            link = model.frames[int(f.parentFrame)].placement
-            placed = model.jointPlacements[joint.joint_id] if joint.moving else f.placement
-            self._origins[joint.name] = link.inverse() * placed
             if joint.moving:
                 S = np.asarray(data.joints[joint.joint_id].S).reshape(6)
                 self._axes[joint.name] = S[:3] if joint.kind == "prismatic" else S[3:]
-        self._locals, self._joint_frames = _frame_locals(model)
         self._tree = etree.parse(str(robot.urdf_path))
         self._motions: dict[int, JointMotion | None] | None = None
         self._columns = {
@@ -202,7 +200,7 @@ class GeometricModel(ParameterVector):
         if origins:
             local = list(self._locals)
             for name, origin in origins.items():
-                local[self._joint_frames[name]] = origin
+                local[self._frame_of[name]] = origin
             _place_frames(model, local)
         return Robot(model, None, self.robot.package_dirs, self.robot.name)
 
@@ -217,26 +215,24 @@ class GeometricModel(ParameterVector):
         return m.x, m.R
 
 
-def _frame_locals(model: pin.Model) -> tuple[list[pin.SE3], dict[str, int]]:
-    """Each frame's placement relative to its parent frame in the nominal ``model`` (for a
-    moving joint's frame: its joint placement relative to the parent frame, the URDF origin),
-    and the frame index of every URDF joint (a ``JOINT`` or ``FIXED_JOINT`` frame) by name.
+def _frame_locals(model: pin.Model) -> list[pin.SE3]:
+    """Each frame's placement relative to its parent frame in the nominal ``model``; for a
+    URDF joint's frame (``JOINT`` or ``FIXED_JOINT``) that is the joint's URDF origin (for a
+    moving joint: its joint placement relative to the parent frame).
 
     Pinocchio's URDF parser adds frames parents first: the child link's ``BODY`` frame after
     the joint's frame, a joint's frame after its parent link's ``BODY`` frame."""
     local = [pin.SE3.Identity() for _ in range(model.nframes)]
-    joints: dict[str, int] = {}
     for i in range(1, model.nframes):
         f = model.frames[i]
         parent = model.frames[int(f.parentFrame)].placement
-        if f.type == pin.FrameType.JOINT:
-            local[i] = parent.inverse() * model.jointPlacements[int(f.parentJoint)]
-            joints[f.name] = i
-        else:
-            local[i] = parent.inverse() * f.placement
-            if f.type == pin.FrameType.FIXED_JOINT:
-                joints[f.name] = i
-    return local, joints
+        placed = (
+            model.jointPlacements[int(f.parentJoint)]
+            if f.type == pin.FrameType.JOINT
+            else f.placement
+        )
+        local[i] = parent.inverse() * placed
+    return local
 
 
 def _place_frames(model: pin.Model, local: list[pin.SE3]) -> None:
