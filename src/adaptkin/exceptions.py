@@ -41,13 +41,17 @@ class NameNotFound(AdaptkinError, KeyError):
         kind: What kind of name was looked up ("frame", "joint", ...).
         name: The name that was asked for.
         valid: The names that would have been valid.
+        hint: What would make the name valid, when it is known (also in the message, before
+            the valid names); empty otherwise.
     """
 
-    def __init__(self, kind: str, name: str, valid: Iterable[str]) -> None:
+    def __init__(self, kind: str, name: str, valid: Iterable[str], hint: str = "") -> None:
         self.kind = kind
         self.name = name
         self.valid = list(valid)
-        super().__init__(f"unknown {kind} {name!r}; valid {kind}s: {_listing(self.valid)}")
+        self.hint = hint
+        said = f": {hint}" if hint else ""
+        super().__init__(f"unknown {kind} {name!r}{said}; valid {kind}s: {_listing(self.valid)}")
 
     def __str__(self) -> str:  # KeyError would otherwise quote the message
         return str(self.args[0])
@@ -68,18 +72,10 @@ class JointNotFound(NameNotFound):
 
 
 class ParameterNotFound(NameNotFound):
-    """A parameter name or pattern matches no geometric parameter.
-
-    Attributes:
-        hint: What would make the name valid, when it is known (also in the message).
-    """
+    """A parameter name or pattern matches no geometric parameter."""
 
     def __init__(self, name: str, valid: Iterable[str], hint: str = "") -> None:
-        super().__init__("parameter", name, valid)
-        self.hint = hint
-        if hint:
-            self.args = (f"unknown parameter {name!r}: {hint}; valid parameters: "
-                         f"{_listing(self.valid)}",)  # fmt: skip
+        super().__init__("parameter", name, valid, hint)
 
 
 class RobotNotFound(NameNotFound):
