@@ -99,3 +99,17 @@ def test_a_locked_joints_rotations_do_not_carry_the_rigid_rest(tmp_path):
     names = sim.experiment.geometry.names
     rotations = {f"{j}.{a}" for j in ("j4", "j5") for a in ("rx", "ry", "rz", "offset")}
     assert not rotations & {names[k] for k in fit.identified}
+
+
+def test_keeping_first_keeps_an_earlier_choice_of_duplicate_columns():
+    """Of two equal columns, the one chosen before stays chosen when the pivoting is redone
+    with ``keeping_first``; every other column is pivoted after the first ones."""
+    from adaptkin.calibration.geometric_directions import identified_columns, keeping_first
+
+    A = np.random.default_rng(0).normal(size=(20, 4))
+    A[:, 3] = A[:, 0]  # column 3 duplicates column 0
+    keys = np.array([0, 1, 0, 1])
+    shifted = keeping_first(keys, [3, 1])
+    assert shifted[[1, 3]].max() < shifted[[0, 2]].min()  # the first ones before the others
+    chosen = identified_columns(A, 1e-6, None, shifted)
+    assert 3 in chosen and 0 not in chosen and set(chosen) == {1, 2, 3}

@@ -39,7 +39,7 @@ origins of a fixed joint and of its neighbour).
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 
 import numpy as np
 from scipy.linalg import qr
@@ -53,6 +53,7 @@ __all__ = [
     "identifiable_columns",
     "identified_columns",
     "informative_columns",
+    "keeping_first",
     "pivot_keys",
     "pivot_order",
     "pivoted_columns",
@@ -167,6 +168,16 @@ def pivot_order(geometry: GeometricModel, q: np.ndarray) -> tuple[np.ndarray, np
     :func:`adaptkin.calibration.geometric_fit.fit_geometry` would choose."""
     still = still_joints(geometry, q)
     return preference(geometry, still), pivot_keys(geometry, still)
+
+
+def keeping_first(keys: np.ndarray, first: Sequence[int]) -> np.ndarray:
+    """Pivot classes (``keys``, :func:`pivot_keys`) in which the columns ``first`` come before
+    every other column, each group in its own class order: a pivoted QR with them keeps the
+    columns ``first`` (while they stay independent) and adds the others after them, for an
+    analysis redone at another ``theta`` that must extend, not replace, an earlier choice."""
+    keys = np.asarray(keys, dtype=int)
+    later = ~np.isin(np.arange(keys.size), np.asarray(first, dtype=int))
+    return np.where(later, keys + int(keys.max()) + 1, keys)
 
 
 def _class_pivots(A: np.ndarray, rcond: float, keys: np.ndarray) -> list[int]:

@@ -74,6 +74,7 @@ from adaptkin.calibration.geometric_directions import (
     identifiable_columns,
     identified_columns,
     informative_columns,
+    keeping_first,
     pivot_order,
     relative_combinations,
 )
@@ -312,10 +313,9 @@ def _grown(
     from scipy.stats import chi2
 
     p = geometry.size
-    first = np.isin(np.arange(p), identified)  # the identified columns keep their place
-    shifted = np.where(first, keys, keys + int(np.max(keys)) + 1)
-    again = identified_columns(J[keep].reshape(-1, p), s.rcond, weights, shifted)
-    if len(again) <= len(identified) or not first[again].sum() == len(identified):
+    again = identified_columns(J[keep].reshape(-1, p), s.rcond, weights,
+                               keeping_first(keys, identified))  # fmt: skip
+    if len(again) <= len(identified) or not set(identified) <= set(again):
         return None
     threshold = float(chi2.ppf(0.999, 1))
     current, accepted, steps = list(identified), None, 0

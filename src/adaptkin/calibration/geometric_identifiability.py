@@ -26,6 +26,7 @@ from adaptkin.calibration.geometric_directions import (
     branch_keys,
     identifiable_columns,
     identified_columns,
+    keeping_first,
     pivot_order,
 )
 from adaptkin.calibration.geometric_hints import dependent_hints, stacked_jacobian
@@ -182,10 +183,9 @@ def _dependent(
     dependent = sorted(set(range(geometry.size)) - set(identified))
     if opened is None or not dependent:
         return dependent
-    later = np.asarray(keys).copy()  # the representatives chosen at theta first, in any class
-    later[dependent] += int(later.max()) + 1
     J = stacked_jacobian(geometry, opened, q, orientation)
-    identified = identified_columns(J, rcond, weights, later)
+    # the representatives chosen at theta first, in any class
+    identified = identified_columns(J, rcond, weights, keeping_first(keys, identified))
     return sorted(set(range(geometry.size)) - set(identified))
 
 
