@@ -47,6 +47,15 @@ def test_one_row_per_posture_indexed_from_zero(tmp_path, planar):
     assert log.measured.all()
 
 
+def test_a_recording_time_column_is_bookkeeping_not_a_joint(tmp_path, planar):
+    # figaroh-examples' TALOS contact session starts with ``t``, its recording time [s]
+    rows = [f"{42.4 + 15 * i},{r}" for i, r in enumerate(ROWS)]
+    log = read_static_postures(session(tmp_path, rows, "t," + HEADER), robot=planar)
+    assert log.joints == ("joint1", "joint2")
+    assert np.array_equal(log.t, [0.0, 1.0, 2.0])  # still the posture index
+    assert np.array_equal(log.q[2], [-1.5, 2.0])
+
+
 def test_other_point_and_joint_order(tmp_path):
     log = read_static_postures(session(tmp_path), point=2, joints=("joint2", "joint1"))
     assert log.joints == ("joint2", "joint1")

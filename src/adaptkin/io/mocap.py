@@ -55,6 +55,7 @@ from adaptkin.model.robot import Robot
 
 #: Columns of FIGAROH's and figaroh-examples' posture files that carry no measurement.
 IGNORED = (
+    "t",  # the TALOS contact session's recording time [s]
     "t_start_robot",
     "t_end_robot",
     "marker_std_mm",
