@@ -1,6 +1,6 @@
 """FIGAROH's batch calibration of the UR10 hand-eye session, on the same 5 folds as adaptkin's.
 
-The data and the folds (``ur10_hand_eye.protocol_folds``) are those of
+The data and the folds (``kfold.protocol_folds``) are those of
 ``examples/real/ur10_hand_eye.py`` (``docs/real-data.md``, section 12): 23 postures of a camera
 on the UR10's flange in a board's frame, a seeded 5-fold split of the rows. Each fold's
 training rows are fitted by FIGAROH 1.0.2's ``BaseCalibration`` (frames unknown, started at
@@ -55,7 +55,7 @@ import pinocchio as pin
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from adaptkin_tiago_diagnostics import figaroh_names  # noqa: E402
-from ur10_hand_eye import pose_errors, protocol_folds, rows  # noqa: E402
+from kfold import pose_errors, protocol_folds, rows  # noqa: E402
 
 from adaptkin.calibration.geometric_validation import orientation_errors  # noqa: E402
 

@@ -43,98 +43,21 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
-import time
+import sys
 from pathlib import Path
 
-import numpy as np
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from adaptkin.calibration.geometric_fit import predict
-from adaptkin.calibration.geometric_identification import identify_geometry, log_arrays
-from adaptkin.calibration.geometric_validation import orientation_errors
-from adaptkin.io.logs import MeasurementLog
-from adaptkin.io.mocap import read_static_postures
-from adaptkin.model.geometry_parameters import preset_names
-from adaptkin.model.robot import Robot
+from kfold import held_out, protocol_folds  # noqa: E402,F401
+
+from adaptkin.io.mocap import read_static_postures  # noqa: E402
+from adaptkin.model.robot import Robot  # noqa: E402
 
 FRAME = "tool0"
 TOOL_JOINT = "flange-tool0"
 #: sha256 of calibration.csv frozen by figaroh-examples' hand_eye_protocol.yaml (version 1)
 SHA256 = "31d5a3d56cbb5ea3f69775a3f2620bbe31cb750e68c6a2258ed585c3f01cdfd6"
 MODELS = ("registration", "offsets", "full")
-
-
-def protocol_folds(count: int, k: int = 5, seed: int = 0) -> list[np.ndarray]:
-    """The held-out rows of each fold: a seeded permutation cut into ``k`` parts (sorted)."""
-    order = np.random.default_rng(seed).permutation(count)
-    return [np.sort(part) for part in np.array_split(order, k)]
-
-
-def rows(log: MeasurementLog, index: np.ndarray) -> MeasurementLog:
-    return MeasurementLog(log.t[index], log.joints, log.q[index], log.axes, log.x[index], log.path)
-
-
-def model_arguments(robot: Robot, model: str, frame: str, tool_joint: str) -> dict:
-    """``identify_geometry`` keywords of a model of the module docstring."""
-    turn = [f"{tool_joint}.r{a}" for a in "xyz"]
-    if model == "registration":
-        return {"params": ["base.*", "marker.*", *turn]}
-    if model == "offsets":
-        return {"params": [*preset_names(robot, frame, "offsets", True, True), *turn]}
-    return {"model": "full"}
-
-
-def pose_errors(robot, geometry, theta, log: MeasurementLog) -> tuple[np.ndarray, np.ndarray]:
-    """Position error norms [mm] and geodesic orientation errors [deg] of ``log``'s rows,
-    the model ``geometry`` at ``theta``."""
-    q, x, R = log_arrays(robot, log)
-    x_model, R_model, _ = predict(geometry, theta, q)
-    return np.linalg.norm(x_model - x, axis=1) * 1e3, np.degrees(orientation_errors(R, R_model))
-
-
-def least_determined(ident) -> tuple[str, float]:
-    """The fitted translation parameter with the largest standard deviation [m]: the
-    representative of the direction the training rows determine worst."""
-    fit, parameters = ident.fit, ident.geometry.parameters
-    translations = [k for k in fit.fitted if parameters[k].kind in ("translation", "base", "marker")
-                    and parameters[k].axis < 3]  # fmt: skip
-    k = max(translations, key=lambda j: fit.std[j])
-    return ident.geometry.names[k], float(fit.std[k])
-
-
-def held_out(
-    robot: Robot, log: MeasurementLog, model: str, weight: float | str, frame: str = FRAME,
-    tool_joint: str = TOOL_JOINT, prior_scales: tuple | None = None,
-) -> dict:  # fmt: skip
-    """The model fitted on each fold's training rows, judged on its held-out rows, pooled;
-    ``prior_scales`` None: the library's choice by cross-validation."""
-    position, orientation, folds = [], [], []
-    start = time.perf_counter()
-    for held in protocol_folds(len(log)):
-        train = np.setdiff1d(np.arange(len(log)), held)
-        options = model_arguments(robot, model, frame, tool_joint)
-        if prior_scales is not None:
-            options["prior_scales"] = prior_scales
-        ident = identify_geometry(robot, frame, rows(log, train), compare=False,
-                                  orientation_weight=weight, **options)  # fmt: skip
-        p, o = pose_errors(robot, ident.geometry, ident.fit.theta, rows(log, held))
-        position += list(p)
-        orientation += list(o)
-        folds.append({
-            "held_out_rows": held.tolist(), "identified": len(ident.fit.identified),
-            "fitted": len(ident.fit.fitted), "prior_scale": ident.prior_scale,
-            "orientation_weight": ident.orientation_weight,
-            "train_position_rms_mm": ident.fit.rms * 1e3,
-            "weight_warning": any("orientation rows weighted" in w for w in ident.warnings),
-            "condition": ident.fit.condition,
-            "least_determined": least_determined(ident),
-        })  # fmt: skip
-    p, o = np.array(position), np.array(orientation)
-    return {
-        "model": model, "weight": weight, "position_rms_mm": float(np.sqrt(np.mean(p**2))),
-        "position_max_mm": float(p.max()), "orientation_rms_deg": float(np.sqrt(np.mean(o**2))),
-        "orientation_max_deg": float(o.max()), "folds": folds,
-        "seconds": time.perf_counter() - start,
-    }  # fmt: skip
 
 
 def main(argv: list[str] | None = None) -> list[dict]:

@@ -16,7 +16,7 @@ import pytest
 from adaptkin.arms.setup import chain_joints
 from adaptkin.exceptions import InvalidArgument, InvalidTask
 from adaptkin.model.mimic import frame_kinematic_regressor
-from adaptkin.model.robot import Robot
+from adaptkin.model.robot import Robot, URDFWarning
 from adaptkin.model.task import Task
 
 FINGERS = Path(__file__).parents[1] / "data" / "test_mimic_fingers.urdf"
@@ -95,3 +95,25 @@ def test_kinematic_regressor_formula_is_pinocchios(fingers, reference) -> None:
     with pytest.raises(Exception, match="Mimic"):
         pin.computeFrameKinematicRegressor(model, data, fid, reference)
     assert frame_kinematic_regressor(model, data, fid, reference).shape == (6, 6 * 5)
+
+
+def test_a_mimic_joint_before_its_master_loads_independent_with_a_warning(tmp_path) -> None:
+    # Pinocchio orders a link's children by joint name and needs the master first: renamed so
+    # that the mimic joint (finger_b_joint) sorts before its master, as in example-robot-data's
+    # TALOS gripper, the file loads without mimic support and says which joints that leaves free
+    text = FINGERS.read_text().replace("finger_a_joint", "finger_z_joint")
+    path = tmp_path / "late_master.urdf"
+    path.write_text(text)
+    with pytest.warns(URDFWarning, match=r"finger_b_joint \(mimics finger_z_joint\)"):
+        robot = Robot.from_urdf(path)
+    assert robot.model.nq == 5 and robot.mimic == {}
+    assert "finger_b_joint" in robot.one_dof_joint_names
+    # the arm and the master's finger are Pinocchio's model without mimic support, exactly
+    reference = pin.buildModelFromUrdf(str(FINGERS))
+    data = reference.createData()
+    q = np.array([0.3, -0.4, 0.5, 0.2, 0.0])
+    pin.framesForwardKinematics(reference, data, q)
+    expected = data.oMf[reference.getFrameId("tip_a")].translation
+    names = ["joint1", "joint2", "joint3", "finger_z_joint"]
+    ours = robot.frame_position(robot.configurations(names, q[None, :4])[0], "tip_a")
+    np.testing.assert_allclose(ours, expected, atol=1e-14)

@@ -9,6 +9,7 @@ Frames: Pinocchio's world frame is the URDF root link's frame. Units: metres and
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -31,6 +32,47 @@ FRAME_LOOKUP_ORDER = (
     pin.FrameType.JOINT,
     pin.FrameType.SENSOR,
 )
+
+
+class URDFWarning(UserWarning):
+    """A URDF was loaded with a stated approximation (e.g. mimic joints left independent)."""
+
+
+def _mimic_relations(path: Path) -> list[tuple[str, str]]:
+    """``(mimic joint, master)`` of every URDF joint with a ``<mimic>`` element."""
+    from lxml import etree
+
+    root = etree.parse(str(path)).getroot()
+    return [(j.get("name"), m.get("joint")) for j in root.iter("joint")
+            for m in j.findall("mimic")]  # fmt: skip
+
+
+def _build_model(path: Path) -> pin.Model:
+    """Pinocchio's model of the URDF, with mimic joints following their masters.
+
+    Pinocchio numbers joints depth first, a link's children in the order of their joint names,
+    and accepts a mimic joint only after its master. A URDF whose mimic joint comes first (the
+    TALOS gripper of example-robot-data: ``gripper_left_inner_double_joint`` sorts before its
+    master ``gripper_left_joint``) is loaded without mimic support, every mimic joint then an
+    independent joint (locked at its neutral position unless a log names it), with a
+    :class:`URDFWarning` naming them; chains without them are unaffected.
+    """
+    try:
+        return pin.buildModelFromUrdf(str(path), mimic=True)
+    except (RuntimeError, ValueError) as error:
+        if "mimic" not in str(error):
+            raise
+        model = pin.buildModelFromUrdf(str(path))
+        names = [f"{joint} (mimics {master})" for joint, master in _mimic_relations(path)]
+        warnings.warn(
+            f"{path}: Pinocchio cannot load its mimic joints ({error}: it needs a mimic joint "
+            f"after its master, children ordered by joint name); loaded them as independent "
+            f"joints, locked at their neutral position unless a log names them: "
+            f"{', '.join(names)}. Chains without them are unaffected.",
+            URDFWarning,
+            stacklevel=3,
+        )
+        return model
 
 
 def _check_urdf_xml(path: Path) -> None:
@@ -80,7 +122,9 @@ class Robot:
             The robot, with Pinocchio joint and frame names equal to the URDF's joint and link
             names (fixed URDF joints become frames of type ``FIXED_JOINT``). Joints with a
             ``<mimic>`` element follow their master (Pinocchio's mimic joints, no coordinate of
-            their own; :mod:`adaptkin.model.mimic`).
+            their own; :mod:`adaptkin.model.mimic`); where Pinocchio cannot load them (a mimic
+            joint before its master in its order), they are independent joints, and a
+            :class:`URDFWarning` names them.
 
         Raises:
             URDFError: The file does not exist (a catalogue name says to use
@@ -98,7 +142,7 @@ class Robot:
             raise URDFError(f"URDF file not found: {path}")
         _check_urdf_xml(path)
         try:
-            model = pin.buildModelFromUrdf(str(path), mimic=True)
+            model = _build_model(path)
         except (RuntimeError, ValueError) as error:
             raise URDFError(f"Pinocchio cannot parse {path}: {error}") from error
         return cls(model, path, tuple(Path(d) for d in package_dirs))
