@@ -292,3 +292,26 @@ def test_a_pose_log_of_a_body_turned_from_the_frame_needs_the_frames_rotation():
                                 compare=False)  # fmt: skip
     assert offsets.fit.rms > 5e-3
     assert any("axes are turned from the frame's" in w for w in offsets.warnings)
+
+
+def test_a_fit_stopped_at_the_step_limit_says_so_and_names_its_least_determined_parameters():
+    from adaptkin.calibration.geometric_fit import FitSettings
+
+    entry = get_robot("ur5")
+    robot = Robot.from_urdf(entry.urdf_path)
+    geometry = GeometricModel(robot, "tool0", preset_names(robot, "tool0", "full", True, True))
+    theta = np.random.default_rng(3).normal(0.0, 3e-3, geometry.size)
+    log = posture_log(robot, geometry, theta, 40, 4, 1e-4)
+    done = identify_geometry(robot, "tool0", log, prior_scales=(None,), compare=False)
+    assert done.fit.converged and not any("Gauss-Newton steps" in w for w in done.warnings)
+    stopped = identify_geometry(robot, "tool0", log, prior_scales=(None,), compare=False,
+                                settings=FitSettings(max_iterations=1))  # fmt: skip
+    assert not stopped.fit.converged and stopped.fit.iterations >= 1
+    (warning,) = [w for w in stopped.warnings if "Gauss-Newton steps" in w]
+    assert "stopped at 1 Gauss-Newton steps" in warning
+    named = warning.split("least determined: ")[1].split(")")[0].split(", ")
+    assert len(named) == 3 and all(n.split(" = ")[0] in geometry.names for n in named)
+    # the stopped fit is still returned, whole: its estimate, report and files
+    summary = stopped.summary()
+    assert np.all(np.isfinite(summary["theta"])) and summary["converged"] is False
+    assert warning in summary["warnings"] and summary["iterations"] == stopped.fit.iterations

@@ -155,6 +155,9 @@ class GeometryFit:
         rms: RMS position error over the kept observations [m].
         keep: Mask (K,) of the observations kept by the robust rule.
         iterations: Gauss-Newton steps taken.
+        converged: Whether the last Levenberg-Marquardt run (the one that gave ``theta``)
+            converged; False: it stopped at ``FitSettings.max_iterations`` steps, still moving
+            (weakly determined directions wandering along a flat valley of the cost).
         names: Parameter names.
         fitted: Indices of the columns the fit moved (the identified ones; with priors, the
             informative ones, :func:`~adaptkin.calibration.geometric_directions.
@@ -174,6 +177,7 @@ class GeometryFit:
     rms: float
     keep: np.ndarray
     iterations: int
+    converged: bool = True
     names: list[str] = field(default_factory=list)
     fitted: list[int] = field(default_factory=list)
     weak: dict[int, float] = field(default_factory=dict)
@@ -247,7 +251,7 @@ def fit_geometry(
     for _structure in range(3):
         for _round in range(10):
             for _selection in range(5):
-                theta, r, J, steps = levenberg_marquardt(
+                theta, r, J, steps, converged = levenberg_marquardt(
                     geometry, start, data, keep, sigmas, prior_mean, s, fitted
                 )
                 iterations += steps
@@ -271,7 +275,7 @@ def fit_geometry(
                        weights, keys)  # fmt: skip
         if grown is None:
             break
-        identified, (theta, r, J, steps) = grown
+        identified, (theta, r, J, steps, converged) = grown
         fitted, start = list(identified), theta.copy()
         iterations += steps
     weak = {k: ratios.get(k, float("nan")) for k in identified if k not in fitted}
@@ -291,7 +295,7 @@ def fit_geometry(
         theta=theta, std=np.sqrt(np.maximum(np.diag(cov), 0.0)), cov=cov,
         identified=identified, dependent=dependent, combinations=combinations,
         condition=condition, sigma=sigma, rms=rms, keep=keep, iterations=iterations,
-        names=list(geometry.names), fitted=fitted, weak=weak,
+        converged=converged, names=list(geometry.names), fitted=fitted, weak=weak,
     )  # fmt: skip
 
 
@@ -299,7 +303,7 @@ def _grown(
     geometry: GeometricModel, theta: np.ndarray, data: tuple, keep: np.ndarray,
     sigmas: np.ndarray, prior_mean: np.ndarray, s: FitSettings, identified: list[int],
     r: np.ndarray, J: np.ndarray, weights: np.ndarray, keys: np.ndarray,
-) -> tuple[list[int], tuple[np.ndarray, np.ndarray, np.ndarray, int]] | None:  # fmt: skip
+) -> tuple[list[int], tuple[np.ndarray, np.ndarray, np.ndarray, int, bool]] | None:  # fmt: skip
     """Step 2 redone at a solution ``theta`` (module docstring; ``r``, ``J`` its residuals and
     Jacobian, as the last Levenberg-Marquardt pass left them): when the identified set grows
     there, the new directions are tried one at a time in pivot order (the best determined
@@ -332,7 +336,7 @@ def _grown(
             current, accepted, before = current + [column], trial, after
     if accepted is None:
         return None
-    return current, (accepted[0], accepted[1], accepted[2], steps)
+    return current, (accepted[0], accepted[1], accepted[2], steps, accepted[4])
 
 
 def _informative(

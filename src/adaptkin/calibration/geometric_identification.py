@@ -75,7 +75,11 @@ from adaptkin.calibration.noise_ratio import (
     estimate_orientation_weight,
     residual_ratio,
 )
-from adaptkin.calibration.result_checks import geometric_result_warnings, turns_the_frame
+from adaptkin.calibration.result_checks import (
+    geometric_result_warnings,
+    turns_the_frame,
+    unconverged_warning,
+)
 from adaptkin.calibration.urdf_export import write_calibrated_urdf
 from adaptkin.exceptions import InvalidArgument
 from adaptkin.io.logs import MeasurementLog
@@ -183,6 +187,8 @@ class GeometricIdentification:
             "residual_rms_m": fit.rms,
             "sigma_m": fit.sigma,
             "rejected": int((~fit.keep).sum()),
+            "iterations": fit.iterations,
+            "converged": fit.converged,
             "observations": self.observations,
             "prior_scale": self.prior_scale,
             "prior_choice": self.prior_choice,
@@ -393,6 +399,8 @@ def _identify(
     unturned = R is not None and not turns_the_frame(geometry)
     warnings = geometric_result_warnings(fit.sigma, x - x_fit, fit.keep, x, len(fit.identified),
                                          unturned)  # fmt: skip
+    stalled = unconverged_warning(fit, geometry, final.max_iterations)
+    warnings += [] if stalled is None else [stalled]
     ratio = estimated
     if R is not None and ratio is None:
         try:  # the final fit's ratio, for the report and the weight warning

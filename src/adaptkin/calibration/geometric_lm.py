@@ -92,11 +92,12 @@ def levenberg_marquardt(
     prior_mean: np.ndarray,
     s: FitSettings,
     columns: list[int],
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, int, bool]:
     """Step 4 of :mod:`adaptkin.calibration.geometric_fit` on the kept observations, moving
     only ``columns`` (the others stay where ``theta`` has them), at most ``s.max_iterations``
-    steps; returns the new
-    ``theta``, its residuals, Jacobian and the number of steps.
+    steps; returns the new ``theta``, its residuals, Jacobian, the number of steps, and whether
+    it converged (its last step below ``s.tolerance``, or no damping lowered the cost) rather
+    than stopped at ``s.max_iterations``.
 
     Each step solves the linearised, augmented system in columns scaled to unit norm,
     ``[J D^-1; sqrt(noise P) D^-1; sqrt(lambda) I] (D d) = [r; -sqrt(noise P) (theta -
@@ -119,7 +120,7 @@ def levenberg_marquardt(
         prior = prior_rows * (th[cols] - prior_mean[cols])
         return float(rows @ rows + noise * prior @ prior)
 
-    damping, iterations = 0.0, 0
+    damping, iterations, converged = 0.0, 0, False
     theta = theta.copy()
     while iterations < s.max_iterations:
         noise = noise_of(r) if has_prior.any() else 0.0
@@ -152,5 +153,6 @@ def levenberg_marquardt(
             damping = max(damping * 10.0, 1e-8)
         iterations += 1
         if not accepted or np.max(np.abs(step)) < s.tolerance:
+            converged = True
             break
-    return theta, r, J, iterations
+    return theta, r, J, iterations, converged

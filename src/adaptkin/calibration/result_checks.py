@@ -270,3 +270,26 @@ def nominal_positions(
     if len(task.position_rows) != 3:
         return None
     return lambda index: np.array([robot.frame_position(q, task.frame_id) for q in q_full[index]])
+
+
+def unconverged_warning(fit, geometry, max_iterations: int) -> str | None:
+    """A warning when the full model's fit stopped at ``max_iterations`` steps, still moving
+    (``fit.converged`` False, :class:`~adaptkin.calibration.geometric_fit.GeometryFit`), naming
+    its three least determined fitted parameters (largest standard deviation in their unit):
+    directions the data determine weakly, which wander along a flat valley of the cost, so the
+    estimate depends on where the iteration stopped. None when it converged."""
+    if fit.converged:
+        return None
+    joints = [k for k in fit.fitted if geometry.parameters[k].kind not in ("base", "marker")]
+    weakest = sorted(joints or fit.fitted, key=lambda k: -fit.std[k])[:3]
+    units = geometry.units()
+    named = ", ".join(
+        f"{geometry.names[k]} = {fit.theta[k]:.3g} +- {fit.std[k]:.2g} {units[k]}" for k in weakest
+    )
+    return (
+        f"the fit stopped at {max_iterations} Gauss-Newton steps (FitSettings.max_iterations) "
+        f"still moving: directions the data determine weakly wander along a flat valley of the "
+        f"cost, and the estimate depends on where it stopped (least determined: {named}); "
+        "priors hold them (identify --prior-scale S, or the cross-validated choice), and "
+        "postures spread over every joint's range determine them"
+    )
