@@ -78,6 +78,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from adaptkin_tiago_diagnostics import figaroh_names  # noqa: E402
 from figaroh_ur10 import read_rows  # noqa: E402
 from kfold import pose_errors, protocol_folds, rms, rows  # noqa: E402
+from talos_contact import SHA256  # noqa: E402
 
 MODELS = ("registration", "joint_offset", "full_params")
 JOINTS = ("torso_1_joint", "torso_2_joint", *(f"arm_left_{i}_joint" for i in range(1, 8)))
@@ -89,8 +90,6 @@ BASE_START = (-0.16, 0.047, 0.16)
 #: flat along the still wrist's directions here and fit_geometry's default 50 stop short of the
 #: minimum (the real session's folds take 115 to about 1300)
 REFIT_ITERATIONS = 5000
-#: sha256 of figaroh-examples' talos_left_arm_02_10_contact.csv (commit c0b5c7f)
-SHA256 = "36b7a3b92f468b6ee7c0aa1e204c9a2126c84869c778ad34dc061c80aeb25919"
 
 
 def config(path: Path, level: str, data_file: Path) -> Path:
@@ -225,7 +224,7 @@ def adaptkin_refit(args, names_by_fold) -> dict:
         position += list(p)
         folds.append({"parameters": geometry.size, "fitted": len(fit.fitted),
                       "held_out_position_rms_mm": rms(p), "train_position_rms_mm": fit.rms * 1e3,
-                      "iterations": fit.iterations})  # fmt: skip
+                      "iterations": fit.iterations, "converged": fit.converged})  # fmt: skip
     p = np.array(position)
     return {"position_rms_mm": rms(p), "position_max_mm": float(p.max()), "folds": folds}
 
@@ -309,7 +308,11 @@ def main(argv: list[str] | None = None) -> list[dict]:
                     f"{refit['position_rms_mm']:.3f} ({refit['position_max_mm']:.2f}) mm, "
                     f"train {min(rf):.3f}-{max(rf):.3f} mm, {min(steps)}-{max(steps)} "
                     "Gauss-Newton steps"
-                    + (" (STOPPED AT THE CAP)" if max(steps) >= REFIT_ITERATIONS else "")
+                    + (
+                        ""
+                        if all(f["converged"] for f in refit["folds"])
+                        else " (STOPPED AT THE CAP)"
+                    )
                 )
                 if args.regularization:
                     print(

@@ -114,7 +114,8 @@ def held_out(
             "orientation_weight": ident.orientation_weight,
             "train_position_rms_mm": ident.fit.rms * 1e3,
             "weight_warning": any("orientation rows weighted" in w for w in ident.warnings),
-            "condition": ident.fit.condition,
+            "condition": ident.fit.condition, "iterations": ident.fit.iterations,
+            "converged": ident.fit.converged,
             "least_determined": least_determined(ident),
         })  # fmt: skip
     p, o = np.array(position), np.array(orientation)

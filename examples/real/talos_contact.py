@@ -88,7 +88,9 @@ def main(argv: list[str] | None = None) -> list[dict]:
             f"train {min(f['train_position_rms_mm'] for f in folds):.2f}-"
             f"{max(f['train_position_rms_mm'] for f in folds):.2f} mm, condition "
             f"{min(f['condition'] for f in folds):.3g}-{max(f['condition'] for f in folds):.3g}"
-            f", {result['seconds']:.0f} s",
+            f", Gauss-Newton steps {[f['iterations'] for f in folds]}"
+            + ("" if all(f["converged"] for f in folds) else " (a fold stopped at the limit)")
+            + f", {result['seconds']:.0f} s",
             flush=True,
         )
     if args.json is not None:
