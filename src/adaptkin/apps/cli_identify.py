@@ -397,4 +397,6 @@ def identify_sessions_command(
     written = ident.write(out)
     for line in ident.lines():
         click.echo(line)
+    for warning in ident.warnings:
+        click.echo(f"warning: {warning}", err=True)
     click.echo(f"wrote {out}/" + ", ".join(written))

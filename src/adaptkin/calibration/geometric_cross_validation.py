@@ -5,7 +5,12 @@ prior scales it chooses among (:mod:`adaptkin.calibration.geometric_identificati
 ``cross_validated_rms`` fits the model on every fold's complement
 (:func:`adaptkin.calibration.geometric_fit.fit_geometry`, statistics off) and pools the squared
 position errors [m^2] of each fold's observations at that fit: the RMS of the norm of the
-position error over all held-out observations [m]. Folds are contiguous stretches of a motion
+position error over all held-out observations [m]; :func:`cross_validation` also counts the
+fold fits that stopped at ``FitSettings.max_iterations`` still moving. :func:`choose_prior_scale`
+takes the scale of lowest RMS among those whose fold fits all converged: a fold fit that stopped
+short is not the estimate of its scale (its figure depends on where the iteration stopped, and
+the final fit at that scale would stop short too), so such a scale is chosen only when no scale
+converged. Folds are contiguous stretches of a motion
 log (:func:`fold_kind`: successive samples nearly the same configuration), every ``folds``-th
 observation for static postures, or index sets given by the caller (sessions: each fold holds
 part of every session). The priors of a scale are ``sigma_kind = scale * PRIOR_SIGMAS[kind]``
@@ -15,6 +20,7 @@ part of every session). The priors of a scale are ``sigma_kind = scale * PRIOR_S
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -24,7 +30,10 @@ from adaptkin.model.geometric_model import GeometricModel
 __all__ = [
     "MOTION_STEP_RATIO",
     "PRIOR_SCALES",
+    "CrossValidation",
+    "choose_prior_scale",
     "cross_validated_rms",
+    "cross_validation",
     "fold_kind",
     "folds_of",
     "prior_sigmas",
@@ -60,6 +69,49 @@ def folds_of(K: int, folds: int, kind: str = "interleaved") -> list[np.ndarray]:
     return [order[k::folds] for k in range(folds)]
 
 
+@dataclass(frozen=True)
+class CrossValidation:
+    """The cross-validation of one model and prior scale.
+
+    Attributes:
+        rms: Pooled held-out position RMS [m].
+        stopped: Fold fits that stopped at ``FitSettings.max_iterations`` still moving.
+        fits: Fold fits.
+    """
+
+    rms: float
+    stopped: int
+    fits: int
+
+
+def cross_validation(
+    geometry: GeometricModel,
+    q: np.ndarray,
+    x: np.ndarray,
+    R: np.ndarray | None,
+    settings: FitSettings,
+    folds: int = 5,
+    kind: str = "interleaved",
+    theta0: np.ndarray | None = None,
+    held_out: Sequence[np.ndarray] | None = None,
+) -> CrossValidation:
+    """Position RMS [m] on each fold's observations of the fit on the others, pooled, and how
+    many fold fits stopped short; folds of ``kind`` (:func:`fold_kind`), or the index sets
+    ``held_out`` when given; every fit starts at ``theta0``
+    (:func:`~adaptkin.calibration.geometric_fit.fit_geometry`'s)."""
+    squares, stopped = [], 0
+    sets = folds_of(len(q), folds, kind) if held_out is None else held_out
+    for held in sets:
+        train = np.setdiff1d(np.arange(len(q)), held)
+        R_train = None if R is None else R[train]
+        fit = fit_geometry(geometry, q[train], x[train], R_train, settings, theta0,
+                           statistics=False)  # fmt: skip
+        stopped += not fit.converged
+        x_held, _, _ = predict(geometry, fit.theta, q[held])
+        squares.append(np.sum((x_held - x[held]) ** 2, axis=1))
+    return CrossValidation(float(np.sqrt(np.mean(np.concatenate(squares)))), stopped, len(sets))
+
+
 def cross_validated_rms(
     geometry: GeometricModel,
     q: np.ndarray,
@@ -71,18 +123,31 @@ def cross_validated_rms(
     theta0: np.ndarray | None = None,
     held_out: Sequence[np.ndarray] | None = None,
 ) -> float:
-    """Position RMS [m] on each fold's observations of the fit on the others, pooled; folds
-    of ``kind`` (:func:`fold_kind`), or the index sets ``held_out`` when given; every fit
-    starts at ``theta0`` (:func:`~adaptkin.calibration.geometric_fit.fit_geometry`'s)."""
-    squares = []
-    for held in folds_of(len(q), folds, kind) if held_out is None else held_out:
-        train = np.setdiff1d(np.arange(len(q)), held)
-        R_train = None if R is None else R[train]
-        fit = fit_geometry(geometry, q[train], x[train], R_train, settings, theta0,
-                           statistics=False)  # fmt: skip
-        x_held, _, _ = predict(geometry, fit.theta, q[held])
-        squares.append(np.sum((x_held - x[held]) ** 2, axis=1))
-    return float(np.sqrt(np.mean(np.concatenate(squares))))
+    """:func:`cross_validation`'s pooled RMS [m] alone."""
+    return cross_validation(geometry, q, x, R, settings, folds, kind, theta0, held_out).rms
+
+
+def choose_prior_scale(
+    scores: dict[float | None, CrossValidation], by: str = "cross-validation"
+) -> tuple[float | None, str | None]:
+    """The scale of lowest RMS among those whose fits all converged (any scale when none did),
+    and a note naming the scales left out for stopping short when one of them had the lowest
+    RMS (None otherwise); ``by`` names the score in the note."""
+    converged = [s for s, v in scores.items() if v.stopped == 0] or list(scores)
+    chosen = min(converged, key=lambda s: scores[s].rms)
+    best = min(scores, key=lambda s: scores[s].rms)
+    if best == chosen:
+        return chosen, None
+    left = ", ".join(
+        f"{'none' if s is None else s} ({v.stopped} of {v.fits} stopped, {v.rms * 1e3:.3g} mm)"
+        for s, v in scores.items()
+        if v.stopped and v.rms < scores[chosen].rms
+    )
+    return chosen, (
+        f"prior scale {'none' if chosen is None else chosen} chosen by {by} "
+        f"({scores[chosen].rms * 1e3:.3g} mm); left out, although lower, because some of their "
+        f"fits stopped at the Gauss-Newton step limit still moving: {left}"
+    )
 
 
 def prior_sigmas(scale: float | None) -> dict[str, float] | None:

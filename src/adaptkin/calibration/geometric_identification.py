@@ -11,10 +11,13 @@ motion; positions ``x, y, z`` [m] in the tracker frame and, for 6-D pose logs, t
 2. chooses the strength of Gaussian priors on the translation, rotation and offset parameters
    (MAP) by ``folds``-fold cross-validation over the observations: ``sigma_kind = scale *
    PRIOR_SIGMAS[kind]`` for each ``scale`` of ``prior_scales`` (None: no prior), the lowest
-   held-out position RMS wins, and the final fit uses it. With ``prior_log`` (another session
-   of the same arm), the scale is instead the one whose fit on the whole log has the lowest
-   position RMS on that session: cross-validation within one session cannot see what changes
-   from session to session (docs/real-data.md, "Every session as the training session");
+   held-out position RMS among the scales whose fold fits all converged wins
+   (:func:`~adaptkin.calibration.geometric_cross_validation.choose_prior_scale`; a scale left
+   out for that is named in the warnings), and the final fit uses it. With ``prior_log``
+   (another session of the same arm), the scale is instead the one whose fit on the whole log
+   has the lowest position RMS on that session: cross-validation within one session cannot see
+   what changes from session to session (docs/real-data.md, "Every session as the training
+   session");
 3. compares the models ``translations``, ``offsets`` and ``full`` (with the same base and
    marker choice) by the same cross-validation, so that the report says which model the data
    support;
@@ -58,7 +61,10 @@ from adaptkin.calibration.frames_file import Frames, write_frames
 from adaptkin.calibration.geometric_cross_validation import (
     MOTION_STEP_RATIO,
     PRIOR_SCALES,
+    CrossValidation,
+    choose_prior_scale,
     cross_validated_rms,
+    cross_validation,
     fold_kind,
     prior_sigmas,
 )
@@ -361,7 +367,7 @@ def _identify(
     qc, xc, Rc = q[::stride], x[::stride], None if R is None else R[::stride]
     cv: dict[str, float] = {}
     on_log: dict[str, float] = {}
-    how = "cross-validation"
+    how, choice_note = "cross-validation", None
     full_fits: dict[str, GeometryFit] = {}  # fits on the whole log, by prior scale
     if len(prior_scales) == 1:
         chosen, how = prior_scales[0], "fixed"
@@ -372,12 +378,19 @@ def _identify(
             full_fits[str(scale)] = one
             x_model, _, _ = predict(geometry, one.theta, qv)
             on_log[str(scale)] = float(np.sqrt(np.mean(np.sum((x_model - xv) ** 2, axis=1))))
-        chosen, how = min(prior_scales, key=lambda s: on_log[str(s)]), "chosen on the prior log"
+        chosen, choice_note = choose_prior_scale(
+            {s: CrossValidation(on_log[str(s)], int(not full_fits[str(s)].converged), 1)
+             for s in prior_scales}, "the RMS on the prior log",
+        )  # fmt: skip
+        how = "chosen on the prior log"
     else:
-        for scale in prior_scales:
-            fit_settings = replace(settings, priors=prior_sigmas(scale))
-            cv[str(scale)] = cross_validated_rms(geometry, qc, xc, Rc, fit_settings, folds, kind)
-        chosen = min(prior_scales, key=lambda s: cv[str(s)])
+        scores = {
+            scale: cross_validation(geometry, qc, xc, Rc, replace(settings,
+                                    priors=prior_sigmas(scale)), folds, kind)
+            for scale in prior_scales
+        }  # fmt: skip
+        cv = {str(scale): score.rms for scale, score in scores.items()}
+        chosen, choice_note = choose_prior_scale(scores)
     final = replace(settings, priors=prior_sigmas(chosen))
     fit = full_fits.get(str(chosen)) or fit_geometry(geometry, q, x, R, final)
     comparison: dict[str, float] = {}
@@ -400,7 +413,7 @@ def _identify(
     warnings = geometric_result_warnings(fit.sigma, x - x_fit, fit.keep, x, len(fit.identified),
                                          unturned)  # fmt: skip
     stalled = unconverged_warning(fit, geometry, final.max_iterations)
-    warnings += [] if stalled is None else [stalled]
+    warnings += [note for note in (choice_note, stalled) if note is not None]
     ratio = estimated
     if R is not None and ratio is None:
         try:  # the final fit's ratio, for the report and the weight warning

@@ -28,7 +28,9 @@ from threadpoolctl import threadpool_limits
 from adaptkin.calibration.frames_file import write_frames
 from adaptkin.calibration.geometric_cross_validation import (
     PRIOR_SCALES,
+    choose_prior_scale,
     cross_validated_rms,
+    cross_validation,
     prior_sigmas,
 )
 from adaptkin.calibration.geometric_fit import FitSettings, GeometryFit, fit_geometry, predict
@@ -38,6 +40,7 @@ from adaptkin.calibration.geometric_sessions import (
     registered_start,
     session_configurations,
 )
+from adaptkin.calibration.result_checks import unconverged_warning
 from adaptkin.calibration.urdf_export import write_calibrated_urdf
 from adaptkin.exceptions import InvalidArgument
 from adaptkin.io.logs import MeasurementLog
@@ -63,6 +66,10 @@ class SessionIdentification:
             priors; empty when not asked).
         orientation_weight: ``w_R`` [m/rad] of the orientation rows (the settings' stated
             noise ratio); None for position logs.
+        warnings: A prior scale left out of the choice because its fold fits stopped short
+            (:func:`~adaptkin.calibration.geometric_cross_validation.choose_prior_scale`), a
+            final fit that stopped at the step limit
+            (:func:`~adaptkin.calibration.result_checks.unconverged_warning`).
     """
 
     sessions: SessionGeometry
@@ -73,6 +80,7 @@ class SessionIdentification:
     rms_by_session: list[float]
     comparison: dict[str, float] = field(default_factory=dict)
     orientation_weight: float | None = None
+    warnings: list[str] = field(default_factory=list)
 
     def summary(self) -> dict[str, Any]:
         """JSON-ready results."""
@@ -93,6 +101,9 @@ class SessionIdentification:
             "prior_scale": self.prior_scale,
             "cross_validated_rms_m_by_prior_scale": self.cv_by_scale,
             "cross_validated_rms_m_by_model": self.comparison,
+            "iterations": fit.iterations,
+            "converged": fit.converged,
+            "warnings": self.warnings,
         }
 
     def lines(self) -> list[str]:
@@ -214,16 +225,19 @@ def _identify_sessions(
         np.concatenate([np.flatnonzero(session == s)[k::folds] for s in range(len(qs))])
         for k in range(folds)
     ]
+    choice_note = None
     if len(prior_scales) == 1:
         chosen = prior_scales[0]
     else:
-        for scale in prior_scales:
-            fit_settings = replace(settings, priors=prior_sigmas(scale))
-            cv[str(scale)] = cross_validated_rms(
-                combined, q_all, x_all, R_all, fit_settings,  # type: ignore[arg-type]
-                theta0=start, held_out=held_out,
-            )  # fmt: skip
-        chosen = min(prior_scales, key=lambda s: cv[str(s)])
+        scores = {
+            scale: cross_validation(
+                combined, q_all, x_all, R_all,  # type: ignore[arg-type]
+                replace(settings, priors=prior_sigmas(scale)), theta0=start, held_out=held_out,
+            )
+            for scale in prior_scales
+        }  # fmt: skip
+        cv = {str(scale): score.rms for scale, score in scores.items()}
+        chosen, choice_note = choose_prior_scale(scores)
     final = replace(settings, priors=prior_sigmas(chosen))
     fit = fit_geometry(combined, q_all, x_all, R_all, final, theta0=start)  # type: ignore[arg-type]
     comparison: dict[str, float] = {}
@@ -244,4 +258,7 @@ def _identify_sessions(
     errors = np.sum((x_fit - x_all) ** 2, axis=1)
     rms = [float(np.sqrt(np.mean(errors[session == s]))) for s in range(len(qs))]
     weight = None if R_all is None else final.orientation_weight
-    return SessionIdentification(combined, fit, names, chosen, cv, rms, comparison, weight)
+    stalled = unconverged_warning(fit, combined, final.max_iterations)
+    warnings = [note for note in (choice_note, stalled) if note is not None]
+    return SessionIdentification(combined, fit, names, chosen, cv, rms, comparison, weight,
+                                 warnings)  # fmt: skip
