@@ -45,13 +45,14 @@ def test_a_small_arm_stays_within_its_limits_and_starts_near_the_true_base():
 
 
 def test_a_start_in_the_controllers_parameters_converges_noise_free():
-    # on the Z1 some base and joint-origin parameters are held: the registration is expressed
-    # in the estimated columns, the held ones at nominal
+    # on the Z1 some joint-origin parameters are held (the base and the marker pivot first, so
+    # the registration's own parameters are all estimated): the registration is expressed in
+    # the estimated columns, the held ones at nominal
     z1 = load_robot("z1")
     experiment = geometric_arm_experiment(z1, None, "x,y,z", None, "full", True, True,
                                           duration=5.0, rate=500.0)  # fmt: skip
     held = [n for n in experiment.geometry.names if n not in experiment.estimated]
-    assert any(n.startswith("base.") for n in held)
+    assert held and not any(n.startswith(("base.", "marker.")) for n in held)
     start = experiment.theta_initial
     assert np.all(start[[experiment.geometry.names.index(n) for n in held]] == 0.0)
     run = experiment.run()

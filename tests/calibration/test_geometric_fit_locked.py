@@ -42,8 +42,10 @@ def test_locked_joints_rotations_are_not_chosen_for_a_translation_direction(simu
     still = still_joints(geometry, run.q)
     assert still == ["j1", "j4", "j5"]
     keys = pivot_keys(geometry, still)
-    assert np.array_equal(keys // 2, branch_keys(geometry))  # the branch classes kept
-    late = {n for n, k in zip(geometry.names, keys, strict=True) if k % 2}
+    frame = np.array([p.kind in ("base", "marker") for p in geometry.parameters])
+    assert np.all(keys[frame] == 0) and np.all(keys[~frame] > 0)  # the frames first
+    assert np.array_equal((keys[~frame] - 1) // 2, branch_keys(geometry)[~frame])  # branches
+    late = {n for n, k, f in zip(geometry.names, keys, frame, strict=True) if not f and k % 2 == 0}
     assert late == {f"{j}.{a}" for j in still for a in ("rx", "ry", "rz", "offset")}
     fit = fit_geometry(geometry, run.q[::10], run.x[::10], None)
     assert fit.iterations < 20  # converged, not wandering along a flat valley

@@ -88,10 +88,16 @@ def test_each_hint_does_what_it_says(arm):
     no_base = [n for n in names if not n.startswith("base.")]
     known = analyse_geometry(GeometricModel(robot, "tool", no_base), q).base_parameters
     assert {"j1.offset", "j1.x"} <= set(known)
-    # what no measurement of this point separates stays dependent under every counterfactual
-    duplicates = [n for n, h in hints.items() if h.startswith("none")]
-    six_d = analyse_geometry(GeometricModel(robot, "tool", names), q, orientation=0.1)
-    assert duplicates and set(duplicates) <= set(six_d.dependent)
+    # the base and the marker carry what they can (they pivot first): a joint parameter that
+    # duplicates one of them is identifiable once that frame is known
+    assert hints["tool_joint.x"] == "needs the marker position known (not estimated)"
+    # what no measurement of this point separates stays dependent under every counterfactual:
+    # without the frames in the model, duplicates among the joints' own parameters
+    joints_only = preset_names(robot, "tool", "full")
+    alone = analyse_geometry(GeometricModel(robot, "tool", joints_only), q).dependent
+    duplicates = [n for n, (_, h) in alone.items() if h.startswith("none")]
+    six_d = analyse_geometry(GeometricModel(robot, "tool", joints_only), q, orientation=0.1)
+    assert {"j1.rz", "tool_joint.z"} <= set(duplicates) <= set(six_d.dependent)
 
 
 def test_a_joint_that_does_not_move_is_named(arm):

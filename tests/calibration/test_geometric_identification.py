@@ -107,7 +107,9 @@ def test_a_prior_log_chooses_the_prior_scale_by_its_own_rms_and_beats_cross_vali
     robot = Robot.from_urdf(entry.urdf_path)
     geometry = GeometricModel(robot, "tool0", preset_names(robot, "tool0", "full", True, True))
     theta = np.random.default_rng(7).normal(0.0, 2e-3, geometry.size)
-    train = posture_log(robot, geometry, theta, 20, 8, noise=5e-4)
+    # seed 11: a case where the two choices differ (asserted below); with seed 8 they did
+    # until the base and marker pivoted first, and then agreed
+    train = posture_log(robot, geometry, theta, 20, 11, noise=5e-4)
     other = posture_log(robot, geometry, theta, 80, 9)
     third = posture_log(robot, geometry, theta, 80, 10)
     scales = (None, 10.0)  # cross-validation chooses None here, the other session 10

@@ -148,4 +148,6 @@ def test_a_plan_names_the_combinations_the_fit_estimates(ur5) -> None:  # type: 
     a = predict_accuracy(model, Q, NOISE, Q_held, named)
     b = predict_accuracy(model, Q, NOISE, Q_held, plain)
     assert a.held_out_rms == pytest.approx(b.held_out_rms, rel=1e-9)
-    assert predict_accuracy(model, Q, NOISE, Q_held).names == a.names  # the default
+    default = predict_accuracy(model, Q, NOISE, Q_held)  # named on design and held-out rows
+    assert default.held_out_rms == pytest.approx(a.held_out_rms, rel=1e-9)
+    assert {"base.x", "base.y", "base.z", "marker.x", "marker.y", "marker.z"} <= set(default.names)

@@ -141,8 +141,20 @@ def branch_keys(geometry: GeometricModel) -> np.ndarray:
 
 def pivot_keys(geometry: GeometricModel, still: Iterable[str] = ()) -> np.ndarray:
     """The pivot classes (int (p,)) of the batch fit's and the identifiability analysis'
-    pivoted QR: :func:`branch_keys`, and within each branch class the origin rotations and
-    offsets of the joints in ``still`` after every other column.
+    pivoted QR: the base and the marker first, then the joints' parameters by
+    :func:`branch_keys`, and within each branch class the origin rotations and offsets of the
+    joints in ``still`` after every other column.
+
+    The base and the marker come first so that they carry every direction they can, and the
+    joints only what the frames cannot (FIGAROH drops the joint parameters the frames absorb
+    for the same reason). The frames are unknown and have no prior, so the priors on the joint
+    kinds act only on the joints' own deviations; and a joint parameter carrying a frame's
+    direction makes the fit nonlinear where it need not be: of the marker's translations
+    across the last joint's axis and that joint's offset (exactly dependent for a point), the
+    analysis could pick one translation and the offset (weights 1 and 0.9995 break exact ties
+    only), i.e. the marker in polar coordinates, and on noise-free UR5 postures
+    (tests/calibration/test_prior_choice.py) Levenberg-Marquardt then stalled 0.46 mm RMS from
+    the exact solution, the offset at -0.22 rad, for 1000 steps.
 
     With a joint still in the data, the rigid rest of the chain is seen as a point (or a frame)
     and its rotations' columns are combinations of the translations' to first order only
@@ -153,10 +165,12 @@ def pivot_keys(geometry: GeometricModel, still: Iterable[str] = ()) -> np.ndarra
     one joint locked, Levenberg-Marquardt drove the locked joint's origin rotation to -0.98
     rad, and held out, with the joint moving, the fit was 1.48 mm off. In a later class they
     are chosen only for what no other column carries (a 6-D pose task's orientation)."""
-    keys = 2 * np.asarray(branch_keys(geometry), dtype=int)
+    keys = 2 * np.asarray(branch_keys(geometry), dtype=int) + 1
     still = set(still)
     for k, parameter in enumerate(geometry.parameters):
-        if parameter.owner in still and parameter.kind in ("rotation", "offset"):
+        if parameter.kind in ("base", "marker"):
+            keys[k] = 0
+        elif parameter.owner in still and parameter.kind in ("rotation", "offset"):
             keys[k] += 1
     return keys
 

@@ -46,8 +46,8 @@ from typing import Any, Protocol
 import numpy as np
 
 from adaptkin.calibration.geometric_directions import (
-    branch_keys,
     identified_columns,
+    pivot_keys,
     pivot_order,
     preference,
     visible,
@@ -172,8 +172,9 @@ def fit_representatives(
     combination named by the parameter the batch fit would move for it: for the full
     geometric model, the pivoted QR with :func:`adaptkin.calibration.geometric_fit.
     fit_geometry`'s tie-breaking (:func:`~adaptkin.calibration.geometric_directions.
-    preference`: base and marker before joint offsets before origins; the measured branch's
-    parameters first, :func:`~adaptkin.calibration.geometric_directions.branch_keys`; with the
+    preference`: base and marker before joint offsets before origins; the base and the marker
+    first, then the measured branch's parameters, :func:`~adaptkin.calibration.
+    geometric_directions.pivot_keys`; with the
     configurations ``q`` (K, nq) the stack is over, the rotations and offsets of joints still in
     them last, :func:`~adaptkin.calibration.geometric_directions.pivot_order`), so that
     a plan reports ``base.x`` where the fit estimates it, not an equal column such as the first
@@ -186,7 +187,7 @@ def fit_representatives(
         return structural_columns(A, rcond)
     geometry = model.geometry
     J = A.reshape(-1, A.shape[-1])
-    weights, keys = (preference(geometry), branch_keys(geometry)) if q is None else pivot_order(
+    weights, keys = (preference(geometry), pivot_keys(geometry)) if q is None else pivot_order(
         geometry, np.asarray(q, dtype=float))  # fmt: skip
     chosen = identified_columns(J, rcond, weights, keys)
     return np.array(sorted(int(k) for k in chosen), dtype=int)
