@@ -61,10 +61,7 @@ from adaptkin.calibration.frames_file import Frames, write_frames
 from adaptkin.calibration.geometric_cross_validation import (
     MOTION_STEP_RATIO,
     PRIOR_SCALES,
-    CrossValidation,
-    choose_prior_scale,
     cross_validated_rms,
-    cross_validation,
     fold_kind,
     prior_sigmas,
 )
@@ -81,6 +78,7 @@ from adaptkin.calibration.noise_ratio import (
     estimate_orientation_weight,
     residual_ratio,
 )
+from adaptkin.calibration.prior_choice import choose_prior
 from adaptkin.calibration.result_checks import (
     geometric_result_warnings,
     turns_the_frame,
@@ -365,34 +363,15 @@ def _identify(
     kind = fold_kind(q)
     stride = max(1, len(q) // max_cv)
     qc, xc, Rc = q[::stride], x[::stride], None if R is None else R[::stride]
-    cv: dict[str, float] = {}
-    on_log: dict[str, float] = {}
-    how, choice_note = "cross-validation", None
-    full_fits: dict[str, GeometryFit] = {}  # fits on the whole log, by prior scale
-    if len(prior_scales) == 1:
-        chosen, how = prior_scales[0], "fixed"
-    elif prior_log is not None:
+    prior_data = None
+    if prior_log is not None:
         qv, xv, _ = log_arrays(robot, prior_log)
-        for scale in prior_scales:
-            one = fit_geometry(geometry, q, x, R, replace(settings, priors=prior_sigmas(scale)))
-            full_fits[str(scale)] = one
-            x_model, _, _ = predict(geometry, one.theta, qv)
-            on_log[str(scale)] = float(np.sqrt(np.mean(np.sum((x_model - xv) ** 2, axis=1))))
-        chosen, choice_note = choose_prior_scale(
-            {s: CrossValidation(on_log[str(s)], int(not full_fits[str(s)].converged), 1)
-             for s in prior_scales}, "the RMS on the prior log",
-        )  # fmt: skip
-        how = "chosen on the prior log"
-    else:
-        scores = {
-            scale: cross_validation(geometry, qc, xc, Rc, replace(settings,
-                                    priors=prior_sigmas(scale)), folds, kind)
-            for scale in prior_scales
-        }  # fmt: skip
-        cv = {str(scale): score.rms for scale, score in scores.items()}
-        chosen, choice_note = choose_prior_scale(scores)
+        prior_data = (qv, xv)
+    choice = choose_prior(geometry, (q, x, R), (qc, xc, Rc), settings, prior_scales, folds, kind,
+                          prior_data)  # fmt: skip
+    chosen, cv = choice.scale, choice.cv_by_scale
     final = replace(settings, priors=prior_sigmas(chosen))
-    fit = full_fits.get(str(chosen)) or fit_geometry(geometry, q, x, R, final)
+    fit = choice.fit or fit_geometry(geometry, q, x, R, final)
     comparison: dict[str, float] = {}
     if compare and not params:
         for preset in MODELS:
@@ -413,7 +392,7 @@ def _identify(
     warnings = geometric_result_warnings(fit.sigma, x - x_fit, fit.keep, x, len(fit.identified),
                                          unturned)  # fmt: skip
     stalled = unconverged_warning(fit, geometry, final.max_iterations)
-    warnings += [note for note in (choice_note, stalled) if note is not None]
+    warnings += [note for note in (choice.note, stalled) if note is not None]
     ratio = estimated
     if R is not None and ratio is None:
         try:  # the final fit's ratio, for the report and the weight warning
@@ -423,6 +402,6 @@ def _identify(
         warning = None if ratio is None else ratio.weight_warning(final.orientation_weight)
         warnings += [] if warning is None else [warning]
     return GeometricIdentification(geometry, fit, chosen, cv, comparison, len(q), named,
-                                   off_branch, how, on_log, kind, warnings,
+                                   off_branch, choice.how, choice.on_log_by_scale, kind, warnings,
                                    None if R is None else final.orientation_weight, ratio,
                                    estimated is not None)  # fmt: skip
