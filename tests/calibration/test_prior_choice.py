@@ -14,6 +14,7 @@ from adaptkin.calibration.geometric_cross_validation import (
     CrossValidation,
     choose_prior_scale,
     cross_validation,
+    separation,
 )
 from adaptkin.calibration.geometric_fit import FitSettings, predict
 from adaptkin.calibration.geometric_identification import log_arrays
@@ -56,3 +57,43 @@ def test_cross_validation_counts_the_fold_fits_that_stopped(ur5_full_model):
     assert (done.stopped, done.fits) == (0, 5) and done.rms < 1e-9
     short = cross_validation(geometry, q, x, None, FitSettings(max_iterations=1))
     assert (short.stopped, short.fits) == (5, 5) and short.rms > done.rms
+
+
+def scored(rms_squares, kind="interleaved"):
+    """A CrossValidation from per-fold squared errors [m^2]."""
+    squares = tuple(np.asarray(f, dtype=float) for f in rms_squares)
+    rms = float(np.sqrt(np.mean(np.concatenate(squares))))
+    return CrossValidation(rms, 0, len(squares), squares, kind)
+
+
+def test_a_choice_the_folds_hardly_separate_is_said_to_be_marginal():
+    rng = np.random.default_rng(0)
+    base = [rng.uniform(1e-6, 2e-6, 8) for _ in range(5)]  # [m^2], 40 observations
+    # clearly worse on every observation: separated, nothing to say
+    worse = [b + 1e-6 for b in base]
+    assert choose_prior_scale({3.0: scored(base), 10.0: scored(worse)}) == (3.0, None)
+    assert separation(scored(base), scored(worse)) > 100
+    # worse on average by less than the spread of the per-observation differences: marginal
+    noisy = [b + rng.normal(2e-8, 5e-7, b.size) for b in base]
+    chosen, note = choose_prior_scale({3.0: scored(base), 10.0: scored(noisy)})
+    assert chosen == 3.0 and note is not None
+    assert "hardly separates prior scale 3.0" in note and "per-observation" in note
+    assert "--prior-log" in note
+    z = separation(scored(base), scored(noisy))
+    assert 0 <= z < 2 and f"{z:.2g} standard errors" in note
+    # identical predictions: no choice to doubt
+    assert separation(scored(base), scored(base)) == float("inf")
+
+
+def test_a_motion_pairs_the_folds_not_its_correlated_samples():
+    rng = np.random.default_rng(1)
+    base = [rng.uniform(1e-6, 2e-6, 200) for _ in range(5)]
+    # every sample of a fold shifted alike (one fold's fit): per sample it looks decisive,
+    # per fold it is one unit of five
+    shifted = [b + shift for b, shift in zip(base, (3e-7, -2e-7, 4e-7, -3e-7, 2e-7), strict=True)]
+    per_sample = separation(scored(base), scored(shifted))
+    per_fold = separation(scored(base, "blocked"), scored(shifted, "blocked"))
+    assert per_sample > 2 > per_fold
+    chosen, note = choose_prior_scale({None: scored(base, "blocked"),
+                                       1.0: scored(shifted, "blocked")})  # fmt: skip
+    assert chosen is None and "per-fold differences" in note

@@ -30,6 +30,7 @@ from adaptkin.model.geometric_model import GeometricModel
 __all__ = [
     "MOTION_STEP_RATIO",
     "PRIOR_SCALES",
+    "MARGINAL",
     "CrossValidation",
     "choose_prior_scale",
     "cross_validated_rms",
@@ -37,10 +38,15 @@ __all__ = [
     "fold_kind",
     "folds_of",
     "prior_sigmas",
+    "separation",
 ]
 
 #: Prior scales tried by default (None: no prior), in units of :data:`PRIOR_SIGMAS`.
 PRIOR_SCALES: tuple[float | None, ...] = (None, 10.0, 3.0, 1.0, 0.3)
+
+#: Fewer standard errors than this between the chosen prior scale's cross-validated mean
+#: squared error and the next scale's make the choice marginal (:func:`choose_prior_scale`).
+MARGINAL = 2.0
 
 #: A log whose successive samples are closer in joint space (median step) than this fraction
 #: of the samples' spread (RMS distance from their mean) is a motion: a time series.
@@ -77,11 +83,37 @@ class CrossValidation:
         rms: Pooled held-out position RMS [m].
         stopped: Fold fits that stopped at ``FitSettings.max_iterations`` still moving.
         fits: Fold fits.
+        squares: Per fold, the held-out observations' squared position errors [m^2] (empty when
+            the score is not a cross-validation).
+        kind: The folds' kind (:func:`fold_kind`): which units :func:`separation` pairs.
     """
 
     rms: float
     stopped: int
     fits: int
+    squares: tuple[np.ndarray, ...] = ()
+    kind: str = "interleaved"
+
+
+def separation(best: CrossValidation, other: CrossValidation) -> float:
+    """How many standard errors ``other``'s held-out mean squared error is above ``best``'s,
+    paired on the same folds: per observation for interleaved folds (independent postures),
+    per fold for blocked ones (a motion's neighbouring samples are not independent); ``inf``
+    when there are fewer than 3 units to pair, or the two predict alike."""
+    if not best.squares or len(best.squares) != len(other.squares):
+        return float("inf")
+    if best.kind == "blocked":
+        d = np.array([np.mean(o) - np.mean(b) for b, o in zip(best.squares, other.squares,
+                                                               strict=True)])  # fmt: skip
+    else:
+        d = np.concatenate(other.squares) - np.concatenate(best.squares)
+    if d.size < 3:
+        return float("inf")
+    se = float(np.std(d, ddof=1)) / np.sqrt(d.size)
+    mean = float(np.mean(d))
+    if se <= 1e-12 * max(float(np.mean(np.concatenate(best.squares))), 1e-300):
+        return float("inf") if mean >= 0 else 0.0
+    return mean / se
 
 
 def cross_validation(
@@ -109,7 +141,8 @@ def cross_validation(
         stopped += not fit.converged
         x_held, _, _ = predict(geometry, fit.theta, q[held])
         squares.append(np.sum((x_held - x[held]) ** 2, axis=1))
-    return CrossValidation(float(np.sqrt(np.mean(np.concatenate(squares)))), stopped, len(sets))
+    rms = float(np.sqrt(np.mean(np.concatenate(squares))))
+    return CrossValidation(rms, stopped, len(sets), tuple(squares), kind)
 
 
 def cross_validated_rms(
@@ -131,23 +164,41 @@ def choose_prior_scale(
     scores: dict[float | None, CrossValidation], by: str = "cross-validation"
 ) -> tuple[float | None, str | None]:
     """The scale of lowest RMS among those whose fits all converged (any scale when none did),
-    and a note naming the scales left out for stopping short when one of them had the lowest
-    RMS (None otherwise); ``by`` names the score in the note."""
+    and a note (None when there is nothing to say) naming the scales left out for stopping short
+    when one of them had the lowest RMS, and saying when the chosen scale's cross-validation is
+    within :data:`MARGINAL` standard errors of the next eligible scale's (:func:`separation`):
+    then a few postures more or less could change the choice; ``by`` names the score."""
     converged = [s for s, v in scores.items() if v.stopped == 0] or list(scores)
     chosen = min(converged, key=lambda s: scores[s].rms)
     best = min(scores, key=lambda s: scores[s].rms)
-    if best == chosen:
-        return chosen, None
-    left = ", ".join(
-        f"{'none' if s is None else s} ({v.stopped} of {v.fits} stopped, {v.rms * 1e3:.3g} mm)"
-        for s, v in scores.items()
-        if v.stopped and v.rms < scores[chosen].rms
-    )
-    return chosen, (
-        f"prior scale {'none' if chosen is None else chosen} chosen by {by} "
-        f"({scores[chosen].rms * 1e3:.3g} mm); left out, although lower, because some of their "
-        f"fits stopped at the Gauss-Newton step limit still moving: {left}"
-    )
+    name = "none" if chosen is None else chosen
+    notes = []
+    if best != chosen:
+        left = ", ".join(
+            f"{'none' if s is None else s} ({v.stopped} of {v.fits} stopped, {v.rms * 1e3:.3g} mm)"
+            for s, v in scores.items()
+            if v.stopped and v.rms < scores[chosen].rms
+        )
+        notes.append(
+            f"prior scale {name} chosen by {by} ({scores[chosen].rms * 1e3:.3g} mm); left out, "
+            "although lower, because some of their fits stopped at the Gauss-Newton step limit "
+            f"still moving: {left}"
+        )
+    others = [s for s in converged if s != chosen]
+    if others:
+        runner = min(others, key=lambda s: scores[s].rms)
+        z = separation(scores[chosen], scores[runner])
+        if z < MARGINAL:
+            unit = "fold" if scores[chosen].kind == "blocked" else "observation"
+            notes.append(
+                f"the {by} hardly separates prior scale {name} "
+                f"({scores[chosen].rms * 1e3:.3g} mm) from {'none' if runner is None else runner}"
+                f" ({scores[runner].rms * 1e3:.3g} mm): {z:.2g} standard errors of the "
+                f"per-{unit} differences, so a few postures more or less could change the "
+                "choice; another session decides it better (identify --prior-log OTHER.csv), or "
+                "state it (--prior-scale S|none)"
+            )
+    return chosen, "; ".join(notes) or None
 
 
 def prior_sigmas(scale: float | None) -> dict[str, float] | None:
