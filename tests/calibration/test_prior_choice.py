@@ -83,6 +83,10 @@ def test_a_choice_the_folds_hardly_separate_is_said_to_be_marginal():
     assert 0 <= z < 2 and f"{z:.2g} standard errors" in note
     # identical predictions: no choice to doubt
     assert separation(scored(base), scored(base)) == float("inf")
+    # within 1 % of each other (both at the noise floor, say): alike, whatever the spread
+    close = [b + rng.normal(1e-9, 5e-7, b.size) for b in base]
+    assert separation(scored(base), scored(close)) < 2
+    assert choose_prior_scale({3.0: scored(base), 10.0: scored(close)}) == (3.0, None)
 
 
 def test_a_motion_pairs_the_folds_not_its_correlated_samples():

@@ -30,6 +30,7 @@ from adaptkin.model.geometric_model import GeometricModel
 __all__ = [
     "MOTION_STEP_RATIO",
     "PRIOR_SCALES",
+    "ALIKE",
     "MARGINAL",
     "CrossValidation",
     "choose_prior_scale",
@@ -47,6 +48,10 @@ PRIOR_SCALES: tuple[float | None, ...] = (None, 10.0, 3.0, 1.0, 0.3)
 #: Fewer standard errors than this between the chosen prior scale's cross-validated mean
 #: squared error and the next scale's make the choice marginal (:func:`choose_prior_scale`).
 MARGINAL = 2.0
+
+#: Cross-validated RMS within this fraction of each other predict alike: a choice between them
+#: is not worth a warning.
+ALIKE = 0.01
 
 #: A log whose successive samples are closer in joint space (median step) than this fraction
 #: of the samples' spread (RMS distance from their mean) is a motion: a time series.
@@ -166,8 +171,9 @@ def choose_prior_scale(
     """The scale of lowest RMS among those whose fits all converged (any scale when none did),
     and a note (None when there is nothing to say) naming the scales left out for stopping short
     when one of them had the lowest RMS, and saying when the chosen scale's cross-validation is
-    within :data:`MARGINAL` standard errors of the next eligible scale's (:func:`separation`):
-    then a few postures more or less could change the choice; ``by`` names the score."""
+    within :data:`MARGINAL` standard errors of the next eligible scale's (:func:`separation`)
+    while their RMS differ by more than :data:`ALIKE`: then a few postures more or less could
+    change the choice, and it matters; ``by`` names the score."""
     converged = [s for s, v in scores.items() if v.stopped == 0] or list(scores)
     chosen = min(converged, key=lambda s: scores[s].rms)
     best = min(scores, key=lambda s: scores[s].rms)
@@ -188,7 +194,7 @@ def choose_prior_scale(
     if others:
         runner = min(others, key=lambda s: scores[s].rms)
         z = separation(scores[chosen], scores[runner])
-        if z < MARGINAL:
+        if z < MARGINAL and scores[runner].rms > (1.0 + ALIKE) * scores[chosen].rms:
             unit = "fold" if scores[chosen].kind == "blocked" else "observation"
             notes.append(
                 f"the {by} hardly separates prior scale {name} "
