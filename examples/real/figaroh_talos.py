@@ -58,10 +58,8 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import contextlib
 import hashlib
 import importlib.metadata
-import io
 import json
 import logging
 import sys
@@ -76,7 +74,7 @@ import pinocchio as pin
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from adaptkin_tiago_diagnostics import figaroh_names  # noqa: E402
-from figaroh_ur10 import read_rows  # noqa: E402
+from figaroh_ur10 import initialized, read_rows, solved  # noqa: E402
 from kfold import pose_errors, protocol_folds, rms, rows  # noqa: E402
 from talos_contact import SHA256  # noqa: E402
 
@@ -159,28 +157,13 @@ def calibration_class(regularization: float):
 
 def fit(robot_model, model: str, header, rows: np.ndarray, work: Path, regularization: float):
     """FIGAROH fit of one model class on ``rows`` (the session's CSV layout)."""
-    from figaroh.calibration.calibration_tools import drop_calibration_parameters
-
-    data_file = work / "train.csv"
-    lines = [",".join(header), *(",".join(repr(float(v)) for v in row) for row in rows)]
-    data_file.write_text("\n".join(lines) + "\n")
-    level = "joint_offset" if model == "joint_offset" else "full_params"
-    path = config(work / f"{model}.yaml", level, data_file)
-    with contextlib.redirect_stdout(io.StringIO()), warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        calib = calibration_class(regularization)(pin.RobotWrapper(robot_model.copy()), str(path))
-        cfg = calib.calib_config
-        cfg["known_baseframe"] = False
-        cfg["known_tipframe"] = False
-        calib.initialize()
-        frames = calib._frame_param_names()
-        if model == "registration":
-            drop_calibration_parameters(cfg, [n for n in cfg["param_name"] if n not in frames])
-        names = cfg["param_name"]
-        if not (all(n.startswith("base_") for n in names[:6]) and names[-3:] == frames[-3:]
-                and len(frames) == 9):  # fmt: skip
-            raise RuntimeError(f"not TALOSCalibration's layout (base 6, joints, marker 3): {names}")
-        calib.solve(enable_logging=False, plotting=False, save_results=False)
+    calib = initialized(calibration_class(regularization), robot_model, model, header, rows,
+                        work, config)  # fmt: skip
+    names, frames = calib.calib_config["param_name"], calib._frame_param_names()
+    if not (all(n.startswith("base_") for n in names[:6]) and names[-3:] == frames[-3:]
+            and len(frames) == 9):  # fmt: skip
+        raise RuntimeError(f"not TALOSCalibration's layout (base 6, joints, marker 3): {names}")
+    solved(calib)
     if len(calib.outlier_indices):
         raise RuntimeError(f"FIGAROH excluded training postures {calib.outlier_indices}")
     return calib

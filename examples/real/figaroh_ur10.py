@@ -119,18 +119,23 @@ def calibration_class(weight: float):
     return HandEyeCalibration
 
 
-def fit(robot_model, model: str, header, rows: np.ndarray, work: Path, weight: float):
-    """FIGAROH fit of one model class on ``rows`` (FIGAROH's CSV layout)."""
+def initialized(calibration, robot_model, model: str, header, rows: np.ndarray, work: Path,
+                make_config):  # fmt: skip
+    """A FIGAROH calibration of one model class, ready to solve on ``rows`` (FIGAROH's CSV
+    layout): the rows written as its data file, the config ``make_config(path, level,
+    data_file)``, the class ``calibration`` built on a copy of ``robot_model`` with the base
+    and tool frames unknown and initialised; for ``registration``, every joint parameter
+    dropped (the frames' alone). Returns it with FIGAROH's prints and warnings silenced."""
     from figaroh.calibration.calibration_tools import drop_calibration_parameters
 
     data_file = work / "train.csv"
     lines = [",".join(header), *(",".join(repr(float(v)) for v in row) for row in rows)]
     data_file.write_text("\n".join(lines) + "\n")
     level = "joint_offset" if model == "joint_offset" else "full_params"
-    path = config(work / f"{model}.yaml", level, data_file)
+    path = make_config(work / f"{model}.yaml", level, data_file)
     with contextlib.redirect_stdout(io.StringIO()), warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        calib = calibration_class(weight)(pin.RobotWrapper(robot_model.copy()), str(path))
+        calib = calibration(pin.RobotWrapper(robot_model.copy()), str(path))
         cfg = calib.calib_config
         cfg["known_baseframe"] = False
         cfg["known_tipframe"] = False
@@ -138,8 +143,21 @@ def fit(robot_model, model: str, header, rows: np.ndarray, work: Path, weight: f
         if model == "registration":
             frames = calib._frame_param_names()
             drop_calibration_parameters(cfg, [n for n in cfg["param_name"] if n not in frames])
+    return calib
+
+
+def solved(calib):
+    """``calib`` solved by FIGAROH (Levenberg-Marquardt), its prints and warnings silenced."""
+    with contextlib.redirect_stdout(io.StringIO()), warnings.catch_warnings():
+        warnings.simplefilter("ignore")
         calib.solve(enable_logging=False, plotting=False, save_results=False)
     return calib
+
+
+def fit(robot_model, model: str, header, rows: np.ndarray, work: Path, weight: float):
+    """FIGAROH fit of one model class on ``rows`` (FIGAROH's CSV layout)."""
+    return solved(initialized(calibration_class(weight), robot_model, model, header, rows, work,
+                              config))  # fmt: skip
 
 
 def figaroh_pose_errors(calib, header, table: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
