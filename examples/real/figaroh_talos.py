@@ -74,7 +74,7 @@ import pinocchio as pin
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from adaptkin_tiago_diagnostics import figaroh_names  # noqa: E402
-from figaroh_ur10 import initialized, read_rows, solved  # noqa: E402
+from figaroh_ur10 import initialized, read_rows, solved, unified_config  # noqa: E402
 from kfold import pose_errors, protocol_folds, rms, rows  # noqa: E402
 from talos_contact import SHA256  # noqa: E402
 
@@ -91,37 +91,11 @@ REFIT_ITERATIONS = 5000
 
 
 def config(path: Path, level: str, data_file: Path) -> Path:
-    """A FIGAROH 1.x unified config (schema 2.0): the position of one point on
-    ``gripper_left_base_link`` (figaroh-examples' ``talos_config.yaml``, old schema, in the new)."""
-    import yaml
-
-    calibration = {
-        "enabled": True,
-        "parameters": {
-            "calibration_level": level,
-            "include_non_geometric": False,
-            "outlier_threshold": None,
-        },  # fmt: skip
-        "kinematics": {"base_frame": "universe", "tool_frame": FRAME},
-        "measurements": {
-            "markers": [
-                {
-                    "name": "contact",
-                    "reference_joint": "arm_left_7_joint",
-                    "measurable_dof": [True, True, True, False, False, False],
-                }
-            ],
-            "poses": {"base_pose": [0.0] * 6, "tool_pose": [0.0] * 6},
-        },  # fmt: skip
-        "data": {"source_file": str(data_file), "validation_data_file": ""},
-    }
-    document = {
-        "_metadata": {"schema_version": "2.0", "config_type": "robot_configuration"},
-        "robot": {"name": "talos", "properties": {"joints": {"active_joints": list(JOINTS)}}},
-        "tasks": {"calibration": calibration},
-    }
-    path.write_text(yaml.safe_dump(document, sort_keys=False))
-    return path
+    """TALOS' config: the position of one point on ``gripper_left_base_link`` (figaroh-examples'
+    ``talos_config.yaml``, old schema, in the new)."""
+    marker = {"name": "contact", "reference_joint": "arm_left_7_joint",
+              "measurable_dof": [True, True, True, False, False, False]}  # fmt: skip
+    return unified_config(path, level, data_file, "talos", JOINTS, FRAME, marker)
 
 
 def calibration_class(regularization: float):

@@ -72,8 +72,10 @@ def read_rows(path: Path) -> tuple[list[str], np.ndarray]:
     return header, np.array([[float(c) for c in line.split(",")] for line in lines[1:]])
 
 
-def config(path: Path, level: str, data_file: Path) -> Path:
-    """A FIGAROH 1.x unified config (schema 2.0): 6-D measurement of wrist_3_link's tool."""
+def unified_config(path: Path, level: str, data_file: Path, robot: str, joints, tool_frame: str,
+                   marker: dict) -> Path:  # fmt: skip
+    """A FIGAROH 1.x unified config (schema 2.0) of one marker on ``tool_frame`` (chain from
+    ``universe``), the ``joints`` active, no outlier exclusion, written to ``path``."""
     import yaml
 
     calibration = {
@@ -83,22 +85,26 @@ def config(path: Path, level: str, data_file: Path) -> Path:
             "include_non_geometric": False,
             "outlier_threshold": None,
         },  # fmt: skip
-        "kinematics": {"base_frame": "universe", "tool_frame": "wrist_3_link"},
+        "kinematics": {"base_frame": "universe", "tool_frame": tool_frame},
         "measurements": {
-            "markers": [
-                {"name": "camera", "reference_joint": "wrist_3_joint", "measurable_dof": [True] * 6}
-            ],  # fmt: skip
+            "markers": [marker],
             "poses": {"base_pose": [0.0] * 6, "tool_pose": [0.0] * 6},
         },
         "data": {"source_file": str(data_file), "validation_data_file": ""},
     }
     document = {
         "_metadata": {"schema_version": "2.0", "config_type": "robot_configuration"},
-        "robot": {"name": "ur10", "properties": {"joints": {"active_joints": list(JOINTS)}}},
+        "robot": {"name": robot, "properties": {"joints": {"active_joints": list(joints)}}},
         "tasks": {"calibration": calibration},
     }
     path.write_text(yaml.safe_dump(document, sort_keys=False))
     return path
+
+
+def config(path: Path, level: str, data_file: Path) -> Path:
+    """The UR10's config: the 6-D pose of the camera on wrist_3_link's tool."""
+    marker = {"name": "camera", "reference_joint": "wrist_3_joint", "measurable_dof": [True] * 6}
+    return unified_config(path, level, data_file, "ur10", JOINTS, "wrist_3_link", marker)
 
 
 def calibration_class(weight: float):
