@@ -1,4 +1,5 @@
-"""A synthetic TALOS contact session in figaroh-examples' layout, for the TALOS drivers' tests.
+"""The example drivers' loader, and a synthetic TALOS contact session in figaroh-examples'
+layout for the TALOS drivers' tests.
 
 example-robot-data's ``talos_full_v2.urdf`` (installed with adaptkin; the same torso and left-arm
 kinematics as figaroh-examples' copy) with a known full-model error on the nine logged joints
@@ -11,6 +12,8 @@ measured with 0.2 mm noise. The file starts with ``t`` (the recording time [s]),
 from __future__ import annotations
 
 import importlib.metadata
+import importlib.util
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -27,6 +30,21 @@ TALOS_JOINTS = ("torso_1_joint", "torso_2_joint", *(f"arm_left_{i}_joint" for i 
 TALOS_RANGES = ((-0.95, 0.37), (-0.16, 0.66), (-1.24, -0.41), (0.79, 1.9), (-0.71, 0.61),
                 (-2.21, -0.8), (-0.03, 0.02), (-0.15, 0.13), (-0.36, 0.12))  # fmt: skip
 TALOS_NOISE = 2e-4  # [m]
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples" / "real"
+
+
+@pytest.fixture(scope="session")
+def load_example():
+    """``load(name)``: the module ``examples/real/<name>.py`` (its folder's imports work)."""
+
+    def load(name):
+        spec = importlib.util.spec_from_file_location(name, EXAMPLES / f"{name}.py")
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module
+        spec.loader.exec_module(module)
+        return module
+
+    return load
 
 
 def talos_urdf() -> Path:

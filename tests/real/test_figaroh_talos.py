@@ -13,27 +13,15 @@ output must not claim agreement.
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import pytest
 
-EXAMPLES = Path(__file__).resolve().parents[2] / "examples" / "real"
 
-
-def load(name):
-    spec = importlib.util.spec_from_file_location(name, EXAMPLES / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    spec.loader.exec_module(module)
-    return module
-
-
-def test_figaroh_full_params_predicts_held_out_rows_to_the_noise(talos_session, capsys):
+def test_figaroh_full_params_predicts_held_out_rows_to_the_noise(
+    load_example, talos_session, capsys
+):
     pytest.importorskip("figaroh")
     urdf, path, _, _ = talos_session
-    results = load("figaroh_talos").main([str(urdf), str(path), "--models",
+    results = load_example("figaroh_talos").main([str(urdf), str(path), "--models",
                                           "registration,full_params", "--regularization", "0",
                                           "--adaptkin-refit"])  # fmt: skip
     printed = capsys.readouterr().out
@@ -49,10 +37,10 @@ def test_figaroh_full_params_predicts_held_out_rows_to_the_noise(talos_session, 
     assert refit["position_rms_mm"] == pytest.approx(full["position_rms_mm"], rel=1e-3)
 
 
-def test_the_shipped_ridge_is_no_claim_of_agreement(talos_session, capsys):
+def test_the_shipped_ridge_is_no_claim_of_agreement(load_example, talos_session, capsys):
     pytest.importorskip("figaroh")
     urdf, path, _, _ = talos_session
-    results = load("figaroh_talos").main([str(urdf), str(path), "--models", "full_params",
+    results = load_example("figaroh_talos").main([str(urdf), str(path), "--models", "full_params",
                                           "--adaptkin-refit"])  # fmt: skip
     printed = capsys.readouterr().out
     assert "ridge sqrt(0.001)" in printed and "not a check of agreement" in printed

@@ -9,27 +9,15 @@ joint errors of 2 mm, 3 mrad and 10 mrad stay). The real file's checksum is not 
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import numpy as np
 
-EXAMPLES = Path(__file__).resolve().parents[2] / "examples" / "real"
 
-
-def load(name):
-    spec = importlib.util.spec_from_file_location(name, EXAMPLES / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    spec.loader.exec_module(module)
-    return module
-
-
-def test_the_full_model_predicts_held_out_contacts_to_the_noise(talos_session, capsys, tmp_path):
+def test_the_full_model_predicts_held_out_contacts_to_the_noise(
+    load_example, talos_session, capsys, tmp_path
+):
     urdf, path, _, _ = talos_session
     out = tmp_path / "talos.json"
-    results = load("talos_contact").main([str(urdf), str(path), "--models",
+    results = load_example("talos_contact").main([str(urdf), str(path), "--models",
                                           "registration,full", "--prior-scale", "none",
                                           "--json", str(out)])  # fmt: skip
     printed = capsys.readouterr().out

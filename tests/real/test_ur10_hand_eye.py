@@ -11,10 +11,6 @@ FIGAROH's full_params sets fitted by either solver.
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -25,17 +21,8 @@ from adaptkin.model.geometric_model import GeometricModel
 from adaptkin.model.geometry_parameters import preset_names
 from adaptkin.model.robot import Robot
 
-EXAMPLES = Path(__file__).resolve().parents[2] / "examples" / "real"
 TOOL_JOINT = "wrist_3_link-tool0_fixed_joint"  # example-robot-data's; figaroh-examples' differs
 SIGMA_P, SIGMA_R = 2e-5, 4e-5  # [m], [rad]: a noise ratio of 0.5 m/rad
-
-
-def load(name):
-    spec = importlib.util.spec_from_file_location(name, EXAMPLES / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    spec.loader.exec_module(module)
-    return module
 
 
 @pytest.fixture(scope="module")
@@ -67,16 +54,16 @@ def session(tmp_path_factory):
     return entry, path
 
 
-def test_the_folds_hold_every_posture_out_once():
-    folds = load("ur10_hand_eye").protocol_folds(23)
+def test_the_folds_hold_every_posture_out_once(load_example):
+    folds = load_example("ur10_hand_eye").protocol_folds(23)
     assert [len(f) for f in folds] == [5, 5, 5, 4, 4]
     assert sorted(np.concatenate(folds).tolist()) == list(range(23))
     assert folds[0].tolist() == sorted(np.random.default_rng(0).permutation(23)[:5].tolist())
 
 
-def test_adaptkin_full_model_predicts_held_out_poses_to_the_noise(session, capsys):
+def test_adaptkin_full_model_predicts_held_out_poses_to_the_noise(load_example, session, capsys):
     entry, path = session
-    results = load("ur10_hand_eye").main([
+    results = load_example("ur10_hand_eye").main([
         str(entry.urdf_path), str(path), "--models", "registration,full", "--weights", "auto,0.5",
         "--tool-joint", TOOL_JOINT, "--prior-scale", "none",
     ])  # fmt: skip
@@ -91,13 +78,13 @@ def test_adaptkin_full_model_predicts_held_out_poses_to_the_noise(session, capsy
     assert [len(f["held_out_rows"]) for f in full["folds"]] == [5, 5, 5, 4, 4]
 
 
-def test_figaroh_on_the_same_folds_agrees_with_adaptkin(session):
+def test_figaroh_on_the_same_folds_agrees_with_adaptkin(load_example, session):
     pytest.importorskip("figaroh")
     entry, path = session
-    figaroh = load("figaroh_ur10").main([str(entry.urdf_path), str(path), "--models",
+    figaroh = load_example("figaroh_ur10").main([str(entry.urdf_path), str(path), "--models",
                                          "registration,full_params", "--adaptkin-refit",
                                          "--tool-joint", TOOL_JOINT])  # fmt: skip
-    ours = load("ur10_hand_eye").main([str(entry.urdf_path), str(path), "--models",
+    ours = load_example("ur10_hand_eye").main([str(entry.urdf_path), str(path), "--models",
                                        "registration", "--weights", "0.5", "--tool-joint",
                                        TOOL_JOINT, "--prior-scale", "none"])  # fmt: skip
     by = {r["model"]: r for r in figaroh}
