@@ -6,7 +6,7 @@ Modules:
 * ``cli_common``: options, error handling and run helpers shared by the commands.
 * ``cli_simulate``: ``adaptkin paper`` and ``adaptkin simulate``.
 * ``cli_robots``: ``adaptkin robots`` and ``adaptkin identifiability``.
-* ``cli_identify``: ``adaptkin identify``.
+* ``cli_identify``: ``adaptkin identify`` (``cli_sessions``: its ``--session`` form).
 * ``cli_studies``: ``adaptkin bench`` and ``adaptkin accuracy``.
 * ``bench``: the benchmark driver, memory probe and tables.
 * ``bench_timing``: wall-clock timing of the step and of the Pinocchio floor.
