@@ -77,6 +77,7 @@ from adaptkin.calibration.noise_ratio import (
     NoiseRatio,
     estimate_orientation_weight,
     residual_ratio,
+    stated_weight,
 )
 from adaptkin.calibration.prior_choice import choose_prior
 from adaptkin.calibration.result_checks import (
@@ -320,13 +321,7 @@ def identify_geometry(
         raise InvalidArgument(
             "frames", f"its marker is in {frames.marker_frame!r}, the task frame is {frame!r}"
         )
-    settings = settings or FitSettings()
-    estimate = orientation_weight == "auto"
-    if orientation_weight is not None and not estimate:
-        if isinstance(orientation_weight, str) or not float(orientation_weight) > 0:
-            raise InvalidArgument("orientation_weight", "a noise ratio > 0 [m/rad] or 'auto', "
-                                  f"got {orientation_weight!r}")  # fmt: skip
-        settings = replace(settings, orientation_weight=float(orientation_weight))
+    settings, estimate = stated_weight(settings or FitSettings(), orientation_weight)
     # one BLAS thread: the fits' products are tall and thin, and two OpenBLAS threads made the
     # 10 001-sample benchmark of docs/performance.md 1.6 times slower even on an idle 2-core
     # machine (11.2-12.5 s against 7.1 s)

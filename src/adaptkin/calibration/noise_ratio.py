@@ -50,6 +50,7 @@ __all__ = [
     "NoiseRatio",
     "estimate_orientation_weight",
     "residual_ratio",
+    "stated_weight",
 ]
 
 #: Residual noise below this [m or rad] per component is round-off: no ratio is read off it.
@@ -185,3 +186,21 @@ def estimate_orientation_weight(
         "orientation_weight", f"the noise ratio did not settle in {max_iterations} fits (last "
         f"{weight:.3g} m/rad); state it (e.g. --orientation-weight {weight:.2g})"
     )  # fmt: skip
+
+
+def stated_weight(
+    settings: FitSettings, orientation_weight: float | str | None
+) -> tuple[FitSettings, bool]:
+    """``settings`` with the orientation rows' weight ``orientation_weight`` [m/rad] (None: the
+    settings' own), and whether it is ``"auto"``: to be estimated on the log
+    (:func:`estimate_orientation_weight`), the settings' weight meanwhile.
+
+    Raises:
+        InvalidArgument: ``orientation_weight`` neither a number > 0 nor ``"auto"``.
+    """
+    if orientation_weight is None or orientation_weight == "auto":
+        return settings, orientation_weight == "auto"
+    if isinstance(orientation_weight, str) or not float(orientation_weight) > 0:
+        raise InvalidArgument("orientation_weight", "a noise ratio > 0 [m/rad] or 'auto', "
+                              f"got {orientation_weight!r}")  # fmt: skip
+    return replace(settings, orientation_weight=float(orientation_weight)), False
