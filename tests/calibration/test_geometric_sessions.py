@@ -217,3 +217,21 @@ def test_pose_sessions_take_a_stated_orientation_weight_and_refuse_auto(ur5_full
         tmp_path / f"p{s}.csv", entry, robot, geometry, theta, 20, s), robot=robot)
         for s, theta in enumerate(thetas)], ["a", "b"], prior_scales=[None])  # fmt: skip
     assert positions.orientation_weight is None
+
+
+def test_a_pooled_fit_stopped_at_the_step_limit_says_so(ur5_full_model):
+    entry, robot, geometry = ur5_full_model
+    thetas = truths(geometry, [MARKERS[0]] * 3)
+    qs, xs = sessions(entry, robot, geometry, thetas, 20, seed=4)
+    logs = [MeasurementLog(np.arange(len(x), dtype=float), tuple(entry.joints),
+                           np.asarray(q)[:, :6], ("x", "y", "z"), x)
+            for q, x in zip(qs, xs, strict=True)]  # fmt: skip
+    names = ["a", "b", "c"]
+    done = identify_sessions(robot, "tool0", logs, names, prior_scales=(None,), compare=False)
+    assert done.fit.converged and done.summary()["converged"] is True
+    assert not any("Gauss-Newton steps" in w for w in done.warnings)
+    stopped = identify_sessions(robot, "tool0", logs, names, prior_scales=(None,), compare=False,
+                                settings=FitSettings(max_iterations=1))  # fmt: skip
+    (warning,) = [w for w in stopped.warnings if "Gauss-Newton steps" in w]
+    assert "stopped at 1 Gauss-Newton steps" in warning
+    assert stopped.summary()["warnings"] == stopped.warnings and not stopped.fit.converged
