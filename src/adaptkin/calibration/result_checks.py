@@ -31,6 +31,7 @@ writing a calibration silently:
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -40,6 +41,10 @@ from adaptkin.io.logs import MeasurementLog
 from adaptkin.model.geometric_model import GeometricModel
 from adaptkin.model.robot import Robot
 from adaptkin.model.task import Task
+
+if TYPE_CHECKING:
+    from adaptkin.calibration.geometric_fit import GeometryFit
+    from adaptkin.model.geometry_parameters import ParameterVector
 
 __all__ = [
     "MIN_ROWS_PER_COMBINATION",
@@ -272,7 +277,9 @@ def nominal_positions(
     return lambda index: np.array([robot.frame_position(q, task.frame_id) for q in q_full[index]])
 
 
-def unconverged_warning(fit, geometry, max_iterations: int) -> str | None:
+def unconverged_warning(
+    fit: GeometryFit, geometry: ParameterVector, max_iterations: int
+) -> str | None:
     """A warning when the full model's fit stopped at ``max_iterations`` steps, still moving
     (``fit.converged`` False, :class:`~adaptkin.calibration.geometric_fit.GeometryFit`), naming
     its three least determined fitted parameters (largest standard deviation in their unit):
