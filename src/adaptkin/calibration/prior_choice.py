@@ -10,8 +10,9 @@ one session cannot see what changes from session to session. Otherwise ``folds``
 cross-validation over the (decimated) observations scores each scale
 (:func:`~adaptkin.calibration.geometric_cross_validation.cross_validation`). Either way a scale
 whose fits stopped at the Gauss-Newton step limit still moving is chosen only when none
-converged (:func:`~adaptkin.calibration.geometric_cross_validation.choose_prior_scale`), and
-the note says what was left out.
+converged (:func:`~adaptkin.calibration.geometric_cross_validation.choose_prior_scale`); the
+note says what was left out, and when the cross-validation hardly separates the chosen scale
+from the next.
 """
 
 from __future__ import annotations
@@ -43,7 +44,8 @@ class PriorChoice:
         cv_by_scale: Cross-validated position RMS [m] per scale tried (by ``str(scale)``).
         on_log_by_scale: Position RMS [m] on the prior log per scale tried.
         fit: The fit on the whole log at the chosen scale, when the choice made it (prior log).
-        note: What the choice left out, for the warnings (None: nothing).
+        note: What the warnings say of the choice: a scale left out for stopping short, a
+            marginal cross-validation (None: nothing).
     """
 
     scale: float | None
