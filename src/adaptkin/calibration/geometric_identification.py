@@ -358,10 +358,7 @@ def _identify(
     kind = fold_kind(q)
     stride = max(1, len(q) // max_cv)
     qc, xc, Rc = q[::stride], x[::stride], None if R is None else R[::stride]
-    prior_data = None
-    if prior_log is not None:
-        qv, xv, _ = log_arrays(robot, prior_log)
-        prior_data = (qv, xv)
+    prior_data = None if prior_log is None else log_arrays(robot, prior_log)[:2]
     choice = choose_prior(geometry, (q, x, R), (qc, xc, Rc), settings, prior_scales, folds, kind,
                           prior_data)  # fmt: skip
     chosen, cv = choice.scale, choice.cv_by_scale

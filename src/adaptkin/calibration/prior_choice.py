@@ -65,10 +65,14 @@ def choose_prior(
     folds: int,
     kind: str,
     prior_log: tuple[np.ndarray, np.ndarray] | None = None,
+    theta0: np.ndarray | None = None,
+    held_out: Sequence[np.ndarray] | None = None,
 ) -> PriorChoice:
     """The prior scale (module docstring) for the log ``data`` = ``(q, x, R)``, cross-validated
-    on ``decimated`` (the same arrays, fewer observations) with folds of ``kind``;
-    ``prior_log`` ``(q, x)`` of another session chooses instead."""
+    on ``decimated`` (the same arrays, fewer observations) with folds of ``kind``, or the index
+    sets ``held_out`` when given, every fold fit starting at ``theta0``
+    (:func:`~adaptkin.calibration.geometric_cross_validation.cross_validation`); ``prior_log``
+    ``(q, x)`` of another session chooses instead."""
     if len(prior_scales) == 1:
         return PriorChoice(prior_scales[0], "fixed")
     if prior_log is not None:
@@ -86,7 +90,7 @@ def choose_prior(
         return PriorChoice(scale, "chosen on the prior log", {}, on_log, fits[scale], note)
     scores = {
         scale: cross_validation(geometry, *decimated, replace(settings,
-                                priors=prior_sigmas(scale)), folds, kind)
+                                priors=prior_sigmas(scale)), folds, kind, theta0, held_out)
         for scale in prior_scales
     }  # fmt: skip
     scale, note = choose_prior_scale(scores)

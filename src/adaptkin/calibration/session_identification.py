@@ -28,9 +28,7 @@ from threadpoolctl import threadpool_limits
 from adaptkin.calibration.frames_file import write_frames
 from adaptkin.calibration.geometric_cross_validation import (
     PRIOR_SCALES,
-    choose_prior_scale,
     cross_validated_rms,
-    cross_validation,
     prior_sigmas,
 )
 from adaptkin.calibration.geometric_fit import FitSettings, GeometryFit, fit_geometry, predict
@@ -40,6 +38,7 @@ from adaptkin.calibration.geometric_sessions import (
     registered_start,
     session_configurations,
 )
+from adaptkin.calibration.prior_choice import choose_prior
 from adaptkin.calibration.result_checks import unconverged_warning
 from adaptkin.calibration.urdf_export import write_calibrated_urdf
 from adaptkin.exceptions import InvalidArgument
@@ -219,25 +218,15 @@ def _identify_sessions(
     q_all, x_all = session_configurations(qs), np.vstack(xs)
     R_all: np.ndarray | None = None if Rs is None else np.concatenate(Rs)  # type: ignore[arg-type]
     session = np.concatenate([np.full(len(q), s) for s, q in enumerate(qs)])
-    cv: dict[str, float] = {}
     # every folds-th observation of each session: each fold holds part of every session
     held_out = [
         np.concatenate([np.flatnonzero(session == s)[k::folds] for s in range(len(qs))])
         for k in range(folds)
     ]
-    choice_note = None
-    if len(prior_scales) == 1:
-        chosen = prior_scales[0]
-    else:
-        scores = {
-            scale: cross_validation(
-                combined, q_all, x_all, R_all,  # type: ignore[arg-type]
-                replace(settings, priors=prior_sigmas(scale)), theta0=start, held_out=held_out,
-            )
-            for scale in prior_scales
-        }  # fmt: skip
-        cv = {str(scale): score.rms for scale, score in scores.items()}
-        chosen, choice_note = choose_prior_scale(scores)
+    data = (q_all, x_all, R_all)
+    choice = choose_prior(combined, data, data, settings, prior_scales, folds,  # type: ignore[arg-type]
+                          "interleaved", theta0=start, held_out=held_out)  # fmt: skip
+    chosen, cv = choice.scale, choice.cv_by_scale
     final = replace(settings, priors=prior_sigmas(chosen))
     fit = fit_geometry(combined, q_all, x_all, R_all, final, theta0=start)  # type: ignore[arg-type]
     comparison: dict[str, float] = {}
@@ -259,6 +248,6 @@ def _identify_sessions(
     rms = [float(np.sqrt(np.mean(errors[session == s]))) for s in range(len(qs))]
     weight = None if R_all is None else final.orientation_weight
     stalled = unconverged_warning(fit, combined, final.max_iterations)
-    warnings = [note for note in (choice_note, stalled) if note is not None]
+    warnings = [note for note in (choice.note, stalled) if note is not None]
     return SessionIdentification(combined, fit, names, chosen, cv, rms, comparison, weight,
                                  warnings)  # fmt: skip
