@@ -13,6 +13,7 @@ import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -38,19 +39,18 @@ class URDFWarning(UserWarning):
     """A URDF was loaded with a stated approximation (e.g. mimic joints left independent)."""
 
 
-def _mimic_relations(path: Path) -> list[tuple[str, str]]:
-    """``(mimic joint, master)`` of every URDF joint with a ``<mimic>`` element."""
-    from lxml import etree
-
-    root = etree.parse(str(path)).getroot()
+def _mimic_relations(root: Any) -> list[tuple[str, str]]:
+    """``(mimic joint, master)`` of every joint with a ``<mimic>`` element of the URDF whose
+    parsed ``<robot>`` element is ``root``."""
     return [(j.get("name"), m.get("joint")) for j in root.iter("joint")
             for m in j.findall("mimic")]  # fmt: skip
 
 
-def _build_model(path: Path) -> pin.Model:
+def _build_model(path: Path, root: Any) -> pin.Model:
     """Pinocchio's model of the URDF, with mimic joints following their masters.
 
-    Pinocchio numbers joints depth first, a link's children in the order of their joint names,
+    ``root``: the file's parsed ``<robot>`` element (:func:`_check_urdf_xml`). Pinocchio
+    numbers joints depth first, a link's children in the order of their joint names,
     and accepts a mimic joint only after its master. A URDF whose mimic joint comes first (the
     TALOS gripper of example-robot-data: ``gripper_left_inner_double_joint`` sorts before its
     master ``gripper_left_joint``) is loaded without mimic support, every mimic joint then an
@@ -63,7 +63,7 @@ def _build_model(path: Path) -> pin.Model:
         if "mimic" not in str(error):
             raise
         model = pin.buildModelFromUrdf(str(path))
-        names = [f"{joint} (mimics {master})" for joint, master in _mimic_relations(path)]
+        names = [f"{joint} (mimics {master})" for joint, master in _mimic_relations(root)]
         warnings.warn(
             f"{path}: Pinocchio cannot load its mimic joints ({error}: it needs a mimic joint "
             f"after its master, children ordered by joint name); loaded them as independent "
@@ -75,8 +75,9 @@ def _build_model(path: Path) -> pin.Model:
         return model
 
 
-def _check_urdf_xml(path: Path) -> None:
-    """Reject files that are not URDF XML before Pinocchio's parser prints to stderr."""
+def _check_urdf_xml(path: Path) -> Any:
+    """The file's parsed ``<robot>`` element; files that are not URDF XML are rejected before
+    Pinocchio's parser prints to stderr."""
     from lxml import etree
 
     try:
@@ -85,6 +86,7 @@ def _check_urdf_xml(path: Path) -> None:
         raise URDFError(f"{path} is not well-formed XML: {error}") from error
     if root.tag != "robot":
         raise URDFError(f"{path}: the root element is <{root.tag}>, a URDF's is <robot>")
+    return root
 
 
 @dataclass
@@ -140,9 +142,9 @@ class Robot:
                     f"Robot.from_catalogue({str(urdf_path)!r})"
                 )
             raise URDFError(f"URDF file not found: {path}")
-        _check_urdf_xml(path)
+        root = _check_urdf_xml(path)
         try:
-            model = _build_model(path)
+            model = _build_model(path, root)
         except (RuntimeError, ValueError) as error:
             raise URDFError(f"Pinocchio cannot parse {path}: {error}") from error
         return cls(model, path, tuple(Path(d) for d in package_dirs))
