@@ -65,7 +65,6 @@ import logging
 import sys
 import tempfile
 import time
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -76,7 +75,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from adaptkin_tiago_diagnostics import figaroh_names  # noqa: E402
 from figaroh_ur10 import initialized, read_rows, solved, unified_config  # noqa: E402
 from kfold import pose_errors, protocol_folds, rms, rows  # noqa: E402
-from talos_contact import SHA256  # noqa: E402
+from talos_contact import SHA256, load  # noqa: E402
 
 MODELS = ("registration", "joint_offset", "full_params")
 JOINTS = ("torso_1_joint", "torso_2_joint", *(f"arm_left_{i}_joint" for i in range(1, 8)))
@@ -164,11 +163,8 @@ def adaptkin_refit(args, names_by_fold) -> dict:
     from adaptkin.io.mocap import read_static_postures
     from adaptkin.model.geometric_model import GeometricModel
     from adaptkin.model.geometry_parameters import preset_names
-    from adaptkin.model.robot import Robot, URDFWarning
 
-    with warnings.catch_warnings():  # example-robot-data's copy: its gripper mimic joints
-        warnings.simplefilter("ignore", URDFWarning)
-        robot = Robot.from_urdf(args.urdf)
+    robot = load(args.urdf)
     log = read_static_postures(args.data, joints=JOINTS)
     full = GeometricModel(robot, FRAME, preset_names(robot, FRAME, "full", True, True))
     settings = FitSettings(outlier_threshold=None, max_iterations=REFIT_ITERATIONS)
