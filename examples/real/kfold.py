@@ -45,6 +45,14 @@ def protocol_folds(count: int, k: int = 5, seed: int = 0) -> list[np.ndarray]:
     return [np.sort(part) for part in np.array_split(order, k)]
 
 
+def fixed_prior_scales(text: str | None) -> tuple[float | None, ...] | None:
+    """The drivers' ``--prior-scale`` option: None (the library's choice by cross-validation on
+    each fold), ``"none"`` (no prior) or a number, as ``identify_geometry``'s ``prior_scales``."""
+    if text is None:
+        return None
+    return (None,) if text == "none" else (float(text),)
+
+
 def rows(log: MeasurementLog, index: np.ndarray) -> MeasurementLog:
     """The log restricted to the rows ``index``."""
     return MeasurementLog(log.t[index], log.joints, log.q[index], log.axes, log.x[index], log.path)

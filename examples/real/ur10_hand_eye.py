@@ -48,7 +48,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from kfold import held_out, protocol_folds  # noqa: E402,F401
+from kfold import fixed_prior_scales, held_out, protocol_folds  # noqa: E402,F401
 
 from adaptkin.io.mocap import read_static_postures  # noqa: E402
 from adaptkin.model.robot import Robot  # noqa: E402
@@ -76,9 +76,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
     )
     parser.add_argument("--json", type=Path)
     args = parser.parse_args(argv)
-    scales = None
-    if args.prior_scale is not None:
-        scales = (None,) if args.prior_scale == "none" else (float(args.prior_scale),)
+    scales = fixed_prior_scales(args.prior_scale)
     digest = hashlib.sha256(args.data.read_bytes()).hexdigest()
     robot = Robot.from_urdf(args.urdf)
     log = read_static_postures(args.data, robot=robot, orientation=True)
