@@ -16,7 +16,12 @@ import numpy as np
 import pytest
 
 from adaptkin.arms.geometric_pipeline import simulate_geometry
-from adaptkin.calibration.geometric_directions import branch_keys, pivot_keys, still_joints
+from adaptkin.calibration.geometric_directions import (
+    branch_keys,
+    pivot_keys,
+    still_joints,
+    tool_rotations,
+)
 from adaptkin.calibration.geometric_fit import fit_geometry
 from adaptkin.model.robot import Robot
 
@@ -43,9 +48,13 @@ def test_locked_joints_rotations_are_not_chosen_for_a_translation_direction(simu
     assert still == ["j1", "j4", "j5"]
     keys = pivot_keys(geometry, still)
     frame = np.array([p.kind in ("base", "marker") for p in geometry.parameters])
-    assert np.all(keys[frame] == 0) and np.all(keys[~frame] > 0)  # the frames first
-    assert np.array_equal((keys[~frame] - 1) // 2, branch_keys(geometry)[~frame])  # branches
-    late = {n for n, k, f in zip(geometry.names, keys, frame, strict=True) if not f and k % 2 == 0}
+    tool = np.isin(np.arange(geometry.size), tool_rotations(geometry))
+    assert tool.any() and not (tool & frame).any()
+    assert np.all(keys[frame] == 0) and np.all(keys[tool] == 1)  # the frames, the tool's axes
+    joints = ~frame & ~tool
+    assert np.all(keys[joints] > 1)
+    assert np.array_equal((keys[joints] - 2) // 2, branch_keys(geometry)[joints])  # branches
+    late = {n for n, k, j in zip(geometry.names, keys, joints, strict=True) if j and k % 2 == 1}
     assert late == {f"{j}.{a}" for j in still for a in ("rx", "ry", "rz", "offset")}
     fit = fit_geometry(geometry, run.q[::10], run.x[::10], None)
     assert fit.iterations < 20  # converged, not wandering along a flat valley

@@ -60,6 +60,7 @@ __all__ = [
     "preference",
     "relative_combinations",
     "still_joints",
+    "tool_rotations",
     "visible",
 ]
 
@@ -139,9 +140,31 @@ def branch_keys(geometry: GeometricModel) -> np.ndarray:
     return geometry_branch_keys(geometry.robot, geometry.parameters, geometry.frame)
 
 
+def tool_rotations(geometry: GeometricModel) -> list[int]:
+    """The columns of the origin rotations of the fixed joints between the chain's last moving
+    joint and the task frame, when the model has the marker (``[]`` otherwise).
+
+    With the marker's translations they are the pose of the measured body on the task frame: a
+    tracked rigid body's or a camera's axes are turned from the URDF frame that carries it by
+    whatever angle it was mounted at (0.51 rad for figaroh-examples' UR10 camera on ``tool0``).
+    On a pose log they are a frame, like the base and the marker: pivoted with the frames
+    (:func:`pivot_keys`) and given no prior (a prior of a few mrad on a mounting angle of half a
+    radian is a wrong model, not a regulariser). On a position log they only move the point,
+    which the marker's translations do exactly: dependent, never fitted."""
+    if not any(parameter.kind == "marker" for parameter in geometry.parameters):
+        return []
+    moving = [index for index, joint in enumerate(geometry.chain) if joint.moving]
+    below = {joint.name for joint in geometry.chain[(moving[-1] + 1 if moving else 0) :]}
+    return [
+        k for k, parameter in enumerate(geometry.parameters)
+        if parameter.kind == "rotation" and parameter.owner in below
+    ]  # fmt: skip
+
+
 def pivot_keys(geometry: GeometricModel, still: Iterable[str] = ()) -> np.ndarray:
     """The pivot classes (int (p,)) of the batch fit's and the identifiability analysis'
-    pivoted QR: the base and the marker first, then the joints' parameters by
+    pivoted QR: the base and the marker first, then the rotations of the tool's fixed joints
+    (:func:`tool_rotations`, the measured body's axes), then the joints' parameters by
     :func:`branch_keys`, and within each branch class the origin rotations and offsets of the
     joints in ``still`` after every other column.
 
@@ -165,8 +188,9 @@ def pivot_keys(geometry: GeometricModel, still: Iterable[str] = ()) -> np.ndarra
     one joint locked, Levenberg-Marquardt drove the locked joint's origin rotation to -0.98
     rad, and held out, with the joint moving, the fit was 1.48 mm off. In a later class they
     are chosen only for what no other column carries (a 6-D pose task's orientation)."""
-    keys = 2 * np.asarray(branch_keys(geometry), dtype=int) + 1
+    keys = 2 * np.asarray(branch_keys(geometry), dtype=int) + 2
     still = set(still)
+    keys[tool_rotations(geometry)] = 1
     for k, parameter in enumerate(geometry.parameters):
         if parameter.kind in ("base", "marker"):
             keys[k] = 0

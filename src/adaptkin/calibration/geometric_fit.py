@@ -14,7 +14,12 @@ the residual standard deviation so that ``sigma_kind`` reads in parameter units.
    transform that best maps the nominal model's predictions onto the measurements (Kabsch), so
    that Gauss-Newton starts in its basin even when the tracker is metres away and turned; then
    the base and the marker are fitted together at the nominal joints (Gauss-Newton on those
-   parameters alone), so that the next step sees the marker where it is.
+   parameters alone), so that the next step sees the marker where it is. On a pose log the
+   measured body's axes are a frame too (the rotations of the tool's fixed joints,
+   :func:`~adaptkin.calibration.geometric_directions.tool_rotations`): they start at the
+   rotation that best maps the predicted orientations onto the measured ones
+   (:func:`~adaptkin.calibration.geometric_registration.registered_tool`), join that fit, and
+   have no prior.
 2. **Base parameters** at that start: QR with column pivoting of the stacked Jacobian (columns
    scaled to unit norm; exact duplicates resolved by
    :func:`~adaptkin.calibration.geometric_directions.preference`; on a tree, the measured
@@ -77,9 +82,10 @@ from adaptkin.calibration.geometric_directions import (
     keeping_first,
     pivot_order,
     relative_combinations,
+    tool_rotations,
 )
 from adaptkin.calibration.geometric_lm import covariance, levenberg_marquardt, predict, residuals
-from adaptkin.calibration.geometric_registration import registered, registration
+from adaptkin.calibration.geometric_registration import registered, registered_tool, registration
 from adaptkin.exceptions import InvalidArgument, NotIdentifiable
 from adaptkin.model.geometric_model import GeometricModel
 
@@ -229,13 +235,17 @@ def fit_geometry(
     ]
     if len(base_rot) == 3 and len(base_tr) == 3:
         theta = registered(geometry, theta, q, x, base_tr, base_rot)
+    tool = [] if R is None else tool_rotations(geometry)
+    if tool:
+        theta = registered_tool(geometry, theta, q, np.asarray(R, dtype=float), tool)
     sigmas = np.full(p, np.inf)
     for k, parameter in enumerate(geometry.parameters):
-        if s.priors and parameter.kind in s.priors:
+        if s.priors and parameter.kind in s.priors and k not in tool:
             sigmas[k] = s.priors[parameter.kind]
     keep = np.ones(K, dtype=bool)
     data = (q, x, R, s.orientation_weight)
     frame = [k for k, par in enumerate(geometry.parameters) if par.kind in ("base", "marker")]
+    frame = sorted(frame + tool)
     if frame and len(frame) < p:  # register the marker with the base, at the nominal joints
         theta = levenberg_marquardt(geometry, theta, data, keep, sigmas, prior_mean, s, frame)[0]
     start = theta.copy()

@@ -12,6 +12,14 @@ centroids ``a``, ``b`` and ``H = \sum (p_k - a)(x_k - b)^T = U S V^T``,
 :func:`registered` writes it into the base parameters ``base.x..rz`` of a
 :class:`~adaptkin.model.geometric_model.GeometricModel` (``t_b = t_b0 + d``,
 ``R_b = R_b0 Exp(w)``).
+
+For pose measurements ``R_k``, the measured body's axes are turned from the task frame's by a
+constant rotation ``C`` (the mounting of a tracked body or a camera), carried by the origin
+rotation of the fixed joint that ends the chain, ``R_f(w) = R_f(w_0) Exp(w_0)^{-1} Exp(w)``
+when the task frame is that joint's child link. :func:`registered_tool` sets it to the
+rotation minimising ``sum_k |R_k - R(q_k) C|_F^2`` over the current predictions ``R(q_k)``
+(the chordal mean: ``C`` the rotation nearest ``sum_k R(q_k)^T R_k``, by SVD), so that
+Gauss-Newton starts in its basin whatever the mounting angle.
 """
 
 from __future__ import annotations
@@ -21,7 +29,7 @@ import pinocchio as pin
 
 from adaptkin.model.geometric_model import GeometricModel
 
-__all__ = ["registered", "registration"]
+__all__ = ["nearest_rotation", "registered", "registered_tool", "registration"]
 
 
 def registration(points_model: np.ndarray, points_measured: np.ndarray) -> pin.SE3:
@@ -56,4 +64,36 @@ def registered(
         theta[k] = w[geometry.parameters[k].axis - 3]
     for k in base_tr:
         theta[k] = d[geometry.parameters[k].axis]
+    return theta
+
+
+def nearest_rotation(A: np.ndarray) -> np.ndarray:
+    """The rotation nearest ``A`` (3, 3) in the Frobenius norm (SVD, determinant +1)."""
+    U, _, Vt = np.linalg.svd(A)
+    return U @ np.diag([1.0, 1.0, np.sign(np.linalg.det(U @ Vt))]) @ Vt
+
+
+def registered_tool(
+    geometry: GeometricModel, theta: np.ndarray, q: np.ndarray, R: np.ndarray, tool: list[int]
+) -> np.ndarray:
+    """``theta`` with the origin rotation of the chain's last joint set by the chordal mean of
+    the orientation errors (module docstring); unchanged unless that joint is fixed, ends the
+    chain where the task frame is (its child link, or itself), and its three rotations are
+    among ``tool``."""
+    last = geometry.chain[-1]
+    columns = {geometry.parameters[k].axis - 3: k for k in tool
+               if geometry.parameters[k].owner == last.name}  # fmt: skip
+    model = geometry.robot.model
+    frame = model.frames[geometry.robot.frame_id(geometry.frame)]
+    at_link = frame.placement.isApprox(model.frames[last.frame_id].placement, 1e-12)
+    if last.moving or len(columns) != 3 or not at_link:
+        return theta
+    lin = geometry.linearize(theta)
+    predicted = np.array([lin.evaluate(qk).R for qk in q])
+    C = nearest_rotation(np.einsum("kji,kjl->il", predicted, R))
+    w0 = np.array([theta[columns[a]] for a in range(3)])
+    w = pin.log3(pin.exp3(w0) @ C)
+    theta = theta.copy()
+    for a in range(3):
+        theta[columns[a]] = w[a]
     return theta
