@@ -244,8 +244,8 @@ def fit_geometry(
             sigmas[k] = s.priors[parameter.kind]
     keep = np.ones(K, dtype=bool)
     data = (q, x, R, s.orientation_weight)
-    frame = [k for k, par in enumerate(geometry.parameters) if par.kind in ("base", "marker")]
-    frame = sorted(frame + tool)
+    frame = [k for k, par in enumerate(geometry.parameters)
+             if par.kind in ("base", "marker") or k in tool]  # fmt: skip
     if frame and len(frame) < p:  # register the marker with the base, at the nominal joints
         theta = levenberg_marquardt(geometry, theta, data, keep, sigmas, prior_mean, s, frame)[0]
     start = theta.copy()

@@ -27,6 +27,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from adaptkin.calibration.geometric_lm import predict
 from adaptkin.model.geometric_model import GeometricModel
 
 __all__ = ["nearest_rotation", "registered", "registered_tool", "registration"]
@@ -37,9 +38,15 @@ def registration(points_model: np.ndarray, points_measured: np.ndarray) -> pin.S
     a, b = points_model.mean(axis=0), points_measured.mean(axis=0)
     H = (points_model - a).T @ (points_measured - b)
     U, _, Vt = np.linalg.svd(H)
-    D = np.diag([1.0, 1.0, np.sign(np.linalg.det(Vt.T @ U.T))])
-    rotation = Vt.T @ D @ U.T
+    rotation = _proper(Vt.T, U.T)
     return pin.SE3(rotation, b - rotation @ a)
+
+
+def _proper(left: np.ndarray, right: np.ndarray) -> np.ndarray:
+    """``left diag(1, 1, det(left right)) right``: the rotation of two orthogonal factors of an
+    SVD, their reflection removed."""
+    D = np.diag([1.0, 1.0, np.sign(np.linalg.det(left @ right))])
+    return left @ D @ right
 
 
 def registered(
@@ -70,7 +77,7 @@ def registered(
 def nearest_rotation(A: np.ndarray) -> np.ndarray:
     """The rotation nearest ``A`` (3, 3) in the Frobenius norm (SVD, determinant +1)."""
     U, _, Vt = np.linalg.svd(A)
-    return U @ np.diag([1.0, 1.0, np.sign(np.linalg.det(U @ Vt))]) @ Vt
+    return _proper(U, Vt)
 
 
 def registered_tool(
@@ -88,8 +95,7 @@ def registered_tool(
     at_link = frame.placement.isApprox(model.frames[last.frame_id].placement, 1e-12)
     if last.moving or len(columns) != 3 or not at_link:
         return theta
-    lin = geometry.linearize(theta)
-    predicted = np.array([lin.evaluate(qk).R for qk in q])
+    _, predicted, _ = predict(geometry, theta, q)
     C = nearest_rotation(np.einsum("kji,kjl->il", predicted, R))
     w0 = np.array([theta[columns[a]] for a in range(3)])
     w = pin.log3(pin.exp3(w0) @ C)
