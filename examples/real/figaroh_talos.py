@@ -60,7 +60,6 @@ from __future__ import annotations
 import argparse
 import hashlib
 import importlib.metadata
-import json
 import logging
 import sys
 import tempfile
@@ -74,7 +73,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from adaptkin_tiago_diagnostics import figaroh_names  # noqa: E402
 from figaroh_ur10 import initialized, read_rows, solved, unified_config  # noqa: E402
-from kfold import pose_errors, protocol_folds, rms, rows  # noqa: E402
+from kfold import pose_errors, protocol_folds, rms, rows, write_json  # noqa: E402
 from talos_contact import SHA256, load  # noqa: E402
 
 MODELS = ("registration", "joint_offset", "full_params")
@@ -279,9 +278,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
                         f"same cost): {figure}, relative difference {relative:+.1e}"
                     )
             results.append(result)
-    if args.json is not None:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(results, indent=2))
+    write_json(args.json, results)
     return results
 
 

@@ -42,7 +42,6 @@ import argparse
 import contextlib
 import importlib.metadata
 import io
-import json
 import logging
 import sys
 import tempfile
@@ -55,7 +54,7 @@ import pinocchio as pin
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from adaptkin_tiago_diagnostics import figaroh_names  # noqa: E402
-from kfold import pose_errors, protocol_folds, rows  # noqa: E402
+from kfold import pose_errors, protocol_folds, rows, write_json  # noqa: E402
 
 from adaptkin.calibration.geometric_validation import orientation_errors  # noqa: E402
 
@@ -264,9 +263,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
                 print(f"  {'':14s} the same sets fitted by adaptkin's fit_geometry: position "
                       f"{refit['position_rms_mm']:.3f} mm, orientation "
                       f"{refit['orientation_rms_deg']:.3f} deg")  # fmt: skip
-    if args.json is not None:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(results, indent=2))
+    write_json(args.json, results)
     return results
 
 

@@ -25,7 +25,9 @@ Models (``model_arguments``):
 
 from __future__ import annotations
 
+import json
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -89,6 +91,14 @@ def least_determined(ident) -> tuple[str, float]:
                     and parameters[k].axis < 3]  # fmt: skip
     k = max(translations, key=lambda j: fit.std[j])
     return ident.geometry.names[k], float(fit.std[k])
+
+
+def write_json(path: Path | None, results: list) -> None:
+    """The drivers' ``--json``: ``results`` written to ``path`` (its folder made), or nothing
+    when ``path`` is None."""
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(results, indent=2))
 
 
 def rms(values) -> float:

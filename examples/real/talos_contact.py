@@ -27,14 +27,13 @@ from __future__ import annotations
 
 import argparse
 import hashlib
-import json
 import sys
 import warnings
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from kfold import MODELS, fixed_prior_scales, held_out  # noqa: E402
+from kfold import MODELS, fixed_prior_scales, held_out, write_json  # noqa: E402
 
 from adaptkin.io.mocap import read_static_postures  # noqa: E402
 from adaptkin.model.robot import Robot, URDFWarning  # noqa: E402
@@ -91,9 +90,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
             + f", {result['seconds']:.0f} s",
             flush=True,
         )
-    if args.json is not None:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(results, indent=2))
+    write_json(args.json, results)
     return results
 
 

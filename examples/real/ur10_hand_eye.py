@@ -42,13 +42,12 @@ from __future__ import annotations
 
 import argparse
 import hashlib
-import json
 import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from kfold import fixed_prior_scales, held_out, protocol_folds  # noqa: E402,F401
+from kfold import fixed_prior_scales, held_out, protocol_folds, write_json  # noqa: E402,F401
 
 from adaptkin.io.mocap import read_static_postures  # noqa: E402
 from adaptkin.model.robot import Robot  # noqa: E402
@@ -107,9 +106,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
                 + f" mm, {result['seconds']:.0f} s",
                 flush=True,
             )
-    if args.json is not None:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(results, indent=2))
+    write_json(args.json, results)
     return results
 
 
