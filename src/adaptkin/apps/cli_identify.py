@@ -75,6 +75,13 @@ if TYPE_CHECKING:
 @click.option("--base", is_flag=True, help="fit the root's pose in the tracker frame too")
 @click.option("--marker", is_flag=True, help="fit the marker's position in --frame too")
 @click.option(
+    "--compliance",
+    is_flag=True,
+    help="with --model offsets|full: also each revolute joint's gravity compliance [rad/Nm] "
+    "(an offset proportional to its gravity torque, from the URDF's inertias; in report.json, "
+    "not in calibrated.urdf)",
+)
+@click.option(
     "--world-link",
     help="with --model offsets|full: add this link (the tracker frame) as the calibrated URDF's "
     "root, fixed at the calibrated base pose",
@@ -135,6 +142,7 @@ def identify(
     model: str,
     base: bool,
     marker: bool,
+    compliance: bool,
     world_link: str | None,
     prior_log_path: Path | None,
     prior_scale: str | None,
@@ -166,6 +174,8 @@ def identify(
     ):
         raise InvalidArgument("--orientation-weight", "goes with --model offsets|full, --base or "
                               "--marker (the full model's batch fit) or --session")  # fmt: skip
+    if compliance and (model == "translations" or session_paths):
+        raise InvalidArgument("--compliance", "goes with one --log and --model offsets|full")
     if frames_path is not None and model == "translations" and not (base or marker):
         raise InvalidArgument(
             "--frames", "needs the full model's fit: --model offsets|full, --base or --marker"
@@ -181,7 +191,7 @@ def identify(
     if model != "translations" or base or marker:
         identify_full_model(
             nominal, frame, log_path, model, base, marker, params, validate_path, out, world_link,
-            prior_log_path, scales, frames_path, weight,
+            prior_log_path, scales, frames_path, weight, compliance,
         )  # fmt: skip
         return
     log = read_log(log_path, robot=nominal)
@@ -287,6 +297,7 @@ def identify_full_model(
     scales: tuple[float | None, ...] | None = None,
     frames_path: Path | None = None,
     orientation_weight: float | str | None = None,
+    compliance: bool = False,
 ) -> None:
     """``identify --model offsets|full`` (:func:`adaptkin.calibration.geometric_identification.
     identify_geometry`) and its ``report.html``; with ``--validate``, the held-out RMS of the
@@ -306,7 +317,7 @@ def identify_full_model(
     ident = identify_geometry(
         nominal, frame, log, model, base, marker, None if params is None else params.split(","),
         prior_log=prior_log, frames=frames, orientation_weight=orientation_weight,
-        **choice,  # type: ignore[arg-type]
+        compliance=compliance, **choice,  # type: ignore[arg-type]
     )  # fmt: skip
     written = ident.write(out, world_link)
     for line in ident.lines():

@@ -93,9 +93,10 @@ def pivoted_columns(A: np.ndarray, rcond: float) -> tuple[list[int], np.ndarray]
 def preference(geometry: GeometricModel, still: Iterable[str] = ()) -> np.ndarray:
     """Column weights (p,) that break the ties of exact duplicates in the pivoting: the base and
     the marker (1) before joint offsets (0.9995) before origins of moving joints (0.999) before
-    origins of fixed joints (0.99); so that of a vertical first joint's offset and the base's
-    yaw, the base is identified, of a revolute joint's offset and its origin rotation about its
-    own axis, the offset, and of a fixed joint's origin and its neighbour's, the moving joint's.
+    origins of fixed joints (0.99) before gravity compliances (0.98); so that of a vertical
+    first joint's offset and the base's yaw, the base is identified, of a revolute joint's
+    offset and its origin rotation about its own axis, the offset, and of a fixed joint's
+    origin and its neighbour's, the moving joint's.
     (The base and the offsets were both weighted 1 until the batch kinematics of
     :mod:`adaptkin.model.chain_passes` changed the last bits of the Jacobian and the rounding
     picked the other of that pair.)
@@ -111,6 +112,7 @@ def preference(geometry: GeometricModel, still: Iterable[str] = ()) -> np.ndarra
     moving = {j.name for j in geometry.chain if j.moving} - still
     return np.array([
         1.0 if p.kind in ("base", "marker")
+        else 0.98 if p.kind == "compliance"
         else (0.99 if p.kind == "translation" else 0.985) if p.owner in still
         else 0.9995 if p.kind == "offset"
         else 0.999 if p.owner in moving
@@ -187,14 +189,20 @@ def pivot_keys(geometry: GeometricModel, still: Iterable[str] = ()) -> np.ndarra
     nonlinear where it need not be: on the test gantry arm (tests/data/test_odd_gantry.urdf),
     one joint locked, Levenberg-Marquardt drove the locked joint's origin rotation to -0.98
     rad, and held out, with the joint moving, the fit was 1.48 mm off. In a later class they
-    are chosen only for what no other column carries (a 6-D pose task's orientation)."""
+    are chosen only for what no other column carries (a 6-D pose task's orientation).
+
+    Gravity compliances (``<joint>.compliance``) are in that later class too: the geometry
+    carries every direction it can, and a compliance only what no rigid geometry explains (an
+    offset that changes with the load)."""
     keys = 2 * np.asarray(branch_keys(geometry), dtype=int) + 2
     still = set(still)
     keys[tool_rotations(geometry)] = 1
     for k, parameter in enumerate(geometry.parameters):
         if parameter.kind in ("base", "marker"):
             keys[k] = 0
-        elif parameter.owner in still and parameter.kind in ("rotation", "offset"):
+        elif parameter.kind == "compliance" or (
+            parameter.owner in still and parameter.kind in ("rotation", "offset")
+        ):
             keys[k] += 1
     return keys
 

@@ -103,11 +103,13 @@ __all__ = [
 #: likelihood-ratio test of directions that open at the solution.
 ROUND_OFF_ROW = 1e-12
 
-#: Default prior standard deviations per kind [m or rad], used when priors are on.
+#: Default prior standard deviations per kind [m, rad or rad/Nm], used when priors are on; a
+#: compliance of 1 mrad/Nm is a stiffness of 1000 Nm/rad, the deflection 10 mrad under 10 Nm.
 PRIOR_SIGMAS: dict[str, float] = {
     "translation": 1e-3,
     "rotation": 2e-3,
     "offset": 1e-2,
+    "compliance": 1e-3,
 }
 
 
@@ -119,7 +121,8 @@ class FitSettings:
         orientation_weight: ``w_R`` [m/rad]: an orientation error of 1 rad weighs as much as a
             position error of ``w_R`` metres (0.1 m/rad: 1 mrad ~ 0.1 mm).
         priors: Prior standard deviation per kind (``translation``, ``rotation``, ``offset``,
-            ``base``, ``marker``) [m or rad]; a kind not given has no prior. None: no priors.
+            ``base``, ``marker``, ``compliance``) [m, rad or rad/Nm]; a kind not given has no
+            prior. None: no priors.
         rcond: A pivot of the scaled QR below ``rcond`` times the largest marks a column as not
             identifiable.
         outlier_threshold: Robust rejection threshold [robust standard deviations]; None: off.

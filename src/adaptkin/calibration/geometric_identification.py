@@ -18,9 +18,9 @@ motion; positions ``x, y, z`` [m] in the tracker frame and, for 6-D pose logs, t
    has the lowest position RMS on that session: cross-validation within one session cannot see
    what changes from session to session (docs/real-data.md, "Every session as the training
    session");
-3. compares the models ``translations``, ``offsets`` and ``full`` (with the same base and
-   marker choice) by the same cross-validation, so that the report says which model the data
-   support;
+3. compares the models ``translations``, ``offsets`` and ``full`` (with the same base,
+   marker and compliance choice, and with ``compliance`` the selected model without it too) by
+   the same cross-validation, so that the report says which model the data support;
 4. says, for each parameter the data leave dependent, which data would make it identifiable
    (:func:`adaptkin.calibration.geometric_hints.dependent_hints`);
 5. on a tree, lists the end links off the measured branch that the calibrated URDF moves
@@ -53,7 +53,6 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import pinocchio as pin
 from threadpoolctl import threadpool_limits
 
@@ -81,13 +80,14 @@ from adaptkin.calibration.noise_ratio import (
 )
 from adaptkin.calibration.prior_choice import choose_prior
 from adaptkin.calibration.result_checks import (
+    compliance_note,
     geometric_result_warnings,
     turns_the_frame,
     unconverged_warning,
 )
 from adaptkin.calibration.urdf_export import write_calibrated_urdf
 from adaptkin.exceptions import InvalidArgument
-from adaptkin.io.logs import MeasurementLog
+from adaptkin.io.logs import MeasurementLog, log_arrays
 from adaptkin.model.branches import BranchMotion, off_branch_motion
 from adaptkin.model.geometric_model import GeometricModel
 from adaptkin.model.geometry_parameters import MODELS, preset_names
@@ -101,31 +101,6 @@ __all__ = [
     "identify_geometry",
     "log_arrays",
 ]
-
-
-def log_arrays(
-    robot: Robot, log: MeasurementLog, joints: Sequence[str] | None = None
-) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-    """``(q (K, nq), x (K, 3), R (K, 3, 3) or None)`` of the log's measured samples.
-
-    Joints not logged are locked at the neutral configuration; continuous joints' angles go
-    into Pinocchio's ``(cos, sin)``.
-
-    Raises:
-        InvalidArgument: The log lacks a position axis, or names a joint the robot lacks.
-    """
-    for axis in ("x", "y", "z"):
-        if axis not in log.axes:
-            raise InvalidArgument("log", f"needs columns x, y, z; has {', '.join(log.axes)}")
-    names = list(log.joints if joints is None else joints)
-    measured = log.measured
-    x = log.x[measured][:, [log.axes.index(a) for a in ("x", "y", "z")]]
-    q = robot.configurations(names, log.q[measured][:, [log.joints.index(j) for j in names]])
-    R = None
-    if all(a in log.axes for a in ("rx", "ry", "rz")):
-        vectors = log.x[measured][:, [log.axes.index(a) for a in ("rx", "ry", "rz")]]
-        R = np.array([pin.exp3(v) for v in vectors])
-    return q, x, R
 
 
 @dataclass
@@ -285,6 +260,7 @@ def identify_geometry(
     prior_log: MeasurementLog | None = None,
     frames: Frames | None = None,
     orientation_weight: float | str | None = None,
+    compliance: bool = False,
 ) -> GeometricIdentification:
     """Calibrate the full model on a log (module docstring).
 
@@ -310,6 +286,10 @@ def identify_geometry(
         orientation_weight: ``w_R`` [m/rad] of a pose log's orientation rows, the noise ratio
             ``sigma_position / sigma_orientation`` (default: ``settings``', 0.1); ``"auto"``
             estimates it from the log (module docstring, step 6).
+        compliance: Add the gravity compliance of every revolute chain joint to the preset
+            (``<joint>.compliance`` [rad/Nm], :mod:`adaptkin.model.geometry_parameters`): an
+            offset proportional to the joint's gravity torque, from the URDF's inertias. Not
+            a URDF quantity: ``calibrated.urdf`` leaves it out, ``report.json`` has it.
 
     Raises:
         InvalidArgument: A log without positions or too few observations for the folds;
@@ -327,14 +307,15 @@ def identify_geometry(
     # machine (11.2-12.5 s against 7.1 s)
     with threadpool_limits(limits=1, user_api="blas"):
         return _identify(robot, frame, log, model, base, marker, params, settings, prior_scales,
-                         compare, folds, max_cv, prior_log, frames, estimate)  # fmt: skip
+                         compare, folds, max_cv, prior_log, frames, estimate,
+                         compliance)  # fmt: skip
 
 
 def _identify(
     robot: Robot, frame: str, log: MeasurementLog, model: str, base: bool, marker: bool,
     params: Sequence[str] | None, settings: FitSettings, prior_scales: Sequence[float | None],
     compare: bool, folds: int, max_cv: int, prior_log: MeasurementLog | None,
-    frames: Frames | None, estimate_weight: bool,
+    frames: Frames | None, estimate_weight: bool, compliance: bool,
 ) -> GeometricIdentification:  # fmt: skip
     """:func:`identify_geometry`'s work."""
     q, x, R = log_arrays(robot, log)
@@ -347,8 +328,11 @@ def _identify(
     if frames is not None:
         start = {"base": pin.SE3(pin.rpy.rpyToMatrix(*frames.base_rpy), frames.base_xyz),
                  "marker": frames.marker_xyz}  # fmt: skip
-    names = list(params) if params else preset_names(robot, frame, model, base, marker)
-    geometry = GeometricModel(robot, frame, names, **start)
+
+    def preset(name: str, with_compliance: bool = compliance) -> list[str]:
+        return preset_names(robot, frame, name, base, marker, with_compliance)
+
+    geometry = GeometricModel(robot, frame, list(params) if params else preset(model), **start)
     estimated = None
     if estimate_weight:
         estimated = estimate_orientation_weight(geometry, q, x, R, settings)
@@ -366,14 +350,14 @@ def _identify(
     fit = choice.fit or fit_geometry(geometry, q, x, R, final)
     comparison: dict[str, float] = {}
     if compare and not params:
-        for preset in MODELS:
-            if preset == model and str(chosen) in cv:  # the same model, data and priors
-                comparison[preset] = cv[str(chosen)]
+        variants = [(name, preset(name)) for name in MODELS]
+        variants += [(f"{model} without compliance", preset(model, False))] * compliance
+        for name, names in variants:
+            if name == model and str(chosen) in cv:  # the same model, data and priors
+                comparison[name] = cv[str(chosen)]
                 continue
-            candidate = GeometricModel(
-                robot, frame, preset_names(robot, frame, preset, base, marker), **start
-            )
-            comparison[preset] = cross_validated_rms(candidate, qc, xc, Rc, final, folds, kind)
+            candidate = GeometricModel(robot, frame, names, **start)
+            comparison[name] = cross_validated_rms(candidate, qc, xc, Rc, final, folds, kind)
     orientation = None if R is None else final.orientation_weight
     hints = dependent_hints(geometry, fit.theta, qc, fit.identified, fit.dependent, orientation,
                             final.rcond)  # fmt: skip
@@ -384,7 +368,8 @@ def _identify(
     warnings = geometric_result_warnings(fit.sigma, x - x_fit, fit.keep, x, len(fit.identified),
                                          unturned)  # fmt: skip
     stalled = unconverged_warning(fit, geometry, final.max_iterations)
-    warnings += [note for note in (choice.note, stalled) if note is not None]
+    warnings += [note for note in (choice.note, stalled, compliance_note(fit, geometry))
+                 if note is not None]  # fmt: skip
     ratio = estimated
     if R is not None and ratio is None:
         try:  # the final fit's ratio, for the report and the weight warning

@@ -97,6 +97,12 @@ def prior_std(geometry: GeometricModel, length: float, angle: float) -> np.ndarr
     for name, value in (("length", length), ("angle", angle)):
         if not (np.isfinite(value) and value >= 0):
             raise InvalidArgument(name, f"must be finite and >= 0, got {value}")
+    unplanned = [p.name for p in geometry.parameters if p.kind not in PRIOR_KIND_SCALES]
+    if unplanned:
+        raise InvalidArgument(
+            "geometry", f"no posture prior for {', '.join(unplanned)}; valid kinds: "
+            f"{', '.join(PRIOR_KIND_SCALES)}"
+        )  # fmt: skip
     scales = [PRIOR_KIND_SCALES[p.kind] for p in geometry.parameters]
     units = [length if p.unit == "m" else angle for p in geometry.parameters]
     return np.array(scales) * np.array(units)

@@ -300,3 +300,28 @@ def unconverged_warning(
         "priors hold them (identify --prior-scale S, or the cross-validated choice), and "
         "postures spread over every joint's range determine them"
     )
+
+
+def compliance_note(fit: GeometryFit, geometry: ParameterVector) -> str | None:
+    """What to know of the fitted gravity compliances (``<joint>.compliance`` [rad/Nm],
+    :mod:`adaptkin.model.geometry_parameters`), None when none was fitted: each value with its
+    stiffness ``k = -1/c`` [Nm/rad]; that ``calibrated.urdf`` and ``frames.json`` do not carry
+    them (not URDF quantities: ``report.json`` does); and which are positive, a joint turning
+    *against* its gravity load, which a joint's own elasticity does not do (the compliance
+    then carries another effect that varies with the load)."""
+    fitted = [k for k in fit.fitted if geometry.parameters[k].kind == "compliance"]
+    if not fitted:
+        return None
+    values = ", ".join(
+        f"{geometry.names[k]} = {fit.theta[k] * 1e3:.3g} +- {fit.std[k] * 1e3:.2g} mrad/Nm"
+        + (f" (k = {-1 / fit.theta[k]:.3g} Nm/rad)" if fit.theta[k] < 0 else "")
+        for k in fitted
+    )
+    against = [geometry.names[k] for k in fitted if fit.theta[k] > 0]
+    return (
+        f"gravity compliances fitted: {values}; calibrated.urdf and frames.json do not carry "
+        "them (report.json does), so a prediction from the URDF alone is off by their "
+        "deflection"
+        + (f"; positive (turning against the load, not elasticity): {', '.join(against)}"
+           if against else "")
+    )  # fmt: skip

@@ -119,6 +119,12 @@ class GeometricController:
             raise InvalidArgument(
                 "task", f"frame {task.frame!r} is not the model's {geometry.frame!r}"
             )
+        if geometry.compliances:
+            names = ", ".join(geometry.names[k] for k, _ in geometry.compliances)
+            raise InvalidArgument(
+                "geometry", f"{names}: gravity compliances are fitted from logs "
+                "(adaptkin identify --compliance), not online; select geometric parameters"
+            )  # fmt: skip
         self.geometry, self.task = geometry, task
         self.orientation_weight = float(orientation_weight)
         base = settings or ControllerSettings()

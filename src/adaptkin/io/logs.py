@@ -38,8 +38,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 
-from adaptkin.exceptions import LogFormatError
+from adaptkin.exceptions import InvalidArgument, LogFormatError
 from adaptkin.io.csv_table import NumericTable, read_numeric_table, split_unterminated
 from adaptkin.io.log_writer import LogWriter as LogWriter  # re-exported: its home before
 from adaptkin.model.robot import Robot
@@ -309,3 +310,28 @@ def _read_cells(
     if unterminated is not None:
         _warn_unterminated(path, K + 2, unterminated)
     return MeasurementLog(t, tuple(order_joints), q, tuple(order_axes), x, path)
+
+
+def log_arrays(
+    robot: Robot, log: MeasurementLog, joints: Sequence[str] | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """``(q (K, nq), x (K, 3), R (K, 3, 3) or None)`` of the log's measured samples.
+
+    Joints not logged are locked at the neutral configuration; continuous joints' angles go
+    into Pinocchio's ``(cos, sin)``.
+
+    Raises:
+        InvalidArgument: The log lacks a position axis, or names a joint the robot lacks.
+    """
+    for axis in ("x", "y", "z"):
+        if axis not in log.axes:
+            raise InvalidArgument("log", f"needs columns x, y, z; has {', '.join(log.axes)}")
+    names = list(log.joints if joints is None else joints)
+    measured = log.measured
+    x = log.x[measured][:, [log.axes.index(a) for a in ("x", "y", "z")]]
+    q = robot.configurations(names, log.q[measured][:, [log.joints.index(j) for j in names]])
+    R = None
+    if all(a in log.axes for a in ("rx", "ry", "rz")):
+        vectors = log.x[measured][:, [log.axes.index(a) for a in ("rx", "ry", "rz")]]
+        R = np.array([pin.exp3(v) for v in vectors])
+    return q, x, R

@@ -33,6 +33,16 @@ right perturbation of ``M_c`` to the local twist ``xi`` of ``F``. Below the last
 
 ``delta phi_R`` the orientation change as a rotation vector in the measurement frame (the
 residual ``log3(R_measured R^T)``). Units: [m/m], [m/rad]; rows x, y, z, rx, ry, rz.
+
+Gravity compliance (``<joint>.compliance``, revolute joints): the model is evaluated at the
+deflected configuration ``q' = q + sum_j c_j tau_j(q) e_j`` (``tau_j`` the generalised gravity
+torque of joint ``j`` [Nm] at the measured ``q``, from the URDF's inertias at the nominal
+geometry, :meth:`GeometricModel.gravity_torques`; ``e_j`` joint ``j``'s coordinate, a rotation
+of ``(cos, sin)`` for a continuous joint), so ``x(q; theta) = x_geom(q'; theta)``, and the
+column of ``c_j`` is joint ``j``'s offset column at ``q'`` times ``tau_j(q)`` [m/(rad/Nm)]
+(``tau`` depends on the measured ``q`` only, not on ``theta``). The ``q``-Jacobian is the
+geometric model's at ``q'``: it leaves out ``c d tau/dq``, a relative change of order
+``c k`` below 1e-2 for any stiffness a compliance can be identified at.
 """
 
 from __future__ import annotations
@@ -70,7 +80,8 @@ class GeometricModel(ParameterVector):
 
     Raises:
         URDFError: The robot has no URDF file to edit.
-        ParameterNotFound, InvalidArgument: A pattern matches nothing or does not apply.
+        ParameterNotFound, InvalidArgument: A pattern matches nothing or does not apply (a
+            compliance of a joint that carries no mass).
     """
 
     def __init__(
@@ -107,9 +118,26 @@ class GeometricModel(ParameterVector):
         self._tree = etree.parse(str(robot.urdf_path))
         self._motions: dict[int, JointMotion | None] | None = None
         self._columns = {
-            owner: [k for k, p in enumerate(self.parameters) if p.owner == owner]
+            owner: [k for k, p in enumerate(self.parameters)
+                    if p.owner == owner and p.kind != "compliance"]
             for owner in {p.owner for p in self.parameters}
-        }
+        }  # fmt: skip
+        #: ``(column, Pinocchio joint index)`` of each compliance parameter.
+        self.compliances = [
+            (k, robot.model.getJointId(p.owner))
+            for k, p in enumerate(self.parameters) if p.kind == "compliance"
+        ]  # fmt: skip
+        self._torques: tuple[bytes, np.ndarray] | None = None
+        for k, joint_id in self.compliances:
+            below = [
+                j for j in range(1, robot.model.njoints) if joint_id in robot.model.supports[j]
+            ]
+            if sum(robot.model.inertias[j].mass for j in below) <= 0.0:
+                raise InvalidArgument(
+                    "patterns", f"{self.names[k]}: the URDF gives the links below "
+                    f"{self.parameters[k].owner!r} no mass, so its gravity torque is zero; a "
+                    "compliance needs the links' <inertial> elements"
+                )  # fmt: skip
 
     @property
     def joint_motions(self) -> dict[int, JointMotion | None]:
@@ -121,6 +149,24 @@ class GeometricModel(ParameterVector):
             chain = model.supports[int(model.frames[self.frame_id].parentJoint)]
             self._motions = {int(j): joint_motion(model, int(j)) for j in list(chain)[1:]}
         return self._motions
+
+    def gravity_torques(self, q: np.ndarray) -> np.ndarray:
+        """``tau (K, n_c)`` [Nm]: the generalised gravity torque of each compliance parameter's
+        joint at the configurations ``q`` (K, nq), Pinocchio's ``computeGeneralizedGravity``
+        on the nominal model (URDF inertias, gravity along the root's -z). The last ``q``'s
+        torques are kept: a fit evaluates the same configurations at every step."""
+        q = np.ascontiguousarray(q, dtype=float)
+        key = q.tobytes() + bytes(str(q.shape), "ascii")
+        if self._torques is not None and self._torques[0] == key:
+            return self._torques[1]
+        model = self.robot.model
+        data = model.createData()
+        columns = [model.joints[j].idx_v for _, j in self.compliances]
+        tau = np.empty((len(q), len(columns)))
+        for k, qk in enumerate(q):
+            tau[k] = pin.computeGeneralizedGravity(model, data, qk)[columns]
+        self._torques = (key, tau)
+        return tau
 
     # --------------------------------------------------------------------- the parts of theta
     def _values(self, theta: np.ndarray, owner: str) -> dict[int, float]:

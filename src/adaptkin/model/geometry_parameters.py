@@ -12,7 +12,15 @@ Names, kinds, frames and units (every value is a *change* from the nominal URDF,
   (rotation about the joint axis ``a``) or ``O Trans(offset a)``;
 * ``base.x|y|z|rx|ry|rz`` (base) [m, rad]: the pose ``T_b = (R_b, t_b)`` of the URDF root in
   the measurement (tracker) frame, ``t_b = t_b0 + d``, ``R_b = R_b0 Exp(w)``;
-* ``marker.x|y|z`` (marker) [m]: the measured point in the task frame, ``m = m_0 + d``.
+* ``marker.x|y|z`` (marker) [m]: the measured point in the task frame, ``m = m_0 + d``;
+* ``<joint>.compliance`` (compliance) [rad/Nm]: the deflection of a revolute joint under
+  gravity, ``q_true = q_measured + offset + c tau_g(q_measured)``, ``tau_g`` the generalised
+  gravity torque of the joint [Nm] (Pinocchio's ``computeGeneralizedGravity`` with the URDF's
+  inertias at the nominal geometry, gravity 9.81 m/s^2 along the URDF root's -z); for a joint
+  whose link lags behind the motor under load, ``c = -1/k`` (``k`` its stiffness [Nm/rad]).
+  Not a URDF quantity: the calibrated URDF does not carry it (the report does). Only a
+  pattern ending in ``.compliance`` selects it (``arm_3_joint.*`` does not), and no preset
+  includes it (``compliance=True`` of :func:`preset_names` adds it).
 
 The measured point is ``x = R_b (oMf(q) m) + t_b`` in the measurement frame; with orientation
 axes, ``R = R_b R_f(q)``. Only joints on the chain from the root to the task frame move it, so
@@ -20,7 +28,7 @@ only they have parameters.
 
 Presets (:func:`preset_names`): ``translations`` (every origin translation on the chain, the
 translation-only model), ``offsets`` (plus every joint's zero offset), ``full`` (plus every
-origin rotation); ``base=True`` and ``marker=True`` add those kinds.
+origin rotation); ``base=True``, ``marker=True`` and ``compliance=True`` add those kinds.
 """
 
 from __future__ import annotations
@@ -48,7 +56,7 @@ __all__ = [
 ]
 
 #: Parameter kinds, in the order of the vector.
-KINDS = ("translation", "rotation", "offset", "base", "marker")
+KINDS = ("translation", "rotation", "offset", "base", "marker", "compliance")
 #: Model presets.
 MODELS = ("translations", "offsets", "full")
 _AXES = ("x", "y", "z")
@@ -83,8 +91,8 @@ class GeometryParameter:
         kind: One of :data:`KINDS`.
         owner: The URDF joint name, ``"base"`` or ``"marker"``.
         axis: 0-2 for x, y, z (translation, marker, base translation), 3-5 for rx, ry, rz
-            (rotation, base rotation), 6 for an offset.
-        unit: ``"m"`` or ``"rad"``.
+            (rotation, base rotation), 6 for an offset, 7 for a compliance.
+        unit: ``"m"``, ``"rad"`` or ``"rad/Nm"`` (compliance).
     """
 
     name: str
@@ -108,7 +116,7 @@ class ParameterVector:
         return len(self.parameters)
 
     def units(self) -> list[str]:
-        """Unit of each parameter, ``"m"`` or ``"rad"``."""
+        """Unit of each parameter, ``"m"``, ``"rad"`` or ``"rad/Nm"``."""
         return [p.unit for p in self.parameters]
 
     def check(self, theta: object, argument: str = "theta") -> np.ndarray:
@@ -156,7 +164,8 @@ def chain_joints(robot: Robot, frame: str) -> list[ChainJoint]:
 
 def available_parameters(robot: Robot, frame: str) -> list[GeometryParameter]:
     """Every parameter that moves the measured point of a task on ``frame``, in vector order:
-    translations, rotations and offsets per chain joint (root first), then base, then marker."""
+    translations, rotations and offsets per chain joint (root first), then base, then marker,
+    then the revolute joints' compliances (root first)."""
     out: list[GeometryParameter] = []
     for joint in chain_joints(robot, frame):
         out += [GeometryParameter(f"{joint.name}.{a}", "translation", joint.name, k, "m")
@@ -171,13 +180,22 @@ def available_parameters(robot: Robot, frame: str) -> list[GeometryParameter]:
             for k, a in enumerate(_ROTATIONS)]  # fmt: skip
     out += [GeometryParameter(f"marker.{a}", "marker", "marker", k, "m")
             for k, a in enumerate(_AXES)]  # fmt: skip
+    out += [GeometryParameter(f"{joint.name}.compliance", "compliance", joint.name, 7, "rad/Nm")
+            for joint in chain_joints(robot, frame)
+            if joint.moving and joint.kind == "revolute"]  # fmt: skip
     return out
 
 
 def preset_names(
-    robot: Robot, frame: str, model: str = "translations", base: bool = False, marker: bool = False
+    robot: Robot,
+    frame: str,
+    model: str = "translations",
+    base: bool = False,
+    marker: bool = False,
+    compliance: bool = False,
 ) -> list[str]:
-    """Parameter names of a preset (module docstring).
+    """Parameter names of a preset (module docstring); ``compliance`` adds every revolute
+    chain joint's gravity compliance.
 
     Raises:
         InvalidArgument: ``model`` is not one of :data:`MODELS`.
@@ -191,6 +209,8 @@ def preset_names(
         kinds.add("base")
     if marker:
         kinds.add("marker")
+    if compliance:
+        kinds.add("compliance")
     return [p.name for p in available_parameters(robot, frame) if p.kind in kinds]
 
 
@@ -198,7 +218,7 @@ def select_parameters(
     robot: Robot, frame: str, patterns: str | Iterable[str]
 ) -> list[GeometryParameter]:
     """The parameters matching ``patterns`` (exact names or globs, comma-separated or a list),
-    in vector order.
+    in vector order; compliances only for patterns ending in ``.compliance``.
 
     Raises:
         ParameterNotFound: A pattern matches nothing (lists the valid names).
@@ -212,8 +232,9 @@ def select_parameters(
     names = [p.name for p in available]
     fixed = {j.name for j in chain_joints(robot, frame) if not j.moving}
     chosen: set[str] = set()
+    geometric = [p.name for p in available if p.kind != "compliance"]
     for pattern in items:
-        matched = fnmatch.filter(names, pattern)
+        matched = fnmatch.filter(names if pattern.endswith(".compliance") else geometric, pattern)
         if not matched:
             owner = pattern.rsplit(".", 1)[0]
             if pattern.endswith(".offset") and owner in fixed:
@@ -222,6 +243,14 @@ def select_parameters(
                     f"{pattern!r}: joint {owner!r} is fixed, it has no zero offset (offsets "
                     "apply to revolute, continuous and prismatic joints)",
                 )
+            if pattern.endswith(".compliance") and owner in {
+                j.name for j in chain_joints(robot, frame)
+            }:
+                raise InvalidArgument(
+                    "patterns",
+                    f"{pattern!r}: joint {owner!r} is not revolute, it has no compliance "
+                    "(compliances apply to revolute and continuous joints)",
+                )  # fmt: skip
             raise ParameterNotFound(pattern, names)
         chosen.update(matched)
     return [p for p in available if p.name in chosen]

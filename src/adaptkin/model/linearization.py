@@ -84,8 +84,11 @@ class Linearization:
         self._marker: list[int] = []
         chain = geometry.chain
         frame = model.frames[self.frame_id]
+        compliance_of = {geometry.parameters[k].owner: k for k, _ in geometry.compliances}
         for index, joint in enumerate(chain):
             columns = geometry._columns.get(joint.name, [])
+            if joint.name in compliance_of:
+                columns = [*columns, compliance_of[joint.name]]
             if not columns:
                 continue
             E = self._perturbation_map(joint, theta, columns)
@@ -118,6 +121,11 @@ class Linearization:
         self._base_t_columns = table(self._base_t)
         self._base_w_columns = table(self._base_w)
         self._xi = np.zeros((6, p))
+        # compliances: offset-like columns (E of an offset, below), scaled by tau after the kernel
+        self._comp_columns = [k for k, _ in geometry.compliances]
+        self._comp_slots = [
+            (model.joints[j].idx_q, model.joints[j].nq) for _, j in geometry.compliances
+        ]
         # A in the kernel's sparse form: each column has one non-zero 6-row block, its host's
         nonzero = np.any(self._A.reshape(nj, 6, p) != 0.0, axis=1)  # (joint block, column)
         first = np.argmax(nonzero, axis=0)
@@ -163,7 +171,7 @@ class Linearization:
                 E[:, c] = rotation_map[:, parameter.axis - 3]
             elif joint.kind == "prismatic":  # offset along the axis
                 E[:3, c] = geometry._axes[joint.name]
-            else:  # offset about the axis
+            else:  # offset (or a compliance's deflection) about the axis
                 E[3:, c] = geometry._axes[joint.name]
         return E
 
@@ -199,13 +207,33 @@ class Linearization:
             self._chain = ChainPasses(self.model, self.frame_id, self.pinocchio_pass, motions)
         return self._chain.passes(q)
 
+    def deflected(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(q', tau)``: the configurations ``q`` (K, nq) deflected by the compliances
+        (:mod:`adaptkin.model.geometric_model`'s docstring) and the gravity torques ``tau``
+        (K, n_c) [Nm]; ``q`` itself (not a copy) without compliance parameters."""
+        if not self._comp_columns:
+            return q, np.empty((len(q), 0))
+        tau = self.geometry.gravity_torques(q)
+        out = np.array(q, dtype=float)
+        angles = tau * self.theta[self._comp_columns]
+        for (slot, nq), angle in zip(self._comp_slots, angles.T, strict=True):
+            if nq == 1:
+                out[:, slot] += angle
+            else:  # continuous joint: (cos, sin) turned by the angle
+                c, s = np.cos(angle), np.sin(angle)
+                cq, sq = q[:, slot], q[:, slot + 1]
+                out[:, slot], out[:, slot + 1] = c * cq - s * sq, s * cq + c * sq
+        return out, tau
+
     def evaluate_many(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(x (K, 3), R (K, 3, 3), Y (K, 6, p))`` at configurations ``q`` (K, nq): the
         frame's poses and kinematic regressors from compiled forward kinematics along the
         chain (:class:`adaptkin.model.chain_passes.ChainPasses`; Pinocchio's pass per
         configuration for chains it does not cover), then one compiled call for all of them,
-        in chunks of :data:`adaptkin.model.chain_passes.CHUNK` configurations."""
-        q = np.ascontiguousarray(q, dtype=float)
+        in chunks of :data:`adaptkin.model.chain_passes.CHUNK` configurations (at the deflected
+        configurations when the model has compliances, :meth:`deflected`)."""
+        q, tau = self.deflected(np.ascontiguousarray(q, dtype=float))
+        q = np.ascontiguousarray(q)
         K, p = len(q), self.geometry.size
         x, R, Y = np.empty((K, 3)), np.empty((K, 3, 3)), np.empty((K, 6, p))
         m = self.maps
@@ -218,13 +246,17 @@ class Linearization:
                 m.marker_columns, m.base_t_columns, m.base_w_columns, m.Jr_base, x[rows],
                 R[rows], Y[rows],
             )  # fmt: skip
+        if self._comp_columns:
+            Y[:, :, self._comp_columns] *= tau[:, None, :]
         return x, R, Y
 
     def evaluate(self, q: np.ndarray) -> Measurement:
         """Prediction, ``theta``-Jacobian and ``q``-Jacobian at the full configuration ``q``
         (one Pinocchio pass and :func:`adaptkin._kernels.geometry.measurement_eval`). The
-        returned arrays are new."""
-        J6, K, H = self.pinocchio_pass(q)
+        returned arrays are new. With compliances, at the deflected configuration
+        (:meth:`deflected`; ``J`` is the geometric model's there)."""
+        q_d, tau = self.deflected(np.asarray(q, dtype=float).reshape(1, -1))
+        J6, K, H = self.pinocchio_pass(q_d[0])
         x, R = np.empty(3), np.empty((3, 3))
         Y, J = np.empty((6, self.geometry.size)), np.empty((6, self.model.nv))
         measurement_eval(
@@ -232,4 +264,6 @@ class Linearization:
             self.base.translation, self.marker, self._marker_columns, self._base_t_columns,
             self._base_w_columns, self._Jr_base, x, R, Y, J, self._xi,
         )  # fmt: skip
+        if self._comp_columns:
+            Y[:, self._comp_columns] *= tau[0]
         return Measurement(x, R, Y, J)

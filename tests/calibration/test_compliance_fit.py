@@ -1,0 +1,137 @@
+"""Gravity compliances in the batch calibration: recovered exactly from noise-free postures,
+what a rigid model leaves of them, the report's note, and where they are refused (online
+control, the command line without the batch fit)."""
+
+from __future__ import annotations
+
+import json
+import re
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from adaptkin.apps.cli import main
+from adaptkin.arms.catalogue import get_robot
+from adaptkin.calibration.geometric_fit import FitSettings, fit_geometry, predict
+from adaptkin.calibration.geometric_identification import identify_geometry
+from adaptkin.control.geometric_controller import GeometricController
+from adaptkin.exceptions import InvalidArgument
+from adaptkin.io.logs import MeasurementLog
+from adaptkin.model.geometric_model import GeometricModel
+from adaptkin.model.geometry_parameters import preset_names
+from adaptkin.model.robot import Robot
+from adaptkin.model.task import Task
+
+FRAME = "tool0"
+#: True compliances [rad/Nm]: stiffnesses of 2500, 4000 and 10 000 Nm/rad; the wrists' small
+#: gravity torques give them little to show, so they stay nominal.
+TRUE = {"shoulder_lift_joint": -4e-4, "elbow_joint": -2.5e-4, "wrist_1_joint": -1e-4}
+
+
+@pytest.fixture(scope="module")
+def ur5_postures():
+    robot = Robot.from_urdf(get_robot("ur5").urdf_path)
+    names = preset_names(robot, FRAME, "full", True, True, compliance=True)
+    geometry = GeometricModel(robot, FRAME, names)
+    rng = np.random.default_rng(11)
+    theta = np.zeros(geometry.size)
+    for k, parameter in enumerate(geometry.parameters):
+        scale = {"translation": 2e-3, "rotation": 2e-3, "offset": 5e-3, "base": 0.05,
+                 "marker": 0.05, "compliance": 0.0}  # fmt: skip
+        theta[k] = rng.normal(0.0, scale[parameter.kind])
+    for joint, value in TRUE.items():
+        theta[geometry.names.index(f"{joint}.compliance")] = value
+    q = np.random.default_rng(12).uniform(-np.pi, np.pi, (160, robot.model.nq))
+    x, _, _ = predict(geometry, theta, q)
+    return robot, geometry, theta, q, x
+
+
+def rms(x: np.ndarray, y: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(np.sum((x - y) ** 2, axis=1))))
+
+
+def test_noise_free_postures_give_the_compliances_and_the_geometry_exactly(ur5_postures):
+    robot, geometry, theta, q, x = ur5_postures
+    train, test = slice(0, 100), slice(100, None)
+    fit = fit_geometry(geometry, q[train], x[train], settings=FitSettings(outlier_threshold=None))
+    assert fit.converged and fit.rms < 1e-10
+    identified = {geometry.names[k] for k in fit.identified}
+    for joint, value in TRUE.items():
+        name = f"{joint}.compliance"
+        assert name in identified
+        assert fit.theta[geometry.names.index(name)] == pytest.approx(value, rel=1e-6)
+    # the shoulder pan's axis is vertical: no gravity torque, nothing to identify
+    assert "shoulder_pan_joint.compliance" not in identified
+    x_fit, _, _ = predict(geometry, fit.theta, q[test])
+    assert rms(x_fit, x[test]) < 1e-9
+    # a rigid model cannot absorb a load-dependent offset: held out it is off by the deflection
+    rigid = GeometricModel(robot, FRAME, preset_names(robot, FRAME, "full", True, True))
+    rigid_fit = fit_geometry(
+        rigid, q[train], x[train], settings=FitSettings(outlier_threshold=None)
+    )
+    x_rigid, _, _ = predict(rigid, rigid_fit.theta, q[test])
+    assert rms(x_rigid, x[test]) > 1e-4
+
+
+def test_identify_reports_the_compliances_and_what_the_urdf_leaves_out(ur5_postures, tmp_path):
+    robot, geometry, theta, q, x = ur5_postures
+    noisy = x + np.random.default_rng(13).normal(0.0, 5e-5, x.shape)
+    joints = tuple(robot.model.names[1:])
+    log = MeasurementLog(np.arange(len(q), dtype=float), joints, q, ("x", "y", "z"), noisy)
+    ident = identify_geometry(robot, FRAME, log, "full", compliance=True, prior_scales=(None,),
+                              compare=False)  # fmt: skip
+    note = next(w for w in ident.warnings if w.startswith("gravity compliances fitted"))
+    assert "shoulder_lift_joint.compliance" in note and "calibrated.urdf" in note
+    stiffness = re.search(r"shoulder_lift_joint\.compliance = \S+ \+- \S+ mrad/Nm "
+                          r"\(k = (\S+) Nm/rad\)", note)  # fmt: skip
+    assert stiffness is not None and float(stiffness.group(1)) == pytest.approx(2500, rel=0.05)
+    assert "positive" not in note
+    ident.write(tmp_path)
+    report = json.loads((tmp_path / "report.json").read_text())
+    value = report["theta"][report["parameters"].index("shoulder_lift_joint.compliance")]
+    assert value == pytest.approx(TRUE["shoulder_lift_joint"], rel=0.05)
+    urdf = (tmp_path / "calibrated.urdf").read_text()
+    assert "compliance" not in urdf
+
+
+def test_a_positive_compliance_is_named(ur5_postures):
+    robot, geometry, theta, q, x = ur5_postures
+    flipped = theta.copy()
+    flipped[geometry.names.index("elbow_joint.compliance")] = 3e-4
+    x_flipped, _, _ = predict(geometry, flipped, q)
+    joints = tuple(robot.model.names[1:])
+    log = MeasurementLog(np.arange(len(q), dtype=float), joints, q, ("x", "y", "z"), x_flipped)
+    ident = identify_geometry(robot, FRAME, log, "full", compliance=True, prior_scales=(None,),
+                              compare=False)  # fmt: skip
+    note = next(w for w in ident.warnings if w.startswith("gravity compliances fitted"))
+    assert note.endswith("positive (turning against the load, not elasticity): "
+                         "elbow_joint.compliance")  # fmt: skip
+
+
+def test_online_control_refuses_compliances(ur5_postures):
+    robot, geometry = ur5_postures[:2]
+    task = Task.create(robot, FRAME, "x,y,z", "shoulder_pan_joint,shoulder_lift_joint,elbow_joint")
+    with pytest.raises(InvalidArgument, match="compliance.*not online"):
+        GeometricController(geometry, task)
+
+
+def test_the_command_line_fits_compliances_only_in_the_batch_fit(ur5_postures, tmp_path):
+    robot, geometry, theta, q, x = ur5_postures
+    path = tmp_path / "log.csv"
+    names = list(robot.model.names[1:])
+    rows = [",".join(["t", *names, "x", "y", "z"])]
+    rows += [",".join(repr(float(v)) for v in (k, *q[k], *x[k])) for k in range(len(q))]
+    path.write_text("\n".join(rows) + "\n")
+    urdf = str(get_robot("ur5").urdf_path)
+    runner = CliRunner()
+    common = ["identify", "--urdf", urdf, "--log", str(path), "--frame", FRAME]
+    refused = runner.invoke(main, [*common, "--compliance", "--out", str(tmp_path / "t")])
+    assert refused.exit_code != 0 and "--compliance" in refused.output
+    done = runner.invoke(main, [*common, "--model", "full", "--base", "--marker", "--compliance",
+                                "--prior-scale", "none", "--out", str(tmp_path / "f")])  # fmt: skip
+    assert done.exit_code == 0, done.output
+    report = json.loads((tmp_path / "f" / "report.json").read_text())
+    assert "elbow_joint.compliance" in report["identified"]
+    value = report["theta"][report["parameters"].index("elbow_joint.compliance")]
+    assert value == pytest.approx(TRUE["elbow_joint"], rel=1e-6)
