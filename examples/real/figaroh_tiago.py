@@ -42,7 +42,11 @@ Options: ``--urdf`` (default: example-robot-data's ``tiago.urdf``; figaroh-examp
 ``tiago_48_schunk.urdf``, the same arm geometry up to the torso and arm_1 placements, which the
 base absorbs), ``--models``, ``--point``, ``--outlier-threshold`` (FIGAROH's sample exclusion, off
 by default: no posture is dropped), ``--json``, ``--base-body b`` (the point in the frame of the
-base body whose pose columns are ``xb, ..., phizb``: the Vicon and OptiTrack sessions).
+base body whose pose columns are ``xb, ..., phizb``: the Vicon and OptiTrack sessions),
+``--non-geometric`` (FIGAROH's ``include_non_geometric``: one joint-elasticity parameter per
+active joint, ``k_<axis>_<joint>``, a deflection proportional to the joint's gravity torque; it
+enters the ``joint_offset`` and ``full_params`` classes, the translation classes keep their own
+parameter lists).
 """
 
 from __future__ import annotations
@@ -87,7 +91,8 @@ def figaroh_csv(log: MeasurementLog, path: Path) -> Path:
     return path
 
 
-def figaroh_config(path: Path, level: str, data_file: Path, joints, outlier, tool_frame) -> Path:
+def figaroh_config(path: Path, level: str, data_file: Path, joints, outlier, tool_frame,
+                   non_geometric: bool = False) -> Path:  # fmt: skip
     """A FIGAROH 1.x unified config (schema 2.0) for one calibration run."""
     import yaml
 
@@ -99,7 +104,7 @@ def figaroh_config(path: Path, level: str, data_file: Path, joints, outlier, too
                 "enabled": True,
                 "parameters": {
                     "calibration_level": level,
-                    "include_non_geometric": False,
+                    "include_non_geometric": non_geometric,
                     "outlier_threshold": outlier,
                 },
                 "kinematics": {"base_frame": "universe", "tool_frame": tool_frame},
@@ -182,6 +187,7 @@ def fit(robot_model, model: str, train: MeasurementLog, work: Path, args) -> dic
         train.joints,
         args.outlier_threshold,
         args.tool_frame,
+        args.non_geometric,
     )
     robot = pin.RobotWrapper(robot_model.copy())
     quiet = io.StringIO()
@@ -264,6 +270,12 @@ def main(argv=None) -> dict:
     parser.add_argument("--json", type=Path, default=None, help="write the figures here")
     parser.add_argument(
         "--base-body", default=None, help="suffix of a base body's pose columns: point in its frame"
+    )
+    parser.add_argument(
+        "--non-geometric",
+        action="store_true",
+        help="FIGAROH's joint elasticity too (include_non_geometric: a gravity-torque compliance "
+        "per active joint; in the joint_offset and full_params classes)",
     )
     args = parser.parse_args(argv)
     models = [m.strip() for m in args.models.split(",") if m.strip()]

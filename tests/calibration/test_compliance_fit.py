@@ -1,6 +1,7 @@
 """Gravity compliances in the batch calibration: recovered exactly from noise-free postures,
-what a rigid model leaves of them, the report's note, and where they are refused (online
-control, the command line without the batch fit)."""
+what a rigid model leaves of them, the report's note, the written calibration (frames.json
+carries them), and where they are refused (online control, the command line without the batch
+fit)."""
 
 from __future__ import annotations
 
@@ -8,15 +9,17 @@ import json
 import re
 
 import numpy as np
+import pinocchio as pin
 import pytest
 from click.testing import CliRunner
 
 from adaptkin.apps.cli import main
 from adaptkin.arms.catalogue import get_robot
+from adaptkin.calibration.frames_file import read_frames, write_frames
 from adaptkin.calibration.geometric_fit import FitSettings, fit_geometry, predict
 from adaptkin.calibration.geometric_identification import identify_geometry
 from adaptkin.control.geometric_controller import GeometricController
-from adaptkin.exceptions import InvalidArgument
+from adaptkin.exceptions import InvalidArgument, LogFormatError
 from adaptkin.io.logs import MeasurementLog
 from adaptkin.model.geometric_model import GeometricModel
 from adaptkin.model.geometry_parameters import preset_names
@@ -82,7 +85,10 @@ def test_identify_reports_the_compliances_and_what_the_urdf_leaves_out(ur5_postu
     ident = identify_geometry(robot, FRAME, log, "full", compliance=True, prior_scales=(None,),
                               compare=False)  # fmt: skip
     note = next(w for w in ident.warnings if w.startswith("gravity compliances fitted"))
-    assert "shoulder_lift_joint.compliance" in note and "calibrated.urdf" in note
+    assert (
+        "shoulder_lift_joint.compliance" in note
+        and "(frames.json does, for the gravity torques" in note
+    )
     stiffness = re.search(r"shoulder_lift_joint\.compliance = \S+ \+- \S+ mrad/Nm "
                           r"\(k = (\S+) Nm/rad\)", note)  # fmt: skip
     assert stiffness is not None and float(stiffness.group(1)) == pytest.approx(2500, rel=0.05)
@@ -93,6 +99,7 @@ def test_identify_reports_the_compliances_and_what_the_urdf_leaves_out(ur5_postu
     assert value == pytest.approx(TRUE["shoulder_lift_joint"], rel=0.05)
     urdf = (tmp_path / "calibrated.urdf").read_text()
     assert "compliance" not in urdf
+    assert report["compliance_rad_per_Nm"]["shoulder_lift_joint"] == value
 
 
 def test_a_positive_compliance_is_named(ur5_postures):
@@ -135,3 +142,54 @@ def test_the_command_line_fits_compliances_only_in_the_batch_fit(ur5_postures, t
     assert "elbow_joint.compliance" in report["identified"]
     value = report["theta"][report["parameters"].index("elbow_joint.compliance")]
     assert value == pytest.approx(TRUE["elbow_joint"], rel=1e-6)
+
+
+def test_the_written_calibration_predicts_with_its_compliances(ur5_postures, tmp_path):
+    """calibrated.urdf + frames.json (with its compliance key), the torques from the nominal
+    URDF they refer to, give the identified model's predictions to 1e-9 m on 1000
+    configurations; without the compliances they are off by the deflections; with the
+    calibrated URDF's own torques, by the compliances times the torques' change with the
+    geometry (second order: below the deflections themselves)."""
+    robot, geometry, theta, q, x = ur5_postures
+    joints = tuple(robot.model.names[1:])
+    log = MeasurementLog(np.arange(len(q), dtype=float), joints, q, ("x", "y", "z"), x)
+    ident = identify_geometry(robot, FRAME, log, "full", compliance=True, prior_scales=(None,),
+                              compare=False)  # fmt: skip
+    ident.write(tmp_path)
+    frames = read_frames(tmp_path / "frames.json")
+    assert frames.compliance["elbow_joint"] == pytest.approx(TRUE["elbow_joint"], rel=1e-6)
+    calibrated = Robot.from_urdf(tmp_path / "calibrated.urdf")
+    base = pin.SE3(pin.rpy.rpyToMatrix(*frames.base_rpy), frames.base_xyz)
+    configurations = np.random.default_rng(14).uniform(-np.pi, np.pi, (1000, robot.model.nq))
+    expected, _, _ = predict(ident.geometry, ident.fit.theta, configurations)
+    errors = {}
+    for label, compliance, torques in (("exact", frames.compliance, robot.model),
+                                       ("rigid", {}, None),
+                                       ("own torques", frames.compliance, None)):  # fmt: skip
+        reloaded = GeometricModel(calibrated, FRAME, ["base.x"], base=base,
+                                  marker=frames.marker_xyz, compliance=compliance,
+                                  torques=torques)  # fmt: skip
+        x_file, _, _ = predict(reloaded, np.zeros(1), configurations)
+        errors[label] = float(np.max(np.linalg.norm(x_file - expected, axis=1)))
+    assert errors["exact"] < 1e-9
+    assert errors["rigid"] > 1e-4
+    assert 1e-9 < errors["own torques"] < 0.5 * errors["rigid"]
+
+
+def test_frames_json_keeps_the_compliances_and_refuses_bad_ones(tmp_path):
+    path = write_frames(tmp_path / "frames.json", [0.1, 0, 0], [0, 0, 0.2], FRAME, [0, 0, 0.1],
+                        {"elbow_joint": -2.5e-4})  # fmt: skip
+    assert read_frames(path).compliance == {"elbow_joint": -2.5e-4}
+    assert read_frames(write_frames(tmp_path / "plain.json", [0, 0, 0], [0, 0, 0], FRAME,
+                                    [0, 0, 0])).compliance == {}  # fmt: skip
+    with pytest.raises(InvalidArgument, match="compliance"):
+        write_frames(tmp_path / "bad.json", [0, 0, 0], [0, 0, 0], FRAME, [0, 0, 0],
+                     {"elbow_joint": float("nan")})  # fmt: skip
+    text = json.loads(path.read_text())
+    text["compliance"] = {"elbow_joint": "stiff"}
+    (tmp_path / "odd.json").write_text(json.dumps(text))
+    with pytest.raises(LogFormatError, match="compliance: expected an object of joint name"):
+        read_frames(tmp_path / "odd.json")
+    robot = Robot.from_urdf(get_robot("ur5").urdf_path)
+    with pytest.raises(InvalidArgument, match="not a revolute joint of the chain"):
+        GeometricModel(robot, FRAME, ["base.x"], compliance={"tool0": 1e-3})

@@ -72,9 +72,9 @@ def models(tmp_path: Path):
 
 
 def test_the_model_is_the_geometric_one_at_the_deflected_configuration(tmp_path):
-    """x(q; theta) = x_geom(q + c tau_g(q)): the torques from Pinocchio directly, the
-    deflection applied by hand (a continuous joint's cos and sin turned), the geometric model
-    (compliances left out) evaluated there."""
+    """x(q; theta) = x_geom(q + c tau_g(q)), the torques from Pinocchio on the nominal model
+    directly, the deflection applied by hand (a continuous joint's cos and sin turned), the
+    geometric model (compliances left out) evaluated there."""
     for geometry in models(tmp_path):
         rng = np.random.default_rng(5)
         theta = rng.normal(0.0, 0.01, geometry.size)
@@ -90,12 +90,14 @@ def test_the_model_is_the_geometric_one_at_the_deflected_configuration(tmp_path)
             base=geometry.base, marker=geometry.marker,
         )  # fmt: skip
         keep = [k for k, n in enumerate(geometry.names) if not n.endswith(".compliance")]
+        largest = 0.0
         for k, qk in enumerate(q):
             tau = pin.computeGeneralizedGravity(model, data, qk)
             bent = qk.copy()
             for column, joint_id in geometry.compliances:
                 joint = model.joints[joint_id]
                 angle = theta[column] * tau[joint.idx_v]
+                largest = max(largest, abs(tau[joint.idx_v]))
                 if joint.nq == 1:
                     bent[joint.idx_q] += angle
                 else:
@@ -105,30 +107,31 @@ def test_the_model_is_the_geometric_one_at_the_deflected_configuration(tmp_path)
             x_ref, R_ref = geometric.measure(bent, theta[keep])
             np.testing.assert_allclose(x[k], x_ref, atol=1e-12)
             np.testing.assert_allclose(R[k], R_ref, atol=1e-12)
-        assert np.max(np.abs(geometry.gravity_torques(q))) > 1.0  # the deflections are real
+        assert largest > 1.0  # [Nm]: the deflections are real
 
 
 def test_theta_jacobian_with_compliances_equals_finite_differences(tmp_path):
     for geometry in models(tmp_path):
         rng = np.random.default_rng(7)
-        theta = rng.normal(0.0, 0.01, geometry.size)
         columns = [k for k, _ in geometry.compliances]
-        theta[columns] = rng.normal(0.0, 2e-3, len(columns))
         q = configurations(geometry.robot.model, 5, 8)
-        _, _, Y = geometry.linearize(theta).evaluate_many(q)
-        h = 1e-7
-        for k in range(geometry.size):
-            step = np.zeros(geometry.size)
-            step[k] = h
-            xp, Rp, _ = geometry.linearize(theta + step).evaluate_many(q)
-            xm, Rm, _ = geometry.linearize(theta - step).evaluate_many(q)
-            fd_x = (xp - xm) / (2 * h)
-            fd_R = np.array([pin.log3(a @ b.T) for a, b in zip(Rp, Rm, strict=True)]) / (2 * h)
-            np.testing.assert_allclose(Y[:, :3, k], fd_x, atol=1e-6 * max(1.0, np.abs(fd_x).max()))
-            np.testing.assert_allclose(Y[:, 3:, k], fd_R, atol=1e-6 * max(1.0, np.abs(fd_R).max()))
-        one = geometry.linearize(theta).evaluate(q[0])
-        np.testing.assert_allclose(one.Y, Y[0], atol=1e-12)
-        assert np.abs(Y[:, :, columns]).max() > 1.0  # m per rad/Nm: the columns are not empty
+        for compliance in (0.0, 2e-3):
+            theta = rng.normal(0.0, 0.01, geometry.size)
+            theta[columns] = rng.normal(0.0, compliance, len(columns))
+            _, _, Y = geometry.linearize(theta).evaluate_many(q)
+            h = 1e-7
+            for k in range(geometry.size):
+                step = np.zeros(geometry.size)
+                step[k] = h
+                xp, Rp, _ = geometry.linearize(theta + step).evaluate_many(q)
+                xm, Rm, _ = geometry.linearize(theta - step).evaluate_many(q)
+                fd_x = (xp - xm) / (2 * h)
+                fd_R = np.array([pin.log3(a @ b.T) for a, b in zip(Rp, Rm, strict=True)]) / (2 * h)
+                np.testing.assert_allclose(Y[:, :3, k], fd_x, atol=1e-6 * max(1, abs(fd_x).max()))
+                np.testing.assert_allclose(Y[:, 3:, k], fd_R, atol=1e-6 * max(1, abs(fd_R).max()))
+            one = geometry.linearize(theta).evaluate(q[0])
+            np.testing.assert_allclose(one.Y, Y[0], atol=1e-12)
+            assert np.abs(Y[:, :, columns]).max() > 1.0  # m per rad/Nm: the columns are not empty
 
 
 def test_patterns_select_compliances_only_by_name():

@@ -6,7 +6,8 @@ position of the measured marker on the tool. They are written next to the calibr
 
     {
       "base": {"xyz": [x, y, z], "rpy": [roll, pitch, yaw]},
-      "marker": {"frame": "<frame name>", "xyz": [x, y, z]}
+      "marker": {"frame": "<frame name>", "xyz": [x, y, z]},
+      "compliance": {"<joint>": c, ...}
     }
 
 * ``base``: pose of the URDF root link in the measurement frame, i.e. the transform
@@ -18,17 +19,24 @@ position of the measured marker on the tool. They are written next to the calibr
   identity here.
 * ``marker``: the measured point, ``xyz`` in [m] in the task frame ``frame`` (a link or frame of
   the URDF).
+* ``compliance`` (only when the calibration fitted gravity compliances): per revolute joint, its
+  compliance ``c`` [rad/Nm], ``q_true = q_measured + c tau_g(q_measured)`` with ``tau_g`` the
+  joint's gravity torque on the URDF the calibration started from (:mod:`adaptkin.model.
+  compliance`); not a URDF quantity, so the URDF beside it predicts the measurements only with
+  these (exactly with that URDF's torques, to second order with its own).
 
 Floats are written by :mod:`json` with ``repr`` precision, so reading the file gives back the
 same floats. The schema is exact: other keys, missing keys, non-numbers and non-finite numbers are
-errors.
+errors (``compliance`` is the one optional key).
 """
 
 from __future__ import annotations
 
 import json
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
+from dataclasses import field as default_field
 from pathlib import Path
 from typing import Any
 
@@ -54,12 +62,14 @@ class Frames:
             frame, ``R = Rz(yaw) Ry(pitch) Rx(roll)``, shape (3,).
         marker_frame: Name of the task frame that carries the marker.
         marker_xyz: Position [m] of the marker in ``marker_frame``, shape (3,).
+        compliance: Gravity compliance [rad/Nm] by joint name (empty: none fitted).
     """
 
     base_xyz: np.ndarray
     base_rpy: np.ndarray
     marker_frame: str
     marker_xyz: np.ndarray
+    compliance: dict[str, float] = default_field(default_factory=dict)
 
 
 def write_frames(
@@ -68,6 +78,7 @@ def write_frames(
     base_rpy: npt.ArrayLike,
     marker_frame: str,
     marker_xyz: npt.ArrayLike,
+    compliance: Mapping[str, float] | None = None,
 ) -> Path:
     """Write a ``frames.json`` (parent directories created).
 
@@ -78,13 +89,14 @@ def write_frames(
             frame.
         marker_frame: Name of the task frame carrying the marker.
         marker_xyz: Position [m] of the marker in ``marker_frame``.
+        compliance: Gravity compliances [rad/Nm] by joint (None or empty: no such key).
 
     Returns:
         The path written, ``Path(path)``.
 
     Raises:
-        InvalidArgument: A vector is not 3 finite floats, or ``marker_frame`` is not a non-empty
-            string.
+        InvalidArgument: A vector is not 3 finite floats, ``marker_frame`` is not a non-empty
+            string, or a compliance is not finite.
     """
     if not isinstance(marker_frame, str) or not marker_frame:
         raise InvalidArgument(
@@ -97,6 +109,11 @@ def write_frames(
         },
         "marker": {"frame": marker_frame, "xyz": _vector_argument(marker_xyz, "marker_xyz", "[m]")},
     }
+    if compliance:
+        bad = {j: c for j, c in compliance.items() if not math.isfinite(float(c))}
+        if bad:
+            raise InvalidArgument("compliance", f"expected finite values [rad/Nm], got {bad}")
+        content["compliance"] = {str(j): float(c) for j, c in compliance.items()}
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(content, indent=2, allow_nan=False) + "\n", encoding="utf-8")
@@ -130,13 +147,27 @@ def read_frames(path: str | Path) -> Frames:
     base_xyz = _vector_entry(base, "base.xyz", problems)
     base_rpy = _vector_entry(base, "base.rpy", problems)
     marker_xyz = _vector_entry(marker, "marker.xyz", problems)
+    compliance = _compliance_entry(content, problems)
     frame = marker.get("frame") if marker is not None else None
     if marker is not None and "frame" in marker and (not isinstance(frame, str) or not frame):
         problems.append(f"marker.frame: expected a non-empty string, got {frame!r}")
     if problems:
         raise LogFormatError(str(path), problems)
     assert base_xyz is not None and base_rpy is not None and marker_xyz is not None
-    return Frames(base_xyz, base_rpy, str(frame), marker_xyz)
+    return Frames(base_xyz, base_rpy, str(frame), marker_xyz, compliance)
+
+
+def _compliance_entry(content: Any, problems: list[str]) -> dict[str, float]:
+    """The optional ``compliance`` object: joint name -> finite number [rad/Nm]."""
+    if not isinstance(content, dict) or "compliance" not in content:
+        return {}
+    value = content["compliance"]
+    if not isinstance(value, dict) or not all(
+        isinstance(c, (int, float)) and not isinstance(c, bool) for c in value.values()
+    ):
+        problems.append(f"compliance: expected an object of joint name -> number, got {value!r}")
+        return {}
+    return {str(j): float(c) for j, c in value.items()}
 
 
 def _vector_argument(value: npt.ArrayLike, argument: str, unit: str) -> list[float]:
@@ -164,9 +195,11 @@ def _section(
             problems.append(f"expected a JSON object {_SCHEMA}, got {type(content).__name__}")
         return None
     if key == "base":
-        unknown = sorted(set(content) - {"base", "marker"})
+        unknown = sorted(set(content) - {"base", "marker", "compliance"})
         if unknown:
-            problems.append(f"unknown keys {unknown}; expected exactly 'base' and 'marker'")
+            problems.append(
+                f"unknown keys {unknown}; expected 'base', 'marker' and optionally 'compliance'"
+            )
     if key not in content:
         problems.append(f"missing key {key!r}")
         return None

@@ -181,6 +181,7 @@ class GeometricIdentification:
             "orientation_weight_m_per_rad": self.orientation_weight,
             "orientation_weight_estimated": self.weight_estimated,
             "noise_ratio": None if self.noise_ratio is None else self.noise_ratio.to_dict(),
+            "compliance_rad_per_Nm": self.geometry.compliance_values(fit.theta),
         }
 
     def lines(self) -> list[str]:
@@ -238,7 +239,7 @@ class GeometricIdentification:
         root = pin.SE3.Identity() if world_link is not None else base  # of the URDF written
         write_frames(
             out / "frames.json", root.translation, pin.rpy.matrixToRpy(root.rotation),
-            geometry.frame, geometry.marker_position(theta),
+            geometry.frame, geometry.marker_position(theta), geometry.compliance_values(theta),
         )  # fmt: skip
         (out / "report.json").write_text(json.dumps(self.summary(), indent=2))
         return ["calibrated.urdf", "frames.json", "report.json"]
@@ -280,7 +281,8 @@ def identify_geometry(
             choose the prior scale instead of cross-validation (module docstring, step 2).
         frames: A previous calibration's ``frames.json``
             (:func:`adaptkin.calibration.frames_file.read_frames`): the base pose and the
-            marker start there instead of at the identity and the frame's origin. With
+            marker start there instead of at the identity and the frame's origin, and its
+            gravity compliances are the model's nominal ones. With
             ``params=["base.*"]`` and ``robot`` its ``calibrated.urdf``, this re-registers the
             tracker after it moved, the arm's geometry and the marker kept.
         orientation_weight: ``w_R`` [m/rad] of a pose log's orientation rows, the noise ratio
@@ -327,7 +329,7 @@ def _identify(
     start: dict[str, Any] = {}
     if frames is not None:
         start = {"base": pin.SE3(pin.rpy.rpyToMatrix(*frames.base_rpy), frames.base_xyz),
-                 "marker": frames.marker_xyz}  # fmt: skip
+                 "marker": frames.marker_xyz, "compliance": frames.compliance}  # fmt: skip
 
     def preset(name: str, with_compliance: bool = compliance) -> list[str]:
         return preset_names(robot, frame, name, base, marker, with_compliance)

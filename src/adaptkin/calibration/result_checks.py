@@ -305,8 +305,8 @@ def unconverged_warning(
 def compliance_note(fit: GeometryFit, geometry: ParameterVector) -> str | None:
     """What to know of the fitted gravity compliances (``<joint>.compliance`` [rad/Nm],
     :mod:`adaptkin.model.geometry_parameters`), None when none was fitted: each value with its
-    stiffness ``k = -1/c`` [Nm/rad]; that ``calibrated.urdf`` and ``frames.json`` do not carry
-    them (not URDF quantities: ``report.json`` does); and which are positive, a joint turning
+    stiffness ``k = -1/c`` [Nm/rad]; that ``calibrated.urdf`` does not carry them (not URDF
+    quantities: ``frames.json`` does); and which are positive, a joint turning
     *against* its gravity load, which a joint's own elasticity does not do (the compliance
     then carries another effect that varies with the load)."""
     fitted = [k for k in fit.fitted if geometry.parameters[k].kind == "compliance"]
@@ -319,9 +319,9 @@ def compliance_note(fit: GeometryFit, geometry: ParameterVector) -> str | None:
     )
     against = [geometry.names[k] for k in fitted if fit.theta[k] > 0]
     return (
-        f"gravity compliances fitted: {values}; calibrated.urdf and frames.json do not carry "
-        "them (report.json does), so a prediction from the URDF alone is off by their "
-        "deflection"
+        f"gravity compliances fitted: {values}; calibrated.urdf does not carry them "
+        "(frames.json does, for the gravity torques of the URDF calibrated from), so a "
+        "prediction from the URDF alone is off by their deflection"
         + (f"; positive (turning against the load, not elasticity): {', '.join(against)}"
            if against else "")
     )  # fmt: skip

@@ -119,8 +119,8 @@ class GeometricController:
             raise InvalidArgument(
                 "task", f"frame {task.frame!r} is not the model's {geometry.frame!r}"
             )
-        if geometry.compliances:
-            names = ", ".join(geometry.names[k] for k, _ in geometry.compliances)
+        if geometry.deflecting:
+            names = ", ".join(f"{name}.compliance" for name, _, _, _ in geometry.deflecting)
             raise InvalidArgument(
                 "geometry", f"{names}: gravity compliances are fitted from logs "
                 "(adaptkin identify --compliance), not online; select geometric parameters"

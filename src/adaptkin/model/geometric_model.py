@@ -34,20 +34,19 @@ right perturbation of ``M_c`` to the local twist ``xi`` of ``F``. Below the last
 ``delta phi_R`` the orientation change as a rotation vector in the measurement frame (the
 residual ``log3(R_measured R^T)``). Units: [m/m], [m/rad]; rows x, y, z, rx, ry, rz.
 
-Gravity compliance (``<joint>.compliance``, revolute joints): the model is evaluated at the
-deflected configuration ``q' = q + sum_j c_j tau_j(q) e_j`` (``tau_j`` the generalised gravity
-torque of joint ``j`` [Nm] at the measured ``q``, from the URDF's inertias at the nominal
-geometry, :meth:`GeometricModel.gravity_torques`; ``e_j`` joint ``j``'s coordinate, a rotation
-of ``(cos, sin)`` for a continuous joint), so ``x(q; theta) = x_geom(q'; theta)``, and the
-column of ``c_j`` is joint ``j``'s offset column at ``q'`` times ``tau_j(q)`` [m/(rad/Nm)]
-(``tau`` depends on the measured ``q`` only, not on ``theta``). The ``q``-Jacobian is the
-geometric model's at ``q'``: it leaves out ``c d tau/dq``, a relative change of order
-``c k`` below 1e-2 for any stiffness a compliance can be identified at.
+Gravity compliance (``<joint>.compliance``, revolute joints; nominal values, e.g. a
+``frames.json``'s, plus the selected changes; :mod:`adaptkin.model.compliance`): the model is
+evaluated at the deflected configuration ``q' = q + sum_j c_j tau_j(q) e_j``, ``tau`` the
+nominal URDF's gravity torques at the measured ``q`` (independent of ``theta``), so
+``x(q; theta) = x_geom(q'; theta)``, and the column of ``c_j`` is joint ``j``'s offset column at
+``q'`` times ``tau_j`` [m/(rad/Nm)], exactly. The ``q``-Jacobian is the geometric model's at
+``q'``: it leaves out ``c d tau/dq``, a relative change of order ``c k`` below 1e-2 for any
+stiffness a compliance can be identified at.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 
 import numpy as np
 import pinocchio as pin
@@ -55,6 +54,7 @@ from lxml import etree
 
 from adaptkin.exceptions import InvalidArgument, URDFError
 from adaptkin.model.chain_passes import JointMotion, joint_motion
+from adaptkin.model.compliance import gravity_torques, subtree_mass
 from adaptkin.model.geometry_parameters import (
     ChainJoint,
     GeometryParameter,
@@ -77,11 +77,19 @@ class GeometricModel(ParameterVector):
         patterns: Parameter names or globs (:mod:`adaptkin.model.geometry_parameters`).
         base: Nominal pose of the URDF root in the measurement frame (default identity).
         marker: Nominal marker position in the task frame (3,) [m] (default its origin).
+        compliance: Nominal gravity compliances [rad/Nm] by revolute chain joint (default
+            none; a ``frames.json``'s): the model deflects those joints even when their
+            ``.compliance`` is not selected, and a selected one is a change from it.
+        torques: The model whose gravity torques deflect the joints (default ``robot``'s: the
+            nominal URDF's; :mod:`adaptkin.model.compliance`): a calibrated URDF's compliances
+            refer to the torques of the URDF it was calibrated from, so pass that one's model
+            to reproduce the calibration exactly.
 
     Raises:
         URDFError: The robot has no URDF file to edit.
         ParameterNotFound, InvalidArgument: A pattern matches nothing or does not apply (a
-            compliance of a joint that carries no mass).
+            compliance of a joint that carries no mass); a nominal compliance of a joint that
+            is not a revolute chain joint, or not finite.
     """
 
     def __init__(
@@ -91,6 +99,8 @@ class GeometricModel(ParameterVector):
         patterns: str | Iterable[str],
         base: pin.SE3 | None = None,
         marker: Sequence[float] | np.ndarray | None = None,
+        compliance: Mapping[str, float] | None = None,
+        torques: pin.Model | None = None,
     ) -> None:
         if robot.urdf_path is None:
             raise URDFError("the full geometric model edits the URDF: load the robot from a file")
@@ -127,17 +137,46 @@ class GeometricModel(ParameterVector):
             (k, robot.model.getJointId(p.owner))
             for k, p in enumerate(self.parameters) if p.kind == "compliance"
         ]  # fmt: skip
+        self.nominal_compliance = self._nominal_compliance(compliance or {})
+        column_of = {self.parameters[k].owner: k for k, _ in self.compliances}
+        #: ``(joint, Pinocchio index, column or None, nominal [rad/Nm])`` of every joint the
+        #: model deflects under gravity (a selected compliance or a nominal one), chain order.
+        self.deflecting = [
+            (j.name, j.joint_id, column_of.get(j.name), self.nominal_compliance.get(j.name, 0.0))
+            for j in self.chain if j.name in column_of or j.name in self.nominal_compliance
+        ]  # fmt: skip
+        self.torques = robot.model if torques is None else torques
         self._torques: tuple[bytes, np.ndarray] | None = None
-        for k, joint_id in self.compliances:
-            below = [
-                j for j in range(1, robot.model.njoints) if joint_id in robot.model.supports[j]
-            ]
-            if sum(robot.model.inertias[j].mass for j in below) <= 0.0:
+        for name, joint_id, column, _ in self.deflecting:
+            if subtree_mass(self.torques, joint_id) <= 0.0:
                 raise InvalidArgument(
-                    "patterns", f"{self.names[k]}: the URDF gives the links below "
-                    f"{self.parameters[k].owner!r} no mass, so its gravity torque is zero; a "
-                    "compliance needs the links' <inertial> elements"
+                    "patterns" if column is not None else "compliance",
+                    f"{name}.compliance: the URDF gives the links below {name!r} no mass, so "
+                    "its gravity torque is zero; a compliance needs the links' <inertial> "
+                    "elements",
                 )  # fmt: skip
+
+    def _nominal_compliance(self, compliance: Mapping[str, float]) -> dict[str, float]:
+        """The nominal compliances, checked: revolute chain joints, finite values."""
+        revolute = [j.name for j in self.chain if j.moving and j.kind == "revolute"]
+        out = {}
+        for joint, value in compliance.items():
+            if joint not in revolute:
+                raise InvalidArgument(
+                    "compliance", f"{joint!r} is not a revolute joint of the chain to "
+                    f"{self.frame!r}; valid: {', '.join(revolute)}"
+                )  # fmt: skip
+            if not np.isfinite(value):
+                raise InvalidArgument("compliance", f"{joint}: {value!r} is not finite [rad/Nm]")
+            out[joint] = float(value)
+        return out
+
+    def compliance_values(self, theta: object) -> dict[str, float]:
+        """Every deflecting joint's compliance at ``theta`` [rad/Nm] (nominal plus change):
+        what ``frames.json`` writes."""
+        theta = self.check(theta)
+        return {name: c0 + (0.0 if column is None else float(theta[column]))
+                for name, _, column, c0 in self.deflecting}  # fmt: skip
 
     @property
     def joint_motions(self) -> dict[int, JointMotion | None]:
@@ -151,22 +190,15 @@ class GeometricModel(ParameterVector):
         return self._motions
 
     def gravity_torques(self, q: np.ndarray) -> np.ndarray:
-        """``tau (K, n_c)`` [Nm]: the generalised gravity torque of each compliance parameter's
-        joint at the configurations ``q`` (K, nq), Pinocchio's ``computeGeneralizedGravity``
-        on the nominal model (URDF inertias, gravity along the root's -z). The last ``q``'s
-        torques are kept: a fit evaluates the same configurations at every step."""
+        """``tau (K, n_d)`` [Nm] of the joints of :attr:`deflecting` at the configurations ``q``
+        (K, nq), on :attr:`torques` (:func:`adaptkin.model.compliance.gravity_torques`); the
+        last ``q``'s are kept (a fit evaluates the same configurations at every step)."""
         q = np.ascontiguousarray(q, dtype=float)
         key = q.tobytes() + bytes(str(q.shape), "ascii")
-        if self._torques is not None and self._torques[0] == key:
-            return self._torques[1]
-        model = self.robot.model
-        data = model.createData()
-        columns = [model.joints[j].idx_v for _, j in self.compliances]
-        tau = np.empty((len(q), len(columns)))
-        for k, qk in enumerate(q):
-            tau[k] = pin.computeGeneralizedGravity(model, data, qk)[columns]
-        self._torques = (key, tau)
-        return tau
+        if self._torques is None or self._torques[0] != key:
+            joints = [j for _, j, _, _ in self.deflecting]
+            self._torques = (key, gravity_torques(self.torques, q, joints))
+        return self._torques[1]
 
     # --------------------------------------------------------------------- the parts of theta
     def _values(self, theta: np.ndarray, owner: str) -> dict[int, float]:
@@ -240,7 +272,7 @@ class GeometricModel(ParameterVector):
         writing the changed origins into a copy of the nominal model instead of parsing the
         URDF again; the inertias stay the nominal model's (Pinocchio merges the inertias of
         fixed links into their parent joint with the fixed origins, which the kinematics never
-        reads)."""
+        reads; the gravity compliances' torques come from the nominal model)."""
         origins = self.origins(theta)
         model = pin.Model(self.robot.model)
         if origins:

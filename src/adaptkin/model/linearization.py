@@ -23,6 +23,7 @@ import pinocchio as pin
 from adaptkin._kernels.geometry import LinearizationMaps, measurement_batch, measurement_eval
 from adaptkin.exceptions import URDFError
 from adaptkin.model.chain_passes import CHUNK, ChainPasses
+from adaptkin.model.compliance import deflect
 from adaptkin.model.geometry_parameters import ChainJoint
 from adaptkin.model.mimic import frame_kinematic_regressor, has_mimic
 
@@ -121,11 +122,15 @@ class Linearization:
         self._base_t_columns = table(self._base_t)
         self._base_w_columns = table(self._base_w)
         self._xi = np.zeros((6, p))
-        # compliances: offset-like columns (E of an offset, below), scaled by tau after the kernel
-        self._comp_columns = [k for k, _ in geometry.compliances]
+        # compliances: offset-like columns (E of an offset, below), scaled by tau after the
+        # kernel; every deflecting joint's compliance at theta, nominal plus change
+        deflecting = geometry.deflecting
+        self._comp_columns = [k for _, _, k, _ in deflecting if k is not None]
+        self._comp_of = [d for d, (_, _, k, _) in enumerate(deflecting) if k is not None]
         self._comp_slots = [
-            (model.joints[j].idx_q, model.joints[j].nq) for _, j in geometry.compliances
+            (model.joints[j].idx_q, model.joints[j].nq) for _, j, _, _ in deflecting
         ]
+        self._comp_values = np.array(list(geometry.compliance_values(theta).values()))
         # A in the kernel's sparse form: each column has one non-zero 6-row block, its host's
         nonzero = np.any(self._A.reshape(nj, 6, p) != 0.0, axis=1)  # (joint block, column)
         first = np.argmax(nonzero, axis=0)
@@ -209,21 +214,13 @@ class Linearization:
 
     def deflected(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(q', tau)``: the configurations ``q`` (K, nq) deflected by the compliances
-        (:mod:`adaptkin.model.geometric_model`'s docstring) and the gravity torques ``tau``
-        (K, n_c) [Nm]; ``q`` itself (not a copy) without compliance parameters."""
-        if not self._comp_columns:
+        (:mod:`adaptkin.model.compliance`) and the gravity torques ``tau`` (K, n_d) [Nm] of the
+        deflecting joints (:meth:`~adaptkin.model.geometric_model.GeometricModel.
+        gravity_torques`); ``q`` itself (not a copy) when none is."""
+        if not self._comp_slots:
             return q, np.empty((len(q), 0))
         tau = self.geometry.gravity_torques(q)
-        out = np.array(q, dtype=float)
-        angles = tau * self.theta[self._comp_columns]
-        for (slot, nq), angle in zip(self._comp_slots, angles.T, strict=True):
-            if nq == 1:
-                out[:, slot] += angle
-            else:  # continuous joint: (cos, sin) turned by the angle
-                c, s = np.cos(angle), np.sin(angle)
-                cq, sq = q[:, slot], q[:, slot + 1]
-                out[:, slot], out[:, slot + 1] = c * cq - s * sq, s * cq + c * sq
-        return out, tau
+        return deflect(q, self._comp_slots, tau * self._comp_values), tau
 
     def evaluate_many(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(x (K, 3), R (K, 3, 3), Y (K, 6, p))`` at configurations ``q`` (K, nq): the
@@ -247,7 +244,7 @@ class Linearization:
                 R[rows], Y[rows],
             )  # fmt: skip
         if self._comp_columns:
-            Y[:, :, self._comp_columns] *= tau[:, None, :]
+            Y[:, :, self._comp_columns] *= tau[:, None, self._comp_of]
         return x, R, Y
 
     def evaluate(self, q: np.ndarray) -> Measurement:
@@ -265,5 +262,5 @@ class Linearization:
             self._base_w_columns, self._Jr_base, x, R, Y, J, self._xi,
         )  # fmt: skip
         if self._comp_columns:
-            Y[:, self._comp_columns] *= tau[0]
+            Y[:, self._comp_columns] *= tau[0, self._comp_of]
         return Measurement(x, R, Y, J)
