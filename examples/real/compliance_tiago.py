@@ -11,8 +11,11 @@ to its gravity torque from the URDF's inertias). Printed per model: the chosen p
 its cross-validated RMS (the training postures' own comparison of the two models), the training
 RMS, the held-out RMS of the marker position [mm] on every other session (in the order given)
 and their mean, and for the compliant model the fitted compliances [mrad/Nm] (the same robot on
-every session: they should agree). ``--prior-log NAME`` chooses the prior scale on that session
-instead (``identify_geometry(prior_log=...)``), which is then not scored.
+every session: they should agree) and how far its written files predict from it when the
+torques come from the calibrated URDF instead of the nominal one (the largest distance over the
+held-out postures [mm]; :mod:`adaptkin.model.compliance`). ``--prior-log NAME`` chooses the
+prior scale on that session instead (``identify_geometry(prior_log=...)``), which is then not
+scored.
 """
 
 from __future__ import annotations
@@ -20,14 +23,18 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 
+from adaptkin.calibration.frames_file import read_frames
 from adaptkin.calibration.geometric_fit import predict
 from adaptkin.calibration.geometric_identification import identify_geometry, log_arrays
 from adaptkin.io.logs import MeasurementLog, read_log
+from adaptkin.model.geometric_model import GeometricModel
 from adaptkin.model.robot import Robot
 
 FRAME = "wrist_ft_tool_link"
@@ -48,6 +55,28 @@ def held_out_rms(ident, logs: dict[str, MeasurementLog]) -> dict[str, float]:  #
     return out
 
 
+def reload_deviation(ident, logs: dict[str, MeasurementLog]) -> float:  # type: ignore[no-untyped-def]
+    """Largest distance [mm], over the postures of ``logs``, between the identified model's
+    prediction and that of its written ``calibrated.urdf`` + ``frames.json`` with the calibrated
+    URDF's own gravity torques (what re-registering from those files alone predicts; with the
+    nominal URDF's torques the two agree to round-off)."""
+    with tempfile.TemporaryDirectory() as folder:
+        ident.write(folder)
+        frames = read_frames(Path(folder) / "frames.json")
+        calibrated = Robot.from_urdf(Path(folder) / "calibrated.urdf")
+        base = pin.SE3(pin.rpy.rpyToMatrix(*frames.base_rpy), frames.base_xyz)
+        marker, compliance = frames.marker_xyz, frames.compliance
+        reloaded = GeometricModel(calibrated, FRAME, ["base.x"], base=base, marker=marker,
+                                  compliance=compliance)  # fmt: skip
+        worst = 0.0
+        for log in logs.values():
+            q, _, _ = log_arrays(ident.geometry.robot, log)
+            expected, _, _ = predict(ident.geometry, ident.fit.theta, q)
+            x_file, _, _ = predict(reloaded, np.zeros(1), q)
+            worst = max(worst, float(np.max(np.linalg.norm(x_file - expected, axis=1))) * 1e3)
+    return worst
+
+
 def run(robot: Robot, train: MeasurementLog, tests: dict[str, MeasurementLog],
         prior_log: MeasurementLog | None) -> dict[str, dict]:  # fmt: skip
     """Both models on one split: scale, CV [mm], train [mm], held out [mm], compliances."""
@@ -59,6 +88,7 @@ def run(robot: Robot, train: MeasurementLog, tests: dict[str, MeasurementLog],
         scores = ident.prior_log_rms_by_scale or ident.cv_by_scale
         names = ident.geometry.names
         rows[label] = {
+            "reload_own_torques_max_mm": reload_deviation(ident, tests) if compliance else None,
             "prior_scale": ident.prior_scale,
             "score_mm": scores[str(ident.prior_scale)] * 1e3,
             "scored_by": "prior log" if ident.prior_log_rms_by_scale else "CV",
@@ -102,7 +132,9 @@ def main(argv: list[str]) -> dict:
             )
             if row["compliance_mrad_per_Nm"]:
                 fitted = ", ".join(f"{j} {v:.3f}" for j, v in row["compliance_mrad_per_Nm"].items())
-                print(f"  {'':18s} compliances [mrad/Nm]: {fitted}", flush=True)
+                print(f"  {'':18s} compliances [mrad/Nm]: {fitted}; the written files with the "
+                      "calibrated URDF's own torques predict up to "
+                      f"{row['reload_own_torques_max_mm']:.2f} mm off", flush=True)  # fmt: skip
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(results, indent=2))

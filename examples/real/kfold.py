@@ -20,6 +20,8 @@ Models (``model_arguments``):
 ``offsets``            + every origin translation and joint offset on the chain (preset ``offsets``)
 ``full``               the library's default full model with base and marker, priors chosen by
                        cross-validation on the training rows
+``full+compliance``    the same with every revolute chain joint's gravity compliance
+                       (``identify_geometry(compliance=True)``)
 =====================  ============================================================================
 """
 
@@ -38,7 +40,7 @@ from adaptkin.io.logs import MeasurementLog
 from adaptkin.model.geometry_parameters import preset_names
 from adaptkin.model.robot import Robot
 
-MODELS = ("registration", "translations", "offsets", "full")
+MODELS = ("registration", "translations", "offsets", "full", "full+compliance")
 
 
 def protocol_folds(count: int, k: int = 5, seed: int = 0) -> list[np.ndarray]:
@@ -69,6 +71,8 @@ def model_arguments(robot: Robot, model: str, frame: str, tool_joint: str | None
         return {"params": [*preset_names(robot, frame, model, True, True), *turn]}
     if model == "full":
         return {"model": "full"}
+    if model == "full+compliance":
+        return {"model": "full", "compliance": True}
     raise ValueError(f"unknown model {model!r}; valid: {', '.join(MODELS)}")
 
 

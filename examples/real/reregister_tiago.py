@@ -15,7 +15,11 @@ re-registered on every test session:
   mapped as ``adaptkin_tiago_diagnostics.py`` maps them), fitted without priors: FIGAROH's own
   fit (the same figures on the protocol's sessions, docs/real-data.md section 7);
 * ``adaptkin full (default)``: ``identify_geometry`` with the full preset, base and marker, and
-  its default prior choice (5-fold cross-validation on the training postures).
+  its default prior choice (5-fold cross-validation on the training postures);
+* with ``--compliance``, ``adaptkin full + compliance``: the same with every revolute arm
+  joint's gravity compliance (``identify_geometry(compliance=True)``), which ``frames.json``
+  carries; re-registered with the nominal URDF's gravity torques, those the compliances refer
+  to (:mod:`adaptkin.model.compliance`).
 
 Printed per test session: the RMS and the largest norm of point 1's position error [mm] after
 the re-registration. The base's six parameters are fitted on the session itself, the same for
@@ -37,12 +41,13 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from adaptkin_tiago_diagnostics import figaroh_names  # noqa: E402
 
 from adaptkin.calibration.frames_file import read_frames  # noqa: E402
-from adaptkin.calibration.geometric_fit import FitSettings, predict  # noqa: E402
+from adaptkin.calibration.geometric_fit import FitSettings, fit_geometry, predict  # noqa: E402
 from adaptkin.calibration.geometric_identification import (  # noqa: E402
     identify_geometry,
     log_arrays,
@@ -61,7 +66,7 @@ REGISTRATION = [f"base.{a}" for a in ("x", "y", "z", "rx", "ry", "rz")] + [
 
 def calibrations(
     urdf: Path, train: Path, figaroh_json: Path, out: Path,
-    figaroh_models: tuple[str, ...] = ("full_params",),
+    figaroh_models: tuple[str, ...] = ("full_params",), compliance: bool = False,
 ) -> dict[str, Path]:  # fmt: skip
     """Fit the calibrations (module docstring; one per FIGAROH class of ``figaroh_models``) on
     ``train``; their folders by name."""
@@ -74,6 +79,9 @@ def calibrations(
         names = figaroh_names(geometry, list(models[model]["params"]))
         runs[f"FIGAROH {model}"] = {"params": names, "prior_scales": (None,)}
     runs["adaptkin full (default)"] = {"model": "full", "base": True, "marker": True}
+    if compliance:
+        runs["adaptkin full + compliance"] = {"model": "full", "base": True, "marker": True,
+                                              "compliance": True}  # fmt: skip
     folders = {}
     for name, options in runs.items():
         ident = identify_geometry(robot, FRAME, log, compare=False, settings=KEEP_ALL,
@@ -86,18 +94,26 @@ def calibrations(
     return folders
 
 
-def re_registered(folder: Path, test: Path, marker: bool, base: bool = True) -> np.ndarray:
+def re_registered(
+    folder: Path, test: Path, marker: bool, base: bool = True, nominal: Robot | None = None
+) -> np.ndarray:
     """Point 1's position errors (K,) [m] on ``test`` after re-registering the base (unless not
-    ``base``) and, with ``marker``, the marker."""
+    ``base``) and, with ``marker``, the marker (what ``identify --frames`` fits: the base and
+    marker start at ``frames.json``'s, no posture rejected); the compliances of
+    ``frames.json``, if any, with the gravity torques of ``nominal`` (the URDF calibrated from)."""
     robot = Robot.from_urdf(folder / "calibrated.urdf")
     log = read_log(test, robot=robot)
     params = (["base.*"] if base else []) + (["marker.*"] if marker else [])
     if not params:
         raise ValueError("re-register the base, the marker or both")
-    ident = identify_geometry(robot, FRAME, log, params=params, compare=False, settings=KEEP_ALL,
-                              frames=read_frames(folder / "frames.json"))  # fmt: skip
+    frames = read_frames(folder / "frames.json")
+    start = pin.SE3(pin.rpy.rpyToMatrix(*frames.base_rpy), frames.base_xyz)
+    geometry = GeometricModel(robot, FRAME, params, base=start, marker=frames.marker_xyz,
+                              compliance=frames.compliance,
+                              torques=nominal)  # fmt: skip
     q, x, _ = log_arrays(robot, log)
-    x_model, _, _ = predict(ident.geometry, ident.fit.theta, q)
+    fit = fit_geometry(geometry, q, x, settings=KEEP_ALL)
+    x_model, _, _ = predict(geometry, fit.theta, q)
     return np.linalg.norm(x_model - x, axis=1)
 
 
@@ -120,6 +136,11 @@ def main(argv: list[str] | None = None) -> None:
         "session's frame, e.g. a base body's)",
     )
     parser.add_argument(
+        "--compliance",
+        action="store_true",
+        help="also calibrate adaptkin's full model with gravity compliances",
+    )
+    parser.add_argument(
         "--figaroh-models",
         default="full_params",
         help="FIGAROH classes of the json to calibrate with, comma-separated",
@@ -128,10 +149,12 @@ def main(argv: list[str] | None = None) -> None:
     if args.keep_base and not args.marker:
         parser.error("--keep-base re-fits the marker only: give --marker too")
     chosen = tuple(m.strip() for m in args.figaroh_models.split(",") if m.strip())
-    folders = calibrations(args.urdf, args.train, args.figaroh_json, args.out, chosen)
+    folders = calibrations(args.urdf, args.train, args.figaroh_json, args.out, chosen,
+                           args.compliance)  # fmt: skip
+    nominal = Robot.from_urdf(args.urdf)
     for test in args.tests:
         for name, folder in folders.items():
-            errors = re_registered(folder, test, args.marker, base=not args.keep_base)
+            errors = re_registered(folder, test, args.marker, not args.keep_base, nominal)
             print(f"{test.name}: {name}: RMS {np.sqrt(np.mean(errors**2)) * 1e3:.2f} mm, "
                   f"max {errors.max() * 1e3:.1f} mm ({errors.size} postures)")  # fmt: skip
 

@@ -5,8 +5,10 @@ fit)."""
 
 from __future__ import annotations
 
+import hashlib
 import json
 import re
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -163,7 +165,7 @@ def test_the_written_calibration_predicts_with_its_compliances(ur5_postures, tmp
     configurations = np.random.default_rng(14).uniform(-np.pi, np.pi, (1000, robot.model.nq))
     expected, _, _ = predict(ident.geometry, ident.fit.theta, configurations)
     errors = {}
-    for label, compliance, torques in (("exact", frames.compliance, robot.model),
+    for label, compliance, torques in (("exact", frames.compliance, robot),
                                        ("rigid", {}, None),
                                        ("own torques", frames.compliance, None)):  # fmt: skip
         reloaded = GeometricModel(calibrated, FRAME, ["base.x"], base=base,
@@ -177,19 +179,72 @@ def test_the_written_calibration_predicts_with_its_compliances(ur5_postures, tmp
 
 
 def test_frames_json_keeps_the_compliances_and_refuses_bad_ones(tmp_path):
+    urdf = get_robot("ur5").urdf_path
     path = write_frames(tmp_path / "frames.json", [0.1, 0, 0], [0, 0, 0.2], FRAME, [0, 0, 0.1],
-                        {"elbow_joint": -2.5e-4})  # fmt: skip
-    assert read_frames(path).compliance == {"elbow_joint": -2.5e-4}
-    assert read_frames(write_frames(tmp_path / "plain.json", [0, 0, 0], [0, 0, 0], FRAME,
-                                    [0, 0, 0])).compliance == {}  # fmt: skip
+                        {"elbow_joint": -2.5e-4}, urdf)  # fmt: skip
+    frames = read_frames(path)
+    assert frames.compliance == {"elbow_joint": -2.5e-4}
+    assert frames.torques_urdf == Path(urdf).name
+    assert frames.torques_urdf_sha256 == hashlib.sha256(Path(urdf).read_bytes()).hexdigest()
+    plain = read_frames(write_frames(tmp_path / "plain.json", [0, 0, 0], [0, 0, 0], FRAME,
+                                     [0, 0, 0]))  # fmt: skip
+    assert plain.compliance == {} and plain.torques_urdf is None
     with pytest.raises(InvalidArgument, match="compliance"):
         write_frames(tmp_path / "bad.json", [0, 0, 0], [0, 0, 0], FRAME, [0, 0, 0],
-                     {"elbow_joint": float("nan")})  # fmt: skip
+                     {"elbow_joint": float("nan")}, urdf)  # fmt: skip
+    with pytest.raises(InvalidArgument, match="torques_urdf"):
+        write_frames(tmp_path / "bad.json", [0, 0, 0], [0, 0, 0], FRAME, [0, 0, 0],
+                     {"elbow_joint": -1e-4})  # fmt: skip
     text = json.loads(path.read_text())
-    text["compliance"] = {"elbow_joint": "stiff"}
+    text["compliance"]["rad_per_Nm"] = {"elbow_joint": "stiff"}
     (tmp_path / "odd.json").write_text(json.dumps(text))
-    with pytest.raises(LogFormatError, match="compliance: expected an object of joint name"):
+    with pytest.raises(LogFormatError, match="compliance: expected .'rad_per_Nm'"):
         read_frames(tmp_path / "odd.json")
-    robot = Robot.from_urdf(get_robot("ur5").urdf_path)
+    robot = Robot.from_urdf(urdf)
     with pytest.raises(InvalidArgument, match="not a revolute joint of the chain"):
         GeometricModel(robot, FRAME, ["base.x"], compliance={"tool0": 1e-3})
+
+
+def test_re_registering_from_the_calibrated_urdf_alone_warns(ur5_postures, tmp_path):
+    """identify --frames on the calibrated URDF: its own torques are not those the compliances
+    refer to, and the warning says so; with the nominal URDF's torques it says nothing."""
+    robot, geometry, theta, q, x = ur5_postures
+    joints = tuple(robot.model.names[1:])
+    log = MeasurementLog(np.arange(len(q), dtype=float), joints, q, ("x", "y", "z"), x)
+    identify_geometry(robot, FRAME, log, "full", compliance=True, prior_scales=(None,),
+                      compare=False).write(tmp_path)  # fmt: skip
+    frames = read_frames(tmp_path / "frames.json")
+    calibrated = Robot.from_urdf(tmp_path / "calibrated.urdf")
+    alone = identify_geometry(calibrated, FRAME, log, params=["base.*"], compare=False,
+                              frames=frames)  # fmt: skip
+    assert any(w.startswith("frames.json's compliances refer to the gravity torques of ur5")
+               for w in alone.warnings)  # fmt: skip
+    exact = identify_geometry(calibrated, FRAME, log, params=["base.*"], compare=False,
+                              frames=frames, torques=robot)  # fmt: skip
+    assert not any("refer to the gravity torques" in w for w in exact.warnings)
+    assert exact.fit.rms < 1e-9 < alone.fit.rms
+
+
+def test_identify_frames_takes_the_torques_urdf(ur5_postures, tmp_path):
+    robot, geometry, theta, q, x = ur5_postures
+    path = tmp_path / "log.csv"
+    names = list(robot.model.names[1:])
+    rows = [",".join(["t", *names, "x", "y", "z"])]
+    rows += [",".join(repr(float(v)) for v in (k, *q[k], *x[k])) for k in range(len(q))]
+    path.write_text("\n".join(rows) + "\n")
+    urdf = str(get_robot("ur5").urdf_path)
+    runner = CliRunner()
+    fit = ["identify", "--urdf", urdf, "--log", str(path), "--frame", FRAME, "--model", "full",
+           "--base", "--marker", "--compliance", "--prior-scale", "none"]  # fmt: skip
+    first = runner.invoke(main, [*fit, "--out", str(tmp_path / "c")])
+    assert first.exit_code == 0, first.output
+    again = ["identify", "--urdf", str(tmp_path / "c" / "calibrated.urdf"), "--log", str(path),
+             "--frame", FRAME, "--base", "--params", "base.*", "--frames",
+             str(tmp_path / "c" / "frames.json")]  # fmt: skip
+    alone = runner.invoke(main, [*again, "--out", str(tmp_path / "a")])
+    assert alone.exit_code == 0 and "refer to the gravity torques of" in alone.output
+    exact = runner.invoke(main, [*again, "--torques-urdf", urdf, "--out", str(tmp_path / "e")])
+    assert exact.exit_code == 0 and "refer to the gravity torques of" not in exact.output
+    frames = read_frames(tmp_path / "e" / "frames.json")
+    assert frames.compliance == read_frames(tmp_path / "c" / "frames.json").compliance
+    assert frames.torques_urdf == Path(urdf).name  # the re-registration keeps their reference

@@ -112,6 +112,12 @@ if TYPE_CHECKING:
     "--urdf its calibrated.urdf and --base --params 'base.*': re-register a moved tracker)",
 )
 @click.option(
+    "--torques-urdf",
+    type=click.Path(exists=True, dir_okay=False, path_type=Path),
+    help="with --frames holding gravity compliances: the URDF they were calibrated from, whose "
+    "gravity torques they refer to (default: --urdf's)",
+)
+@click.option(
     "--session",
     "session_paths",
     type=click.Path(path_type=Path),
@@ -148,6 +154,7 @@ def identify(
     prior_scale: str | None,
     orientation_weight: str | None,
     frames_path: Path | None,
+    torques_urdf: Path | None,
     session_paths: tuple[Path, ...],
     session_marker: bool,
     out: Path,
@@ -192,6 +199,7 @@ def identify(
         identify_full_model(
             nominal, frame, log_path, model, base, marker, params, validate_path, out, world_link,
             prior_log_path, scales, frames_path, weight, compliance,
+            None if torques_urdf is None else Robot.from_urdf(torques_urdf),
         )  # fmt: skip
         return
     log = read_log(log_path, robot=nominal)
@@ -298,6 +306,7 @@ def identify_full_model(
     frames_path: Path | None = None,
     orientation_weight: float | str | None = None,
     compliance: bool = False,
+    torques: Robot | None = None,
 ) -> None:
     """``identify --model offsets|full`` (:func:`adaptkin.calibration.geometric_identification.
     identify_geometry`) and its ``report.html``; with ``--validate``, the held-out RMS of the
@@ -317,7 +326,7 @@ def identify_full_model(
     ident = identify_geometry(
         nominal, frame, log, model, base, marker, None if params is None else params.split(","),
         prior_log=prior_log, frames=frames, orientation_weight=orientation_weight,
-        compliance=compliance, **choice,  # type: ignore[arg-type]
+        compliance=compliance, torques=torques, **choice,  # type: ignore[arg-type]
     )  # fmt: skip
     written = ident.write(out, world_link)
     for line in ident.lines():

@@ -7,7 +7,8 @@ position of the measured marker on the tool. They are written next to the calibr
     {
       "base": {"xyz": [x, y, z], "rpy": [roll, pitch, yaw]},
       "marker": {"frame": "<frame name>", "xyz": [x, y, z]},
-      "compliance": {"<joint>": c, ...}
+      "compliance": {"rad_per_Nm": {"<joint>": c, ...},
+                     "torques_urdf": "<file name>", "torques_urdf_sha256": "<hex>"}
     }
 
 * ``base``: pose of the URDF root link in the measurement frame, i.e. the transform
@@ -22,8 +23,9 @@ position of the measured marker on the tool. They are written next to the calibr
 * ``compliance`` (only when the calibration fitted gravity compliances): per revolute joint, its
   compliance ``c`` [rad/Nm], ``q_true = q_measured + c tau_g(q_measured)`` with ``tau_g`` the
   joint's gravity torque on the URDF the calibration started from (:mod:`adaptkin.model.
-  compliance`); not a URDF quantity, so the URDF beside it predicts the measurements only with
-  these (exactly with that URDF's torques, to second order with its own).
+  compliance`), that URDF's file name and sha256 beside them; not a URDF quantity, so the URDF
+  beside it predicts the measurements only with these (exactly with that URDF's torques, to
+  second order with its own).
 
 Floats are written by :mod:`json` with ``repr`` precision, so reading the file gives back the
 same floats. The schema is exact: other keys, missing keys, non-numbers and non-finite numbers are
@@ -32,6 +34,7 @@ errors (``compliance`` is the one optional key).
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 from collections.abc import Mapping
@@ -45,7 +48,7 @@ import numpy.typing as npt
 
 from adaptkin.exceptions import InvalidArgument, LogFormatError
 
-__all__ = ["Frames", "read_frames", "write_frames"]
+__all__ = ["Frames", "file_sha256", "read_frames", "write_frames"]
 
 _SCHEMA = (
     '{"base": {"xyz": [x, y, z], "rpy": [r, p, y]}, "marker": {"frame": name, "xyz": [x, y, z]}}'
@@ -63,6 +66,8 @@ class Frames:
         marker_frame: Name of the task frame that carries the marker.
         marker_xyz: Position [m] of the marker in ``marker_frame``, shape (3,).
         compliance: Gravity compliance [rad/Nm] by joint name (empty: none fitted).
+        torques_urdf: File name of the URDF whose gravity torques the compliances refer to.
+        torques_urdf_sha256: Its sha256 (hex), to recognise it.
     """
 
     base_xyz: np.ndarray
@@ -70,6 +75,8 @@ class Frames:
     marker_frame: str
     marker_xyz: np.ndarray
     compliance: dict[str, float] = default_field(default_factory=dict)
+    torques_urdf: str | None = None
+    torques_urdf_sha256: str | None = None
 
 
 def write_frames(
@@ -79,6 +86,7 @@ def write_frames(
     marker_frame: str,
     marker_xyz: npt.ArrayLike,
     compliance: Mapping[str, float] | None = None,
+    torques_urdf: str | Path | None = None,
 ) -> Path:
     """Write a ``frames.json`` (parent directories created).
 
@@ -90,6 +98,8 @@ def write_frames(
         marker_frame: Name of the task frame carrying the marker.
         marker_xyz: Position [m] of the marker in ``marker_frame``.
         compliance: Gravity compliances [rad/Nm] by joint (None or empty: no such key).
+        torques_urdf: With ``compliance``, the URDF file whose gravity torques they refer to
+            (its name and sha256 are written).
 
     Returns:
         The path written, ``Path(path)``.
@@ -113,7 +123,14 @@ def write_frames(
         bad = {j: c for j, c in compliance.items() if not math.isfinite(float(c))}
         if bad:
             raise InvalidArgument("compliance", f"expected finite values [rad/Nm], got {bad}")
-        content["compliance"] = {str(j): float(c) for j, c in compliance.items()}
+        if torques_urdf is None:
+            raise InvalidArgument("torques_urdf", "compliances need the URDF of their torques")
+        source = Path(torques_urdf)
+        content["compliance"] = {
+            "rad_per_Nm": {str(j): float(c) for j, c in compliance.items()},
+            "torques_urdf": source.name,
+            "torques_urdf_sha256": file_sha256(source),
+        }
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(content, indent=2, allow_nan=False) + "\n", encoding="utf-8")
@@ -147,27 +164,47 @@ def read_frames(path: str | Path) -> Frames:
     base_xyz = _vector_entry(base, "base.xyz", problems)
     base_rpy = _vector_entry(base, "base.rpy", problems)
     marker_xyz = _vector_entry(marker, "marker.xyz", problems)
-    compliance = _compliance_entry(content, problems)
+    compliance, torques = _compliance_entry(content, problems)
     frame = marker.get("frame") if marker is not None else None
     if marker is not None and "frame" in marker and (not isinstance(frame, str) or not frame):
         problems.append(f"marker.frame: expected a non-empty string, got {frame!r}")
     if problems:
         raise LogFormatError(str(path), problems)
     assert base_xyz is not None and base_rpy is not None and marker_xyz is not None
-    return Frames(base_xyz, base_rpy, str(frame), marker_xyz, compliance)
+    return Frames(base_xyz, base_rpy, str(frame), marker_xyz, compliance, *torques)
 
 
-def _compliance_entry(content: Any, problems: list[str]) -> dict[str, float]:
-    """The optional ``compliance`` object: joint name -> finite number [rad/Nm]."""
+def file_sha256(path: str | Path) -> str:
+    """The sha256 (hex) of a file's bytes."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def _compliance_entry(
+    content: Any, problems: list[str]
+) -> tuple[dict[str, float], tuple[str | None, str | None]]:
+    """The optional ``compliance`` object: joint name -> finite number [rad/Nm], and the file
+    name and sha256 of the URDF of their torques."""
     if not isinstance(content, dict) or "compliance" not in content:
-        return {}
+        return {}, (None, None)
     value = content["compliance"]
-    if not isinstance(value, dict) or not all(
-        isinstance(c, (int, float)) and not isinstance(c, bool) for c in value.values()
+    fields = {"rad_per_Nm", "torques_urdf", "torques_urdf_sha256"}
+    values = value.get("rad_per_Nm") if isinstance(value, dict) else None
+    if (
+        not isinstance(value, dict)
+        or set(value) != fields
+        or not isinstance(values, dict)
+        or not all(isinstance(c, (int, float)) and not isinstance(c, bool) for c in values.values())
+        or not all(isinstance(value[k], str) for k in ("torques_urdf", "torques_urdf_sha256"))
     ):
-        problems.append(f"compliance: expected an object of joint name -> number, got {value!r}")
-        return {}
-    return {str(j): float(c) for j, c in value.items()}
+        problems.append(
+            "compliance: expected {'rad_per_Nm': {joint name: number}, 'torques_urdf': file "
+            f"name, 'torques_urdf_sha256': hex}}, got {value!r}"
+        )
+        return {}, (None, None)
+    return {str(j): float(c) for j, c in values.items()}, (
+        value["torques_urdf"],
+        value["torques_urdf_sha256"],
+    )
 
 
 def _vector_argument(value: npt.ArrayLike, argument: str, unit: str) -> list[float]:

@@ -82,6 +82,7 @@ from adaptkin.calibration.prior_choice import choose_prior
 from adaptkin.calibration.result_checks import (
     compliance_note,
     geometric_result_warnings,
+    torques_note,
     turns_the_frame,
     unconverged_warning,
 )
@@ -240,6 +241,7 @@ class GeometricIdentification:
         write_frames(
             out / "frames.json", root.translation, pin.rpy.matrixToRpy(root.rotation),
             geometry.frame, geometry.marker_position(theta), geometry.compliance_values(theta),
+            geometry.torques.urdf_path,
         )  # fmt: skip
         (out / "report.json").write_text(json.dumps(self.summary(), indent=2))
         return ["calibrated.urdf", "frames.json", "report.json"]
@@ -262,6 +264,7 @@ def identify_geometry(
     frames: Frames | None = None,
     orientation_weight: float | str | None = None,
     compliance: bool = False,
+    torques: Robot | None = None,
 ) -> GeometricIdentification:
     """Calibrate the full model on a log (module docstring).
 
@@ -291,7 +294,11 @@ def identify_geometry(
         compliance: Add the gravity compliance of every revolute chain joint to the preset
             (``<joint>.compliance`` [rad/Nm], :mod:`adaptkin.model.geometry_parameters`): an
             offset proportional to the joint's gravity torque, from the URDF's inertias. Not
-            a URDF quantity: ``calibrated.urdf`` leaves it out, ``report.json`` has it.
+            a URDF quantity: ``calibrated.urdf`` leaves it out, ``frames.json`` has it.
+        torques: The robot whose gravity torques deflect the joints (default ``robot``): with
+            ``frames`` holding compliances and ``robot`` their calibrated URDF, the URDF they
+            were calibrated from (their torques; with the calibrated URDF's own, the model is
+            off by second-order terms, and a warning says so).
 
     Raises:
         InvalidArgument: A log without positions or too few observations for the folds;
@@ -310,14 +317,14 @@ def identify_geometry(
     with threadpool_limits(limits=1, user_api="blas"):
         return _identify(robot, frame, log, model, base, marker, params, settings, prior_scales,
                          compare, folds, max_cv, prior_log, frames, estimate,
-                         compliance)  # fmt: skip
+                         compliance, torques)  # fmt: skip
 
 
 def _identify(
     robot: Robot, frame: str, log: MeasurementLog, model: str, base: bool, marker: bool,
     params: Sequence[str] | None, settings: FitSettings, prior_scales: Sequence[float | None],
     compare: bool, folds: int, max_cv: int, prior_log: MeasurementLog | None,
-    frames: Frames | None, estimate_weight: bool, compliance: bool,
+    frames: Frames | None, estimate_weight: bool, compliance: bool, torques: Robot | None,
 ) -> GeometricIdentification:  # fmt: skip
     """:func:`identify_geometry`'s work."""
     q, x, R = log_arrays(robot, log)
@@ -330,6 +337,7 @@ def _identify(
     if frames is not None:
         start = {"base": pin.SE3(pin.rpy.rpyToMatrix(*frames.base_rpy), frames.base_xyz),
                  "marker": frames.marker_xyz, "compliance": frames.compliance}  # fmt: skip
+    start["torques"] = torques
 
     def preset(name: str, with_compliance: bool = compliance) -> list[str]:
         return preset_names(robot, frame, name, base, marker, with_compliance)
@@ -370,8 +378,8 @@ def _identify(
     warnings = geometric_result_warnings(fit.sigma, x - x_fit, fit.keep, x, len(fit.identified),
                                          unturned)  # fmt: skip
     stalled = unconverged_warning(fit, geometry, final.max_iterations)
-    warnings += [note for note in (choice.note, stalled, compliance_note(fit, geometry))
-                 if note is not None]  # fmt: skip
+    warnings += [note for note in (choice.note, stalled, compliance_note(fit, geometry),
+                                   torques_note(frames, geometry)) if note is not None]  # fmt: skip
     ratio = estimated
     if R is not None and ratio is None:
         try:  # the final fit's ratio, for the report and the weight warning

@@ -36,6 +36,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from adaptkin.calibration.batch import MAD_TO_STD, SubspaceFit
+from adaptkin.calibration.frames_file import Frames, file_sha256
 from adaptkin.exceptions import NotIdentifiable
 from adaptkin.io.logs import MeasurementLog
 from adaptkin.model.geometric_model import GeometricModel
@@ -325,3 +326,23 @@ def compliance_note(fit: GeometryFit, geometry: ParameterVector) -> str | None:
         + (f"; positive (turning against the load, not elasticity): {', '.join(against)}"
            if against else "")
     )  # fmt: skip
+
+
+def torques_note(frames: Frames | None, geometry: GeometricModel) -> str | None:
+    """A warning when ``frames`` (a ``frames.json``) holds compliances whose gravity torques
+    come from another URDF than the model's torques (:attr:`~adaptkin.model.geometric_model.
+    GeometricModel.torques`; by sha256): typically re-registering from a calibrated URDF alone,
+    whose torques differ from the nominal URDF's by the identified geometry's change, so the
+    deflections are off to second order. None otherwise."""
+    if frames is None or not frames.compliance:
+        return None
+    path = geometry.torques.urdf_path
+    if path is not None and file_sha256(path) == frames.torques_urdf_sha256:
+        return None
+    return (
+        f"frames.json's compliances refer to the gravity torques of {frames.torques_urdf} "
+        f"(sha256 {frames.torques_urdf_sha256}), not of {getattr(path, 'name', path)}: the "
+        "deflections are off by the torques' change with the calibrated geometry (second "
+        "order); give the URDF they were calibrated from (identify --torques-urdf, "
+        "identify_geometry(torques=...))"
+    )

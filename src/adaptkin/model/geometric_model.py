@@ -80,10 +80,10 @@ class GeometricModel(ParameterVector):
         compliance: Nominal gravity compliances [rad/Nm] by revolute chain joint (default
             none; a ``frames.json``'s): the model deflects those joints even when their
             ``.compliance`` is not selected, and a selected one is a change from it.
-        torques: The model whose gravity torques deflect the joints (default ``robot``'s: the
-            nominal URDF's; :mod:`adaptkin.model.compliance`): a calibrated URDF's compliances
-            refer to the torques of the URDF it was calibrated from, so pass that one's model
-            to reproduce the calibration exactly.
+        torques: The robot whose gravity torques deflect the joints (default ``robot``: the
+            nominal URDF; :mod:`adaptkin.model.compliance`): a calibrated URDF's compliances
+            refer to the torques of the URDF it was calibrated from, so pass that one to
+            reproduce the calibration exactly.
 
     Raises:
         URDFError: The robot has no URDF file to edit.
@@ -100,7 +100,7 @@ class GeometricModel(ParameterVector):
         base: pin.SE3 | None = None,
         marker: Sequence[float] | np.ndarray | None = None,
         compliance: Mapping[str, float] | None = None,
-        torques: pin.Model | None = None,
+        torques: Robot | None = None,
     ) -> None:
         if robot.urdf_path is None:
             raise URDFError("the full geometric model edits the URDF: load the robot from a file")
@@ -145,10 +145,11 @@ class GeometricModel(ParameterVector):
             (j.name, j.joint_id, column_of.get(j.name), self.nominal_compliance.get(j.name, 0.0))
             for j in self.chain if j.name in column_of or j.name in self.nominal_compliance
         ]  # fmt: skip
-        self.torques = robot.model if torques is None else torques
+        #: The robot whose gravity torques deflect the joints.
+        self.torques = robot if torques is None else torques
         self._torques: tuple[bytes, np.ndarray] | None = None
         for name, joint_id, column, _ in self.deflecting:
-            if subtree_mass(self.torques, joint_id) <= 0.0:
+            if subtree_mass(self.torques.model, joint_id) <= 0.0:
                 raise InvalidArgument(
                     "patterns" if column is not None else "compliance",
                     f"{name}.compliance: the URDF gives the links below {name!r} no mass, so "
@@ -197,7 +198,7 @@ class GeometricModel(ParameterVector):
         key = q.tobytes() + bytes(str(q.shape), "ascii")
         if self._torques is None or self._torques[0] != key:
             joints = [j for _, j, _, _ in self.deflecting]
-            self._torques = (key, gravity_torques(self.torques, q, joints))
+            self._torques = (key, gravity_torques(self.torques.model, q, joints))
         return self._torques[1]
 
     # --------------------------------------------------------------------- the parts of theta
