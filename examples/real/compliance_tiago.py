@@ -13,7 +13,8 @@ RMS, the held-out RMS of the marker position [mm] on every other session (in the
 and their mean, and for the compliant model the fitted compliances [mrad/Nm] (the same robot on
 every session: they should agree) and how far its written files predict from it when the
 torques come from the calibrated URDF instead of the nominal one (the largest distance over the
-held-out postures [mm]; :mod:`adaptkin.model.compliance`). ``--prior-log NAME`` chooses the
+held-out postures [mm]; :mod:`adaptkin.model.compliance`), and the range of each joint's
+gravity torque over the training postures [Nm]. ``--prior-log NAME`` chooses the
 prior scale on that session instead (``identify_geometry(prior_log=...)``), which is then not
 scored.
 """
@@ -94,6 +95,14 @@ def run(robot: Robot, train: MeasurementLog, tests: dict[str, MeasurementLog],
             "scored_by": "prior log" if ident.prior_log_rms_by_scale else "CV",
             "train_mm": ident.fit.rms * 1e3,
             "held_out_mm": held_out_rms(ident, tests),
+            "torque_range_Nm": {
+                name: float(np.ptp(tau))
+                for (name, _, _, _), tau in zip(
+                    ident.geometry.deflecting,
+                    ident.geometry.gravity_torques(log_arrays(robot, train)[0]).T,
+                    strict=True,
+                )
+            },
             "compliance_mrad_per_Nm": {
                 names[k].split(".")[0]: float(ident.fit.theta[k] * 1e3)
                 for k, _ in ident.geometry.compliances
@@ -132,9 +141,11 @@ def main(argv: list[str]) -> dict:
             )
             if row["compliance_mrad_per_Nm"]:
                 fitted = ", ".join(f"{j} {v:.3f}" for j, v in row["compliance_mrad_per_Nm"].items())
+                ranges = ", ".join(f"{j} {v:.1f}" for j, v in row["torque_range_Nm"].items())
                 print(f"  {'':18s} compliances [mrad/Nm]: {fitted}; the written files with the "
                       "calibrated URDF's own torques predict up to "
-                      f"{row['reload_own_torques_max_mm']:.2f} mm off", flush=True)  # fmt: skip
+                      f"{row['reload_own_torques_max_mm']:.2f} mm off; range of the gravity "
+                      f"torques over the training postures [Nm]: {ranges}", flush=True)  # fmt: skip
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(results, indent=2))
