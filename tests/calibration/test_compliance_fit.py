@@ -52,6 +52,14 @@ def ur5_postures():
     return robot, geometry, theta, q, x
 
 
+def write_log(robot: Robot, q: np.ndarray, x: np.ndarray, path: Path) -> Path:
+    """The postures as a CSV log (``t``, every joint, ``x, y, z``)."""
+    rows = [",".join(["t", *robot.model.names[1:], "x", "y", "z"])]
+    rows += [",".join(repr(float(v)) for v in (k, *q[k], *x[k])) for k in range(len(q))]
+    path.write_text("\n".join(rows) + "\n")
+    return path
+
+
 def rms(x: np.ndarray, y: np.ndarray) -> float:
     return float(np.sqrt(np.mean(np.sum((x - y) ** 2, axis=1))))
 
@@ -127,11 +135,7 @@ def test_online_control_refuses_compliances(ur5_postures):
 
 def test_the_command_line_fits_compliances_only_in_the_batch_fit(ur5_postures, tmp_path):
     robot, geometry, theta, q, x = ur5_postures
-    path = tmp_path / "log.csv"
-    names = list(robot.model.names[1:])
-    rows = [",".join(["t", *names, "x", "y", "z"])]
-    rows += [",".join(repr(float(v)) for v in (k, *q[k], *x[k])) for k in range(len(q))]
-    path.write_text("\n".join(rows) + "\n")
+    path = write_log(robot, q, x, tmp_path / "log.csv")
     urdf = str(get_robot("ur5").urdf_path)
     runner = CliRunner()
     common = ["identify", "--urdf", urdf, "--log", str(path), "--frame", FRAME]
@@ -227,11 +231,7 @@ def test_re_registering_from_the_calibrated_urdf_alone_warns(ur5_postures, tmp_p
 
 def test_identify_frames_takes_the_torques_urdf(ur5_postures, tmp_path):
     robot, geometry, theta, q, x = ur5_postures
-    path = tmp_path / "log.csv"
-    names = list(robot.model.names[1:])
-    rows = [",".join(["t", *names, "x", "y", "z"])]
-    rows += [",".join(repr(float(v)) for v in (k, *q[k], *x[k])) for k in range(len(q))]
-    path.write_text("\n".join(rows) + "\n")
+    path = write_log(robot, q, x, tmp_path / "log.csv")
     urdf = str(get_robot("ur5").urdf_path)
     runner = CliRunner()
     fit = ["identify", "--urdf", urdf, "--log", str(path), "--frame", FRAME, "--model", "full",
