@@ -5,6 +5,7 @@ fit)."""
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import re
@@ -17,9 +18,11 @@ from click.testing import CliRunner
 
 from adaptkin.apps.cli import main
 from adaptkin.arms.catalogue import get_robot
+from adaptkin.calibration.calibration_check import check_calibration
 from adaptkin.calibration.frames_file import read_frames, write_frames
 from adaptkin.calibration.geometric_fit import FitSettings, fit_geometry, predict
 from adaptkin.calibration.geometric_identification import identify_geometry
+from adaptkin.calibration.session_identification import identify_sessions
 from adaptkin.control.geometric_controller import GeometricController
 from adaptkin.exceptions import InvalidArgument, LogFormatError
 from adaptkin.io.logs import MeasurementLog
@@ -248,3 +251,45 @@ def test_identify_frames_takes_the_torques_urdf(ur5_postures, tmp_path):
     frames = read_frames(tmp_path / "e" / "frames.json")
     assert frames.compliance == read_frames(tmp_path / "c" / "frames.json").compliance
     assert frames.torques_urdf == Path(urdf).name  # the re-registration keeps their reference
+
+
+def test_check_scores_a_compliant_calibration_with_its_compliances(ur5_postures, tmp_path):
+    robot, geometry, theta, q, x = ur5_postures
+    joints = tuple(robot.model.names[1:])
+    log = MeasurementLog(np.arange(len(q), dtype=float), joints, q, ("x", "y", "z"), x)
+    identify_geometry(robot, FRAME, log, "full", compliance=True, prior_scales=(None,),
+                      compare=False).write(tmp_path)  # fmt: skip
+    frames = read_frames(tmp_path / "frames.json")
+    calibrated = Robot.from_urdf(tmp_path / "calibrated.urdf")
+    exact = check_calibration(calibrated, frames, log, torques=robot)
+    assert exact.rms_m < 1e-9 and exact.notes == []
+    alone = check_calibration(calibrated, frames, log)
+    assert 1e-9 < alone.rms_m < 1e-3 and "refer to the gravity torques" in alone.notes[0]
+    rigid = check_calibration(calibrated, dataclasses.replace(frames, compliance={}), log)
+    assert rigid.rms_m > 1e-3
+
+
+def test_several_sessions_share_the_compliances(ur5_postures, tmp_path):
+    """Two sessions in two tracker frames: one geometry and one set of compliances, exact on
+    noise-free postures, written into every session's frames file."""
+    robot, geometry, theta, q, x = ur5_postures
+    moved = theta.copy()
+    for k, parameter in enumerate(geometry.parameters):
+        if parameter.kind == "base":
+            moved[k] += 0.3 if parameter.axis < 3 else 0.4
+    x2, _, _ = predict(geometry, moved, q[80:])
+    joints = tuple(robot.model.names[1:])
+    logs = [
+        MeasurementLog(np.arange(80.0), joints, q[:80], ("x", "y", "z"), x[:80]),
+        MeasurementLog(np.arange(80.0), joints, q[80:], ("x", "y", "z"), x2),
+    ]
+    ident = identify_sessions(robot, FRAME, logs, ["a", "b"], "full", prior_scales=(None,),
+                              compare=False, compliance=True)  # fmt: skip
+    assert max(ident.rms_by_session) < 1e-9
+    names = ident.sessions.names
+    value = ident.fit.theta[names.index("elbow_joint.compliance")]
+    assert value == pytest.approx(TRUE["elbow_joint"], rel=1e-6)
+    ident.write(tmp_path)
+    for name in ("a", "b"):
+        frames = read_frames(tmp_path / f"frames_{name}.json")
+        assert frames.compliance["elbow_joint"] == pytest.approx(value, rel=1e-12)

@@ -25,10 +25,13 @@ from adaptkin.apps.cli_common import library_errors
               help="the calibration's log: warn where --log leaves its joint range")  # fmt: skip
 @click.option("--json", "json_path", type=click.Path(path_type=Path),
               help="also write the figures to this JSON file")  # fmt: skip
+@click.option("--torques-urdf", type=click.Path(exists=True, dir_okay=False, path_type=Path),
+              help="with a frames.json holding gravity compliances: the URDF they were "
+              "calibrated from, whose gravity torques they refer to (default: --urdf)")  # fmt: skip
 @library_errors
 def check(
     urdf: Path, frames_path: Path | None, frame: str | None, log_path: Path,
-    reference_path: Path | None, json_path: Path | None,
+    reference_path: Path | None, json_path: Path | None, torques_urdf: Path | None,
 ) -> None:  # fmt: skip
     """Check a calibration on a new log: position (and orientation) errors, nothing fitted."""
     import numpy as np
@@ -50,7 +53,8 @@ def check(
         frames = Frames(np.zeros(3), np.zeros(3), str(frame), np.zeros(3))
     log = read_log(log_path, robot=robot)
     reference = None if reference_path is None else read_log(reference_path, robot=robot)
-    result = check_calibration(robot, frames, log, reference)
+    torques = None if torques_urdf is None else Robot.from_urdf(torques_urdf)
+    result = check_calibration(robot, frames, log, reference, torques=torques)
     for line in result.lines():
         click.echo(line)
     if json_path is not None:

@@ -181,8 +181,8 @@ def identify(
     ):
         raise InvalidArgument("--orientation-weight", "goes with --model offsets|full, --base or "
                               "--marker (the full model's batch fit) or --session")  # fmt: skip
-    if compliance and (model == "translations" or session_paths):
-        raise InvalidArgument("--compliance", "goes with one --log and --model offsets|full")
+    if compliance and model == "translations":
+        raise InvalidArgument("--compliance", "goes with --model offsets|full")
     if frames_path is not None and model == "translations" and not (base or marker):
         raise InvalidArgument(
             "--frames", "needs the full model's fit: --model offsets|full, --base or --marker"
@@ -190,7 +190,8 @@ def identify(
     if session_paths or session_marker:
         identify_sessions_command(urdf, frame, session_paths, session_marker, model, scales,
                                   log_path, validate_path, frames_path, out, bag,
-                                  weight if isinstance(weight, float) else None)  # fmt: skip
+                                  weight if isinstance(weight, float) else None,
+                                  compliance)  # fmt: skip
         return
     output_folder(out)
     nominal = Robot.from_urdf(urdf)

@@ -18,6 +18,7 @@ def identify_sessions_command(
     urdf: Path, frame: str, sessions: tuple[Path, ...], session_marker: bool, model: str,
     scales: tuple[float | None, ...] | None, log_path: Path | None, validate_path: Path | None,
     frames_path: Path | None, out: Path, bag: dict[str, Any], weight: float | None = None,
+    compliance: bool = False,
 ) -> None:  # fmt: skip
     """``identify --session A --session B ...`` (:func:`adaptkin.calibration.
     session_identification.identify_sessions`)."""
@@ -44,7 +45,7 @@ def identify_sessions_command(
     choice = {} if scales is None else {"prior_scales": scales}
     settings = None if weight is None else FitSettings(orientation_weight=weight)
     ident = identify_sessions(nominal, frame, logs, names, model, session_marker, settings,
-                              **choice)  # type: ignore[arg-type]  # fmt: skip
+                              compliance=compliance, **choice)  # type: ignore[arg-type]  # fmt: skip
     written = ident.write(out)
     for line in ident.lines():
         click.echo(line)

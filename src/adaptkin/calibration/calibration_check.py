@@ -9,8 +9,11 @@ frame and, for 6-D pose logs, the task frame's orientation there,
 with ``oMf`` the task frame's pose in the URDF root from Pinocchio on the calibrated URDF,
 ``(R_b, t_b)`` the base pose and ``m`` the marker of ``frames.json``
 (:mod:`adaptkin.calibration.frames_file`), as :mod:`adaptkin.model.geometric_model` defines
-them. Reported (:class:`CalibrationCheck`): the position errors ``|x_k - \hat x_k|`` [m] as RMS,
-maximum and RMS per axis; for pose logs the orientation errors ``|log3(R_k \hat R_k^T)|``
+them; with the gravity compliances of a ``frames.json`` that has them, at the deflected
+configurations ``q_k + c tau_g(q_k)`` (:mod:`adaptkin.model.compliance`; the torques from the
+URDF they refer to when it is given, else from the calibrated URDF, with a note). Reported
+(:class:`CalibrationCheck`): the position errors ``|x_k - \hat x_k|`` [m] as RMS, maximum and
+RMS per axis; for pose logs the orientation errors ``|log3(R_k \hat R_k^T)|``
 [rad]; the worst samples; and, given the calibration's own log, the joints this log moves
 beyond the range the calibration was learned on
 (:func:`adaptkin.calibration.joint_ranges.range_warnings`). A check far above the tracker's
@@ -30,8 +33,10 @@ from adaptkin.calibration.frames_file import Frames
 from adaptkin.calibration.geometric_identification import log_arrays
 from adaptkin.calibration.geometric_validation import orientation_errors
 from adaptkin.calibration.joint_ranges import joint_ranges, range_warnings
-from adaptkin.exceptions import LogFormatError
+from adaptkin.calibration.result_checks import torques_note
+from adaptkin.exceptions import InvalidArgument, LogFormatError
 from adaptkin.io.logs import MeasurementLog
+from adaptkin.model.compliance import deflect, gravity_torques
 from adaptkin.model.robot import Robot
 
 __all__ = ["CalibrationCheck", "check_calibration"]
@@ -49,6 +54,7 @@ class CalibrationCheck:
             None).
         worst: The largest position errors: ``(t [s], error [m])``, largest first.
         range_warnings: Joints moved beyond the reference log's range (empty without one).
+        notes: What else to know (the compliances' torques taken from another URDF).
     """
 
     samples: int
@@ -59,6 +65,7 @@ class CalibrationCheck:
     orientation_max_rad: float | None = None
     worst: list[tuple[float, float]] = field(default_factory=list)
     range_warnings: list[str] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
 
     def lines(self) -> list[str]:
         """The printed summary."""
@@ -73,6 +80,7 @@ class CalibrationCheck:
                        f"max {self.orientation_max_rad * 1e3:.4f} mrad")  # fmt: skip
         out.append("largest: " + ", ".join(f"t {t:g} s {e * 1e3:.3f} mm" for t, e in self.worst))
         out += [f"WARNING: outside the calibration's joint range: {w}" for w in self.range_warnings]
+        out += [f"note: {n}" for n in self.notes]
         return out
 
     def summary(self) -> dict[str, Any]:
@@ -86,6 +94,7 @@ class CalibrationCheck:
             "orientation_max_rad": self.orientation_max_rad,
             "worst": [{"t_s": t, "error_m": e} for t, e in self.worst],
             "range_warnings": list(self.range_warnings),
+            "notes": list(self.notes),
         }
 
 
@@ -95,6 +104,7 @@ def check_calibration(
     log: MeasurementLog,
     reference: MeasurementLog | None = None,
     worst: int = 5,
+    torques: Robot | None = None,
 ) -> CalibrationCheck:
     """Score the calibration ``robot`` (its calibrated URDF) and ``frames`` on ``log``.
 
@@ -105,6 +115,7 @@ def check_calibration(
             ``rx, ry, rz``, the orientation too); the joints it logs, the others neutral.
         reference: The calibration's own log, for the joint-range warnings.
         worst: How many of the largest errors to list.
+        torques: The URDF the compliances of ``frames`` refer to (default ``robot``).
 
     Raises:
         FrameNotFound: The marker's frame is not in the URDF.
@@ -117,7 +128,7 @@ def check_calibration(
         raise LogFormatError(str(log.path or "log"), ["no measured sample to check on"])
     base = pin.SE3(pin.rpy.rpyToMatrix(*frames.base_rpy), np.asarray(frames.base_xyz))
     marker = np.asarray(frames.marker_xyz, dtype=float)
-    poses = [base * robot.frame_pose(qk, frame) for qk in q]
+    poses = [base * robot.frame_pose(qk, frame) for qk in deflected(robot, frames, q, torques)]
     error = x - np.array([pose.act(marker) for pose in poses])
     norms = np.linalg.norm(error, axis=1)
     times = log.t[log.measured]
@@ -136,4 +147,21 @@ def check_calibration(
         learned = joint_ranges(joints, reference.q[:, [reference.joints.index(j) for j in joints]])
         used = joint_ranges(joints, log.q[log.measured][:, [log.joints.index(j) for j in joints]])
         check.range_warnings = range_warnings(learned, used)
+    note = torques_note(frames, (torques or robot).urdf_path)
+    check.notes += [] if note is None else [note]
     return check
+
+
+def deflected(robot: Robot, frames: Frames, q: np.ndarray, torques: Robot | None) -> np.ndarray:
+    """``q`` (K, nq) deflected by the compliances of ``frames`` (itself without any), the
+    gravity torques on ``torques`` (default ``robot``)."""
+    if not frames.compliance:
+        return q
+    model = robot.model
+    for joint in frames.compliance:
+        if not model.existJointName(joint):
+            raise InvalidArgument("frames", f"compliance of {joint!r}, a joint the URDF lacks")
+    ids = [model.getJointId(j) for j in frames.compliance]
+    tau = gravity_torques((torques or robot).model, q, ids)
+    slots = [(model.joints[j].idx_q, model.joints[j].nq) for j in ids]
+    return deflect(q, slots, tau * np.array(list(frames.compliance.values())))

@@ -378,8 +378,9 @@ def _identify(
     warnings = geometric_result_warnings(fit.sigma, x - x_fit, fit.keep, x, len(fit.identified),
                                          unturned)  # fmt: skip
     stalled = unconverged_warning(fit, geometry, final.max_iterations)
-    warnings += [note for note in (choice.note, stalled, compliance_note(fit, geometry),
-                                   torques_note(frames, geometry)) if note is not None]  # fmt: skip
+    notes = (choice.note, stalled, compliance_note(fit, geometry),
+             torques_note(frames, geometry.torques.urdf_path))  # fmt: skip
+    warnings += [note for note in notes if note is not None]
     ratio = estimated
     if R is not None and ratio is None:
         try:  # the final fit's ratio, for the report and the weight warning

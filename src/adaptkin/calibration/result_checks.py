@@ -31,6 +31,7 @@ writing a calibration silently:
 from __future__ import annotations
 
 from collections.abc import Callable
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -328,21 +329,20 @@ def compliance_note(fit: GeometryFit, geometry: ParameterVector) -> str | None:
     )  # fmt: skip
 
 
-def torques_note(frames: Frames | None, geometry: GeometricModel) -> str | None:
+def torques_note(frames: Frames | None, torques_urdf: str | Path | None) -> str | None:
     """A warning when ``frames`` (a ``frames.json``) holds compliances whose gravity torques
-    come from another URDF than the model's torques (:attr:`~adaptkin.model.geometric_model.
-    GeometricModel.torques`; by sha256): typically re-registering from a calibrated URDF alone,
-    whose torques differ from the nominal URDF's by the identified geometry's change, so the
-    deflections are off to second order. None otherwise."""
+    come from another URDF than ``torques_urdf``, the one a model takes them from (by sha256):
+    typically re-registering or checking from a calibrated URDF alone, whose torques differ
+    from the nominal URDF's by the identified geometry's change, so the deflections are off to
+    second order. None otherwise."""
     if frames is None or not frames.compliance:
         return None
-    path = geometry.torques.urdf_path
-    if path is not None and file_sha256(path) == frames.torques_urdf_sha256:
+    if torques_urdf is not None and file_sha256(torques_urdf) == frames.torques_urdf_sha256:
         return None
+    name = None if torques_urdf is None else Path(torques_urdf).name
     return (
         f"frames.json's compliances refer to the gravity torques of {frames.torques_urdf} "
-        f"(sha256 {frames.torques_urdf_sha256}), not of {getattr(path, 'name', path)}: the "
-        "deflections are off by the torques' change with the calibrated geometry (second "
-        "order); give the URDF they were calibrated from (identify --torques-urdf, "
-        "identify_geometry(torques=...))"
+        f"(sha256 {frames.torques_urdf_sha256}), not of {name}: the deflections are off by "
+        "the torques' change with the calibrated geometry (second order); give the URDF they "
+        "were calibrated from (--torques-urdf; torques=... in Python)"
     )

@@ -39,7 +39,7 @@ from adaptkin.calibration.geometric_sessions import (
     session_configurations,
 )
 from adaptkin.calibration.prior_choice import choose_prior
-from adaptkin.calibration.result_checks import unconverged_warning
+from adaptkin.calibration.result_checks import compliance_note, unconverged_warning
 from adaptkin.calibration.urdf_export import write_calibrated_urdf
 from adaptkin.exceptions import InvalidArgument
 from adaptkin.io.logs import MeasurementLog
@@ -144,7 +144,8 @@ class SessionIdentification:
             base = geometry.base_pose(own)
             write_frames(out / f"frames_{name}.json", base.translation,
                          pin.rpy.matrixToRpy(base.rotation), geometry.frame,
-                         geometry.marker_position(own))  # fmt: skip
+                         geometry.marker_position(own), geometry.compliance_values(own),
+                         geometry.torques.urdf_path)  # fmt: skip
             written.append(f"frames_{name}.json")
         (out / "report.json").write_text(json.dumps(self.summary(), indent=2))
         return [*written, "report.json"]
@@ -161,6 +162,7 @@ def identify_sessions(
     prior_scales: Sequence[float | None] = PRIOR_SCALES,
     folds: int = 5,
     compare: bool = True,
+    compliance: bool = False,
 ) -> SessionIdentification:
     """Calibrate one geometry on several sessions (module docstring).
 
@@ -176,6 +178,8 @@ def identify_sessions(
         prior_scales: Prior scales to cross-validate; one value fixes it.
         folds: Cross-validation folds.
         compare: Also cross-validate every model preset (the model comparison).
+        compliance: Add every revolute chain joint's gravity compliance, shared by the sessions
+            (:func:`adaptkin.calibration.geometric_identification.identify_geometry`).
 
     Raises:
         InvalidArgument: Fewer than two sessions, names not distinct or not one per log, a
@@ -189,13 +193,13 @@ def identify_sessions(
     with threadpool_limits(limits=1, user_api="blas"):
         return _identify_sessions(robot, frame, logs, list(names), model, marker_per_session,
                                   settings or FitSettings(), prior_scales, folds,
-                                  compare)  # fmt: skip
+                                  compare, compliance)  # fmt: skip
 
 
 def _identify_sessions(
     robot: Robot, frame: str, logs: Sequence[MeasurementLog], names: list[str], model: str,
     marker_per_session: bool, settings: FitSettings, prior_scales: Sequence[float | None],
-    folds: int, compare: bool,
+    folds: int, compare: bool, compliance: bool,
 ) -> SessionIdentification:  # fmt: skip
     arrays = [log_arrays(robot, log) for log in logs]
     for name, (q, _, _) in zip(names, arrays, strict=True):
@@ -211,7 +215,8 @@ def _identify_sessions(
                               "(drop the rx, ry, rz columns to fit positions only)")  # fmt: skip
     with_R = bool(posed)
     Rs = [a[2] for a in arrays] if with_R else None
-    geometry = GeometricModel(robot, frame, preset_names(robot, frame, model, True, True))
+    geometry = GeometricModel(robot, frame, preset_names(robot, frame, model, True, True,
+                                                         compliance))  # fmt: skip
     per_session = ("base", "marker") if marker_per_session else ("base",)
     combined = SessionGeometry(geometry, len(logs), per_session)
     start = registered_start(combined, qs, xs, Rs, settings)  # type: ignore[arg-type]
@@ -235,7 +240,8 @@ def _identify_sessions(
             comparison[preset] = cv[str(chosen)]
             continue
         other = SessionGeometry(
-            GeometricModel(robot, frame, preset_names(robot, frame, preset, True, True)),
+            GeometricModel(robot, frame, preset_names(robot, frame, preset, True, True,
+                                                      compliance)),
             len(logs), per_session,
         )  # fmt: skip
         comparison[preset] = cross_validated_rms(
@@ -248,6 +254,7 @@ def _identify_sessions(
     rms = [float(np.sqrt(np.mean(errors[session == s]))) for s in range(len(qs))]
     weight = None if R_all is None else final.orientation_weight
     stalled = unconverged_warning(fit, combined, final.max_iterations)
-    warnings = [note for note in (choice.note, stalled) if note is not None]
+    noted = compliance_note(fit, combined)  # type: ignore[arg-type]
+    warnings = [note for note in (choice.note, stalled, noted) if note is not None]
     return SessionIdentification(combined, fit, names, chosen, cv, rms, comparison, weight,
                                  warnings)  # fmt: skip
