@@ -140,7 +140,9 @@ def report_html(report: CalibrationReport) -> str:
     has_std = any(np.isfinite(c.std) for c in report.combinations)
     has_error = any(np.isfinite(c.error) for c in report.combinations)
     angles = any(c.unit != "m" for c in report.combinations)
-    big, small = ("m or rad", "mm or mrad") if angles else ("m", "mm")
+    units = [u for u in ("m", "rad", "rad/Nm") if any(c.unit == u for c in report.combinations)]
+    big = " or ".join(units) or "m"
+    small = " or ".join(f"m{u}" for u in units) or "mm"  # the changes, x 1000
     header = ["parameter or combination", f"nominal [{big}]", f"identified [{big}]"]
     header += ["unit"] * angles + [f"change [{small}]"]
     header += [f"std [{small}]"] * has_std + [f"error vs truth [{small}]"] * has_error
