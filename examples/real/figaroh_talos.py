@@ -88,12 +88,13 @@ BASE_START = (-0.16, 0.047, 0.16)
 REFIT_ITERATIONS = 5000
 
 
-def config(path: Path, level: str, data_file: Path) -> Path:
+def config(path: Path, level: str, data_file: Path, non_geometric: bool = False) -> Path:
     """TALOS' config: the position of one point on ``gripper_left_base_link`` (figaroh-examples'
-    ``talos_config.yaml``, old schema, in the new)."""
+    ``talos_config.yaml``, old schema, in the new); ``non_geometric``: FIGAROH's joint
+    elasticity too."""
     marker = {"name": "contact", "reference_joint": "arm_left_7_joint",
               "measurable_dof": [True, True, True, False, False, False]}  # fmt: skip
-    return unified_config(path, level, data_file, "talos", JOINTS, FRAME, marker)
+    return unified_config(path, level, data_file, "talos", JOINTS, FRAME, marker, non_geometric)
 
 
 def calibration_class(regularization: float):
@@ -107,7 +108,9 @@ def calibration_class(regularization: float):
 
         def initialize_variables(self, mode=0, base_position=None):
             var_0, nvars = initialize_variables(self.calib_config, mode=mode)
-            var_0[:3] = BASE_START if base_position is None else base_position
+            names = self.calib_config["param_name"]
+            at = [names.index(f"base_p{a}") for a in "xyz"]
+            var_0[at] = BASE_START if base_position is None else base_position
             return var_0, nvars
 
         def solve_optimisation(self, var_init=None, **options):
@@ -121,20 +124,29 @@ def calibration_class(regularization: float):
             residuals = self.PEE_measured - estimate
             if not self.regularization_coefficient:
                 return residuals
-            joint = var[6 : -3 * self.calib_config["NbMarkers"]]  # not the base, not the marker
+            frames = set(self._frame_param_names())  # not the base, not the marker
+            names = self.calib_config["param_name"]
+            joint = var[[k for k, n in enumerate(names) if n not in frames]]
             return np.append(residuals, np.sqrt(self.regularization_coefficient) * joint)
 
     return TALOSCalibration
 
 
-def fit(robot_model, model: str, header, rows: np.ndarray, work: Path, regularization: float):
-    """FIGAROH fit of one model class on ``rows`` (the session's CSV layout)."""
+def fit(robot_model, model: str, header, rows: np.ndarray, work: Path, regularization: float,
+        non_geometric: bool = False):  # fmt: skip
+    """FIGAROH fit of one model class on ``rows`` (the session's CSV layout); with
+    ``non_geometric``, FIGAROH's joint elasticity too (its ``k_*`` parameters are joint
+    parameters of the ridge)."""
+
+    def make_config(path: Path, level: str, data_file: Path) -> Path:
+        return config(path, level, data_file, non_geometric)
+
     calib = initialized(calibration_class(regularization), robot_model, model, header, rows,
-                        work, config)  # fmt: skip
+                        work, make_config)  # fmt: skip
     names, frames = calib.calib_config["param_name"], calib._frame_param_names()
-    if not (all(n.startswith("base_") for n in names[:6]) and names[-3:] == frames[-3:]
-            and len(frames) == 9):  # fmt: skip
-        raise RuntimeError(f"not TALOSCalibration's layout (base 6, joints, marker 3): {names}")
+    if not (sum(n.startswith("base_") for n in frames) == 6 and len(frames) == 9
+            and all(n in names for n in frames)):  # fmt: skip
+        raise RuntimeError(f"not TALOSCalibration's frames (base 6, marker 3): {names}")
     solved(calib)
     if len(calib.outlier_indices):
         raise RuntimeError(f"FIGAROH excluded training postures {calib.outlier_indices}")
@@ -195,6 +207,10 @@ def main(argv: list[str] | None = None) -> list[dict]:
     parser.add_argument(
         "--adaptkin-refit", action="store_true", help="also fit FIGAROH's sets with adaptkin"
     )
+    parser.add_argument(
+        "--non-geometric", action="store_true",
+        help="FIGAROH's joint elasticity too (include_non_geometric; not with --adaptkin-refit)",
+    )  # fmt: skip
     parser.add_argument("--json", type=Path)
     args = parser.parse_args(argv)
     models = [m.strip() for m in args.models.split(",") if m.strip()]
@@ -202,6 +218,8 @@ def main(argv: list[str] | None = None) -> list[dict]:
         parser.error(f"unknown models {unknown}; valid: {', '.join(MODELS)}")
     if args.regularization < 0:
         parser.error("--regularization must be >= 0")
+    if args.non_geometric and args.adaptkin_refit:
+        parser.error("--adaptkin-refit maps geometric names only: not with --non-geometric")
 
     logging.getLogger("figaroh").setLevel(logging.ERROR)
     logging.getLogger("calibration").setLevel(logging.ERROR)
@@ -223,7 +241,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
             for held in protocol_folds(len(table)):
                 train = np.setdiff1d(np.arange(len(table)), held)
                 calib = fit(robot_model, model, header, table[train], Path(tmp),
-                            args.regularization)  # fmt: skip
+                            args.regularization, args.non_geometric)  # fmt: skip
                 cfg = calib.calib_config
                 names.append(list(cfg["param_name"]))
                 errors = figaroh_position_errors(calib, header, table[held])

@@ -72,16 +72,17 @@ def read_rows(path: Path) -> tuple[list[str], np.ndarray]:
 
 
 def unified_config(path: Path, level: str, data_file: Path, robot: str, joints, tool_frame: str,
-                   marker: dict) -> Path:  # fmt: skip
+                   marker: dict, non_geometric: bool = False) -> Path:  # fmt: skip
     """A FIGAROH 1.x unified config (schema 2.0) of one marker on ``tool_frame`` (chain from
-    ``universe``), the ``joints`` active, no outlier exclusion, written to ``path``."""
+    ``universe``), the ``joints`` active, no outlier exclusion, written to ``path``; with
+    ``non_geometric``, FIGAROH's joint elasticity (``include_non_geometric``)."""
     import yaml
 
     calibration = {
         "enabled": True,
         "parameters": {
             "calibration_level": level,
-            "include_non_geometric": False,
+            "include_non_geometric": non_geometric,
             "outlier_threshold": None,
         },  # fmt: skip
         "kinematics": {"base_frame": "universe", "tool_frame": tool_frame},
@@ -100,10 +101,12 @@ def unified_config(path: Path, level: str, data_file: Path, robot: str, joints, 
     return path
 
 
-def config(path: Path, level: str, data_file: Path) -> Path:
-    """The UR10's config: the 6-D pose of the camera on wrist_3_link's tool."""
+def config(path: Path, level: str, data_file: Path, non_geometric: bool = False) -> Path:
+    """The UR10's config: the 6-D pose of the camera on wrist_3_link's tool (``non_geometric``:
+    FIGAROH's joint elasticity too)."""
     marker = {"name": "camera", "reference_joint": "wrist_3_joint", "measurable_dof": [True] * 6}
-    return unified_config(path, level, data_file, "ur10", JOINTS, "wrist_3_link", marker)
+    return unified_config(path, level, data_file, "ur10", JOINTS, "wrist_3_link", marker,
+                          non_geometric)  # fmt: skip
 
 
 def calibration_class(weight: float):
@@ -159,10 +162,16 @@ def solved(calib):
     return calib
 
 
-def fit(robot_model, model: str, header, rows: np.ndarray, work: Path, weight: float):
-    """FIGAROH fit of one model class on ``rows`` (FIGAROH's CSV layout)."""
+def fit(robot_model, model: str, header, rows: np.ndarray, work: Path, weight: float,
+        non_geometric: bool = False):  # fmt: skip
+    """FIGAROH fit of one model class on ``rows`` (FIGAROH's CSV layout); ``non_geometric``:
+    with FIGAROH's joint elasticity."""
+
+    def make_config(path: Path, level: str, data_file: Path) -> Path:
+        return config(path, level, data_file, non_geometric)
+
     return solved(initialized(calibration_class(weight), robot_model, model, header, rows, work,
-                              config))  # fmt: skip
+                              make_config))  # fmt: skip
 
 
 def figaroh_pose_errors(calib, header, table: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -222,8 +231,14 @@ def main(argv: list[str] | None = None) -> list[dict]:
     parser.add_argument(
         "--tool-joint", default="flange-tool0", help="with --adaptkin-refit: turns the camera"
     )
+    parser.add_argument(
+        "--non-geometric", action="store_true",
+        help="FIGAROH's joint elasticity too (include_non_geometric; not with --adaptkin-refit)",
+    )  # fmt: skip
     parser.add_argument("--json", type=Path)
     args = parser.parse_args(argv)
+    if args.non_geometric and args.adaptkin_refit:
+        parser.error("--adaptkin-refit maps geometric names only: not with --non-geometric")
 
     logging.getLogger("figaroh").setLevel(logging.ERROR)
     robot_model = pin.buildModelFromUrdf(str(args.urdf))  # kinematics only
@@ -239,7 +254,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
             for held in protocol_folds(len(table)):
                 train = np.setdiff1d(np.arange(len(table)), held)
                 calib = fit(robot_model, model, header, table[train], Path(tmp),
-                            args.orientation_weight)  # fmt: skip
+                            args.orientation_weight, args.non_geometric)  # fmt: skip
                 counts.add(len(calib.LM_result.x))
                 names.append(list(calib.calib_config["param_name"]))
                 p, o = figaroh_pose_errors(calib, header, table[held])
