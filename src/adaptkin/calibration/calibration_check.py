@@ -163,5 +163,4 @@ def deflected(robot: Robot, frames: Frames, q: np.ndarray, torques: Robot | None
             raise InvalidArgument("frames", f"compliance of {joint!r}, a joint the URDF lacks")
     ids = [model.getJointId(j) for j in frames.compliance]
     tau = gravity_torques((torques or robot).model, q, ids)
-    slots = [(model.joints[j].idx_q, model.joints[j].nq) for j in ids]
-    return deflect(q, slots, tau * np.array(list(frames.compliance.values())))
+    return deflect(model, q, ids, tau * np.array(list(frames.compliance.values())))

@@ -119,12 +119,6 @@ class GeometricController:
             raise InvalidArgument(
                 "task", f"frame {task.frame!r} is not the model's {geometry.frame!r}"
             )
-        if geometry.deflecting:
-            names = ", ".join(f"{name}.compliance" for name, _, _, _ in geometry.deflecting)
-            raise InvalidArgument(
-                "geometry", f"{names}: gravity compliances are fitted from logs "
-                "(adaptkin identify --compliance), not online; select geometric parameters"
-            )  # fmt: skip
         self.geometry, self.task = geometry, task
         self.orientation_weight = float(orientation_weight)
         base = settings or ControllerSettings()

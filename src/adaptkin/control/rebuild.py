@@ -20,13 +20,25 @@ import numpy as np
 from adaptkin._kernels.geometric_state import GeometricArrays, geometric_struct
 from adaptkin._kernels.geometric_step import accumulate_points
 from adaptkin.control.reservoir import Reservoir
+from adaptkin.exceptions import InvalidArgument
 from adaptkin.model.geometric_model import Linearization
 
 __all__ = ["Rebuild", "install_maps"]
 
 
 def install_maps(arrays: GeometricArrays, lin: Linearization) -> None:
-    """Make ``lin`` the linearisation of ``arrays``: its kernel maps and ``theta_L``."""
+    """Make ``lin`` the linearisation of ``arrays``: its kernel maps and ``theta_L``.
+
+    Raises:
+        InvalidArgument: The model deflects joints under gravity: the compiled online step
+            evaluates the rigid model only.
+    """
+    if lin.geometry.deflecting:
+        names = ", ".join(f"{name}.compliance" for name, _, _, _ in lin.geometry.deflecting)
+        raise InvalidArgument(
+            "geometry", f"{names}: gravity compliances are fitted from logs "
+            "(adaptkin identify --compliance), not online; select geometric parameters"
+        )  # fmt: skip
     maps = lin.maps
     for name in maps._fields:
         setattr(arrays, name, np.array(getattr(maps, name)))

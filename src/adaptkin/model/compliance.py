@@ -31,16 +31,7 @@ from collections.abc import Iterable
 import numpy as np
 import pinocchio as pin
 
-__all__ = ["deflect", "gravity_torques", "subtree_mass"]
-
-
-def subtree_mass(model: pin.Model, joint_id: int) -> float:
-    """Mass [kg] that joint ``joint_id`` carries: its body's and every body below it."""
-    return float(
-        sum(
-            model.inertias[j].mass for j in range(1, model.njoints) if joint_id in model.supports[j]
-        )
-    )
+__all__ = ["deflect", "gravity_torques"]
 
 
 def gravity_torques(model: pin.Model, q: np.ndarray, joints: Iterable[int]) -> np.ndarray:
@@ -54,12 +45,15 @@ def gravity_torques(model: pin.Model, q: np.ndarray, joints: Iterable[int]) -> n
     return tau
 
 
-def deflect(q: np.ndarray, slots: list[tuple[int, int]], angles: np.ndarray) -> np.ndarray:
-    """``q`` (K, nq) with each joint of ``slots`` (``(idx_q, nq)``) turned by its column of
-    ``angles`` (K, n) [rad]: added for a one-slot joint, ``(cos, sin)`` rotated for a
+def deflect(
+    model: pin.Model, q: np.ndarray, joints: Iterable[int], angles: np.ndarray
+) -> np.ndarray:
+    """``q`` (K, nq) with each of the joints ``joints`` (Pinocchio indices) turned by its
+    column of ``angles`` (K, n) [rad]: added for a one-slot joint, ``(cos, sin)`` rotated for a
     continuous one."""
     out = np.array(q, dtype=float)
-    for (slot, nq), angle in zip(slots, angles.T, strict=True):
+    for j, angle in zip(joints, angles.T, strict=True):
+        slot, nq = model.joints[j].idx_q, model.joints[j].nq
         if nq == 1:
             out[:, slot] += angle
         else:

@@ -54,7 +54,7 @@ from lxml import etree
 
 from adaptkin.exceptions import InvalidArgument, URDFError
 from adaptkin.model.chain_passes import JointMotion, joint_motion
-from adaptkin.model.compliance import gravity_torques, subtree_mass
+from adaptkin.model.compliance import gravity_torques
 from adaptkin.model.geometry_parameters import (
     ChainJoint,
     GeometryParameter,
@@ -132,13 +132,8 @@ class GeometricModel(ParameterVector):
                     if p.owner == owner and p.kind != "compliance"]
             for owner in {p.owner for p in self.parameters}
         }  # fmt: skip
-        #: ``(column, Pinocchio joint index)`` of each compliance parameter.
-        self.compliances = [
-            (k, robot.model.getJointId(p.owner))
-            for k, p in enumerate(self.parameters) if p.kind == "compliance"
-        ]  # fmt: skip
         self.nominal_compliance = self._nominal_compliance(compliance or {})
-        column_of = {self.parameters[k].owner: k for k, _ in self.compliances}
+        column_of = {p.owner: k for k, p in enumerate(self.parameters) if p.kind == "compliance"}
         #: ``(joint, Pinocchio index, column or None, nominal [rad/Nm])`` of every joint the
         #: model deflects under gravity (a selected compliance or a nominal one), chain order.
         self.deflecting = [
@@ -148,8 +143,10 @@ class GeometricModel(ParameterVector):
         #: The robot whose gravity torques deflect the joints.
         self.torques = robot if torques is None else torques
         self._torques: tuple[bytes, np.ndarray] | None = None
+        masses = self.torques.model.createData()
+        pin.computeSubtreeMasses(self.torques.model, masses)
         for name, joint_id, column, _ in self.deflecting:
-            if subtree_mass(self.torques.model, joint_id) <= 0.0:
+            if masses.mass[joint_id] <= 0.0:
                 raise InvalidArgument(
                     "patterns" if column is not None else "compliance",
                     f"{name}.compliance: the URDF gives the links below {name!r} no mass, so "
@@ -171,6 +168,13 @@ class GeometricModel(ParameterVector):
                 raise InvalidArgument("compliance", f"{joint}: {value!r} is not finite [rad/Nm]")
             out[joint] = float(value)
         return out
+
+    @property
+    def compliances(self) -> list[tuple[int, int]]:
+        """``(column, Pinocchio joint index)`` of each selected compliance parameter (the
+        columns of :attr:`deflecting`)."""
+        return [(column, joint_id) for _, joint_id, column, _ in self.deflecting
+                if column is not None]  # fmt: skip
 
     def compliance_values(self, theta: object) -> dict[str, float]:
         """Every deflecting joint's compliance at ``theta`` [rad/Nm] (nominal plus change):

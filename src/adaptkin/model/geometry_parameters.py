@@ -18,7 +18,7 @@ Names, kinds, frames and units (every value is a *change* from the nominal URDF,
   gravity torque of the joint [Nm] (Pinocchio's ``computeGeneralizedGravity`` with the URDF's
   inertias at the nominal geometry, gravity 9.81 m/s^2 along the URDF root's -z); for a joint
   whose link lags behind the motor under load, ``c = -1/k`` (``k`` its stiffness [Nm/rad]).
-  Not a URDF quantity: the calibrated URDF does not carry it (the report does). Only a
+  Not a URDF quantity: the calibrated URDF does not carry it (``frames.json`` does). Only a
   pattern ending in ``.compliance`` selects it (``arm_3_joint.*`` does not), and no preset
   includes it (``compliance=True`` of :func:`preset_names` adds it).
 

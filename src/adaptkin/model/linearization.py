@@ -85,7 +85,7 @@ class Linearization:
         self._marker: list[int] = []
         chain = geometry.chain
         frame = model.frames[self.frame_id]
-        compliance_of = {geometry.parameters[k].owner: k for k, _ in geometry.compliances}
+        compliance_of = {name: k for name, _, k, _ in geometry.deflecting if k is not None}
         for index, joint in enumerate(chain):
             columns = geometry._columns.get(joint.name, [])
             if joint.name in compliance_of:
@@ -127,9 +127,6 @@ class Linearization:
         deflecting = geometry.deflecting
         self._comp_columns = [k for _, _, k, _ in deflecting if k is not None]
         self._comp_of = [d for d, (_, _, k, _) in enumerate(deflecting) if k is not None]
-        self._comp_slots = [
-            (model.joints[j].idx_q, model.joints[j].nq) for _, j, _, _ in deflecting
-        ]
         self._comp_values = np.array(list(geometry.compliance_values(theta).values()))
         # A in the kernel's sparse form: each column has one non-zero 6-row block, its host's
         nonzero = np.any(self._A.reshape(nj, 6, p) != 0.0, axis=1)  # (joint block, column)
@@ -217,10 +214,11 @@ class Linearization:
         (:mod:`adaptkin.model.compliance`) and the gravity torques ``tau`` (K, n_d) [Nm] of the
         deflecting joints (:meth:`~adaptkin.model.geometric_model.GeometricModel.
         gravity_torques`); ``q`` itself (not a copy) when none is."""
-        if not self._comp_slots:
+        if not self.geometry.deflecting:
             return q, np.empty((len(q), 0))
         tau = self.geometry.gravity_torques(q)
-        return deflect(q, self._comp_slots, tau * self._comp_values), tau
+        joints = [j for _, j, _, _ in self.geometry.deflecting]
+        return deflect(self.model, q, joints, tau * self._comp_values), tau
 
     def evaluate_many(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(x (K, 3), R (K, 3, 3), Y (K, 6, p))`` at configurations ``q`` (K, nq): the
