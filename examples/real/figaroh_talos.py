@@ -72,7 +72,14 @@ import pinocchio as pin
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from adaptkin_tiago_diagnostics import figaroh_names  # noqa: E402
-from figaroh_ur10 import initialized, read_rows, solved, unified_config  # noqa: E402
+from figaroh_ur10 import (  # noqa: E402
+    add_non_geometric,
+    check_non_geometric,
+    initialized,
+    read_rows,
+    solved,
+    unified_config,
+)
 from kfold import pose_errors, protocol_folds, rms, rows, write_json  # noqa: E402
 from talos_contact import SHA256, load  # noqa: E402
 
@@ -137,12 +144,8 @@ def fit(robot_model, model: str, header, rows: np.ndarray, work: Path, regulariz
     """FIGAROH fit of one model class on ``rows`` (the session's CSV layout); with
     ``non_geometric``, FIGAROH's joint elasticity too (its ``k_*`` parameters are joint
     parameters of the ridge)."""
-
-    def make_config(path: Path, level: str, data_file: Path) -> Path:
-        return config(path, level, data_file, non_geometric)
-
     calib = initialized(calibration_class(regularization), robot_model, model, header, rows,
-                        work, make_config)  # fmt: skip
+                        work, config, non_geometric)  # fmt: skip
     names, frames = calib.calib_config["param_name"], calib._frame_param_names()
     if not (sum(n.startswith("base_") for n in frames) == 6 and len(frames) == 9
             and all(n in names for n in frames)):  # fmt: skip
@@ -207,10 +210,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
     parser.add_argument(
         "--adaptkin-refit", action="store_true", help="also fit FIGAROH's sets with adaptkin"
     )
-    parser.add_argument(
-        "--non-geometric", action="store_true",
-        help="FIGAROH's joint elasticity too (include_non_geometric; not with --adaptkin-refit)",
-    )  # fmt: skip
+    add_non_geometric(parser)
     parser.add_argument("--json", type=Path)
     args = parser.parse_args(argv)
     models = [m.strip() for m in args.models.split(",") if m.strip()]
@@ -218,8 +218,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
         parser.error(f"unknown models {unknown}; valid: {', '.join(MODELS)}")
     if args.regularization < 0:
         parser.error("--regularization must be >= 0")
-    if args.non_geometric and args.adaptkin_refit:
-        parser.error("--adaptkin-refit maps geometric names only: not with --non-geometric")
+    check_non_geometric(parser, args)
 
     logging.getLogger("figaroh").setLevel(logging.ERROR)
     logging.getLogger("calibration").setLevel(logging.ERROR)

@@ -101,6 +101,21 @@ def unified_config(path: Path, level: str, data_file: Path, robot: str, joints, 
     return path
 
 
+def add_non_geometric(parser: argparse.ArgumentParser) -> None:
+    """The drivers' ``--non-geometric`` (FIGAROH's joint elasticity)."""
+    parser.add_argument(
+        "--non-geometric", action="store_true",
+        help="FIGAROH's joint elasticity too (include_non_geometric; not with --adaptkin-refit)",
+    )  # fmt: skip
+
+
+def check_non_geometric(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """``--adaptkin-refit`` maps FIGAROH's geometric names only: refused with
+    ``--non-geometric``."""
+    if args.non_geometric and args.adaptkin_refit:
+        parser.error("--adaptkin-refit maps geometric names only: not with --non-geometric")
+
+
 def config(path: Path, level: str, data_file: Path, non_geometric: bool = False) -> Path:
     """The UR10's config: the 6-D pose of the camera on wrist_3_link's tool (``non_geometric``:
     FIGAROH's joint elasticity too)."""
@@ -128,19 +143,20 @@ def calibration_class(weight: float):
 
 
 def initialized(calibration, robot_model, model: str, header, rows: np.ndarray, work: Path,
-                make_config):  # fmt: skip
+                make_config, non_geometric: bool = False):  # fmt: skip
     """A FIGAROH calibration of one model class, ready to solve on ``rows`` (FIGAROH's CSV
     layout): the rows written as its data file, the config ``make_config(path, level,
-    data_file)``, the class ``calibration`` built on a copy of ``robot_model`` with the base
-    and tool frames unknown and initialised; for ``registration``, every joint parameter
-    dropped (the frames' alone). Returns it with FIGAROH's prints and warnings silenced."""
+    data_file, non_geometric)`` (``non_geometric``: FIGAROH's joint elasticity too), the class
+    ``calibration`` built on a copy of ``robot_model`` with the base and tool frames unknown
+    and initialised; for ``registration``, every joint parameter dropped (the frames' alone).
+    Returns it with FIGAROH's prints and warnings silenced."""
     from figaroh.calibration.calibration_tools import drop_calibration_parameters
 
     data_file = work / "train.csv"
     lines = [",".join(header), *(",".join(repr(float(v)) for v in row) for row in rows)]
     data_file.write_text("\n".join(lines) + "\n")
     level = "joint_offset" if model == "joint_offset" else "full_params"
-    path = make_config(work / f"{model}.yaml", level, data_file)
+    path = make_config(work / f"{model}.yaml", level, data_file, non_geometric)
     with contextlib.redirect_stdout(io.StringIO()), warnings.catch_warnings():
         warnings.simplefilter("ignore")
         calib = calibration(pin.RobotWrapper(robot_model.copy()), str(path))
@@ -166,12 +182,8 @@ def fit(robot_model, model: str, header, rows: np.ndarray, work: Path, weight: f
         non_geometric: bool = False):  # fmt: skip
     """FIGAROH fit of one model class on ``rows`` (FIGAROH's CSV layout); ``non_geometric``:
     with FIGAROH's joint elasticity."""
-
-    def make_config(path: Path, level: str, data_file: Path) -> Path:
-        return config(path, level, data_file, non_geometric)
-
     return solved(initialized(calibration_class(weight), robot_model, model, header, rows, work,
-                              make_config))  # fmt: skip
+                              config, non_geometric))  # fmt: skip
 
 
 def figaroh_pose_errors(calib, header, table: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -231,14 +243,10 @@ def main(argv: list[str] | None = None) -> list[dict]:
     parser.add_argument(
         "--tool-joint", default="flange-tool0", help="with --adaptkin-refit: turns the camera"
     )
-    parser.add_argument(
-        "--non-geometric", action="store_true",
-        help="FIGAROH's joint elasticity too (include_non_geometric; not with --adaptkin-refit)",
-    )  # fmt: skip
+    add_non_geometric(parser)
     parser.add_argument("--json", type=Path)
     args = parser.parse_args(argv)
-    if args.non_geometric and args.adaptkin_refit:
-        parser.error("--adaptkin-refit maps geometric names only: not with --non-geometric")
+    check_non_geometric(parser, args)
 
     logging.getLogger("figaroh").setLevel(logging.ERROR)
     robot_model = pin.buildModelFromUrdf(str(args.urdf))  # kinematics only
