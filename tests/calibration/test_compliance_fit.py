@@ -19,9 +19,12 @@ from click.testing import CliRunner
 from adaptkin.apps.cli import main
 from adaptkin.arms.catalogue import get_robot
 from adaptkin.calibration.calibration_check import check_calibration
-from adaptkin.calibration.frames_file import read_frames, write_frames
+from adaptkin.calibration.frames_file import Frames, read_frames, write_frames
 from adaptkin.calibration.geometric_fit import FitSettings, fit_geometry, predict
-from adaptkin.calibration.geometric_identification import identify_geometry
+from adaptkin.calibration.geometric_identification import (
+    GeometricIdentification,
+    identify_geometry,
+)
 from adaptkin.calibration.session_identification import identify_sessions
 from adaptkin.control.geometric_controller import GeometricController
 from adaptkin.exceptions import InvalidArgument, LogFormatError
@@ -53,6 +56,29 @@ def ur5_postures():
     q = np.random.default_rng(12).uniform(-np.pi, np.pi, (160, robot.model.nq))
     x, _, _ = predict(geometry, theta, q)
     return robot, geometry, theta, q, x
+
+
+@dataclasses.dataclass
+class Written:
+    """The noise-free postures' log, its compliant calibration and what it wrote."""
+
+    log: MeasurementLog
+    ident: GeometricIdentification
+    frames: Frames
+    calibrated: Robot
+
+
+@pytest.fixture(scope="module")
+def written(ur5_postures, tmp_path_factory):
+    robot, geometry, theta, q, x = ur5_postures
+    joints = tuple(robot.model.names[1:])
+    log = MeasurementLog(np.arange(len(q), dtype=float), joints, q, ("x", "y", "z"), x)
+    ident = identify_geometry(robot, FRAME, log, "full", compliance=True, prior_scales=(None,),
+                              compare=False)  # fmt: skip
+    folder = tmp_path_factory.mktemp("written")
+    ident.write(folder)
+    return Written(log, ident, read_frames(folder / "frames.json"),
+                   Robot.from_urdf(folder / "calibrated.urdf"))  # fmt: skip
 
 
 def write_log(robot: Robot, q: np.ndarray, x: np.ndarray, path: Path) -> Path:
@@ -153,21 +179,15 @@ def test_the_command_line_fits_compliances_only_in_the_batch_fit(ur5_postures, t
     assert value == pytest.approx(TRUE["elbow_joint"], rel=1e-6)
 
 
-def test_the_written_calibration_predicts_with_its_compliances(ur5_postures, tmp_path):
+def test_the_written_calibration_predicts_with_its_compliances(ur5_postures, written):
     """calibrated.urdf + frames.json (with its compliance key), the torques from the nominal
     URDF they refer to, give the identified model's predictions to 1e-9 m on 1000
     configurations; without the compliances they are off by the deflections; with the
     calibrated URDF's own torques, by the compliances times the torques' change with the
     geometry (second order: below the deflections themselves)."""
-    robot, geometry, theta, q, x = ur5_postures
-    joints = tuple(robot.model.names[1:])
-    log = MeasurementLog(np.arange(len(q), dtype=float), joints, q, ("x", "y", "z"), x)
-    ident = identify_geometry(robot, FRAME, log, "full", compliance=True, prior_scales=(None,),
-                              compare=False)  # fmt: skip
-    ident.write(tmp_path)
-    frames = read_frames(tmp_path / "frames.json")
+    robot = ur5_postures[0]
+    ident, frames, calibrated = written.ident, written.frames, written.calibrated
     assert frames.compliance["elbow_joint"] == pytest.approx(TRUE["elbow_joint"], rel=1e-6)
-    calibrated = Robot.from_urdf(tmp_path / "calibrated.urdf")
     base = pin.SE3(pin.rpy.rpyToMatrix(*frames.base_rpy), frames.base_xyz)
     configurations = np.random.default_rng(14).uniform(-np.pi, np.pi, (1000, robot.model.nq))
     expected, _, _ = predict(ident.geometry, ident.fit.theta, configurations)
@@ -212,16 +232,11 @@ def test_frames_json_keeps_the_compliances_and_refuses_bad_ones(tmp_path):
         GeometricModel(robot, FRAME, ["base.x"], compliance={"tool0": 1e-3})
 
 
-def test_re_registering_from_the_calibrated_urdf_alone_warns(ur5_postures, tmp_path):
+def test_re_registering_from_the_calibrated_urdf_alone_warns(ur5_postures, written):
     """identify --frames on the calibrated URDF: its own torques are not those the compliances
     refer to, and the warning says so; with the nominal URDF's torques it says nothing."""
-    robot, geometry, theta, q, x = ur5_postures
-    joints = tuple(robot.model.names[1:])
-    log = MeasurementLog(np.arange(len(q), dtype=float), joints, q, ("x", "y", "z"), x)
-    identify_geometry(robot, FRAME, log, "full", compliance=True, prior_scales=(None,),
-                      compare=False).write(tmp_path)  # fmt: skip
-    frames = read_frames(tmp_path / "frames.json")
-    calibrated = Robot.from_urdf(tmp_path / "calibrated.urdf")
+    robot = ur5_postures[0]
+    log, frames, calibrated = written.log, written.frames, written.calibrated
     alone = identify_geometry(calibrated, FRAME, log, params=["base.*"], compare=False,
                               frames=frames)  # fmt: skip
     assert any(w.startswith("frames.json's compliances refer to the gravity torques of ur5")
@@ -253,14 +268,9 @@ def test_identify_frames_takes_the_torques_urdf(ur5_postures, tmp_path):
     assert frames.torques_urdf == Path(urdf).name  # the re-registration keeps their reference
 
 
-def test_check_scores_a_compliant_calibration_with_its_compliances(ur5_postures, tmp_path):
-    robot, geometry, theta, q, x = ur5_postures
-    joints = tuple(robot.model.names[1:])
-    log = MeasurementLog(np.arange(len(q), dtype=float), joints, q, ("x", "y", "z"), x)
-    identify_geometry(robot, FRAME, log, "full", compliance=True, prior_scales=(None,),
-                      compare=False).write(tmp_path)  # fmt: skip
-    frames = read_frames(tmp_path / "frames.json")
-    calibrated = Robot.from_urdf(tmp_path / "calibrated.urdf")
+def test_check_scores_a_compliant_calibration_with_its_compliances(ur5_postures, written):
+    robot = ur5_postures[0]
+    log, frames, calibrated = written.log, written.frames, written.calibrated
     exact = check_calibration(calibrated, frames, log, torques=robot)
     assert exact.rms_m < 1e-9 and exact.notes == []
     alone = check_calibration(calibrated, frames, log)
