@@ -26,7 +26,11 @@ from adaptkin.apps.cli_common import (
     with_progress,
 )
 from adaptkin.apps.cli_views import finish_views, run_and_write, start_views
-from adaptkin.apps.simulate_full import check_full_model_options, simulate_full_model
+from adaptkin.apps.simulate_full import (
+    check_full_model_options,
+    parse_true_compliance,
+    simulate_full_model,
+)
 from adaptkin.calibration.joint_ranges import limit_warnings
 from adaptkin.exceptions import InvalidArgument
 from adaptkin.model.robot import Robot
@@ -153,6 +157,13 @@ def parse_bounds(text: str | None) -> tuple[float, float] | None:
     help="std [rad] of the true arm's origin rotations (joint offsets: twice it)",
 )
 @click.option(
+    "--true-compliance",
+    help="with --model offsets|full: the true arm's gravity compliances [rad/Nm], C for every "
+    "revolute chain joint that carries mass or JOINT=C,... (negative: the joint yields to its "
+    "load, the convention of <joint>.compliance); the online model stays rigid, and "
+    "'adaptkin identify --log OUT/run.npz --compliance' fits them (docs/full-geometry.md)",
+)
+@click.option(
     "--window",
     type=click.FloatRange(min=0.0, min_open=True),
     help="window dt_w [s] of the integrals (12)-(13) (default 0.01); lengthened to 2 control "
@@ -188,6 +199,7 @@ def simulate(
     base: bool,
     marker: bool,
     perturb_angle: float,
+    true_compliance: str | None,
     window: float | None,
     record_rate: float | None,
     duration: float,
@@ -233,6 +245,12 @@ def simulate(
             "--perturb-angle", "perturbs origin rotations and joint offsets: add --model full "
             "(or offsets) to estimate them; the translation model's true arm moves by --perturb"
         )  # fmt: skip
+    if not full_model and true_compliance is not None:
+        raise InvalidArgument(
+            "--true-compliance",
+            "the true arm's gravity compliances are "
+            "simulated with the full model: add --model full (or offsets)",
+        )
     lo_hi = parse_bounds(bounds)
     start = parse_floats(q0, "--q0")
     output_folder(out)
@@ -247,6 +265,7 @@ def simulate(
             nominal, frame, axes, joints, params, model, base, marker, perturb, perturb_angle,
             duration, rate, noise, seed, out, excitation, not no_plots, svg, view, html, still,
             error_scale, online_parameters, registration_postures,
+            parse_true_compliance(true_compliance, nominal, frame),
         )  # fmt: skip
         return
     true_robot = None if true_urdf is None else Robot.from_urdf(true_urdf, package_dirs)

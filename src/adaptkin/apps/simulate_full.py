@@ -8,6 +8,7 @@
 (a live Meshcat server during the run, then its recording), ``--html`` and ``--still``
 (:class:`~adaptkin.views.geometric_scene.GeometricScene`: the true arm at ``theta_true``, the
 ghost at ``theta_hat(t)``, both at their base poses in the tracker frame), ``--error-scale``.
+``--true-compliance`` (:func:`parse_true_compliance`) makes the true arm yield under gravity.
 
 :func:`check_full_model_options` refuses, naming the option, every ``simulate`` option this path
 does not honour (:data:`TRANSLATION_ONLY`).
@@ -23,7 +24,12 @@ from adaptkin.apps.cli_views import check_views, finish_live, start_views, write
 from adaptkin.exceptions import InvalidArgument
 from adaptkin.model.robot import Robot
 
-__all__ = ["TRANSLATION_ONLY", "check_full_model_options", "simulate_full_model"]
+__all__ = [
+    "TRANSLATION_ONLY",
+    "check_full_model_options",
+    "parse_true_compliance",
+    "simulate_full_model",
+]
 
 #: ``simulate`` options of the translation model only, with the value each takes when not given
 #: (``--information sum`` and ``--trajectory excitation`` are what the full model runs, and
@@ -62,6 +68,51 @@ def check_full_model_options(values: dict[str, Any]) -> None:
             raise InvalidArgument(option, why)
 
 
+def parse_true_compliance(text: str | None, nominal: Robot, frame: str) -> dict[str, float]:
+    """``--true-compliance``: ``C`` (every revolute joint of the chain to ``frame`` whose links
+    below carry mass) or ``JOINT=C,...`` [rad/Nm], in the convention of ``<joint>.compliance``
+    (negative: the joint yields to its load); ``{}`` for None.
+
+    Raises:
+        InvalidArgument: Not a number or ``JOINT=C`` pairs (the joints themselves are checked
+            by the model: revolute chain joints that carry mass).
+    """
+    if text is None:
+        return {}
+    import numpy as np
+    import pinocchio as pin
+
+    from adaptkin.model.geometry_parameters import chain_joints
+
+    def value(item: str) -> float:
+        try:
+            number = float(item)
+        except ValueError:
+            number = float("nan")
+        if not np.isfinite(number):
+            raise InvalidArgument(
+                "--true-compliance", f"{item!r} is not a finite number [rad/Nm]; expected C "
+                "(every revolute chain joint) or JOINT=C,... (e.g. arm_2_joint=-5e-4)"
+            )  # fmt: skip
+        return number
+
+    if "=" not in text:
+        data = nominal.model.createData()
+        pin.computeSubtreeMasses(nominal.model, data)
+        c = value(text.strip())
+        return {j.name: c for j in chain_joints(nominal, frame)
+                if j.moving and j.kind == "revolute" and data.mass[j.joint_id] > 0.0}  # fmt: skip
+    out = {}
+    for item in text.split(","):
+        joint, _, number = item.partition("=")
+        if not joint.strip() or not _:
+            raise InvalidArgument(
+                "--true-compliance", f"{item!r}: expected JOINT=C [rad/Nm] pairs, or one C"
+            )
+        out[joint.strip()] = value(number.strip())
+    return out
+
+
 def simulate_full_model(
     nominal: Robot,
     frame: str | None,
@@ -87,9 +138,11 @@ def simulate_full_model(
     error_scale: float = 1.0,
     online_parameters: str = "identifiable",
     registration_postures: int = 12,
+    true_compliance: dict[str, float] | None = None,
 ) -> None:
     """``simulate --model offsets|full`` (module docstring); the view options as
-    :func:`adaptkin.apps.cli_views.run_and_write`'s."""
+    :func:`adaptkin.apps.cli_views.run_and_write`'s; ``true_compliance`` as
+    :func:`adaptkin.arms.geometric_setup.geometric_arm_experiment`'s."""
     from adaptkin.arms.geometric_pipeline import run_geometry
     from adaptkin.arms.geometric_setup import geometric_arm_experiment
 
@@ -100,7 +153,7 @@ def simulate_full_model(
         nominal, frame, axes, joints, model, base, marker,
         None if params is None else params.split(","), perturb, perturb_angle, seed, duration,
         rate, noise, excitation=excitation, online_parameters=online_parameters,
-        registration_postures=registration_postures,
+        registration_postures=registration_postures, true_compliance=true_compliance,
     )  # fmt: skip
     live = start_views(experiment, out, view, None, None, error_scale) if view else None
     simulation = with_progress(

@@ -10,7 +10,9 @@ draws of the task's joints within ``[-pi, pi]`` and their limits) and returns a
 ``summary.json``, ``calibrated.urdf`` (origins ``xyz`` and ``rpy``, joint offsets folded in),
 ``frames.json`` (base pose and marker) and ``true.urdf``. Its ``run.npz`` holds the robot's
 one-dof ``joints`` and the measured ``axes`` too, so that ``read_log(path, robot=...)`` reads it
-as a tracker log (``adaptkin identify --log run.npz``).
+as a tracker log (``adaptkin identify --log run.npz``). A true arm with gravity compliances
+(``true_compliance``, :class:`~adaptkin.sim.geometric_experiment.GeometricExperiment`) is scored
+as it deflects; ``summary.json`` names them (``true_compliance_rad_per_Nm``).
 """
 
 from __future__ import annotations
@@ -90,6 +92,7 @@ class GeometricSimulation:
             "off_branch": [m.to_dict() for m in self.off_branch],
             "joint_limits_exceeded": self.limit_excursions(),
             "sigma_min_jhat": self.conditioning(),
+            "true_compliance_rad_per_Nm": dict(self.experiment.true_compliance or {}),
         }  # fmt: skip
 
     def conditioning(self) -> dict[str, Any]:
@@ -153,9 +156,29 @@ class GeometricSimulation:
                 else [f"largest position tracking error after 2 s: {tracking * 1e3:.3g} mm"]
             )
             + [self.conditioning_line()]
+            + self.compliance_lines()
             + [f"other branch moved: {m.line()}" for m in self.off_branch]
             + self.limit_warnings()
         )
+
+    def compliance_lines(self) -> list[str]:
+        """What the run's true arm has that its rigid online model has not: the gravity
+        compliances, and the command that fits them from the run's log."""
+        experiment = self.experiment
+        if not experiment.true_compliance:
+            return []
+        values = ", ".join(f"{joint} {c * 1e3:.3g}" for joint, c in
+                           experiment.true_compliance.items())  # fmt: skip
+        geometry, task = experiment.geometry, experiment.task
+        kinds = {p.kind for p in geometry.parameters}
+        flags = " --base" * ("base" in kinds) + " --marker" * ("marker" in kinds)
+        model = "full" if "rotation" in kinds else "offsets"
+        axes = "x,y,z,rx,ry,rz" if task.has_orientation else "x,y,z"  # what run.npz measures
+        return [f"the true arm yields under gravity ({values} mrad/Nm) and the online model is "
+                "rigid; to fit the compliances from this run: adaptkin identify --urdf "
+                f"{geometry.robot.urdf_path} --frame {geometry.frame} --axes {axes} --log "
+                f"OUT/run.npz --model {model}{flags} "
+                "--compliance"]  # fmt: skip
 
     def limit_warnings(self) -> list[str]:
         """One line per joint the run moved outside its URDF limits, and why that happens
@@ -217,6 +240,7 @@ def simulate_geometry(
     excitation: str = "default",
     online_parameters: str = "identifiable",
     registration_postures: int = 12,
+    true_compliance: dict[str, float] | None = None,
 ) -> GeometricSimulation:
     """Run the pipeline (module docstring); arguments as
     :func:`adaptkin.arms.geometric_setup.geometric_arm_experiment`. With ``batch``, also the
@@ -226,7 +250,7 @@ def simulate_geometry(
     experiment = geometric_arm_experiment(
         nominal, frame, axes, joints, model, base, marker, params, perturb, perturb_angle, seed,
         duration, rate, noise_std, excitation=excitation, online_parameters=online_parameters,
-        registration_postures=registration_postures,
+        registration_postures=registration_postures, true_compliance=true_compliance,
     )  # fmt: skip
     return run_geometry(experiment, batch)
 
@@ -252,19 +276,18 @@ def run_geometry(
         lower.append(max(model_.lowerPositionLimit[i], -np.pi))
         upper.append(min(model_.upperPositionLimit[i], np.pi))
     Q = np.array([task.configuration(rng.uniform(lower, upper)) for _ in range(HELD_OUT)])
-    zero = np.zeros(experiment.geometry.size)
-    held_out = {
-        "nominal": held_out_rms(experiment.geometry, zero, experiment.theta_true, Q),
-        "online": held_out_rms(experiment.geometry, run.theta_final, experiment.theta_true, Q),
-    }
+    geometry, truth = experiment.geometry, experiment.true_geometry
+
+    def against_truth(theta: np.ndarray) -> float:
+        return held_out_rms(geometry, theta, experiment.theta_true, Q, truth)
+
+    held_out = {"nominal": against_truth(np.zeros(geometry.size)),
+                "online": against_truth(run.theta_final)}  # fmt: skip
     if experiment.theta_initial is not None:  # where the run started (a tracker registration)
-        held_out["start"] = held_out_rms(
-            experiment.geometry, experiment.planned_theta, experiment.theta_true, Q
-        )
+        held_out["start"] = against_truth(experiment.planned_theta)
     if batch:
         R = run.R if experiment.task.has_orientation else None
-        fit = fit_geometry(experiment.geometry, run.q, run.x, R)
-        held_out["batch"] = held_out_rms(experiment.geometry, fit.theta, experiment.theta_true, Q)
+        held_out["batch"] = against_truth(fit_geometry(geometry, run.q, run.x, R).theta)
     off_branch = off_branch_motion(
         nominal, experiment.geometry.robot_at(run.theta_final), experiment.task.frame, seed=seed
     )

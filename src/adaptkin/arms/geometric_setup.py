@@ -22,6 +22,7 @@ unknown base (which drove small arms past their joint limits).
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import replace
 
 import numpy as np
 import pinocchio as pin
@@ -81,6 +82,7 @@ def initial_registration(
     noise_std: float,
     seed: int,
     estimated: Sequence[str] | None = None,
+    truth: GeometricModel | None = None,
 ) -> np.ndarray | None:
     """A start estimate from a registration of the tracker frame (module docstring).
 
@@ -92,7 +94,9 @@ def initial_registration(
     controller estimates only ``estimated``, that registration is then expressed in those
     parameters, the others at nominal: their least-squares fit to the registered model's
     predictions on 200 configurations of the task (a held base parameter's direction is carried
-    by the identified one it moves with).
+    by the identified one it moves with). ``truth``: the true arm's model when it is not
+    ``geometry`` (a compliant one, :attr:`adaptkin.sim.geometric_experiment.GeometricExperiment.
+    true_geometry`).
 
     Returns:
         The start (p,), zero on every parameter not estimated; ``None`` when the model does not
@@ -105,7 +109,7 @@ def initial_registration(
     orientation = task.has_orientation
     q = random_configurations(geometry.robot, task, postures, seed + REGISTRATION_SEED)
     rng = np.random.default_rng(seed + REGISTRATION_SEED)
-    x, R = geometry.linearize(theta_true).evaluate_many(q)[:2]
+    x, R = (truth or geometry).linearize(theta_true).evaluate_many(q)[:2]
     x = x + rng.normal(0.0, noise_std, x.shape)
     if orientation and noise_std > 0:
         R = np.array([pin.exp3(rng.normal(0.0, noise_std / 0.1, 3)) @ Rk for Rk in R])
@@ -150,6 +154,7 @@ def geometric_arm_experiment(
     excitation: str = "default",
     online_parameters: str = "identifiable",
     registration_postures: int = 12,
+    true_compliance: dict[str, float] | None = None,
 ) -> GeometricExperiment:
     """Build a full-model online calibration experiment on any arm.
 
@@ -188,6 +193,9 @@ def geometric_arm_experiment(
         registration_postures: With all six base parameters estimated, the static postures
             of the registration the run starts from (:func:`initial_registration`); 0: the
             controller starts at the nominal base and the desired path is planned there.
+        true_compliance: Gravity compliances [rad/Nm] of the true arm by revolute chain joint
+            (:class:`~adaptkin.sim.geometric_experiment.GeometricExperiment`'s; the controller's
+            model stays rigid).
 
     The parameters held, on 200 seeded configurations of the task's joints, stay at nominal:
     the experiment's ``estimated`` is the rest.
@@ -235,15 +243,10 @@ def geometric_arm_experiment(
         excitation, nominal, translations, task, q0, duration, seed=seed, rate=rate,
         information=information, active_source=source,
     )  # fmt: skip
-    theta_true = perturbation(geometry, perturb, perturb_angle, seed)
-    start = initial_registration(
-        geometry, theta_true, task, registration_postures, noise_std, seed, estimated
-    )
-    return GeometricExperiment(
+    experiment = GeometricExperiment(
         estimated=estimated,
         geometry=geometry,
-        theta_true=theta_true,
-        theta_initial=start,
+        theta_true=perturbation(geometry, perturb, perturb_angle, seed),
         task=task,
         excitation=trajectory,  # type: ignore[arg-type]  # a joint excitation: joint_sample
         settings=settings,
@@ -252,4 +255,8 @@ def geometric_arm_experiment(
         rate=rate,
         noise_std=noise_std,
         seed=seed,
+        true_compliance=true_compliance,
     )
+    start = initial_registration(geometry, experiment.theta_true, task, registration_postures,
+                                 noise_std, seed, estimated, experiment.true_geometry)  # fmt: skip
+    return experiment if start is None else replace(experiment, theta_initial=start)

@@ -80,7 +80,7 @@ def geometric_simulation_report(
     Q = simulation.held_out_q
     active = list(task.joints)
     if Q is not None:
-        x_true, _, _ = predict(geometry, experiment.theta_true, Q)
+        x_true, _, _ = predict(experiment.true_geometry, experiment.theta_true, Q)
         for label, value in (("nominal", zero), ("online", theta)):
             error = position_residuals(geometry, value, Q, x_true)
             held_out[label] = (float(np.sqrt(np.mean(error**2))), float(error.max()))

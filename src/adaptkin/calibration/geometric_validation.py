@@ -25,12 +25,17 @@ __all__ = ["held_out_rms", "orientation_errors", "prediction_errors"]
 
 
 def held_out_rms(
-    geometry: GeometricModel, theta_a: np.ndarray, theta_b: np.ndarray, q: np.ndarray
+    geometry: GeometricModel,
+    theta_a: np.ndarray,
+    theta_b: np.ndarray,
+    q: np.ndarray,
+    truth: GeometricModel | None = None,
 ) -> float:
     """RMS distance [m] of the measured point of two models over configurations ``q``
-    (K, nq)."""
+    (K, nq): ``geometry`` at ``theta_a`` and ``truth`` (default ``geometry``; a model with the
+    same parameter vector, e.g. the true arm's compliant one) at ``theta_b``."""
     xa, _, _ = predict(geometry, np.asarray(theta_a, dtype=float), q)
-    xb, _, _ = predict(geometry, np.asarray(theta_b, dtype=float), q)
+    xb, _, _ = predict(truth or geometry, np.asarray(theta_b, dtype=float), q)
     return float(np.sqrt(np.mean(np.sum((xa - xb) ** 2, axis=1))))
 
 

@@ -12,6 +12,13 @@ integrated exactly over each control period (zero-order hold). A redundant task 
 than task axes) runs the pseudo-inverse law with the null-space motion following the
 excitation's joints, ``z = qdot_exc + K_n (q_exc - q)`` (:func:`adaptkin.control.law.
 null_space_reference`, ``K_n = null_gain``), as :class:`adaptkin.sim.experiment.Experiment`.
+
+With ``true_compliance`` the true arm also gives way under its own weight: its joints are at
+``q' = q + c tau_g(q)`` (``<joint>.compliance`` [rad/Nm], ``tau_g`` the nominal URDF's gravity
+torques [Nm] at the measured ``q``, :mod:`adaptkin.model.compliance`; negative ``c``: the joint
+yields to its load) when the tracker measures it, while the controller's model is rigid (the
+compliances are fitted from the run's log afterwards, ``adaptkin identify --log run.npz
+--compliance``): :attr:`GeometricExperiment.true_geometry` is the true arm's model.
 """
 
 from __future__ import annotations
@@ -97,6 +104,8 @@ class GeometricExperiment:
             shared with other branches that the data leave dependent,
             :func:`adaptkin.calibration.geometric_identifiability.held_shared`). Default: all.
         null_gain: ``K_n`` [1/s] of the null-space motion of a redundant task.
+        true_compliance: Gravity compliances [rad/Nm] of the true arm by revolute chain
+            joint (module docstring); none by default.
     """
 
     geometry: GeometricModel
@@ -114,9 +123,15 @@ class GeometricExperiment:
     theta_initial: np.ndarray | None = None
     estimated: list[str] | None = None
     null_gain: float = 2.0
+    true_compliance: dict[str, float] | None = None
 
     def __post_init__(self) -> None:
         self.theta_true = self.geometry.check(self.theta_true, "theta_true")
+        self._true_geometry = self.geometry
+        if self.true_compliance:  # checked there: revolute chain joints carrying mass
+            g = self.geometry
+            self._true_geometry = GeometricModel(g.robot, g.frame, g.names, g.base, g.marker,
+                                                 dict(self.true_compliance))  # fmt: skip
         names = self.geometry.names
         unknown = [n for n in self.estimated or [] if n not in names]
         if unknown or (self.estimated is not None and not self.estimated):
@@ -138,6 +153,12 @@ class GeometricExperiment:
                     "theta_initial", "the controller's model holds the parameters it does not "
                     f"estimate at nominal; theta_initial must be 0 on them, not on {held}"
                 )  # fmt: skip
+
+    @property
+    def true_geometry(self) -> GeometricModel:
+        """The true arm's model: :attr:`geometry` deflected by :attr:`true_compliance` (the
+        same parameter vector; :attr:`geometry` itself without compliances)."""
+        return self._true_geometry
 
     @property
     def columns(self) -> np.ndarray:
@@ -197,7 +218,7 @@ class GeometricExperiment:
         ctl = controller or self.controller()
         task, geometry = self.task, self.geometry
         full = self.estimated is None
-        truth = geometry.linearize(self.theta_true)
+        truth = self.true_geometry.linearize(self.theta_true)
         planned = geometry.linearize(self.planned_theta)
         model = truth.model
         dt = 1.0 / self.rate
