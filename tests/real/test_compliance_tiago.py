@@ -11,6 +11,7 @@ own torques must stay within a fraction of a millimetre of the identified model.
 from __future__ import annotations
 
 import importlib.util
+import re
 import sys
 from pathlib import Path
 
@@ -90,3 +91,18 @@ def test_the_compliant_model_finds_the_compliances_and_predicts_better(sessions,
             assert fitted == pytest.approx(value, rel=0.1), (train, joint)
         assert compliant["reload_own_torques_max_mm"] < 0.5
         assert compliant["score_mm"] < rigid["score_mm"]  # the training postures see it too
+
+
+def test_identify_tiago_every_scale_with_compliances_and_the_relaxed_fit(sessions, capsys):
+    urdf, paths = sessions
+    script = load("identify_tiago")
+    robot = Robot.from_urdf(urdf)
+    train, test = (script.read_log(p, robot=robot) for p in paths)
+    script.every_scale(robot, train, {"other": test}, [None, 3.0], True, True)
+    lines = capsys.readouterr().out.splitlines()
+    plain = [line for line in lines if line.startswith("  scale")]
+    relaxed = [line for line in lines if line.startswith("    relaxed")]
+    assert len(plain) == len(relaxed) == 2
+    held = [float(re.search(r"other ([0-9.]+)", line).group(1)) for line in plain + relaxed]
+    assert held[0] < 0.25  # the compliant model without priors: the noise (0.17 mm in 3-D)
+    assert "0 held" in relaxed[0] and held[2] == pytest.approx(held[0], abs=0.01)

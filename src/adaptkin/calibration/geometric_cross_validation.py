@@ -91,6 +91,8 @@ class CrossValidation:
         squares: Per fold, the held-out observations' squared position errors [m^2] (empty when
             the score is not a cross-validation).
         kind: The folds' kind (:func:`fold_kind`): which units :func:`separation` pairs.
+        held: Per fold, the held-out observations' rows (``squares``' order; empty when the
+            score is not a cross-validation).
     """
 
     rms: float
@@ -98,6 +100,7 @@ class CrossValidation:
     fits: int
     squares: tuple[np.ndarray, ...] = ()
     kind: str = "interleaved"
+    held: tuple[np.ndarray, ...] = ()
 
 
 def separation(best: CrossValidation, other: CrossValidation) -> float:
@@ -147,7 +150,8 @@ def cross_validation(
         x_held, _, _ = predict(geometry, fit.theta, q[held])
         squares.append(np.sum((x_held - x[held]) ** 2, axis=1))
     rms = float(np.sqrt(np.mean(np.concatenate(squares))))
-    return CrossValidation(rms, stopped, len(sets), tuple(squares), kind)
+    return CrossValidation(rms, stopped, len(sets), tuple(squares), kind,
+                           tuple(np.asarray(h) for h in sets))  # fmt: skip
 
 
 def cross_validated_rms(

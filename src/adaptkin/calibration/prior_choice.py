@@ -11,8 +11,9 @@ cross-validation over the (decimated) observations scores each scale
 (:func:`~adaptkin.calibration.geometric_cross_validation.cross_validation`). Either way a scale
 whose fits stopped at the Gauss-Newton step limit still moving is chosen only when none
 converged (:func:`~adaptkin.calibration.geometric_cross_validation.choose_prior_scale`); the
-note says what was left out, and when the cross-validation hardly separates the chosen scale
-from the next.
+note says what was left out, when the cross-validation hardly separates the chosen scale
+from the next, and when the chosen scale's score rests on a few observations
+(:func:`~adaptkin.calibration.cv_dominance.dominance_note`: postures alone in their region).
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from adaptkin.calibration.cv_dominance import dominance_note
 from adaptkin.calibration.geometric_cross_validation import (
     CrossValidation,
     choose_prior_scale,
@@ -94,5 +96,17 @@ def choose_prior(
         for scale in prior_scales
     }  # fmt: skip
     scale, note = choose_prior_scale(scores)
+    resting = dominance_note(scores[scale], scale, decimated[0], chain_coordinates(geometry))
+    note = "; ".join(n for n in (note, resting) if n) or None
     cv = {str(s): score.rms for s, score in scores.items()}
     return PriorChoice(scale, "cross-validation", cv, note=note)
+
+
+def chain_coordinates(geometry: object) -> list[tuple[str, int, str]]:
+    """``(name, index in q, unit)`` of the one-coordinate moving joints of the model's chain (a
+    :class:`~adaptkin.calibration.geometric_sessions.SessionGeometry`'s arm model's)."""
+    model = getattr(geometry, "geometry", geometry)
+    assert isinstance(model, GeometricModel)
+    joints = model.robot.model.joints
+    return [(j.name, int(joints[j.joint_id].idx_q), "m" if j.kind == "prismatic" else "rad")
+            for j in model.chain if j.moving and joints[j.joint_id].nq == 1]  # fmt: skip
