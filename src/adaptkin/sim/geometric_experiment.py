@@ -127,11 +127,7 @@ class GeometricExperiment:
 
     def __post_init__(self) -> None:
         self.theta_true = self.geometry.check(self.theta_true, "theta_true")
-        self._true_geometry = self.geometry
-        if self.true_compliance:  # checked there: revolute chain joints carrying mass
-            g = self.geometry
-            self._true_geometry = GeometricModel(g.robot, g.frame, g.names, g.base, g.marker,
-                                                 dict(self.true_compliance))  # fmt: skip
+        self.true_geometry  # noqa: B018  # checks the compliances: revolute joints with mass
         names = self.geometry.names
         unknown = [n for n in self.estimated or [] if n not in names]
         if unknown or (self.estimated is not None and not self.estimated):
@@ -157,8 +153,13 @@ class GeometricExperiment:
     @property
     def true_geometry(self) -> GeometricModel:
         """The true arm's model: :attr:`geometry` deflected by :attr:`true_compliance` (the
-        same parameter vector; :attr:`geometry` itself without compliances)."""
-        return self._true_geometry
+        same parameter vector; :attr:`geometry` itself without compliances). Built on each
+        call (not kept: the experiment's ``__dict__`` is its fields)."""
+        if not self.true_compliance:
+            return self.geometry
+        g = self.geometry
+        return GeometricModel(g.robot, g.frame, g.names, g.base, g.marker,
+                              dict(self.true_compliance))  # fmt: skip
 
     @property
     def columns(self) -> np.ndarray:
