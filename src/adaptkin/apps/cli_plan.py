@@ -11,6 +11,10 @@
   the predicted held-out error under that prior (:mod:`adaptkin.calibration.posture_prior`);
 * ``--evaluate FILE``: the predicted accuracy of the configurations of a CSV whose header names
   the task's joints (a posture list, or a log's samples: a trajectory);
+* ``--given FILE`` (with ``--postures N``): the ``N`` postures that best add to those already
+  measured (a CSV as ``--evaluate``'s, e.g. the session's log), with the predicted accuracy of
+  the given ones alone, with the plan, and with a random addition; ``--frames FILE`` (the
+  session's calibration, ``--urdf`` its ``calibrated.urdf``) linearises the model there;
 * ``--peer``: with ``--postures``, FIGAROH's posture selection beside adaptkin's on the same
   candidates (:mod:`adaptkin.apps.plan_peer`, ``bench`` extra).
 """
@@ -33,25 +37,25 @@ from adaptkin.model.task import Task
 report = Console(stderr=True, soft_wrap=True)
 
 
-def read_configurations(path: Path, robot: Robot, task: Task) -> np.ndarray:
+def read_configurations(
+    path: Path, robot: Robot, task: Task, option: str = "--evaluate"
+) -> np.ndarray:
     """Full configurations (K, nq) from a CSV whose header names the task's joints (other
-    columns ignored)."""
+    columns ignored); errors name ``option``."""
     with path.open(newline="") as handle:
         rows = list(csv.DictReader(handle))
     if not rows:
-        raise InvalidArgument("--evaluate", f"{path} has no rows")
+        raise InvalidArgument(option, f"{path} has no rows")
     missing = [j for j in task.joints if j not in rows[0]]
     if missing:
         raise InvalidArgument(
-            "--evaluate", f"{path} has no column for {', '.join(missing)} (header: "
+            option, f"{path} has no column for {', '.join(missing)} (header: "
             f"{', '.join(rows[0])})"
         )  # fmt: skip
     try:
         values = np.array([[float(row[j]) for j in task.joints] for row in rows])
     except (TypeError, ValueError) as error:
-        raise InvalidArgument(
-            "--evaluate", f"{path}: a joint value is not a number ({error})"
-        ) from None
+        raise InvalidArgument(option, f"{path}: a joint value is not a number ({error})") from None
     return robot.configurations(task.joints, values, task.q_locked)
 
 
@@ -105,6 +109,20 @@ def read_configurations(path: Path, robot: Robot, task: Task) -> np.ndarray:
     type=click.Path(path_type=Path, exists=True),
     help="predict the accuracy of these configurations (CSV with the joints as header)",
 )
+@click.option(
+    "--given",
+    "given_path",
+    type=click.Path(path_type=Path, exists=True),
+    help="with --postures: postures already measured (CSV with the joints as header, e.g. the "
+    "session's log), which the plan adds to",
+)
+@click.option(
+    "--frames",
+    "frames_path",
+    type=click.Path(path_type=Path, exists=True),
+    help="a calibration's frames.json (--urdf its calibrated.urdf): the base pose and marker "
+    "the model is linearised at (full geometric model)",
+)
 @click.option("--noise", type=float, default=1e-4, show_default=True, help="position noise std [m]")
 @click.option(
     "--orientation-noise",
@@ -147,6 +165,8 @@ def plan(
     prior_length: float,
     prior_angle: float,
     evaluate_path: Path | None,
+    given_path: Path | None,
+    frames_path: Path | None,
     noise: float,
     orientation_noise: float,
     candidates: int,
@@ -175,13 +195,22 @@ def plan(
 
     if (postures is None) == (evaluate_path is None):
         raise InvalidArgument("--postures", "give either --postures N or --evaluate FILE")
+    if given_path is not None and postures is None:
+        raise InvalidArgument("--given", "adds postures to those given: use it with --postures N")
+    if given_path is not None and peer:
+        raise InvalidArgument("--peer", "compares designs from scratch; drop --given or --peer")
+    frames = None
+    if frames_path is not None:
+        from adaptkin.calibration.frames_file import read_frames
+
+        frames = read_frames(frames_path)
     robot = load_robot(robot_name, urdf, package_dirs)
     frame = default_frame(robot) if frame is None else frame
     joint_names = chain_joints(robot, frame) if joints is None else joints
     # a tracker measures a point: position by default (--axes x,y,z,rx,ry,rz for a pose tracker)
     task = Task.create(robot, frame, axes or "x,y,z", joint_names, square=False)
     selection = None if params is None else params.split(",")
-    measurement = measurement_model(robot, task, model, base, marker, selection)
+    measurement = measurement_model(robot, task, model, base, marker, selection, None, frames)
     rotation_noise = orientation_noise if measurement.orientation_rows else None
     if evaluate_path is not None:
         Q = read_configurations(evaluate_path, robot, task)
@@ -201,9 +230,10 @@ def plan(
 
         checker = SelfCollision(robot, srdf)
         report.print(f"self-collision: {checker.pairs} pairs of collision geometries checked")
+    given = None if given_path is None else read_configurations(given_path, robot, task, "--given")
     result = plan_postures(
         robot, task, measurement, postures, noise, rotation_noise, candidates, held_out, seed,
-        checker, criterion, prior, prior_length, prior_angle,
+        checker, criterion, prior, prior_length, prior_angle, given,
     )  # fmt: skip
     text = postures_csv(result.joints, result.postures)
     if csv_path is not None:
@@ -214,16 +244,28 @@ def plan(
     kind = "I-optimal" if criterion == "heldout" else "D-optimal"
     if prior:
         kind = f"pseudo-Bayesian D-optimal ({prior} draws of the prior; mean log det)"
+    added = f" added to the {result.given} given" if result.given else ""
     report.print(
-        f"{postures} {kind} postures of {candidates} candidates (greedy, then "
+        f"{postures} {kind} postures{added} of {candidates} candidates (greedy, then "
         f"{result.design.exchanges} Fedorov exchanges; log det {result.design.greedy_log_det:.4g}"
         f" -> {result.design.log_det:.4g})"
     )
+    if result.given:
+        alone = result.given_prediction
+        report.print(
+            f"the {result.given} given postures alone: "
+            + (
+                "they do not determine every combination"
+                if alone is None
+                else f"predicted held-out error {alone.held_out_rms * 1e3:.4g} mm"
+            )  # fmt: skip
+            + f"; with the plan (below, the whole set of {result.given + postures})"
+        )
     for line in result.prediction.lines():
         report.print(line)
     report.print(
-        f"the first {postures} candidates (a random plan): predicted held-out error "
-        f"{result.random_prediction.held_out_rms * 1e3:.4g} mm"
+        f"the first {postures} candidates (a random {'addition' if result.given else 'plan'}): "
+        f"predicted held-out error {result.random_prediction.held_out_rms * 1e3:.4g} mm"
     )
     if result.prior_held_out_rms is not None:
         report.print(

@@ -31,6 +31,11 @@ combinations, and is invariant to their units and to any reparametrisation ``bet
 
 The result is a local optimum of the combinatorial problem (the exchange cannot undo a
 starting choice that needs two simultaneous swaps); ``log det`` never decreases along it.
+
+**Augmenting measured postures.** With ``given`` blocks (the postures already measured), every
+``M`` above is ``M_0 + M(D)``, ``M_0 = sum_{k in given} B_k^T B_k``: the greedy start adds to
+it, the exchange swaps only the new postures, and ``log det`` is that of the whole set. Then any
+``N >= 1`` is admissible, as long as the whole set determines every combination.
 """
 
 from __future__ import annotations
@@ -46,7 +51,14 @@ from adaptkin.exceptions import InvalidArgument, NotIdentifiable
 from adaptkin.model.robot import Robot
 from adaptkin.model.task import Task
 
-__all__ = ["PostureDesign", "candidate_postures", "d_optimal_design", "log_det", "mean_log_det"]
+__all__ = [
+    "PostureDesign",
+    "candidate_postures",
+    "d_optimal_design",
+    "fixed_information",
+    "log_det",
+    "mean_log_det",
+]
 
 #: Candidates evaluated at once in an exchange pass (memory: chunk * N * (2m)^2 floats).
 _CHUNK = 256
@@ -83,9 +95,12 @@ def candidate_postures(
     )
 
 
-def log_det(B: np.ndarray) -> float:
-    """``log det(sum_k B_k^T B_k)`` for blocks (K, m, r); ``-inf`` if singular."""
+def log_det(B: np.ndarray, fixed: np.ndarray | None = None) -> float:
+    """``log det(M_0 + sum_k B_k^T B_k)`` for blocks (K, m, r), ``M_0`` = ``fixed`` (r, r)
+    (default zero); ``-inf`` if singular."""
     M = np.einsum("kmi,kmj->ij", B, B)
+    if fixed is not None:
+        M = M + fixed
     sign, value = np.linalg.slogdet(M)
     return float(value) if sign > 0 else float("-inf")
 
@@ -116,14 +131,15 @@ def _gram(L: np.ndarray, B: np.ndarray) -> np.ndarray:
     return V.T.reshape(C, m, r).transpose(0, 2, 1)
 
 
-def _greedy(draws: list[np.ndarray], N: int) -> np.ndarray:
-    """The greedy start on the mean over ``draws`` of ``log det`` (module docstring)."""
+def _greedy(draws: list[np.ndarray], N: int, fixed: list[np.ndarray]) -> np.ndarray:
+    """The greedy start on the mean over ``draws`` of ``log det`` (module docstring), from the
+    draws' ``fixed`` information."""
     C = draws[0].shape[0]
     Ms = []
-    for B in draws:
+    for B, M0 in zip(draws, fixed, strict=True):
         r = B.shape[2]
         scale = float(np.einsum("kmi,kmi->", B, B)) / (C * r)
-        Ms.append(1e-6 * max(scale, 1e-300) * np.eye(r))
+        Ms.append(M0 + 1e-6 * max(scale, 1e-300) * np.eye(r))
     chosen: list[int] = []
     available = np.ones(C, dtype=bool)
     for _ in range(N):
@@ -140,11 +156,12 @@ def _greedy(draws: list[np.ndarray], N: int) -> np.ndarray:
     return np.array(chosen, dtype=int)
 
 
-def _swap_ratios(B: np.ndarray, chosen: np.ndarray) -> np.ndarray:
+def _swap_ratios(B: np.ndarray, chosen: np.ndarray, fixed: np.ndarray) -> np.ndarray:
     """Determinant ratios (C, N) of every single exchange (candidate ``j``, position ``i`` in
-    ``chosen``); ``-inf`` for candidates already chosen."""
+    ``chosen``) with the ``fixed`` information (r, r) kept; ``-inf`` for candidates already
+    chosen."""
     C, m, r = B.shape
-    M = np.einsum("kmi,kmj->ij", B[chosen], B[chosen])
+    M = fixed + np.einsum("kmi,kmj->ij", B[chosen], B[chosen])
     V = _gram(np.linalg.cholesky(M), B)  # (C, r, m)
     Vs = V[chosen]  # (N, r, m)
     Gii = np.einsum("nri,nrj->nij", Vs, Vs) - np.eye(m)  # (N, m, m)
@@ -165,13 +182,17 @@ def _swap_ratios(B: np.ndarray, chosen: np.ndarray) -> np.ndarray:
     return ratios
 
 
-def _best_swap(draws: list[np.ndarray], chosen: np.ndarray) -> tuple[float, int, int]:
+def _best_swap(
+    draws: list[np.ndarray], chosen: np.ndarray, fixed: list[np.ndarray] | None = None
+) -> tuple[float, int, int]:
     """``(gain, position in chosen, candidate)`` of the single exchange with the largest gain
-    of the mean ``log det`` over ``draws`` (``(0, -1, -1)`` if none is admissible)."""
+    of the mean ``log det`` over ``draws`` (``(0, -1, -1)`` if none is admissible), the draws'
+    ``fixed`` information kept (default none)."""
+    fixed = fixed_information(None, draws) if fixed is None else fixed
     gain = np.zeros((draws[0].shape[0], len(chosen)))
     with np.errstate(divide="ignore", invalid="ignore"):
-        for B in draws:
-            ratios = _swap_ratios(B, chosen)
+        for B, M0 in zip(draws, fixed, strict=True):
+            ratios = _swap_ratios(B, chosen, M0)
             gain += np.where(ratios > 0, np.log(np.where(ratios > 0, ratios, 1.0)), -np.inf)
     gain /= len(draws)
     j, i = np.unravel_index(int(np.argmax(gain)), gain.shape)
@@ -180,11 +201,14 @@ def _best_swap(draws: list[np.ndarray], chosen: np.ndarray) -> tuple[float, int,
     return float(gain[j, i]), int(i), int(j)
 
 
-def _exchange(draws: list[np.ndarray], chosen: np.ndarray, limit: int, tolerance: float) -> int:
+def _exchange(
+    draws: list[np.ndarray], chosen: np.ndarray, limit: int, tolerance: float,
+    fixed: list[np.ndarray],
+) -> int:  # fmt: skip
     """Fedorov's exchange on ``chosen`` in place; returns the swaps made."""
     exchanges = 0
     while exchanges < limit:
-        gain, i, j = _best_swap(draws, chosen)
+        gain, i, j = _best_swap(draws, chosen, fixed)
         if i < 0 or gain <= np.log1p(tolerance):
             break
         chosen[i] = j
@@ -192,9 +216,37 @@ def _exchange(draws: list[np.ndarray], chosen: np.ndarray, limit: int, tolerance
     return exchanges
 
 
-def mean_log_det(draws: Sequence[np.ndarray], chosen: np.ndarray) -> float:
-    """``mean_d log det M_d(chosen)`` over the draws' blocks; ``-inf`` if any is singular."""
-    return float(np.mean([log_det(B[chosen]) for B in draws]))
+def mean_log_det(
+    draws: Sequence[np.ndarray], chosen: np.ndarray, fixed: Sequence[np.ndarray] | None = None
+) -> float:
+    """``mean_d log det(M_0d + M_d(chosen))`` over the draws' blocks, ``M_0d`` their ``fixed``
+    information (default none); ``-inf`` if any is singular."""
+    zeros = [None] * len(draws) if fixed is None else list(fixed)
+    return float(np.mean([log_det(B[chosen], M0) for B, M0 in zip(draws, zeros, strict=True)]))
+
+
+def fixed_information(
+    given: np.ndarray | Sequence[np.ndarray] | None, draws: Sequence[np.ndarray]
+) -> list[np.ndarray]:
+    """``M_0`` (r, r) per draw of the ``given`` blocks (K0, m, r) (one array, or one per draw,
+    as ``draws``); zeros without.
+
+    Raises:
+        InvalidArgument: ``given`` not matching the draws (their number, rows or columns).
+    """
+    if given is None:
+        return [np.zeros((B.shape[2], B.shape[2])) for B in draws]
+    blocks = [np.asarray(given, dtype=float)] if isinstance(given, np.ndarray) else [
+        np.asarray(g, dtype=float) for g in given
+    ]  # fmt: skip
+    if len(blocks) != len(draws) or any(
+        g.ndim != 3 or g.shape[1:] != B.shape[1:] for g, B in zip(blocks, draws, strict=True)
+    ):
+        raise InvalidArgument(
+            "given", f"need blocks (K0, m, r) like the candidates' {[B.shape[1:] for B in draws]}"
+            f", one per draw; got {[g.shape for g in blocks]}"
+        )  # fmt: skip
+    return [np.einsum("kmi,kmj->ij", g, g) for g in blocks]
 
 
 def _as_draws(B: np.ndarray | Sequence[np.ndarray]) -> list[np.ndarray]:
@@ -219,6 +271,7 @@ def d_optimal_design(
     tolerance: float = 1e-9,
     restarts: int = 4,
     seed: int = 0,
+    given: np.ndarray | Sequence[np.ndarray] | None = None,
 ) -> PostureDesign:
     """Choose ``N`` of the candidates' whitened blocks ``B`` (C, m, r) by D-optimality.
 
@@ -238,25 +291,31 @@ def d_optimal_design(
             draws) an exchange must bring.
         restarts: Random starts besides the greedy one.
         seed: Seed of the random starts.
+        given: Blocks (K0, m, r) of postures already measured (one per draw with draws), which
+            every design keeps (module docstring, "Augmenting measured postures"); ``log_det``
+            is then that of the whole set.
 
     Raises:
-        InvalidArgument: ``N`` out of range; draws of different candidates or rows.
-        NotIdentifiable: No ``N`` candidates determine every combination.
+        InvalidArgument: ``N`` out of range; draws of different candidates or rows; ``given``
+            not like the candidates.
+        NotIdentifiable: No ``N`` candidates (with ``given``) determine every combination.
     """
     draws = _as_draws(B)
+    fixed = fixed_information(given, draws)
     C, m = draws[0].shape[:2]
     r = max(b.shape[2] for b in draws)
-    needed = -(-r // m)
+    needed = -(-r // m) if given is None else 1
     if not needed <= int(N) <= C:
         raise InvalidArgument(
             "N", f"{r} combinations measured {m} rows at a time need {needed} to {C} postures "
             f"(the candidates), got {N}"
         )  # fmt: skip
-    greedy_start = _greedy(draws, int(N))
-    greedy = mean_log_det(draws, greedy_start)
+    greedy_start = _greedy(draws, int(N), fixed)
+    greedy = mean_log_det(draws, greedy_start, fixed)
     if not np.isfinite(greedy):
         raise NotIdentifiable(
-            f"no {N} of the {C} candidates determine the {r} combinations",
+            f"no {N} of the {C} candidates determine the {r} combinations"
+            + ("" if given is None else " with the given postures"),
             [],
             hint="draw more candidates, or measure more postures",
         )
@@ -265,11 +324,11 @@ def d_optimal_design(
     starts = [greedy_start] + [rng.choice(C, int(N), replace=False) for _ in range(restarts)]
     best: tuple[float, np.ndarray, int] = (-np.inf, greedy_start, 0)
     for start in starts:
-        if not np.isfinite(mean_log_det(draws, start)):
+        if not np.isfinite(mean_log_det(draws, start, fixed)):
             continue
         chosen = start.copy()
-        exchanges = _exchange(draws, chosen, limit, tolerance)
-        value = mean_log_det(draws, chosen)
+        exchanges = _exchange(draws, chosen, limit, tolerance, fixed)
+        value = mean_log_det(draws, chosen, fixed)
         if value > best[0]:
             best = (value, chosen, exchanges)
     return PostureDesign(best[1], best[0], greedy, best[2])

@@ -28,14 +28,20 @@ posture ``i`` for candidate ``j`` changes ``M`` by ``U S U^T`` with ``U = [B_j^T
 posture_design`; swaps that would make ``M`` singular are skipped). The best swap is made while
 it lowers ``tr(W P)`` by more than ``tolerance`` (relative), at most ``max_exchanges`` times.
 Started from the D-optimal design (and others), it returns a local optimum no worse than its
-start.
+start. With postures already measured (``given``), ``M`` is ``M_0 + M(D)`` throughout, as in
+:mod:`adaptkin.calibration.posture_design`: only the new postures are swapped.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from adaptkin.calibration.posture_design import PostureDesign, d_optimal_design, log_det
+from adaptkin.calibration.posture_design import (
+    PostureDesign,
+    d_optimal_design,
+    fixed_information,
+    log_det,
+)
 from adaptkin.exceptions import InvalidArgument
 
 __all__ = ["held_out_weight", "i_optimal_design", "i_optimal_exchange", "i_value"]
@@ -46,9 +52,12 @@ _CHUNK = 256
 _MIN_RATIO = 1e-8
 
 
-def i_value(B: np.ndarray, W: np.ndarray) -> float:
-    """``tr(W M^{-1})`` of blocks ``B`` (K, m, r), ``inf`` if ``M`` is singular."""
+def i_value(B: np.ndarray, W: np.ndarray, fixed: np.ndarray | None = None) -> float:
+    """``tr(W M^{-1})`` of blocks ``B`` (K, m, r), ``M = M_0 + sum_k B_k^T B_k`` with
+    ``M_0`` = ``fixed`` (default zero); ``inf`` if ``M`` is singular."""
     M = np.einsum("kmi,kmj->ij", B, B)
+    if fixed is not None:
+        M = M + fixed
     try:
         L = np.linalg.cholesky(M)
     except np.linalg.LinAlgError:
@@ -57,12 +66,17 @@ def i_value(B: np.ndarray, W: np.ndarray) -> float:
     return float(np.sum(X**2))
 
 
-def _best_swap(B: np.ndarray, W: np.ndarray, chosen: np.ndarray) -> tuple[float, int, int]:
-    """``(decrease of tr(W P), position in chosen, candidate)`` of the best single exchange."""
+def _best_swap(
+    B: np.ndarray, W: np.ndarray, chosen: np.ndarray, fixed: np.ndarray | None = None
+) -> tuple[float, int, int]:
+    """``(decrease of tr(W P), position in chosen, candidate)`` of the best single exchange,
+    the ``fixed`` information (r, r) kept (default none)."""
     from scipy.linalg import solve_triangular
 
     C, m, r = B.shape
     M = np.einsum("kmi,kmj->ij", B[chosen], B[chosen])
+    if fixed is not None:
+        M = M + fixed
     L = np.linalg.cholesky(M)
     V = solve_triangular(L, B.reshape(C * m, r).T, lower=True).T.reshape(C, m, r)  # V_c^T
     Wt = solve_triangular(L, solve_triangular(L, W, lower=True).T, lower=True)  # L^-1 W L^-T
@@ -105,6 +119,7 @@ def i_optimal_exchange(
     start: np.ndarray,
     max_exchanges: int | None = None,
     tolerance: float = 1e-9,
+    given: np.ndarray | None = None,
 ) -> tuple[np.ndarray, float, int]:
     """Fedorov's exchange on ``tr(W M^{-1})`` from the design ``start`` (module docstring).
 
@@ -116,6 +131,7 @@ def i_optimal_exchange(
         start: Indices (N,) of a design that determines every combination.
         max_exchanges: Upper bound on swaps (default ``10 N``).
         tolerance: Smallest relative decrease a swap must bring.
+        given: Blocks (K0, m, r) of postures already measured, kept in every design.
 
     Returns:
         ``(indices (N,), tr(W M^{-1}), swaps made)``.
@@ -127,48 +143,56 @@ def i_optimal_exchange(
     W = np.asarray(W, dtype=float)
     if W.shape != (r, r):
         raise InvalidArgument("W", f"must be ({r}, {r}) for {r} combinations, got {W.shape}")
+    (fixed,) = fixed_information(given, [B])
     chosen = np.array(start, dtype=int).copy()
-    value = i_value(B[chosen], W)
+    value = i_value(B[chosen], W, fixed)
     if not np.isfinite(value):
         raise InvalidArgument("start", "the start design leaves a combination undetermined")
     limit = 10 * len(chosen) if max_exchanges is None else int(max_exchanges)
     swaps = 0
     while swaps < limit:
-        decrease, i, j = _best_swap(B, W, chosen)
+        decrease, i, j = _best_swap(B, W, chosen, fixed)
         if i < 0 or decrease <= tolerance * value:
             break
         chosen[i] = j
-        value = i_value(B[chosen], W)
+        value = i_value(B[chosen], W, fixed)
         swaps += 1
     return chosen, value, swaps
 
 
 def i_optimal_design(
-    B: np.ndarray, W: np.ndarray, N: int, restarts: int = 4, seed: int = 0
+    B: np.ndarray,
+    W: np.ndarray,
+    N: int,
+    restarts: int = 4,
+    seed: int = 0,
+    given: np.ndarray | None = None,
 ) -> PostureDesign:
     """``N`` postures by I-optimality: the D-optimal design
     (:func:`adaptkin.calibration.posture_design.d_optimal_design`, with its ``restarts``) and
     ``restarts`` seeded random starts, each refined by :func:`i_optimal_exchange`; the design
     with the smallest ``tr(W M^{-1})`` is returned (``log_det`` and ``exchanges`` are its own;
-    ``greedy_log_det`` that of the D-optimal design's greedy start).
+    ``greedy_log_det`` that of the D-optimal design's greedy start). ``given``: blocks of
+    postures already measured, kept in every design (``log_det`` then of the whole set).
 
     Raises:
         InvalidArgument: ``N`` out of range, ``W`` of the wrong shape.
         NotIdentifiable: No ``N`` candidates determine every combination.
     """
-    d_design = d_optimal_design(B, N, restarts=restarts, seed=seed)
+    d_design = d_optimal_design(B, N, restarts=restarts, seed=seed, given=given)
+    (fixed,) = fixed_information(given, [B])
     rng = np.random.default_rng(seed + 1)
     starts = [d_design.indices] + [
         rng.choice(B.shape[0], int(N), replace=False) for _ in range(restarts)
     ]
     best: tuple[float, np.ndarray, int] = (np.inf, d_design.indices, 0)
     for start in starts:
-        if not np.isfinite(i_value(B[start], W)):
+        if not np.isfinite(i_value(B[start], W, fixed)):
             continue
-        chosen, value, swaps = i_optimal_exchange(B, W, start)
+        chosen, value, swaps = i_optimal_exchange(B, W, start, given=given)
         if value < best[0]:
             best = (value, chosen, swaps)
-    return PostureDesign(best[1], log_det(B[best[1]]), d_design.greedy_log_det, best[2])
+    return PostureDesign(best[1], log_det(B[best[1]], fixed), d_design.greedy_log_det, best[2])
 
 
 def held_out_weight(A: np.ndarray, columns: np.ndarray, orientation_rows: int = 0) -> np.ndarray:
