@@ -132,3 +132,12 @@ def test_plan_given_on_the_command_line(ur5, tmp_path):
     write_frames(frames, np.zeros(3), np.zeros(3), "wrist_3_link", np.zeros(3))
     result = runner.invoke(main, [*common, "--postures", "6", "--frames", str(frames)])
     assert result.exit_code != 0 and "its marker is in 'wrist_3_link'" in result.output
+
+
+def test_the_pseudo_bayesian_plan_adds_to_the_session_too(ur5):
+    robot, task, model, given = ur5
+    plan = plan_postures(robot, task, model, 6, 1e-4, candidates=200, given=given, prior=2)
+    assert plan.prior_draws == 2 and plan.given == 12
+    assert plan.prior_held_out_rms is not None and np.isfinite(plan.prior_held_out_rms)
+    assert plan.given_prediction is not None
+    assert plan.prediction.held_out_rms < plan.given_prediction.held_out_rms
