@@ -76,7 +76,8 @@ def test_the_held_out_score_is_against_the_deflecting_arm(simulation):
     assert sim.held_out["online"] == pytest.approx(against, rel=1e-12)
     assert abs(against - rigid) > 1e-4
     assert sim.summary["true_compliance_rad_per_Nm"] == TRUE
-    line = next(x for x in sim.lines() if "yields under gravity" in x)
+    assert any("yields under gravity" in x for x in sim.lines())
+    line = next(x for x in sim.lines() if "does not estimate all of them" in x)
     assert "--compliance" in line and "--base --marker" in line and "--frame tool0" in line
 
 
@@ -128,3 +129,12 @@ def test_the_command_line(tmp_path):
                                   "--out", str(tmp_path / "c")])  # fmt: skip
     assert result.exit_code != 0
     assert "--true-compliance" in result.output and "--model full" in result.output
+    result = runner.invoke(main, [*common, "--compliance", "--out", str(tmp_path / "d")])
+    assert result.exit_code != 0
+    assert "--compliance" in result.output and "--model full" in result.output
+    result = runner.invoke(main, [*common, "--model", "full", "--compliance", "--true-compliance",
+                                  "elbow_joint=-2.5e-4", "--out", str(tmp_path / "e")])  # fmt: skip
+    assert result.exit_code == 0, result.output
+    assert "online estimate of the compliances (mrad/Nm): elbow_joint" in result.output
+    frames = json.loads((tmp_path / "e" / "frames.json").read_text())
+    assert "elbow_joint" in frames["compliance"]["rad_per_Nm"]

@@ -1,7 +1,7 @@
 """Gravity compliances in the batch calibration: recovered exactly from noise-free postures,
 what a rigid model leaves of them, the report's note, the written calibration (frames.json
-carries them), and where they are refused (online control, the command line without the batch
-fit)."""
+carries them), and where they are refused (the command line without the batch fit); online
+estimation is tests/control/test_geometric_compliance_online.py."""
 
 from __future__ import annotations
 
@@ -26,13 +26,11 @@ from adaptkin.calibration.geometric_identification import (
     identify_geometry,
 )
 from adaptkin.calibration.session_identification import identify_sessions
-from adaptkin.control.geometric_controller import GeometricController
 from adaptkin.exceptions import InvalidArgument, LogFormatError
 from adaptkin.io.logs import MeasurementLog
 from adaptkin.model.geometric_model import GeometricModel
 from adaptkin.model.geometry_parameters import preset_names
 from adaptkin.model.robot import Robot
-from adaptkin.model.task import Task
 
 FRAME = "tool0"
 #: True compliances [rad/Nm]: stiffnesses of 2500, 4000 and 10 000 Nm/rad; the wrists' small
@@ -153,13 +151,6 @@ def test_a_positive_compliance_is_named(ur5_postures):
     note = next(w for w in ident.warnings if w.startswith("gravity compliances fitted"))
     assert note.endswith("positive (turning against the load, not elasticity): "
                          "elbow_joint.compliance")  # fmt: skip
-
-
-def test_online_control_refuses_compliances(ur5_postures):
-    robot, geometry = ur5_postures[:2]
-    task = Task.create(robot, FRAME, "x,y,z", "shoulder_pan_joint,shoulder_lift_joint,elbow_joint")
-    with pytest.raises(InvalidArgument, match="compliance.*not online"):
-        GeometricController(geometry, task)
 
 
 def test_the_command_line_fits_compliances_only_in_the_batch_fit(ur5_postures, tmp_path):

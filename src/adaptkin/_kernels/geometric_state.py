@@ -39,6 +39,10 @@ class GeometricArrays:
         A_host, A_block, C, base_R, base_t, marker, marker_columns, base_t_columns,
             base_w_columns, Jr_base:
             The linearisation's maps (:class:`adaptkin.model.geometric_model.Linearization`).
+        scale_columns, scale_values: The gravity compliances' columns, int (n_c,), and their
+            gravity torques [Nm] at the last ``q`` (n_c,): the kernel's offset-like columns
+            scaled by them are the compliances' (:class:`adaptkin.model.geometric_model.
+            Linearization`); empty for a rigid model.
         x, R, Y6, Jq: The model's prediction at the last ``q``: point (3,) [m], orientation,
             ``d(x, phi_R)/d theta`` (6, p), ``d(x, phi_R)/dq`` (6, nv).
         Y, x_net: The estimator's input on the task rows (m, p), (m,).
@@ -66,6 +70,8 @@ class GeometricArrays:
     base_t_columns: np.ndarray
     base_w_columns: np.ndarray
     Jr_base: np.ndarray
+    scale_columns: np.ndarray
+    scale_values: np.ndarray
     x: np.ndarray
     R: np.ndarray
     Y6: np.ndarray
@@ -106,7 +112,7 @@ class GeometricArrays:
             lin_theta=f(p), A_host=i(p), A_block=f((p, 6)), C=f((6, p)), base_R=np.eye(3),
             base_t=f(3),
             marker=f(3), marker_columns=i(0, 2), base_t_columns=i(0, 2),
-            base_w_columns=i(0, 2), Jr_base=np.eye(3),
+            base_w_columns=i(0, 2), Jr_base=np.eye(3), scale_columns=i(0), scale_values=f(0),
             x=f(3), R=np.eye(3), Y6=f((6, p)), Jq=f((6, nv)), Y=f((m, p)), x_net=f(m),
             Jt=f((m, n)), scratch_null=f(n), tau=f(n), error=f(m),
             scratch_xi=f((6, p)), scratch_point=f(3), scratch_orientation=np.eye(3),

@@ -5,7 +5,9 @@ The equations are those of :mod:`adaptkin.control.geometric_controller` and
 :mod:`adaptkin.model.geometric_model`; the state is
 :class:`adaptkin._kernels.geometric_state.GeometricArrays`. In order, per sample:
 
-1. the model at ``theta_L``: ``x``, ``R``, ``Y``, ``J`` (:func:`measurement_eval`);
+1. the model at ``theta_L``: ``x``, ``R``, ``Y``, ``J`` (:func:`measurement_eval`, on the
+   Pinocchio pass at the deflected configuration when the model has gravity compliances; their
+   columns then scaled by the joints' gravity torques, :func:`_scale_columns`);
 2. measured samples: ``x_net = r + Y theta_L`` on the task rows (position residual [m],
    weighted orientation residual ``w_R log3(R_measured R^T)``) and the estimator's step
    (:func:`adaptkin._kernels.estimator.estimator_record`, ``estimator_update``);
@@ -61,6 +63,16 @@ def geometric_inputs(q, x, xd, xd_dot, R, R_d, orientation) -> int:  # type: ign
 
 
 @njit(cache=True)
+def _scale_columns(Y6, columns, values) -> None:  # type: ignore[no-untyped-def]
+    """``Y6[:, columns[k]] *= values[k]``: a compliance's column is its joint's offset-like
+    column times the joint's gravity torque [Nm]."""
+    for k in range(columns.shape[0]):
+        c, v = columns[k], values[k]
+        for a in range(Y6.shape[0]):
+            Y6[a, c] *= v
+
+
+@njit(cache=True)
 def _task_rows(s, x_meas, R_meas, Y, x_net) -> None:  # type: ignore[no-untyped-def]
     """``Y`` (m, p) and ``x_net`` (m,) of a measured sample on the task rows (step 2)."""
     rows, w = s.rows, s.config[0].orientation_weight
@@ -93,6 +105,7 @@ def geometric_step(s, t, J6, K, H, x_meas, R_meas, measured, xd, xd_dot, R_d) ->
         J6, K, H, s.A_host, s.A_block, s.C, s.base_R, s.base_t, s.marker, s.marker_columns,
         s.base_t_columns, s.base_w_columns, s.Jr_base, s.x, s.R, s.Y6, s.Jq, s.scratch_xi,
     )  # fmt: skip
+    _scale_columns(s.Y6, s.scale_columns, s.scale_values)
     rows, est = s.rows, s.estimator
     m = rows.shape[0]
     point, orientation = s.scratch_point, s.scratch_orientation
@@ -145,10 +158,11 @@ def geometric_step(s, t, J6, K, H, x_meas, R_meas, measured, xd, xd_dot, R_d) ->
 
 
 @njit(cache=True)
-def accumulate_points(s, J6s, Ks, Hs, xs, Rs, S, b) -> None:  # type: ignore[no-untyped-def]
+def accumulate_points(s, J6s, Ks, Hs, xs, Rs, S, b, scales) -> None:  # type: ignore[no-untyped-def]
     """Add the information of points ``k`` (their Pinocchio passes ``J6s[k]``, ``Ks[k]``,
-    ``Hs[k]`` at ``s.lin_theta``, measurements ``xs[k]``, ``Rs[k]``) to ``S += Y^T Y``,
-    ``b += Y^T x_net`` (the rebuild of a re-linearised information)."""
+    ``Hs[k]`` at ``s.lin_theta``, measurements ``xs[k]``, ``Rs[k]``; ``scales[k]`` the
+    gravity torques of ``s.scale_columns``, (K, n_c)) to ``S += Y^T Y``, ``b += Y^T x_net``
+    (the rebuild of a re-linearised information)."""
     Y, x_net = s.scratch_Y, s.scratch_x_net
     m, p = Y.shape
     rows = np.arange(m)
@@ -159,6 +173,7 @@ def accumulate_points(s, J6s, Ks, Hs, xs, Rs, S, b) -> None:  # type: ignore[no-
             s.marker_columns, s.base_t_columns, s.base_w_columns, s.Jr_base, s.x, s.R, s.Y6, s.Jq,
             s.scratch_xi,
         )  # fmt: skip
+        _scale_columns(s.Y6, s.scale_columns, scales[k])
         _task_rows(s, xs[k], Rs[k], Y, x_net)
         gram_products(Y, x_net, rows, G, g)  # the sums entry by entry, bit for bit
         for a in range(p):

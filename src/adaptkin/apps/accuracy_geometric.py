@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from adaptkin.apps.accuracy import WITHIN, time_within
-from adaptkin.arms.cases import CASES, GEOMETRIC_CASES
+from adaptkin.arms.cases import CASES, COMPLIANT_CASES, GEOMETRIC_CASES
 from adaptkin.arms.geometric_pipeline import HELD_OUT, HELD_OUT_SEED
 from adaptkin.arms.geometric_setup import geometric_arm_experiment
 from adaptkin.arms.setup import load_robot
@@ -72,15 +72,16 @@ def geometric_accuracy_run(
     experiment = geometric_arm_experiment(
         nominal, frame, axes, joints, GEOMETRIC_CASES[name], seed=seed, duration=duration,
         rate=rate, noise_std=noise_std, excitation=excitation, online_parameters=online_parameters,
+        true_compliance=COMPLIANT_CASES.get(name), compliance=name in COMPLIANT_CASES,
     )  # fmt: skip
     start = time.perf_counter()
     run = experiment.run()
     online_seconds = time.perf_counter() - start
-    geometry, truth = experiment.geometry, experiment.theta_true
+    geometry, truth, arm = experiment.geometry, experiment.theta_true, experiment.true_geometry
     Q = random_configurations(nominal, experiment.task, HELD_OUT, seed + HELD_OUT_SEED)
     grid = np.arange(0, run.t.size, max(1, int(round(SCORE_INTERVAL * rate))))
-    rms = np.array([held_out_rms(geometry, run.theta[k], truth, Q) for k in grid])
-    final = held_out_rms(geometry, run.theta[-1], truth, Q)
+    rms = np.array([held_out_rms(geometry, run.theta[k], truth, Q, arm) for k in grid])
+    final = held_out_rms(geometry, run.theta[-1], truth, Q, arm)
     rows = list(experiment.task.rows)
     position = [k for k, r in enumerate(rows) if r < 3]
     orientation = [k for k, r in enumerate(rows) if r >= 3]
@@ -88,7 +89,7 @@ def geometric_accuracy_run(
     settings = FitSettings(orientation_weight=experiment.orientation_weight)
     fit = fit_geometry(geometry, run.q, run.x, run.R if orientation else None, settings)
     batch_seconds = time.perf_counter() - start
-    batch = held_out_rms(geometry, fit.theta, truth, Q)
+    batch = held_out_rms(geometry, fit.theta, truth, Q, arm)
     nan = float("nan")
     return {
         "case": name,

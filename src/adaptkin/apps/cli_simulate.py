@@ -157,10 +157,16 @@ def parse_bounds(text: str | None) -> tuple[float, float] | None:
     help="std [rad] of the true arm's origin rotations (joint offsets: twice it)",
 )
 @click.option(
+    "--compliance",
+    is_flag=True,
+    help="with --model offsets|full: also estimate each revolute joint's gravity compliance "
+    "online [rad/Nm] (an offset proportional to its gravity torque; with --true-compliance)",
+)
+@click.option(
     "--true-compliance",
     help="with --model offsets|full: the true arm's gravity compliances [rad/Nm], C for every "
     "revolute chain joint that carries mass or JOINT=C,... (negative: the joint yields to its "
-    "load, the convention of <joint>.compliance); the online model stays rigid, and "
+    "load, the convention of <joint>.compliance); estimated online with --compliance, else "
     "'adaptkin identify --log OUT/run.npz --compliance' fits them (docs/full-geometry.md)",
 )
 @click.option(
@@ -199,6 +205,7 @@ def simulate(
     base: bool,
     marker: bool,
     perturb_angle: float,
+    compliance: bool,
     true_compliance: str | None,
     window: float | None,
     record_rate: float | None,
@@ -245,6 +252,11 @@ def simulate(
             "--perturb-angle", "perturbs origin rotations and joint offsets: add --model full "
             "(or offsets) to estimate them; the translation model's true arm moves by --perturb"
         )  # fmt: skip
+    if not full_model and compliance:
+        raise InvalidArgument(
+            "--compliance", "gravity compliances are estimated with the full model: add --model "
+            "full (or offsets)"
+        )  # fmt: skip
     if not full_model and true_compliance is not None:
         raise InvalidArgument(
             "--true-compliance",
@@ -265,7 +277,7 @@ def simulate(
             nominal, frame, axes, joints, params, model, base, marker, perturb, perturb_angle,
             duration, rate, noise, seed, out, excitation, not no_plots, svg, view, html, still,
             error_scale, online_parameters, registration_postures,
-            parse_true_compliance(true_compliance, nominal, frame),
+            parse_true_compliance(true_compliance, nominal, frame), compliance,
         )  # fmt: skip
         return
     true_robot = None if true_urdf is None else Robot.from_urdf(true_urdf, package_dirs)

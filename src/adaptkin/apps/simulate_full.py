@@ -8,7 +8,8 @@
 (a live Meshcat server during the run, then its recording), ``--html`` and ``--still``
 (:class:`~adaptkin.views.geometric_scene.GeometricScene`: the true arm at ``theta_true``, the
 ghost at ``theta_hat(t)``, both at their base poses in the tracker frame), ``--error-scale``.
-``--true-compliance`` (:func:`parse_true_compliance`) makes the true arm yield under gravity.
+``--true-compliance`` (:func:`parse_true_compliance`) makes the true arm yield under gravity;
+``--compliance`` estimates the compliances online.
 
 :func:`check_full_model_options` refuses, naming the option, every ``simulate`` option this path
 does not honour (:data:`TRANSLATION_ONLY`).
@@ -139,9 +140,10 @@ def simulate_full_model(
     online_parameters: str = "identifiable",
     registration_postures: int = 12,
     true_compliance: dict[str, float] | None = None,
+    compliance: bool = False,
 ) -> None:
     """``simulate --model offsets|full`` (module docstring); the view options as
-    :func:`adaptkin.apps.cli_views.run_and_write`'s; ``true_compliance`` as
+    :func:`adaptkin.apps.cli_views.run_and_write`'s; ``true_compliance`` and ``compliance`` as
     :func:`adaptkin.arms.geometric_setup.geometric_arm_experiment`'s."""
     from adaptkin.arms.geometric_pipeline import run_geometry
     from adaptkin.arms.geometric_setup import geometric_arm_experiment
@@ -154,6 +156,7 @@ def simulate_full_model(
         None if params is None else params.split(","), perturb, perturb_angle, seed, duration,
         rate, noise, excitation=excitation, online_parameters=online_parameters,
         registration_postures=registration_postures, true_compliance=true_compliance,
+        compliance=compliance,
     )  # fmt: skip
     live = start_views(experiment, out, view, None, None, error_scale) if view else None
     simulation = with_progress(

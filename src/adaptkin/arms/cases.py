@@ -26,7 +26,15 @@ from adaptkin.sim.experiment import Experiment
 from adaptkin.sim.geometric_experiment import GeometricExperiment
 from adaptkin.sim.presets import paper_experiment
 
-__all__ = ["CASES", "CASE_SETTINGS", "GEOMETRIC_CASES", "BenchCase", "arm_setup", "build_case"]
+__all__ = [
+    "CASES",
+    "CASE_SETTINGS",
+    "COMPLIANT_CASES",
+    "GEOMETRIC_CASES",
+    "BenchCase",
+    "arm_setup",
+    "build_case",
+]
 
 #: Cases: name -> (robot, frame, axes, active joints). ``paper_2link`` is the preset;
 #: the arms are built by :func:`adaptkin.arms.setup.arm_experiment` (its defaults otherwise).
@@ -44,9 +52,20 @@ CASES: dict[str, tuple[str, str, str, str | None]] = {
     ),
     # the full geometric model, online (adaptkin.arms.geometric_setup)
     "ur5_full": ("ur5", "tool0", "x,y,z,rx,ry,rz", None),
+    # the same with gravity compliances, a true arm that yields, estimated online
+    "ur5_full_compliance": ("ur5", "tool0", "x,y,z,rx,ry,rz", None),
 }
 #: Cases of the full geometric model: name -> preset.
-GEOMETRIC_CASES: dict[str, str] = {"ur5_full": "full"}
+GEOMETRIC_CASES: dict[str, str] = {"ur5_full": "full", "ur5_full_compliance": "full"}
+#: Full-model cases with gravity compliances: name -> the true arm's [rad/Nm] (stiffnesses of
+#: 2500, 4000 and 10 000 Nm/rad), every revolute joint's compliance estimated online.
+COMPLIANT_CASES: dict[str, dict[str, float]] = {
+    "ur5_full_compliance": {
+        "shoulder_lift_joint": -4e-4,
+        "elbow_joint": -2.5e-4,
+        "wrist_1_joint": -1e-4,
+    },
+}
 
 #: Settings per arm case, by name: the default for arms (:data:`adaptkin.arms.setup.ARM_SETTINGS`,
 #: the information sum fed every sample, which reaches the batch accuracy, docs/performance.md),
@@ -140,10 +159,12 @@ def build_case(
         geometric = geometric_arm_experiment(
             load_robot(robot_name), frame, axes, joints, GEOMETRIC_CASES[name], seed=seed,
             duration=duration, rate=rate, noise_std=noise_std,
+            true_compliance=COMPLIANT_CASES.get(name), compliance=name in COMPLIANT_CASES,
         )  # fmt: skip
         description = (
             f"{robot_name}: {frame}, {axes}, {GEOMETRIC_CASES[name]} model "
-            f"({geometric.geometry.size} parameters, {len(geometric.columns)} estimated), "
+            + ("with gravity compliances " if name in COMPLIANT_CASES else "")
+            + f"({geometric.geometry.size} parameters, {len(geometric.columns)} estimated), "
             "re-linearised online"
         )
         return BenchCase(name, description, geometric)

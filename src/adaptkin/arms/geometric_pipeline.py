@@ -162,23 +162,33 @@ class GeometricSimulation:
         )
 
     def compliance_lines(self) -> list[str]:
-        """What the run's true arm has that its rigid online model has not: the gravity
-        compliances, and the command that fits them from the run's log."""
+        """The true arm's gravity compliances: those the online model estimated, and the
+        command that fits the others from the run's log."""
         experiment = self.experiment
         if not experiment.true_compliance:
             return []
+        geometry, task = experiment.geometry, experiment.task
+        online = set(experiment.estimated_geometry.names)
         values = ", ".join(f"{joint} {c * 1e3:.3g}" for joint, c in
                            experiment.true_compliance.items())  # fmt: skip
-        geometry, task = experiment.geometry, experiment.task
-        kinds = {p.kind for p in geometry.parameters}
-        flags = " --base" * ("base" in kinds) + " --marker" * ("marker" in kinds)
-        model = "full" if "rotation" in kinds else "offsets"
-        axes = "x,y,z,rx,ry,rz" if task.has_orientation else "x,y,z"  # what run.npz measures
-        return [f"the true arm yields under gravity ({values} mrad/Nm) and the online model is "
-                "rigid; to fit the compliances from this run: adaptkin identify --urdf "
-                f"{geometry.robot.urdf_path} --frame {geometry.frame} --axes {axes} --log "
-                f"OUT/run.npz --model {model}{flags} "
-                "--compliance"]  # fmt: skip
+        lines = [f"the true arm yields under gravity ({values} mrad/Nm)"]
+        final, names = self.run.theta_final, geometry.names
+        estimated = [f"{joint} {final[names.index(f'{joint}.compliance')] * 1e3:.4g}"
+                     for joint in experiment.true_compliance
+                     if f"{joint}.compliance" in online]  # fmt: skip
+        if estimated:
+            lines.append(f"online estimate of the compliances (mrad/Nm): {', '.join(estimated)}")
+        if len(estimated) < len(experiment.true_compliance):
+            kinds = {p.kind for p in geometry.parameters}
+            flags = " --base" * ("base" in kinds) + " --marker" * ("marker" in kinds)
+            model = "full" if "rotation" in kinds else "offsets"
+            axes = "x,y,z,rx,ry,rz" if task.has_orientation else "x,y,z"  # what run.npz has
+            lines.append(
+                "the online model does not estimate all of them; to fit them from this run: "
+                f"adaptkin identify --urdf {geometry.robot.urdf_path} --frame {geometry.frame} "
+                f"--axes {axes} --log OUT/run.npz --model {model}{flags} --compliance"
+            )
+        return lines
 
     def limit_warnings(self) -> list[str]:
         """One line per joint the run moved outside its URDF limits, and why that happens
@@ -214,9 +224,10 @@ class GeometricSimulation:
             write_calibrated_urdf(source, out / name, origins)
         theta = run.theta_final
         base = geometry.base_pose(theta)
+        compliance = geometry.compliance_values(theta)  # estimated online, when selected
         write_frames(
             out / "frames.json", base.translation, pin.rpy.matrixToRpy(base.rotation),
-            geometry.frame, geometry.marker_position(theta),
+            geometry.frame, geometry.marker_position(theta), compliance, source,
         )  # fmt: skip
         return ["run.npz", "summary.json", "calibrated.urdf", "true.urdf", "frames.json"]
 
@@ -241,6 +252,7 @@ def simulate_geometry(
     online_parameters: str = "identifiable",
     registration_postures: int = 12,
     true_compliance: dict[str, float] | None = None,
+    compliance: bool = False,
 ) -> GeometricSimulation:
     """Run the pipeline (module docstring); arguments as
     :func:`adaptkin.arms.geometric_setup.geometric_arm_experiment`. With ``batch``, also the
@@ -251,6 +263,7 @@ def simulate_geometry(
         nominal, frame, axes, joints, model, base, marker, params, perturb, perturb_angle, seed,
         duration, rate, noise_std, excitation=excitation, online_parameters=online_parameters,
         registration_postures=registration_postures, true_compliance=true_compliance,
+        compliance=compliance,
     )  # fmt: skip
     return run_geometry(experiment, batch)
 

@@ -65,9 +65,16 @@ def perturbation(
     geometry: GeometricModel, perturb: float, perturb_angle: float, seed: int
 ) -> np.ndarray:
     """A seeded true ``theta`` (module docstring): the standard deviations of
-    :func:`adaptkin.calibration.posture_prior.prior_std` (the posture design's prior)."""
+    :func:`adaptkin.calibration.posture_prior.prior_std` (the posture design's prior); zero on
+    gravity compliances (their true values are given: ``true_compliance``)."""
     rng = np.random.default_rng(seed)
-    std = prior_std(geometry, perturb, perturb_angle)
+    rigid = [k for k, p in enumerate(geometry.parameters) if p.kind != "compliance"]
+    std = np.zeros(geometry.size)  # a compliance's true value is given, not drawn
+    if len(rigid) == geometry.size:
+        std = prior_std(geometry, perturb, perturb_angle)
+    elif rigid:
+        sub = GeometricModel(geometry.robot, geometry.frame, [geometry.names[k] for k in rigid])
+        std[rigid] = prior_std(sub, perturb, perturb_angle)
     theta = np.zeros(geometry.size)
     for k in range(geometry.size):
         theta[k] = rng.normal(0.0, std[k])
@@ -155,6 +162,7 @@ def geometric_arm_experiment(
     online_parameters: str = "identifiable",
     registration_postures: int = 12,
     true_compliance: dict[str, float] | None = None,
+    compliance: bool = False,
 ) -> GeometricExperiment:
     """Build a full-model online calibration experiment on any arm.
 
@@ -194,8 +202,11 @@ def geometric_arm_experiment(
             of the registration the run starts from (:func:`initial_registration`); 0: the
             controller starts at the nominal base and the desired path is planned there.
         true_compliance: Gravity compliances [rad/Nm] of the true arm by revolute chain joint
-            (:class:`~adaptkin.sim.geometric_experiment.GeometricExperiment`'s; the controller's
-            model stays rigid).
+            (:class:`~adaptkin.sim.geometric_experiment.GeometricExperiment`'s): the true values
+            of the selected ones, a deflection of the true arm alone for the others.
+        compliance: Add every revolute chain joint's gravity compliance to the preset
+            (``<joint>.compliance``, estimated online like the geometry; those the task cannot
+            tell apart are held as the other dependent columns are).
 
     The parameters held, on 200 seeded configurations of the task's joints, stay at nominal:
     the experiment's ``estimated`` is the rest.
@@ -205,7 +216,8 @@ def geometric_arm_experiment(
     """
     frame = default_frame(nominal) if frame is None else frame
     parsed_axes = parse_axes(axes)
-    names = list(params) if params else preset_names(nominal, frame, model, base, marker)
+    names = list(params) if params else preset_names(nominal, frame, model, base, marker,
+                                                     compliance)  # fmt: skip
     geometry = GeometricModel(nominal, frame, names)
     joint_names = (
         default_joints(nominal, frame, parsed_axes) if joints is None else parse_names(joints)
@@ -243,10 +255,14 @@ def geometric_arm_experiment(
         excitation, nominal, translations, task, q0, duration, seed=seed, rate=rate,
         information=information, active_source=source,
     )  # fmt: skip
+    theta_true = perturbation(geometry, perturb, perturb_angle, seed)
+    for joint, c in (true_compliance or {}).items():  # selected: a parameter's true value
+        if f"{joint}.compliance" in geometry.names:
+            theta_true[geometry.names.index(f"{joint}.compliance")] = c
     experiment = GeometricExperiment(
         estimated=estimated,
         geometry=geometry,
-        theta_true=perturbation(geometry, perturb, perturb_angle, seed),
+        theta_true=theta_true,
         task=task,
         excitation=trajectory,  # type: ignore[arg-type]  # a joint excitation: joint_sample
         settings=settings,

@@ -239,7 +239,7 @@ class GeometricController:
         )  # fmt: skip
         if self._redundant or null_velocity is not None:
             null_space_velocity(self.task, null_velocity, self.arrays.scratch_null)
-        J6, K, H = self.linearization.pinocchio_pass(q_full)
+        J6, K, H = self.linearization.step_pass(q_full, self.arrays.scale_values)
         status = geometric_step(self._struct, t, J6, K, H, x_m, R, measured, xd, xd_dot, R_d)
         while status == NEED_GROW:
             self.estimator.grow_ring()

@@ -20,29 +20,21 @@ import numpy as np
 from adaptkin._kernels.geometric_state import GeometricArrays, geometric_struct
 from adaptkin._kernels.geometric_step import accumulate_points
 from adaptkin.control.reservoir import Reservoir
-from adaptkin.exceptions import InvalidArgument
 from adaptkin.model.geometric_model import Linearization
 
 __all__ = ["Rebuild", "install_maps"]
 
 
 def install_maps(arrays: GeometricArrays, lin: Linearization) -> None:
-    """Make ``lin`` the linearisation of ``arrays``: its kernel maps and ``theta_L``.
-
-    Raises:
-        InvalidArgument: The model deflects joints under gravity: the compiled online step
-            evaluates the rigid model only.
-    """
-    if lin.geometry.deflecting:
-        names = ", ".join(f"{name}.compliance" for name, _, _, _ in lin.geometry.deflecting)
-        raise InvalidArgument(
-            "geometry", f"{names}: gravity compliances are fitted from logs "
-            "(adaptkin identify --compliance), not online; select geometric parameters"
-        )  # fmt: skip
+    """Make ``lin`` the linearisation of ``arrays``: its kernel maps, ``theta_L`` and the
+    compliances' columns (their torques zero until the next step's pass,
+    :meth:`~adaptkin.model.geometric_model.Linearization.step_pass`)."""
     maps = lin.maps
     for name in maps._fields:
         setattr(arrays, name, np.array(getattr(maps, name)))
     arrays.lin_theta = lin.theta.copy()
+    arrays.scale_columns = lin.scaled_columns
+    arrays.scale_values = np.zeros(len(arrays.scale_columns))
 
 
 class Rebuild:
@@ -82,10 +74,10 @@ class Rebuild:
         stop = min(reservoir.count, start + max(chunk, -(-(reservoir.count - start) // steps_left)))
         if stop > start:
             # the points' poses and regressors in one compiled call (no q-Jacobians needed)
-            Hs, Ks = self.lin.frame_passes(reservoir.q[start:stop])
+            Hs, Ks, scales = self.lin.deflected_passes(reservoir.q[start:stop])
             accumulate_points(
                 self._struct, np.empty((stop - start, 6, 0)), Ks, Hs, reservoir.x[start:stop],
-                reservoir.R[start:stop], self.S, self.b,
+                reservoir.R[start:stop], self.S, self.b, scales,
             )  # fmt: skip
             self.next = stop
         return self.next >= reservoir.count

@@ -72,6 +72,7 @@ class Linearization:
         # checked once: has_mimic walks the joints (about 13 us), too slow for every step
         self._mimic = has_mimic(model)
         self._chain: ChainPasses | None = None  # built at the first evaluate_many
+        self._step: tuple[pin.Model, pin.Data, np.ndarray, np.ndarray | None] | None = None
         if self.frame_id >= model.nframes:  # pragma: no cover - same URDF, same names
             raise URDFError(f"frame {geometry.frame!r} lost when rebuilding the model")
         self.base = geometry.base_pose(theta)
@@ -198,6 +199,62 @@ class Linearization:
             else pin.computeFrameKinematicRegressor(model, data, fid, pin.LOCAL)
         )
         return J6, K, pose.homogeneous
+
+    @property
+    def scaled_columns(self) -> np.ndarray:
+        """The compliances' columns (n_c,), int: the kernel's offset-like column of each, times
+        its joint's gravity torque (:meth:`step_pass`, :meth:`deflected_passes`)."""
+        return np.array(self._comp_columns, dtype=np.int64)
+
+    def _online(self) -> tuple[pin.Model, pin.Data, np.ndarray, np.ndarray | None]:
+        """The online passes' torque model, its own Data (a Data made per call costs ~30 us),
+        the deflecting joints' velocity columns, and their slots in ``q`` (None when one is
+        continuous: :meth:`deflected` turns its ``(cos, sin)``)."""
+        if self._step is None:
+            model = self.geometry.torques.model
+            joints = [self.model.joints[j] for _, j, _, _ in self.geometry.deflecting]
+            v = np.array([model.joints[j].idx_v for _, j, _, _ in self.geometry.deflecting])
+            one = np.array([j.idx_q for j in joints]) if all(j.nq == 1 for j in joints) else None
+            self._step = (model, model.createData(), v, one)
+        return self._step
+
+    def step_pass(
+        self, q: np.ndarray, scales: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`pinocchio_pass` at the full configuration ``q`` deflected by the
+        compliances (:meth:`deflected`), the gravity torques [Nm] of :attr:`scaled_columns`'
+        joints written into ``scales`` (n_c,): the online step's pass
+        (:mod:`adaptkin._kernels.geometric_step`); :meth:`pinocchio_pass` itself for a rigid
+        model."""
+        if not self.geometry.deflecting:
+            return self.pinocchio_pass(q)
+        model, data, v, one = self._online()
+        if one is None:
+            q_d, tau = self.deflected(q.reshape(1, -1))
+            scales[:] = tau[0, self._comp_of]
+            return self.pinocchio_pass(q_d[0])
+        tau = pin.computeGeneralizedGravity(model, data, q)[v]
+        q_d = np.array(q, dtype=float)
+        q_d[one] += tau * self._comp_values
+        scales[:] = tau[self._comp_of]
+        return self.pinocchio_pass(q_d)
+
+    def deflected_passes(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(H, K, scales (K, n_c))``: :meth:`frame_passes` at the configurations ``q``
+        deflected by the compliances, and the gravity torques of :attr:`scaled_columns`'
+        joints (a rebuild's points, :class:`adaptkin.control.rebuild.Rebuild`)."""
+        q = np.ascontiguousarray(q, dtype=float)
+        if not self.geometry.deflecting:
+            return (*self.frame_passes(q), np.empty((len(q), 0)))
+        model, data, v, one = self._online()
+        if one is None:
+            q_d, tau = self.deflected(q)
+        else:
+            tau = np.array([pin.computeGeneralizedGravity(model, data, qk)[v] for qk in q])
+            q_d = q.copy()
+            q_d[:, one] += tau * self._comp_values
+        Hs, Ks = self.frame_passes(np.ascontiguousarray(q_d))
+        return Hs, Ks, np.ascontiguousarray(tau[:, self._comp_of])
 
     def frame_passes(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(H (K, 4, 4), K (K, 6, 6 (njoints - 1)))`` at configurations ``q`` (K, nq): what

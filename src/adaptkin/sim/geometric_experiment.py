@@ -16,9 +16,11 @@ null_space_reference`, ``K_n = null_gain``), as :class:`adaptkin.sim.experiment.
 With ``true_compliance`` the true arm also gives way under its own weight: its joints are at
 ``q' = q + c tau_g(q)`` (``<joint>.compliance`` [rad/Nm], ``tau_g`` the nominal URDF's gravity
 torques [Nm] at the measured ``q``, :mod:`adaptkin.model.compliance`; negative ``c``: the joint
-yields to its load) when the tracker measures it, while the controller's model is rigid (the
-compliances are fitted from the run's log afterwards, ``adaptkin identify --log run.npz
---compliance``): :attr:`GeometricExperiment.true_geometry` is the true arm's model.
+yields to its load) when the tracker measures it. A compliance the model selects
+(``<joint>.compliance`` in ``geometry``) is a parameter like the others, its true value in
+``theta_true`` (which must then equal ``true_compliance``'s), estimated online; the others
+deflect the true arm only (:attr:`GeometricExperiment.true_geometry`), and the batch fit on the
+run's log finds them (``adaptkin identify --log run.npz --compliance``).
 """
 
 from __future__ import annotations
@@ -127,8 +129,15 @@ class GeometricExperiment:
 
     def __post_init__(self) -> None:
         self.theta_true = self.geometry.check(self.theta_true, "theta_true")
-        self.true_geometry  # noqa: B018  # checks the compliances: revolute joints with mass
         names = self.geometry.names
+        self.true_geometry  # noqa: B018  # checks the compliances: revolute joints with mass
+        for joint, c in (self.true_compliance or {}).items():
+            name = f"{joint}.compliance"
+            if name in names and self.theta_true[names.index(name)] != c:
+                raise InvalidArgument(
+                    "theta_true", f"{name} is {self.theta_true[names.index(name)]!r}, but the "
+                    f"true arm's compliance is {c!r} (true_compliance): give the same value"
+                )  # fmt: skip
         unknown = [n for n in self.estimated or [] if n not in names]
         if unknown or (self.estimated is not None and not self.estimated):
             raise InvalidArgument(
@@ -152,14 +161,16 @@ class GeometricExperiment:
 
     @property
     def true_geometry(self) -> GeometricModel:
-        """The true arm's model: :attr:`geometry` deflected by :attr:`true_compliance` (the
-        same parameter vector; :attr:`geometry` itself without compliances). Built on each
-        call (not kept: the experiment's ``__dict__`` is its fields)."""
-        if not self.true_compliance:
-            return self.geometry
+        """The true arm's model: :attr:`geometry` deflected by the compliances of
+        :attr:`true_compliance` it does not select (the same parameter vector; :attr:`geometry`
+        itself when there are none). Built on each call (not kept: the experiment's
+        ``__dict__`` is its fields)."""
         g = self.geometry
-        return GeometricModel(g.robot, g.frame, g.names, g.base, g.marker,
-                              dict(self.true_compliance))  # fmt: skip
+        unselected = {joint: c for joint, c in (self.true_compliance or {}).items()
+                      if f"{joint}.compliance" not in g.names}  # fmt: skip
+        if not unselected:
+            return g
+        return GeometricModel(g.robot, g.frame, g.names, g.base, g.marker, unselected)
 
     @property
     def columns(self) -> np.ndarray:
