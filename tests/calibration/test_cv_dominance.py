@@ -63,7 +63,7 @@ def test_the_note_names_the_rows_and_where_they_lie_outside_the_others():
     assert f"row 0 (20 mm; a 2.50 rad, the others [{lo:.2f}, {hi:.2f}])" in note
     assert "prior scale 3 rests on 2 of 20 observations" in note
     assert " b " not in note  # inside the others' range: not named
-    assert "--prior-log" in note
+    assert "--prior-log" in note and "adaptkin plan --given" in note
     even = np.full(20, 1e-6)
     assert dominance_note(scored(even), 3.0, q, [("a", 0, "rad")]) is None
 

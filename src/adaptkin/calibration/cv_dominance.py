@@ -12,7 +12,8 @@ compares there is how each prior scale's fit extrapolates, while the final fit h
 note names them, by row of the cross-validated observations (the log's rows, decimated to at
 most ``max_cv``), with their held-out error [mm] and the chain joints on which each lies
 outside the range of all the others by more than :data:`RANGE_MARGIN` [rad or m]: where more
-postures would decide the choice on more than them. Blocked folds (a motion log) are not
+postures would decide the choice on more than them (``adaptkin plan --given`` designs those
+that add most to the session, :mod:`adaptkin.calibration.posture_plan`). Blocked folds (a motion log) are not
 judged: their neighbouring samples are not independent.
 """
 
@@ -83,6 +84,7 @@ def dominance_note(
         f"observations, which carry {share * 100:.0f} % of its squared error (about 28 % for "
         f"Gaussian errors): {', '.join(cells)}; a fold without such a "
         "posture extrapolates to it, so the choice says how each scale extrapolates there: "
-        "postures around them, or another session choosing the prior (identify --prior-log "
-        "OTHER.csv), decide it on more than these"
+        "postures around them (adaptkin plan --given THIS_LOG --postures N designs those that "
+        "add most), or another session choosing the prior (identify --prior-log OTHER.csv), "
+        "decide it on more than these"
     )
