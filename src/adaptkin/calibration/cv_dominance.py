@@ -13,8 +13,8 @@ note names them, by row of the cross-validated observations (the log's rows, dec
 most ``max_cv``), with their held-out error [mm] and the chain joints on which each lies
 outside the range of all the others by more than :data:`RANGE_MARGIN` [rad or m]: where more
 postures would decide the choice on more than them (``adaptkin plan --given`` designs those
-that add most to the session, :mod:`adaptkin.calibration.posture_plan`). Blocked folds (a motion log) are not
-judged: their neighbouring samples are not independent.
+that add most to the session, :mod:`adaptkin.calibration.posture_plan`). Blocked folds (a
+motion log) are not judged: their neighbouring samples are not independent.
 """
 
 from __future__ import annotations
