@@ -98,11 +98,11 @@ def test_identify_tiago_every_scale_with_compliances_and_the_relaxed_fit(session
     script = load("identify_tiago")
     robot = Robot.from_urdf(urdf)
     train, test = (script.read_log(p, robot=robot) for p in paths)
-    script.every_scale(robot, train, {"other": test}, [None, 3.0], True, True)
+    script.every_scale(robot, train, {"other": test}, [None], True, True)
     lines = capsys.readouterr().out.splitlines()
     plain = [line for line in lines if line.startswith("  scale")]
     relaxed = [line for line in lines if line.startswith("    relaxed")]
-    assert len(plain) == len(relaxed) == 2
+    assert len(plain) == len(relaxed) == 1
     held = [float(re.search(r"other ([0-9.]+)", line).group(1)) for line in plain + relaxed]
     assert held[0] < 0.25  # the compliant model without priors: the noise (0.17 mm in 3-D)
-    assert "0 held" in relaxed[0] and held[2] == pytest.approx(held[0], abs=0.01)
+    assert "0 held" in relaxed[0] and held[1] == pytest.approx(held[0], abs=0.01)

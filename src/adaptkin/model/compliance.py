@@ -34,10 +34,14 @@ import pinocchio as pin
 __all__ = ["deflect", "gravity_torques"]
 
 
-def gravity_torques(model: pin.Model, q: np.ndarray, joints: Iterable[int]) -> np.ndarray:
+def gravity_torques(
+    model: pin.Model, q: np.ndarray, joints: Iterable[int], data: pin.Data | None = None
+) -> np.ndarray:
     """``tau (K, n)`` [Nm]: the generalised gravity torque of the joints ``joints`` (Pinocchio
-    indices) at the configurations ``q`` (K, nq)."""
-    data = model.createData()
+    indices) at the configurations ``q`` (K, nq); ``data`` the model's Data to work in (a new
+    one by default: making one costs tens of microseconds, so a caller evaluating one
+    configuration at a time keeps its own)."""
+    data = model.createData() if data is None else data
     columns = [model.joints[j].idx_v for j in joints]
     tau = np.empty((len(q), len(columns)))
     for k, qk in enumerate(q):

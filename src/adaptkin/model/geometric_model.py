@@ -143,6 +143,7 @@ class GeometricModel(ParameterVector):
         #: The robot whose gravity torques deflect the joints.
         self.torques = robot if torques is None else torques
         self._torques: tuple[bytes, np.ndarray] | None = None
+        self._torque_data: pin.Data | None = None
         masses = self.torques.model.createData()
         pin.computeSubtreeMasses(self.torques.model, masses)
         for name, joint_id, column, _ in self.deflecting:
@@ -202,7 +203,10 @@ class GeometricModel(ParameterVector):
         key = q.tobytes() + bytes(str(q.shape), "ascii")
         if self._torques is None or self._torques[0] != key:
             joints = [j for _, j, _, _ in self.deflecting]
-            self._torques = (key, gravity_torques(self.torques.model, q, joints))
+            if self._torque_data is None:
+                self._torque_data = self.torques.model.createData()
+            self._torques = (key, gravity_torques(self.torques.model, q, joints,
+                                                  self._torque_data))  # fmt: skip
         return self._torques[1]
 
     # --------------------------------------------------------------------- the parts of theta
