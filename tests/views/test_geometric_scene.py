@@ -169,3 +169,31 @@ def test_placement_copy_refuses_a_model_of_another_urdf():
     ur5, panda = Robot.from_catalogue("ur5"), Robot.from_catalogue("panda")
     with pytest.raises(InvalidArgument, match="source"):
         PlacementCopy(ur5.model, panda.model)
+
+
+def test_a_compliant_arm_and_ghost_are_drawn_where_they_deflect():
+    pytest.importorskip("meshcat")
+    from adaptkin.views.geometric_scene import GeometricScene
+
+    nominal = Robot.from_catalogue("ur5")
+    true = {"shoulder_lift_joint": -4e-4, "elbow_joint": -2.5e-4}  # elbow's also estimated
+    experiment = geometric_arm_experiment(
+        nominal, None, "x,y,z,rx,ry,rz", None,
+        params=[*PARAMS, "elbow_joint.compliance"], duration=0.1, rate=250.0,
+        registration_postures=0, true_compliance=true,
+    )  # fmt: skip
+    geometry, truth = experiment.geometry, experiment.true_geometry
+    scene = GeometricScene.from_experiment(experiment, style="skeleton")
+    rng = np.random.default_rng(4)
+    column = geometry.names.index("elbow_joint.compliance")
+    for _ in range(3):
+        theta = experiment.theta_true + rng.normal(0.0, 0.01, geometry.size)
+        theta[column] = -1e-3
+        q = experiment.task.configuration(rng.uniform(-2.0, 2.0, experiment.task.n_joints))
+        poses = {path: T for path, T, _ in scene.poses(q, theta)}
+        x_true, _ = truth.measure(q, experiment.theta_true)  # both compliances
+        x_hat, _ = geometry.measure(q, theta)  # the estimated elbow compliance only
+        np.testing.assert_allclose(poses["markers/measured"][:3, 3], x_true, atol=1e-12)
+        np.testing.assert_allclose(scene.tip(q), x_true, atol=1e-12)
+        np.testing.assert_allclose(poses["markers/estimate"][:3, 3], x_hat, atol=1e-12)
+        assert np.linalg.norm(x_true - geometry.measure(q, experiment.theta_true)[0]) > 1e-3

@@ -23,6 +23,11 @@ URDF root's frame as in the translation model's scene. Units: metres, radians.
 
 With ``error_scale = s`` the ghost is drawn at ``theta_true + s (theta_hat - theta_true)``
 (every kind, lengths and angles alike), as the translation model's scene scales ``phi_hat``.
+
+Gravity compliances (:mod:`adaptkin.model.compliance`): each arm is drawn at its own deflected
+configuration, the true arm's by the true arm's model (``truth``, e.g. a compliant simulated
+arm's :attr:`~adaptkin.sim.geometric_experiment.GeometricExperiment.true_geometry`), the ghost's
+by the compliances of ``theta_hat``, so the marker drawn is the point the tracker measures.
 """
 
 from __future__ import annotations
@@ -33,6 +38,7 @@ import numpy as np
 import pinocchio as pin
 
 from adaptkin.exceptions import InvalidArgument
+from adaptkin.model.compliance import deflect
 from adaptkin.model.geometric_model import GeometricModel
 from adaptkin.model.robot import Robot
 from adaptkin.views.arm_drawing import NodePose
@@ -96,6 +102,8 @@ class GeometricScene(ComparisonScene):
         theta_true: The true arm's parameters (p,), ``geometry``'s vector.
         ghost_color, ghost_opacity, style, error_scale: As :class:`ComparisonScene`
             (``error_scale`` scales ``theta_hat - theta_true``).
+        truth: The true arm's model (``geometry``'s vector), when it deflects otherwise than
+            ``geometry`` at ``theta_true`` (a simulated arm's unselected compliances).
 
     Raises:
         InvalidArgument: ``theta_true`` is not ``p`` finite values, or a bad scene option.
@@ -109,8 +117,10 @@ class GeometricScene(ComparisonScene):
         ghost_opacity: float = GHOST_OPACITY,
         style: str = "auto",
         error_scale: float = 1.0,
+        truth: GeometricModel | None = None,
     ) -> None:
         self.geometry = geometry
+        self.truth = geometry if truth is None else truth
         self.theta_true = geometry.check(theta_true, "theta_true").copy()
         true_robot = geometry.robot.copy()
         truth = geometry.robot_at(self.theta_true).model
@@ -128,8 +138,9 @@ class GeometricScene(ComparisonScene):
     @classmethod
     def from_experiment(cls, experiment: Any, **kwargs: Any) -> GeometricScene:
         """The scene of a :class:`~adaptkin.sim.geometric_experiment.GeometricExperiment`
-        (its ``geometry`` and ``theta_true``)."""
-        return cls(experiment.geometry, experiment.theta_true, **kwargs)
+        (its ``geometry``, ``theta_true`` and ``true_geometry``)."""
+        return cls(experiment.geometry, experiment.theta_true, truth=experiment.true_geometry,
+                   **kwargs)  # fmt: skip
 
     def legend(self) -> list[tuple[int, str]]:
         """``(0xRRGGBB, label)`` of each kind of object in the scene."""
@@ -172,8 +183,10 @@ class GeometricScene(ComparisonScene):
         """
         self.write_estimate(self.shown(phi_hat))
         base_hat = self.geometry.base_pose(self._shown).homogeneous
-        out = [(f"true/{n}", self._true_base @ T, s) for n, T, s in self.true_arm.poses(q)]
-        out += [(f"estimate/{n}", base_hat @ T, s) for n, T, s in self.ghost.poses(q)]
+        q_true, q_hat = self._deflected(self.truth, self.theta_true, q), self._deflected(
+            self.geometry, self._shown, q)  # fmt: skip
+        out = [(f"true/{n}", self._true_base @ T, s) for n, T, s in self.true_arm.poses(q_true)]
+        out += [(f"estimate/{n}", base_hat @ T, s) for n, T, s in self.ghost.poses(q_hat)]
         marker_hat = self.geometry.marker_position(self._shown)
         points = {
             "measured": _marker(self.true_robot, self.true_frame, self._true_base,
@@ -191,13 +204,24 @@ class GeometricScene(ComparisonScene):
     def tip(self, q: np.ndarray) -> np.ndarray:
         """The true marker [m] in the measurement frame at ``q`` (3,)."""
         robot = self.true_robot
-        pin.framesForwardKinematics(robot.model, robot.data, q)
+        pin.framesForwardKinematics(robot.model, robot.data,
+                                    self._deflected(self.truth, self.theta_true, q))  # fmt: skip
         return _marker(robot, self.true_frame, self._true_base, self._true_marker)
 
     def joint_points(self, q: np.ndarray) -> np.ndarray:
         """The true arm's joint origins (njoints, 3) [m] in the measurement frame at ``q``."""
-        points = super().joint_points(q)
+        points = super().joint_points(self._deflected(self.truth, self.theta_true, q))
         return points @ self._true_base[:3, :3].T + self._true_base[:3, 3]
+
+    @staticmethod
+    def _deflected(model: GeometricModel, theta: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """``q`` (nq,) deflected by ``model``'s compliances at ``theta`` (``q`` without)."""
+        if not model.deflecting:
+            return q
+        q = np.asarray(q, dtype=float).reshape(1, -1)
+        values = np.array(list(model.compliance_values(theta).values()))
+        joints = [j for _, j, _, _ in model.deflecting]
+        return deflect(model.robot.model, q, joints, model.gravity_torques(q) * values)[0]
 
 
 def _marker(robot: Robot, frame: int, base: np.ndarray, marker: np.ndarray) -> np.ndarray:
