@@ -2,7 +2,13 @@
 
 from __future__ import annotations
 
-import numpy as np
+import os
+
+# one BLAS thread per test process before numpy loads: the suite runs two processes on two
+# cores, and the fits' small products only contend with more threads
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
 import pinocchio as pin
 import pytest
 

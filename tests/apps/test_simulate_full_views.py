@@ -30,7 +30,8 @@ def test_simulate_model_full_writes_figures_html_and_still(tmp_path) -> None:
     assert "ghost error &times; 20" in page
     if still:
         assert (out / "scene.png").stat().st_size > 1000
-        assert "scene.png (t = 0.500 s)" in done.output
+        # the console wraps long lines (a long tmp path): compare without the whitespace
+        assert "scene.png(t=0.500s)" in "".join(done.output.split())
     else:
         pytest.skip("no headless Chromium: --still not tried")
 
