@@ -207,9 +207,11 @@ class Linearization:
         return np.array(self._comp_columns, dtype=np.int64)
 
     def _online(self) -> tuple[pin.Model, pin.Data, np.ndarray, np.ndarray | None]:
-        """The online passes' torque model, its own Data (a Data made per call costs ~30 us),
-        the deflecting joints' velocity columns, and their slots in ``q`` (None when one is
-        continuous: :meth:`deflected` turns its ``(cos, sin)``)."""
+        """The online passes' torque model, its own Data, the deflecting joints' velocity
+        columns, and their slots in ``q`` (None when one is continuous: :meth:`deflected` turns
+        its ``(cos, sin)``): per configuration one ``computeGeneralizedGravity`` and an addition,
+        without :meth:`deflected`'s cache key and index lists (going through it raised the
+        compliant bench case's p99 from 150-176 us to 193-206 us)."""
         if self._step is None:
             model = self.geometry.torques.model
             joints = [self.model.joints[j] for _, j, _, _ in self.geometry.deflecting]
