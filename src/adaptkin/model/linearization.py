@@ -129,6 +129,7 @@ class Linearization:
         self._comp_columns = [k for _, _, k, _ in deflecting if k is not None]
         self._comp_of = [d for d, (_, _, k, _) in enumerate(deflecting) if k is not None]
         self._comp_values = np.array(list(geometry.compliance_values(theta).values()))
+        self._comp_at = np.array(self._comp_of, dtype=np.int64)  # the same, for ndarray.take
         # A in the kernel's sparse form: each column has one non-zero 6-row block, its host's
         nonzero = np.any(self._A.reshape(nj, 6, p) != 0.0, axis=1)  # (joint block, column)
         first = np.argmax(nonzero, axis=0)
@@ -235,10 +236,10 @@ class Linearization:
             q_d, tau = self.deflected(q.reshape(1, -1))
             scales[:] = tau[0, self._comp_of]
             return self.pinocchio_pass(q_d[0])
-        tau = pin.computeGeneralizedGravity(model, data, q)[v]
-        q_d = np.array(q, dtype=float)
+        tau = pin.computeGeneralizedGravity(model, data, q).take(v)
+        q_d = q.copy()
         q_d[one] += tau * self._comp_values
-        scales[:] = tau[self._comp_of]
+        scales[:] = tau.take(self._comp_at)
         return self.pinocchio_pass(q_d)
 
     def deflected_passes(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
