@@ -81,8 +81,8 @@ def parse_true_compliance(text: str | None, nominal: Robot, frame: str) -> dict[
     if text is None:
         return {}
     import numpy as np
-    import pinocchio as pin
 
+    from adaptkin.model.compliance import carried_mass
     from adaptkin.model.geometry_parameters import chain_joints
 
     def value(item: str) -> float:
@@ -98,11 +98,10 @@ def parse_true_compliance(text: str | None, nominal: Robot, frame: str) -> dict[
         return number
 
     if "=" not in text:
-        data = nominal.model.createData()
-        pin.computeSubtreeMasses(nominal.model, data)
+        masses = carried_mass(nominal.model)
         c = value(text.strip())
         return {j.name: c for j in chain_joints(nominal, frame)
-                if j.moving and j.kind == "revolute" and data.mass[j.joint_id] > 0.0}  # fmt: skip
+                if j.moving and j.kind == "revolute" and masses[j.joint_id] > 0.0}  # fmt: skip
     out = {}
     for item in text.split(","):
         joint, _, number = item.partition("=")

@@ -31,7 +31,15 @@ from collections.abc import Iterable
 import numpy as np
 import pinocchio as pin
 
-__all__ = ["deflect", "gravity_torques"]
+__all__ = ["carried_mass", "deflect", "gravity_torques"]
+
+
+def carried_mass(model: pin.Model) -> np.ndarray:
+    """The mass [kg] below each joint (njoints,): Pinocchio's ``computeSubtreeMasses``. A joint
+    with none has a zero gravity torque, and no compliance to identify."""
+    data = model.createData()
+    pin.computeSubtreeMasses(model, data)
+    return np.array(data.mass)
 
 
 def gravity_torques(

@@ -54,7 +54,7 @@ from lxml import etree
 
 from adaptkin.exceptions import InvalidArgument, URDFError
 from adaptkin.model.chain_passes import JointMotion, joint_motion
-from adaptkin.model.compliance import gravity_torques
+from adaptkin.model.compliance import carried_mass, deflect, gravity_torques
 from adaptkin.model.geometry_parameters import (
     ChainJoint,
     GeometryParameter,
@@ -144,10 +144,9 @@ class GeometricModel(ParameterVector):
         self.torques = robot if torques is None else torques
         self._torques: tuple[bytes, np.ndarray] | None = None
         self._torque_data: pin.Data | None = None
-        masses = self.torques.model.createData()
-        pin.computeSubtreeMasses(self.torques.model, masses)
+        masses = carried_mass(self.torques.model)
         for name, joint_id, column, _ in self.deflecting:
-            if masses.mass[joint_id] <= 0.0:
+            if masses[joint_id] <= 0.0:
                 raise InvalidArgument(
                     "patterns" if column is not None else "compliance",
                     f"{name}.compliance: the URDF gives the links below {name!r} no mass, so "
@@ -208,6 +207,18 @@ class GeometricModel(ParameterVector):
             self._torques = (key, gravity_torques(self.torques.model, q, joints,
                                                   self._torque_data))  # fmt: skip
         return self._torques[1]
+
+    def deflected(self, q: np.ndarray, theta: object) -> tuple[np.ndarray, np.ndarray]:
+        """``(q', tau)``: the configurations ``q`` (K, nq) deflected by the compliances at
+        ``theta`` (:meth:`compliance_values`; :func:`adaptkin.model.compliance.deflect`) and
+        the gravity torques ``tau`` (K, n_d) [Nm] of :attr:`deflecting`'s joints
+        (:meth:`gravity_torques`); ``q`` itself (not a copy) when none deflects."""
+        if not self.deflecting:
+            return q, np.empty((len(q), 0))
+        tau = self.gravity_torques(q)
+        values = np.array(list(self.compliance_values(theta).values()))
+        joints = [j for _, j, _, _ in self.deflecting]
+        return deflect(self.robot.model, q, joints, tau * values), tau
 
     # --------------------------------------------------------------------- the parts of theta
     def _values(self, theta: np.ndarray, owner: str) -> dict[int, float]:

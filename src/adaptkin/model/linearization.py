@@ -23,7 +23,7 @@ import pinocchio as pin
 from adaptkin._kernels.geometry import LinearizationMaps, measurement_batch, measurement_eval
 from adaptkin.exceptions import URDFError
 from adaptkin.model.chain_passes import CHUNK, ChainPasses
-from adaptkin.model.compliance import deflect
+from adaptkin.model.compliance import deflect, gravity_torques
 from adaptkin.model.geometry_parameters import ChainJoint
 from adaptkin.model.mimic import frame_kinematic_regressor, has_mimic
 
@@ -127,9 +127,9 @@ class Linearization:
         # kernel; every deflecting joint's compliance at theta, nominal plus change
         deflecting = geometry.deflecting
         self._comp_columns = [k for _, _, k, _ in deflecting if k is not None]
-        self._comp_of = [d for d, (_, _, k, _) in enumerate(deflecting) if k is not None]
+        self._comp_of = np.array([d for d, (_, _, k, _) in enumerate(deflecting)
+                                  if k is not None], dtype=np.int64)  # fmt: skip
         self._comp_values = np.array(list(geometry.compliance_values(theta).values()))
-        self._comp_at = np.array(self._comp_of, dtype=np.int64)  # the same, for ndarray.take
         # A in the kernel's sparse form: each column has one non-zero 6-row block, its host's
         nonzero = np.any(self._A.reshape(nj, 6, p) != 0.0, axis=1)  # (joint block, column)
         first = np.argmax(nonzero, axis=0)
@@ -210,9 +210,10 @@ class Linearization:
     def _online(self) -> tuple[pin.Model, pin.Data, np.ndarray, np.ndarray | None]:
         """The online passes' torque model, its own Data, the deflecting joints' velocity
         columns, and their slots in ``q`` (None when one is continuous: :meth:`deflected` turns
-        its ``(cos, sin)``): per configuration one ``computeGeneralizedGravity`` and an addition,
-        without :meth:`deflected`'s cache key and index lists (going through it raised the
-        compliant bench case's p99 from 150-176 us to 193-206 us)."""
+        its ``(cos, sin)``). :meth:`step_pass` uses them for one configuration, one
+        ``computeGeneralizedGravity`` and an addition, without the per-call index lists and
+        cache key of :meth:`deflected` (going through it for the rebuild's points too raised
+        the compliant bench case's p99 from 150-176 us to 193-206 us in two runs)."""
         if self._step is None:
             model = self.geometry.torques.model
             joints = [self.model.joints[j] for _, j, _, _ in self.geometry.deflecting]
@@ -239,23 +240,21 @@ class Linearization:
         tau = pin.computeGeneralizedGravity(model, data, q).take(v)
         q_d = q.copy()
         q_d[one] += tau * self._comp_values
-        scales[:] = tau.take(self._comp_at)
+        scales[:] = tau.take(self._comp_of)
         return self.pinocchio_pass(q_d)
 
     def deflected_passes(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(H, K, scales (K, n_c))``: :meth:`frame_passes` at the configurations ``q``
         deflected by the compliances, and the gravity torques of :attr:`scaled_columns`'
-        joints (a rebuild's points, :class:`adaptkin.control.rebuild.Rebuild`)."""
+        joints (a rebuild's points, :class:`adaptkin.control.rebuild.Rebuild`): what
+        :meth:`deflected` gives, in the online passes' own Data and without its cache."""
         q = np.ascontiguousarray(q, dtype=float)
         if not self.geometry.deflecting:
             return (*self.frame_passes(q), np.empty((len(q), 0)))
-        model, data, v, one = self._online()
-        if one is None:
-            q_d, tau = self.deflected(q)
-        else:
-            tau = np.array([pin.computeGeneralizedGravity(model, data, qk)[v] for qk in q])
-            q_d = q.copy()
-            q_d[:, one] += tau * self._comp_values
+        model, data, _, _ = self._online()
+        joints = [j for _, j, _, _ in self.geometry.deflecting]
+        tau = gravity_torques(model, q, joints, data)
+        q_d = deflect(self.model, q, joints, tau * self._comp_values)
         Hs, Ks = self.frame_passes(np.ascontiguousarray(q_d))
         return Hs, Ks, np.ascontiguousarray(tau[:, self._comp_of])
 
@@ -270,15 +269,9 @@ class Linearization:
         return self._chain.passes(q)
 
     def deflected(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(q', tau)``: the configurations ``q`` (K, nq) deflected by the compliances
-        (:mod:`adaptkin.model.compliance`) and the gravity torques ``tau`` (K, n_d) [Nm] of the
-        deflecting joints (:meth:`~adaptkin.model.geometric_model.GeometricModel.
-        gravity_torques`); ``q`` itself (not a copy) when none is."""
-        if not self.geometry.deflecting:
-            return q, np.empty((len(q), 0))
-        tau = self.geometry.gravity_torques(q)
-        joints = [j for _, j, _, _ in self.geometry.deflecting]
-        return deflect(self.model, q, joints, tau * self._comp_values), tau
+        """``(q', tau)``: :meth:`~adaptkin.model.geometric_model.GeometricModel.deflected` at
+        this linearisation's ``theta``."""
+        return self.geometry.deflected(q, self.theta)
 
     def evaluate_many(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(x (K, 3), R (K, 3, 3), Y (K, 6, p))`` at configurations ``q`` (K, nq): the

@@ -38,7 +38,6 @@ import numpy as np
 import pinocchio as pin
 
 from adaptkin.exceptions import InvalidArgument
-from adaptkin.model.compliance import deflect
 from adaptkin.model.geometric_model import GeometricModel
 from adaptkin.model.robot import Robot
 from adaptkin.views.arm_drawing import NodePose
@@ -216,12 +215,7 @@ class GeometricScene(ComparisonScene):
     @staticmethod
     def _deflected(model: GeometricModel, theta: np.ndarray, q: np.ndarray) -> np.ndarray:
         """``q`` (nq,) deflected by ``model``'s compliances at ``theta`` (``q`` without)."""
-        if not model.deflecting:
-            return q
-        q = np.asarray(q, dtype=float).reshape(1, -1)
-        values = np.array(list(model.compliance_values(theta).values()))
-        joints = [j for _, j, _, _ in model.deflecting]
-        return deflect(model.robot.model, q, joints, model.gravity_torques(q) * values)[0]
+        return model.deflected(np.asarray(q, dtype=float).reshape(1, -1), theta)[0][0]
 
 
 def _marker(robot: Robot, frame: int, base: np.ndarray, marker: np.ndarray) -> np.ndarray:
