@@ -77,6 +77,38 @@ def test_state_round_trip_keeps_every_entry(experiment, tmp_path) -> None:
         assert again[key].tobytes() == state[key].tobytes(), key
 
 
+def test_a_state_written_before_compliances_loads_and_resumes_the_same(
+    experiment, tmp_path
+) -> None:
+    """Files of versions before the compliances lack ``arrays.scale_*``; without compliances
+    in the model those are empty, so the file is complete and resumes as written."""
+    ctl = experiment.controller()
+    type(experiment)(**{**experiment.__dict__, "duration": 0.5}).run(ctl)
+    state = ctl.state_dict()
+    old = {k: v for k, v in state.items() if not k.startswith("arrays.scale_")}
+    assert len(old) == len(state) - 2
+    path = tmp_path / "old.npz"
+    np.savez(path, **old)
+    loaded = GeometricController.load(path, ctl.geometry, ctl.task)
+    again = loaded.state_dict()
+    assert set(again) == set(state)
+    for key in state:
+        assert again[key].tobytes() == state[key].tobytes(), key
+
+
+def test_missing_scale_fields_are_not_invented_for_a_compliant_model() -> None:
+    from adaptkin.control.geometric_state import with_scale_fields
+
+    class Arrays:  # the installed fields of a model with two compliances
+        scale_columns, scale_values = np.array([3, 7]), np.zeros(2)
+
+    state = {"arrays.lin_theta": np.zeros(2)}
+    assert with_scale_fields(state, Arrays()) is state  # type: ignore[arg-type]
+    Arrays.scale_columns, Arrays.scale_values = np.zeros(0, int), np.zeros(0)
+    filled = with_scale_fields(state, Arrays())  # type: ignore[arg-type]
+    assert filled["arrays.scale_columns"].shape == (0,) and "arrays.scale_values" in filled
+
+
 def test_truncated_or_foreign_files_raise_state_file_error(experiment, tmp_path) -> None:
     ctl = experiment.controller()
     path = ctl.save(tmp_path / "state.npz")

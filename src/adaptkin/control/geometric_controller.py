@@ -58,7 +58,7 @@ from adaptkin._kernels.geometric_state import GeometricArrays, geometric_struct
 from adaptkin._kernels.geometric_step import NEED_GROW, geometric_step
 from adaptkin._kernels.state_dict import arrays_from_dict, arrays_to_dict
 from adaptkin.checks import as_vector
-from adaptkin.control.geometric_state import IDENTITY, check_identity, identity, relinearization_of
+from adaptkin.control import geometric_state as saved
 from adaptkin.control.inputs import geometric_inputs, null_space_velocity
 from adaptkin.control.rebuild import Rebuild, install_maps
 from adaptkin.control.relinearization import RelinearizationSettings, first_order_error
@@ -263,7 +263,7 @@ class GeometricController:
         """Everything needed to resume bit for bit (:mod:`adaptkin.control.geometric_state`)."""
         p, pending = self.geometry.size, self._pending
         return {
-            **identity(self), **arrays_to_dict(self.arrays, "arrays."),
+            **saved.identity(self), **arrays_to_dict(self.arrays, "arrays."),
             **self.reservoir.state_dict(),
             "held_theta": np.array([h.theta for h in self._held]).reshape(-1, p),
             "pending_theta": pending.lin.theta.copy() if pending else np.zeros(p),
@@ -283,7 +283,7 @@ class GeometricController:
             InvalidArgument: It belongs to another controller, or a field is missing, of
                 another shape or not finite (nothing is changed then).
         """
-        check_identity(identity(self), state)
+        saved.check_identity(saved.identity(self), state)
         p = self.geometry.size
         shapes = {
             "arrays.lin_theta": (p,), "held_theta": (-1, p), "pending_theta": (p,),
@@ -302,7 +302,7 @@ class GeometricController:
         arrays = GeometricArrays.allocate(estimator.arrays, self.arrays.rows, self.arrays.vcols,
                                           p, self.geometry.robot.model.nv)  # fmt: skip
         self._install(arrays, lin)
-        problems = arrays_from_dict(arrays, state, "arrays.")
+        problems = arrays_from_dict(arrays, saved.with_scale_fields(state, arrays), "arrays.")
         if problems:
             raise InvalidArgument("state", "; ".join(problems))
         reservoir = Reservoir(self.relinearization.reservoir, self._nq)
@@ -335,10 +335,10 @@ class GeometricController:
             StateFileError: The file cannot be read or is not a full-model controller state.
             InvalidArgument: It belongs to another model, task or settings.
         """
-        state = read_state_file(path, required=IDENTITY)
+        state = read_state_file(path, required=saved.IDENTITY)
         try:
             settings = settings_from_json(str(state["settings"]))
-            relinearization = relinearization_of(state)
+            relinearization = saved.relinearization_of(state)
             weight, interval = float(state["orientation_weight"]), float(state["update_interval"])
             initial = np.asarray(state["arrays.estimator.phi_initial"], dtype=float)
         except (ValueError, TypeError, KeyError) as error:

@@ -24,9 +24,13 @@ from adaptkin.control.settings import settings_json
 from adaptkin.exceptions import InvalidArgument
 
 if TYPE_CHECKING:
+    from adaptkin._kernels.geometric_state import GeometricArrays
     from adaptkin.control.geometric_controller import GeometricController
 
-__all__ = ["GEOMETRIC_FORMAT", "IDENTITY", "check_identity", "identity", "relinearization_of"]
+__all__ = [
+    "GEOMETRIC_FORMAT", "IDENTITY", "check_identity", "identity", "relinearization_of",
+    "with_scale_fields",
+]  # fmt: skip
 
 #: ``format`` entry of a saved full-model controller state.
 GEOMETRIC_FORMAT = "adaptkin.geometric_controller/1"
@@ -74,3 +78,14 @@ def relinearization_of(state: dict[str, np.ndarray]) -> RelinearizationSettings:
         ValueError, TypeError, KeyError: The entry is missing or unreadable.
     """
     return RelinearizationSettings(**json.loads(str(state["relinearization"])))
+
+
+def with_scale_fields(
+    state: dict[str, np.ndarray], arrays: GeometricArrays
+) -> dict[str, np.ndarray]:
+    """A state written before the compliances (no ``arrays.scale_*``) is one without them:
+    its model had none, so the fields are the installed (empty) ones."""
+    missing = {f"arrays.{k}": getattr(arrays, k) for k in ("scale_columns", "scale_values")}
+    if any(k in state for k in missing) or len(arrays.scale_columns):
+        return state
+    return {**state, **{k: v.copy() for k, v in missing.items()}}
