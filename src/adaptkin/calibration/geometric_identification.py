@@ -32,17 +32,19 @@ motion; positions ``x, y, z`` [m] in the tracker frame and, for 6-D pose logs, t
    WEIGHT_MISMATCH` times off it (:meth:`~adaptkin.calibration.noise_ratio.NoiseRatio.
    weight_warning`); with ``orientation_weight="auto"`` the weight is first estimated on the log
    (:func:`adaptkin.calibration.noise_ratio.estimate_orientation_weight`: plain fits of the
-   selected model until the ratio settles) and used for every fit that follows.
+   selected model until the ratio settles) and used for every fit that follows;
+7. when the model has no gravity compliance, tests whether the rigid fit's residuals follow
+   the joints' gravity torques (:mod:`adaptkin.calibration.compliance_hint`: a score test, no
+   second fit) and, when they do, suggests ``compliance=True`` in the warnings.
 
 Cross-validation folds are contiguous stretches of the log when it is a motion (successive
 samples nearly the same configuration: :func:`fold_kind`), so that a fold is scored on
 configurations its fit did not see nearby, and every ``folds``-th observation for static
 postures. Cross-validation uses at most about ``max_cv`` observations (evenly decimated: every
-``K // max_cv``-th), so that long logs stay fast; the final fit uses all of them. The default,
-500 observations spread over the whole log, leaves a 6-D pose fit of the full model 3000 rows
-for its 63 parameters; it was 1500 until the 10 001-sample benchmark of docs/performance.md
-showed the cross-validation taking four fifths of the time. The comparison reuses the
-prior-scale cross-validation of the selected model at the chosen scale (the same fits).
+``K // max_cv``-th), so that long logs stay fast; the final fit uses all of them (the default,
+500, leaves a 6-D pose fit of the full model 3000 rows for its 63 parameters; the score test
+of step 7 uses the same observations). The comparison reuses the prior-scale cross-validation
+of the selected model at the chosen scale (the same fits).
 """
 
 from __future__ import annotations
@@ -56,6 +58,7 @@ from typing import Any
 import pinocchio as pin
 from threadpoolctl import threadpool_limits
 
+from adaptkin.calibration.compliance_hint import ComplianceTest, compliance_hint, compliance_test
 from adaptkin.calibration.frames_file import Frames, write_frames
 from adaptkin.calibration.geometric_cross_validation import (
     MOTION_STEP_RATIO,
@@ -95,13 +98,9 @@ from adaptkin.model.geometry_parameters import MODELS, preset_names
 from adaptkin.model.robot import Robot
 
 __all__ = [
-    "MOTION_STEP_RATIO",
-    "GeometricIdentification",
-    "cross_validated_rms",
-    "fold_kind",
-    "identify_geometry",
-    "log_arrays",
-]
+    "MOTION_STEP_RATIO", "GeometricIdentification", "cross_validated_rms", "fold_kind",
+    "identify_geometry", "log_arrays",
+]  # fmt: skip
 
 
 @dataclass
@@ -123,6 +122,8 @@ class GeometricIdentification:
         noise_ratio: For a pose log, the noise of position and orientation rows read off the
             final fit's residuals (with ``weight_estimated``, the estimate the fits used).
         weight_estimated: ``orientation_weight`` was estimated (``"auto"``), not stated.
+        compliance_test: A rigid fit's score test for gravity compliances
+            (:mod:`adaptkin.calibration.compliance_hint`; None when the model has them).
         comparison: Cross-validated RMS [m] per model preset (with the chosen priors).
         observations: Measured samples used.
         hints: For each parameter the data leave dependent, which data would make it
@@ -147,6 +148,7 @@ class GeometricIdentification:
     orientation_weight: float | None = None
     noise_ratio: NoiseRatio | None = None
     weight_estimated: bool = False
+    compliance_test: ComplianceTest | None = None
 
     def summary(self) -> dict[str, Any]:
         """JSON-ready results."""
@@ -183,6 +185,7 @@ class GeometricIdentification:
             "orientation_weight_estimated": self.weight_estimated,
             "noise_ratio": None if self.noise_ratio is None else self.noise_ratio.to_dict(),
             "compliance_rad_per_Nm": self.geometry.compliance_values(fit.theta),
+            "compliance_score_test": test.to_dict() if (test := self.compliance_test) else None,
         }
 
     def lines(self) -> list[str]:
@@ -378,7 +381,9 @@ def _identify(
     warnings = geometric_result_warnings(fit.sigma, x - x_fit, fit.keep, x, len(fit.identified),
                                          unturned)  # fmt: skip
     stalled = unconverged_warning(fit, geometry, final.max_iterations)
-    notes = (choice.note, stalled, compliance_note(fit, geometry),
+    test = compliance_test(geometry, fit, qc, xc, Rc, final.orientation_weight, final.rcond,
+                           fit.keep[::stride])  # fmt: skip
+    notes = (choice.note, stalled, compliance_note(fit, geometry), compliance_hint(test),
              torques_note(frames, geometry.torques.urdf_path))  # fmt: skip
     warnings += [note for note in notes if note is not None]
     ratio = estimated
@@ -392,4 +397,4 @@ def _identify(
     return GeometricIdentification(geometry, fit, chosen, cv, comparison, len(q), named,
                                    off_branch, choice.how, choice.on_log_by_scale, kind, warnings,
                                    None if R is None else final.orientation_weight, ratio,
-                                   estimated is not None)  # fmt: skip
+                                   estimated is not None, test)  # fmt: skip
