@@ -14,7 +14,9 @@
 * ``--given FILE`` (with ``--postures N``): the ``N`` postures that best add to those already
   measured (a CSV as ``--evaluate``'s, e.g. the session's log), with the predicted accuracy of
   the given ones alone, with the plan, and with a random addition; ``--frames FILE`` (the
-  session's calibration, ``--urdf`` its ``calibrated.urdf``) linearises the model there;
+  session's calibration, ``--urdf`` its ``calibrated.urdf``) linearises the model there, its
+  gravity compliances applied (their torques from ``--torques-urdf``, the URDF calibrated
+  from); ``--compliance`` plans for a calibration that fits compliances too;
 * ``--peer``: with ``--postures``, FIGAROH's posture selection beside adaptkin's on the same
   candidates (:mod:`adaptkin.apps.plan_peer`, ``bench`` extra).
 """
@@ -71,6 +73,12 @@ def read_configurations(
 )
 @click.option("--base", is_flag=True, help="the root's pose in the tracker frame is unknown")
 @click.option("--marker", is_flag=True, help="the marker's position in the frame is unknown")
+@click.option(
+    "--compliance",
+    is_flag=True,
+    help="plan for a calibration with gravity compliances too (as identify --compliance; the "
+    "URDF's inertias give the torques)",
+)
 @click.option("--postures", type=int, help="design this many static postures")
 @click.option(
     "--criterion",
@@ -121,7 +129,13 @@ def read_configurations(
     "frames_path",
     type=click.Path(path_type=Path, exists=True),
     help="a calibration's frames.json (--urdf its calibrated.urdf): the base pose and marker "
-    "the model is linearised at (full geometric model)",
+    "the model is linearised at (full geometric model), and its gravity compliances",
+)
+@click.option(
+    "--torques-urdf",
+    type=click.Path(exists=True, dir_okay=False, path_type=Path),
+    help="with --frames holding gravity compliances: the URDF they were calibrated from, whose "
+    "gravity torques they refer to (default: --urdf's)",
 )
 @click.option("--noise", type=float, default=1e-4, show_default=True, help="position noise std [m]")
 @click.option(
@@ -159,6 +173,7 @@ def plan(
     model: str,
     base: bool,
     marker: bool,
+    compliance: bool,
     postures: int | None,
     criterion: str,
     prior: int,
@@ -167,6 +182,7 @@ def plan(
     evaluate_path: Path | None,
     given_path: Path | None,
     frames_path: Path | None,
+    torques_urdf: Path | None,
     noise: float,
     orientation_noise: float,
     candidates: int,
@@ -197,6 +213,9 @@ def plan(
         raise InvalidArgument("--postures", "give either --postures N or --evaluate FILE")
     if given_path is not None and postures is None:
         raise InvalidArgument("--given", "adds postures to those given: use it with --postures N")
+    if compliance and peer:
+        raise InvalidArgument("--peer", "FIGAROH's selection has no compliances; drop one of "
+                              "--compliance, --peer")  # fmt: skip
     if given_path is not None and peer:
         raise InvalidArgument("--peer", "compares designs from scratch; drop --given or --peer")
     frames = None
@@ -210,7 +229,9 @@ def plan(
     # a tracker measures a point: position by default (--axes x,y,z,rx,ry,rz for a pose tracker)
     task = Task.create(robot, frame, axes or "x,y,z", joint_names, square=False)
     selection = None if params is None else params.split(",")
-    measurement = measurement_model(robot, task, model, base, marker, selection, None, frames)
+    torques = None if torques_urdf is None else load_robot(urdf=torques_urdf)
+    measurement = measurement_model(robot, task, model, base, marker, selection, None, frames,
+                                    compliance, torques)  # fmt: skip
     rotation_noise = orientation_noise if measurement.orientation_rows else None
     if evaluate_path is not None:
         Q = read_configurations(evaluate_path, robot, task)

@@ -68,13 +68,7 @@ def perturbation(
     :func:`adaptkin.calibration.posture_prior.prior_std` (the posture design's prior); zero on
     gravity compliances (their true values are given: ``true_compliance``)."""
     rng = np.random.default_rng(seed)
-    rigid = [k for k, p in enumerate(geometry.parameters) if p.kind != "compliance"]
-    std = np.zeros(geometry.size)  # a compliance's true value is given, not drawn
-    if len(rigid) == geometry.size:
-        std = prior_std(geometry, perturb, perturb_angle)
-    elif rigid:
-        sub = GeometricModel(geometry.robot, geometry.frame, [geometry.names[k] for k in rigid])
-        std[rigid] = prior_std(sub, perturb, perturb_angle)
+    std = prior_std(geometry, perturb, perturb_angle)  # 0 on compliances: given, not drawn
     theta = np.zeros(geometry.size)
     for k in range(geometry.size):
         theta[k] = rng.normal(0.0, std[k])

@@ -273,8 +273,8 @@ class AccuracyPrediction:
             f"identified combinations: {len(self.names)}; log det M = {self.log_det:.4g}",
         ]
         for name, unit, s in zip(self.names, self.units, self.std, strict=True):
-            factor, shown = (1e3, "mm") if unit == "m" else (1e3, "mrad")
-            out.append(f"  {name}: std {s * factor:.4g} {shown}")
+            shown = {"m": "mm", "rad": "mrad"}.get(unit, f"m{unit}")  # rad/Nm: mrad/Nm
+            out.append(f"  {name}: std {s * 1e3:.4g} {shown}")
         if self.unidentified:
             out.append("kept at nominal: " + ", ".join(self.unidentified))
         return out

@@ -101,31 +101,37 @@ def measurement_model(
     params: Sequence[str] | None = None,
     theta: np.ndarray | None = None,
     frames: Frames | None = None,
+    compliance: bool = False,
+    torques: Robot | None = None,
 ) -> MeasurementJacobian:
     """The model of a calibration of ``task`` (module docstring); ``frames`` (a calibration's
     ``frames.json``, full geometric model) places the nominal base pose and marker there, so
     that a plan for a calibrated arm is linearised where it is (the marker's offset from the
-    last joint's axis makes that joint's tilts visible).
+    last joint's axis makes that joint's tilts visible), and its gravity compliances deflect
+    the model (their torques from ``torques``, default ``robot``: the URDF they were
+    calibrated from). ``compliance`` adds the preset's compliances to the calibration
+    planned for (:func:`adaptkin.model.geometry_parameters.preset_names`).
 
     Raises:
         InvalidArgument: Unknown preset.
         NotIdentifiable: The translation selection identifies nothing with this task.
         ParameterNotFound: A pattern of ``params`` matches nothing.
     """
-    if model == "translations" and not base and not marker and frames is None:
+    if model == "translations" and not (base or marker or compliance) and frames is None:
         names = list(params) if params else chain_parameter_names(robot, task.frame)
         report = analyse(robot, ParameterSet(robot, names), task)
         return TranslationJacobian(robot, ParameterSet(robot, report.base_parameters), task)
-    patterns = list(params) if params else preset_names(robot, task.frame, model, base, marker)
-    start: dict[str, Any] = {}
+    patterns = list(params) if params else preset_names(robot, task.frame, model, base, marker,
+                                                         compliance)  # fmt: skip
+    start: dict[str, Any] = {"torques": torques}
     if frames is not None:
         if frames.marker_frame != task.frame:
             raise InvalidArgument(
                 "frames", f"its marker is in {frames.marker_frame!r}, the task frame is "
                 f"{task.frame!r}"
             )  # fmt: skip
-        start = {"base": pin.SE3(pin.rpy.rpyToMatrix(*frames.base_rpy), frames.base_xyz),
-                 "marker": frames.marker_xyz}  # fmt: skip
+        start.update(base=pin.SE3(pin.rpy.rpyToMatrix(*frames.base_rpy), frames.base_xyz),
+                     marker=frames.marker_xyz, compliance=frames.compliance)  # fmt: skip
     geometry = GeometricModel(robot, task.frame, patterns, **start)
     return GeometricJacobian(geometry, theta, orientation=task.has_orientation)
 

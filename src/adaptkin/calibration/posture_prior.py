@@ -13,7 +13,11 @@ design").
 (length`` for a parameter in metres, ``angle`` for one in radians``)``, ``scale_kind`` from
 :data:`PRIOR_KIND_SCALES` (origin translations and rotations 1, joint offsets 2, the marker 4, the
 base 10; the perturbation ``adaptkin simulate`` draws its true arm from,
-:func:`adaptkin.arms.geometric_setup.perturbation`).
+:func:`adaptkin.arms.geometric_setup.perturbation`). A gravity compliance
+(``<joint>.compliance``) is drawn at its nominal value (standard deviation 0): the model is
+linear in it, its column (the offset column times the joint's torque) moves only with the
+deflected configuration, and its true value is a stiffness, not a machining error of the
+prior's size (``simulate`` takes it as given, ``--true-compliance``).
 
 **Criterion** (Chaloner & Verdinelli 1995, "Bayesian experimental design: a review",
 *Statistical Science* 10(3), sec. 2.2, pseudo-Bayesian D-optimality): maximise the prior
@@ -89,7 +93,8 @@ def _geometry(model: MeasurementJacobian) -> GeometricModel:
 
 
 def prior_std(geometry: GeometricModel, length: float, angle: float) -> np.ndarray:
-    """Prior standard deviation per parameter (p,) [m or rad] (module docstring).
+    """Prior standard deviation per parameter (p,) [m, rad or rad/Nm] (module docstring; 0 for
+    a compliance).
 
     Raises:
         InvalidArgument: ``length`` or ``angle`` not finite and >= 0.
@@ -97,13 +102,14 @@ def prior_std(geometry: GeometricModel, length: float, angle: float) -> np.ndarr
     for name, value in (("length", length), ("angle", angle)):
         if not (np.isfinite(value) and value >= 0):
             raise InvalidArgument(name, f"must be finite and >= 0, got {value}")
-    unplanned = [p.name for p in geometry.parameters if p.kind not in PRIOR_KIND_SCALES]
+    unplanned = [p.name for p in geometry.parameters
+                 if p.kind not in PRIOR_KIND_SCALES and p.kind != "compliance"]  # fmt: skip
     if unplanned:
         raise InvalidArgument(
             "geometry", f"no posture prior for {', '.join(unplanned)}; valid kinds: "
-            f"{', '.join(PRIOR_KIND_SCALES)}"
+            f"{', '.join(PRIOR_KIND_SCALES)}, compliance (drawn at its nominal value)"
         )  # fmt: skip
-    scales = [PRIOR_KIND_SCALES[p.kind] for p in geometry.parameters]
+    scales = [PRIOR_KIND_SCALES.get(p.kind, 0.0) for p in geometry.parameters]
     units = [length if p.unit == "m" else angle for p in geometry.parameters]
     return np.array(scales) * np.array(units)
 
