@@ -6,6 +6,8 @@ within 1.5 times the batch fit on the same run (0.1 mm noise)."""
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pytest
 
@@ -84,11 +86,13 @@ def test_the_rebuild_sums_the_compliant_regressors(ur5):
     np.testing.assert_allclose(rebuild.b, b, rtol=1e-10, atol=1e-12)
 
 
-def simulated(noise_std: float):  # type: ignore[no-untyped-def]
+@functools.cache
+def simulated(noise_std: float, compliant: bool = True):  # type: ignore[no-untyped-def]
     nominal = Robot.from_urdf(get_robot("ur5").urdf_path)
     return simulate_geometry(nominal, FRAME, "x,y,z,rx,ry,rz", None, "full", base=True,
                              marker=True, duration=10.0, rate=250.0, noise_std=noise_std,
-                             true_compliance=TRUE, compliance=True)  # fmt: skip
+                             true_compliance=TRUE if compliant else None,
+                             compliance=compliant)  # fmt: skip
 
 
 def test_a_noise_free_run_converges_to_the_compliances_and_the_arm():
@@ -107,3 +111,13 @@ def test_with_noise_online_is_within_one_and_a_half_times_the_batch_fit():
     sim = simulated(1e-4)
     assert sim.held_out["online"] <= 1.5 * sim.held_out["batch"]
     assert sim.held_out["online"] < 1e-3  # against 24-96 mm nominal
+
+
+def test_a_compliant_arm_is_tracked_as_well_as_a_rigid_one():
+    """The control law's Jacobian is the compliant model's with respect to the measured joints
+    (``J(q') (I + C dtau_g/dq)``): with it, the tracking error of the compliant arm in the last
+    half of the run is that of the same run on a rigid arm (the rate's lag, about 1 mm at
+    250 Hz); without the ``C dtau_g/dq`` term it stayed 2.5 times as large."""
+    after = {c: simulated(0.0, c).tracking_after(5.0) for c in (True, False)}
+    assert after[True] is not None and after[False] is not None
+    assert after[True] <= 1.25 * after[False]

@@ -134,6 +134,38 @@ def test_theta_jacobian_with_compliances_equals_finite_differences(tmp_path):
             assert np.abs(Y[:, :, columns]).max() > 1.0  # m per rad/Nm: the columns are not empty
 
 
+def test_q_jacobian_with_compliances_equals_finite_differences(tmp_path):
+    """``J = dx/dq`` with respect to the measured joints, through the deflection ``q' = q + C
+    tau_g(q)``: the control law's Jacobian (``J(q') (I + C dtau_g/dq)``)."""
+    for geometry in models(tmp_path):
+        rng = np.random.default_rng(9)
+        theta = rng.normal(0.0, 0.01, geometry.size)
+        columns = [k for k, _ in geometry.compliances]
+        theta[columns] = rng.normal(0.0, 5e-3, len(columns))
+        lin = geometry.linearize(theta)
+        model, h = geometry.robot.model, 1e-7
+        largest = 0.0
+        for q in configurations(model, 5, 10):
+            one = lin.evaluate(q)
+            rigid = lin.pinocchio_pass(lin.deflected(q.reshape(1, -1))[0][0])[0]
+            for k in range(model.nv):
+                dq = np.zeros(model.nv)
+                dq[k] = h
+                p, m = (
+                    lin.evaluate(pin.integrate(model, q, dq)),
+                    lin.evaluate(pin.integrate(model, q, -dq)),
+                )
+                fd_x = (p.x - m.x) / (2 * h)
+                fd_R = pin.log3(p.R @ m.R.T) / (2 * h)
+                np.testing.assert_allclose(one.J[:3, k], fd_x, atol=1e-6 * max(1, abs(fd_x).max()))
+                np.testing.assert_allclose(one.J[3:, k], fd_R, atol=1e-6 * max(1, abs(fd_R).max()))
+            # the deflection's own part is not round-off: J(q') alone differs
+            largest = max(
+                largest, float(np.abs(one.J[3:] - geometry.base.rotation @ rigid[3:]).max())
+            )
+        assert largest > 1e-3
+
+
 def test_patterns_select_compliances_only_by_name():
     robot = Robot.from_urdf(get_robot("ur5").urdf_path)
     names = [p.name for p in select_parameters(robot, "tool0", "shoulder_lift_joint.*")]

@@ -175,3 +175,21 @@ def measurement_batch(
             J6s[k], Ks[k], Hs[k], A_host, A_block, C, R_b, t_b, marker, marker_columns,
             base_t_columns, base_w_columns, Jr_base, x_out[k], R_out[k], Y_out[k], J, xi,
         )  # fmt: skip
+
+
+@njit(cache=True)
+def through_deflection(J6, dtau, v, c, scratch) -> None:  # type: ignore[no-untyped-def]
+    """``J6 <- J6 (I + C dtau_g/dq)`` in place: the frame Jacobian (6, nv) at the deflected
+    configuration ``q' = q + C tau_g(q)`` made the Jacobian with respect to the measured
+    joints; ``dtau`` (nv, nv) is ``dtau_g/dq`` [Nm/rad] at ``q``, ``v`` (n_c,) the deflecting
+    joints' velocity columns, ``c`` (n_c,) their compliances [rad/Nm], ``scratch`` (n_c,)
+    room for one row."""
+    n_c, nv = v.shape[0], J6.shape[1]
+    for r in range(J6.shape[0]):
+        for j in range(n_c):
+            scratch[j] = J6[r, v[j]] * c[j]
+        for k in range(nv):
+            total = 0.0
+            for j in range(n_c):
+                total += scratch[j] * dtau[v[j], k]
+            J6[r, k] += total

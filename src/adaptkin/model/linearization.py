@@ -20,7 +20,12 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
-from adaptkin._kernels.geometry import LinearizationMaps, measurement_batch, measurement_eval
+from adaptkin._kernels.geometry import (
+    LinearizationMaps,
+    measurement_batch,
+    measurement_eval,
+    through_deflection,
+)
 from adaptkin.exceptions import URDFError
 from adaptkin.model.chain_passes import CHUNK, ChainPasses
 from adaptkin.model.compliance import deflect, gravity_torques
@@ -130,6 +135,7 @@ class Linearization:
         self._comp_of = np.array([d for d, (_, _, k, _) in enumerate(deflecting)
                                   if k is not None], dtype=np.int64)  # fmt: skip
         self._comp_values = np.array(list(geometry.compliance_values(theta).values()))
+        self._row = np.empty(len(self._comp_values))  # through_deflection's scratch
         # A in the kernel's sparse form: each column has one non-zero 6-row block, its host's
         nonzero = np.any(self._A.reshape(nj, 6, p) != 0.0, axis=1)  # (joint block, column)
         first = np.argmax(nonzero, axis=0)
@@ -211,7 +217,8 @@ class Linearization:
         """The online passes' torque model, its own Data, the deflecting joints' velocity
         columns, and their slots in ``q`` (None when one is continuous: :meth:`deflected` turns
         its ``(cos, sin)``). :meth:`step_pass` uses them for one configuration, one
-        ``computeGeneralizedGravity`` and an addition, without the per-call index lists and
+        ``computeGeneralizedGravityDerivatives`` (the torques and their derivatives) and an
+        addition, without the per-call index lists and
         cache key of :meth:`deflected` (going through it for the rebuild's points too raised
         the compliant bench case's p99 from 150-176 us to 193-206 us in two runs)."""
         if self._step is None:
@@ -226,22 +233,37 @@ class Linearization:
         self, q: np.ndarray, scales: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """:meth:`pinocchio_pass` at the full configuration ``q`` deflected by the
-        compliances (:meth:`deflected`), the gravity torques [Nm] of :attr:`scaled_columns`'
-        joints written into ``scales`` (n_c,): the online step's pass
+        compliances (:meth:`deflected`), its Jacobian with respect to the measured joints
+        (:meth:`_through_deflection`: the control law's), the gravity torques [Nm] of
+        :attr:`scaled_columns`' joints written into ``scales`` (n_c,): the online step's pass
         (:mod:`adaptkin._kernels.geometric_step`); :meth:`pinocchio_pass` itself for a rigid
         model."""
         if not self.geometry.deflecting:
             return self.pinocchio_pass(q)
         model, data, v, one = self._online()
+        dtau = pin.computeGeneralizedGravityDerivatives(model, data, q)  # and data.g, tau_g(q)
         if one is None:
             q_d, tau = self.deflected(q.reshape(1, -1))
             scales[:] = tau[0, self._comp_of]
-            return self.pinocchio_pass(q_d[0])
-        tau = pin.computeGeneralizedGravity(model, data, q).take(v)
-        q_d = q.copy()
-        q_d[one] += tau * self._comp_values
-        scales[:] = tau.take(self._comp_of)
-        return self.pinocchio_pass(q_d)
+            J6, K, H = self.pinocchio_pass(q_d[0])
+        else:
+            tau = data.g.take(v)
+            q_d = q.copy()
+            q_d[one] += tau * self._comp_values
+            scales[:] = tau.take(self._comp_of)
+            J6, K, H = self.pinocchio_pass(q_d)
+        return self._through_deflection(J6, dtau, v), K, H
+
+    def _through_deflection(self, J6: np.ndarray, dtau: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """The frame Jacobian with respect to the *measured* joints: ``x(q) = f(q')``, ``q' = q
+        + C tau_g(q)``, so ``dx/dq = J(q') (I + C dtau_g/dq)``; ``J6`` is ``J(q')`` (6, nv),
+        ``dtau`` Pinocchio's ``dtau_g/dq`` (nv, nv) at ``q``, ``v`` the deflecting joints'
+        velocity columns, ``C`` their compliances at ``theta_L``; ``J6`` (Pinocchio's, a new
+        array per pass) is changed in place, by the compiled
+        :func:`adaptkin._kernels.geometry.through_deflection` (the same in numpy operations
+        took 12 us a step)."""
+        through_deflection(J6, dtau, v, self._comp_values, self._row)
+        return J6
 
     def deflected_passes(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(H, K, scales (K, n_c))``: :meth:`frame_passes` at the configurations ``q``
@@ -302,9 +324,15 @@ class Linearization:
         """Prediction, ``theta``-Jacobian and ``q``-Jacobian at the full configuration ``q``
         (one Pinocchio pass and :func:`adaptkin._kernels.geometry.measurement_eval`). The
         returned arrays are new. With compliances, at the deflected configuration
-        (:meth:`deflected`; ``J`` is the geometric model's there)."""
-        q_d, tau = self.deflected(np.asarray(q, dtype=float).reshape(1, -1))
+        (:meth:`deflected`), ``J`` with respect to the measured joints, through the deflection
+        (:meth:`_through_deflection`)."""
+        q = np.asarray(q, dtype=float)
+        q_d, tau = self.deflected(q.reshape(1, -1))
         J6, K, H = self.pinocchio_pass(q_d[0])
+        if self.geometry.deflecting:
+            model, data, v, _ = self._online()
+            dtau = pin.computeGeneralizedGravityDerivatives(model, data, q)
+            J6 = self._through_deflection(J6, dtau, v)
         x, R = np.empty(3), np.empty((3, 3))
         Y, J = np.empty((6, self.geometry.size)), np.empty((6, self.model.nv))
         measurement_eval(
