@@ -166,6 +166,26 @@ def test_q_jacobian_with_compliances_equals_finite_differences(tmp_path):
         assert largest > 1e-3
 
 
+def test_the_online_pass_takes_the_same_jacobian_with_a_continuous_joint(tmp_path):
+    """The online step's pass (``step_pass``; with a continuous joint its slow path, the
+    deflection turning ``(cos, sin)``) gives the controller the Jacobian ``evaluate`` gives."""
+    from adaptkin.control.geometric_controller import GeometricController
+    from adaptkin.model.task import Task
+
+    geometry = list(models(tmp_path))[1]
+    assert any(j.nq == 2 for j in geometry.robot.model.joints[1:])
+    rng = np.random.default_rng(11)
+    theta = rng.normal(0.0, 0.01, geometry.size)
+    theta[[k for k, _ in geometry.compliances]] = 5e-3
+    robot = geometry.robot
+    task = Task.create(robot, geometry.frame, "x,y,z", robot.one_dof_joint_names, square=False)
+    ctl = GeometricController(geometry, task, theta_initial=theta)
+    lin = geometry.linearize(theta)
+    for k, q in enumerate(configurations(robot.model, 3, 12)):
+        ctl.step(0.01 * k, q, None, np.zeros(3), np.zeros(3))
+        np.testing.assert_allclose(ctl.arrays.Jq, lin.evaluate(q).J, atol=1e-12)
+
+
 def test_patterns_select_compliances_only_by_name():
     robot = Robot.from_urdf(get_robot("ur5").urdf_path)
     names = [p.name for p in select_parameters(robot, "tool0", "shoulder_lift_joint.*")]
