@@ -73,7 +73,9 @@ def test_a_compliant_truth_is_found_and_its_compliances_estimated_at_one_step(ur
     assert test is not None and test.p_value < 1e-12 and test.gain > 0.5
     assert test.rms[0] == pytest.approx(fit.rms, rel=1e-9)  # the fit's own RMS
     for joint, value in TRUE.items():
-        assert test.step[test.joints.index(joint)] == pytest.approx(value, rel=0.05)
+        k = test.joints.index(joint)
+        assert test.step[k] == pytest.approx(value, rel=0.05)
+        assert abs(test.step[k] - value) < 4 * test.std[k]
     hint = compliance_hint(test)
     assert hint is not None and "--compliance" in hint
     largest = sorted(test.joints, key=lambda j: -test.effect[test.joints.index(j)])[:2]
@@ -98,6 +100,49 @@ def test_identify_suggests_compliances_only_for_a_rigid_model(ur5, tmp_path) -> 
                                   compare=False, compliance=True)  # fmt: skip
     assert compliant.compliance_test is None
     assert not any("--compliance" in w for w in compliant.warnings)
+
+
+def test_identify_sessions_tests_compliances_shared_by_the_sessions(ur5) -> None:
+    """Two sessions in two tracker frames of the compliant arm: the rigid pooled fit says so,
+    and its one-step compliances (shared) are the true ones; the compliant fit does not."""
+    from adaptkin.calibration.session_identification import identify_sessions
+
+    robot, _, q, _, x = ur5
+    names = preset_names(robot, FRAME, "full", True, True, True)
+    compliant = GeometricModel(robot, FRAME, names)
+    theta = np.zeros(compliant.size)
+    for joint, value in TRUE.items():
+        theta[compliant.names.index(f"{joint}.compliance")] = value
+    moved = theta.copy()
+    for k, p in enumerate(compliant.parameters):
+        if p.kind == "base":
+            moved[k] = 0.3 if p.axis < 3 else 0.2
+    rng = np.random.default_rng(8)
+    second, _, _ = predict(compliant, moved, q[30:])
+    joints = tuple(robot.model.names[1:])
+    logs = [
+        MeasurementLog(np.arange(30.0), joints, q[:30], ("x", "y", "z"),
+                       x[:30] + rng.normal(0.0, 1e-4, (30, 3))),
+        MeasurementLog(np.arange(30.0), joints, q[30:], ("x", "y", "z"),
+                       second + rng.normal(0.0, 1e-4, (30, 3))),
+    ]  # fmt: skip
+    rigid = identify_sessions(robot, FRAME, logs, ["a", "b"], "full", prior_scales=(None,),
+                              compare=False)  # fmt: skip
+    test = rigid.compliance_test
+    assert test is not None and test.p_value < 1e-12
+    assert any("--compliance" in w for w in rigid.warnings)
+    assert rigid.summary()["compliance_score_test"]["dof"] == list(test.dof)
+    # one Gauss-Newton step from the rigid optimum (which absorbed part of the deflection into
+    # the geometry and the two base poses, 6 mm of residual): within four standard deviations
+    for joint, value in TRUE.items():
+        k = test.joints.index(joint)
+        assert abs(test.step[k] - value) < 4 * test.std[k]
+    lift = test.joints.index("shoulder_lift_joint")
+    assert test.std[lift] < 0.1 * abs(TRUE["shoulder_lift_joint"])  # determined, not noise
+    fitted = identify_sessions(robot, FRAME, logs, ["a", "b"], "full", prior_scales=(None,),
+                               compare=False, compliance=True)  # fmt: skip
+    assert fitted.compliance_test is None
+    assert not any("--compliance" in w for w in fitted.warnings)
 
 
 def test_no_test_without_masses(tmp_path) -> None:

@@ -37,6 +37,7 @@ from scipy import stats
 
 from adaptkin.calibration.geometric_fit import GeometryFit
 from adaptkin.calibration.geometric_lm import residuals
+from adaptkin.calibration.geometric_sessions import SessionGeometry
 from adaptkin.model.compliance import carried_mass
 from adaptkin.model.geometric_model import GeometricModel
 from adaptkin.model.geometry_parameters import available_parameters
@@ -54,6 +55,8 @@ class ComplianceTest:
     Attributes:
         joints: The joints whose compliances were tested (revolute chain joints with mass).
         step: The one-step estimate of each compliance [rad/Nm].
+        std: Its standard deviation from the residual noise [rad/Nm] (of the minimum-norm
+            step when the compliances' columns are dependent).
         effect: RMS over the observations of the prediction's change by each compliance's
             step alone beyond what the fitted columns explain, ``|(P C)_j step_j| / sqrt(K)``
             [m].
@@ -65,6 +68,7 @@ class ComplianceTest:
 
     joints: list[str]
     step: np.ndarray
+    std: np.ndarray
     effect: np.ndarray
     rms: tuple[float, float]
     f: float
@@ -74,6 +78,7 @@ class ComplianceTest:
     def to_dict(self) -> dict[str, object]:
         """JSON-ready fields."""
         return {"joints": self.joints, "step_rad_per_Nm": self.step.tolist(),
+                "std_rad_per_Nm": self.std.tolist(),
                 "effect_m": self.effect.tolist(), "rms_m": list(self.rms), "f": self.f,
                 "dof": list(self.dof), "p_value": self.p_value}  # fmt: skip
 
@@ -84,7 +89,7 @@ class ComplianceTest:
 
 
 def compliance_test(
-    geometry: GeometricModel,
+    geometry: GeometricModel | SessionGeometry,
     fit: GeometryFit,
     q: np.ndarray,
     x: np.ndarray,
@@ -97,22 +102,28 @@ def compliance_test(
     ``q``, ``x``, ``R`` that ``keep`` keeps (default ``fit.keep``: the fit's own observations;
     a subsample of them with the mask's rows). None when ``geometry`` has compliances already,
     the chain has no revolute joint with mass, the compliances do not move the prediction
-    beyond the fitted columns, or too few rows remain."""
-    if any(p.kind == "compliance" for p in geometry.parameters) or geometry.deflecting:
+    beyond the fitted columns, or too few rows remain. A
+    :class:`~adaptkin.calibration.geometric_sessions.SessionGeometry` (several sessions, ``q``
+    with their index column) is tested with compliances shared by the sessions."""
+    one = geometry.geometry if isinstance(geometry, SessionGeometry) else geometry
+    if any(p.kind == "compliance" for p in one.parameters) or one.deflecting:
         return None
-    masses = carried_mass(geometry.torques.model)
-    robot, joint_of = geometry.robot, {j.name: j.joint_id for j in geometry.chain}
-    extra = [p.name for p in available_parameters(robot, geometry.frame)
+    masses = carried_mass(one.torques.model)
+    robot, joint_of = one.robot, {j.name: j.joint_id for j in one.chain}
+    extra = [p.name for p in available_parameters(robot, one.frame)
              if p.kind == "compliance" and masses[joint_of[p.owner]] > 0.0]  # fmt: skip
     if not extra:
         return None
-    extended = GeometricModel(robot, geometry.frame, geometry.names + extra, base=geometry.base,
-                              marker=geometry.marker, torques=geometry.torques)  # fmt: skip
+    extended_one = GeometricModel(robot, one.frame, one.names + extra, base=one.base,
+                                  marker=one.marker, torques=one.torques)  # fmt: skip
+    extended: GeometricModel | SessionGeometry = extended_one
+    if isinstance(geometry, SessionGeometry):
+        extended = SessionGeometry(extended_one, geometry.sessions, geometry.per_session)
     theta = np.zeros(extended.size)
     column = {name: k for k, name in enumerate(extended.names)}
     theta[[column[n] for n in geometry.names]] = fit.theta
     keep = np.asarray(fit.keep if keep is None else keep, dtype=bool)
-    r, J = residuals(extended, theta, q[keep], x[keep], None if R is None else R[keep],
+    r, J = residuals(extended, theta, q[keep], x[keep], None if R is None else R[keep],  # type: ignore[arg-type]
                      orientation_weight)  # fmt: skip
     r, J = r.reshape(-1), J.reshape(-1, extended.size)
     A = J[:, [column[geometry.names[k]] for k in fit.fitted]]
@@ -135,11 +146,13 @@ def compliance_test(
     remain = max(rest - drop, 1e-300)
     f = (drop / rank) / (remain / (n - a - rank))
     step = (Vt[:rank].T @ (proj / sc[:rank])) / scale
+    sigma2 = remain / (n - a - rank)
+    std = np.sqrt(sigma2 * np.sum((Vt[:rank] / sc[:rank, None]) ** 2, axis=0)) / scale
     K = int(keep.sum())  # per observation, as the fit's RMS: sqrt(mean |e_k|^2)
     rms = (float(np.sqrt(r @ r / K)), float(np.sqrt((r @ r - drop) / K)))
     effect = np.linalg.norm(PC * step, axis=0) / np.sqrt(K)
     p_value = float(stats.f.sf(f, rank, n - a - rank))
-    return ComplianceTest([n.removesuffix(".compliance") for n in extra], step, effect, rms, f,
+    return ComplianceTest([n.removesuffix(".compliance") for n in extra], step, std, effect, rms, f,
                           (rank, n - a - rank), p_value)  # fmt: skip
 
 
@@ -151,8 +164,8 @@ def compliance_hint(
     if test is None or test.p_value >= level or test.gain < min_gain:
         return None
     order = np.argsort(-test.effect)[:4]
-    largest = ", ".join(f"{test.joints[k]} {test.step[k] * 1e3:.2g} mrad/Nm "
-                        f"({test.effect[k] * 1e3:.2g} mm)" for k in order)  # fmt: skip
+    largest = ", ".join(f"{test.joints[k]} {test.step[k] * 1e3:.2g} +- {test.std[k] * 1e3:.2g} "
+                        f"mrad/Nm ({test.effect[k] * 1e3:.2g} mm)" for k in order)  # fmt: skip
     return (
         f"the residuals follow the joints' gravity torques: gravity compliances would lower "
         f"the training RMS from {test.rms[0] * 1e3:.3g} to {test.rms[1] * 1e3:.3g} mm at first "

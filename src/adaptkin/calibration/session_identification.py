@@ -25,6 +25,7 @@ import numpy as np
 import pinocchio as pin
 from threadpoolctl import threadpool_limits
 
+from adaptkin.calibration.compliance_hint import ComplianceTest, compliance_hint, compliance_test
 from adaptkin.calibration.frames_file import write_frames
 from adaptkin.calibration.geometric_cross_validation import (
     PRIOR_SCALES,
@@ -68,7 +69,10 @@ class SessionIdentification:
         warnings: A prior scale left out of the choice because its fold fits stopped short
             (:func:`~adaptkin.calibration.geometric_cross_validation.choose_prior_scale`), a
             final fit that stopped at the step limit
-            (:func:`~adaptkin.calibration.result_checks.unconverged_warning`).
+            (:func:`~adaptkin.calibration.result_checks.unconverged_warning`), the
+            compliances' note or, for a rigid model whose residuals follow the gravity torques,
+            the suggestion to fit them (:mod:`adaptkin.calibration.compliance_hint`).
+        compliance_test: That score test (None when the model has compliances).
     """
 
     sessions: SessionGeometry
@@ -80,6 +84,7 @@ class SessionIdentification:
     comparison: dict[str, float] = field(default_factory=dict)
     orientation_weight: float | None = None
     warnings: list[str] = field(default_factory=list)
+    compliance_test: ComplianceTest | None = None
 
     def summary(self) -> dict[str, Any]:
         """JSON-ready results."""
@@ -103,6 +108,7 @@ class SessionIdentification:
             "iterations": fit.iterations,
             "converged": fit.converged,
             "warnings": self.warnings,
+            "compliance_score_test": test.to_dict() if (test := self.compliance_test) else None,
         }
 
     def lines(self) -> list[str]:
@@ -255,6 +261,9 @@ def _identify_sessions(
     weight = None if R_all is None else final.orientation_weight
     stalled = unconverged_warning(fit, combined, final.max_iterations)
     noted = compliance_note(fit, combined)  # type: ignore[arg-type]
-    warnings = [note for note in (choice.note, stalled, noted) if note is not None]
+    test = compliance_test(combined, fit, q_all, x_all, R_all, final.orientation_weight,
+                           final.rcond)  # fmt: skip
+    notes = (choice.note, stalled, noted, compliance_hint(test))
+    warnings = [note for note in notes if note is not None]
     return SessionIdentification(combined, fit, names, chosen, cv, rms, comparison, weight,
-                                 warnings)  # fmt: skip
+                                 warnings, test)  # fmt: skip
