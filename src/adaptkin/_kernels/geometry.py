@@ -193,3 +193,17 @@ def through_deflection(J6, dtau, v, c, scratch) -> None:  # type: ignore[no-unty
             for j in range(n_c):
                 total += scratch[j] * dtau[v[j], k]
             J6[r, k] += total
+
+
+@njit(cache=True)
+def deflect_one(q, g, v, slots, c, comp_of, q_d, scales) -> None:  # type: ignore[no-untyped-def]
+    """One configuration deflected by the compliances (joints with one configuration slot):
+    ``q_d = q``, then ``q_d[slots[j]] += c[j] g[v[j]]`` for each deflecting joint ``j`` (``g``
+    the generalised gravity torques [Nm], ``v`` the joints' velocity columns, ``c`` their
+    compliances [rad/Nm]), and ``scales[k] = g[v[comp_of[k]]]``, the torques of the estimated
+    compliances."""
+    q_d[:] = q
+    for j in range(v.shape[0]):
+        q_d[slots[j]] += c[j] * g[v[j]]
+    for k in range(comp_of.shape[0]):
+        scales[k] = g[v[comp_of[k]]]

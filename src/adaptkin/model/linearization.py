@@ -22,6 +22,7 @@ import pinocchio as pin
 
 from adaptkin._kernels.geometry import (
     LinearizationMaps,
+    deflect_one,
     measurement_batch,
     measurement_eval,
     through_deflection,
@@ -136,6 +137,7 @@ class Linearization:
                                   if k is not None], dtype=np.int64)  # fmt: skip
         self._comp_values = np.array(list(geometry.compliance_values(theta).values()))
         self._row = np.empty(len(self._comp_values))  # through_deflection's scratch
+        self._q_deflected = np.empty(self.model.nq)  # step_pass's deflected configuration
         # A in the kernel's sparse form: each column has one non-zero 6-row block, its host's
         nonzero = np.any(self._A.reshape(nj, 6, p) != 0.0, axis=1)  # (joint block, column)
         first = np.argmax(nonzero, axis=0)
@@ -247,10 +249,8 @@ class Linearization:
             scales[:] = tau[0, self._comp_of]
             J6, K, H = self.pinocchio_pass(q_d[0])
         else:
-            tau = data.g.take(v)
-            q_d = q.copy()
-            q_d[one] += tau * self._comp_values
-            scales[:] = tau.take(self._comp_of)
+            q_d = self._q_deflected
+            deflect_one(q, data.g, v, one, self._comp_values, self._comp_of, q_d, scales)
             J6, K, H = self.pinocchio_pass(q_d)
         return self._through_deflection(J6, dtau, v), K, H
 
