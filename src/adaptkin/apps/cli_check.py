@@ -9,7 +9,7 @@ from pathlib import Path
 
 import click
 
-from adaptkin.apps.cli_common import library_errors
+from adaptkin.apps.cli_common import library_errors, torques_urdf_option
 
 
 @click.command()
@@ -25,9 +25,7 @@ from adaptkin.apps.cli_common import library_errors
               help="the calibration's log: warn where --log leaves its joint range")  # fmt: skip
 @click.option("--json", "json_path", type=click.Path(path_type=Path),
               help="also write the figures to this JSON file")  # fmt: skip
-@click.option("--torques-urdf", type=click.Path(exists=True, dir_okay=False, path_type=Path),
-              help="with a frames.json holding gravity compliances: the URDF they were "
-              "calibrated from, whose gravity torques they refer to (default: --urdf)")  # fmt: skip
+@torques_urdf_option
 @library_errors
 def check(
     urdf: Path, frames_path: Path | None, frame: str | None, log_path: Path,

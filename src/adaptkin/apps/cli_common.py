@@ -113,6 +113,16 @@ common = [
 ]
 
 
+#: ``--torques-urdf``: for ``identify``, ``plan`` and ``check`` with a ``frames.json`` holding
+#: gravity compliances, the URDF whose gravity torques they refer to.
+torques_urdf_option = click.option(
+    "--torques-urdf",
+    type=click.Path(exists=True, dir_okay=False, path_type=Path),
+    help="with a frames.json holding gravity compliances: the URDF they were calibrated from, "
+    "whose gravity torques they refer to (default: --urdf's)",
+)
+
+
 def with_common(command: Callable[..., Any]) -> Callable[..., Any]:
     """The options of a simulation: duration, rate, noise, seed, output, figures, views."""
     for option in reversed(common):

@@ -16,7 +16,7 @@ import click
 import numpy as np
 
 from adaptkin.apps.cli_bag import bag_input, bag_options
-from adaptkin.apps.cli_common import library_errors, output_folder
+from adaptkin.apps.cli_common import library_errors, output_folder, torques_urdf_option
 from adaptkin.apps.cli_sessions import identify_sessions_command
 from adaptkin.calibration.identifiability import chain_parameter_names
 from adaptkin.exceptions import InvalidArgument
@@ -111,12 +111,7 @@ if TYPE_CHECKING:
     help="a previous calibration's frames.json: the base pose and the marker start there (with "
     "--urdf its calibrated.urdf and --base --params 'base.*': re-register a moved tracker)",
 )
-@click.option(
-    "--torques-urdf",
-    type=click.Path(exists=True, dir_okay=False, path_type=Path),
-    help="with --frames holding gravity compliances: the URDF they were calibrated from, whose "
-    "gravity torques they refer to (default: --urdf's)",
-)
+@torques_urdf_option
 @click.option(
     "--session",
     "session_paths",

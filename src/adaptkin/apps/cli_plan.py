@@ -31,7 +31,7 @@ import click
 import numpy as np
 from rich.console import Console
 
-from adaptkin.apps.cli_common import library_errors, robot_options
+from adaptkin.apps.cli_common import library_errors, robot_options, torques_urdf_option
 from adaptkin.exceptions import InvalidArgument
 from adaptkin.model.robot import Robot
 from adaptkin.model.task import Task
@@ -131,12 +131,7 @@ def read_configurations(
     help="a calibration's frames.json (--urdf its calibrated.urdf): the base pose and marker "
     "the model is linearised at (full geometric model), and its gravity compliances",
 )
-@click.option(
-    "--torques-urdf",
-    type=click.Path(exists=True, dir_okay=False, path_type=Path),
-    help="with --frames holding gravity compliances: the URDF they were calibrated from, whose "
-    "gravity torques they refer to (default: --urdf's)",
-)
+@torques_urdf_option
 @click.option("--noise", type=float, default=1e-4, show_default=True, help="position noise std [m]")
 @click.option(
     "--orientation-noise",
