@@ -152,7 +152,8 @@ def compliance_test(
     rms = (float(np.sqrt(r @ r / K)), float(np.sqrt((r @ r - drop) / K)))
     effect = np.linalg.norm(PC * step, axis=0) / np.sqrt(K)
     p_value = float(stats.f.sf(f, rank, n - a - rank))
-    return ComplianceTest([n.removesuffix(".compliance") for n in extra], step, std, effect, rms, f,
+    joints = [name.removesuffix(".compliance") for name in extra]
+    return ComplianceTest(joints, step, std, effect, rms, f,
                           (rank, n - a - rank), p_value)  # fmt: skip
 
 
