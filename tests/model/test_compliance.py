@@ -166,9 +166,10 @@ def test_q_jacobian_with_compliances_equals_finite_differences(tmp_path):
         assert largest > 1e-3
 
 
-def test_the_online_pass_takes_the_same_jacobian_with_a_continuous_joint(tmp_path):
-    """The online step's pass (``step_pass``; with a continuous joint its slow path, the
-    deflection turning ``(cos, sin)``) gives the controller the Jacobian ``evaluate`` gives."""
+def test_the_online_pass_evaluates_the_model_with_a_continuous_joint(tmp_path):
+    """The online step's pass (``step_pass``, its compiled deflection turning a continuous
+    joint's ``(cos, sin)``) gives the controller the point, regressor and Jacobian that
+    ``evaluate`` gives."""
     from adaptkin.control.geometric_controller import GeometricController
     from adaptkin.model.task import Task
 
@@ -183,7 +184,10 @@ def test_the_online_pass_takes_the_same_jacobian_with_a_continuous_joint(tmp_pat
     lin = geometry.linearize(theta)
     for k, q in enumerate(configurations(robot.model, 3, 12)):
         ctl.step(0.01 * k, q, None, np.zeros(3), np.zeros(3))
-        np.testing.assert_allclose(ctl.arrays.Jq, lin.evaluate(q).J, atol=1e-12)
+        expected = lin.evaluate(q)
+        np.testing.assert_allclose(ctl.arrays.Jq, expected.J, atol=1e-12)
+        np.testing.assert_allclose(ctl.arrays.x, expected.x, atol=1e-13)
+        np.testing.assert_allclose(ctl.arrays.Y6, expected.Y, atol=1e-12)
 
 
 def test_patterns_select_compliances_only_by_name():

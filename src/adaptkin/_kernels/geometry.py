@@ -8,6 +8,7 @@ difference test holds the result to the model.
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -196,14 +197,21 @@ def through_deflection(J6, dtau, v, c, scratch) -> None:  # type: ignore[no-unty
 
 
 @njit(cache=True)
-def deflect_one(q, g, v, slots, c, comp_of, q_d, scales) -> None:  # type: ignore[no-untyped-def]
-    """One configuration deflected by the compliances (joints with one configuration slot):
-    ``q_d = q``, then ``q_d[slots[j]] += c[j] g[v[j]]`` for each deflecting joint ``j`` (``g``
-    the generalised gravity torques [Nm], ``v`` the joints' velocity columns, ``c`` their
-    compliances [rad/Nm]), and ``scales[k] = g[v[comp_of[k]]]``, the torques of the estimated
-    compliances."""
+def deflect_one(q, g, v, slots, widths, c, comp_of, q_d, scales) -> None:  # type: ignore[no-untyped-def]
+    """One configuration deflected by the compliances: ``q_d = q``, then each deflecting
+    joint ``j`` turned by ``a = c[j] g[v[j]]`` (``g`` the generalised gravity torques [Nm],
+    ``v`` the joints' velocity columns, ``c`` their compliances [rad/Nm]): added at
+    ``slots[j]`` for a one-slot joint (``widths[j] == 1``), its ``(cos, sin)`` rotated for a
+    continuous one (``widths[j] == 2``), as :func:`adaptkin.model.compliance.deflect`; and
+    ``scales[k] = g[v[comp_of[k]]]``, the torques of the estimated compliances."""
     q_d[:] = q
     for j in range(v.shape[0]):
-        q_d[slots[j]] += c[j] * g[v[j]]
+        a, s = c[j] * g[v[j]], slots[j]
+        if widths[j] == 1:
+            q_d[s] += a
+        else:
+            ca, sa = math.cos(a), math.sin(a)
+            q_d[s] = ca * q[s] - sa * q[s + 1]
+            q_d[s + 1] = sa * q[s] + ca * q[s + 1]
     for k in range(comp_of.shape[0]):
         scales[k] = g[v[comp_of[k]]]

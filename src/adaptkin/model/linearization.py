@@ -78,7 +78,7 @@ class Linearization:
         # checked once: has_mimic walks the joints (about 13 us), too slow for every step
         self._mimic = has_mimic(model)
         self._chain: ChainPasses | None = None  # built at the first evaluate_many
-        self._step: tuple[pin.Model, pin.Data, np.ndarray, np.ndarray | None] | None = None
+        self._step: tuple[pin.Model, pin.Data, np.ndarray, np.ndarray] | None = None
         if self.frame_id >= model.nframes:  # pragma: no cover - same URDF, same names
             raise URDFError(f"frame {geometry.frame!r} lost when rebuilding the model")
         self.base = geometry.base_pose(theta)
@@ -215,20 +215,20 @@ class Linearization:
         its joint's gravity torque (:meth:`step_pass`, :meth:`deflected_passes`)."""
         return np.array(self._comp_columns, dtype=np.int64)
 
-    def _online(self) -> tuple[pin.Model, pin.Data, np.ndarray, np.ndarray | None]:
+    def _online(self) -> tuple[pin.Model, pin.Data, np.ndarray, np.ndarray]:
         """The online passes' torque model, its own Data, the deflecting joints' velocity
-        columns, and their slots in ``q`` (None when one is continuous: :meth:`deflected` turns
-        its ``(cos, sin)``). :meth:`step_pass` uses them for one configuration, one
-        ``computeGeneralizedGravityDerivatives`` (the torques and their derivatives) and an
-        addition, without the per-call index lists and
-        cache key of :meth:`deflected` (going through it for the rebuild's points too raised
-        the compliant bench case's p99 from 150-176 us to 193-206 us in two runs)."""
+        columns, and their slots in ``q`` and widths (2, n_d): rows ``idx_q`` and ``nq`` (2 for a
+        continuous joint's ``(cos, sin)``). :meth:`step_pass` uses them for one configuration, one
+        ``computeGeneralizedGravityDerivatives`` (the torques and their derivatives) and one
+        compiled deflection, without the per-call index lists and cache key of
+        :meth:`deflected` (going through it for the rebuild's points too raised the compliant
+        bench case's p99 from 150-176 us to 193-206 us in two runs)."""
         if self._step is None:
             model = self.geometry.torques.model
             joints = [self.model.joints[j] for _, j, _, _ in self.geometry.deflecting]
             v = np.array([model.joints[j].idx_v for _, j, _, _ in self.geometry.deflecting])
-            one = np.array([j.idx_q for j in joints]) if all(j.nq == 1 for j in joints) else None
-            self._step = (model, model.createData(), v, one)
+            slots = np.array([[j.idx_q for j in joints], [j.nq for j in joints]], dtype=np.int64)
+            self._step = (model, model.createData(), v, slots)
         return self._step
 
     def step_pass(
@@ -242,16 +242,12 @@ class Linearization:
         model."""
         if not self.geometry.deflecting:
             return self.pinocchio_pass(q)
-        model, data, v, one = self._online()
+        model, data, v, slots = self._online()
         dtau = pin.computeGeneralizedGravityDerivatives(model, data, q)  # and data.g, tau_g(q)
-        if one is None:
-            q_d, tau = self.deflected(q.reshape(1, -1))
-            scales[:] = tau[0, self._comp_of]
-            J6, K, H = self.pinocchio_pass(q_d[0])
-        else:
-            q_d = self._q_deflected
-            deflect_one(q, data.g, v, one, self._comp_values, self._comp_of, q_d, scales)
-            J6, K, H = self.pinocchio_pass(q_d)
+        q_d = self._q_deflected
+        deflect_one(q, data.g, v, slots[0], slots[1], self._comp_values, self._comp_of, q_d,
+                    scales)  # fmt: skip
+        J6, K, H = self.pinocchio_pass(q_d)
         return self._through_deflection(J6, dtau, v), K, H
 
     def _through_deflection(self, J6: np.ndarray, dtau: np.ndarray, v: np.ndarray) -> np.ndarray:
