@@ -6,9 +6,9 @@ estimate ``theta``. Adding the compliances ``c`` of the revolute chain joints th
 (``q_true = q + offset + c tau_g(q)``, :mod:`adaptkin.model.compliance`) changes the
 prediction, at first order, by ``C dc``: ``C``'s column of joint ``j`` is that joint's offset
 column times its gravity torque ``tau_j(q)`` [Nm] at each observation, the compliances'
-Jacobian at ``c = 0``. With ``A`` the Jacobian of the columns the fit moved and
-``P = I - A A^+`` the projection onto what they cannot explain, one Gauss-Newton step over both
-lowers the residual sum of squares by
+Jacobian at ``c = 0``. With ``A`` the Jacobian of the geometry's identified columns and
+``P = I - A A^+`` the projection onto what no identifiable rigid geometry explains, one
+Gauss-Newton step over both lowers the residual sum of squares by
 
 .. math::  \Delta = \| U^T P r \|^2, \qquad U \text{ an orthonormal basis of } P C,
 
@@ -24,8 +24,10 @@ It is a hint to run the compliant model (``identify --compliance``, whose model 
 scores both by cross-validation), not a choice: a load-dependent error of another kind (a
 backlash that sits on the side the load pushes it to, a bending link) passes the test too.
 
-Priors: the projection refits the moved columns freely, so under a prior the first-order gain is
-an upper bound of the prior fit's; the columns held at the prior mean are left out of ``A``.
+Priors: ``A`` holds every identified column, those a prior held at its mean too, so the test
+asks whether the compliances explain what *no* identifiable geometry does (the nested models'
+F test of the full rigid model against it plus compliances), not what a prior kept the
+geometry from fitting; the gain it reports is the compliances' alone.
 """
 
 from __future__ import annotations
@@ -126,7 +128,7 @@ def compliance_test(
     r, J = residuals(extended, theta, q[keep], x[keep], None if R is None else R[keep],  # type: ignore[arg-type]
                      orientation_weight)  # fmt: skip
     r, J = r.reshape(-1), J.reshape(-1, extended.size)
-    A = J[:, [column[geometry.names[k]] for k in fit.fitted]]
+    A = J[:, [column[geometry.names[k]] for k in fit.identified]]
     C = J[:, [column[n] for n in extra]]
     Ua = _basis(A, rcond)
     pr, PC = r - Ua @ (Ua.T @ r), C - Ua @ (Ua.T @ C)
