@@ -4,6 +4,7 @@ cross-validation, the model comparison, continuous joints."""
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -289,11 +290,67 @@ def test_a_pose_log_of_a_body_turned_from_the_frame_needs_the_frames_rotation():
     log = MeasurementLog(np.arange(80.0), tuple(entry.joints), angles,
                          ("x", "y", "z", "rx", "ry", "rz"), np.hstack([x, rotations]))  # fmt: skip
     full = identify_geometry(robot, "tool0", log, prior_scales=(None,), compare=False)
-    assert full.fit.rms < 2e-4 and not full.warnings
+    assert full.fit.rms < 2e-4
+    # its one warning: calibrated.urdf's tool0 becomes the tracked body's frame (the turn)
+    assert len(full.warnings) == 1, full.warnings
+    assert "axes are turned from those of frame 'tool0'" in full.warnings[0]
+    assert "'wrist_3_link-tool0_fixed_joint' by 1.57 rad" in full.warnings[0]
     offsets = identify_geometry(robot, "tool0", log, "offsets", prior_scales=(None,),
                                 compare=False)  # fmt: skip
     assert offsets.fit.rms > 5e-3
     assert any("axes are turned from the frame's" in w for w in offsets.warnings)
+
+
+def test_a_tracked_body_frame_carries_its_mounting_and_the_tool_frame_keeps_its_origin(tmp_path):
+    """A camera frame added below tool0 (identity origin), the camera turned 0.9 rad from it:
+    the fit on the camera frame turns only the camera's joint, tool0's fixed joint keeps its
+    URDF origin exactly in calibrated.urdf, and the written files predict the poses."""
+    from adaptkin.calibration.calibration_check import check_calibration
+    from adaptkin.calibration.frames_file import read_frames
+
+    entry = get_robot("ur5")
+    text = Path(entry.urdf_path).read_text().replace("</robot>", (
+        '<link name="camera"/><joint name="tool0-camera" type="fixed"><parent link="tool0"/>'
+        '<child link="camera"/><origin xyz="0 0 0" rpy="0 0 0"/></joint></robot>'))  # fmt: skip
+    urdf = tmp_path / "ur5_camera.urdf"
+    urdf.write_text(text)
+    robot = Robot.from_urdf(urdf)
+    names = preset_names(robot, "camera", "full", True, True)
+    geometry = GeometricModel(robot, "camera", names)
+    rng = np.random.default_rng(4)
+    theta = np.zeros(geometry.size)
+    for k, p in enumerate(geometry.parameters):
+        if p.kind == "base":
+            theta[k] = (1.2, -0.3, 0.2, 0.05, 0.1, -0.8)[p.axis]
+        elif p.kind == "marker":
+            theta[k] = (0.03, -0.02, 0.06)[p.axis]
+        elif p.owner == "tool0-camera" and p.kind == "rotation":
+            theta[k] = (0.9, -0.2, 0.3)[p.axis - 3]
+        elif p.owner.startswith(("shoulder", "elbow", "wrist")) and p.kind != "compliance":
+            theta[k] = rng.normal(0.0, 2e-3)
+    angles = rng.uniform(-2.5, 2.5, (60, 6))
+    q = robot.configurations(entry.joints, angles)
+    x, R, _ = predict(geometry, theta, q)
+    rotations = [pin.log3(Rk) for Rk in R]
+    log = MeasurementLog(np.arange(60.0), tuple(entry.joints), angles,
+                         ("x", "y", "z", "rx", "ry", "rz"), np.hstack([x, rotations]))  # fmt: skip
+    ident = identify_geometry(robot, "camera", log, prior_scales=(None,), compare=False)
+    assert ident.fit.rms < 1e-9
+    turned = {geometry.parameters[k].owner for k in range(geometry.size)
+              if geometry.parameters[k].kind == "rotation"
+              and geometry.parameters[k].owner in ("wrist_3_link-tool0_fixed_joint",
+                                                    "tool0-camera")
+              and abs(ident.fit.theta[k]) > 0}  # fmt: skip
+    assert turned == {"tool0-camera"}
+    assert any("'tool0-camera' by" in w for w in ident.warnings)
+    ident.write(tmp_path / "out")
+    calibrated = Robot.from_urdf(tmp_path / "out" / "calibrated.urdf")
+    fid_nominal, fid_calibrated = robot.frame_id("tool0"), calibrated.frame_id("tool0")
+    kept = calibrated.model.frames[fid_calibrated].placement
+    assert kept.isApprox(robot.model.frames[fid_nominal].placement, 1e-12)
+    check = check_calibration(calibrated, read_frames(tmp_path / "out" / "frames.json"), log)
+    assert check.rms_m < 1e-9 and check.orientation_rms_rad is not None
+    assert check.orientation_rms_rad < 1e-9
 
 
 def test_a_fit_stopped_at_the_step_limit_says_so_and_names_its_least_determined_parameters():

@@ -54,6 +54,7 @@ __all__ = [
     "identified_columns",
     "informative_columns",
     "keeping_first",
+    "mounting_rotations",
     "pivot_keys",
     "pivot_order",
     "pivoted_columns",
@@ -110,7 +111,7 @@ def preference(geometry: GeometricModel, still: Iterable[str] = ()) -> np.ndarra
     tests)."""
     still = set(still)
     moving = {j.name for j in geometry.chain if j.moving} - still
-    return np.array([
+    weights = np.array([
         1.0 if p.kind in ("base", "marker")
         else 0.98 if p.kind == "compliance"
         else (0.99 if p.kind == "translation" else 0.985) if p.owner in still
@@ -119,6 +120,7 @@ def preference(geometry: GeometricModel, still: Iterable[str] = ()) -> np.ndarra
         else 0.99
         for p in geometry.parameters
     ])  # fmt: skip
+    return weights
 
 
 def still_joints(geometry: GeometricModel, q: np.ndarray, threshold: float = 1e-12) -> list[str]:
@@ -163,10 +165,22 @@ def tool_rotations(geometry: GeometricModel) -> list[int]:
     ]  # fmt: skip
 
 
+def mounting_rotations(geometry: GeometricModel) -> list[int]:
+    """Of :func:`tool_rotations`, those of the fixed joint nearest the task frame: the three
+    span every turn of the measured body, so they carry its mounting whole (the registration
+    and the first pivot class take only them), and the fixed joints above it keep their URDF
+    origins."""
+    tool = tool_rotations(geometry)
+    nearest = geometry.parameters[tool[-1]].owner if tool else None
+    return [k for k in tool if geometry.parameters[k].owner == nearest]
+
+
 def pivot_keys(geometry: GeometricModel, still: Iterable[str] = ()) -> np.ndarray:
     """The pivot classes (int (p,)) of the batch fit's and the identifiability analysis'
-    pivoted QR: the base and the marker first, then the rotations of the tool's fixed joints
-    (:func:`tool_rotations`, the measured body's axes), then the joints' parameters by
+    pivoted QR: the base and the marker first, then the rotations of the tool's fixed joint
+    nearest the task frame (:func:`mounting_rotations`, the measured body's axes: calibrating
+    on a fixed frame added for a tracked body leaves the tool frame above it as it was), then
+    the joints' parameters (the other tool joints' rotations among them) by
     :func:`branch_keys`, and within each branch class the origin rotations and offsets of the
     joints in ``still`` after every other column.
 
@@ -196,7 +210,7 @@ def pivot_keys(geometry: GeometricModel, still: Iterable[str] = ()) -> np.ndarra
     offset that changes with the load)."""
     keys = 2 * np.asarray(branch_keys(geometry), dtype=int) + 2
     still = set(still)
-    keys[tool_rotations(geometry)] = 1
+    keys[mounting_rotations(geometry)] = 1
     for k, parameter in enumerate(geometry.parameters):
         if parameter.kind in ("base", "marker"):
             keys[k] = 0

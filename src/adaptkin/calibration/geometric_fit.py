@@ -80,6 +80,7 @@ from adaptkin.calibration.geometric_directions import (
     identified_columns,
     informative_columns,
     keeping_first,
+    mounting_rotations,
     pivot_order,
     relative_combinations,
     tool_rotations,
@@ -247,8 +248,9 @@ def fit_geometry(
             sigmas[k] = s.priors[parameter.kind]
     keep = np.ones(K, dtype=bool)
     data = (q, x, R, s.orientation_weight)
+    mounting = [] if R is None else mounting_rotations(geometry)
     frame = [k for k, par in enumerate(geometry.parameters)
-             if par.kind in ("base", "marker") or k in tool]  # fmt: skip
+             if par.kind in ("base", "marker") or k in mounting]  # fmt: skip
     if frame and len(frame) < p:  # register the marker with the base, at the nominal joints
         theta = levenberg_marquardt(geometry, theta, data, keep, sigmas, prior_mean, s, frame)[0]
     start = theta.copy()

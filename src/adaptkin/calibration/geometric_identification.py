@@ -85,6 +85,7 @@ from adaptkin.calibration.prior_choice import choose_prior
 from adaptkin.calibration.result_checks import (
     compliance_note,
     geometric_result_warnings,
+    tool_frame_note,
     torques_note,
     turns_the_frame,
     unconverged_warning,
@@ -336,11 +337,10 @@ def _identify(
                               f"columns); this one has {', '.join(log.axes)}")  # fmt: skip
     if len(q) < 2 * folds:
         raise InvalidArgument("log", f"{len(q)} measured samples; need at least {2 * folds}")
-    start: dict[str, Any] = {}
+    start: dict[str, Any] = {"torques": torques}
     if frames is not None:
-        start = {"base": pin.SE3(pin.rpy.rpyToMatrix(*frames.base_rpy), frames.base_xyz),
-                 "marker": frames.marker_xyz, "compliance": frames.compliance}  # fmt: skip
-    start["torques"] = torques
+        start.update(base=pin.SE3(pin.rpy.rpyToMatrix(*frames.base_rpy), frames.base_xyz),
+                     marker=frames.marker_xyz, compliance=frames.compliance)  # fmt: skip
 
     def preset(name: str, with_compliance: bool = compliance) -> list[str]:
         return preset_names(robot, frame, name, base, marker, with_compliance)
@@ -383,8 +383,8 @@ def _identify(
     stalled = unconverged_warning(fit, geometry, final.max_iterations)
     test = compliance_test(geometry, fit, qc, xc, Rc, final.orientation_weight, final.rcond,
                            fit.keep[::stride])  # fmt: skip
-    notes = (choice.note, stalled, compliance_note(fit, geometry), compliance_hint(test),
-             torques_note(frames, geometry.torques.urdf_path))  # fmt: skip
+    notes = (choice.note, stalled, compliance_note(fit, geometry), tool_frame_note(fit, geometry),
+             compliance_hint(test), torques_note(frames, geometry.torques.urdf_path))  # fmt: skip
     warnings += [note for note in notes if note is not None]
     ratio = estimated
     if R is not None and ratio is None:

@@ -38,6 +38,7 @@ import numpy as np
 
 from adaptkin.calibration.batch import MAD_TO_STD, SubspaceFit
 from adaptkin.calibration.frames_file import Frames, file_sha256
+from adaptkin.calibration.geometric_directions import tool_rotations
 from adaptkin.exceptions import NotIdentifiable
 from adaptkin.io.logs import MeasurementLog
 from adaptkin.model.geometric_model import GeometricModel
@@ -54,11 +55,13 @@ __all__ = [
     "REJECTED_FRACTION",
     "RESIDUAL_FLOOR",
     "RESIDUAL_LIMIT",
+    "TOOL_TURN",
     "check_sample_count",
     "geometric_result_warnings",
     "measurement_noise",
     "nominal_positions",
     "result_warnings",
+    "tool_frame_note",
     "turns_the_frame",
 ]
 
@@ -327,6 +330,39 @@ def compliance_note(fit: GeometryFit, geometry: ParameterVector) -> str | None:
         + (f"; positive (turning against the load, not elasticity): {', '.join(against)}"
            if against else "")
     )  # fmt: skip
+
+
+#: A fitted turn of the tool's fixed joints [rad] above which it is a mounting, not an error
+#: of the URDF: machining errors of an origin are milliradians, a tracked body's mounting any
+#: angle (0.5 rad for the UR10 camera of docs/real-data.md, section 12).
+TOOL_TURN = 0.02
+
+
+def tool_frame_note(fit: GeometryFit, geometry: GeometricModel) -> str | None:
+    """A note when a pose fit turned one of the tool's fixed joints by more than
+    :data:`TOOL_TURN` (their origin rotations carry the tracked body's axes,
+    :func:`~adaptkin.calibration.geometric_directions.tool_rotations`; fitted, or held at the
+    registered start): ``calibrated.urdf`` then writes that turn into the joint's origin, so
+    its task frame is the tracked body's, and no longer the nominal frame a controller's tool
+    or TCP may be defined on. None otherwise."""
+    turns: dict[str, np.ndarray] = {}
+    for k in tool_rotations(geometry):  # fitted, or held at the registered start
+        p = geometry.parameters[k]
+        turns.setdefault(p.owner, np.zeros(3))[p.axis - 3] = fit.theta[k]
+    large = {joint: float(np.linalg.norm(w)) for joint, w in turns.items()
+             if np.linalg.norm(w) > TOOL_TURN}  # fmt: skip
+    if not large:
+        return None
+    named = ", ".join(f"{joint!r} by {angle:.3g} rad" for joint, angle in large.items())
+    return (
+        f"the tracked body's axes are turned from those of frame {geometry.frame!r}: the fit "
+        f"turned the origin of {named} (more than {TOOL_TURN} rad: a mounting, not a URDF "
+        f"error), which calibrated.urdf writes, so its {geometry.frame!r} is the tracked "
+        "body's frame; if that frame is also a tool or TCP frame of your controller, add a "
+        "fixed frame for the tracked body below it in the URDF and calibrate on that frame "
+        "(--frame): the joint nearest the task frame carries the mounting, the others keep "
+        "their origins"
+    )
 
 
 def torques_note(frames: Frames | None, torques_urdf: str | Path | None) -> str | None:
