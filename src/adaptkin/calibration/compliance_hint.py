@@ -37,6 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import stats
 
+from adaptkin.calibration.geometric_directions import visible
 from adaptkin.calibration.geometric_fit import GeometryFit
 from adaptkin.calibration.geometric_lm import residuals
 from adaptkin.calibration.geometric_sessions import SessionGeometry
@@ -44,10 +45,7 @@ from adaptkin.model.compliance import carried_mass
 from adaptkin.model.geometric_model import GeometricModel
 from adaptkin.model.geometry_parameters import available_parameters
 
-__all__ = ["ROUND_OFF", "ComplianceTest", "compliance_hint", "compliance_test"]
-
-#: A column whose norm is below this fraction of the largest of its kind is round-off.
-ROUND_OFF = 1e-9
+__all__ = ["ComplianceTest", "compliance_hint", "compliance_test"]
 
 
 @dataclass(frozen=True)
@@ -136,7 +134,7 @@ def compliance_test(
     # (m/m, m/rad, m per rad/Nm); a compliance whose column the fitted ones explain is dropped
     # (a joint whose gravity torque is round-off, about a vertical axis, has none to test)
     scale = np.linalg.norm(C, axis=0)
-    tiny = scale <= ROUND_OFF * scale.max()
+    tiny = ~visible(scale)
     PC[:, tiny], scale[tiny] = 0.0, 1.0
     Uc, sc, Vt = np.linalg.svd(PC / scale, full_matrices=False)
     rank = int(np.sum(sc > rcond))
@@ -185,7 +183,7 @@ def _basis(A: np.ndarray, rcond: float) -> np.ndarray:
     """An orthonormal basis of the span of ``A``'s columns, each scaled to unit norm first
     (columns of round-off dropped); singular values below ``rcond`` are round-off too."""
     norms = np.linalg.norm(A, axis=0)
-    kept = norms > ROUND_OFF * norms.max(initial=0.0)
+    kept = visible(norms)
     A = A[:, kept] / norms[kept]
     if A.shape[1] == 0:
         return np.zeros((A.shape[0], 0))
