@@ -111,7 +111,7 @@ def preference(geometry: GeometricModel, still: Iterable[str] = ()) -> np.ndarra
     tests)."""
     still = set(still)
     moving = {j.name for j in geometry.chain if j.moving} - still
-    weights = np.array([
+    return np.array([
         1.0 if p.kind in ("base", "marker")
         else 0.98 if p.kind == "compliance"
         else (0.99 if p.kind == "translation" else 0.985) if p.owner in still
@@ -120,7 +120,6 @@ def preference(geometry: GeometricModel, still: Iterable[str] = ()) -> np.ndarra
         else 0.99
         for p in geometry.parameters
     ])  # fmt: skip
-    return weights
 
 
 def still_joints(geometry: GeometricModel, q: np.ndarray, threshold: float = 1e-12) -> list[str]:
