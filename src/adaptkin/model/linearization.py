@@ -319,16 +319,11 @@ class Linearization:
     def evaluate(self, q: np.ndarray) -> Measurement:
         """Prediction, ``theta``-Jacobian and ``q``-Jacobian at the full configuration ``q``
         (one Pinocchio pass and :func:`adaptkin._kernels.geometry.measurement_eval`). The
-        returned arrays are new. With compliances, at the deflected configuration
-        (:meth:`deflected`), ``J`` with respect to the measured joints, through the deflection
-        (:meth:`_through_deflection`)."""
-        q = np.asarray(q, dtype=float)
-        q_d, tau = self.deflected(q.reshape(1, -1))
-        J6, K, H = self.pinocchio_pass(q_d[0])
-        if self.geometry.deflecting:
-            model, data, v, _ = self._online()
-            dtau = pin.computeGeneralizedGravityDerivatives(model, data, q)
-            J6 = self._through_deflection(J6, dtau, v)
+        returned arrays are new. With compliances, the online step's pass (:meth:`step_pass`:
+        at the deflected configuration, ``J`` with respect to the measured joints through the
+        deflection, the torques computed once)."""
+        torques = np.empty(len(self._comp_columns))
+        J6, K, H = self.step_pass(np.ascontiguousarray(q, dtype=float), torques)
         x, R = np.empty(3), np.empty((3, 3))
         Y, J = np.empty((6, self.geometry.size)), np.empty((6, self.model.nv))
         measurement_eval(
@@ -337,5 +332,5 @@ class Linearization:
             self._base_w_columns, self._Jr_base, x, R, Y, J, self._xi,
         )  # fmt: skip
         if self._comp_columns:
-            Y[:, self._comp_columns] *= tau[0, self._comp_of]
+            Y[:, self._comp_columns] *= torques
         return Measurement(x, R, Y, J)
