@@ -349,8 +349,8 @@ def tool_frame_note(fit: GeometryFit, geometry: GeometricModel) -> str | None:
     for k in tool_rotations(geometry):  # fitted, or held at the registered start
         p = geometry.parameters[k]
         turns.setdefault(p.owner, np.zeros(3))[p.axis - 3] = fit.theta[k]
-    large = {joint: float(np.linalg.norm(w)) for joint, w in turns.items()
-             if np.linalg.norm(w) > TOOL_TURN}  # fmt: skip
+    angles = {joint: float(np.linalg.norm(w)) for joint, w in turns.items()}
+    large = {joint: angle for joint, angle in angles.items() if angle > TOOL_TURN}
     if not large:
         return None
     named = ", ".join(f"{joint!r} by {angle:.3g} rad" for joint, angle in large.items())
